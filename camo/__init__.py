@@ -1,0 +1,1 @@
+"""The CAMO neural solver (conditional encoder, collaborative decoder). Not implemented yet."""

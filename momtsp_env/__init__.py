@@ -1,0 +1,53 @@
+"""momtsp_env: the MOMTSP core shared by every solver.
+
+Instances and datasets, TSPLIB loading, the objectives (f1 total length, f2 makespan), the
+PettingZoo AEC environment with vector rewards, scalarisation wrappers, the replay scorer and the
+one hypervolume module. Pure numpy; knows nothing of solvers.
+"""
+
+from .aec import env, observation_layout, raw_env
+from .datasets import STANDARD_DATASETS, dataset, generate_dataset, load_dataset, save_dataset
+from .hv import REFERENCE_POINTS, gap, hypervolume, mean_normalized_hv, non_dominated, normalized_hv, pareto_front
+from .instance import Instance, uniform
+from .objectives import evaluate, route_lengths
+from .replay import replay, replay_many
+from .routes import check_routes, giant_tour, routes_from_giant_tour
+from .scalarization import normalize_preference, tchebycheff, uniform_preferences, weighted_sum
+from .tsplib import TABLE_III, load_tsplib, tsplib_instance
+from .wrappers import TchebycheffReward, WeightedSumReward
+
+__all__ = [
+    "Instance",
+    "uniform",
+    "STANDARD_DATASETS",
+    "dataset",
+    "generate_dataset",
+    "load_dataset",
+    "save_dataset",
+    "evaluate",
+    "route_lengths",
+    "check_routes",
+    "giant_tour",
+    "routes_from_giant_tour",
+    "env",
+    "raw_env",
+    "observation_layout",
+    "replay",
+    "replay_many",
+    "TchebycheffReward",
+    "WeightedSumReward",
+    "normalize_preference",
+    "uniform_preferences",
+    "tchebycheff",
+    "weighted_sum",
+    "REFERENCE_POINTS",
+    "hypervolume",
+    "normalized_hv",
+    "mean_normalized_hv",
+    "non_dominated",
+    "pareto_front",
+    "gap",
+    "TABLE_III",
+    "load_tsplib",
+    "tsplib_instance",
+]

@@ -1,0 +1,277 @@
+"""MOMTSP as a PettingZoo AEC environment with vector rewards (MOMAland style).
+
+| | |
+|---|---|
+| Agents | ``agent_0 .. agent_{A-1}`` (``A = n_agents``) |
+| Action space | ``Discrete(n+1)``: 0 = return to the depot and finish, ``i`` = go to node ``i`` |
+| Observation space | ``Dict(observation=Box(float32, (3(n+1) + 5A + 2,)), action_mask=Box(int8, (n+1,)))`` |
+| Reward space | ``Box(-inf, 0, (2,), float32)``: ``-(delta total length, delta makespan)`` |
+| Import | ``momtsp_env.env(n_nodes=20, n_agents=2)`` |
+
+## Observation
+``observation`` is float32, laid out as :func:`observation_layout` gives (same for every agent
+except the ``self`` one-hot): ``coords`` (depot then nodes, x/y interleaved), ``visited`` flags
+(entry 0, the depot, always 0), each agent's ``position`` (x, y), ``length`` travelled so far,
+``finished`` flag, the ``self`` one-hot of the observing agent, and the episode ``preference``.
+``action_mask`` is int8 ``(n+1,)``: the acting agent's legal actions (zeros once it has finished).
+Masks never allow an infeasible state: visited nodes are closed and the last active agent can not
+finish while nodes remain.
+
+## Reward
+A team reward: after every step each agent receives ``-(F_t - F_{t-1})`` where ``F_t`` is
+(total, longest) distance travelled so far, so each agent's episode sum is ``-(f1, f2)`` of the final
+solution (float32). Use :mod:`momtsp_env.wrappers` for a scalar reward.
+
+## Turns
+``turn_rule="least_cost"`` (default): the unfinished agent with the smallest length so far acts next,
+ties to the lowest index; ``"round_robin"``: the next unfinished agent in cyclic order. A solver that
+picks agents itself (CAMO's agent selection) calls :meth:`raw_env.select_agent` before ``step``.
+The episode terminates when every node is visited; unfinished agents then return automatically.
+
+## Reset
+``reset(seed=None, options={"instance": Instance, "preference": (w1, w2)})``. Without an instance a
+uniform one is drawn from the env's seeded generator; without a preference one is drawn uniformly
+from ``[0, 1]^2`` and normalised. The instance must match ``n_nodes`` and ``n_agents``.
+
+## Version history
+- v0: first release.
+"""
+
+from __future__ import annotations
+
+import warnings
+from typing import Any
+
+import gymnasium
+import numpy as np
+from gymnasium.utils import EzPickle, seeding
+from pettingzoo import AECEnv
+from pettingzoo.utils import wrappers
+
+from .game import TURN_RULES, MomtspGame
+from .instance import Instance, _check_count
+from .scalarization import normalize_preference
+
+__all__ = ["raw_env", "env", "observation_layout"]
+
+_RESET_OPTIONS = ("instance", "preference")
+
+
+def observation_layout(n_nodes: int, n_agents: int) -> dict[str, slice]:
+    """Slices of the flat ``observation`` vector, by field name, in order."""
+    sizes = [
+        ("coords", 2 * (n_nodes + 1)),
+        ("visited", n_nodes + 1),
+        ("position", 2 * n_agents),
+        ("length", n_agents),
+        ("finished", n_agents),
+        ("self", n_agents),
+        ("preference", 2),
+    ]
+    layout, start = {}, 0
+    for name, size in sizes:
+        layout[name] = slice(start, start + size)
+        start += size
+    return layout
+
+
+class raw_env(AECEnv, EzPickle):
+    """The MOMTSP AEC environment without PettingZoo's order-enforcing wrapper (see module doc)."""
+
+    metadata = {
+        "render_modes": ["human", "rgb_array"],
+        "name": "momtsp_v0",
+        "is_parallelizable": False,
+        "render_fps": 4,
+    }
+
+    def __init__(
+        self,
+        n_nodes: int = 20,
+        n_agents: int = 2,
+        turn_rule: str = "least_cost",
+        render_mode: str | None = None,
+    ) -> None:
+        EzPickle.__init__(self, n_nodes, n_agents, turn_rule, render_mode)
+        super().__init__()
+        self.n_nodes = _check_count(n_nodes, "n_nodes", 1)
+        self.n_agents = _check_count(n_agents, "n_agents", 1)
+        if turn_rule not in TURN_RULES:
+            raise ValueError(f"turn_rule must be one of {TURN_RULES}, got {turn_rule!r}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
+        self.turn_rule = turn_rule
+        self.render_mode = render_mode
+        self.possible_agents = [f"agent_{i}" for i in range(self.n_agents)]
+        self._index = {name: i for i, name in enumerate(self.possible_agents)}
+        self._layout = observation_layout(self.n_nodes, self.n_agents)
+        size = self._layout["preference"].stop
+        obs_space = gymnasium.spaces.Dict(
+            {
+                "observation": gymnasium.spaces.Box(-np.inf, np.inf, (size,), np.float32),
+                "action_mask": gymnasium.spaces.Box(0, 1, (self.n_nodes + 1,), np.int8),
+            }
+        )
+        self.observation_spaces = {a: obs_space for a in self.possible_agents}
+        act_space = gymnasium.spaces.Discrete(self.n_nodes + 1)
+        self.action_spaces = {a: act_space for a in self.possible_agents}
+        rew_space = gymnasium.spaces.Box(-np.inf, 0.0, (2,), np.float32)
+        self.reward_spaces = {a: rew_space for a in self.possible_agents}
+        self.np_random, _ = seeding.np_random(None)
+        self.game: MomtspGame | None = None
+        self.instance: Instance | None = None
+        self.preference: np.ndarray | None = None
+        self._figure = None
+
+    # -- spaces -----------------------------------------------------------------------------
+    def observation_space(self, agent: str) -> gymnasium.spaces.Space:
+        return self.observation_spaces[agent]
+
+    def action_space(self, agent: str) -> gymnasium.spaces.Space:
+        return self.action_spaces[agent]
+
+    def reward_space(self, agent: str) -> gymnasium.spaces.Space:
+        """``Box((2,), float32)``: negated increments of (total length, makespan)."""
+        return self.reward_spaces[agent]
+
+    # -- episode ----------------------------------------------------------------------------
+    def reset(self, seed: int | None = None, options: dict[str, Any] | None = None) -> None:
+        if seed is not None:
+            self.np_random, _ = seeding.np_random(seed)
+        options = dict(options or {})
+        unknown = sorted(set(options) - set(_RESET_OPTIONS))
+        if unknown:
+            warnings.warn(f"reset ignores unknown options {unknown}; known: {list(_RESET_OPTIONS)}", stacklevel=2)
+        instance = options.get("instance")
+        if instance is None:
+            instance = Instance(self.np_random.random((self.n_nodes + 1, 2)), self.n_agents)
+        elif not isinstance(instance, Instance):
+            raise ValueError(f"options['instance'] must be a momtsp_env.Instance, got {type(instance).__name__}")
+        elif (instance.n, instance.n_agents) != (self.n_nodes, self.n_agents):
+            raise ValueError(
+                f"options['instance'] has n={instance.n}, n_agents={instance.n_agents} but this env was built "
+                f"for n_nodes={self.n_nodes}, n_agents={self.n_agents}"
+            )
+        preference = options.get("preference")
+        if preference is None:
+            preference = self.np_random.random(2) + 1e-12
+        self.preference = normalize_preference(preference)
+        self.instance = instance
+        self.game = MomtspGame(instance, self.turn_rule)
+        self.agents = self.possible_agents[:]
+        zero = np.zeros(2, dtype=np.float32)
+        self.rewards = {a: zero.copy() for a in self.agents}
+        self._cumulative_rewards = {a: zero.copy() for a in self.agents}
+        self.terminations = {a: False for a in self.agents}
+        self.truncations = {a: False for a in self.agents}
+        self.infos = {a: {} for a in self.agents}
+        self._objectives = self.game.objectives()
+        obs = np.zeros(self._layout["preference"].stop, dtype=np.float32)
+        obs[self._layout["coords"]] = instance.coords.ravel()
+        depot = instance.coords[0]
+        obs[self._layout["position"]] = np.tile(depot, self.n_agents)
+        obs[self._layout["preference"]] = self.preference
+        self._obs = obs
+        self.agent_selection = self.possible_agents[0]
+        if self.render_mode == "human":
+            self.render()
+
+    def observe(self, agent: str) -> dict[str, np.ndarray]:
+        obs = self._obs.copy()
+        index = self._index[agent]
+        obs[self._layout["self"].start + index] = 1.0
+        return {"observation": obs, "action_mask": self.game.action_mask(index)}
+
+    def current_objectives(self) -> np.ndarray:
+        """(total, longest) distance travelled so far, ``(2,)`` float64; ``(f1, f2)`` at the end."""
+        return self._objectives.copy()
+
+    def select_agent(self, agent: str) -> None:
+        """Make ``agent`` the next to act (overriding the turn rule for this step).
+
+        Raises:
+            ValueError: for an unknown agent, a finished agent, or a game that is over.
+        """
+        if agent not in self._index:
+            raise ValueError(f"unknown agent {agent!r}; agents are {self.possible_agents}")
+        if self.game is None:
+            raise ValueError("select_agent before reset()")
+        if self.game.done:
+            raise ValueError(f"cannot select {agent}: the episode is over")
+        if self.game.finished[self._index[agent]]:
+            raise ValueError(f"cannot select {agent}: it has already returned to the depot")
+        self.agent_selection = agent
+
+    def step(self, action: int | None) -> None:
+        agent = self.agent_selection
+        if self.terminations[agent] or self.truncations[agent]:
+            self._was_dead_step(action)
+            return
+        index = self._index[agent]
+        act = self.game.check_action(index, action)
+        self._cumulative_rewards[agent] = np.zeros(2, dtype=np.float32)
+        game = self.game
+        # the acting agent moves; visiting the last node sends every unfinished agent home
+        moved = list(np.flatnonzero(~game.finished)) if act != 0 and game.remaining == 1 else [index]
+        game.apply(index, act)
+        previous, self._objectives = self._objectives, game.objectives()
+        reward = (previous - self._objectives).astype(np.float32)
+        for name in self.agents:
+            self.rewards[name] = reward.copy()
+        self._update_obs(moved, act)
+        if game.done:
+            for name in self.agents:
+                self.terminations[name] = True
+        else:
+            self.agent_selection = self.possible_agents[game.next_agent(index)]
+        self._accumulate_rewards()
+        if self.render_mode == "human":
+            self.render()
+
+    def _update_obs(self, agents: list[int], action: int) -> None:
+        lay, game, obs = self._layout, self.game, self._obs
+        if action:
+            obs[lay["visited"].start + action] = 1.0
+        coords = self.instance.coords
+        for a in agents:
+            p = lay["position"].start + 2 * a
+            obs[p : p + 2] = coords[game.position[a]]
+            obs[lay["length"].start + a] = game.lengths[a]
+            obs[lay["finished"].start + a] = float(game.finished[a])
+
+    def _clear_rewards(self) -> None:
+        for name in self.rewards:
+            self.rewards[name] = np.zeros(2, dtype=np.float32)
+
+    # -- rendering --------------------------------------------------------------------------
+    def render(self) -> np.ndarray | None:
+        """``"rgb_array"``: an ``(H, W, 3)`` uint8 image; ``"human"``: draw in a matplotlib window."""
+        if self.render_mode is None:
+            gymnasium.logger.warn("render() called without a render_mode; pass render_mode to the env")
+            return None
+        from . import render as draw
+
+        title = f"remaining {self.game.remaining}, f = ({self._objectives[0]:.3f}, {self._objectives[1]:.3f})"
+        if self._figure is None:
+            self._figure = draw.new_figure(interactive=self.render_mode == "human")
+        draw.draw_state(self._figure, self.instance, self.game.routes, self.game.position, title)
+        if self.render_mode == "rgb_array":
+            return draw.figure_to_rgb(self._figure)
+        draw.show(self._figure, 1.0 / self.metadata["render_fps"])
+        return None
+
+    def close(self) -> None:
+        if self._figure is not None:
+            from . import render as draw
+
+            draw.close(self._figure)
+            self._figure = None
+
+
+def env(**kwargs: Any) -> AECEnv:
+    """The MOMTSP AEC env (``raw_env(**kwargs)``) inside PettingZoo's order-enforcing wrapper.
+
+    Illegal actions raise ``ValueError`` from the env itself (no assertion wrapper, so the message
+    names the agent, the action and the rule).
+    """
+    return wrappers.OrderEnforcingWrapper(raw_env(**kwargs))

@@ -1,0 +1,129 @@
+"""The one hypervolume module: every front in the project is scored here.
+
+All objectives are minimised. ``hypervolume(points, ref)`` is the Lebesgue measure of the region
+dominated by ``points`` and bounded by ``ref``; the volume itself is computed by moocore (the
+library behind pymoo's HV). ``normalized_hv`` divides by ``prod(ref)`` (ideal point at the origin,
+as PMOCO, CNH and WE-CA normalise), giving values in [0, 1] for non-negative objectives.
+
+Documented results for edge cases:
+- points on or beyond the reference point in any objective add nothing; an empty front, or one
+  that no point of which dominates ``ref``, has HV 0;
+- NaN or infinite values, a wrong shape, or a non-finite ``ref`` raise ``ValueError``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+import moocore
+import numpy as np
+
+__all__ = [
+    "REFERENCE_POINTS",
+    "non_dominated",
+    "pareto_front",
+    "hypervolume",
+    "normalized_hv",
+    "mean_normalized_hv",
+    "gap",
+]
+
+#: The paper's HV reference points per configuration (f1 total length, f2 makespan).
+REFERENCE_POINTS: dict[str, tuple[float, float]] = {
+    "N20A2": (7.0, 6.0),
+    "N50A3": (14.0, 11.0),
+    "N100A4": (29.0, 20.0),
+    "N100A6": (40.0, 21.0),
+    "N150A4": (43.0, 32.0),
+    "N150A6": (49.0, 29.0),
+    "N200A4": (57.0, 41.0),
+    "N200A6": (62.0, 37.0),
+}
+
+
+def _as_points(points: object, dims: int | None = None) -> np.ndarray:
+    pts = np.asarray(points, dtype=np.float64)
+    if pts.ndim == 1 and pts.size == 0:
+        pts = pts.reshape(0, dims or 2)
+    if pts.ndim != 2:
+        raise ValueError(f"points must have shape (k, m), got shape {pts.shape}")
+    if dims is not None and pts.shape[1] != dims:
+        raise ValueError(f"points have {pts.shape[1]} objectives but the reference point has {dims}")
+    if not np.isfinite(pts).all():
+        row = int(np.flatnonzero(~np.isfinite(pts).all(axis=1))[0])
+        raise ValueError(f"points must be finite, row {row} is {pts[row].tolist()}")
+    return pts
+
+
+def _as_ref(ref: object) -> np.ndarray:
+    r = np.asarray(ref, dtype=np.float64)
+    if r.ndim != 1 or r.size < 2:
+        raise ValueError(f"ref must be a vector of at least 2 objectives, got shape {r.shape}")
+    if not np.isfinite(r).all():
+        raise ValueError(f"ref must be finite, got {r.tolist()}")
+    return r
+
+
+def non_dominated(points: object) -> np.ndarray:
+    """Indices of the non-dominated points of ``points: (k, m)``, duplicates kept once.
+
+    Sorted by the first objective ascending (then the following ones), so
+    ``points[non_dominated(points)]`` is the front in plotting order.
+    """
+    pts = _as_points(points)
+    if len(pts) == 0:
+        return np.zeros(0, dtype=np.int64)
+    order = np.lexsort(pts.T[::-1])
+    sorted_pts = pts[order]
+    if pts.shape[1] == 2:
+        # after sorting by (f1, f2), a point survives iff its f2 is below every earlier f2
+        best_before = np.minimum.accumulate(np.concatenate(([np.inf], sorted_pts[:-1, 1])))
+        return order[sorted_pts[:, 1] < best_before]
+    keep = []
+    for i, p in enumerate(sorted_pts):
+        earlier = sorted_pts[:i]
+        dominated = np.any(np.all(earlier <= p, axis=1))
+        if not dominated:
+            keep.append(i)
+    return order[np.asarray(keep, dtype=np.int64)]
+
+
+def pareto_front(points: object) -> np.ndarray:
+    """The non-dominated points of ``points: (k, m)``, unique, sorted by f1 ascending."""
+    pts = _as_points(points)
+    return pts[non_dominated(pts)]
+
+
+def hypervolume(points: object, ref: object) -> float:
+    """Hypervolume of ``points: (k, m)`` (minimisation) with respect to ``ref: (m,)``."""
+    r = _as_ref(ref)
+    pts = _as_points(points, dims=r.size)
+    inside = pts[np.all(pts < r, axis=1)]
+    if len(inside) == 0:
+        return 0.0
+    return float(moocore.hypervolume(inside, ref=r))
+
+
+def normalized_hv(points: object, ref: object) -> float:
+    """``hypervolume(points, ref) / prod(ref)``; ``ref`` must be positive."""
+    r = _as_ref(ref)
+    if (r <= 0).any():
+        raise ValueError(f"normalized HV needs a positive reference point, got {r.tolist()}")
+    return hypervolume(points, r) / float(np.prod(r))
+
+
+def mean_normalized_hv(fronts: Iterable[object], ref: object) -> float:
+    """Mean of :func:`normalized_hv` over the per-instance fronts of a dataset."""
+    values = [normalized_hv(front, ref) for front in fronts]
+    if not values:
+        raise ValueError("mean_normalized_hv needs at least one front")
+    return float(np.mean(values))
+
+
+def gap(hv: float, hv_best: float) -> float:
+    """Relative HV gap in percent, ``100 * (hv_best - hv) / hv_best`` (the paper's Gap)."""
+    if not np.isfinite(hv) or not np.isfinite(hv_best):
+        raise ValueError(f"gap needs finite HVs, got hv={hv}, hv_best={hv_best}")
+    if hv_best <= 0:
+        raise ValueError(f"gap needs a positive best HV, got {hv_best}")
+    return 100.0 * (hv_best - hv) / hv_best

@@ -1,0 +1,44 @@
+"""A preference-weighted greedy construction, played step by step through the AEC env.
+
+At every step it picks, over all unfinished agents and unvisited nodes, the pair that minimises
+``lam_1 * delta_f1 + lam_2 * delta_f2`` of the closed tours (each agent's tour counted with its way
+back to the depot), appends the node to that agent's tour (agent chosen with
+``raw_env.select_agent``), and lets the env send everyone home after the last node. Ties go to the
+lowest agent, then the lowest node. Deterministic; a baseline, not a strong solver.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from momtsp_env import Instance, raw_env
+from momtsp_env.scalarization import normalize_preference
+
+__all__ = ["greedy_routes"]
+
+
+def greedy_routes(instance: Instance, preference: object) -> list[list[int]]:
+    """Routes built greedily for ``preference`` (two non-negative weights, not both zero)."""
+    lam = normalize_preference(preference)
+    env = raw_env(n_nodes=instance.n, n_agents=instance.n_agents)
+    env.reset(options={"instance": instance, "preference": lam})
+    game, dist = env.game, instance.dist
+    while not game.done:
+        pos = game.position                                   # (A,)
+        closed = game.lengths + dist[pos, 0]                  # (A,) closed-tour lengths now
+        grown = game.lengths[:, None] + dist[pos] + dist[0][None, :]  # (A, n+1) after appending j
+        makespan = closed.max()
+        if len(closed) > 1:
+            others = np.array([np.delete(closed, a).max() for a in range(len(closed))])
+        else:
+            others = np.zeros(1)
+        d_f1 = grown - closed[:, None]
+        d_f2 = np.maximum(grown, others[:, None]) - makespan
+        score = lam[0] * d_f1 + lam[1] * d_f2
+        score[:, game.visited] = np.inf
+        score[:, 0] = np.inf
+        score[game.finished] = np.inf
+        agent, node = np.unravel_index(np.argmin(score), score.shape)
+        env.select_agent(env.possible_agents[int(agent)])
+        env.step(int(node))
+    return [list(r) for r in game.routes]

@@ -1,0 +1,89 @@
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from pymoo.indicators.hv import HV
+
+from momtsp_env import REFERENCE_POINTS, gap, hypervolume, mean_normalized_hv, non_dominated, normalized_hv, pareto_front
+
+
+def brute_nondominated(points):
+    keep = []
+    for i, p in enumerate(points):
+        dominated = any(np.all(q <= p) and np.any(q < p) for q in points)
+        duplicate = any(np.array_equal(points[j], p) for j in keep)
+        if not dominated and not duplicate:
+            keep.append(i)
+    return {tuple(points[i]) for i in keep}
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.integers(0, 10_000), st.integers(1, 40), st.sampled_from([2, 3]))
+def test_non_dominated_matches_brute_force(seed, k, m):
+    rng = np.random.default_rng(seed)
+    pts = np.round(rng.random((k, m)) * 5) / 5  # coarse grid: many ties and duplicates
+    got = pts[non_dominated(pts)]
+    assert {tuple(p) for p in got} == brute_nondominated(pts)
+    assert len(got) == len({tuple(p) for p in got})
+    assert np.all(np.diff(got[:, 0]) >= 0)
+
+
+def test_hv_equals_pymoo_on_random_fronts():
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        k = int(rng.integers(1, 60))
+        pts = rng.random((k, 2)) * np.array([7.0, 6.0])
+        ref = np.array([7.0, 6.0])
+        ours = hypervolume(pts, ref)
+        theirs = HV(ref_point=ref)(pts)
+        assert ours == pytest.approx(theirs, rel=1e-12, abs=1e-12)
+
+
+def test_hv_by_hand_and_edge_cases():
+    ref = (4.0, 4.0)
+    assert hypervolume([[1, 3], [2, 2], [3, 1]], ref) == pytest.approx(3 + 2 + 1)
+    assert hypervolume([[1, 3], [1, 3], [2, 3.5]], ref) == pytest.approx(3.0)  # duplicates, dominated
+    assert hypervolume(np.zeros((0, 2)), ref) == 0.0
+    assert hypervolume([[5, 1], [4, 0]], ref) == 0.0  # nothing dominates ref: documented 0
+    assert hypervolume([[2, 2], [5, 1]], ref) == pytest.approx(4.0)  # the outside point adds nothing
+    assert normalized_hv([[0, 0]], ref) == pytest.approx(1.0)
+    assert mean_normalized_hv([[[2, 2]], [[0, 0]]], ref) == pytest.approx((0.25 + 1) / 2)
+    assert gap(0.9, 1.0) == pytest.approx(10.0)
+    assert pareto_front([[2, 2], [1, 3], [2, 2], [3, 3]]).tolist() == [[1, 3], [2, 2]]
+    assert REFERENCE_POINTS["N100A4"] == (29.0, 20.0)
+
+
+@pytest.mark.parametrize(
+    "points, ref, match",
+    [
+        ([[1, np.nan]], (4, 4), "finite, row 0"),
+        ([[1, 2, 3]], (4, 4), "3 objectives but the reference point has 2"),
+        ([1, 2], (4, 4), r"shape \(k, m\)"),
+        ([[1, 2]], (4, np.inf), "ref must be finite"),
+        ([[1, 2]], 4, "ref must be a vector"),
+    ],
+)
+def test_hv_rejects_bad_input(points, ref, match):
+    with pytest.raises(ValueError, match=match):
+        hypervolume(points, ref)
+
+
+def test_normalized_hv_and_gap_reject_bad_input():
+    with pytest.raises(ValueError, match="positive reference point"):
+        normalized_hv([[1, 1]], (0, 2))
+    with pytest.raises(ValueError, match="positive best HV"):
+        gap(0.1, 0.0)
+    with pytest.raises(ValueError, match="finite"):
+        gap(np.nan, 1.0)
+    with pytest.raises(ValueError, match="at least one front"):
+        mean_normalized_hv([], (1, 1))
+
+
+def test_stored_exact_fronts_normalized_hv(reference_files):
+    for path in reference_files:
+        data = np.load(path)
+        off, ref = data["front_offsets"], data["ref"]
+        for i in range(len(data["coords"])):
+            front = data["front_points"][off[i] : off[i + 1]]
+            assert len(non_dominated(front)) == len(front), "stored fronts are non-dominated"
+            assert normalized_hv(front, ref) == pytest.approx(float(data["hv_norm"][i]), rel=0, abs=1e-12)

@@ -1,22 +1,24 @@
-"""The ``momtsp`` command line: ``momtsp demo`` (more subcommands come with the solvers)."""
+"""The ``momtsp`` command line: ``momtsp demo`` and ``momtsp solve``."""
 
 from __future__ import annotations
 
 import argparse
 import sys
 
-from . import demo
+from . import demo, solve
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="momtsp", description="Multi-objective multiple TSP tools")
     sub = parser.add_subparsers(dest="command", required=True)
     demo.add_arguments(sub.add_parser("demo", help="solve a built-in N20A2 instance, print its front, write a PNG"))
+    solve.add_arguments(sub.add_parser("solve", help="run one method on a dataset or TSPLIB instance"))
     args = parser.parse_args(argv)
-    if args.command == "demo":
-        return demo.run(args)
-    parser.error(f"unknown command {args.command}")
-    return 2
+    commands = {"demo": demo.run, "solve": solve.run}
+    try:
+        return commands[args.command](args)
+    except (ValueError, FileNotFoundError) as exc:
+        parser.exit(2, f"momtsp {args.command}: error: {exc}\n")
 
 
 if __name__ == "__main__":

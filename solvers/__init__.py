@@ -1,1 +1,51 @@
-"""Solvers of the MOMTSP environment. Each knows the core (``momtsp_env``) and nothing of the others."""
+"""Solvers of the MOMTSP environment, behind one interface.
+
+``get_solver(name, **config_overrides).solve(instance, *, seed) -> ParetoSet``. Each solver knows the
+core (``momtsp_env``) and this interface, not the other solvers' internals.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+
+from .base import Callback, ParetoSet, Solver, pareto_set
+
+__all__ = ["get_solver", "available_solvers", "solver_config", "ParetoSet", "Solver", "Callback", "pareto_set"]
+
+# name -> (module, solver class, config class); imported on demand
+_REGISTRY: dict[str, tuple[str, str, str]] = {
+    "nsga2": ("solvers.moea", "NSGA2Solver", "NSGA2Config"),
+    "nsga3": ("solvers.moea", "NSGA3Solver", "NSGA3Config"),
+    "moead": ("solvers.moea", "MOEADSolver", "MOEADConfig"),
+    "mogls": ("solvers.mogls", "MOGLSSolver", "MOGLSConfig"),
+}
+
+
+def available_solvers() -> list[str]:
+    """Registered solver names."""
+    return list(_REGISTRY)
+
+
+def _lookup(name: str):
+    if name not in _REGISTRY:
+        raise ValueError(f"unknown solver {name!r}; valid names are {available_solvers()}")
+    module, solver_cls, config_cls = _REGISTRY[name]
+    mod = importlib.import_module(module)
+    return getattr(mod, solver_cls), getattr(mod, config_cls)
+
+
+def solver_config(name: str, **overrides):
+    """The config dataclass of solver ``name`` with the paper's defaults, updated by ``overrides``."""
+    _, config_cls = _lookup(name)
+    valid = [f.name for f in dataclasses.fields(config_cls)]
+    unknown = sorted(set(overrides) - set(valid))
+    if unknown:
+        raise ValueError(f"{name} has no config field(s) {unknown}; valid fields are {valid}")
+    return config_cls(**overrides)
+
+
+def get_solver(name: str, **overrides) -> Solver:
+    """A solver by registry name, its config's paper defaults replaced by ``overrides``."""
+    solver_cls, _ = _lookup(name)
+    return solver_cls(solver_config(name, **overrides))

@@ -1,12 +1,16 @@
+import numpy as np
+import pytest
+
 from experiments.cli import main
-from momtsp_env import dataset, evaluate
+from experiments.runs import load_run
+from momtsp_env import dataset, evaluate, replay
 from solvers.greedy import greedy_routes
 
 
 def test_demo_prints_front_and_writes_png(tmp_path, capsys):
-    assert main(["demo", "--out", str(tmp_path), "--preferences", "11"]) == 0
+    assert main(["demo", "--out", str(tmp_path), "--n-gen", "20"]) == 0
     out = capsys.readouterr().out
-    assert "normalized HV (ref (7.0, 6.0))" in out
+    assert "NSGA-II" in out and "greedy, 101 preferences" in out and "HV reference point (7.0, 6.0)" in out
     png = tmp_path / "demo.png"
     assert png.is_file() and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
@@ -17,3 +21,22 @@ def test_greedy_follows_the_preference():
     makespan_first = evaluate(inst, greedy_routes(inst, (0, 1)))
     assert total_first[0] < makespan_first[0] and makespan_first[1] < total_first[1]
     assert greedy_routes(inst, (0.3, 0.7)) == greedy_routes(inst, (0.3, 0.7))
+
+
+def test_solve_writes_fronts_and_resumes(tmp_path, capsys):
+    out = tmp_path / "run.npz"
+    args = ["solve", "--method", "nsga2", "--dataset", "N20A2", "--set", "n_gen=5", "pop_size=20", "--out", str(out)]
+    assert main(args + ["--limit", "2"]) == 0
+    first = load_run(out)
+    assert first.names == ["N20A2#0", "N20A2#1"] and first.meta["config"]["n_gen"] == 5
+    insts = dataset("N20A2", num=3)
+    for inst, routes, front in zip(insts, first.routes, first.fronts):
+        assert np.array_equal(np.array([replay(inst, r) for r in routes]), front)
+    assert main(args + ["--limit", "3"]) == 0  # resumes: instances 0 and 1 are kept as they were
+    second = load_run(out)
+    assert second.names[:2] == first.names and len(second.names) == 3
+    assert all(np.array_equal(a, b) for a, b in zip(second.fronts, first.fronts))
+    assert "mean over 3: HV" in capsys.readouterr().out
+    with pytest.raises(SystemExit):  # other settings into the same file: a clear error, exit 2
+        main(["solve", "--method", "nsga2", "--dataset", "N20A2", "--limit", "3", "--set", "n_gen=6", "--out", str(out)])
+    assert "holds a run with other settings" in capsys.readouterr().err

@@ -1,0 +1,168 @@
+"""Solve a set of instances with one method and keep the fronts: the engine behind ``momtsp solve``
+and the table scripts.
+
+Results go to one ``.npz`` per run, rewritten atomically after every instance; a run that is
+started again with the same file, method, seed and config skips the instances already done (so an
+interrupted experiment resumes where it stopped).
+
+File arrays: ``names``, ``hv`` (normalized, per instance; NaN without a reference point),
+``seconds``, ``front_offsets`` (k+1,), ``front_points`` (K, 2), ``front_routes`` (K, n+A+1) giant
+tours, and ``meta`` (JSON: method, seed, config, ref).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import re
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from momtsp_env import (
+    REFERENCE_POINTS,
+    Instance,
+    dataset,
+    giant_tour,
+    load_dataset,
+    normalized_hv,
+    routes_from_giant_tour,
+    tsplib_instance,
+)
+from momtsp_env.atomic import atomic_write
+from solvers import ParetoSet, get_solver
+
+__all__ = ["RunResult", "resolve_instances", "reference_point", "solve_instances", "load_run"]
+
+
+@dataclass
+class RunResult:
+    """Fronts of one method on a list of instances (same order)."""
+
+    names: list[str]
+    fronts: list[np.ndarray]
+    routes: list[list]
+    hv: np.ndarray
+    seconds: np.ndarray
+    meta: dict
+
+
+def resolve_instances(spec: str, limit: int | None = None, tsplib_dir: str | None = None) -> tuple[list[Instance], str]:
+    """Instances from a standard dataset name, a dataset ``.npz``, or a TSPLIB ``name-A<k>`` spec.
+
+    Returns the instances and a label for file names.
+    """
+    if re.fullmatch(r".+-A\d+", spec) and not spec.endswith(".npz"):
+        return [tsplib_instance(spec, tsplib_dir)], spec
+    if spec.endswith(".npz"):
+        insts = load_dataset(spec)
+        label = Path(spec).stem
+    else:
+        insts = dataset(spec)
+        label = spec
+    if limit is not None:
+        if limit < 1:
+            raise ValueError(f"--limit must be >= 1, got {limit}")
+        insts = insts[:limit]
+    return insts, label
+
+
+def reference_point(label: str, instances: list[Instance]) -> tuple[float, float] | None:
+    """The paper's reference point for a standard configuration (``N20A2``...), else ``None``."""
+    key = f"N{instances[0].n}A{instances[0].n_agents}"
+    return REFERENCE_POINTS.get(label.split("_")[0], REFERENCE_POINTS.get(key))
+
+
+def _solve_one(args) -> tuple[ParetoSet, float]:
+    method, overrides, instance, seed = args
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    solver = get_solver(method, progress=False, **overrides)
+    start = time.perf_counter()
+    result = solver.solve(instance, seed=seed)
+    return result, time.perf_counter() - start
+
+
+def _save(path: Path, result: RunResult) -> None:
+    offsets = np.cumsum([0] + [len(f) for f in result.fronts])
+    points = np.concatenate(result.fronts) if result.fronts else np.zeros((0, 2))
+    tours = [giant_tour(route_set) for fronts in result.routes for route_set in fronts]
+    width = max((len(t) for t in tours), default=0)
+    tour_arr = np.full((len(tours), width), -1, dtype=np.int32)
+    for i, t in enumerate(tours):
+        tour_arr[i, : len(t)] = t
+    arrays = {
+        "names": np.array(result.names),
+        "hv": result.hv,
+        "seconds": result.seconds,
+        "front_offsets": offsets,
+        "front_points": points,
+        "front_routes": tour_arr,
+        "meta": np.array(json.dumps(result.meta)),
+    }
+    atomic_write(path, lambda f: np.savez(f, **arrays))
+
+
+def load_run(path: str | os.PathLike) -> RunResult:
+    """Read a run file written by :func:`solve_instances`."""
+    with np.load(path, allow_pickle=False) as data:
+        off = data["front_offsets"]
+        pts = data["front_points"]
+        tours = data["front_routes"]
+        meta = json.loads(str(data["meta"]))
+        fronts = [pts[off[i] : off[i + 1]] for i in range(len(off) - 1)]
+        sets = [routes_from_giant_tour(t[t >= 0], int((t == 0).sum()) - 1) for t in tours]
+        routes = [sets[off[i] : off[i + 1]] for i in range(len(off) - 1)]
+        return RunResult(list(data["names"].tolist()), fronts, routes, data["hv"].copy(), data["seconds"].copy(), meta)
+
+
+def solve_instances(
+    method: str,
+    instances: list[Instance],
+    *,
+    seed: int = 0,
+    overrides: dict | None = None,
+    ref: tuple[float, float] | None = None,
+    out: str | os.PathLike | None = None,
+    workers: int = 1,
+    progress: bool = True,
+) -> RunResult:
+    """Solve every instance (seed ``seed + i`` for instance ``i``), score it, save after each one."""
+    overrides = dict(overrides or {})
+    config = dataclasses.asdict(get_solver(method, **overrides).config)
+    config.pop("progress", None)  # display only, not part of what the run computes
+    meta = {"method": method, "seed": seed, "config": config, "ref": list(ref) if ref else None}
+    result = RunResult([], [], [], np.zeros(0), np.zeros(0), meta)
+    path = Path(out) if out else None
+    if path is not None and path.exists():
+        done = load_run(path)
+        if done.meta != json.loads(json.dumps(meta)):
+            raise ValueError(f"{path} holds a run with other settings ({done.meta}); remove it or choose another --out")
+        if done.names != [inst.name for inst in instances[: len(done.names)]]:
+            raise ValueError(f"{path} holds other instances ({done.names[:3]}...); remove it or choose another --out")
+        result = done
+    todo = list(range(len(result.names), len(instances)))
+    jobs = [(method, overrides, instances[i], seed + i) for i in todo]
+    bar = tqdm(total=len(instances), initial=len(result.names), desc=method, disable=not progress)
+    pool = ProcessPoolExecutor(workers) if workers > 1 else None
+    try:
+        outputs = pool.map(_solve_one, jobs) if pool else map(_solve_one, jobs)
+        for i, (front, seconds) in zip(todo, outputs):
+            hv = normalized_hv(front.points, ref) if ref else float("nan")
+            result.names.append(instances[i].name)
+            result.fronts.append(front.points)
+            result.routes.append(front.routes)
+            result.hv = np.append(result.hv, hv)
+            result.seconds = np.append(result.seconds, seconds)
+            if path is not None:
+                _save(path, result)
+            bar.update(1)
+    finally:
+        bar.close()
+        if pool:
+            pool.shutdown()
+    return result

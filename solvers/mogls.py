@@ -1,0 +1,148 @@
+"""MOGLS: multi-objective genetic local search (Jaszkiewicz 2002), as a pymoo ``Algorithm``.
+
+pymoo has no MOGLS. Each iteration draws a random weight vector, takes the ``elite_size`` best
+members of the current set (CS) on the scalarising function for those weights, recombines two
+distinct random ones of them (OX), improves the child by the MTSP local search on the same weights
+(``ls_steps`` improving moves at most), and adds it to CS if it beats the worst of those elites and
+is no duplicate of them; CS is a queue of ``pop_size`` solutions (the oldest leaves). Every
+evaluated solution also updates an archive of non-dominated solutions, which is the result.
+Objectives are normalised by the archive's ranges (ideal to nadir) in the scalarising function,
+as in Jaszkiewicz's MOGLS.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pymoo.core.algorithm import Algorithm
+from pymoo.core.population import Population
+
+from momtsp_env import Instance, non_dominated
+from momtsp_env.scalarization import tchebycheff, weighted_sum
+
+from .base import Callback, ParetoSet, Solver, pareto_set
+from .encoding import canonical_hashes, decode
+from .local_search import SCALARIZATIONS, TCHEBYCHEFF, WEIGHTED_SUM, local_search, local_search_population
+from .moea import run_pymoo
+from .operators import MTSPProblem, OrderCrossover, random_weights
+
+__all__ = ["MOGLSConfig", "MOGLS", "MOGLSSolver"]
+
+
+@dataclass
+class MOGLSConfig:
+    """MOGLS with the paper's population of 140, 10,000 iterations and 30 local-search steps."""
+
+    pop_size: int = 140
+    """size of the initial population and of the current set (the paper's 140)"""
+    n_iter: int = 10000
+    """iterations, one recombination + local search each (the initial population counts as the first)"""
+    ls_steps: int = 30
+    """improving local-search moves per iteration at most (the paper's 30)"""
+    elite_size: int = 20
+    """K: parents are drawn from the K best of the current set on the iteration's weights (Jaszkiewicz's 20)"""
+    ls_neighbors: int = 10
+    """granular local search: nearest neighbours per node a move may connect it to"""
+    scalarization: str = "weighted_sum"
+    """scalarising function on normalised objectives: "weighted_sum" or "tchebycheff\""""
+    time_limit: float | None = None
+    """wall-clock limit in seconds; the run stops after the iteration that crosses it"""
+    progress: bool = True
+    """show a tqdm progress bar"""
+
+
+class MOGLS(Algorithm):
+    """Jaszkiewicz's MOGLS on :class:`solvers.operators.MTSPProblem` (see module doc)."""
+
+    def __init__(self, config: MOGLSConfig, **kwargs) -> None:
+        super().__init__(**kwargs)
+        if config.scalarization not in (*SCALARIZATIONS, "mixed"):
+            raise ValueError(f"scalarization must be one of {[*SCALARIZATIONS, 'mixed']}, got {config.scalarization!r}")
+        if not 2 <= config.elite_size <= config.pop_size:
+            raise ValueError(f"elite_size must be in 2..pop_size={config.pop_size}, got {config.elite_size}")
+        self.config = config
+        self.mixed = config.scalarization == "mixed"
+        self.kind = SCALARIZATIONS.get(config.scalarization, TCHEBYCHEFF)
+        self.crossover = OrderCrossover(prob=1.0)
+
+    # -- helpers ---------------------------------------------------------------------------
+    def _scale(self) -> tuple[np.ndarray, np.ndarray]:
+        ideal = self.archive_F.min(axis=0)
+        span = self.archive_F.max(axis=0) - ideal
+        return ideal, np.where(span > 1e-12, span, 1.0)
+
+    def _g(self, F: np.ndarray, w: np.ndarray) -> np.ndarray:
+        ideal, span = self._scale()
+        normed = (F - ideal) / span
+        return tchebycheff(normed, w) if self.kind == TCHEBYCHEFF else weighted_sum(normed, w)
+
+    def _archive_add(self, X: np.ndarray, F: np.ndarray) -> None:
+        allX = np.concatenate([self.archive_X, X]) if hasattr(self, "archive_X") else X
+        allF = np.concatenate([self.archive_F, F]) if hasattr(self, "archive_F") else F
+        keep = non_dominated(allF)
+        self.archive_X, self.archive_F = allX[keep], allF[keep]
+
+    # -- pymoo hooks -----------------------------------------------------------------------
+    def _initialize_infill(self):
+        p, rs, cfg = self.problem, self.random_state, self.config
+        X = np.argsort(rs.random((cfg.pop_size, p.n_var)), axis=1).astype(np.int64)
+        W = random_weights(rs, cfg.pop_size)
+        seeds = rs.integers(0, 2**31 - 1, size=cfg.pop_size)
+        X = local_search_population(
+            X, p.dist, p.neighbors(cfg.ls_neighbors), p.n, p.n_agents, W, np.zeros(2), np.ones(2),
+            self.kind, cfg.ls_steps, seeds,
+        )
+        return Population.new("X", X)
+
+    def _initialize_advance(self, infills=None, **kwargs):
+        self.cs_X = np.asarray(infills.get("X"), dtype=np.int64)
+        self.cs_F = np.asarray(infills.get("F"), dtype=np.float64)
+        self._archive_add(self.cs_X, self.cs_F)
+
+    def _infill(self):
+        p, rs, cfg = self.problem, self.random_state, self.config
+        if self.mixed:
+            self.kind = TCHEBYCHEFF if rs.random() < 0.5 else WEIGHTED_SUM
+        w = random_weights(rs, 1)[0]
+        elite = np.argsort(self._g(self.cs_F, w), kind="stable")[: cfg.elite_size]
+        a, b = rs.choice(elite, size=2, replace=False)
+        child = self.crossover.mate(self.cs_X[a][None], self.cs_X[b][None], rs)[0]
+        ideal, span = self._scale()
+        child, _ = local_search(
+            child, p.dist, p.neighbors(cfg.ls_neighbors), p.n, p.n_agents, w, ideal, span,
+            self.kind, cfg.ls_steps, int(rs.integers(0, 2**31 - 1)),
+        )
+        self._weights, self._elite = w, elite
+        return Population.new("X", child[None])
+
+    def _advance(self, infills=None, **kwargs):
+        x = np.asarray(infills.get("X"), dtype=np.int64)
+        f = np.asarray(infills.get("F"), dtype=np.float64)
+        elite_g = self._g(self.cs_F[self._elite], self._weights)
+        better = self._g(f, self._weights)[0] < elite_g.max()
+        n = self.problem.n
+        fresh = canonical_hashes(x, n)[0] not in set(canonical_hashes(self.cs_X[self._elite], n).tolist())
+        if better and fresh:
+            if len(self.cs_X) >= self.config.pop_size:  # queue: the oldest leaves
+                self.cs_X, self.cs_F = self.cs_X[1:], self.cs_F[1:]
+            self.cs_X = np.concatenate([self.cs_X, x])
+            self.cs_F = np.concatenate([self.cs_F, f])
+        self._archive_add(x, f)
+
+    def _set_optimum(self):
+        self.opt = Population.new("X", self.archive_X, "F", self.archive_F)
+
+
+class MOGLSSolver(Solver):
+    name = "mogls"
+
+    def solve(self, instance: Instance, *, seed: int, callback: Callback | None = None) -> ParetoSet:
+        cfg = self.config
+        problem = MTSPProblem(instance)
+        X, info = run_pymoo(
+            MOGLS(cfg), problem, n_gen=cfg.n_iter, time_limit=cfg.time_limit, seed=seed,
+            progress=cfg.progress, callback=callback, desc=f"mogls {instance.name}".strip(),
+        )
+        solutions = [decode(x, instance.n, instance.n_agents) for x in X]
+        return pareto_set(instance, solutions, info)

@@ -1,0 +1,242 @@
+"""pymoo components for the delimiter encoding: problem, crossover, mutation + local search,
+duplicate elimination and vectorised tournaments.
+
+Each operator handles the whole population in one ``_do`` call through a numba kernel (pymoo's
+own permutation operators loop over individuals in Python, which dominated the run time).
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+from pymoo.core.crossover import Crossover
+from pymoo.core.duplicate import DuplicateElimination
+from pymoo.core.mating import Mating
+from pymoo.core.mutation import Mutation
+from pymoo.core.population import Population
+from pymoo.core.problem import Problem
+
+from momtsp_env import Instance
+
+from .encoding import canonical_hashes, n_var, population_objectives
+from .local_search import SCALARIZATIONS, local_search_population, neighbor_lists
+
+__all__ = [
+    "MTSPProblem",
+    "OrderCrossover",
+    "InversionLocalSearch",
+    "ArrayMating",
+    "CanonicalDuplicateElimination",
+    "order_crossover",
+    "inversion",
+    "dominance_crowding_tournament",
+    "random_tournament",
+    "random_weights",
+]
+
+
+class MTSPProblem(Problem):
+    """Bi-objective MOMTSP (total length, makespan) on the delimiter encoding of ``instance``."""
+
+    def __init__(self, instance: Instance) -> None:
+        self.instance = instance
+        self.n = instance.n
+        self.n_agents = instance.n_agents
+        self.dist = np.ascontiguousarray(instance.dist)
+        size = n_var(self.n, self.n_agents)
+        self._neighbors: dict[int, np.ndarray] = {}
+        super().__init__(n_var=size, n_obj=2, xl=0, xu=size - 1, vtype=int)
+
+    def neighbors(self, k: int) -> np.ndarray:
+        """The ``k`` nearest neighbours of every node, ``(n+1, k)`` (computed once per k)."""
+        if k not in self._neighbors:
+            self._neighbors[k] = neighbor_lists(self.dist, k)
+        return self._neighbors[k]
+
+    def _evaluate(self, X, out, *args, **kwargs):
+        out["F"] = population_objectives(np.ascontiguousarray(X, dtype=np.int64), self.dist, self.n)
+
+
+@nb.njit(cache=True)
+def order_crossover(A, B, starts, ends):
+    """OX (Davis 1985): child k keeps ``A[k, starts[k]:ends[k]]`` in place and fills the other
+    positions, from ``ends[k]`` on and wrapping around, with the values of ``B[k]`` in ``B``'s order
+    starting after ``ends[k]``. ``A, B: (m, L)`` permutations; returns ``(m, L)``."""
+    m, length = A.shape
+    out = np.empty_like(A)
+    taken = np.zeros(length, dtype=np.bool_)
+    for k in range(m):
+        taken[:] = False
+        s, e = starts[k], ends[k]
+        for p in range(s, e):
+            out[k, p] = A[k, p]
+            taken[A[k, p]] = True
+        pos = e % length
+        for t in range(length):
+            v = B[k, (e + t) % length]
+            if not taken[v]:
+                out[k, pos] = v
+                pos = (pos + 1) % length
+    return out
+
+
+@nb.njit(cache=True)
+def inversion(X, starts, ends):
+    """Reverse ``X[k, starts[k]:ends[k]]`` of each row (in a copy)."""
+    out = X.copy()
+    for k in range(X.shape[0]):
+        out[k, starts[k] : ends[k]] = X[k, starts[k] : ends[k]][::-1]
+    return out
+
+
+def _cut_points(random_state: np.random.Generator, m: int, length: int) -> tuple[np.ndarray, np.ndarray]:
+    """``m`` random segments ``[start, end)`` with ``0 <= start < end <= length``."""
+    a = random_state.integers(0, length + 1, size=m)
+    b = random_state.integers(0, length, size=m)
+    b = np.where(b >= a, b + 1, b)  # b uniform over 0..length without a
+    return np.minimum(a, b), np.maximum(a, b)
+
+
+def random_weights(random_state: np.random.Generator, m: int) -> np.ndarray:
+    """``m`` weight vectors uniform on the 2-simplex, ``(m, 2)``."""
+    w = random_state.random(m)
+    return np.stack([w, 1.0 - w], axis=1)
+
+
+class OrderCrossover(Crossover):
+    """Order crossover on the delimiter permutation; two children per mating (OX(A, B), OX(B, A))."""
+
+    def __init__(self, prob: float = 0.9, **kwargs) -> None:
+        super().__init__(2, 2, prob=prob, **kwargs)
+
+    def _do(self, problem, X, *args, random_state=None, **kwargs):
+        _, m, length = X.shape
+        A = np.ascontiguousarray(X[0], dtype=np.int64)
+        B = np.ascontiguousarray(X[1], dtype=np.int64)
+        starts, ends = _cut_points(random_state, m, length)
+        return np.stack([order_crossover(A, B, starts, ends), order_crossover(B, A, starts, ends)])
+
+    def mate(self, A: np.ndarray, B: np.ndarray, random_state: np.random.Generator) -> np.ndarray:
+        """Array-level mating of parent rows ``A, B: (m, L)`` with crossover probability; ``(2m, L)``."""
+        children = self._do(None, np.stack([A, B]), random_state=random_state)
+        keep = random_state.random(len(A)) >= self.prob.get()
+        children[0, keep], children[1, keep] = A[keep], B[keep]
+        return children.reshape(-1, A.shape[1])
+
+
+class InversionLocalSearch(Mutation):
+    """Inversion mutation with probability ``inversion_prob``, then, with probability ``ls_prob``,
+    the MTSP local search (``ls_steps`` improving moves at most, ``ls_neighbors`` nearest
+    neighbours per node) on a random weight vector."""
+
+    def __init__(
+        self,
+        inversion_prob: float = 1.0,
+        ls_prob: float = 0.1,
+        ls_steps: int = 30,
+        scalarization: str = "weighted_sum",
+        ls_neighbors: int = 10,
+    ) -> None:
+        super().__init__(prob=1.0)
+        if scalarization not in SCALARIZATIONS:
+            raise ValueError(f"scalarization must be one of {list(SCALARIZATIONS)}, got {scalarization!r}")
+        self.inversion_prob = inversion_prob
+        self.ls_prob = ls_prob
+        self.ls_steps = ls_steps
+        self.kind = SCALARIZATIONS[scalarization]
+        self.ls_neighbors = ls_neighbors
+
+    def _do(self, problem, X, *args, random_state=None, **kwargs):
+        X = np.ascontiguousarray(X, dtype=np.int64)
+        m, length = X.shape
+        starts, ends = _cut_points(random_state, m, length)
+        flip = random_state.random(m) < self.inversion_prob
+        Y = np.where(flip[:, None], inversion(X, starts, ends), X)
+        improve = np.flatnonzero(random_state.random(m) < self.ls_prob)
+        if improve.size and self.ls_steps > 0:
+            W = random_weights(random_state, improve.size)
+            seeds = random_state.integers(0, 2**31 - 1, size=improve.size)
+            Y[improve] = local_search_population(
+                np.ascontiguousarray(Y[improve]), problem.dist, problem.neighbors(self.ls_neighbors),
+                problem.n, problem.n_agents,
+                W, np.zeros(2), np.ones(2), self.kind, self.ls_steps, seeds,
+            )
+        return Y
+
+
+class ArrayMating(Mating):
+    """pymoo's mating loop (select, cross, mutate, drop duplicates, repeat until enough offspring
+    or ``n_max_iterations``) on plain arrays: one kernel call per step for the whole batch, and
+    duplicates (same route set, :func:`canonical_hashes`) found by hashing instead of pymoo's
+    per-individual population bookkeeping. Given ``parents`` (MOEA/D's neighbourhood mating), one
+    pass with those parents and no duplicate check, as pymoo's MOEA/D does."""
+
+    def do(self, problem, pop, n_offsprings, random_state=None, n_max_iterations=None, parents=None, **kwargs):
+        n_max = n_max_iterations or self.n_max_iterations
+        if parents is not None:
+            rows = [[ind if hasattr(ind, "X") else pop[int(ind)] for ind in pair] for pair in parents]
+            A = np.stack([pair[0].X for pair in rows]).astype(np.int64)
+            B = np.stack([pair[1].X for pair in rows]).astype(np.int64)
+            children = self.crossover.mate(A, B, random_state)[:n_offsprings]
+            return Population.new("X", self.mutation._do(problem, children, random_state=random_state))
+        X = np.ascontiguousarray(pop.get("X"), dtype=np.int64)
+        seen = set(canonical_hashes(X, problem.n).tolist())
+        out: list[np.ndarray] = []
+        for _ in range(n_max):
+            need = n_offsprings - len(out)
+            if need <= 0:
+                break
+            P = np.asarray(self.selection(problem, pop, (need + 1) // 2, n_parents=2, to_pop=False, random_state=random_state, **kwargs), dtype=np.int64)
+            children = self.crossover.mate(X[P[:, 0]], X[P[:, 1]], random_state)
+            Y = self.mutation._do(problem, children, random_state=random_state)
+            for row, key in zip(Y, canonical_hashes(Y, problem.n).tolist()):
+                if key not in seen and len(out) < n_offsprings:
+                    seen.add(key)
+                    out.append(row)
+        if not out:
+            return Population.empty()
+        return Population.new("X", np.asarray(out))
+
+
+class CanonicalDuplicateElimination(DuplicateElimination):
+    """Duplicates are encodings of the same route set (see :func:`canonical_hashes`); O(m) hashing.
+
+    ``n``: the number of nodes (values >= n in an encoding are delimiters).
+    """
+
+    def __init__(self, n: int) -> None:
+        super().__init__()
+        self.n = n
+
+    def _do(self, pop, other, is_duplicate):
+        n = self.n
+        keys = canonical_hashes(np.ascontiguousarray(pop.get("X"), dtype=np.int64), n)
+        if other is None:
+            _, first = np.unique(keys, return_index=True)
+            dup = np.ones(len(keys), dtype=bool)
+            dup[first] = False
+        else:
+            other_keys = canonical_hashes(np.ascontiguousarray(other.get("X"), dtype=np.int64), n)
+            dup = np.isin(keys, other_keys)
+        is_duplicate[dup] = True
+        return is_duplicate
+
+
+def dominance_crowding_tournament(pop, P, random_state=None, **kwargs):
+    """NSGA-II's binary tournament, vectorised: the dominating one wins, else the larger crowding
+    distance, else a coin flip (same rule as pymoo's ``comp_by_dom_and_crowding``)."""
+    F = pop.get("F")
+    cd = pop.get("crowding")
+    a, b = P[:, 0], P[:, 1]
+    fa, fb = F[a], F[b]
+    a_dom = np.all(fa <= fb, axis=1) & np.any(fa < fb, axis=1)
+    b_dom = np.all(fb <= fa, axis=1) & np.any(fb < fa, axis=1)
+    coin = random_state.random(len(a)) < 0.5
+    by_crowd = np.where(cd[a] > cd[b], a, np.where(cd[b] > cd[a], b, np.where(coin, a, b)))
+    return np.where(a_dom, a, np.where(b_dom, b, by_crowd)).astype(int)
+
+
+def random_tournament(pop, P, random_state=None, **kwargs):
+    """A random winner per tournament (pymoo's ``comp_by_cv_then_random`` without constraints)."""
+    pick = random_state.integers(0, P.shape[1], size=P.shape[0])
+    return P[np.arange(P.shape[0]), pick].astype(int)

@@ -1,0 +1,68 @@
+"""The evolutionary solvers behind the one solver interface (tiny budgets)."""
+
+import numpy as np
+import pytest
+
+from momtsp_env import evaluate, normalized_hv, replay, uniform
+from solvers import available_solvers, get_solver, solver_config
+
+MOEAS = ["nsga2", "nsga3", "moead", "mogls"]
+BUDGET = {"nsga2": {"n_gen": 25}, "nsga3": {"n_gen": 25}, "moead": {"n_gen": 6}, "mogls": {"n_iter": 300, "pop_size": 30}}
+
+
+@pytest.fixture(scope="module")
+def small():
+    return uniform(12, 2, seed=7, name="small")
+
+
+@pytest.mark.parametrize("name", MOEAS)
+def test_solver_contract(name, small):
+    history = []
+    solver = get_solver(name, progress=False, **BUDGET[name])
+    result = solver.solve(small, seed=3, callback=lambda gen, F: history.append((gen, np.array(F))))
+    # points are replayed objective vectors, mutually non-dominated, f1 ascending
+    assert len(result) == len(result.points) >= 1
+    for routes, point in zip(result.routes, result.points):
+        assert np.array_equal(replay(small, routes), point)
+        assert np.allclose(evaluate(small, routes), point)
+    pts = result.points
+    assert np.all(np.diff(pts[:, 0]) > 0) and np.all(np.diff(pts[:, 1]) < 0)
+    # the search improved on its initial population
+    gens = [g for g, _ in history]
+    assert gens == list(range(1, gens[-1] + 1))
+    ref = (8.0, 7.0)
+    assert normalized_hv(pts, ref) > normalized_hv(history[0][1], ref)
+    # same seed, same front; another seed still feasible
+    again = get_solver(name, progress=False, **BUDGET[name]).solve(small, seed=3)
+    assert np.array_equal(again.points, result.points) and again.routes == result.routes
+
+
+def test_time_limit_stops_early(small):
+    result = get_solver("nsga2", n_gen=10**6, time_limit=0.5, progress=False).solve(small, seed=0)
+    assert 1 <= result.info["generations"] < 10**6 and result.info["seconds"] < 5
+
+
+def test_registry_errors():
+    assert set(MOEAS) <= set(available_solvers())
+    with pytest.raises(ValueError, match=r"unknown solver 'nsga4'; valid names are \['nsga2'"):
+        get_solver("nsga4")
+    with pytest.raises(ValueError, match=r"nsga2 has no config field\(s\) \['pop'\]; valid fields are \[.*'pop_size'"):
+        get_solver("nsga2", pop=10)
+    assert solver_config("nsga2").pop_size == 100 and solver_config("nsga2").n_gen == 4000
+    assert solver_config("moead").n_neighbors == 15 and solver_config("moead").prob_neighbor_mating == 0.7
+    assert solver_config("mogls").pop_size == 140 and solver_config("mogls").n_iter == 10000
+    assert solver_config("mogls").ls_steps == 30 and solver_config("nsga3").n_ref_dirs == 100
+    with pytest.raises(ValueError, match="n_gen must be >= 1"):
+        get_solver("nsga2", n_gen=0, progress=False).solve(uniform(5, 2, seed=0), seed=0)
+    with pytest.raises(ValueError, match="elite_size must be in 2..pop_size"):
+        get_solver("mogls", elite_size=1, progress=False).solve(uniform(5, 2, seed=0), seed=0)
+
+
+def test_single_agent_and_many_agents():
+    for n, a in [(8, 1), (6, 5)]:
+        inst = uniform(n, a, seed=1)
+        result = get_solver("nsga2", n_gen=10, pop_size=20, progress=False).solve(inst, seed=0)
+        for routes in result.routes:
+            evaluate(inst, routes)
+        if a == 1:
+            assert len(result) == 1 and result.points[0, 0] == result.points[0, 1]

@@ -19,6 +19,8 @@ _REGISTRY: dict[str, tuple[str, str, str]] = {
     "nsga3": ("solvers.moea", "NSGA3Solver", "NSGA3Config"),
     "moead": ("solvers.moea", "MOEADSolver", "MOEADConfig"),
     "mogls": ("solvers.mogls", "MOGLSSolver", "MOGLSConfig"),
+    "exact": ("solvers.exact", "ExactSolver", "ExactConfig"),
+    "reference": ("solvers.reference", "ReferenceSolver", "ReferenceConfig"),
 }
 
 

@@ -1,0 +1,242 @@
+"""A strong reference front for instances of any size: an epsilon-constraint sweep with PyVRP.
+
+For a makespan bound eps, PyVRP (iterated local search since 0.14) minimises the total length with
+at most ``n_agents`` routes, each of length <= eps (``max_distance``). The sweep:
+
+1. the unconstrained min-sum solution gives the top of the range (its makespan ``M0``);
+2. bisection on eps between ``max_i 2 d(0, i)`` (no route can be shorter) and ``M0`` finds the
+   smallest makespan PyVRP can meet, ``eps_min``;
+3. a descent from ``M0`` to ``eps_min`` in at most ``n_eps`` solves: each next bound is just
+   below the makespan of the last solution found (the classic epsilon-constraint step, so sparse
+   parts of the front are not skipped), and at least one grid step ``(M0 - eps_min) / n_eps``
+   below the previous bound (so the whole range is covered within the budget);
+4. the lowest-makespan solution is pushed further down by the project's local search on a
+   makespan-heavy weighted sum;
+5. polishing of the high-makespan end, where a VRP solver is weakest: a strong TSP tour (PyVRP with
+   one vehicle) is split optimally (Prins' split, at most ``n_agents`` consecutive segments) for
+   ``n_polish`` bounds, and every route is then re-optimised as a TSP by the project's local search.
+
+PyVRP works in integers: distances are multiplied by ``scale`` and rounded; every returned solution
+is re-scored through :func:`momtsp_env.replay`. PyVRP is an optional extra
+(``pip install momtsp[reference]``).
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+from tqdm.auto import tqdm
+
+from momtsp_env import Instance, route_lengths
+
+from .base import Callback, ParetoSet, Solver, pareto_set
+from .encoding import decode, encode
+from .local_search import WEIGHTED_SUM, local_search, neighbor_lists
+
+__all__ = ["ReferenceConfig", "ReferenceSolver", "split_tour"]
+
+
+@dataclass
+class ReferenceConfig:
+    """Budget of the epsilon-constraint sweep."""
+
+    n_eps: int = 30
+    """makespan bounds solved by PyVRP in the descent"""
+    time_per_solve: float = 2.0
+    """seconds of PyVRP search per bound"""
+    bisection_steps: int = 8
+    """PyVRP solves spent finding the smallest reachable makespan"""
+    n_polish: int = 200
+    """bounds for which the strong TSP tour is split optimally (cheap: no PyVRP call)"""
+    scale: float = 1e6
+    """distances are multiplied by this and rounded for PyVRP's integer arithmetic"""
+    progress: bool = True
+    """show a tqdm progress bar"""
+
+
+def _pyvrp():
+    try:
+        import pyvrp
+        from pyvrp import stop
+    except ImportError as exc:  # pragma: no cover - exercised where pyvrp is absent
+        raise ImportError(
+            "the 'reference' solver needs PyVRP: pip install 'momtsp[reference]' (or pip install pyvrp)"
+        ) from exc
+    return pyvrp, stop
+
+
+class _VRP:
+    """One PyVRP model per instance; ``solve(eps)`` re-solves with a new route-length bound."""
+
+    def __init__(self, instance: Instance, scale: float) -> None:
+        pyvrp, self.stop = _pyvrp()
+        self.instance, self.scale = instance, scale
+        self.dist = np.rint(instance.dist * scale).astype(np.int64)
+        self.pyvrp = pyvrp
+
+    def _model(self, vehicles: int, max_distance: int | None):
+        m = self.pyvrp.Model()
+        locs = [m.add_location(float(x), float(y)) for x, y in self.instance.coords]
+        m.add_depot(locs[0])
+        for loc in locs[1:]:
+            m.add_client(loc)
+        for i, a in enumerate(locs):
+            for j, b in enumerate(locs):
+                if i != j:
+                    m.add_edge(a, b, int(self.dist[i, j]))
+        kwargs = {} if max_distance is None else {"max_distance": int(max_distance)}
+        m.add_vehicle_type(num_available=vehicles, **kwargs)
+        return m
+
+    def solve(self, eps: float | None, seconds: float, seed: int, vehicles: int | None = None):
+        """Routes (project format, ``n_agents`` lists) of the best feasible solution, or ``None``."""
+        a = self.instance.n_agents
+        bound = None if eps is None else int(np.floor(eps * self.scale))
+        model = self._model(vehicles or a, bound)
+        with warnings.catch_warnings():  # PyVRP warns when a bound is infeasible: expected in bisection
+            warnings.simplefilter("ignore")
+            res = model.solve(stop=self.stop.MaxRuntime(seconds), seed=seed, display=False, collect_stats=False)
+        best = res.best
+        if not best.is_feasible():
+            return None
+        routes = [[act.idx + 1 for act in route if act.is_client()] for route in best.routes()]
+        routes = [r for r in routes if r]
+        if len(routes) > a:
+            return None
+        return routes + [[] for _ in range(a - len(routes))]
+
+
+@nb.njit(cache=True)
+def _split(tour, dist, a, eps):
+    """Prins' split of ``tour`` (nodes, 1-based) into <= a consecutive routes of length <= eps
+    minimising the total; returns the cut positions (len a+1 with -1 padding) or all -1."""
+    n = tour.size
+    inf = np.inf
+    best = np.full((a + 1, n + 1), inf)
+    prev = np.full((a + 1, n + 1), -1, dtype=np.int64)
+    best[0, 0] = 0.0
+    for k in range(1, a + 1):
+        for i in range(n):
+            if best[k - 1, i] == inf:
+                continue
+            length = dist[0, tour[i]]
+            for j in range(i, n):
+                if j > i:
+                    length += dist[tour[j - 1], tour[j]]
+                closed = length + dist[tour[j], 0]
+                if closed > eps:
+                    break
+                cand = best[k - 1, i] + closed
+                if cand < best[k, j + 1]:
+                    best[k, j + 1] = cand
+                    prev[k, j + 1] = i
+    cuts = np.full(a + 1, -1, dtype=np.int64)
+    k_best, value = -1, inf
+    for k in range(1, a + 1):
+        if best[k, n] < value:
+            value, k_best = best[k, n], k
+    if k_best < 0:
+        return cuts
+    pos = n
+    for k in range(k_best, 0, -1):
+        cuts[k] = pos
+        pos = prev[k, pos]
+    cuts[0] = 0
+    return cuts
+
+
+def split_tour(instance: Instance, tour: list[int], eps: float) -> list[list[int]] | None:
+    """Optimal split of a giant ``tour`` into <= n_agents routes of length <= eps, or ``None``."""
+    a = instance.n_agents
+    cuts = _split(np.asarray(tour, dtype=np.int64), instance.dist, a, float(eps))
+    if cuts[0] < 0:
+        return None
+    used = [int(c) for c in cuts if c >= 0]
+    routes = [list(tour[used[k] : used[k + 1]]) for k in range(len(used) - 1)]
+    return routes + [[] for _ in range(a - len(routes))]
+
+
+def _reoptimise(instance: Instance, routes: list[list[int]], nbr: np.ndarray, seed: int) -> list[list[int]]:
+    """Each route improved as a single TSP (the project's local search, total length only)."""
+    out = []
+    for k, route in enumerate(routes):
+        if len(route) < 4:
+            out.append(route)
+            continue
+        nodes = np.asarray([0, *route])
+        sub = Instance(instance.coords[nodes], 1, dist=instance.dist[np.ix_(nodes, nodes)])
+        m = len(route)
+        x = encode([list(range(1, m + 1))], m)
+        sub_nbr = neighbor_lists(sub.dist, min(10, nbr.shape[1]))
+        y, _ = local_search(x, sub.dist, sub_nbr, m, 1, np.array([1.0, 0.0]), np.zeros(2), np.ones(2),
+                            WEIGHTED_SUM, 10**6, seed + k)
+        out.append([int(nodes[v + 1]) for v in y])
+    return out
+
+
+class ReferenceSolver(Solver):
+    name = "reference"
+
+    def solve(self, instance: Instance, *, seed: int, callback: Callback | None = None) -> ParetoSet:
+        cfg = self.config
+        start = time.perf_counter()
+        vrp = _VRP(instance, cfg.scale)
+        d = instance.dist
+        total = 2 + cfg.bisection_steps + cfg.n_eps
+        bar = tqdm(total=total, desc=f"reference {instance.name}".strip(), disable=not cfg.progress, leave=False)
+        solutions: list[list[list[int]]] = []
+
+        def makespan(routes):
+            return float(route_lengths(d, routes).max())
+
+        free = vrp.solve(None, cfg.time_per_solve, seed)  # unconstrained min-sum
+        bar.update(1)
+        solutions.append(free)
+        top = makespan(free)
+        tsp = vrp.solve(None, cfg.time_per_solve, seed + 1, vehicles=1)  # strong giant tour
+        bar.update(1)
+        giant = [v for r in tsp for v in r]
+        lo, hi = float(2 * d[0, 1:].max()), top
+        for step in range(cfg.bisection_steps):
+            mid = 0.5 * (lo + hi)
+            found = vrp.solve(mid, cfg.time_per_solve, seed + 2 + step)
+            bar.update(1)
+            if found is None:
+                lo = mid
+            else:
+                solutions.append(found)
+                hi = makespan(found)
+        grid = (top - hi) / cfg.n_eps
+        eps, last = top, top
+        for k in range(cfg.n_eps):
+            eps = min(last * (1 - 1e-9), eps - grid)
+            if eps < hi:  # below the bisection's best: plain epsilon steps until PyVRP fails
+                eps = last * (1 - 1e-9)
+            found = vrp.solve(float(eps), cfg.time_per_solve, seed + 100 + k)
+            bar.update(1)
+            if found is not None:
+                solutions.append(found)
+                last = makespan(found)
+            elif eps < hi:
+                break
+        bar.close()
+        # the low-makespan end: the project's local search on a makespan-heavy weighted sum
+        lowest = min(solutions, key=makespan)
+        x = encode(lowest, instance.n)
+        y, _ = local_search(x, d, neighbor_lists(d, 10), instance.n, instance.n_agents, np.array([0.01, 0.99]),
+                            np.zeros(2), np.ones(2), WEIGHTED_SUM, 10**6, seed)
+        solutions.append(decode(y, instance.n, instance.n_agents))
+        hi = min(hi, makespan(solutions[-1]))
+        nbr = neighbor_lists(d, 10)
+        for k, eps in enumerate(np.linspace(hi, top, cfg.n_polish)):
+            routes = split_tour(instance, giant, float(eps))
+            if routes is not None:
+                solutions.append(_reoptimise(instance, routes, nbr, seed + k))
+        result = pareto_set(instance, solutions, {"seconds": time.perf_counter() - start, "eps_min": hi, "eps_max": top})
+        if callback is not None:
+            callback(1, result.points)
+        return result

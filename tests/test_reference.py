@@ -1,0 +1,57 @@
+"""The PyVRP epsilon-constraint reference solver and its tour split."""
+
+import builtins
+import itertools
+
+import numpy as np
+import pytest
+
+from momtsp_env import evaluate, normalized_hv, replay, uniform
+from solvers import get_solver
+from solvers.exact import exact_front
+from solvers.reference import split_tour
+
+
+def test_split_is_optimal():
+    inst = uniform(7, 3, seed=4)
+    tour = [3, 1, 7, 5, 2, 6, 4]
+    for eps in (1.2, 1.6, 2.5, 10.0):
+        best = None
+        for k in range(1, 4):
+            for cuts in itertools.combinations(range(1, 7), k - 1):
+                bounds = [0, *cuts, 7]
+                routes = [tour[bounds[i] : bounds[i + 1]] for i in range(k)] + [[] for _ in range(3 - k)]
+                f1, f2 = evaluate(inst, routes)
+                if f2 <= eps and (best is None or f1 < best):
+                    best = f1
+        got = split_tour(inst, tour, eps)
+        if best is None:
+            assert got is None
+        else:
+            assert got is not None and abs(evaluate(inst, got)[0] - best) < 1e-12
+            assert evaluate(inst, got)[1] <= eps + 1e-12
+
+
+def test_reference_front_close_to_exact():
+    pytest.importorskip("pyvrp")
+    inst = uniform(10, 2, seed=2)
+    result = get_solver("reference", time_per_solve=0.2, n_eps=10, bisection_steps=4, progress=False).solve(inst, seed=0)
+    for routes, point in zip(result.routes, result.points):
+        assert np.array_equal(replay(inst, routes), point)
+    assert np.all(np.diff(result.points[:, 0]) > 0) and np.all(np.diff(result.points[:, 1]) < 0)
+    exact, _ = exact_front(inst)
+    ref = (8.0, 7.0)
+    assert normalized_hv(result.points, ref) >= 0.99 * normalized_hv(exact, ref)
+
+
+def test_reference_without_pyvrp_says_how_to_install(monkeypatch):
+    real_import = builtins.__import__
+
+    def no_pyvrp(name, *args, **kwargs):
+        if name == "pyvrp" or name.startswith("pyvrp."):
+            raise ImportError("No module named 'pyvrp'")
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", no_pyvrp)
+    with pytest.raises(ImportError, match=r"needs PyVRP: pip install 'momtsp\[reference\]'"):
+        get_solver("reference", progress=False).solve(uniform(5, 2, seed=0), seed=0)

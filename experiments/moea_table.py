@@ -69,15 +69,15 @@ def main(argv: list[str] | None = None) -> None:
         cells = [row["method"]]
         c = row.get("N20A2")
         if c:
-            cells += [f"{c['hv']:.4f} ({c['k']})", f"{c['gap']:.4f} %" if "gap" in c else "", f"{c.get('exact', '')}/{c['k']}", f"{c['time']:.1f}"]
+            cells += [f"{c['hv']:.5f} ({c['k']})", f"{c['gap']:.5f} %" if "gap" in c else "", f"{c.get('exact', '')}/{c['k']}", f"{c['time']:.1f}"]
         else:
             cells += ["", "", "", ""]
         for name in ("N50A3", "N100A4"):
             c = row.get(name)
-            cells += [f"{c['hv']:.4f} ({c['k']})", f"{c['time']:.1f}"] if c else ["", ""]
+            cells += [f"{c['hv']:.5f} ({c['k']})", f"{c['time']:.1f}"] if c else ["", ""]
         lines.append("| " + " | ".join(cells) + " |")
     if exact is not None:
-        lines.append(f"\nExact N20A2 mean HV over the first {args.n20}: {np.mean(exact[: args.n20]):.4f}. "
+        lines.append(f"\nExact N20A2 mean HV over the first {args.n20}: {np.mean(exact[: args.n20]):.5f}. "
                      "(k) = instances measured. Reference points: the paper's.")
     table = "\n".join(lines) + "\n"
     print(table)

@@ -80,7 +80,6 @@ def reference_point(label: str, instances: list[Instance]) -> tuple[float, float
 
 def _solve_one(args) -> tuple[ParetoSet, float]:
     method, overrides, instance, seed = args
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
     solver = get_solver(method, progress=False, **overrides)
     start = time.perf_counter()
     result = solver.solve(instance, seed=seed)

@@ -23,7 +23,7 @@ from pymoo.operators.selection.tournament import TournamentSelection
 from pymoo.util.ref_dirs import get_reference_directions
 from tqdm.auto import tqdm
 
-from momtsp_env import Instance
+from momtsp_env import Instance, non_dominated
 
 from .base import Callback, ParetoSet, Solver, pareto_set
 from .encoding import decode
@@ -107,7 +107,7 @@ def run_pymoo(
     callback: Callback | None,
     desc: str,
 ) -> tuple[np.ndarray, dict]:
-    """Run ``algorithm`` generation by generation; return the final non-dominated encodings and stats."""
+    """Run ``algorithm`` generation by generation; return the final candidate encodings and stats."""
     if n_gen < 1:
         raise ValueError(f"n_gen must be >= 1, got {n_gen}")
     if time_limit is not None and time_limit <= 0:
@@ -124,10 +124,13 @@ def run_pymoo(
             bar.update(generation - done)
             done = generation
             if callback is not None:
-                callback(done, algorithm.opt.get("F"))
+                F = np.concatenate([algorithm.opt.get("F"), algorithm.pop.get("F")])
+                callback(done, F[non_dominated(F)])
             if time_limit is not None and time.perf_counter() - start > time_limit:
                 break
-    X = np.asarray(algorithm.opt.get("X"), dtype=np.int64)
+    # the final population and pymoo's optimum (NSGA-III's is only the front's members closest to
+    # each reference direction; MOGLS's is its archive): the caller keeps the non-dominated ones
+    X = np.concatenate([algorithm.opt.get("X"), algorithm.pop.get("X")]).astype(np.int64)
     return X, {"generations": done, "seconds": time.perf_counter() - start}
 
 

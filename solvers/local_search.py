@@ -380,11 +380,17 @@ def _node_or_opt(S, dist, nbr, f, w, z, s, kind, gcur, top, v, mv):
 
 
 @nb.njit(cache=True, inline="always")
-def _relocate_ok(R, L, dist, f, w, z, s, kind, gcur, top, r1, i, r2, j):
-    l1, l2 = delta_relocate(R, L, dist, r1, i, r2, j)
+def _pair_better(L, f, w, z, s, kind, gcur, top, r1, r2, l1, l2):
+    """Is a move that gives routes ``r1, r2`` the lengths ``l1, l2`` an improvement?"""
     f1n = f[0] + l1 - L[r1] + l2 - L[r2]
     f2n = max(max(l1, l2), _om(L, top, r1, r2))
     return _better(f1n, f2n, f, gcur, w, z, s, kind)
+
+
+@nb.njit(cache=True, inline="always")
+def _relocate_ok(R, L, dist, f, w, z, s, kind, gcur, top, r1, i, r2, j):
+    l1, l2 = delta_relocate(R, L, dist, r1, i, r2, j)
+    return _pair_better(L, f, w, z, s, kind, gcur, top, r1, r2, l1, l2)
 
 
 @nb.njit(cache=True, inline="always")
@@ -427,9 +433,7 @@ def _node_swap(S, dist, nbr, f, w, z, s, kind, gcur, top, v, mv):
             if j < 1 or j > cnt[r2]:
                 continue
             l1, l2 = delta_swap(R, L, dist, r1, i, r2, j)
-            f1n = f[0] + l1 - L[r1] + l2 - L[r2]
-            f2n = max(max(l1, l2), _om(L, top, r1, r2))
-            if _better(f1n, f2n, f, gcur, w, z, s, kind):
+            if _pair_better(L, f, w, z, s, kind, gcur, top, r1, r2, l1, l2):
                 return _found(mv, SWAP, r1, i, r2, j, 0, 0)
     return False
 
@@ -448,9 +452,7 @@ def _node_two_opt_star(S, dist, nbr, f, w, z, s, kind, gcur, top, v, mv):
             # c = 0: r1 = R1[..v] + R2[u..]; c = 1: r2 = R2[..u] + R1[v..]
             i, j = (iv, iu - 1) if c == 0 else (iv - 1, iu)
             l1, l2 = delta_two_opt_star(R, L, P, dist, r1, i, r2, j)
-            f1n = f[0] + l1 - L[r1] + l2 - L[r2]
-            f2n = max(max(l1, l2), _om(L, top, r1, r2))
-            if _better(f1n, f2n, f, gcur, w, z, s, kind):
+            if _pair_better(L, f, w, z, s, kind, gcur, top, r1, r2, l1, l2):
                 return _found(mv, TWO_OPT_STAR, r1, i, r2, j, 0, 0)
     return False
 

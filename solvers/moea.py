@@ -131,6 +131,11 @@ def run_pymoo(
     return X, {"generations": done, "seconds": time.perf_counter() - start}
 
 
+def _ref_dirs(count: int) -> np.ndarray:
+    """``count`` Das-Dennis weight vectors for two objectives, ``(count, 2)``."""
+    return get_reference_directions("das-dennis", 2, n_partitions=count - 1)
+
+
 class _PymooSolver(Solver):
     def _algorithm(self, problem: MTSPProblem) -> Algorithm:
         raise NotImplementedError
@@ -165,7 +170,7 @@ class NSGA3Solver(_PymooSolver):
 
     def _algorithm(self, problem):
         cfg = self.config
-        ref_dirs = get_reference_directions("das-dennis", 2, n_partitions=cfg.n_ref_dirs - 1)
+        ref_dirs = _ref_dirs(cfg.n_ref_dirs)
         return NSGA3(
             ref_dirs=ref_dirs,
             pop_size=len(ref_dirs),
@@ -182,7 +187,7 @@ class MOEADSolver(_PymooSolver):
 
     def _algorithm(self, problem):
         cfg = self.config
-        ref_dirs = get_reference_directions("das-dennis", 2, n_partitions=cfg.n_ref_dirs - 1)
+        ref_dirs = _ref_dirs(cfg.n_ref_dirs)
         return MOEAD(
             ref_dirs=ref_dirs,
             n_neighbors=cfg.n_neighbors,

@@ -63,9 +63,10 @@ def run(args: argparse.Namespace) -> int:
     for i, name in enumerate(result.names):
         pts = result.fronts[i]
         g = f"{gap(result.hv[i], best[i]):8.4f}" if best is not None else f"{'':>8}"
-        print(f"{name:<16} {len(pts):>6} {pts[:, 0].min():>8.4f} {pts[:, 1].min():>8.4f} {result.hv[i]:>8.4f} {g} {result.seconds[i]:>8.2f}")
+        hv = f"{result.hv[i]:>8.4f}" if ref else f"{'n/a':>8}"
+        print(f"{name:<16} {len(pts):>6} {pts[:, 0].min():>8.4f} {pts[:, 1].min():>8.4f} {hv} {g} {result.seconds[i]:>8.2f}")
     mean_hv = float(np.mean(result.hv))
-    line = f"mean over {len(result.names)}: HV {mean_hv:.4f}"
+    line = f"mean over {len(result.names)}: " + (f"HV {mean_hv:.4f}" if ref else "HV n/a (no reference point: pass --ref F1 F2)")
     if best is not None:
         line += f"  Gap {gap(mean_hv, float(np.mean(best))):.4f} %  exact/best reached {int(np.sum(result.hv >= best - 1e-9))}"
     line += f"  time {np.mean(result.seconds):.2f} s/instance ({np.sum(result.seconds):.1f} s total)  ref {ref}"

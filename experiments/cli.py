@@ -1,11 +1,11 @@
-"""The ``momtsp`` command line: ``momtsp demo`` and ``momtsp solve``."""
+"""The ``momtsp`` command line: ``momtsp demo``, ``momtsp solve`` and ``momtsp train``."""
 
 from __future__ import annotations
 
 import argparse
 import sys
 
-from . import demo, solve
+from . import demo, solve, train
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -13,11 +13,12 @@ def main(argv: list[str] | None = None) -> int:
     sub = parser.add_subparsers(dest="command", required=True)
     demo.add_arguments(sub.add_parser("demo", help="solve a built-in N20A2 instance, print its front, write a PNG"))
     solve.add_arguments(sub.add_parser("solve", help="run one method on a dataset or TSPLIB instance"))
+    train.add_arguments(sub.add_parser("train", help="train the CAMO neural solver (resumable; torchrun for DDP)"))
     args = parser.parse_args(argv)
-    commands = {"demo": demo.run, "solve": solve.run}
+    commands = {"demo": demo.run, "solve": solve.run, "train": train.run}
     try:
         return commands[args.command](args)
-    except (ValueError, FileNotFoundError) as exc:
+    except (ValueError, FileNotFoundError, FileExistsError) as exc:
         parser.exit(2, f"momtsp {args.command}: error: {exc}\n")
 
 

@@ -7,7 +7,9 @@ For each method: mean normalized HV on the first ``--n20`` N20A2 instances with 
 exact fronts of ``--reference`` and how many instances reach the exact front (HV within 1e-9), and
 mean HV on the first ``--n50`` N50A3 and ``--n100`` N100A4 instances. ``--limit-method M=K`` runs
 method M on the first K instances of every set only (for the slow ones). Runs are kept in
-``--out`` (one resumable file per method and set) and the table is written there as ``table.md``.
+``--out`` (one resumable file per method and set) and the table is written there as ``--table``
+(default ``table.md``). Any registered solver can be listed, e.g. ``--methods nsga2 camo camo-ia
+--table camo_table.md`` puts the neural solver beside the baselines.
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, default=Path("results/moea"))
+    parser.add_argument("--table", default="table.md", help="file name of the table in --out")
     args = parser.parse_args(argv)
     limits = {k: int(v) for k, v in (item.split("=") for item in args.limit_method)}
     exact = None
@@ -81,7 +84,7 @@ def main(argv: list[str] | None = None) -> None:
                      "(k) = instances measured. Reference points: the paper's.")
     table = "\n".join(lines) + "\n"
     print(table)
-    atomic_write(args.out / "table.md", lambda f: f.write(table.encode()))
+    atomic_write(args.out / args.table, lambda f: f.write(table.encode()))
 
 
 if __name__ == "__main__":

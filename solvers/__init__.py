@@ -21,6 +21,8 @@ _REGISTRY: dict[str, tuple[str, str, str]] = {
     "mogls": ("solvers.mogls", "MOGLSSolver", "MOGLSConfig"),
     "exact": ("solvers.exact", "ExactSolver", "ExactConfig"),
     "reference": ("solvers.reference", "ReferenceSolver", "ReferenceConfig"),
+    "camo": ("camo.solver", "CAMOSolver", "CAMOSolverConfig"),
+    "camo-ia": ("camo.solver", "CAMOSolver", "CAMOIAConfig"),
 }
 
 

@@ -10,7 +10,8 @@ from solvers.greedy import greedy_routes
 def test_demo_prints_front_and_writes_png(tmp_path, capsys):
     assert main(["demo", "--out", str(tmp_path), "--n-gen", "20"]) == 0
     out = capsys.readouterr().out
-    assert "NSGA-II" in out and "greedy, 101 preferences" in out and "HV reference point (7.0, 6.0)" in out
+    assert "CAMO-IA front" in out and "NSGA-II" in out and "greedy, 101 preferences" in out
+    assert "HV reference point (7.0, 6.0)" in out
     png = tmp_path / "demo.png"
     assert png.is_file() and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 

@@ -1,0 +1,93 @@
+"""CAMO checkpoints: one ``torch.save`` dict, written atomically, checked on load.
+
+A checkpoint holds ``format``, ``model_config`` (``CAMOConfig`` as a dict), ``model`` (state dict),
+and for training runs also ``train_config``, ``optimizer``, ``progress`` (epoch, step, instances
+seen, wall seconds, running sums of the epoch) and ``log`` (the per-epoch rows).
+"""
+
+from __future__ import annotations
+
+import io
+import os
+from pathlib import Path
+
+import torch
+
+from momtsp_env.atomic import atomic_write
+
+from .config import CAMOConfig
+from .model import CAMOModel
+
+__all__ = ["FORMAT", "CheckpointError", "save_checkpoint", "read_checkpoint", "load_weights", "load_model", "export_weights"]
+
+FORMAT = "momtsp-camo-1"
+
+
+class CheckpointError(ValueError):
+    """A checkpoint file that can not be used: unreadable, another format, or the wrong shapes."""
+
+
+def save_checkpoint(path: str | os.PathLike, data: dict) -> Path:
+    """Write ``data`` (plus the format tag) to ``path`` atomically."""
+    buffer = io.BytesIO()
+    torch.save({"format": FORMAT, **data}, buffer)
+    return atomic_write(path, lambda f: f.write(buffer.getvalue()))
+
+
+def read_checkpoint(path: str | os.PathLike) -> dict:
+    """Read a checkpoint dict, checking its format tag and model config."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"CAMO checkpoint {path} does not exist")
+    try:
+        data = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:  # torch raises many kinds for a corrupt or foreign file
+        raise CheckpointError(f"{path}: not a readable CAMO checkpoint ({type(exc).__name__}: {exc})") from exc
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        found = data.get("format") if isinstance(data, dict) else type(data).__name__
+        raise CheckpointError(f"{path}: format is {found!r}, expected {FORMAT!r}")
+    for key in ("model_config", "model"):
+        if key not in data:
+            raise CheckpointError(f"{path}: the entry {key!r} is missing")
+    try:
+        CAMOConfig.from_dict(data["model_config"])
+    except (TypeError, ValueError) as exc:
+        raise CheckpointError(f"{path}: bad model_config: {exc}") from exc
+    return data
+
+
+def load_weights(model: CAMOModel, state: dict, where: str) -> None:
+    """Load ``state`` into ``model``, naming any missing, unexpected or mis-shaped tensor."""
+    own = model.state_dict()
+    missing = sorted(set(own) - set(state))
+    unexpected = sorted(set(state) - set(own))
+    if missing or unexpected:
+        raise CheckpointError(f"{where}: weights do not fit the model: missing {missing[:5]}, unexpected {unexpected[:5]}")
+    for name, tensor in state.items():
+        if tuple(tensor.shape) != tuple(own[name].shape):
+            raise CheckpointError(
+                f"{where}: weight {name!r} has shape {tuple(tensor.shape)}, the model's config needs {tuple(own[name].shape)}"
+            )
+    model.load_state_dict(state)
+
+
+def load_model(path: str | os.PathLike, config: CAMOConfig | None = None) -> CAMOModel:
+    """The model stored at ``path``; ``config``, when given, must equal the stored one."""
+    data = read_checkpoint(path)
+    stored = CAMOConfig.from_dict(data["model_config"])
+    if config is not None and config != stored:
+        raise CheckpointError(f"{path}: stored model config {stored} differs from the requested {config}")
+    model = CAMOModel(stored)
+    load_weights(model, data["model"], str(path))
+    return model.eval()
+
+
+def export_weights(source: str | os.PathLike, target: str | os.PathLike, card: dict | None = None) -> Path:
+    """Write the model of training checkpoint ``source`` to ``target`` without the optimiser state.
+
+    The exported file keeps ``model_config``, ``model``, the ``train_config`` and ``progress`` of the
+    run and its ``log``, plus ``card`` (free facts for the model card: hardware, notes).
+    """
+    data = read_checkpoint(source)
+    keep = {k: data[k] for k in ("model_config", "model", "train_config", "progress", "log") if k in data}
+    return save_checkpoint(target, {**keep, "card": dict(card or {})})

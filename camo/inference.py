@@ -1,0 +1,135 @@
+"""Batched CAMO inference: many instances x preferences x augmentations x starts, in chunks.
+
+For each instance and preference the ``K`` starts are decoded greedily (``K = 1``: one free greedy
+rollout; ``K > 1``: agent 0's first node forced to each of the ``K`` best-scored first nodes, all
+``n`` when ``K = n``, as POMO). ``augment=True`` (CAMO-IA) decodes the 8 dihedral transforms of the
+unit square as well; distances are unchanged by them, so all candidates share one instance.
+``keep="best"`` keeps per preference the candidate of smallest Tchebycheff value (z* = 0) over
+augmentations x starts (the PMOCO / CNH convention); ``keep="union"`` keeps every non-dominated
+candidate. The kept route sets are what a solver returns; their objectives come from ``replay``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import torch
+
+from momtsp_env import Instance, non_dominated
+
+from .model import CAMOModel
+from .rollout import first_node_scores, rollout, routes_from_actions
+
+__all__ = ["KEEP_MODES", "dihedral", "decode_instances"]
+
+KEEP_MODES = ("best", "union")
+
+
+def dihedral(coords: torch.Tensor) -> torch.Tensor:
+    """The 8 symmetries of the unit square applied to ``coords: (..., N, 2)``; ``(8, ..., N, 2)``."""
+    x, y = coords[..., 0], coords[..., 1]
+    pairs = [(x, y), (y, x), (1 - x, y), (y, 1 - x), (x, 1 - y), (1 - y, x), (1 - x, 1 - y), (1 - y, 1 - x)]
+    return torch.stack([torch.stack(p, dim=-1) for p in pairs])
+
+
+def _check_batch(instances: Sequence[Instance]) -> tuple[int, int]:
+    if len(instances) == 0:
+        raise ValueError("decode_instances needs at least one instance")
+    n, a = instances[0].n, instances[0].n_agents
+    for inst in instances:
+        if (inst.n, inst.n_agents) != (n, a):
+            raise ValueError(
+                f"instances of one call must share n and n_agents; got n={inst.n}, n_agents={inst.n_agents} "
+                f"({inst.name!r}) beside n={n}, n_agents={a}"
+            )
+    return n, a
+
+
+@torch.no_grad()
+def decode_instances(
+    model: CAMOModel,
+    instances: Sequence[Instance],
+    preferences: np.ndarray,
+    *,
+    starts: int | None = None,
+    augment: bool = False,
+    keep: str = "best",
+    max_rollouts: int = 32768,
+    device: str | torch.device = "cpu",
+    progress=None,
+) -> list[list[list[list[int]]]]:
+    """Decode every instance under every preference; returns per instance its kept route sets.
+
+    Args:
+        instances: instances with the same ``n`` and ``n_agents``.
+        preferences: ``(P, 2)`` normalised preferences.
+        starts: K, rollouts per (instance, preference, augmentation); ``None`` = ``n``.
+        max_rollouts: rows x K decoded at once (memory bound: about 1.5 GiB at n = 100, d = 128).
+        progress: optional callable ``progress(rows_done)`` after each chunk.
+    """
+    if keep not in KEEP_MODES:
+        raise ValueError(f"keep must be one of {KEEP_MODES}, got {keep!r}")
+    n, n_agents = _check_batch(instances)
+    k = n if starts is None else int(starts)
+    if not 1 <= k <= n:
+        raise ValueError(f"starts must be in 1..n={n}, got {starts}")
+    model.eval()
+    dtype = next(model.parameters()).dtype
+    prefs = torch.as_tensor(np.asarray(preferences), dtype=dtype, device=device)
+    n_pref = prefs.shape[0]
+    coords = torch.as_tensor(np.stack([inst.coords for inst in instances]), dtype=dtype, device=device)
+    dist = torch.as_tensor(np.stack([inst.dist for inst in instances]), dtype=dtype, device=device)
+    views = dihedral(coords) if augment else coords[None]  # (V, I, N, 2)
+    n_view, n_inst = views.shape[0], coords.shape[0]
+    # rows ordered (instance, view, preference)
+    total = n_inst * n_view * n_pref
+    chunk = max(1, max_rollouts // k)
+    objectives = np.empty((total, k, 2)) if keep == "union" else np.empty((total, 2))
+    actions: list[np.ndarray] = []  # per chunk: (rows, K or 1, 2, T)
+    for lo in range(0, total, chunk):
+        rows = torch.arange(lo, min(total, lo + chunk), device=device)
+        inst = rows // (n_view * n_pref)
+        view = (rows // n_pref) % n_view
+        pref = prefs[rows % n_pref]
+        xy = views[view, inst]
+        enc = model.encode(xy, pref)
+        first = None
+        if k > 1:
+            first = first_node_scores(model, enc, xy).topk(k, dim=-1).indices + 1
+        out = rollout(model, enc, xy, dist, inst, n_agents, first, sample=False)
+        obj = out.objectives.double()  # (R, K, 2)
+        moves = torch.stack([out.agents, out.nodes], dim=2)  # (R, K, 2, T)
+        if keep == "best":
+            tcheb = (obj * pref[:, None].double()).max(dim=-1).values  # (R, K)
+            pick = tcheb.argmin(dim=-1)
+            ar = torch.arange(len(rows), device=device)
+            objectives[lo : lo + len(rows)] = obj[ar, pick].cpu().numpy()
+            moves = moves[ar, pick][:, None]
+        else:
+            objectives[lo : lo + len(rows)] = obj.cpu().numpy()
+        actions.append(moves.to(torch.int16).cpu().numpy())
+        if progress is not None:
+            progress(len(rows))
+    return _kept_routes(objectives, actions, n_inst, n_view, n_pref, n_agents, keep, prefs.double().cpu().numpy())
+
+
+def _kept_routes(objectives, actions, n_inst, n_view, n_pref, n_agents, keep, prefs):
+    width = max(a.shape[-1] for a in actions)
+    moves = np.concatenate([np.pad(a, [(0, 0)] * 3 + [(0, width - a.shape[-1])]) for a in actions])
+    per_inst = n_view * n_pref
+    result = []
+    for i in range(n_inst):
+        block = slice(i * per_inst, (i + 1) * per_inst)
+        if keep == "best":
+            obj = objectives[block].reshape(n_view, n_pref, 2)
+            tcheb = (obj * prefs[None]).max(axis=-1)  # (V, P)
+            views = tcheb.argmin(axis=0)
+            picks = views * n_pref + np.arange(n_pref)
+            chosen = [moves[block][p, 0] for p in picks]
+        else:
+            obj = objectives[block].reshape(-1, 2)
+            flat = moves[block].reshape(-1, 2, width)
+            chosen = [flat[j] for j in non_dominated(obj)]
+        result.append([routes_from_actions(m[0], m[1], n_agents) for m in chosen])
+    return result

@@ -1,0 +1,66 @@
+"""``CAMOPolicy``: CAMO acting inside the PettingZoo AEC env, one (agent, node) decision at a time.
+
+    env = momtsp_env.env(n_nodes=20, n_agents=2)
+    env.reset(options={"instance": inst, "preference": (0.3, 0.7)})
+    routes = CAMOPolicy(model).play(env)        # or, step by step:
+    agent, node = policy.act(env.unwrapped)     # env.unwrapped.select_agent(agent); env.step(node)
+
+It reads the env's instance, preference and game state (positions, lengths, visited nodes, the
+routes so far) and takes the greedy choice, so it plays the same solution as batched greedy decoding
+with one free rollout (:func:`camo.inference.decode_instances` with ``starts=1``): exactly in float64
+(``model.double()``), up to float32 rounding of the lengths otherwise.
+"""
+
+from __future__ import annotations
+
+import torch
+
+from .model import CAMOModel
+
+__all__ = ["CAMOPolicy"]
+
+
+class CAMOPolicy:
+    """Greedy CAMO decisions for the AEC env; the encoding is cached per (instance, preference)."""
+
+    def __init__(self, model: CAMOModel) -> None:
+        self.model = model.eval()
+        self._key: tuple | None = None
+        self._enc = None
+        self._dtype = next(model.parameters()).dtype
+
+    def _encoding(self, raw_env):
+        key = (id(raw_env.instance), tuple(raw_env.preference))
+        if key != self._key:
+            coords = torch.tensor(raw_env.instance.coords, dtype=self._dtype)[None]
+            pref = torch.as_tensor(raw_env.preference, dtype=self._dtype)[None]
+            self._enc, self._coords, self._key = self.model.encode(coords, pref), coords, key
+        return self._enc
+
+    @torch.no_grad()
+    def act(self, raw_env) -> tuple[str, int]:
+        """``(agent name, node)``: the agent CAMO selects and the node it sends it to."""
+        game = raw_env.game
+        if game is None or game.done:
+            raise ValueError("CAMOPolicy.act needs a reset env whose episode is not over")
+        enc = self._encoding(raw_env)
+        nodes = enc.nodes[0]  # (N, d)
+        pool = torch.stack([nodes[[0, *route]].max(dim=0).values for route in game.routes])[None, None]
+        xy = self._coords[0, torch.as_tensor(game.position)]  # (A, 2)
+        length = torch.as_tensor(game.lengths, dtype=self._dtype)
+        keys = self.model.agent_keys(xy, length)[None, None]
+        allowed = torch.as_tensor(~game.finished)[None, None]
+        agent = int(self.model.agent_logits(enc, pool, keys, allowed).argmax(dim=-1))
+        here = torch.tensor([[int(game.position[agent])]])
+        mask = torch.as_tensor(game.action_mask(agent).astype(bool))[None, None]
+        node = int(self.model.node_logits(enc, here, length[agent].reshape(1, 1), mask).argmax(dim=-1))
+        return raw_env.possible_agents[agent], node
+
+    def play(self, env) -> list[list[int]]:
+        """Play one whole episode of a reset ``env`` (wrapped or raw); returns its routes."""
+        raw = env.unwrapped
+        while not raw.game.done:
+            agent, node = self.act(raw)
+            raw.select_agent(agent)
+            env.step(node)
+        return [list(r) for r in raw.game.routes]

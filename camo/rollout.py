@@ -1,0 +1,147 @@
+"""Auto-regressive decoding of CAMO: agent selection, then node selection, until every rollout is done.
+
+One loop serves training (sampling, with gradients) and inference (greedy, no gradients). What does
+not change between steps is cached: the node-selection keys/values of the encoding, each agent's
+running max-pool of visited node embeddings, and the key vectors of agents that did not move (only
+the moved agent's key network runs each step).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import Tensor
+
+from .model import CAMOModel, Encoding
+from .state import MTSPState
+
+__all__ = ["Rollout", "rollout", "first_node_scores", "routes_from_actions"]
+
+
+@dataclass
+class Rollout:
+    """Decoded rollouts of ``B x K``.
+
+    Attributes:
+        agents, nodes: ``(B, K, T)`` int64, the action of every step (the forced first one included;
+            dummy ``(0, 0)`` steps after a rollout is done).
+        log_prob: ``(B, K)`` sum of log-probabilities of the free (not forced) steps.
+        objectives: ``(B, K, 2)`` (total length, makespan) from the state.
+    """
+
+    agents: Tensor
+    nodes: Tensor
+    log_prob: Tensor
+    objectives: Tensor
+
+
+def _select(logits: Tensor, sample: bool, generator: torch.Generator | None) -> Tensor:
+    if not sample:
+        return logits.argmax(dim=-1)
+    probs = torch.softmax(logits, dim=-1)
+    flat = probs.reshape(-1, probs.shape[-1])
+    return torch.multinomial(flat, 1, generator=generator).view(probs.shape[:-1])
+
+
+class _Caches:
+    """Per-agent max-pool and key vectors, ``(B, K, A, d)`` each, updated for the moved agent only."""
+
+    def __init__(self, model: CAMOModel, enc: Encoding, coords: Tensor, starts: int, n_agents: int) -> None:
+        b, _, d = enc.nodes.shape
+        self.model, self.enc, self.coords = model, enc, coords
+        self.pool = enc.nodes[:, 0][:, None, None].expand(b, starts, n_agents, d)
+        depot_key = model.agent_keys(coords[:, 0], torch.zeros(b, dtype=coords.dtype, device=coords.device))
+        self.keys = depot_key[:, None, None].expand(b, starts, n_agents, d)
+        self._owned = False  # pool and keys are still broadcast views
+
+    def moved(self, state: MTSPState, agent: Tensor, node: Tensor) -> None:
+        b, k = agent.shape
+        d = self.pool.shape[-1]
+        idx = agent[..., None, None].expand(b, k, 1, d)
+        seen = torch.gather(self.enc.nodes, 1, node[..., None].expand(b, k, d))  # (B, K, d)
+        pooled = torch.maximum(torch.gather(self.pool, 2, idx)[:, :, 0], seen)
+        where = state.agent_position(agent)
+        xy = torch.gather(self.coords, 1, where[..., None].expand(b, k, 2))
+        key = self.model.agent_keys(xy, state.agent_length(agent))
+        if torch.is_grad_enabled():  # autograd needs the old tensors: out of place
+            self.pool = self.pool.scatter(2, idx, pooled[:, :, None])
+            self.keys = self.keys.scatter(2, idx, key[:, :, None])
+        else:
+            if not self._owned:
+                self.pool, self.keys, self._owned = self.pool.contiguous(), self.keys.contiguous(), True
+            self.pool.scatter_(2, idx, pooled[:, :, None])
+            self.keys.scatter_(2, idx, key[:, :, None])
+
+
+def _log_prob(logits: Tensor, choice: Tensor) -> Tensor:
+    return torch.log_softmax(logits, dim=-1).gather(-1, choice[..., None])[..., 0]
+
+
+def rollout(
+    model: CAMOModel,
+    enc: Encoding,
+    coords: Tensor,
+    dist: Tensor,
+    row_instance: Tensor,
+    n_agents: int,
+    first_nodes: Tensor | None,
+    *,
+    sample: bool,
+    generator: torch.Generator | None = None,
+) -> Rollout:
+    """Decode ``K`` rollouts for each of the ``B`` encoded rows.
+
+    Args:
+        enc: the encoding of the ``B`` rows (:meth:`CAMOModel.encode`).
+        coords: ``(B, N, 2)`` the coordinates the model saw (after any augmentation).
+        dist: ``(I, N, N)`` distances of the instances; ``row_instance: (B,)`` maps rows to them.
+        first_nodes: ``(B, K)`` nodes in 1..n forced as agent 0's first move (POMO starts), or
+            ``None`` for ``K = 1`` free rollout.
+        sample: sample actions from the policy (training) instead of taking the argmax.
+    """
+    starts = 1 if first_nodes is None else first_nodes.shape[1]
+    state = MTSPState(dist, row_instance, n_agents, starts)
+    caches = _Caches(model, enc, coords, starts, n_agents)
+    b = coords.shape[0]
+    log_prob = torch.zeros(b, starts, dtype=coords.dtype, device=coords.device)
+    agents, nodes = [], []
+    if first_nodes is not None:
+        agent = torch.zeros_like(first_nodes)
+        state.step(agent, first_nodes)
+        caches.moved(state, agent, first_nodes)
+        agents.append(agent)
+        nodes.append(first_nodes)
+    while not bool(state.done.all()):
+        agent_scores = model.agent_logits(enc, caches.pool, caches.keys, state.agent_mask())
+        agent = _select(agent_scores, sample, generator)
+        here = state.agent_position(agent)
+        node_scores = model.node_logits(enc, here, state.agent_length(agent), state.node_mask(agent))
+        node = _select(node_scores, sample, generator)
+        if sample or torch.is_grad_enabled():
+            log_prob = log_prob + _log_prob(agent_scores, agent) + _log_prob(node_scores, node)
+        state.step(agent, node)
+        caches.moved(state, agent, node)
+        agents.append(agent)
+        nodes.append(node)
+    return Rollout(torch.stack(agents, -1), torch.stack(nodes, -1), log_prob, state.objectives())
+
+
+def first_node_scores(model: CAMOModel, enc: Encoding, coords: Tensor) -> Tensor:
+    """``(B, n)`` scores of agent 0's first node among 1..n (the greedy ranking of POMO starts)."""
+    b, n_nodes, _ = coords.shape
+    zero = torch.zeros(b, 1, dtype=torch.long, device=coords.device)
+    allowed = torch.ones(b, 1, n_nodes, dtype=torch.bool, device=coords.device)
+    allowed[..., 0] = False
+    length = torch.zeros(b, 1, dtype=coords.dtype, device=coords.device)
+    return model.node_logits(enc, zero, length, allowed)[:, 0, 1:]
+
+
+def routes_from_actions(agents: np.ndarray, nodes: np.ndarray, n_agents: int) -> list[list[int]]:
+    """Route set of one rollout from its ``(T,)`` agent and node actions (node 0 adds nothing)."""
+    routes: list[list[int]] = [[] for _ in range(n_agents)]
+    for a, v in zip(agents.tolist(), nodes.tolist()):
+        if v > 0:
+            routes[a].append(v)
+    return routes

@@ -1,0 +1,98 @@
+"""CAMO behind the project's solver interface: ``get_solver("camo")`` and ``get_solver("camo-ia")``."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from momtsp_env import Instance, uniform_preferences
+from solvers.base import Callback, ParetoSet, Solver, pareto_set
+
+from .checkpoint import load_model
+from .inference import KEEP_MODES, decode_instances
+
+__all__ = ["DEFAULT_CHECKPOINT", "CAMOSolverConfig", "CAMOIAConfig", "CAMOSolver"]
+
+#: the best shipped checkpoint (see camo/checkpoints/MODEL_CARD.md)
+DEFAULT_CHECKPOINT = Path(__file__).parent / "checkpoints" / "camo.pt"
+
+
+@dataclass(frozen=True)
+class CAMOSolverConfig:
+    """Inference settings of CAMO (paper §V-A: 101 uniform preferences, greedy, K = n starts)."""
+
+    checkpoint: str = str(DEFAULT_CHECKPOINT)
+    """path of a CAMO checkpoint (default: the shipped one)."""
+    n_preferences: int = 101
+    """preferences (i/(P-1), 1 - i/(P-1)), i = 0..P-1."""
+    starts: int = 0
+    """K, greedy rollouts per preference: 0 = n (POMO); 1 = one free greedy rollout."""
+    augment: bool = False
+    """decode the 8 dihedral transforms of the unit square too (CAMO-IA)."""
+    keep: str = "best"
+    """"best": per preference the best Tchebycheff value; "union": all non-dominated candidates."""
+    max_rollouts: int = 32768
+    """rollouts decoded at once (memory: about 1.5 GiB at n = 100)."""
+    device: str = "cpu"
+    threads: int = 0
+    """torch CPU threads (0 = torch's default)."""
+    progress: bool = False
+
+    def __post_init__(self) -> None:
+        if self.keep not in KEEP_MODES:
+            raise ValueError(f"keep must be one of {KEEP_MODES}, got {self.keep!r}")
+        if self.n_preferences < 1 or self.starts < 0 or self.max_rollouts < 1:
+            raise ValueError(
+                f"need n_preferences >= 1, starts >= 0, max_rollouts >= 1; got {self.n_preferences}, "
+                f"{self.starts}, {self.max_rollouts}"
+            )
+
+
+@dataclass(frozen=True)
+class CAMOIAConfig(CAMOSolverConfig):
+    """CAMO-IA: CAMO with the 8-fold instance augmentation."""
+
+    augment: bool = True
+
+
+@lru_cache(maxsize=4)
+def _model(path: str, device: str):
+    return load_model(path).to(device)
+
+
+class CAMOSolver(Solver):
+    """Greedy CAMO decoding of a fixed preference set; deterministic (``seed`` is not used)."""
+
+    name = "camo"
+
+    def solve(self, instance: Instance, *, seed: int = 0, callback: Callback | None = None) -> ParetoSet:
+        return self.solve_many([instance])[0]
+
+    def solve_many(self, instances: Sequence[Instance]) -> list[ParetoSet]:
+        """Solve instances together (batched across instances that share n and n_agents)."""
+        cfg = self.config
+        if cfg.threads:
+            torch.set_num_threads(cfg.threads)
+        model = _model(cfg.checkpoint, cfg.device)
+        prefs = uniform_preferences(cfg.n_preferences)
+        groups: dict[tuple[int, int], list[int]] = {}
+        for i, inst in enumerate(instances):
+            groups.setdefault((inst.n, inst.n_agents), []).append(i)
+        results: list[ParetoSet | None] = [None] * len(instances)
+        for (n, _), members in groups.items():
+            start = time.perf_counter()
+            starts = n if cfg.starts == 0 else min(cfg.starts, n)
+            routes = decode_instances(
+                model, [instances[i] for i in members], prefs, starts=starts, augment=cfg.augment,
+                keep=cfg.keep, max_rollouts=cfg.max_rollouts, device=cfg.device,
+            )
+            seconds = (time.perf_counter() - start) / len(members)
+            for i, found in zip(members, routes):
+                results[i] = pareto_set(instances[i], found, {"seconds": seconds, "starts": starts, "augment": cfg.augment})
+        return results  # type: ignore[return-value]

@@ -1,0 +1,99 @@
+"""Batched MOMTSP construction state in torch: ``B`` rows (instance, preference) x ``K`` rollouts.
+
+The same rules and masks as :class:`momtsp_env.game.MomtspGame`: an agent's action is node 0 (return
+and finish) or an unvisited node; a finished agent never acts again; the last unfinished agent can not
+finish while nodes remain; once every node is visited the unfinished agents return. A rollout that is
+done keeps stepping with a dummy action (agent 0, node 0) that changes nothing.
+
+Distances come from each instance's own matrix (``dist: (I, N, N)``, ``row_instance: (B,)`` says
+which instance row b belongs to), so lengths are the environment's; reported objectives are still
+taken from :func:`momtsp_env.replay` of the decoded routes.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor
+
+__all__ = ["MTSPState"]
+
+
+class MTSPState:
+    """Mutable state of ``B x K`` rollouts on ``N = n+1`` nodes with ``A`` agents.
+
+    Attributes:
+        position: ``(B, K, A)`` int64, node each agent stands on.
+        length: ``(B, K, A)`` distance travelled by each agent (dtype of ``dist``).
+        finished: ``(B, K, A)`` bool.
+        visited: ``(B, K, N)`` bool (entry 0, the depot, stays False).
+        remaining: ``(B, K)`` int64, unvisited nodes.
+        active: ``(B, K)`` int64, unfinished agents.
+    """
+
+    def __init__(self, dist: Tensor, row_instance: Tensor, n_agents: int, starts: int) -> None:
+        self.dist = dist
+        self.row_instance = row_instance
+        b, k, n_nodes = row_instance.shape[0], starts, dist.shape[-1]
+        dev = dist.device
+        self.n_agents = n_agents
+        self.position = torch.zeros(b, k, n_agents, dtype=torch.long, device=dev)
+        self.length = torch.zeros(b, k, n_agents, dtype=dist.dtype, device=dev)
+        self.finished = torch.zeros(b, k, n_agents, dtype=torch.bool, device=dev)
+        self.visited = torch.zeros(b, k, n_nodes, dtype=torch.bool, device=dev)
+        self.remaining = torch.full((b, k), n_nodes - 1, dtype=torch.long, device=dev)
+        self.active = torch.full((b, k), n_agents, dtype=torch.long, device=dev)
+        self._inst = row_instance[:, None].expand(b, k)
+
+    @property
+    def done(self) -> Tensor:
+        """``(B, K)`` bool, rollouts where every agent is back for good."""
+        return self.active == 0
+
+    def agent_mask(self) -> Tensor:
+        """``(B, K, A)`` bool, agents that may act (agent 0 alone in done rollouts, the dummy)."""
+        allowed = ~self.finished
+        allowed[..., 0] |= self.done
+        return allowed
+
+    def node_mask(self, agent: Tensor) -> Tensor:
+        """``(B, K, N)`` bool, legal nodes of ``agent: (B, K)`` (only node 0 in done rollouts)."""
+        allowed = ~self.visited
+        allowed[..., 0] = (self.active > 1) | self.done
+        allowed[..., 1:] &= ~self.done[..., None]
+        return allowed
+
+    def agent_position(self, agent: Tensor) -> Tensor:
+        """``(B, K)`` node of ``agent: (B, K)``."""
+        return torch.gather(self.position, 2, agent[..., None])[..., 0]
+
+    def agent_length(self, agent: Tensor) -> Tensor:
+        """``(B, K)`` length travelled by ``agent: (B, K)``."""
+        return torch.gather(self.length, 2, agent[..., None])[..., 0]
+
+    def step(self, agent: Tensor, node: Tensor) -> None:
+        """Apply the legal actions ``(agent, node)``, both ``(B, K)`` int64 (dummies in done rollouts)."""
+        live = ~self.done
+        idx = agent[..., None]
+        here = torch.gather(self.position, 2, idx)[..., 0]
+        edge = self.dist[self._inst, here, node]  # (B, K); node 0 = the way home
+        edge = torch.where(live, edge, torch.zeros_like(edge))
+        self.length.scatter_add_(2, idx, edge[..., None])
+        self.position.scatter_(2, idx, node[..., None])
+        goes_home = live & (node == 0)
+        self.finished.scatter_(2, idx, (torch.gather(self.finished, 2, idx)[..., 0] | goes_home)[..., None])
+        self.active -= goes_home.long()
+        visits = live & (node > 0)
+        self.visited.scatter_(2, node[..., None], (torch.gather(self.visited, 2, node[..., None])[..., 0] | visits)[..., None])
+        self.remaining -= visits.long()
+        last = visits & (self.remaining == 0)
+        if bool(last.any()):
+            home = self.dist[self._inst[..., None], self.position, torch.zeros_like(self.position)]  # (B, K, A)
+            back = last[..., None] & ~self.finished
+            self.length += torch.where(back, home, torch.zeros_like(home))
+            self.position.masked_fill_(back, 0)
+            self.finished |= back
+            self.active.masked_fill_(last, 0)
+
+    def objectives(self) -> Tensor:
+        """``(B, K, 2)``: (total length, makespan) of the lengths so far (the final ones once done)."""
+        return torch.stack([self.length.sum(-1), self.length.max(-1).values], dim=-1)

@@ -1,0 +1,57 @@
+"""Ship a trained CAMO model: weights-only checkpoint plus its model card.
+
+    python -m experiments.export_camo runs/camo-cpu/last.pt camo/checkpoints/camo.pt \
+        --hardware "2-core CPU, 1 torch thread" --note "..."
+
+Writes ``camo.pt`` (no optimiser state) and ``MODEL_CARD.md`` beside it: the model and training
+configs, instances seen, wall time, hardware, and the validation HV of every epoch.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from camo.checkpoint import export_weights, read_checkpoint
+from momtsp_env.atomic import atomic_write
+
+
+def model_card(data: dict, name: str) -> str:
+    progress, log, card = data.get("progress", {}), data.get("log", []), data.get("card", {})
+    lines = [f"# CAMO model card: `{name}`", ""]
+    lines += [f"- {k}: {v}" for k, v in card.items()]
+    lines += [
+        f"- instances seen: {progress.get('instances', 0):,}",
+        f"- training wall time: {progress.get('wall_s', 0.0) / 3600:.2f} h",
+        f"- epochs finished: {progress.get('epoch', 0)} (+ {progress.get('step', 0)} steps of the next)",
+        "", "## Model config", "", "```", *(f"{k} = {v}" for k, v in data["model_config"].items()), "```",
+        "", "## Training config", "", "```", *(f"{k} = {v}" for k, v in data.get("train_config", {}).items()), "```",
+        "", "## Per-epoch log (validation: greedy, 101 preferences, val_starts starts; seeds 7001/7002)", "",
+        "| epoch | instances | wall h | loss | reward | val HV N20A2 | val HV N50A3 |", "|---|---|---|---|---|---|---|",
+    ]
+    for row in log:
+        lines.append(
+            f"| {row['epoch']} | {row['instances']:,} | {row['wall_s'] / 3600:.2f} | {row['loss']:.4f} | {row['reward']:.4f} "
+            f"| {row.get('val_hv_N20A2', float('nan')):.4f} | {row.get('val_hv_N50A3', float('nan')):.4f} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("source", type=Path, help="training checkpoint (last.pt)")
+    parser.add_argument("target", type=Path, help="shipped checkpoint to write")
+    parser.add_argument("--hardware", default="", help="what it was trained on")
+    parser.add_argument("--note", action="append", default=[], help="a line for the card (repeatable)")
+    args = parser.parse_args(argv)
+    card = {"hardware": args.hardware} if args.hardware else {}
+    for i, note in enumerate(args.note):
+        card[f"note {i + 1}"] = note
+    path = export_weights(args.source, args.target, card)
+    text = model_card(read_checkpoint(path), path.name)
+    atomic_write(path.with_name("MODEL_CARD.md"), lambda f: f.write(text.encode()))
+    print(f"wrote {path} and {path.with_name('MODEL_CARD.md')}")
+
+
+if __name__ == "__main__":
+    main()

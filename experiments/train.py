@@ -1,0 +1,89 @@
+"""``momtsp train``: train CAMO (Algorithm 1), resumable, on CPU, one GPU or many through torchrun.
+
+    momtsp train --out runs/camo --epochs 400                       # the paper's run
+    momtsp train --out runs/camo --resume                           # continue it exactly
+    momtsp train --out runs/cpu --epochs 20 --instances-per-epoch 4000 \
+        --stage 0,20,30,20 --stage 8,20,50,0 --threads 1             # a CPU curriculum
+    torchrun --nproc_per_node 4 -m experiments.cli train --out runs/camo --epochs 400
+
+``--stage EPOCH,N_MIN,N_MAX,STARTS`` trains on n ~ U{N_MIN..N_MAX} with STARTS POMO rollouts
+(0 = n) from EPOCH on. Writes ``last.pt`` (atomic, every epoch and every ``--save-every`` s) and
+``log.csv`` (loss, reward and validation HV per epoch) in ``--out``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+
+import torch
+
+from camo.config import CAMOConfig
+from camo.train import Stage, TrainConfig, train
+
+
+def _stage(text: str) -> Stage:
+    parts = text.split(",")
+    if len(parts) != 4:
+        raise argparse.ArgumentTypeError(f"--stage takes EPOCH,N_MIN,N_MAX,STARTS, got {text!r}")
+    try:
+        return Stage(*(int(p) for p in parts))
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"--stage takes four integers, got {text!r}") from exc
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    defaults = TrainConfig()
+    parser.add_argument("--out", required=True, help="run folder (checkpoint last.pt and log.csv)")
+    parser.add_argument("--resume", action="store_true", help="continue the run in --out where it stopped")
+    parser.add_argument("--init-from", default=None, help="start from the weights of this checkpoint")
+    for name in ("epochs", "instances_per_epoch", "batch_size", "n_min", "n_max", "agents_min", "agents_max",
+                 "starts", "seed", "val_instances", "val_preferences", "val_starts"):
+        parser.add_argument("--" + name.replace("_", "-"), type=int, default=None, help=f"default {getattr(defaults, name)}")
+    for name in ("lr", "weight_decay", "save_every_s", "max_wall_s"):
+        parser.add_argument("--" + name.replace("_", "-"), type=float, default=None, help=f"default {getattr(defaults, name)}")
+    parser.add_argument("--stage", type=_stage, action="append", default=None, metavar="EPOCH,N_MIN,N_MAX,STARTS")
+    parser.add_argument("--no-amp", action="store_true", help="no bfloat16 autocast on CUDA")
+    for name in ("embed_dim", "n_heads", "ff_hidden", "n_layers"):
+        parser.add_argument("--" + name.replace("_", "-"), type=int, default=None, help="model size (default: the paper's)")
+    parser.add_argument("--device", default=None, help="cpu, cuda, cuda:1 ... (default: cuda if available)")
+    parser.add_argument("--threads", type=int, default=None, help="torch CPU threads")
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.threads is not None:
+        torch.set_num_threads(args.threads)
+    train_fields = {k: getattr(args, k) for k in (
+        "epochs", "instances_per_epoch", "batch_size", "n_min", "n_max", "agents_min", "agents_max", "starts",
+        "seed", "val_instances", "val_preferences", "val_starts", "lr", "weight_decay", "save_every_s", "max_wall_s",
+    ) if getattr(args, k) is not None}
+    if args.stage:
+        train_fields["schedule"] = tuple(args.stage)
+    if args.no_amp:
+        train_fields["amp"] = False
+    model_fields = {k: getattr(args, k) for k in ("embed_dim", "n_heads", "ff_hidden", "n_layers") if getattr(args, k) is not None}
+    world = int(os.environ.get("WORLD_SIZE", "1"))
+    if world > 1:
+        import torch.distributed as dist
+
+        dist.init_process_group("nccl" if torch.cuda.is_available() and args.device != "cpu" else "gloo")
+    try:
+        if args.resume:
+            if train_fields or model_fields:
+                # only the length of the run may change on resume; anything else would not continue it
+                extra = sorted(set(train_fields) - {"epochs", "max_wall_s", "save_every_s"}) + sorted(model_fields)
+                if extra:
+                    raise ValueError(f"--resume continues the stored configs; drop {extra}")
+            path = train(args.out, resume=True, device=args.device, wall_overrides=train_fields)
+        else:
+            path = train(
+                args.out, TrainConfig(**train_fields), CAMOConfig(**model_fields),
+                init_from=args.init_from, device=args.device,
+            )
+    finally:
+        if world > 1:
+            import torch.distributed as dist
+
+            dist.destroy_process_group()
+    print(f"checkpoint: {path}")
+    return 0

@@ -1,0 +1,260 @@
+"""CAMO: shapes, equivariance, masks, agreement with the env, the policy, training, DDP, checkpoints."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+import momtsp_env
+from camo.checkpoint import CheckpointError, load_model, read_checkpoint, save_checkpoint
+from camo.config import CAMOConfig
+from camo.inference import decode_instances, dihedral
+from camo.model import CAMOModel
+from camo.policy import CAMOPolicy
+from camo.rollout import rollout, routes_from_actions
+from camo.train import TrainConfig, train
+from momtsp_env import check_routes, replay_many, uniform, uniform_preferences
+from solvers import get_solver
+
+TINY = CAMOConfig(embed_dim=16, n_heads=2, ff_hidden=32, n_layers=2)
+
+
+def _model(cfg: CAMOConfig = TINY, seed: int = 0) -> CAMOModel:
+    torch.manual_seed(seed)
+    return CAMOModel(cfg).eval()
+
+
+def _batch(instances, dtype=torch.float32):
+    coords = torch.as_tensor(np.stack([i.coords for i in instances]), dtype=dtype)
+    dist = torch.as_tensor(np.stack([i.dist for i in instances]), dtype=dtype)
+    return coords, dist
+
+
+def test_shapes():
+    model = _model(CAMOConfig())  # the paper's architecture
+    inst = [uniform(12, 3, seed=s) for s in range(2)]
+    coords, dist = _batch(inst)
+    with torch.no_grad():
+        enc = model.encode(coords, torch.tensor([[0.2, 0.8], [1.0, 0.0]]))
+        assert enc.nodes.shape == (2, 13, 128) and enc.graph.shape == (2, 128)
+        assert enc.keys.shape == enc.values.shape == (2, 8, 13, 16)
+        first = torch.arange(1, 6)[None].expand(2, 5)
+        out = rollout(model, enc, coords, dist, torch.arange(2), 3, first, sample=False)
+    assert out.objectives.shape == (2, 5, 2) and out.agents.shape == out.nodes.shape
+    assert out.agents.shape[:2] == (2, 5) and 12 <= out.agents.shape[2] <= 12 + 2
+    assert (out.nodes[:, :, 0] == first).all() and (out.agents[:, :, 0] == 0).all()
+
+
+@pytest.mark.parametrize("cfg", [TINY, dataclasses.replace(TINY, gated_aggregation=False, conditional_attention=False)])
+def test_encoder_is_equivariant_to_node_order(cfg):
+    model = _model(cfg)
+    inst = uniform(15, 2, seed=3)
+    coords, _ = _batch([inst])
+    perm = torch.cat([torch.zeros(1, dtype=torch.long), 1 + torch.randperm(15, generator=torch.Generator().manual_seed(1))])
+    pref = torch.tensor([[0.3, 0.7]])
+    with torch.no_grad():
+        a = model.encode(coords, pref).nodes[0]
+        b = model.encode(coords[:, perm], pref).nodes[0]
+    assert torch.allclose(a[perm], b, atol=1e-5)
+    assert not torch.allclose(a[1:], a[1:].roll(1, 0), atol=1e-3)  # embeddings do depend on the node
+
+
+def test_ablation_switches_change_the_model():
+    full = _model(TINY)
+    plain = _model(dataclasses.replace(TINY, gated_aggregation=False, conditional_attention=False))
+    assert len(full.state_dict()) > len(plain.state_dict())
+    assert not any("film" in k or "gate" in k for k in plain.state_dict())
+
+
+@pytest.mark.parametrize("n,agents", [(1, 1), (4, 6), (9, 1), (10, 3), (17, 4)])
+def test_sampled_rollouts_are_feasible_and_match_the_env(n, agents):
+    model = _model()
+    inst = [uniform(n, agents, seed=10 * n + s) for s in range(3)]
+    coords, dist = _batch(inst)
+    k = min(n, 4)
+    gen = torch.Generator().manual_seed(n)
+    first = torch.stack([torch.randperm(n, generator=gen)[:k] + 1 for _ in inst])
+    with torch.no_grad():
+        enc = model.encode(coords, torch.tensor([[0.5, 0.5]] * 3))
+        out = rollout(model, enc, coords, dist, torch.arange(3), agents, first, sample=True, generator=gen)
+    for b, instance in enumerate(inst):
+        solutions = [routes_from_actions(out.agents[b, j].numpy(), out.nodes[b, j].numpy(), agents) for j in range(k)]
+        for routes in solutions:
+            check_routes(routes, instance.n, agents)  # every node once, right number of agents
+        replayed = replay_many(instance, solutions)  # played through the AEC env
+        np.testing.assert_allclose(replayed, out.objectives[b].numpy(), rtol=1e-5, atol=1e-5)
+
+
+def test_log_prob_is_the_sum_of_sampled_step_log_probs():
+    model = _model()
+    inst = [uniform(6, 2, seed=1)]
+    coords, dist = _batch(inst, torch.float64)
+    model = model.double()
+    enc = model.encode(coords, torch.tensor([[0.4, 0.6]], dtype=torch.float64))
+    gen = torch.Generator().manual_seed(0)
+    out = rollout(model, enc, coords, dist, torch.arange(1), 2, None, sample=True, generator=gen)
+    assert out.log_prob.shape == (1, 1) and float(out.log_prob.detach()) < 0
+    out.log_prob.sum().backward()
+    assert all(p.grad is not None for p in model.parameters())
+
+
+def test_policy_in_the_env_equals_batched_greedy():
+    model = _model(seed=4).double()
+    instances = [uniform(11, 3, seed=s) for s in range(3)]
+    prefs = np.array([[1.0, 0.0], [0.3, 0.7], [0.0, 1.0]])
+    for instance in instances:
+        batched = [decode_instances(model, [instance], p[None], starts=1)[0][0] for p in prefs]
+        policy = CAMOPolicy(model)
+        for p, expected in zip(prefs, batched):
+            env = momtsp_env.env(n_nodes=11, n_agents=3)
+            env.reset(options={"instance": instance, "preference": tuple(p)})
+            assert policy.play(env) == expected
+
+
+def test_decode_instances_best_and_union():
+    model = _model()
+    instances = [uniform(8, 2, seed=s) for s in range(2)]
+    prefs = uniform_preferences(5)
+    best = decode_instances(model, instances, prefs, starts=4)
+    assert [len(r) for r in best] == [5, 5]
+    ia = decode_instances(model, instances, prefs, starts=4, augment=True, keep="union")
+    ref = (10.0, 10.0)
+    for inst, b, u in zip(instances, best, ia):
+        hb = momtsp_env.normalized_hv(replay_many(inst, b), ref)
+        hu = momtsp_env.normalized_hv(replay_many(inst, u), ref)
+        assert hu >= hb - 1e-12  # the union of all candidates (views x starts) dominates the per-preference picks
+    with pytest.raises(ValueError, match="starts must be in 1..n=8"):
+        decode_instances(model, instances, prefs, starts=9)
+    with pytest.raises(ValueError, match="share n and n_agents"):
+        decode_instances(model, [instances[0], uniform(9, 2, seed=0)], prefs)
+    with pytest.raises(ValueError, match="keep must be one of"):
+        decode_instances(model, instances, prefs, keep="all")
+
+
+def test_dihedral_transforms_keep_distances():
+    coords = torch.rand(7, 2, generator=torch.Generator().manual_seed(2), dtype=torch.float64)
+    views = dihedral(coords)
+    assert views.shape == (8, 7, 2)
+    d0 = torch.cdist(coords, coords)
+    for v in views:
+        assert torch.allclose(torch.cdist(v, v), d0)
+    assert len({tuple(v.flatten().tolist()) for v in views}) == 8
+
+
+TRAIN = TrainConfig(
+    epochs=2, instances_per_epoch=12, batch_size=4, n_min=5, n_max=7, agents_min=1, agents_max=3,
+    val_instances=2, val_preferences=3, val_starts=2, lr=1e-3,
+)
+
+
+def test_training_resumes_bit_for_bit(tmp_path):
+    full = train(tmp_path / "full", TRAIN, TINY, progress=False)
+    cut = dataclasses.replace(TRAIN, max_wall_s=1e-9)  # stops (after a checkpoint) after every step
+    train(tmp_path / "cut", cut, TINY, progress=False)
+    for _ in range(20):
+        if read_checkpoint(tmp_path / "cut" / "last.pt")["progress"]["epoch"] >= TRAIN.epochs:
+            break
+        train(tmp_path / "cut", resume=True, progress=False)
+    a, b = read_checkpoint(full), read_checkpoint(tmp_path / "cut" / "last.pt")
+    assert a["progress"]["instances"] == b["progress"]["instances"] == 24
+    for name, tensor in a["model"].items():
+        assert torch.equal(tensor, b["model"][name]), name
+    assert [r["loss"] for r in a["log"]] == [r["loss"] for r in b["log"]]
+    assert (tmp_path / "full" / "log.csv").read_text().count("\n") == 3
+    with pytest.raises(FileExistsError, match="resume"):
+        train(tmp_path / "full", TRAIN, TINY, progress=False)
+    with pytest.raises(CheckpointError, match="different model config"):
+        train(tmp_path / "full", model_cfg=CAMOConfig(), resume=True, progress=False)
+
+
+def test_training_improves_the_tchebycheff_cost():
+    from camo.train import train_step
+
+    cfg = TrainConfig(batch_size=16, n_min=8, n_max=8, agents_min=2, agents_max=2, lr=1e-3)
+    model = _model(seed=1)
+    opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
+    instances = momtsp_env.generate_dataset(8, 2, 8, seed=5)
+    prefs = uniform_preferences(5)
+
+    def cost() -> float:
+        found = decode_instances(model, instances, prefs, starts=1)
+        values = [momtsp_env.tchebycheff(replay_many(i, r), prefs).mean() for i, r in zip(instances, found)]
+        return float(np.mean(values))
+
+    before = cost()
+    model.train()
+    rewards = [train_step(model, model, opt, cfg, 0, step, torch.device("cpu"))[1] for step in range(60)]
+    after = cost()
+    assert after < 0.9 * before, (before, after)
+    assert np.mean(rewards[-10:]) > np.mean(rewards[:10])  # reward = -Tchebycheff rises
+
+
+@pytest.mark.skipif(shutil.which("torchrun") is None and not hasattr(torch.distributed, "run"), reason="no torchrun")
+def test_torchrun_gloo_keeps_replicas_identical(tmp_path):
+    script = Path(__file__).with_name("ddp_two_steps.py")
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_port", "29533",
+           str(script), str(tmp_path)]
+    subprocess.run(cmd, check=True, env=env, timeout=240, capture_output=True)
+    r0, r1 = (torch.load(tmp_path / f"rank{r}.pt", weights_only=True) for r in (0, 1))
+    assert r0["losses"] != r1["losses"]  # the ranks trained on different instances
+    for name, tensor in r0["weights"].items():
+        assert torch.equal(tensor, r1["weights"][name]), name
+    torch.manual_seed(0)
+    fresh = CAMOModel(TINY if False else CAMOConfig(embed_dim=16, n_heads=2, ff_hidden=32, n_layers=1)).state_dict()
+    assert any(not torch.equal(fresh[k], r0["weights"][k]) for k in fresh)  # the steps did change the weights
+
+
+def test_checkpoint_errors(tmp_path):
+    small = _model()
+    path = tmp_path / "small.pt"
+    save_checkpoint(path, {"model_config": TINY.to_dict(), "model": small.state_dict()})
+    assert isinstance(load_model(path), CAMOModel)
+    with pytest.raises(CheckpointError, match="differs from the requested"):
+        load_model(path, CAMOConfig())
+    wrong = tmp_path / "wrong.pt"
+    wider = dataclasses.replace(TINY, embed_dim=32)
+    save_checkpoint(wrong, {"model_config": wider.to_dict(), "model": small.state_dict()})
+    with pytest.raises(CheckpointError, match=r"has shape \(16, 2\), the model's config needs \(32, 2\)"):
+        load_model(wrong)
+    deeper = tmp_path / "deeper.pt"
+    save_checkpoint(deeper, {"model_config": CAMOConfig().to_dict(), "model": small.state_dict()})
+    with pytest.raises(CheckpointError, match="weights do not fit the model: missing"):
+        load_model(deeper)
+    junk = tmp_path / "junk.pt"
+    junk.write_bytes(b"not a checkpoint")
+    with pytest.raises(CheckpointError, match="not a readable CAMO checkpoint"):
+        load_model(junk)
+    foreign = tmp_path / "foreign.pt"
+    torch.save({"state_dict": {}}, foreign)
+    with pytest.raises(CheckpointError, match="format is None"):
+        load_model(foreign)
+    bad_cfg = tmp_path / "badcfg.pt"
+    save_checkpoint(bad_cfg, {"model_config": {**TINY.to_dict(), "depth": 3}, "model": small.state_dict()})
+    with pytest.raises(CheckpointError, match="no field"):
+        load_model(bad_cfg)
+    with pytest.raises(FileNotFoundError):
+        load_model(tmp_path / "missing.pt")
+
+
+def test_solver_interface(tmp_path):
+    path = tmp_path / "m.pt"
+    save_checkpoint(path, {"model_config": TINY.to_dict(), "model": _model().state_dict()})
+    inst = uniform(9, 2, seed=7)
+    for name in ("camo", "camo-ia"):
+        result = get_solver(name, checkpoint=str(path), n_preferences=11).solve(inst, seed=0)
+        np.testing.assert_array_equal(result.points, replay_many(inst, result.routes))
+        assert len(momtsp_env.non_dominated(result.points)) == len(result.points)
+        assert result.info["augment"] == (name == "camo-ia")
+    with pytest.raises(ValueError, match="keep must be one of"):
+        get_solver("camo", keep="all")
+    with pytest.raises(ValueError, match="no config field"):
+        get_solver("camo", beam=3)

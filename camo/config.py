@@ -5,7 +5,16 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
-__all__ = ["CAMOConfig"]
+__all__ = ["CAMOConfig", "check_fields"]
+
+
+def check_fields(cls, data: dict) -> dict:
+    """``data`` if every key is a field of dataclass ``cls``, else an error naming the valid ones."""
+    valid = [f.name for f in dataclasses.fields(cls)]
+    unknown = sorted(set(data) - set(valid))
+    if unknown:
+        raise ValueError(f"{cls.__name__} has no field(s) {unknown}; valid fields are {valid}")
+    return dict(data)
 
 
 @dataclass(frozen=True)
@@ -46,8 +55,4 @@ class CAMOConfig:
     @classmethod
     def from_dict(cls, data: dict) -> CAMOConfig:
         """Build from a checkpoint's dict; unknown keys are an error naming the valid ones."""
-        valid = [f.name for f in dataclasses.fields(cls)]
-        unknown = sorted(set(data) - set(valid))
-        if unknown:
-            raise ValueError(f"CAMOConfig has no field(s) {unknown}; valid fields are {valid}")
-        return cls(**data)
+        return cls(**check_fields(cls, data))

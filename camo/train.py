@@ -35,7 +35,7 @@ from momtsp_env import REFERENCE_POINTS, generate_dataset, mean_normalized_hv, r
 from momtsp_env.atomic import atomic_write
 
 from .checkpoint import CheckpointError, load_weights, read_checkpoint, save_checkpoint
-from .config import CAMOConfig
+from .config import CAMOConfig, check_fields
 from .inference import decode_instances
 from .model import CAMOModel
 from .rollout import rollout
@@ -117,11 +117,8 @@ class TrainConfig:
 
     @classmethod
     def from_dict(cls, data: dict) -> TrainConfig:
-        valid = [f.name for f in dataclasses.fields(cls)]
-        unknown = sorted(set(data) - set(valid))
-        if unknown:
-            raise ValueError(f"TrainConfig has no field(s) {unknown}; valid fields are {valid}")
-        data = dict(data)
+        """Build from a checkpoint's dict; unknown keys are an error naming the valid ones."""
+        data = check_fields(cls, data)
         data["schedule"] = tuple(Stage(**s) for s in data.get("schedule", ()))
         return cls(**data)
 

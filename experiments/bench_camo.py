@@ -54,7 +54,7 @@ def bench_training(steps: int) -> None:
     from camo.model import CAMOModel
     from camo.train import TrainConfig, train_step
 
-    print(f"\n{'training schedule':<22} {'steps':>5} {'s/step':>7} {'instances/h':>12}")
+    print(f"\n{'training schedule':<22} {'steps':>5} {'s/step':>7} {'instances/h':>12} {'% bwd + Adam':>14}")
     for label, n_min, n_max, starts in TRAIN_SCHEDULES:
         cfg = TrainConfig(n_min=n_min, n_max=n_max, starts=starts)
         torch.manual_seed(0)
@@ -65,7 +65,21 @@ def bench_training(steps: int) -> None:
         for step in range(1, steps + 1):
             train_step(model, model, opt, cfg, 0, step, torch.device("cpu"))
         per = (time.perf_counter() - start) / steps
-        print(f"{label:<22} {steps:>5} {per:>7.2f} {3600 * cfg.batch_size / per:>12,.0f}", flush=True)
+        share = _backward_share(lambda: train_step(model, model, opt, cfg, 0, steps + 1, torch.device("cpu")))
+        print(f"{label:<22} {steps:>5} {per:>7.2f} {3600 * cfg.batch_size / per:>12,.0f} {100 * share:>14.0f}", flush=True)
+
+
+def _backward_share(step) -> float:
+    """Share of one profiled training step spent in backward and the optimizer."""
+    from torch.profiler import ProfilerActivity, profile
+
+    with profile(activities=[ProfilerActivity.CPU]) as prof:
+        step()
+    events = prof.key_averages()
+    total = sum(e.self_cpu_time_total for e in events)
+    backward = sum(e.self_cpu_time_total for e in events if "Backward" in e.key or e.key.startswith("autograd::"))
+    adam = sum(e.cpu_time_total for e in events if e.key.startswith("Optimizer.step"))
+    return (backward + adam) / total if total else float("nan")
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -258,3 +258,27 @@ def test_solver_interface(tmp_path):
         get_solver("camo", keep="all")
     with pytest.raises(ValueError, match="no config field"):
         get_solver("camo", beam=3)
+
+
+def test_config_errors_name_the_value():
+    with pytest.raises(ValueError, match="divisible by n_heads"):
+        CAMOConfig(embed_dim=100, n_heads=8)
+    with pytest.raises(ValueError, match=r"ranges must be non-empty: n 50..20"):
+        TrainConfig(n_min=50, n_max=20)
+    with pytest.raises(ValueError, match="has no field"):
+        TrainConfig.from_dict({"epochs": 3, "warmup": 1})
+    assert TrainConfig.from_dict(TRAIN.to_dict()) == TRAIN
+
+
+def test_train_cli_resume_refuses_a_changed_config(tmp_path, capsys):
+    from experiments.cli import main
+
+    out = str(tmp_path / "run")
+    args = ["train", "--out", out, "--epochs", "1", "--instances-per-epoch", "4", "--batch-size", "4", "--n-min", "5",
+            "--n-max", "5", "--val-instances", "0", "--embed-dim", "16", "--n-heads", "2", "--ff-hidden", "32", "--n-layers", "1"]
+    assert main(args) == 0
+    with pytest.raises(SystemExit) as exit_info:
+        main(["train", "--out", out, "--resume", "--lr", "0.1"])
+    assert exit_info.value.code == 2 and "drop ['lr']" in capsys.readouterr().err
+    assert main(["train", "--out", out, "--resume", "--epochs", "2"]) == 0
+    assert read_checkpoint(Path(out) / "last.pt")["progress"]["epoch"] == 2

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
@@ -83,6 +84,12 @@ class CAMOSolver(Solver):
         prefs = uniform_preferences(cfg.n_preferences)
         groups: dict[tuple[int, int], list[int]] = {}
         for i, inst in enumerate(instances):
+            low, high = float(inst.coords.min()), float(inst.coords.max())
+            if low < -0.01 or high > 1.01:
+                warnings.warn(
+                    f"CAMO was trained on coordinates in the unit square; {inst.name or 'an instance'} spans "
+                    f"[{low:.3g}, {high:.3g}] (momtsp_env.tsplib.scale_to_unit_square rescales)", stacklevel=2
+                )
             groups.setdefault((inst.n, inst.n_agents), []).append(i)
         results: list[ParetoSet | None] = [None] * len(instances)
         for (n, _), members in groups.items():

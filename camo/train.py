@@ -134,6 +134,15 @@ def _world() -> tuple[int, int]:
     return 0, 1
 
 
+def _agreed(flag: bool, world: int, device: torch.device) -> bool:
+    """Rank 0's ``flag`` on every rank (so that all DDP processes stop at the same step)."""
+    if world == 1:
+        return flag
+    value = torch.tensor([1 if flag else 0], device=device)
+    dist.broadcast(value, src=0)
+    return bool(value.item())
+
+
 def train_step(
     model: torch.nn.Module,
     core: CAMOModel,
@@ -303,7 +312,7 @@ def train(
             progress_state["wall_s"] = base_wall + now - started
             bar.update(1)
             bar.set_postfix(epoch=epoch, loss=f"{loss:.3f}", reward=f"{reward:.3f}")
-            out_of_time = cfg.max_wall_s > 0 and now - started >= cfg.max_wall_s
+            out_of_time = _agreed(cfg.max_wall_s > 0 and now - started >= cfg.max_wall_s, world, dev)
             if out_of_time or now - last_save >= cfg.save_every_s:
                 checkpoint()
                 last_save = now

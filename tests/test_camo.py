@@ -282,3 +282,24 @@ def test_train_cli_resume_refuses_a_changed_config(tmp_path, capsys):
     assert exit_info.value.code == 2 and "drop ['lr']" in capsys.readouterr().err
     assert main(["train", "--out", out, "--resume", "--epochs", "2"]) == 0
     assert read_checkpoint(Path(out) / "last.pt")["progress"]["epoch"] == 2
+
+
+def test_solver_warns_outside_the_unit_square(tmp_path):
+    path = tmp_path / "m.pt"
+    save_checkpoint(path, {"model_config": TINY.to_dict(), "model": _model().state_dict()})
+    inst = momtsp_env.Instance(uniform(6, 2, seed=1).coords * 50, 2, name="wide")
+    with pytest.warns(UserWarning, match="wide spans"):
+        get_solver("camo", checkpoint=str(path), n_preferences=3).solve(inst, seed=0)
+
+
+def test_torchrun_train_cli_stops_all_ranks_together(tmp_path):
+    out = tmp_path / "ddp"
+    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_port", "29534",
+           "-m", "experiments.cli", "train", "--out", str(out), "--device", "cpu", "--epochs", "2",
+           "--instances-per-epoch", "8", "--batch-size", "4", "--n-min", "5", "--n-max", "6", "--val-instances", "1",
+           "--val-preferences", "3", "--embed-dim", "16", "--n-heads", "2", "--ff-hidden", "32", "--n-layers", "1",
+           "--max-wall-s", "1e-9"]
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    subprocess.run(cmd, check=True, env=env, timeout=240, capture_output=True)  # rank 0's stop reaches rank 1
+    progress = read_checkpoint(out / "last.pt")["progress"]
+    assert (progress["epoch"], progress["step"]) == (0, 1)

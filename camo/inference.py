@@ -57,6 +57,7 @@ def decode_instances(
     keep: str = "best",
     max_rollouts: int = 32768,
     device: str | torch.device = "cpu",
+    bf16: bool = False,
     progress=None,
 ) -> list[list[list[list[int]]]]:
     """Decode every instance under every preference; returns per instance its kept route sets.
@@ -66,6 +67,8 @@ def decode_instances(
         preferences: ``(P, 2)`` normalised preferences.
         starts: K, rollouts per (instance, preference, augmentation); ``None`` = ``n``.
         max_rollouts: rows x K decoded at once (memory bound: about 1.5 GiB at n = 100, d = 128).
+        bf16: run the network under bfloat16 autocast (fast on CPUs with AMX / AVX512-BF16 and on
+            CUDA; the lengths and the choice per preference stay float32).
         progress: optional callable ``progress(rows_done)`` after each chunk.
     """
     if keep not in KEEP_MODES:
@@ -93,11 +96,12 @@ def decode_instances(
         view = (rows // n_pref) % n_view
         pref = prefs[rows % n_pref]
         xy = views[view, inst]
-        enc = model.encode(xy, pref)
-        first = None
-        if k > 1:
-            first = first_node_scores(model, enc, xy).topk(k, dim=-1).indices + 1
-        out = rollout(model, enc, xy, dist, inst, n_agents, first, sample=False)
+        with torch.autocast(torch.device(device).type, dtype=torch.bfloat16, enabled=bf16):
+            enc = model.encode(xy, pref)
+            first = None
+            if k > 1:
+                first = first_node_scores(model, enc, xy).topk(k, dim=-1).indices + 1
+            out = rollout(model, enc, xy, dist, inst, n_agents, first, sample=False)
         obj = out.objectives.double()  # (R, K, 2)
         moves = torch.stack([out.agents, out.nodes], dim=2)  # (R, K, 2, T)
         if keep == "best":

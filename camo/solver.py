@@ -9,7 +9,6 @@ from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
-import numpy as np
 import torch
 
 from momtsp_env import Instance, uniform_preferences
@@ -41,6 +40,9 @@ class CAMOSolverConfig:
     max_rollouts: int = 32768
     """rollouts decoded at once (memory: about 1.5 GiB at n = 100)."""
     device: str = "cpu"
+    bf16: bool = False
+    """bfloat16 autocast of the network: about 1.5x faster on this project's AMX CPU at N20A2 for
+    about 0.35 % less HV (measured on 5 instances, K = n); objectives still come from replay."""
     threads: int = 0
     """torch CPU threads (0 = torch's default)."""
     progress: bool = False
@@ -63,8 +65,14 @@ class CAMOIAConfig(CAMOSolverConfig):
 
 
 @lru_cache(maxsize=4)
-def _model(path: str, device: str):
+def _cached_model(path: str, stamp: float, device: str):
     return load_model(path).to(device)
+
+
+def _model(path: str, device: str):
+    """The model at ``path``, loaded once per file version (modification time) and device."""
+    stamp = Path(path).stat().st_mtime if Path(path).is_file() else 0.0
+    return _cached_model(path, stamp, device)
 
 
 class CAMOSolver(Solver):
@@ -97,7 +105,7 @@ class CAMOSolver(Solver):
             starts = n if cfg.starts == 0 else min(cfg.starts, n)
             routes = decode_instances(
                 model, [instances[i] for i in members], prefs, starts=starts, augment=cfg.augment,
-                keep=cfg.keep, max_rollouts=cfg.max_rollouts, device=cfg.device,
+                keep=cfg.keep, max_rollouts=cfg.max_rollouts, device=cfg.device, bf16=cfg.bf16,
             )
             seconds = (time.perf_counter() - start) / len(members)
             for i, found in zip(members, routes):

@@ -187,6 +187,12 @@ def train_step(
     return float(loss.detach()), float(reward.mean())
 
 
+def _score(row: dict) -> float:
+    """Model-selection score of a log row: the mean validation HV over the validation sets."""
+    values = [row[f"val_hv_{name}"] for name, *_ in VALIDATION if f"val_hv_{name}" in row]
+    return sum(values) / len(values) if values else float("-inf")
+
+
 def validation_sets(count: int) -> dict:
     """The fixed validation instances, ``{"N20A2": [...], "N50A3": [...]}`` (seeds 7001, 7002)."""
     return {name: generate_dataset(n, a, count, seed, name=f"val-{name}") for name, n, a, seed in VALIDATION}
@@ -229,7 +235,11 @@ def train(
     progress: bool = True,
     wall_overrides: dict | None = None,
 ) -> Path:
-    """Train into ``out_dir`` (``last.pt`` checkpoint, ``log.csv``); returns the checkpoint path.
+    """Train into ``out_dir``; returns the path of ``last.pt``.
+
+    ``last.pt`` is the full training checkpoint (every epoch and every ``save_every_s``),
+    ``best.pt`` the weights of the epoch with the best mean validation HV so far, ``log.csv`` the
+    per-epoch log.
 
     Args:
         resume: continue the run in ``out_dir`` exactly where its checkpoint stopped (its stored
@@ -240,7 +250,7 @@ def train(
             total), ``max_wall_s`` or ``save_every_s``; none changes what the earlier steps computed.
     """
     out = Path(out_dir)
-    ckpt_path, log_path = out / "last.pt", out / "log.csv"
+    ckpt_path, log_path, best_path = out / "last.pt", out / "log.csv", out / "best.pt"
     rank, world = _world()
     dev = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
     if dev.type == "cuda" and world > 1:
@@ -329,6 +339,11 @@ def train(
             row.update({f"val_hv_{name}": value for name, value in hv.items()})
         log.append(row)
         progress_state.update(epoch=epoch + 1, step=0, loss_sum=0.0, reward_sum=0.0)
+        if sets and _score(row) > max((_score(r) for r in log[:-1]), default=float("-inf")):
+            save_checkpoint(best_path, {
+                "model_config": model_cfg.to_dict(), "model": model.state_dict(),
+                "train_config": cfg.to_dict(), "progress": progress_state, "log": log,
+            })
         checkpoint()
         last_save = time.perf_counter()
     bar.close()

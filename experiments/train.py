@@ -7,8 +7,9 @@
     torchrun --nproc_per_node 4 -m experiments.cli train --out runs/camo --epochs 400
 
 ``--stage EPOCH,N_MIN,N_MAX,STARTS`` trains on n ~ U{N_MIN..N_MAX} with STARTS POMO rollouts
-(0 = n) from EPOCH on. Writes ``last.pt`` (atomic, every epoch and every ``--save-every`` s) and
-``log.csv`` (loss, reward and validation HV per epoch) in ``--out``.
+(0 = n) from EPOCH on. Writes ``last.pt`` (atomic, every epoch and every ``--save-every`` s),
+``best.pt`` (the weights of the epoch with the best mean validation HV) and ``log.csv`` (loss,
+reward and validation HV per epoch) in ``--out``.
 """
 
 from __future__ import annotations

@@ -169,6 +169,10 @@ def test_training_resumes_bit_for_bit(tmp_path):
         assert torch.equal(tensor, b["model"][name]), name
     assert [r["loss"] for r in a["log"]] == [r["loss"] for r in b["log"]]
     assert (tmp_path / "full" / "log.csv").read_text().count("\n") == 3
+    best_full, best_cut = (read_checkpoint(tmp_path / run / "best.pt") for run in ("full", "cut"))
+    assert all(torch.equal(t, best_cut["model"][k]) for k, t in best_full["model"].items())
+    scores = [(r["val_hv_N20A2"] + r["val_hv_N50A3"]) / 2 for r in a["log"]]
+    assert best_full["progress"]["epoch"] == 1 + int(np.argmax(scores))
     with pytest.raises(FileExistsError, match="resume"):
         train(tmp_path / "full", TRAIN, TINY, progress=False)
     with pytest.raises(CheckpointError, match="different model config"):
@@ -249,8 +253,8 @@ def test_solver_interface(tmp_path):
     path = tmp_path / "m.pt"
     save_checkpoint(path, {"model_config": TINY.to_dict(), "model": _model().state_dict()})
     inst = uniform(9, 2, seed=7)
-    for name in ("camo", "camo-ia"):
-        result = get_solver(name, checkpoint=str(path), n_preferences=11).solve(inst, seed=0)
+    for name, bf16 in (("camo", False), ("camo-ia", False), ("camo", True)):
+        result = get_solver(name, checkpoint=str(path), n_preferences=11, bf16=bf16).solve(inst, seed=0)
         np.testing.assert_array_equal(result.points, replay_many(inst, result.routes))
         assert len(momtsp_env.non_dominated(result.points)) == len(result.points)
         assert result.info["augment"] == (name == "camo-ia")

@@ -34,7 +34,7 @@ from tqdm.auto import tqdm
 from momtsp_env import REFERENCE_POINTS, generate_dataset, mean_normalized_hv, replay_many, uniform_preferences
 from momtsp_env.atomic import atomic_write
 
-from .checkpoint import CheckpointError, load_weights, read_checkpoint, save_checkpoint
+from .checkpoint import CheckpointError, load_model, load_weights, read_checkpoint, save_checkpoint
 from .config import CAMOConfig, check_fields
 from .inference import decode_instances
 from .model import CAMOModel
@@ -266,8 +266,9 @@ def train(
             if given is not None and given != stored:
                 raise CheckpointError(f"{ckpt_path}: --resume with a different {what} config ({given} vs stored {stored})")
         allowed = {"epochs", "max_wall_s", "save_every_s"}  # extending a run or its wall time changes nothing done
-        if set(wall_overrides or {}) - allowed:
-            raise ValueError(f"on resume only {sorted(allowed)} may change, got {sorted(wall_overrides)}")
+        extra = sorted(set(wall_overrides or {}) - allowed)
+        if extra:
+            raise ValueError(f"resume continues the stored configs (only {sorted(allowed)} may change); drop {extra}")
         cfg, model_cfg = dataclasses.replace(stored_cfg, **(wall_overrides or {})), stored_model
         model = CAMOModel(model_cfg)
         load_weights(model, data["model"], str(ckpt_path))
@@ -277,12 +278,7 @@ def train(
             raise FileExistsError(f"{ckpt_path} exists; pass resume=True (--resume) to continue it or choose another out_dir")
         cfg, model_cfg = cfg or TrainConfig(), model_cfg or CAMOConfig()
         torch.manual_seed(cfg.seed)
-        model = CAMOModel(model_cfg)
-        if init_from is not None:
-            source = read_checkpoint(init_from)
-            if CAMOConfig.from_dict(source["model_config"]) != model_cfg:
-                raise CheckpointError(f"{init_from}: its model config differs from {model_cfg}")
-            load_weights(model, source["model"], str(init_from))
+        model = CAMOModel(model_cfg) if init_from is None else load_model(init_from, model_cfg)
     model.to(dev).train()
     optimizer = torch.optim.Adam(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     if opt_state is not None:

@@ -70,11 +70,8 @@ def run(args: argparse.Namespace) -> int:
         dist.init_process_group("nccl" if torch.cuda.is_available() and args.device != "cpu" else "gloo")
     try:
         if args.resume:
-            if train_fields or model_fields:
-                # only the length of the run may change on resume; anything else would not continue it
-                extra = sorted(set(train_fields) - {"epochs", "max_wall_s", "save_every_s"}) + sorted(model_fields)
-                if extra:
-                    raise ValueError(f"--resume continues the stored configs; drop {extra}")
+            if model_fields:
+                raise ValueError(f"--resume continues the stored model config; drop {sorted(model_fields)}")
             path = train(args.out, resume=True, device=args.device, wall_overrides=train_fields)
         else:
             path = train(

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import os
 import shutil
+import socket
 import subprocess
 import sys
 from pathlib import Path
@@ -25,6 +26,13 @@ from momtsp_env import check_routes, replay_many, uniform, uniform_preferences
 from solvers import get_solver
 
 TINY = CAMOConfig(embed_dim=16, n_heads=2, ff_hidden=32, n_layers=2)
+
+
+def _free_port() -> str:
+    """A TCP port nobody listens on now (a fixed port can still be held by an earlier run)."""
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return str(sock.getsockname()[1])
 
 
 def _model(cfg: CAMOConfig = TINY, seed: int = 0) -> CAMOModel:
@@ -205,7 +213,7 @@ def test_training_improves_the_tchebycheff_cost():
 def test_torchrun_gloo_keeps_replicas_identical(tmp_path):
     script = Path(__file__).with_name("ddp_two_steps.py")
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_port", "29533",
+    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_port", _free_port(),
            str(script), str(tmp_path)]
     subprocess.run(cmd, check=True, env=env, timeout=240, capture_output=True)
     r0, r1 = (torch.load(tmp_path / f"rank{r}.pt", weights_only=True) for r in (0, 1))
@@ -213,7 +221,7 @@ def test_torchrun_gloo_keeps_replicas_identical(tmp_path):
     for name, tensor in r0["weights"].items():
         assert torch.equal(tensor, r1["weights"][name]), name
     torch.manual_seed(0)
-    fresh = CAMOModel(TINY if False else CAMOConfig(embed_dim=16, n_heads=2, ff_hidden=32, n_layers=1)).state_dict()
+    fresh = CAMOModel(CAMOConfig(embed_dim=16, n_heads=2, ff_hidden=32, n_layers=1)).state_dict()  # the worker's model
     assert any(not torch.equal(fresh[k], r0["weights"][k]) for k in fresh)  # the steps did change the weights
 
 
@@ -298,7 +306,7 @@ def test_solver_warns_outside_the_unit_square(tmp_path):
 
 def test_torchrun_train_cli_stops_all_ranks_together(tmp_path):
     out = tmp_path / "ddp"
-    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_port", "29534",
+    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_port", _free_port(),
            "-m", "experiments.cli", "train", "--out", str(out), "--device", "cpu", "--epochs", "2",
            "--instances-per-epoch", "8", "--batch-size", "4", "--n-min", "5", "--n-max", "6", "--val-instances", "1",
            "--val-preferences", "3", "--embed-dim", "16", "--n-heads", "2", "--ff-hidden", "32", "--n-layers", "1",
@@ -307,3 +315,12 @@ def test_torchrun_train_cli_stops_all_ranks_together(tmp_path):
     subprocess.run(cmd, check=True, env=env, timeout=240, capture_output=True)  # rank 0's stop reaches rank 1
     progress = read_checkpoint(out / "last.pt")["progress"]
     assert (progress["epoch"], progress["step"]) == (0, 1)
+
+
+def test_init_from_starts_a_new_run_from_weights(tmp_path):
+    first = train(tmp_path / "a", TRAIN, TINY, progress=False)
+    phase = dataclasses.replace(TRAIN, epochs=1, val_instances=0)
+    second = train(tmp_path / "b", phase, TINY, init_from=first, progress=False)
+    assert read_checkpoint(second)["progress"]["instances"] == 12  # a new run, counted from zero
+    with pytest.raises(CheckpointError, match="differs from the requested"):
+        train(tmp_path / "c", phase, dataclasses.replace(TINY, n_layers=1), init_from=first, progress=False)

@@ -55,7 +55,7 @@ def decode_instances(
     starts: int | None = None,
     augment: bool = False,
     keep: str = "best",
-    max_rollouts: int = 32768,
+    max_rollouts: int = 2048,
     device: str | torch.device = "cpu",
     bf16: bool = False,
     progress=None,
@@ -66,7 +66,8 @@ def decode_instances(
         instances: instances with the same ``n`` and ``n_agents``.
         preferences: ``(P, 2)`` normalised preferences.
         starts: K, rollouts per (instance, preference, augmentation); ``None`` = ``n``.
-        max_rollouts: rows x K decoded at once (memory bound: about 1.5 GiB at n = 100, d = 128).
+        max_rollouts: rows x K decoded at once. Small chunks keep the per-step tensors in cache:
+            2048 ran 1.2-1.4x faster than 32768 on a 2-core Xeon, in about 0.3 GiB at n = 100.
         bf16: run the network under bfloat16 autocast (fast on CPUs with AMX / AVX512-BF16 and on
             CUDA; the lengths and the choice per preference stay float32).
         progress: optional callable ``progress(rows_done)`` after each chunk.

@@ -15,6 +15,9 @@ Choices where the paper leaves room (each says why):
   MLP with its own gated aggregation but without the instance norm, which is undefined for one query
   vector and over agents would couple the agents' keys (then a moved agent would change every key).
 - The mean over agents is taken before the linear layer ``W_a`` (the same function, A times cheaper).
+- Node selection folds two per-step products into the encoding (the same function, computed once per
+  encoding instead of once per step): the node part of ``W_q`` applied to every node embedding, and
+  ``W^xi`` moved onto the keys of the final SHA (``(W^xi g) . h_j = g . (W^xi^T h_j)``).
 """
 
 from __future__ import annotations
@@ -60,7 +63,7 @@ class FeedForward(nn.Module):
 
     def __init__(self, dim: int, hidden: int, gated: bool) -> None:
         super().__init__()
-        self.mlp = nn.Sequential(nn.Linear(dim, hidden), nn.ReLU(), nn.Linear(hidden, dim))
+        self.mlp = nn.Sequential(nn.Linear(dim, hidden), nn.ReLU(inplace=True), nn.Linear(hidden, dim))
         self.aggregate = Aggregate(dim, gated)
 
     def forward(self, x: Tensor) -> Tensor:
@@ -83,7 +86,7 @@ class ConditionalAttentionLayer(nn.Module):
         self.out = nn.Linear(d, d)
         self.aggregate_attn = Aggregate(d, cfg.gated_aggregation)
         self.norm_ff = TokenNorm(d)
-        self.mlp = nn.Sequential(nn.Linear(d, cfg.ff_hidden), nn.ReLU(), nn.Linear(cfg.ff_hidden, d))
+        self.mlp = nn.Sequential(nn.Linear(d, cfg.ff_hidden), nn.ReLU(inplace=True), nn.Linear(cfg.ff_hidden, d))
         self.aggregate_ff = Aggregate(d, cfg.gated_aggregation)
 
     def forward(self, x: Tensor) -> Tensor:
@@ -107,12 +110,16 @@ class Encoding(NamedTuple):
         nodes: ``(G, N, d)`` final node embeddings h^L (also the SHA keys of node selection).
         graph: ``(G, d)`` mean of the node embeddings.
         keys, values: ``(G, heads, N, dk)`` node-selection MHA keys and values.
+        queries: ``(G, N, d)`` node part of the node-selection query, ``W_q[:, :d] h_j``.
+        targets: ``(G, N, d)`` keys of the final SHA with ``W^xi`` folded in, ``W^xi^T h_j``.
     """
 
     nodes: Tensor
     graph: Tensor
     keys: Tensor
     values: Tensor
+    queries: Tensor
+    targets: Tensor
 
 
 class CAMOModel(nn.Module):
@@ -152,7 +159,9 @@ class CAMOModel(nn.Module):
         g, n, d = nodes.shape
         heads = self.cfg.n_heads
         kv = self.node_kv(nodes).view(g, n, 2, heads, d // heads).permute(2, 0, 3, 1, 4)
-        return Encoding(nodes, nodes.mean(dim=1), kv[0], kv[1])
+        queries = nodes @ self.node_query.weight[:, :d].T
+        targets = nodes @ self.node_out.weight
+        return Encoding(nodes, nodes.mean(dim=1), kv[0], kv[1], queries, targets)
 
     def forward(self, coords: Tensor, preference: Tensor) -> Encoding:
         return self.encode(coords, preference)
@@ -185,16 +194,15 @@ class CAMOModel(nn.Module):
             length: ``(B, K)`` distance each selected agent has travelled.
             allowed: ``(B, K, N)`` bool.
         """
-        nodes = enc.nodes  # (B, N, d)
         b, k = current.shape
-        d = nodes.shape[-1]
+        d = enc.nodes.shape[-1]
         heads = self.cfg.n_heads
-        last = torch.gather(nodes, 1, current[..., None].expand(b, k, d))  # (B, K, d)
-        q = self.node_query(torch.cat([last, length[..., None]], dim=-1))
+        q = torch.gather(enc.queries, 1, current[..., None].expand(b, k, d))  # W_q [c_a; r_a], (B, K, d)
+        q = q + length[..., None] * self.node_query.weight[:, d]
         q = q.view(b, k, heads, d // heads).transpose(1, 2)  # (B, heads, K, dk)
         mask = allowed[:, None]  # (B, 1, K, N)
         glimpse = F.scaled_dot_product_attention(q, enc.keys, enc.values, attn_mask=mask)
-        glimpse = self.node_out(glimpse.transpose(1, 2).reshape(b, k, d))  # (B, K, d)
-        score = torch.bmm(glimpse, nodes.transpose(1, 2)) / math.sqrt(d)
+        glimpse = glimpse.transpose(1, 2).reshape(b, k, d)  # (B, K, d); W^xi is in enc.targets
+        score = torch.bmm(glimpse, enc.targets.transpose(1, 2)) / math.sqrt(d)
         score = self.cfg.clip * torch.tanh(score)
         return score.masked_fill(~allowed, float("-inf"))

@@ -37,8 +37,8 @@ class CAMOSolverConfig:
     """decode the 8 dihedral transforms of the unit square too (CAMO-IA)."""
     keep: str = "best"
     """"best": per preference the best Tchebycheff value; "union": all non-dominated candidates."""
-    max_rollouts: int = 32768
-    """rollouts decoded at once (memory: about 1.5 GiB at n = 100)."""
+    max_rollouts: int = 2048
+    """rollouts decoded at once (see :func:`camo.inference.decode_instances`)."""
     device: str = "cpu"
     bf16: bool = False
     """bfloat16 autocast of the network: about 1.5x faster on this project's AMX CPU at N20A2 for

@@ -61,6 +61,27 @@ def test_shapes():
     assert (out.nodes[:, :, 0] == first).all() and (out.agents[:, :, 0] == 0).all()
 
 
+def test_node_logits_equal_the_unfolded_formula():
+    """The folded W_q / W^xi of node selection give the paper's scores: [c_a; r_a] -> W_q -> MHA -> W^xi -> SHA."""
+    model = _model(CAMOConfig(), seed=2).double()
+    coords, _ = _batch([uniform(9, 2, seed=5)], dtype=torch.float64)
+    enc = model.encode(coords, torch.tensor([[0.4, 0.6]], dtype=torch.float64))
+    current = torch.tensor([[0, 3, 7]])
+    length = torch.tensor([[0.0, 0.4, 1.3]], dtype=torch.float64)
+    allowed = torch.rand(1, 3, 10, generator=torch.Generator().manual_seed(0)) > 0.4
+    allowed[..., 1] = True
+    with torch.no_grad():
+        got = model.node_logits(enc, current, length, allowed)
+        last = enc.nodes[0, current[0]]  # (K, d)
+        q = model.node_query(torch.cat([last, length[0, :, None]], dim=-1)).view(3, 8, 16).transpose(0, 1)
+        keys, values = enc.keys[0], enc.values[0]  # (heads, N, dk)
+        att = (q @ keys.transpose(1, 2) / 4.0).masked_fill(~allowed[0][None], float("-inf")).softmax(-1)
+        glimpse = model.node_out((att @ values).transpose(0, 1).reshape(3, 128))
+        want = 10.0 * torch.tanh(glimpse @ enc.nodes[0].T / np.sqrt(128))
+    want = want.masked_fill(~allowed[0], float("-inf"))
+    assert torch.allclose(got[0], want, atol=1e-10)
+
+
 @pytest.mark.parametrize("cfg", [TINY, dataclasses.replace(TINY, gated_aggregation=False, conditional_attention=False)])
 def test_encoder_is_equivariant_to_node_order(cfg):
     model = _model(cfg)

@@ -102,7 +102,7 @@ def decode_instances(
             first = None
             if k > 1:
                 first = first_node_scores(model, enc, xy).topk(k, dim=-1).indices + 1
-            out = rollout(model, enc, xy, dist, inst, n_agents, first, sample=False)
+            out = rollout(model, enc, xy, dist, inst, n_agents, first)
         obj = out.objectives.double()  # (R, K, 2)
         moves = torch.stack([out.agents, out.nodes], dim=2)  # (R, K, 2, T)
         if keep == "best":

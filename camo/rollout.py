@@ -37,12 +37,20 @@ class Rollout:
     objectives: Tensor
 
 
-def _select(logits: Tensor, sample: bool, generator: torch.Generator | None) -> Tensor:
-    if not sample:
+def _select(logits: Tensor, uniform: Tensor | None) -> Tensor:
+    """Argmax of ``logits: (B, K, M)``, or with ``uniform: (B, K)`` in [0, 1) a sample by inverse CDF.
+
+    Each rollout's draw depends on its own uniform only, so decoding a batch in chunks samples the
+    same actions as decoding it whole. Entries of probability 0 (masked) are never drawn.
+    """
+    if uniform is None:
         return logits.argmax(dim=-1)
     probs = torch.softmax(logits, dim=-1)
-    flat = probs.reshape(-1, probs.shape[-1])
-    return torch.multinomial(flat, 1, generator=generator).view(probs.shape[:-1])
+    cdf = probs.cumsum(dim=-1)
+    pick = torch.searchsorted(cdf, (uniform * cdf[..., -1])[..., None].contiguous(), right=True)[..., 0]
+    index = torch.arange(probs.shape[-1], device=probs.device)
+    last = torch.where(probs > 0, index, -1).max(dim=-1).values  # rounding can put the draw past the end
+    return torch.minimum(pick, last)
 
 
 class _Caches:
@@ -88,8 +96,7 @@ def rollout(
     n_agents: int,
     first_nodes: Tensor | None,
     *,
-    sample: bool,
-    generator: torch.Generator | None = None,
+    uniforms: Tensor | None = None,
 ) -> Rollout:
     """Decode ``K`` rollouts for each of the ``B`` encoded rows.
 
@@ -99,12 +106,17 @@ def rollout(
         dist: ``(I, N, N)`` distances of the instances; ``row_instance: (B,)`` maps rows to them.
         first_nodes: ``(B, K)`` nodes in 1..n forced as agent 0's first move (POMO starts), or
             ``None`` for ``K = 1`` free rollout.
-        sample: sample actions from the policy (training) instead of taking the argmax.
+        uniforms: ``(B, K, T, 2)`` uniforms in [0, 1), ``T >= n + A``: sample the agent and the node of
+            free step t from the policy with ``uniforms[:, :, t]`` (training); ``None``: greedy.
     """
     starts = 1 if first_nodes is None else first_nodes.shape[1]
     state = MTSPState(dist, row_instance, n_agents, starts)
     caches = _Caches(model, enc, coords, starts, n_agents)
     b = coords.shape[0]
+    sample = uniforms is not None
+    steps = dist.shape[-1] - 1 + n_agents
+    if sample and (uniforms.shape[:2] != (b, starts) or uniforms.shape[2] < steps or uniforms.shape[3:] != (2,)):
+        raise ValueError(f"uniforms must be (B={b}, K={starts}, T >= n + A = {steps}, 2), got {tuple(uniforms.shape)}")
     log_prob = torch.zeros(b, starts, dtype=coords.dtype, device=coords.device)
     agents, nodes = [], []
     if first_nodes is not None:
@@ -113,12 +125,14 @@ def rollout(
         caches.moved(state, agent, first_nodes)
         agents.append(agent)
         nodes.append(first_nodes)
+    t = 0
     while not bool(state.done.all()):
         agent_scores = model.agent_logits(enc, caches.pool, caches.keys, state.agent_mask())
-        agent = _select(agent_scores, sample, generator)
+        agent = _select(agent_scores, uniforms[:, :, t, 0] if sample else None)
         here = state.agent_position(agent)
         node_scores = model.node_logits(enc, here, state.agent_length(agent), state.node_mask(agent))
-        node = _select(node_scores, sample, generator)
+        node = _select(node_scores, uniforms[:, :, t, 1] if sample else None)
+        t += 1
         if sample or torch.is_grad_enabled():
             log_prob = log_prob + _log_prob(agent_scores, agent) + _log_prob(node_scores, node)
         state.step(agent, node)

@@ -6,6 +6,10 @@ model and the reward); ``batch_size`` uniform instances; ``K`` sampled rollouts 
 0's first node forced to K different nodes (all n when ``starts = 0``). Reward ``R = -g_tc`` with
 ``g_tc = max_j lam_j f_j`` (ideal point z* = 0): maximising R minimises the Tchebycheff value. The
 baseline is the mean R of an instance's K rollouts; loss ``-mean((R - R_b) * log p)``; Adam.
+Memory: a batch of more than ``max_rollouts`` rollouts is decoded and back-propagated in chunks of
+instances whose gradients add up to the whole batch's, and since every sampled action is drawn from
+its own uniform (inverse CDF), the chunking does not change what is sampled (the paper's n = 100,
+K = 100, batch 64 steps of `bench_camo --train` peaked at 10.5 GiB whole, 4.8 GiB in chunks of 2048).
 
 Randomness: every step draws from generators seeded by ``(seed, epoch, step)`` (sizes, preference)
 and ``(seed, epoch, step, rank)`` (instances, actions), so a resumed run, which restores model,
@@ -17,6 +21,8 @@ on CUDA when ``amp`` is set.
 """
 
 from __future__ import annotations
+
+import contextlib
 
 import csv
 import dataclasses
@@ -40,10 +46,12 @@ from .inference import decode_instances
 from .model import CAMOModel
 from .rollout import rollout
 
-__all__ = ["TrainConfig", "Stage", "LOG_FIELDS", "train", "train_step", "validation_sets", "validate"]
+__all__ = ["TrainConfig", "Stage", "LOG_FIELDS", "BACKWARD_RANGE", "train", "train_step", "validation_sets", "validate"]
 
 #: the validation sets: (name, n, n_agents, seed); seeds apart from every standard test set
 VALIDATION = (("N20A2", 20, 2, 7001), ("N50A3", 50, 3, 7002))
+#: profiler range around backward and the optimizer step (the bench reports its share)
+BACKWARD_RANGE = "camo.backward_and_step"
 
 
 @dataclass(frozen=True)
@@ -77,6 +85,9 @@ class TrainConfig:
     """K, POMO rollouts per instance; 0 = n (the paper)."""
     schedule: tuple[Stage, ...] = ()
     """optional curriculum overriding (n_min, n_max, starts) from a stage's epoch on."""
+    max_rollouts: int = 2048
+    """memory bound: instances x K rollouts per backward pass; a larger batch is decoded in chunks of
+    instances whose gradients add up to the batch's (each instance keeps its own K-start baseline)."""
     seed: int = 0
     amp: bool = True
     """bfloat16 autocast on CUDA (ignored on CPU)."""
@@ -90,7 +101,7 @@ class TrainConfig:
     """stop (after a checkpoint) once this run has trained this many seconds; 0 = no limit."""
 
     def __post_init__(self) -> None:
-        for name in ("epochs", "instances_per_epoch", "batch_size", "n_min", "agents_min"):
+        for name in ("epochs", "instances_per_epoch", "batch_size", "n_min", "agents_min", "max_rollouts"):
             if getattr(self, name) < 1:
                 raise ValueError(f"TrainConfig.{name} must be >= 1, got {getattr(self, name)}")
         if self.n_max < self.n_min or self.agents_max < self.agents_min:
@@ -171,20 +182,34 @@ def train_step(
         first = torch.arange(1, n + 1)[None].expand(b, n)
     else:
         first = torch.rand(b, n, generator=own).argsort(dim=1)[:, :k] + 1
+    uniforms = torch.rand(b, k, n + n_agents, 2, generator=own)  # every sampled action's draw
     diff = coords[:, :, None] - coords[:, None]
     dists = diff.norm(dim=-1)
-    coords, dists, first, lam = coords.to(device), dists.to(device), first.to(device), lam.to(device)
+    coords, dists, first, lam, uniforms = (t.to(device) for t in (coords, dists, first, lam, uniforms))
     amp = cfg.amp and device.type == "cuda"
-    with torch.autocast(device.type, dtype=torch.bfloat16, enabled=amp):
-        enc = model(coords, lam.expand(b, 2))
-        out = rollout(core, enc, coords, dists, torch.arange(b, device=device), n_agents, first, sample=True, generator=own)
-    reward = -(out.objectives.float() * lam).max(dim=-1).values  # (b, K): -Tchebycheff, z* = 0
-    advantage = reward - reward.mean(dim=1, keepdim=True)
-    loss = -(advantage.detach() * out.log_prob.float()).mean()
+    chunk = max(1, cfg.max_rollouts // k)  # instances per backward pass
     optimizer.zero_grad(set_to_none=True)
-    loss.backward()
-    optimizer.step()
-    return float(loss.detach()), float(reward.mean())
+    loss_sum = reward_sum = 0.0
+    for lo in range(0, b, chunk):
+        rows = slice(lo, min(b, lo + chunk))
+        size = rows.stop - lo
+        last = rows.stop == b
+        sync = contextlib.nullcontext() if last or not hasattr(model, "no_sync") else model.no_sync()
+        with sync:
+            with torch.autocast(device.type, dtype=torch.bfloat16, enabled=amp):
+                enc = model(coords[rows], lam.expand(size, 2))
+                out = rollout(core, enc, coords[rows], dists[rows], torch.arange(size, device=device), n_agents,
+                              first[rows], uniforms=uniforms[rows])
+            reward = -(out.objectives.float() * lam).max(dim=-1).values  # (size, K): -Tchebycheff, z* = 0
+            advantage = reward - reward.mean(dim=1, keepdim=True)
+            loss = -(advantage.detach() * out.log_prob.float()).sum() / (b * k)  # this chunk's share of the mean
+            with torch.profiler.record_function(BACKWARD_RANGE):
+                loss.backward()
+        loss_sum += float(loss.detach())
+        reward_sum += float(reward.sum())
+    with torch.profiler.record_function(BACKWARD_RANGE):
+        optimizer.step()
+    return loss_sum, reward_sum / (b * k)
 
 
 def _score(row: dict) -> float:

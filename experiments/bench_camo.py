@@ -70,16 +70,17 @@ def bench_training(steps: int) -> None:
 
 
 def _backward_share(step) -> float:
-    """Share of one profiled training step spent in backward and the optimizer."""
+    """Share of one profiled training step spent in backward and the optimizer (its marked range)."""
     from torch.profiler import ProfilerActivity, profile
 
     with profile(activities=[ProfilerActivity.CPU]) as prof:
         step()
+    from camo.train import BACKWARD_RANGE
+
     events = prof.key_averages()
     total = sum(e.self_cpu_time_total for e in events)
-    backward = sum(e.self_cpu_time_total for e in events if "Backward" in e.key or e.key.startswith("autograd::"))
-    adam = sum(e.cpu_time_total for e in events if e.key.startswith("Optimizer.step"))
-    return (backward + adam) / total if total else float("nan")
+    backward = sum(e.cpu_time_total for e in events if e.key == BACKWARD_RANGE)
+    return backward / total if total else float("nan")
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -33,15 +33,20 @@ def _stage(text: str) -> Stage:
         raise argparse.ArgumentTypeError(f"--stage takes four integers, got {text!r}") from exc
 
 
+#: TrainConfig fields with a command-line flag of their own, by type
+INT_FIELDS = ("epochs", "instances_per_epoch", "batch_size", "n_min", "n_max", "agents_min", "agents_max",
+              "starts", "max_rollouts", "seed", "val_instances", "val_preferences", "val_starts")
+FLOAT_FIELDS = ("lr", "weight_decay", "save_every_s", "max_wall_s")
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     defaults = TrainConfig()
     parser.add_argument("--out", required=True, help="run folder (checkpoint last.pt and log.csv)")
     parser.add_argument("--resume", action="store_true", help="continue the run in --out where it stopped")
     parser.add_argument("--init-from", default=None, help="start from the weights of this checkpoint")
-    for name in ("epochs", "instances_per_epoch", "batch_size", "n_min", "n_max", "agents_min", "agents_max",
-                 "starts", "seed", "val_instances", "val_preferences", "val_starts"):
+    for name in INT_FIELDS:
         parser.add_argument("--" + name.replace("_", "-"), type=int, default=None, help=f"default {getattr(defaults, name)}")
-    for name in ("lr", "weight_decay", "save_every_s", "max_wall_s"):
+    for name in FLOAT_FIELDS:
         parser.add_argument("--" + name.replace("_", "-"), type=float, default=None, help=f"default {getattr(defaults, name)}")
     parser.add_argument("--stage", type=_stage, action="append", default=None, metavar="EPOCH,N_MIN,N_MAX,STARTS")
     parser.add_argument("--no-amp", action="store_true", help="no bfloat16 autocast on CUDA")
@@ -54,10 +59,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     if args.threads is not None:
         torch.set_num_threads(args.threads)
-    train_fields = {k: getattr(args, k) for k in (
-        "epochs", "instances_per_epoch", "batch_size", "n_min", "n_max", "agents_min", "agents_max", "starts",
-        "seed", "val_instances", "val_preferences", "val_starts", "lr", "weight_decay", "save_every_s", "max_wall_s",
-    ) if getattr(args, k) is not None}
+    train_fields = {k: getattr(args, k) for k in INT_FIELDS + FLOAT_FIELDS if getattr(args, k) is not None}
     if args.stage:
         train_fields["schedule"] = tuple(args.stage)
     if args.no_amp:

@@ -55,7 +55,7 @@ def test_shapes():
         assert enc.nodes.shape == (2, 13, 128) and enc.graph.shape == (2, 128)
         assert enc.keys.shape == enc.values.shape == (2, 8, 13, 16)
         first = torch.arange(1, 6)[None].expand(2, 5)
-        out = rollout(model, enc, coords, dist, torch.arange(2), 3, first, sample=False)
+        out = rollout(model, enc, coords, dist, torch.arange(2), 3, first)
     assert out.objectives.shape == (2, 5, 2) and out.agents.shape == out.nodes.shape
     assert out.agents.shape[:2] == (2, 5) and 12 <= out.agents.shape[2] <= 12 + 2
     assert (out.nodes[:, :, 0] == first).all() and (out.agents[:, :, 0] == 0).all()
@@ -113,7 +113,7 @@ def test_sampled_rollouts_are_feasible_and_match_the_env(n, agents):
     first = torch.stack([torch.randperm(n, generator=gen)[:k] + 1 for _ in inst])
     with torch.no_grad():
         enc = model.encode(coords, torch.tensor([[0.5, 0.5]] * 3))
-        out = rollout(model, enc, coords, dist, torch.arange(3), agents, first, sample=True, generator=gen)
+        out = rollout(model, enc, coords, dist, torch.arange(3), agents, first, uniforms=torch.rand(3, k, n + agents, 2, generator=gen))
     for b, instance in enumerate(inst):
         solutions = [routes_from_actions(out.agents[b, j].numpy(), out.nodes[b, j].numpy(), agents) for j in range(k)]
         for routes in solutions:
@@ -128,11 +128,50 @@ def test_log_prob_is_the_sum_of_sampled_step_log_probs():
     coords, dist = _batch(inst, torch.float64)
     model = model.double()
     enc = model.encode(coords, torch.tensor([[0.4, 0.6]], dtype=torch.float64))
-    gen = torch.Generator().manual_seed(0)
-    out = rollout(model, enc, coords, dist, torch.arange(1), 2, None, sample=True, generator=gen)
+    uniforms = torch.rand(1, 1, 8, 2, generator=torch.Generator().manual_seed(0), dtype=torch.float64)
+    out = rollout(model, enc, coords, dist, torch.arange(1), 2, None, uniforms=uniforms)
     assert out.log_prob.shape == (1, 1) and float(out.log_prob.detach()) < 0
     out.log_prob.sum().backward()
     assert all(p.grad is not None for p in model.parameters())
+
+
+def test_sampling_draws_from_the_policy_and_never_a_masked_entry():
+    from camo.rollout import _select
+
+    logits = torch.tensor([float("-inf"), 0.0, 1.0, float("-inf"), -1.0, float("-inf")])
+    probs = torch.softmax(logits, dim=0)
+    u = torch.rand(200_000, generator=torch.Generator().manual_seed(3))
+    u = torch.cat([u, torch.tensor([0.0, 1.0 - 2.0**-24])])  # both ends of [0, 1)
+    picks = _select(logits.expand(1, len(u), 6), u[None])[0]
+    assert set(picks.tolist()) <= {1, 2, 4} and picks[-2] == 1 and picks[-1] == 4
+    freq = torch.bincount(picks, minlength=6).double() / len(u)
+    assert torch.allclose(freq, probs.double(), atol=5e-3)
+
+
+def test_uniforms_of_the_wrong_shape_are_refused():
+    model = _model()
+    coords, dist = _batch([uniform(5, 2, seed=0)])
+    with torch.no_grad():
+        enc = model.encode(coords, torch.tensor([[0.5, 0.5]]))
+        with pytest.raises(ValueError, match="T >= n \\+ A = 7"):
+            rollout(model, enc, coords, dist, torch.arange(1), 2, None, uniforms=torch.rand(1, 1, 6, 2))
+
+
+def test_a_batch_in_chunks_trains_like_the_whole_batch():
+    from camo.train import train_step
+
+    whole = TrainConfig(batch_size=6, n_min=7, n_max=9, starts=0)
+    chunked = dataclasses.replace(whole, max_rollouts=10)  # one instance per backward pass
+    results = []
+    for cfg in (whole, chunked):
+        model = _model(TINY, seed=1).train()
+        opt = torch.optim.Adam(model.parameters(), lr=1e-3)
+        stats = [train_step(model, model, opt, cfg, 0, step, torch.device("cpu")) for step in range(2)]
+        results.append((stats, torch.cat([p.detach().flatten() for p in model.parameters()])))
+    (stats_a, params_a), (stats_b, params_b) = results
+    np.testing.assert_allclose(stats_a, stats_b, rtol=1e-5, atol=1e-6)
+    assert torch.allclose(params_a, params_b, atol=1e-6)
+    assert not torch.allclose(params_a, torch.cat([p.flatten() for p in _model(TINY, seed=1).parameters()]))
 
 
 def test_policy_in_the_env_equals_batched_greedy():
@@ -211,10 +250,11 @@ def test_training_resumes_bit_for_bit(tmp_path):
 def test_training_improves_the_tchebycheff_cost():
     from camo.train import train_step
 
+    # d = 32 learns reliably in 80 steps: the ratio after/before was 0.77-0.89 over training seeds 0-5
     cfg = TrainConfig(batch_size=16, n_min=8, n_max=8, agents_min=2, agents_max=2, lr=1e-3)
-    model = _model(seed=1)
+    model = _model(CAMOConfig(embed_dim=32, n_heads=4, ff_hidden=64, n_layers=2), seed=1)
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
-    instances = momtsp_env.generate_dataset(8, 2, 8, seed=5)
+    instances = momtsp_env.generate_dataset(16, 2, 8, seed=5)
     prefs = uniform_preferences(5)
 
     def cost() -> float:
@@ -224,7 +264,7 @@ def test_training_improves_the_tchebycheff_cost():
 
     before = cost()
     model.train()
-    rewards = [train_step(model, model, opt, cfg, 0, step, torch.device("cpu"))[1] for step in range(60)]
+    rewards = [train_step(model, model, opt, cfg, 0, step, torch.device("cpu"))[1] for step in range(80)]
     after = cost()
     assert after < 0.9 * before, (before, after)
     assert np.mean(rewards[-10:]) > np.mean(rewards[:10])  # reward = -Tchebycheff rises

@@ -13,6 +13,7 @@ tours, and ``meta`` (JSON: method, seed, config, ref).
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 import os
 import re
@@ -135,6 +136,8 @@ def solve_instances(
     config = dataclasses.asdict(get_solver(method, **overrides).config)
     config.pop("progress", None)  # display only, not part of what the run computes
     meta = {"method": method, "seed": seed, "config": config, "ref": list(ref) if ref else None}
+    if config.get("checkpoint"):  # a model's file: the same path with new weights is another run
+        meta["checkpoint_sha256"] = hashlib.sha256(Path(config["checkpoint"]).read_bytes()).hexdigest()
     result = RunResult([], [], [], np.zeros(0), np.zeros(0), meta)
     path = Path(out) if out else None
     if path is not None and path.exists():

@@ -41,3 +41,27 @@ def test_solve_writes_fronts_and_resumes(tmp_path, capsys):
     with pytest.raises(SystemExit):  # other settings into the same file: a clear error, exit 2
         main(["solve", "--method", "nsga2", "--dataset", "N20A2", "--limit", "3", "--set", "n_gen=6", "--out", str(out)])
     assert "holds a run with other settings" in capsys.readouterr().err
+
+
+def test_a_run_file_is_tied_to_the_checkpoint_contents(tmp_path, capsys):
+    import torch
+
+    from camo.checkpoint import save_checkpoint
+    from camo.config import CAMOConfig
+    from camo.model import CAMOModel
+
+    ckpt = tmp_path / "model.pt"
+    cfg = CAMOConfig(embed_dim=16, n_heads=2, ff_hidden=32, n_layers=1)
+    for seed in (0, 1):  # the same path, new weights
+        torch.manual_seed(seed)
+        model = CAMOModel(cfg)
+        save_checkpoint(ckpt, {"model_config": cfg.to_dict(), "model": model.state_dict()})
+        args = ["solve", "--method", "camo", "--dataset", "N20A2", "--limit", "1", "--out", str(tmp_path / "run.npz"),
+                "--set", f"checkpoint={ckpt}", "starts=1", "n_preferences=5"]
+        if seed == 0:
+            assert main(args) == 0
+            assert len(load_run(tmp_path / "run.npz").meta["checkpoint_sha256"]) == 64
+        else:
+            with pytest.raises(SystemExit):
+                main(args)
+            assert "holds a run with other settings" in capsys.readouterr().err

@@ -31,7 +31,17 @@ from torch import Tensor, nn
 
 from .config import CAMOConfig
 
-__all__ = ["CAMOModel", "Encoding"]
+__all__ = ["CAMOModel", "Encoding", "take_rows"]
+
+
+def take_rows(table: Tensor, index: Tensor) -> Tensor:
+    """``table[b, index[b, ...]]`` for ``table: (B, M, d)`` and ``index: (B, ...)`` int64; ``(B, ..., d)``.
+
+    One flat ``index_select`` (several times faster on CPU than ``gather`` with an expanded index).
+    """
+    b, m, d = table.shape
+    offset = (torch.arange(b, device=index.device) * m).view(b, *([1] * (index.dim() - 1)))
+    return table.reshape(b * m, d).index_select(0, (index + offset).reshape(-1)).view(*index.shape, d)
 
 
 class TokenNorm(nn.Module):
@@ -197,8 +207,7 @@ class CAMOModel(nn.Module):
         b, k = current.shape
         d = enc.nodes.shape[-1]
         heads = self.cfg.n_heads
-        q = torch.gather(enc.queries, 1, current[..., None].expand(b, k, d))  # W_q [c_a; r_a], (B, K, d)
-        q = q + length[..., None] * self.node_query.weight[:, d]
+        q = take_rows(enc.queries, current) + length[..., None] * self.node_query.weight[:, d]  # W_q [c_a; r_a]
         q = q.view(b, k, heads, d // heads).transpose(1, 2)  # (B, heads, K, dk)
         mask = allowed[:, None]  # (B, 1, K, N)
         glimpse = F.scaled_dot_product_attention(q, enc.keys, enc.values, attn_mask=mask)

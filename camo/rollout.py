@@ -14,7 +14,7 @@ import numpy as np
 import torch
 from torch import Tensor
 
-from .model import CAMOModel, Encoding
+from .model import CAMOModel, Encoding, take_rows
 from .state import MTSPState
 
 __all__ = ["Rollout", "rollout", "first_node_scores", "routes_from_actions"]
@@ -65,22 +65,20 @@ class _Caches:
         self._owned = False  # pool and keys are still broadcast views
 
     def moved(self, state: MTSPState, agent: Tensor, node: Tensor) -> None:
-        b, k = agent.shape
-        d = self.pool.shape[-1]
-        idx = agent[..., None, None].expand(b, k, 1, d)
-        seen = torch.gather(self.enc.nodes, 1, node[..., None].expand(b, k, d))  # (B, K, d)
-        pooled = torch.maximum(torch.gather(self.pool, 2, idx)[:, :, 0], seen)
-        where = state.agent_position(agent)
-        xy = torch.gather(self.coords, 1, where[..., None].expand(b, k, 2))
+        b, k, a, d = self.pool.shape
+        flat = torch.arange(b * k, device=agent.device) * a + agent.reshape(-1)  # rows of (B*K*A, d)
+        seen = take_rows(self.enc.nodes, node)  # (B, K, d)
+        pooled = torch.maximum(self.pool.reshape(-1, d).index_select(0, flat).view(b, k, d), seen)
+        xy = take_rows(self.coords, state.agent_position(agent))
         key = self.model.agent_keys(xy, state.agent_length(agent))
         if torch.is_grad_enabled():  # autograd needs the old tensors: out of place
-            self.pool = self.pool.scatter(2, idx, pooled[:, :, None])
-            self.keys = self.keys.scatter(2, idx, key[:, :, None])
+            self.pool = self.pool.reshape(-1, d).index_copy(0, flat, pooled.reshape(-1, d)).view(b, k, a, d)
+            self.keys = self.keys.reshape(-1, d).index_copy(0, flat, key.reshape(-1, d)).view(b, k, a, d)
         else:
             if not self._owned:
                 self.pool, self.keys, self._owned = self.pool.contiguous(), self.keys.contiguous(), True
-            self.pool.scatter_(2, idx, pooled[:, :, None])
-            self.keys.scatter_(2, idx, key[:, :, None])
+            self.pool.view(-1, d).index_copy_(0, flat, pooled.reshape(-1, d))
+            self.keys.view(-1, d).index_copy_(0, flat, key.reshape(-1, d))
 
 
 def _log_prob(logits: Tensor, choice: Tensor) -> Tensor:

@@ -385,3 +385,16 @@ def test_init_from_starts_a_new_run_from_weights(tmp_path):
     assert read_checkpoint(second)["progress"]["instances"] == 12  # a new run, counted from zero
     with pytest.raises(CheckpointError, match="differs from the requested"):
         train(tmp_path / "c", phase, dataclasses.replace(TINY, n_layers=1), init_from=first, progress=False)
+
+
+def test_validate_camo_scores_checkpoints_on_three_validation_sets(capsys):
+    from experiments.validate_camo import main as validate_main
+
+    from camo.solver import DEFAULT_CHECKPOINT
+
+    path = DEFAULT_CHECKPOINT  # a trained model: every set gets a front inside its reference point
+    validate_main([str(path), "--instances", "1", "--starts", "1"])
+    line = capsys.readouterr().out.splitlines()[1].split()
+    hv = [float(v) for v in line[1:4]]
+    assert line[0] == str(path) and all(0 < v < 1 for v in hv)
+    assert float(line[4]) == pytest.approx(np.mean(hv), abs=1e-4)

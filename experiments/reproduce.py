@@ -193,14 +193,15 @@ def build_plan(
 
 
 def _rate(plan: Plan, cell: Cell, rates: dict) -> float:
-    """Estimated seconds per instance of ``cell``: the cache's mean for (solver, set), else built-in."""
-    key = (cell.method.solver, cell.set_name)
-    if key not in rates:
-        measured = [e.seconds for s in plan.cache.root.glob(f"{cell.method.solver}__{cell.set_name}__*.npz")
-                    for e in plan.cache.load(s.stem).values()]
+    """Estimated seconds per instance of ``cell``: the mean of its own cached solves, else of the same
+    solver's other configs on that set, else the built-in rate."""
+    if cell.shard not in rates:
+        own = [e.seconds for e in plan.cache.load(cell.shard).values()]
+        measured = own or [e.seconds for s in plan.cache.root.glob(f"{cell.method.solver}__{cell.set_name}__*.npz")
+                           for e in plan.cache.load(s.stem).values()]
         n = cell.instances[0].n if cell.instances else 100
-        rates[key] = (sum(measured) / len(measured)) if measured else builtin_rate(cell.method.solver, n)
-    return rates[key]
+        rates[cell.shard] = (sum(measured) / len(measured)) if measured else builtin_rate(cell.method.solver, n)
+    return rates[cell.shard]
 
 
 def todo(plan: Plan) -> list[tuple[Task, float]]:

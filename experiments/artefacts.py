@@ -111,6 +111,7 @@ TABLE1_COUNTS.update({
     "CAMO-IA": {"N20A2": 100, "N50A3": 20, "N100A4": 20},
     "CAMO-IA (best view)": {"N20A2": 100, "N50A3": 20, "N100A4": 0},
     "CAMO-IA-LS": {"N20A2": 100, "N50A3": 20, "N100A4": 20},
+    "MO-PARCO": {"N20A2": 100, "N50A3": 20, "N100A4": 20},
 })
 TABLE2_COUNTS = {m.label: 10 for m in TABLE_METHODS}
 TABLE2_COUNTS.update({"CAMO": 20, "MO-PARCO": 20, "CAMO-LS": 20, "reference (PyVRP)": 3, "CAMO-IA": 3, "CAMO-IA-LS": 3,
@@ -149,7 +150,8 @@ ARTEFACTS: dict[str, Artefact] = {
     "table4": Artefact("table4", "Sampled sizes vs fixed N100A4 training (the paper's Table IV)",
                        ("N50A3", "N100A4", "N200A4"), TABLE4_METHODS, {}, "Table IV"),
     "ablation": Artefact("ablation", "Ablation: CAMO vs w/o GA vs w/o CA (the paper's ablation figure)",
-                         ("N20A2", "N50A3", "N100A4"), ABLATION_METHODS, {}, "Fig. Ablation"),
+                         ("N20A2", "N50A3", "N100A4"), ABLATION_METHODS,
+                         {m.label: {"N20A2": 100, "N50A3": 20, "N100A4": 20} for m in ABLATION_METHODS}, "Fig. Ablation"),
     "routes": Artefact("routes", "The paper's robot scenario: 50 targets, 3 agents, lambda = [1, 0] and [0, 1]",
                        ("robot",), (Method("CAMO", "camo"),), {}, "Fig. robot"),
     "anytime": Artefact("anytime", "HV against wall-clock time (beyond the paper)", ("N50A3", "N100A4"),

@@ -12,7 +12,6 @@ import platform
 import socket
 import time
 from collections.abc import Iterable, Iterator
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -92,14 +91,23 @@ def _init_worker(threads: int) -> None:
         pass
 
 
+def usable_cores() -> int:
+    """The cores this process may run on (its CPU affinity, e.g. under ``taskset``), else all of them."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # no affinity call on this platform
+        return os.cpu_count() or 1
+
+
 class LocalBackend:
-    """A process pool of ``workers`` on this machine (each with ``cores // workers`` torch threads)."""
+    """A process pool of ``workers`` on this machine (each with ``usable cores // workers`` torch threads)."""
 
     def __init__(self, workers: int | None = None) -> None:
-        self.workers = workers or os.cpu_count() or 1
+        cores = usable_cores()
+        self.workers = workers or cores
         if self.workers < 1:
             raise ValueError(f"--workers must be >= 1, got {self.workers}")
-        self.threads = max(1, (os.cpu_count() or 1) // self.workers)
+        self.threads = max(1, cores // self.workers)
 
     def describe(self) -> str:
         return f"local process pool, {self.workers} worker(s) x {self.threads} thread(s)"
@@ -108,15 +116,12 @@ class LocalBackend:
         tasks = list(tasks)
         if not tasks:
             return
-        # spawn, not fork: a fork of a process whose torch/OpenMP threads already ran can deadlock
+        # spawn, not fork: a fork of a process whose torch/OpenMP threads already ran can deadlock.
+        # Leaving the block (done, an error, or the driver stopped) terminates the workers, so no
+        # solve outlives its driver.
         context = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(self.workers, mp_context=context, initializer=_init_worker,
-                                 initargs=(self.threads,)) as pool:
-            pending = {pool.submit(run_task, t) for t in tasks}
-            while pending:
-                finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-                for future in finished:
-                    yield future.result()
+        with context.Pool(self.workers, initializer=_init_worker, initargs=(self.threads,)) as pool:
+            yield from pool.imap_unordered(run_task, tasks)
 
 
 class RayBackend:

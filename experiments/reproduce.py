@@ -2,13 +2,14 @@
 beyond it) by one command, resumable, on local workers or a Ray cluster.
 
     momtsp reproduce table1 [--limit K] [--workers W] [--backend local|ray] [--address ADDR]
-                            [--out results/paper] [--dry-run] [--methods LABEL ...] [--set FIELD=VALUE ...]
-                            [--tsplib-dir DIR] [--fronts FILE]
+                            [--out results/paper] [--dry-run] [--cached-only] [--methods LABEL ...]
+                            [--sets NAME ...] [--set FIELD=VALUE ...] [--tsplib-dir DIR] [--fronts FILE]
 
 ARTEFACT is one of table1 table2 table3 table4 ablation routes anytime all. The plan is every
 (method, instance set, instance) of the artefact (:mod:`experiments.artefacts`); what the cache in
 ``OUT/cache`` already holds is not solved again, so a run that was killed resumes where it stopped
-and a rerun gives the same tables. ``--dry-run`` prints the plan, what is cached, and the remaining
+and a rerun gives the same tables; ``--cached-only`` writes the tables from what the cache holds (each
+row says how many instances it measured) without solving. ``--dry-run`` prints the plan, what is cached, and the remaining
 time estimated from the measured per-instance rates of the cache (or built-in rates of this
 machine). Every solve goes through ``solvers.get_solver`` (instance ``i`` of a set gets seed
 ``i``), and every front is scored by ``momtsp_env.hv`` with the paper's reference points.
@@ -19,6 +20,7 @@ from __future__ import annotations
 import argparse
 import json
 import re
+import signal
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -125,12 +127,17 @@ def build_plan(
     out: Path,
     limit: int | None = None,
     methods: list[str] | None = None,
+    set_names: list[str] | None = None,
     overrides: list[str] = (),
     tsplib_dir: str | Path | None = None,
 ) -> Plan:
-    """Every cell of ``artefact``; checks every input before anything is solved."""
+    """Every cell of ``artefact`` (only ``set_names`` of its sets if given); checks every input before
+    anything is solved."""
     if limit is not None and limit < 1:
         raise ValueError(f"--limit must be >= 1, got {limit}")
+    unknown_sets = sorted(set(set_names or ()) - set(artefact.sets))
+    if unknown_sets:
+        raise ValueError(f"{artefact.name} has no instance set(s) {unknown_sets}; valid are {list(artefact.sets)}")
     sets = _set_overrides(list(overrides))
     registered = set(available_solvers())
     if artefact.name == "table3":
@@ -144,6 +151,8 @@ def build_plan(
     instance_cache: dict[tuple[str, int], list[Instance]] = {}
     for method in _methods(artefact, methods):
         for set_name in artefact.sets:
+            if set_names and set_name not in set_names:
+                continue
             if method.sets is not None and set_name not in method.sets:
                 continue
             cell = Cell(method, set_name)
@@ -279,7 +288,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--address", default=None, help="Ray cluster address (ray start --head prints it)")
     parser.add_argument("--out", type=Path, default=Path("results/paper"))
     parser.add_argument("--dry-run", action="store_true", help="print the plan and the time estimate, solve nothing")
+    parser.add_argument("--cached-only", action="store_true", help="write the tables from the cache, solve nothing")
     parser.add_argument("--methods", nargs="+", default=None, help="method labels (default: the artefact's)")
+    parser.add_argument("--sets", nargs="+", default=None, help="instance sets (default: the artefact's)")
     parser.add_argument("--set", nargs="*", default=[], metavar="[SOLVER.]FIELD=VALUE", help="config overrides")
     parser.add_argument("--tsplib-dir", default=None, help=f"TSPLIB .tsp folder for table3 (default {DEFAULT_TSPLIB})")
     parser.add_argument("--fronts", type=Path, default=None,
@@ -291,14 +302,20 @@ def run(args: argparse.Namespace) -> int:
 
     names = list(ARTEFACTS) if args.artefact == "all" else [args.artefact]
     reference = _read_reference(args.fronts) if args.fronts else None
-    plans = [build_plan(ARTEFACTS[name], out=args.out, limit=args.limit, methods=args.methods, overrides=args.set,
-                        tsplib_dir=args.tsplib_dir) for name in names]
+    plans = [build_plan(ARTEFACTS[name], out=args.out, limit=args.limit, methods=args.methods, set_names=args.sets,
+                        overrides=args.set, tsplib_dir=args.tsplib_dir) for name in names]
     if args.dry_run:
         for plan in plans:
             print(describe(plan, args.workers or 2) + "\n")
         return 0
+    if args.cached_only:
+        for plan in plans:
+            written = write_artefact(plan, reference=reference, wall_s=0.0)
+            print(f"{plan.artefact.name}: from the cache; wrote " + ", ".join(str(p) for p in written))
+        return 0
     backend = make_backend(args.backend, args.workers, args.address)
     print(f"backend: {backend.describe()}")
+    signal.signal(signal.SIGTERM, _stop)  # a kill ends the run the same way as Ctrl-C: workers stopped
     try:
         for plan in plans:
             wall = execute(plan, backend)
@@ -308,6 +325,10 @@ def run(args: argparse.Namespace) -> int:
         if hasattr(backend, "close"):
             backend.close()
     return 0
+
+
+def _stop(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt(f"stopped by signal {signum}")
 
 
 def _read_reference(path: Path) -> dict:

@@ -171,3 +171,54 @@ def test_routes_artefact_writes_png_gif_and_routes(tmp_path):
     assert picked["1,0"]["objectives"][0] <= picked["0,1"]["objectives"][0]
     assert picked["0,1"]["objectives"][1] <= picked["1,0"]["objectives"][1]
     assert os.path.getsize(tmp_path / "routes.gif") > 10_000
+
+
+def _children(pid: int) -> set[int]:
+    found = set()
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        found |= {int(c) for c in (task / "children").read_text().split()}
+    return found
+
+
+def _alive(pid: int) -> bool:
+    try:
+        status = Path(f"/proc/{pid}/status").read_text()
+    except FileNotFoundError:
+        return False
+    return "\nState:\tZ" not in status
+
+
+@pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="needs Linux /proc to see the worker processes")
+def test_terminated_driver_takes_its_workers_with_it(tmp_path):
+    cmd = [sys.executable, "-m", "experiments.cli", "reproduce", "table1", "--out", str(tmp_path), "--workers", "1",
+           "--limit", "1", "--methods", "NSGA-II", "--sets", "N20A2", "--set", "n_gen=1000000"]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline, workers = time.time() + 120, set()
+    while time.time() < deadline and len(workers) < 2:  # the pool's worker and its resource tracker
+        time.sleep(0.2)
+        workers = _children(proc.pid)
+    assert workers, "the driver started no worker"
+    time.sleep(2.0)  # the worker is solving
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode != 0
+    deadline = time.time() + 30
+    while time.time() < deadline and any(_alive(p) for p in workers):
+        time.sleep(0.2)
+    assert not any(_alive(p) for p in workers), err[-2000:]
+    assert not list((tmp_path / "cache").glob("*.npz"))  # nothing half-written
+
+
+def test_sets_and_cached_only(tmp_path):
+    with pytest.raises(ValueError, match=r"table1 has no instance set\(s\) \['N21'\]"):
+        build_plan(ARTEFACTS["table1"], out=tmp_path, set_names=["N21"])
+    plan = build_plan(ARTEFACTS["table1"], out=tmp_path, limit=1, methods=["NSGA-II"], set_names=["N50A3"],
+                      overrides=["n_gen=10"])
+    assert [c.set_name for c in plan.cells] == ["N50A3"]
+    execute(plan, LocalBackend(1), progress=False)
+    proc = subprocess.run([sys.executable, "-m", "experiments.cli", "reproduce", "table1", "--out", str(tmp_path),
+                           "--cached-only", "--methods", "NSGA-II", "--set", "n_gen=10", "--limit", "1"],
+                          cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    rows = {(r["set"], r["instances"]) for r in csv.DictReader(open(tmp_path / "table1.csv"))}
+    assert ("N50A3", "1") in rows and ("N20A2", "0") in rows, rows  # written from the cache, nothing solved

@@ -19,9 +19,8 @@ In PARCO every agent chooses its next node in the same step. Per step:
 
 The log-probability of a step is the sum over the unfinished agents of the log-probabilities of
 the choices that happen (winners and uncontested choices; a loser's choice did not happen, it stayed).
-Counting the losers' choices too (the joint sample's likelihood) trained worse in the project's
-check (the 80-160-step learning test of tests/test_parco.py: ratios of greedy cost after/before
-0.92-1.01 against 0.81-0.85 over model seeds 0-3 at 160 steps).
+Counting the losers' choices too (the joint sample's likelihood) trained worse in the learning test
+of tests/test_parco.py.
 Training (REINFORCE with CAMO's shared K-start baseline
 and Tchebycheff reward), checkpoints and inference are CAMO's: the model has the same ``encode`` /
 ``rollout`` / ``first_node_scores`` interface (:mod:`camo.train`, :mod:`camo.inference`).

@@ -32,7 +32,7 @@ from momtsp_env import STANDARD_DATASETS, Instance, dataset, tsplib_instance, un
 from solvers import available_solvers, solver_config
 
 from .artefacts import ARTEFACTS, CHECKPOINTS, TABLE3_EXTRA, Artefact, Method
-from .backends import Done, Task, make_backend
+from .backends import Done, Task, make_backend, usable_cores
 from .cache import Cache, Entry, asdict_config, checkpoint_sha256, config_fingerprint, task_key
 
 __all__ = ["Cell", "Plan", "build_plan", "execute", "add_arguments", "run", "ROBOT_INSTANCE", "DEFAULT_TSPLIB"]
@@ -306,21 +306,18 @@ def run(args: argparse.Namespace) -> int:
                         overrides=args.set, tsplib_dir=args.tsplib_dir) for name in names]
     if args.dry_run:
         for plan in plans:
-            print(describe(plan, args.workers or 2) + "\n")
+            print(describe(plan, args.workers or usable_cores()) + "\n")
         return 0
-    if args.cached_only:
-        for plan in plans:
-            written = write_artefact(plan, reference=reference, wall_s=0.0)
-            print(f"{plan.artefact.name}: from the cache; wrote " + ", ".join(str(p) for p in written))
-        return 0
-    backend = make_backend(args.backend, args.workers, args.address)
-    print(f"backend: {backend.describe()}")
-    signal.signal(signal.SIGTERM, _stop)  # a kill ends the run the same way as Ctrl-C: workers stopped
+    backend = None if args.cached_only else make_backend(args.backend, args.workers, args.address)
+    if backend is not None:
+        print(f"backend: {backend.describe()}")
+        signal.signal(signal.SIGTERM, _stop)  # a kill ends the run the same way as Ctrl-C: workers stopped
     try:
         for plan in plans:
-            wall = execute(plan, backend)
+            wall = 0.0 if backend is None else execute(plan, backend)
             written = write_artefact(plan, reference=reference, wall_s=wall)
-            print(f"{plan.artefact.name}: {wall:.0f} s; wrote " + ", ".join(str(p) for p in written))
+            source = "from the cache" if backend is None else f"{wall:.0f} s"
+            print(f"{plan.artefact.name}: {source}; wrote " + ", ".join(str(p) for p in written))
     finally:
         if hasattr(backend, "close"):
             backend.close()

@@ -23,8 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from momtsp_env import gap, load_instance, normalize_preference, normalized_hv, open_npz
-from solvers import ParetoSet
-from solvers import available_solvers
+from solvers import ParetoSet, available_solvers
 
 from .runs import reference_point, resolve_instances, solve_instances
 
@@ -92,6 +91,8 @@ def _solve_site(args: argparse.Namespace) -> int:
     """``--instance``: one user site, reported in the file's units, optionally exported."""
     if args.agents is None:
         raise ValueError("--instance needs --agents K (the number of robots)")
+    if args.preference is not None and args.export is None:
+        raise ValueError("--preference is used with --export")
     site = load_instance(args.instance, args.agents)
     preference = _preference(args.preference)
     if args.export is not None and args.export.exists() and not args.export.is_dir():
@@ -119,8 +120,6 @@ def _solve_site(args: argparse.Namespace) -> int:
         print("exported " + ", ".join(str(p) for p in written))
         if preference is not None:
             print(f"preference {preference.round(4).tolist()} picks solution {front.pick(preference)}")
-    elif preference is not None:
-        raise ValueError("--preference is used with --export")
     return 0
 
 

@@ -201,15 +201,31 @@ def build_plan(
     return Plan(artefact, cells, cache)
 
 
+def _measured(plan: Plan, solver: str, set_name: str) -> list[float]:
+    """Seconds per instance of every cached solve of ``solver`` on ``set_name``, any config."""
+    return [e.seconds for s in plan.cache.root.glob(f"{solver}__{set_name}__*.npz") for e in plan.cache.load(s.stem).values()]
+
+
 def _rate(plan: Plan, cell: Cell, rates: dict) -> float:
     """Estimated seconds per instance of ``cell``: the mean of its own cached solves, else of the same
-    solver's other configs on that set, else the built-in rate."""
+    solver's other configs on that set (else the built-in rate), capped for a run under ``time_limit``
+    at that limit or its warm start's own rate, whichever is longer (the limit counts the warm start)."""
     if cell.shard not in rates:
         own = [e.seconds for e in plan.cache.load(cell.shard).values()]
-        measured = own or [e.seconds for s in plan.cache.root.glob(f"{cell.method.solver}__{cell.set_name}__*.npz")
-                           for e in plan.cache.load(s.stem).values()]
         n = cell.instances[0].n if cell.instances else 100
-        rates[cell.shard] = (sum(measured) / len(measured)) if measured else builtin_rate(cell.method.solver, n)
+
+        def solver_rate(solver: str) -> float:
+            measured = _measured(plan, solver, cell.set_name)
+            return sum(measured) / len(measured) if measured else builtin_rate(solver, n)
+
+        if own:
+            rates[cell.shard] = sum(own) / len(own)
+        else:
+            rate = solver_rate(cell.method.solver)
+            limit, init = cell.meta["config"].get("time_limit"), cell.meta["config"].get("init")
+            if limit is not None:
+                rate = min(rate, 1.1 * max(limit, solver_rate(init) if init else 0.0))
+            rates[cell.shard] = rate
     return rates[cell.shard]
 
 

@@ -65,6 +65,26 @@ def test_plan_marks_what_cannot_run_and_estimates(tmp_path):
             assert "missing camo/checkpoints/variants/" in cell.status and "momtsp train" in cell.status or "README" in cell.status
 
 
+def test_estimate_of_a_time_limited_run_is_capped_by_its_limit(tmp_path):
+    """A run under ``time_limit`` is estimated at about its limit, not at the full budget's measured rate;
+    one whose warm start takes longer than the limit at about the warm start's time."""
+    from experiments.artefacts import Artefact, Method
+
+    plan = build_plan(ARTEFACTS["table1"], out=tmp_path, limit=1, methods=["NSGA-II"], set_names=["N20A2"],
+                      overrides=["n_gen=400"])
+    execute(plan, LocalBackend(1), progress=False)
+    full = todo(build_plan(ARTEFACTS["table1"], out=tmp_path, limit=2, methods=["NSGA-II"], set_names=["N20A2"],
+                           overrides=["n_gen=400"]))[0][1]
+    limited = Artefact("x", "x", ("N20A2",), (Method("fast", "nsga2", {"time_limit": 0.01}),
+                                             Method("warm", "nsga2", {"time_limit": 0.01, "init": "exact"})))
+    plan = build_plan(limited, out=tmp_path, limit=1)
+    label = {cell.shard: cell.method.label for cell in plan.cells}
+    rates = {label[task.shard]: rate for task, rate in todo(plan)}
+    fast, warm = rates["fast"], rates["warm"]
+    assert full > 0.05 and fast == pytest.approx(0.011)
+    assert warm == pytest.approx(min(full, 1.1 * 0.9))  # exact has no measurement here: its built-in rate
+
+
 def test_cached_entries_are_not_solved_again(tmp_path):
     plan = build_plan(ARTEFACTS["table1"], out=tmp_path, limit=2, methods=["NSGA-II", "exact"], overrides=["n_gen=15"])
     assert len(todo(plan)) == 2 * 3 + 2  # NSGA-II on three sets, exact on N20A2 only

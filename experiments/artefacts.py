@@ -154,7 +154,7 @@ ARTEFACTS: dict[str, Artefact] = {
                          {m.label: {"N20A2": 100, "N50A3": 20, "N100A4": 20} for m in ABLATION_METHODS}, "Fig. Ablation"),
     "routes": Artefact("routes", "The paper's robot scenario: 50 targets, 3 agents, lambda = [1, 0] and [0, 1]",
                        ("robot",), (Method("CAMO", "camo"),), {}, "Fig. robot"),
-    "anytime": Artefact("anytime", "HV against wall-clock time (beyond the paper)", ("N50A3", "N100A4"),
+    "anytime": Artefact("anytime", "HV against wall-clock time (beyond the paper)", ("N20A2", "N50A3", "N100A4"),
                         ANYTIME_METHODS, {m.label: 10 for m in ANYTIME_METHODS}, ""),
 }
 #: ``--methods`` extends table3 with these (by label)

@@ -248,16 +248,17 @@ def first_crossing(curve: list[tuple[float, float]], level: float) -> float | No
 
 
 def write_anytime(plan, rows, out: Path) -> tuple[list[Path], str]:
-    """HV against mean seconds per instance, per family of methods, on each set (log time axis);
-    returns the files and a markdown section with the time at which NSGA-II passes CAMO-IA."""
+    """HV against mean seconds per instance, per family of methods, on each set of the plan (log time
+    axis); returns the PNG and a markdown section: the time at which NSGA-II passes CAMO-IA, and NSGA-II
+    from CAMO-LS against NSGA-II under each wall-clock limit (the numbers are in the artefact's CSV)."""
     families: dict[tuple[str, str], list[tuple[float, float, str]]] = defaultdict(list)
     for r in rows:
         if r.status or not r.n:
             continue
         family = r.label.split(" @ ")[0]
         families[(r.set_name, family)].append((float(r.seconds.mean()), float(r.hv.mean()), r.label))
-    sets = list(plan.artefact.sets)
-    fig = _figure(11, 4.5)
+    sets = list(dict.fromkeys(cell.set_name for cell in plan.cells))
+    fig = _figure(4 * len(sets), 4.5)
     crossings = []
     for k, s in enumerate(sets):
         ax = fig.add_subplot(1, len(sets), k + 1)
@@ -277,15 +278,21 @@ def write_anytime(plan, rows, out: Path) -> tuple[list[Path], str]:
             t = first_crossing([(p[0], p[1]) for p in nsga], ia[0][1])
             crossings.append((s, ia[0][1], ia[0][0], t))
     png = save_figure(fig, out / "anytime.png")
-    flat = io.StringIO()
-    writer = csv.writer(flat)
-    writer.writerow(["set", "method", "family", "instances", "mean_seconds", "mean_hv"])
-    for r in rows:
-        if not r.status and r.n:
-            writer.writerow([r.set_name, r.label, r.label.split(" @ ")[0], r.n, float(r.seconds.mean()), float(r.hv.mean())])
     lines = ["", "## When NSGA-II passes CAMO-IA", "", "| set | CAMO-IA HV | CAMO-IA s/inst | NSGA-II first reaches it at (s/inst) |",
              "|---|---|---|---|"]
     for s, hv, secs, t in crossings:
         lines.append(f"| {s} | {hv:.4f} | {secs:.2f} | {'never (within its budget)' if t is None else f'{t:.2f}'} |")
-    return [png, _write(out / "anytime.csv", flat.getvalue())], "\n".join(lines) + "\n"
+    lines += ["", "## Under the same wall-clock limit: NSGA-II from CAMO-LS vs NSGA-II", "",
+              "The limit counts the warm start (CAMO-LS): where CAMO-LS alone takes longer, the hybrid's own",
+              "seconds exceed the limit, as the seconds column shows.", "",
+              "| set | limit s | NSGA-II HV | s/inst | from CAMO-LS HV | s/inst | ahead |", "|---|---|---|---|---|---|---|"]
+    at = {(r.set_name, r.label): r for r in rows if not r.status and r.n}
+    for s in sets:
+        for limit in sorted({float(label.split(" @ ")[1][:-2]) for (name, label) in at if name == s and " @ " in label}):
+            a, b = at.get((s, f"NSGA-II @ {limit:g} s")), at.get((s, f"NSGA-II from CAMO-LS @ {limit:g} s"))
+            if a and b:
+                ha, hb = float(a.hv.mean()), float(b.hv.mean())
+                lines.append(f"| {s} | {limit:g} | {ha:.4f} | {a.seconds.mean():.2f} | {hb:.4f} | {b.seconds.mean():.2f} | "
+                             f"{'yes' if hb > ha else 'no'} |")
+    return [png], "\n".join(lines) + "\n"
 

@@ -181,6 +181,22 @@ def test_first_crossing_interpolates():
     assert first_crossing(curve, 0.39) == 0.5 and first_crossing(curve, 0.47) is None
 
 
+def test_anytime_artefact_compares_the_hybrid_with_nsga2_at_each_limit(tmp_path):
+    methods = ["NSGA-II @ 0.5 s", "NSGA-II from CAMO-LS @ 0.5 s", "NSGA-II", "CAMO-IA"]
+    plan = build_plan(ARTEFACTS["anytime"], out=tmp_path, limit=1, methods=methods, set_names=["N20A2"],
+                      overrides=["n_gen=20", "n_preferences=5", "starts=1"])
+    execute(plan, LocalBackend(1), progress=False)
+    files = write_artefact(plan)
+    assert {p.name for p in files} == {"anytime.md", "anytime.csv", "anytime.tex", "anytime.json", "anytime.png"}
+    md = (tmp_path / "anytime.md").read_text()
+    with open(tmp_path / "anytime.csv") as f:
+        hv = {r["method"]: float(r["hv"]) for r in csv.DictReader(f)}
+    row = next(line for line in md.splitlines() if line.startswith("| N20A2 | 0.5 |"))
+    assert f"{hv['NSGA-II @ 0.5 s']:.4f}" in row and f"{hv['NSGA-II from CAMO-LS @ 0.5 s']:.4f}" in row
+    assert row.endswith("yes |") == (hv["NSGA-II from CAMO-LS @ 0.5 s"] > hv["NSGA-II @ 0.5 s"])
+    assert "## When NSGA-II passes CAMO-IA" in md
+
+
 def test_routes_artefact_writes_png_gif_and_routes(tmp_path):
     plan = build_plan(ARTEFACTS["routes"], out=tmp_path, overrides=["n_preferences=5", "starts=1"])
     execute(plan, LocalBackend(1), progress=False)

@@ -29,8 +29,8 @@ __all__ = ["CAMOLSConfig", "CAMOIALSConfig", "CAMOLSSolver"]
 @dataclass(frozen=True)
 class CAMOLSConfig(CAMOSolverConfig):
     """CAMO's inference settings plus the local search's. One free greedy rollout per preference
-    (``starts = 1``) by default: with the local search after it, more starts gain little HV for
-    much more time (results/camo/hybrid.md)."""
+    (``starts = 1``) by default: with the local search after it, more starts gain no HV for more
+    time; more preferences gain a little for proportionally more time (results/camo/hybrid.md)."""
 
     RANGES: ClassVar[dict] = {**CAMOSolverConfig.RANGES, "ls_steps": (0, None), "ls_neighbors": (1, None)}
 

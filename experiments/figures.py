@@ -15,7 +15,7 @@ from momtsp_env import evaluate, normalized_hv, routes_from_giant_tour
 from momtsp_env.atomic import atomic_write
 from momtsp_env.render import plot_routes, save_figure
 
-__all__ = ["write_table3", "table4_cards", "ablation_chart", "write_routes", "write_anytime", "first_crossing"]
+__all__ = ["write_table3", "table4_cards", "ablation_chart", "write_routes", "write_anytime", "first_crossing", "ahead"]
 
 
 def _write(path: Path, text: str) -> Path:
@@ -247,6 +247,16 @@ def first_crossing(curve: list[tuple[float, float]], level: float) -> float | No
     return pts[-1][0] if pts and pts[-1][1] >= level else None
 
 
+def ahead(hv_nsga: float, hv_hybrid: float, hybrid_seconds: float, limit: float) -> str:
+    """The anytime table's verdict: "over its limit" where the hybrid ran past ``limit`` by more than 10 %
+    (its warm start alone is longer), "tie" within 5e-5 HV, else "yes" / "no" (is the hybrid ahead)."""
+    if hybrid_seconds > 1.1 * limit:
+        return "over its limit"
+    if abs(hv_hybrid - hv_nsga) < 5e-5:
+        return "tie"
+    return "yes" if hv_hybrid > hv_nsga else "no"
+
+
 def write_anytime(plan, rows, out: Path) -> tuple[list[Path], str]:
     """HV against mean seconds per instance, per family of methods, on each set of the plan (log time
     axis); returns the PNG and a markdown section: the time at which NSGA-II passes CAMO-IA, and NSGA-II
@@ -275,13 +285,15 @@ def write_anytime(plan, rows, out: Path) -> tuple[list[Path], str]:
         ax.legend(fontsize=6)
         nsga, ia = families.get((s, "NSGA-II")), families.get((s, "CAMO-IA"))
         if nsga and ia:
-            t = first_crossing([(p[0], p[1]) for p in nsga], ia[0][1])
-            crossings.append((s, ia[0][1], ia[0][0], t))
+            curve = [(p[0], p[1]) for p in nsga]
+            t = first_crossing(curve, ia[0][1])
+            crossings.append((s, ia[0][1], ia[0][0], t, t is not None and t == min(curve)[0]))
     png = save_figure(fig, out / "anytime.png")
     lines = ["", "## When NSGA-II passes CAMO-IA", "", "| set | CAMO-IA HV | CAMO-IA s/inst | NSGA-II first reaches it at (s/inst) |",
              "|---|---|---|---|"]
-    for s, hv, secs, t in crossings:
-        lines.append(f"| {s} | {hv:.4f} | {secs:.2f} | {'never (within its budget)' if t is None else f'{t:.2f}'} |")
+    for s, hv, secs, t, first in crossings:
+        when = "never (within its budget)" if t is None else f"{t:.2f}" + (" or sooner (its shortest run is past it)" if first else "")
+        lines.append(f"| {s} | {hv:.4f} | {secs:.2f} | {when} |")
     lines += ["", "## Under the same wall-clock limit: NSGA-II from CAMO-LS vs NSGA-II", "",
               "The limit counts the warm start (CAMO-LS): where CAMO-LS alone takes longer, the hybrid's own",
               "seconds exceed the limit, as the seconds column shows.", "",
@@ -293,6 +305,6 @@ def write_anytime(plan, rows, out: Path) -> tuple[list[Path], str]:
             if a and b:
                 ha, hb = float(a.hv.mean()), float(b.hv.mean())
                 lines.append(f"| {s} | {limit:g} | {ha:.4f} | {a.seconds.mean():.2f} | {hb:.4f} | {b.seconds.mean():.2f} | "
-                             f"{'yes' if hb > ha else 'no'} |")
+                             f"{ahead(ha, hb, float(b.seconds.mean()), limit)} |")
     return [png], "\n".join(lines) + "\n"
 

@@ -15,7 +15,7 @@ import pytest
 from experiments.artefacts import ARTEFACTS
 from experiments.backends import LocalBackend
 from experiments.cache import Cache
-from experiments.figures import first_crossing
+from experiments.figures import ahead, first_crossing
 from experiments.reproduce import build_plan, describe, execute, todo
 from experiments.report import paper_numbers, write_artefact
 
@@ -175,6 +175,11 @@ def test_reference_file_of_the_wrong_size_is_refused(tmp_path):
     assert proc.returncode == 2 and "has no 'hv_norm'" in proc.stderr
 
 
+def test_anytime_verdict():
+    assert ahead(0.45, 0.46, 0.5, 0.5) == "yes" and ahead(0.46, 0.45, 0.5, 0.5) == "no"
+    assert ahead(0.45, 0.45002, 0.5, 0.5) == "tie" and ahead(0.40, 0.46, 1.75, 0.5) == "over its limit"
+
+
 def test_first_crossing_interpolates():
     curve = [(0.5, 0.40), (1.0, 0.44), (2.0, 0.46)]
     assert first_crossing(curve, 0.45) == pytest.approx(1.5)
@@ -193,7 +198,10 @@ def test_anytime_artefact_compares_the_hybrid_with_nsga2_at_each_limit(tmp_path)
         hv = {r["method"]: float(r["hv"]) for r in csv.DictReader(f)}
     row = next(line for line in md.splitlines() if line.startswith("| N20A2 | 0.5 |"))
     assert f"{hv['NSGA-II @ 0.5 s']:.4f}" in row and f"{hv['NSGA-II from CAMO-LS @ 0.5 s']:.4f}" in row
-    assert row.endswith("yes |") == (hv["NSGA-II from CAMO-LS @ 0.5 s"] > hv["NSGA-II @ 0.5 s"])
+    with open(tmp_path / "anytime.csv") as f:
+        secs = {r["method"]: float(r["time_per_instance_s"]) for r in csv.DictReader(f)}
+    verdict = ahead(hv["NSGA-II @ 0.5 s"], hv["NSGA-II from CAMO-LS @ 0.5 s"], secs["NSGA-II from CAMO-LS @ 0.5 s"], 0.5)
+    assert row.endswith(f"| {verdict} |")
     assert "## When NSGA-II passes CAMO-IA" in md
 
 

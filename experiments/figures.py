@@ -268,7 +268,9 @@ def write_anytime(plan, rows, out: Path) -> tuple[list[Path], str]:
         family = r.label.split(" @ ")[0]
         families[(r.set_name, family)].append((float(r.seconds.mean()), float(r.hv.mean()), r.label))
     sets = list(dict.fromkeys(cell.set_name for cell in plan.cells))
-    fig = _figure(4 * len(sets), 4.5)
+    names = sorted({family for _, family in families})
+    style = {f: (f"C{i % 10}", "os^Dv"[i // 10 % 5]) for i, f in enumerate(names)}  # one colour + marker per family
+    fig = _figure(4.4 * len(sets), 4.5)
     crossings = []
     for k, s in enumerate(sets):
         ax = fig.add_subplot(1, len(sets), k + 1)
@@ -276,10 +278,13 @@ def write_anytime(plan, rows, out: Path) -> tuple[list[Path], str]:
             if set_name != s:
                 continue
             pts = sorted(pts)
-            ax.plot([p[0] for p in pts], [p[1] for p in pts], "o-" if len(pts) > 1 else "s", ms=4, label=family)
+            color, marker = style[family]
+            ax.plot([p[0] for p in pts], [p[1] for p in pts], marker + ("-" if len(pts) > 1 else ""), ms=4,
+                    color=color, label=family)
         ax.set_xscale("log")
         ax.set_xlabel("seconds per instance (one core)")
-        ax.set_ylabel("mean normalized HV")
+        if k == 0:
+            ax.set_ylabel("mean normalized HV")
         ax.set_title(s, fontsize=9)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=6)

@@ -15,6 +15,8 @@ from momtsp_env import evaluate, normalized_hv, routes_from_giant_tour
 from momtsp_env.atomic import atomic_write
 from momtsp_env.render import plot_routes, save_figure
 
+from .artefacts import TIME_LIMITS
+
 __all__ = ["write_table3", "table4_cards", "ablation_chart", "write_routes", "write_anytime", "first_crossing", "ahead"]
 
 
@@ -303,13 +305,11 @@ def write_anytime(plan, rows, out: Path) -> tuple[list[Path], str]:
               "The limit counts the warm start (CAMO-LS): where CAMO-LS alone takes longer, the hybrid's own",
               "seconds exceed the limit, as the seconds column shows.", "",
               "| set | limit s | NSGA-II HV | s/inst | from CAMO-LS HV | s/inst | ahead |", "|---|---|---|---|---|---|---|"]
-    at = {(r.set_name, r.label): r for r in rows if not r.status and r.n}
+    at = {(r.set_name, r.label): (float(r.hv.mean()), float(r.seconds.mean())) for r in rows if not r.status and r.n}
     for s in sets:
-        for limit in sorted({float(label.split(" @ ")[1][:-2]) for (name, label) in at if name == s and " @ " in label}):
+        for limit in TIME_LIMITS:
             a, b = at.get((s, f"NSGA-II @ {limit:g} s")), at.get((s, f"NSGA-II from CAMO-LS @ {limit:g} s"))
             if a and b:
-                ha, hb = float(a.hv.mean()), float(b.hv.mean())
-                lines.append(f"| {s} | {limit:g} | {ha:.4f} | {a.seconds.mean():.2f} | {hb:.4f} | {b.seconds.mean():.2f} | "
-                             f"{ahead(ha, hb, float(b.seconds.mean()), limit)} |")
+                lines.append(f"| {s} | {limit:g} | {a[0]:.4f} | {a[1]:.2f} | {b[0]:.4f} | {b[1]:.2f} | {ahead(a[0], b[0], b[1], limit)} |")
     return [png], "\n".join(lines) + "\n"
 

@@ -201,9 +201,11 @@ def build_plan(
     return Plan(artefact, cells, cache)
 
 
-def _measured(plan: Plan, solver: str, set_name: str) -> list[float]:
-    """Seconds per instance of every cached solve of ``solver`` on ``set_name``, any config."""
-    return [e.seconds for s in plan.cache.root.glob(f"{solver}__{set_name}__*.npz") for e in plan.cache.load(s.stem).values()]
+def _solver_rate(plan: Plan, solver: str, set_name: str, n: int) -> float:
+    """Mean seconds per instance of every cached solve of ``solver`` on ``set_name`` (any config), else
+    the built-in rate at ``n`` nodes."""
+    measured = [e.seconds for s in plan.cache.root.glob(f"{solver}__{set_name}__*.npz") for e in plan.cache.load(s.stem).values()]
+    return sum(measured) / len(measured) if measured else builtin_rate(solver, n)
 
 
 def _rate(plan: Plan, cell: Cell, rates: dict) -> float:
@@ -212,19 +214,15 @@ def _rate(plan: Plan, cell: Cell, rates: dict) -> float:
     at that limit or its warm start's own rate, whichever is longer (the limit counts the warm start)."""
     if cell.shard not in rates:
         own = [e.seconds for e in plan.cache.load(cell.shard).values()]
-        n = cell.instances[0].n if cell.instances else 100
-
-        def solver_rate(solver: str) -> float:
-            measured = _measured(plan, solver, cell.set_name)
-            return sum(measured) / len(measured) if measured else builtin_rate(solver, n)
-
         if own:
             rates[cell.shard] = sum(own) / len(own)
         else:
-            rate = solver_rate(cell.method.solver)
+            n = cell.instances[0].n if cell.instances else 100
+            rate = _solver_rate(plan, cell.method.solver, cell.set_name, n)
             limit, init = cell.meta["config"].get("time_limit"), cell.meta["config"].get("init")
             if limit is not None:
-                rate = min(rate, 1.1 * max(limit, solver_rate(init) if init else 0.0))
+                warm = _solver_rate(plan, init, cell.set_name, n) if init else 0.0
+                rate = min(rate, 1.1 * max(limit, warm))
             rates[cell.shard] = rate
     return rates[cell.shard]
 

@@ -195,11 +195,11 @@ def test_anytime_artefact_compares_the_hybrid_with_nsga2_at_each_limit(tmp_path)
     assert {p.name for p in files} == {"anytime.md", "anytime.csv", "anytime.tex", "anytime.json", "anytime.png"}
     md = (tmp_path / "anytime.md").read_text()
     with open(tmp_path / "anytime.csv") as f:
-        hv = {r["method"]: float(r["hv"]) for r in csv.DictReader(f)}
+        table = list(csv.DictReader(f))
+    hv = {r["method"]: float(r["hv"]) for r in table}
+    secs = {r["method"]: float(r["time_per_instance_s"]) for r in table}
     row = next(line for line in md.splitlines() if line.startswith("| N20A2 | 0.5 |"))
     assert f"{hv['NSGA-II @ 0.5 s']:.4f}" in row and f"{hv['NSGA-II from CAMO-LS @ 0.5 s']:.4f}" in row
-    with open(tmp_path / "anytime.csv") as f:
-        secs = {r["method"]: float(r["time_per_instance_s"]) for r in csv.DictReader(f)}
     verdict = ahead(hv["NSGA-II @ 0.5 s"], hv["NSGA-II from CAMO-LS @ 0.5 s"], secs["NSGA-II from CAMO-LS @ 0.5 s"], 0.5)
     assert row.endswith(f"| {verdict} |")
     assert "## When NSGA-II passes CAMO-IA" in md

@@ -126,6 +126,9 @@ TABLE4_METHODS = (
     Method("CAMO (N100A4)", "camo", needs=("camo-n100a4",), paper="camo-n100a4"),
     Method("CAMO", "camo", needs=("camo-sampled",), paper="camo-sampled"),
 )
+#: CAMO takes about 3 / 13 / 60 s per instance at N50A3 / N100A4 / N200A4 on one core: 100 / 20 / 20
+#: instances fit the half hour per method
+TABLE4_COUNTS = {m.label: {"N50A3": 100, "N100A4": 20, "N200A4": 20} for m in TABLE4_METHODS}
 
 #: the anytime artefact's wall-clock limits per instance (seconds)
 TIME_LIMITS = (0.5, 1.0, 2.0, 4.0, 8.0)
@@ -148,7 +151,7 @@ ARTEFACTS: dict[str, Artefact] = {
     "table3": Artefact("table3", "TSPLIB instances (the paper's Table III)", TABLE_III,
                        (Method("NSGA-II", "nsga2", paper="nsga2"), Method("CAMO", "camo", paper="camo")), {}, "Table III"),
     "table4": Artefact("table4", "Sampled sizes vs fixed N100A4 training (the paper's Table IV)",
-                       ("N50A3", "N100A4", "N200A4"), TABLE4_METHODS, {}, "Table IV"),
+                       ("N50A3", "N100A4", "N200A4"), TABLE4_METHODS, TABLE4_COUNTS, "Table IV"),
     "ablation": Artefact("ablation", "Ablation: CAMO vs w/o GA vs w/o CA (the paper's ablation figure)",
                          ("N20A2", "N50A3", "N100A4"), ABLATION_METHODS,
                          {m.label: {"N20A2": 100, "N50A3": 20, "N100A4": 20} for m in ABLATION_METHODS}, "Fig. Ablation"),

@@ -208,17 +208,41 @@ def _solver_rate(plan: Plan, solver: str, set_name: str, n: int) -> float:
     return sum(measured) / len(measured) if measured else builtin_rate(solver, n)
 
 
+def _scaled_rate(plan: Plan, cell: Cell, n: int) -> float | None:
+    """Seconds per instance of ``cell``'s config at ``n`` nodes from its own solves on the other standard
+    sets: the power law in n fitted to their means (least squares in log-log; through one set, the
+    built-in exponent); ``None`` when the config has run on no other standard set."""
+    points = []
+    for path in plan.cache.root.glob(f"{cell.method.solver}__*__{cell.shard.rsplit('__', 1)[1]}.npz"):
+        set_name = path.stem.split("__")[1]
+        seconds = [e.seconds for e in plan.cache.load(path.stem).values()]
+        if set_name != cell.set_name and set_name in STANDARD_DATASETS and seconds:
+            points.append((STANDARD_DATASETS[set_name].n, sum(seconds) / len(seconds)))
+    if not points:
+        return None
+    log_n, log_s = np.log([p[0] for p in points]), np.log([p[1] for p in points])
+    if len(set(log_n)) > 1:
+        power, offset = np.polyfit(log_n, log_s, 1)
+    else:
+        power = np.log(builtin_rate(cell.method.solver, 100) / builtin_rate(cell.method.solver, 20)) / np.log(5.0)
+        offset = log_s.mean() - power * log_n[0]
+    return float(np.exp(offset + power * np.log(n)))
+
+
 def _rate(plan: Plan, cell: Cell, rates: dict) -> float:
-    """Estimated seconds per instance of ``cell``: the mean of its own cached solves, else of the same
-    solver's other configs on that set (else the built-in rate), capped for a run under ``time_limit``
-    at that limit or its warm start's own rate, whichever is longer (the limit counts the warm start)."""
+    """Estimated seconds per instance of ``cell``: the mean of its own cached solves, else the power law
+    in n through the same config's solves on the other sets, else the mean of the same solver's other
+    configs on that set (else the built-in rate); capped for a run under ``time_limit`` at that limit or
+    its warm start's own rate, whichever is longer (the limit counts the warm start)."""
     if cell.shard not in rates:
         own = [e.seconds for e in plan.cache.load(cell.shard).values()]
         if own:
             rates[cell.shard] = sum(own) / len(own)
         else:
             n = cell.instances[0].n if cell.instances else 100
-            rate = _solver_rate(plan, cell.method.solver, cell.set_name, n)
+            rate = _scaled_rate(plan, cell, n)
+            if rate is None:
+                rate = _solver_rate(plan, cell.method.solver, cell.set_name, n)
             limit, init = cell.meta["config"].get("time_limit"), cell.meta["config"].get("init")
             if limit is not None:
                 warm = _solver_rate(plan, init, cell.set_name, n) if init else 0.0

@@ -85,6 +85,21 @@ def test_estimate_of_a_time_limited_run_is_capped_by_its_limit(tmp_path):
     assert warm == pytest.approx(min(full, 1.1 * 0.9))  # exact has no measurement here: its built-in rate
 
 
+def test_estimate_scales_a_config_measured_on_other_sets_by_its_power_law_in_n(tmp_path):
+    """A config timed at n = 20 (1 s) and n = 100 (25 s) is estimated at n = 50 on the fitted power law
+    (n squared: 6.25 s), not at the built-in or another config's rate."""
+    from experiments.cache import Entry
+
+    plan = build_plan(ARTEFACTS["table1"], out=tmp_path, limit=1, methods=["NSGA-II"], overrides=["n_gen=5"])
+    cells = {cell.set_name: cell for cell in plan.cells}
+    for set_name, seconds in (("N20A2", 1.0), ("N100A4", 25.0)):
+        cell = cells[set_name]
+        entry = Entry(cell.keys[0], cell.instances[0].name, 0, seconds, np.zeros((1, 2)))
+        plan.cache.add(cell.shard, entry, cell.meta)
+    (task, rate), = todo(plan)
+    assert task.shard == cells["N50A3"].shard and rate == pytest.approx(6.25)
+
+
 def test_cached_entries_are_not_solved_again(tmp_path):
     plan = build_plan(ARTEFACTS["table1"], out=tmp_path, limit=2, methods=["NSGA-II", "exact"], overrides=["n_gen=15"])
     assert len(todo(plan)) == 2 * 3 + 2  # NSGA-II on three sets, exact on N20A2 only

@@ -21,6 +21,7 @@ import argparse
 import json
 import re
 import signal
+import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -356,6 +357,11 @@ def run(args: argparse.Namespace) -> int:
             written = write_artefact(plan, reference=reference, wall_s=wall)
             source = "from the cache" if backend is None else f"{wall:.0f} s"
             print(f"{plan.artefact.name}: {source}; wrote " + ", ".join(str(p) for p in written))
+    except KeyboardInterrupt as stop:
+        signum = stop.args[0] if stop.args and isinstance(stop.args[0], int) else signal.SIGINT
+        print(f"\nreproduce stopped by {signal.Signals(signum).name}: every finished solve is in "
+              f"{plans[0].cache.root}; the same command resumes from there", file=sys.stderr)
+        return 128 + signum
     finally:
         if hasattr(backend, "close"):
             backend.close()
@@ -363,7 +369,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _stop(signum: int, frame: object) -> None:
-    raise KeyboardInterrupt(f"stopped by signal {signum}")
+    raise KeyboardInterrupt(signum)
 
 
 def _read_reference(path: Path) -> dict:

@@ -135,6 +135,19 @@ def test_killed_run_resumes_to_the_same_tables(tmp_path):
     assert a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
 
 
+def test_terminated_run_says_how_to_resume(tmp_path):
+    """SIGTERM ends a run with exit status 143 and a one-line message, not a traceback; what finished is cached."""
+    proc = subprocess.Popen(_cli(tmp_path), cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    deadline = time.time() + 120
+    while time.time() < deadline and not _entries(tmp_path):
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143, err.decode()[-2000:]
+    assert "SIGTERM" in err.decode() and "resumes" in err.decode() and "Traceback" not in err.decode()
+    assert _entries(tmp_path)
+
+
 def test_two_drivers_on_one_cache_lose_nothing(tmp_path):
     out = tmp_path / "shared"
     procs = [subprocess.Popen(_cli(out), cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE) for _ in range(2)]

@@ -295,11 +295,12 @@ def execute(plan: Plan, backend, progress: bool = True) -> float:
     estimate = {task.key: est for task, est in tasks}
     start = time.perf_counter()
     commit = _git_commit()
-    with tqdm(total=round(sum(estimate.values())), unit="s", desc=f"reproduce {plan.artefact.name}",
-              disable=not progress or not tasks, bar_format="{l_bar}{bar}| {n_fmt}/{total_fmt} est. s [{elapsed}<{remaining}]") as bar:
+    # the bar counts estimated seconds in floats: rounding each task would overrun the rounded total
+    with tqdm(total=sum(estimate.values()), unit="s", desc=f"reproduce {plan.artefact.name}",
+              disable=not progress or not tasks, bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} est. s [{elapsed}<{remaining}]") as bar:
         for done in backend.run([t for t, _ in tasks]):
             _store(plan.cache, done, metas[done.shard], commit)
-            bar.update(round(estimate[done.key]))
+            bar.update(estimate[done.key])
     return time.perf_counter() - start
 
 

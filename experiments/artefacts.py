@@ -101,9 +101,9 @@ REFERENCE = Method("reference (PyVRP)", "reference", note="epsilon-constraint sw
 
 TABLE_METHODS = MOEAS + NEURAL + (EXACT, REFERENCE) + HYBRIDS + NO_LS
 
-#: instances per (method, set): 100 where the method's total over the three sets fits about half an
-#: hour of one core of this machine, fewer where it does not (the tables print the count measured;
-#: per-instance seconds: results/moea/bench.txt, results/camo/bench.txt, results/reference/table.md)
+#: instances per (method, set): each method's row of an artefact within about an hour of one core of this
+#: machine, 100 per set where that allows (the tables print the count measured; per-instance seconds:
+#: results/moea/bench.txt, results/camo/bench.txt, results/reference/table.md, the cache's own timings)
 _MOEA_LABELS = [m.label for m in MOEAS + NO_LS]
 TABLE1_COUNTS = {label: {"N20A2": 100, "N50A3": 20, "N100A4": 20} for label in _MOEA_LABELS}
 TABLE1_COUNTS.update({
@@ -114,7 +114,7 @@ TABLE1_COUNTS.update({
     "MO-PARCO": {"N20A2": 100, "N50A3": 20, "N100A4": 20},
 })
 TABLE2_COUNTS = {m.label: 10 for m in TABLE_METHODS}
-TABLE2_COUNTS.update({"CAMO": 20, "MO-PARCO": 20, "CAMO-LS": 20, "reference (PyVRP)": 3, "CAMO-IA": 3, "CAMO-IA-LS": 3,
+TABLE2_COUNTS.update({"CAMO": 20, "MO-PARCO": 5, "CAMO-LS": 20, "reference (PyVRP)": 3, "CAMO-IA": 3, "CAMO-IA-LS": 3,
                       "CAMO-IA (best view)": 0})
 
 ABLATION_METHODS = (
@@ -127,7 +127,7 @@ TABLE4_METHODS = (
     Method("CAMO", "camo", needs=("camo-sampled",), paper="camo-sampled"),
 )
 #: CAMO takes about 3 / 13 / 60 s per instance at N50A3 / N100A4 / N200A4 on one core: 100 / 20 / 20
-#: instances fit the half hour per method
+#: instances are about half an hour per model
 TABLE4_COUNTS = {m.label: {"N50A3": 100, "N100A4": 20, "N200A4": 20} for m in TABLE4_METHODS}
 
 #: the anytime artefact's wall-clock limits per instance (seconds)

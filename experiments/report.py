@@ -198,7 +198,10 @@ def _markdown_tables(plan, table: list[dict], wall_s: float) -> str:
              f"solvers on this project's instance sets; the paper's: its own instances on an A100 GPU + EPYC 7742 CPU. "
              f"Gap = the paper's (to {base.upper()}, over the instances both measured); Gap best = to the best-known "
              f"front (every cached front of that instance; the exact front at N20A2 once `exact` ran). Time total "
-             f"= the sum over the instances measured (the paper's unit, over 100 instances); n = instances measured.", ""]
+             f"= the sum over the instances measured (the paper's unit, over 100 instances), on the machine that "
+             f"`{art.name}.json` names; n = instances measured / planned (the planned counts, `experiments/artefacts.py`, keep "
+             f"each method's row within about an hour of one core of this machine: 100 per set for the cheap methods, "
+             f"fewer for the others).", ""]
     for set_name in art.sets:
         rows = [d for d in table if d["set"] == set_name]
         if not rows:

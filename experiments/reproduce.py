@@ -52,11 +52,15 @@ BUILTIN_RATES = {"nsga2": (8.5, 12.0), "nsga3": (9.0, 12.0), "moead": (8.0, 14.0
                  "camo-ls": (0.4, 8.0), "camo-ia-ls": (2.3, 54.0), "mo-parco": (0.3, 6.0)}
 
 
+def builtin_power(solver: str) -> float:
+    """The exponent of :data:`BUILTIN_RATES`' power law in n through its two points."""
+    s20, s100 = BUILTIN_RATES.get(solver, (2.0, 10.0))
+    return float(np.log(s100 / s20) / np.log(5.0))
+
+
 def builtin_rate(solver: str, n: int) -> float:
     """:data:`BUILTIN_RATES` at ``n`` nodes (10 s at n = 100 for an unknown solver)."""
-    s20, s100 = BUILTIN_RATES.get(solver, (2.0, 10.0))
-    power = np.log(s100 / s20) / np.log(5.0)
-    return float(s20 * (n / 20) ** power)
+    return float(BUILTIN_RATES.get(solver, (2.0, 10.0))[0] * (n / 20) ** builtin_power(solver))
 
 
 @dataclass
@@ -202,10 +206,15 @@ def build_plan(
     return Plan(artefact, cells, cache)
 
 
+def _seconds(plan: Plan, shard: str) -> list[float]:
+    """Seconds of every cached solve in ``shard``."""
+    return [e.seconds for e in plan.cache.load(shard).values()]
+
+
 def _solver_rate(plan: Plan, solver: str, set_name: str, n: int) -> float:
     """Mean seconds per instance of every cached solve of ``solver`` on ``set_name`` (any config), else
     the built-in rate at ``n`` nodes."""
-    measured = [e.seconds for s in plan.cache.root.glob(f"{solver}__{set_name}__*.npz") for e in plan.cache.load(s.stem).values()]
+    measured = [t for s in plan.cache.root.glob(f"{solver}__{set_name}__*.npz") for t in _seconds(plan, s.stem)]
     return sum(measured) / len(measured) if measured else builtin_rate(solver, n)
 
 
@@ -216,7 +225,7 @@ def _scaled_rate(plan: Plan, cell: Cell, n: int) -> float | None:
     points = []
     for path in plan.cache.root.glob(f"{cell.method.solver}__*__{cell.shard.rsplit('__', 1)[1]}.npz"):
         set_name = path.stem.split("__")[1]
-        seconds = [e.seconds for e in plan.cache.load(path.stem).values()]
+        seconds = _seconds(plan, path.stem)
         if set_name != cell.set_name and set_name in STANDARD_DATASETS and seconds:
             points.append((STANDARD_DATASETS[set_name].n, sum(seconds) / len(seconds)))
     if not points:
@@ -225,7 +234,7 @@ def _scaled_rate(plan: Plan, cell: Cell, n: int) -> float | None:
     if len(set(log_n)) > 1:
         power, offset = np.polyfit(log_n, log_s, 1)
     else:
-        power = np.log(builtin_rate(cell.method.solver, 100) / builtin_rate(cell.method.solver, 20)) / np.log(5.0)
+        power = builtin_power(cell.method.solver)
         offset = log_s.mean() - power * log_n[0]
     return float(np.exp(offset + power * np.log(n)))
 
@@ -236,7 +245,7 @@ def _rate(plan: Plan, cell: Cell, rates: dict) -> float:
     configs on that set (else the built-in rate); capped for a run under ``time_limit`` at that limit or
     its warm start's own rate, whichever is longer (the limit counts the warm start)."""
     if cell.shard not in rates:
-        own = [e.seconds for e in plan.cache.load(cell.shard).values()]
+        own = _seconds(plan, cell.shard)
         if own:
             rates[cell.shard] = sum(own) / len(own)
         else:

@@ -123,6 +123,18 @@ def _best_gap(row: Row, best: dict[str, np.ndarray]) -> float | None:
     return gap(float(np.mean(row.hv)), float(np.mean(best_hv)))
 
 
+NOT_RECORDED = "not recorded"
+
+
+def _seconds_by_cpu(row: Row) -> dict[str, list[float]]:
+    """``row``'s seconds per CPU model they were measured on (entries imported from before the
+    cache recorded it: ``NOT_RECORDED``)."""
+    out: dict[str, list[float]] = defaultdict(list)
+    for e in row.entries:
+        out[str(e.info.get("cpu", NOT_RECORDED))].append(e.seconds)
+    return dict(out)
+
+
 def _fmt(value, spec: str, none: str = "") -> str:
     return none if value is None or (isinstance(value, float) and not math.isfinite(value)) else format(value, spec)
 
@@ -181,6 +193,10 @@ def _table_rows(plan, rows: list[Row], reference: dict | None) -> list[dict]:
                     d["gap_to_exact"] = gap(float(np.mean(row.hv)), float(np.mean(exact[idx])))
             d["time_total_s"] = float(row.seconds.sum())
             d["time_per_instance_s"] = float(row.seconds.mean())
+            by_cpu = _seconds_by_cpu(row)
+            d["cpu"] = {model: len(sec) for model, sec in by_cpu.items()}
+            if len(by_cpu) > 1:
+                d["time_per_instance_s_by_cpu"] = {model: float(np.mean(sec)) for model, sec in by_cpu.items()}
         if method.paper:
             for metric in ("hv", "gap_pct", "time_s"):
                 value = paper.get((art, method.paper, row.set_name, metric))
@@ -198,27 +214,49 @@ def _markdown_tables(plan, table: list[dict], wall_s: float) -> str:
              f"solvers on this project's instance sets; the paper's: its own instances on an A100 GPU + EPYC 7742 CPU. "
              f"Gap = the paper's (to {base.upper()}, over the instances both measured); Gap best = to the best-known "
              f"front (every cached front of that instance; the exact front at N20A2 once `exact` ran). Time total "
-             f"= the sum over the instances measured (the paper's unit, over 100 instances), on the machine that "
-             f"`{art.name}.json` names; n = instances measured / planned (the planned counts, `experiments/artefacts.py`, keep "
+             f"= the sum over the instances measured (the paper's unit, over 100 instances), one core per solve, on the "
+             f"CPU of the cpu column (its letters are named below the tables; each instance's CPU is in "
+             f"`{art.name}.json`); n = instances measured / planned (the planned counts, `experiments/artefacts.py`, keep "
              f"each method's row within about an hour of one core of this machine: 100 per set for the cheap methods, "
              f"fewer for the others).", ""]
+    letter = {model: ("?" if model == NOT_RECORDED else chr(ord("A") + i))
+              for i, model in enumerate(dict.fromkeys(m for d in table for m in d.get("cpu", {})))}
+
+    def cpu_cell(counts: dict[str, int]) -> str:
+        if len(counts) == 1:
+            return letter[next(iter(counts))]
+        return " + ".join(f"{letter[m]} {k}" for m, k in counts.items())
+
     for set_name in art.sets:
         rows = [d for d in table if d["set"] == set_name]
         if not rows:
             continue
         lines += [f"## {set_name}", "",
-                  "| method | HV | Gap % | Gap best % | time total | s/inst | n | paper HV | paper Gap % | paper time |",
-                  "|---|---|---|---|---|---|---|---|---|---|"]
+                  "| method | HV | Gap % | Gap best % | time total | s/inst | n | cpu | paper HV | paper Gap % | paper time |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|"]
         for d in rows:
             if d["status"]:
-                lines.append(f"| {d['method']} | {d['status']} | | | | | 0 | {_fmt(d.get('paper_hv'), '.3f')} | "
+                lines.append(f"| {d['method']} | {d['status']} | | | | | 0 | | {_fmt(d.get('paper_hv'), '.3f')} | "
                              f"{_fmt(d.get('paper_gap_pct'), '.2f')} | {_time(d.get('paper_time_s'))} |")
                 continue
             g = d.get(f"gap_to_{base}")
             lines.append(
                 f"| {d['method']} | {_fmt(d.get('hv'), '.4f', 'not run')} | {_fmt(g, '.2f')} | {_fmt(d.get('gap_to_best'), '.3f')} | "
                 f"{_time(d.get('time_total_s'))} | {_fmt(d.get('time_per_instance_s'), '.2f')} | {d['instances']}/{d['planned']} | "
-                f"{_fmt(d.get('paper_hv'), '.3f')} | {_fmt(d.get('paper_gap_pct'), '.2f')} | {_time(d.get('paper_time_s'))} |")
+                f"{cpu_cell(d.get('cpu', {}))} | {_fmt(d.get('paper_hv'), '.3f')} | {_fmt(d.get('paper_gap_pct'), '.2f')} | {_time(d.get('paper_time_s'))} |")
+        lines.append("")
+    if letter:
+        names = "; ".join(f"{code} = {'not recorded (imported from a run before the cache recorded the CPU)' if m == NOT_RECORDED else m}"
+                          for m, code in letter.items())
+        lines += [f"CPUs the seconds were measured on: {names}.", ""]
+    mixed = [d for d in table if "time_per_instance_s_by_cpu" in d]
+    if mixed:
+        lines += ["## Rows timed on more than one CPU", "",
+                  "Their s/inst above averages over the CPUs; here per CPU (the instances differ between CPUs).", "",
+                  "| method | set | s/inst per CPU |", "|---|---|---|"]
+        lines += [f"| {d['method']} | {d['set']} | "
+                  + ", ".join(f"{letter[m]} {sec:.2f} ({d['cpu'][m]})" for m, sec in d["time_per_instance_s_by_cpu"].items())
+                  + " |" for d in mixed]
         lines.append("")
     lines.append(f"Wall time of the run that wrote this file: {wall_s:.0f} s (0 when everything came from the cache).")
     return "\n".join(lines) + "\n"
@@ -268,7 +306,8 @@ def _csv(table: list[dict]) -> str:
     text = io.StringIO()
     writer = csv.DictWriter(text, fieldnames=keys)
     writer.writeheader()
-    writer.writerows(table)
+    writer.writerows({k: "; ".join(f"{m}: {v}" for m, v in value.items()) if isinstance(value, dict) else value
+                      for k, value in d.items()} for d in table)
     return text.getvalue()
 
 

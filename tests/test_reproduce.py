@@ -100,6 +100,26 @@ def test_estimate_scales_a_config_measured_on_other_sets_by_its_power_law_in_n(t
     assert task.shard == cells["N50A3"].shard and rate == pytest.approx(6.25)
 
 
+def test_tables_name_the_cpu_each_row_was_timed_on(tmp_path):
+    """A row whose solves ran on two CPU models says so (letters named under the tables) and gives
+    its seconds per CPU; the CSV and JSON carry the counts by model."""
+    from experiments.cache import Entry
+
+    plan = build_plan(ARTEFACTS["table1"], out=tmp_path, limit=3, methods=["NSGA-II"], set_names=["N20A2"])
+    cell, = plan.cells
+    for i, (cpu, seconds) in enumerate((("Alpha CPU", 1.0), ("Beta CPU", 3.0), ("Beta CPU", 5.0))):
+        entry = Entry(cell.keys[i], cell.instances[i].name, i, seconds, np.array([[5.0, 3.0]]), {"cpu": cpu})
+        plan.cache.add(cell.shard, entry, cell.meta)
+    write_artefact(plan)
+    md = (tmp_path / "table1.md").read_text()
+    assert "| 3/3 | A 1 + B 2 |" in md and "A = Alpha CPU; B = Beta CPU" in md
+    assert "| NSGA-II | N20A2 | A 1.00 (1), B 4.00 (2) |" in md
+    row, = csv.DictReader(open(tmp_path / "table1.csv"))
+    assert row["cpu"] == "Alpha CPU: 1; Beta CPU: 2"
+    data = json.loads((tmp_path / "table1.json").read_text())
+    assert data["rows"][0]["time_per_instance_s_by_cpu"] == {"Alpha CPU": 1.0, "Beta CPU": 4.0}
+
+
 def test_cached_entries_are_not_solved_again(tmp_path):
     plan = build_plan(ARTEFACTS["table1"], out=tmp_path, limit=2, methods=["NSGA-II", "exact"], overrides=["n_gen=15"])
     assert len(todo(plan)) == 2 * 3 + 2  # NSGA-II on three sets, exact on N20A2 only

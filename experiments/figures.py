@@ -36,7 +36,7 @@ def write_table3(plan, rows, out: Path) -> list[Path]:
     """Obj.Sum (min f1) and Obj.Max (min f2) of each method's front per TSPLIB instance, in the
     unit-square units of ``momtsp_env.tsplib_instance`` (per-axis scaling), beside the best over all
     methods run (the cache's union, the ``reference`` solver's included where it ran) and the paper's."""
-    from .report import best_known, paper_numbers, tsplib_reference_point
+    from .report import NOT_RECORDED, best_known, cpu_legend, cpu_letters, paper_numbers, tsplib_reference_point
 
     paper = paper_numbers()
     methods = list(dict.fromkeys(r.label for r in rows))
@@ -54,7 +54,8 @@ def write_table3(plan, rows, out: Path) -> list[Path]:
                 continue
             pts = r.entries[0].points
             d[m] = {"obj_sum": float(pts[:, 0].min()), "obj_max": float(pts[:, 1].min()), "hv": normalized_hv(pts, ref),
-                    "seconds": r.entries[0].seconds, "front_size": int(len(pts))}
+                    "seconds": r.entries[0].seconds, "front_size": int(len(pts)),
+                    "cpu": str(r.entries[0].info.get("cpu", NOT_RECORDED))}
             key = cell_method[m].paper
             if key:
                 for metric in ("obj_sum", "obj_max"):
@@ -72,18 +73,21 @@ def write_table3(plan, rows, out: Path) -> list[Path]:
              "(1.1 x the largest objective over all methods, rounded up). best = the non-dominated union of every "
              "cached front of that instance (all methods and configs run, the `reference` solver's included).", "",
              head, "|" + "---|" * (1 + 4 * len(methods) + 5)]
+    letter = cpu_letters(d[m]["cpu"] for d in table for m in methods if "cpu" in d[m])
+    mark = (lambda v: f" {letter[v['cpu']]}") if len(letter) > 1 else (lambda v: "")
     for d in table:
         cells = [d["instance"]]
         for m in methods:
             v = d[m]
-            cells += ([f"{v['obj_sum']:.2f}", f"{v['obj_max']:.2f}", f"{v['hv']:.4f}", f"{v['seconds']:.1f}"]
-                      if "obj_sum" in v else [v["status"], "", "", ""])
+            cells += ([f"{v['obj_sum']:.2f}", f"{v['obj_max']:.2f}", f"{v['hv']:.4f}", f"{v['seconds']:.1f}{mark(v)}"]
+                      if "obj_sum" in v else [v["status"] or "not run", "", "", ""])
         b = d.get("best", {})
         cells += [f"{b['obj_sum']:.2f}" if b else "", f"{b['obj_max']:.2f}" if b else "", f"{b['hv']:.4f}" if b else ""]
         for m in ("NSGA-II", "CAMO"):
             v = d.get(m, {})
             cells.append(f"{v['paper_obj_sum']:.2f} / {v['paper_obj_max']:.2f}" if "paper_obj_sum" in v else "")
         lines.append("| " + " | ".join(cells) + " |")
+    lines += ["", cpu_legend(letter) + (" The letter after each time names its CPU." if len(letter) > 1 else "")]
     md = "\n".join(lines) + "\n"
     tex = [r"\begin{tabular}{l " + "cc " * len(methods) + "cc}", r"\toprule",
            r"\multirow{2}{*}{Instance} & \multicolumn{" + str(len(methods) + 1) + r"}{c}{Obj.Sum $\downarrow$} & \multicolumn{"

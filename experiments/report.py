@@ -28,7 +28,8 @@ from momtsp_env.atomic import atomic_write
 from .backends import cpu_model
 from .cache import Entry
 
-__all__ = ["Row", "paper_numbers", "collect", "write_artefact", "best_known", "tsplib_reference_point"]
+__all__ = ["Row", "paper_numbers", "collect", "write_artefact", "best_known", "tsplib_reference_point", "cpu_letters",
+           "cpu_legend", "NOT_RECORDED"]
 
 PAPER_FILE = Path(__file__).with_name("paper_numbers.csv")
 
@@ -135,6 +136,18 @@ def _seconds_by_cpu(row: Row) -> dict[str, list[float]]:
     return dict(out)
 
 
+def cpu_letters(models) -> dict[str, str]:
+    """A letter per CPU model, in order of first appearance (``NOT_RECORDED``: ``?``)."""
+    return {model: ("?" if model == NOT_RECORDED else chr(ord("A") + i)) for i, model in enumerate(dict.fromkeys(models))}
+
+
+def cpu_legend(letter: dict[str, str]) -> str:
+    """The line under a table that names its CPU letters."""
+    names = "; ".join(f"{code} = {'not recorded (imported from a run before the cache recorded the CPU)' if m == NOT_RECORDED else m}"
+                      for m, code in letter.items())
+    return f"CPUs the seconds were measured on: {names}."
+
+
 def _fmt(value, spec: str, none: str = "") -> str:
     return none if value is None or (isinstance(value, float) and not math.isfinite(value)) else format(value, spec)
 
@@ -219,8 +232,7 @@ def _markdown_tables(plan, table: list[dict], wall_s: float) -> str:
              f"`{art.name}.json`); n = instances measured / planned (the planned counts, `experiments/artefacts.py`, keep "
              f"each method's row within about an hour of one core of this machine: 100 per set for the cheap methods, "
              f"fewer for the others).", ""]
-    letter = {model: ("?" if model == NOT_RECORDED else chr(ord("A") + i))
-              for i, model in enumerate(dict.fromkeys(m for d in table for m in d.get("cpu", {})))}
+    letter = cpu_letters(m for d in table for m in d.get("cpu", {}))
 
     def cpu_cell(counts: dict[str, int]) -> str:
         if len(counts) == 1:
@@ -246,9 +258,7 @@ def _markdown_tables(plan, table: list[dict], wall_s: float) -> str:
                 f"{cpu_cell(d.get('cpu', {}))} | {_fmt(d.get('paper_hv'), '.3f')} | {_fmt(d.get('paper_gap_pct'), '.2f')} | {_time(d.get('paper_time_s'))} |")
         lines.append("")
     if letter:
-        names = "; ".join(f"{code} = {'not recorded (imported from a run before the cache recorded the CPU)' if m == NOT_RECORDED else m}"
-                          for m, code in letter.items())
-        lines += [f"CPUs the seconds were measured on: {names}.", ""]
+        lines += [cpu_legend(letter), ""]
     mixed = [d for d in table if "time_per_instance_s_by_cpu" in d]
     if mixed:
         lines += ["## Rows timed on more than one CPU", "",

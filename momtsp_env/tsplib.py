@@ -146,7 +146,10 @@ def classical_mds(dist: np.ndarray, dims: int = 2) -> np.ndarray:
     """Classical (Torgerson) MDS of a distance matrix ``(m, m)`` into ``(m, dims)`` coordinates.
 
     Double-centres the squared distances and projects on the top eigenvectors (the principal axes);
-    each axis' sign is fixed so that its largest-magnitude coordinate is positive.
+    each axis' sign is fixed so that its largest-magnitude coordinate is positive. The coordinates lie
+    on a grid of 1e-9 of the largest distance: ``eigh``'s last bits differ between CPUs and LAPACK
+    builds (by about 1e-15 of it), and without the grid the same file gave another instance, with
+    another cache key, on another machine.
     """
     d2 = np.asarray(dist, dtype=np.float64) ** 2
     m = d2.shape[0]
@@ -156,7 +159,8 @@ def classical_mds(dist: np.ndarray, dims: int = 2) -> np.ndarray:
     top = np.argsort(values)[::-1][:dims]
     coords = vectors[:, top] * np.sqrt(np.clip(values[top], 0.0, None))
     signs = np.sign(coords[np.abs(coords).argmax(axis=0), np.arange(dims)])
-    return coords * np.where(signs == 0, 1.0, signs)
+    unit = float(np.max(dist)) or 1.0
+    return (np.round(coords * np.where(signs == 0, 1.0, signs) / unit, 9) + 0.0) * unit  # + 0.0: no -0.0
 
 
 def scale_to_unit_square(coords: np.ndarray, scaling: str = "per_axis") -> np.ndarray:

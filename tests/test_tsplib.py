@@ -70,7 +70,26 @@ def test_mds_recovers_euclidean_geometry():
     d = np.hypot(*(pts[:, None] - pts[None]).transpose(2, 0, 1))
     emb = classical_mds(d)
     d2 = np.hypot(*(emb[:, None] - emb[None]).transpose(2, 0, 1))
-    np.testing.assert_allclose(d2, d, atol=1e-9)
+    # the embedding lies on a grid of 1e-9 of the largest distance: distances within sqrt(2) grid steps
+    np.testing.assert_allclose(d2, d, atol=1.5e-9 * d.max())
+
+
+def test_mds_is_the_same_when_eigh_differs_in_its_last_bits(monkeypatch):
+    """Another CPU's LAPACK gives eigenvectors that differ by about 1e-15: the coordinates (and so
+    the instance and its cache key) must not."""
+    rng = np.random.default_rng(1)
+    pts = rng.random((58, 2)) * 1000
+    d = np.rint(np.hypot(*(pts[:, None] - pts[None]).transpose(2, 0, 1)))
+    exact = classical_mds(d)
+    eigh = np.linalg.eigh
+
+    def noisy(a):
+        values, vectors = eigh(a)
+        return values * (1 + 1e-15 * rng.standard_normal(values.shape)), vectors * (1 + 1e-15 * rng.standard_normal(vectors.shape))
+
+    monkeypatch.setattr(np.linalg, "eigh", noisy)
+    for _ in range(5):
+        assert classical_mds(d).tobytes() == exact.tobytes()
 
 
 def test_explicit_instance_embeds_by_mds(tsplib_dir):

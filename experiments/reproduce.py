@@ -33,7 +33,7 @@ from momtsp_env import STANDARD_DATASETS, Instance, dataset, tsplib_instance, un
 from solvers import available_solvers, solver_config
 
 from .artefacts import ARTEFACTS, CHECKPOINTS, TABLE3_EXTRA, Artefact, Method
-from .backends import Done, Task, make_backend, usable_cores
+from .backends import Done, Task, cpu_model, make_backend, usable_cores
 from .cache import Cache, Entry, asdict_config, checkpoint_sha256, config_fingerprint, task_key
 
 __all__ = ["Cell", "Plan", "build_plan", "execute", "add_arguments", "run", "ROBOT_INSTANCE", "DEFAULT_TSPLIB"]
@@ -207,8 +207,11 @@ def build_plan(
 
 
 def _seconds(plan: Plan, shard: str) -> list[float]:
-    """Seconds of every cached solve in ``shard``."""
-    return [e.seconds for e in plan.cache.load(shard).values()]
+    """Seconds of the cached solves in ``shard`` that ran on this machine's CPU model, else of all of
+    them (the same config took 0.85-2.0x as long on one of this project's machines as on another)."""
+    entries = plan.cache.load(shard).values()
+    here = [e.seconds for e in entries if e.info.get("cpu") == cpu_model()]
+    return here or [e.seconds for e in entries]
 
 
 def _solver_rate(plan: Plan, solver: str, set_name: str, n: int) -> float:

@@ -120,6 +120,21 @@ def test_tables_name_the_cpu_each_row_was_timed_on(tmp_path):
     assert data["rows"][0]["time_per_instance_s_by_cpu"] == {"Alpha CPU": 1.0, "Beta CPU": 4.0}
 
 
+def test_estimate_prefers_timings_of_this_cpu(tmp_path):
+    """Where the cache holds a config's solves on this machine's CPU model, the estimate is theirs alone;
+    solves on other CPUs count only where there are none of this one."""
+    from experiments.backends import cpu_model
+    from experiments.cache import Entry
+
+    plan = build_plan(ARTEFACTS["table1"], out=tmp_path, limit=4, methods=["NSGA-II"], set_names=["N20A2"], overrides=["n_gen=5"])
+    cell, = plan.cells
+    for i, (cpu, seconds) in enumerate((("Other CPU", 10.0), ("Other CPU", 20.0))):
+        plan.cache.add(cell.shard, Entry(cell.keys[i], cell.instances[i].name, i, seconds, np.zeros((1, 2)), {"cpu": cpu}), cell.meta)
+    assert [rate for _, rate in todo(plan)] == [15.0, 15.0]
+    plan.cache.add(cell.shard, Entry(cell.keys[2], cell.instances[2].name, 2, 3.0, np.zeros((1, 2)), {"cpu": cpu_model()}), cell.meta)
+    assert [rate for _, rate in todo(plan)] == [3.0]
+
+
 def test_cached_entries_are_not_solved_again(tmp_path):
     plan = build_plan(ARTEFACTS["table1"], out=tmp_path, limit=2, methods=["NSGA-II", "exact"], overrides=["n_gen=15"])
     assert len(todo(plan)) == 2 * 3 + 2  # NSGA-II on three sets, exact on N20A2 only

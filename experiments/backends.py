@@ -6,6 +6,7 @@ returns a :class:`Done`. Backends yield results as they finish; only the driver 
 
 from __future__ import annotations
 
+import functools
 import multiprocessing
 import os
 import platform
@@ -45,8 +46,9 @@ class Done:
     info: dict = field(default_factory=dict)
 
 
+@functools.lru_cache(maxsize=None)
 def cpu_model() -> str:
-    """The CPU's model name (``/proc/cpuinfo``), else ``platform.processor()``."""
+    """The CPU's model name (``/proc/cpuinfo``), else ``platform.processor()``; read once per process."""
     try:
         with open("/proc/cpuinfo") as f:
             for line in f:

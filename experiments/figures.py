@@ -36,7 +36,7 @@ def write_table3(plan, rows, out: Path) -> list[Path]:
     """Obj.Sum (min f1) and Obj.Max (min f2) of each method's front per TSPLIB instance, in the
     unit-square units of ``momtsp_env.tsplib_instance`` (per-axis scaling), beside the best over all
     methods run (the cache's union, the ``reference`` solver's included where it ran) and the paper's."""
-    from .report import NOT_RECORDED, best_known, cpu_legend, cpu_letters, paper_numbers, tsplib_reference_point
+    from .report import best_known, cpu_legend, cpu_letters, entry_cpu, paper_numbers, tsplib_reference_point
 
     paper = paper_numbers()
     methods = list(dict.fromkeys(r.label for r in rows))
@@ -55,7 +55,7 @@ def write_table3(plan, rows, out: Path) -> list[Path]:
             pts = r.entries[0].points
             d[m] = {"obj_sum": float(pts[:, 0].min()), "obj_max": float(pts[:, 1].min()), "hv": normalized_hv(pts, ref),
                     "seconds": r.entries[0].seconds, "front_size": int(len(pts)),
-                    "cpu": str(r.entries[0].info.get("cpu", NOT_RECORDED))}
+                    "cpu": entry_cpu(r.entries[0])}
             key = cell_method[m].paper
             if key:
                 for metric in ("obj_sum", "obj_max"):

@@ -29,7 +29,7 @@ from .backends import cpu_model
 from .cache import Entry
 
 __all__ = ["Row", "paper_numbers", "collect", "write_artefact", "best_known", "tsplib_reference_point", "cpu_letters",
-           "cpu_legend", "NOT_RECORDED"]
+           "cpu_legend", "entry_cpu", "NOT_RECORDED"]
 
 PAPER_FILE = Path(__file__).with_name("paper_numbers.csv")
 
@@ -127,12 +127,17 @@ def _best_gap(row: Row, best: dict[str, np.ndarray]) -> float | None:
 NOT_RECORDED = "not recorded"
 
 
+def entry_cpu(entry: Entry) -> str:
+    """The CPU model a cached solve ran on (``NOT_RECORDED`` for entries imported from before the
+    cache recorded it)."""
+    return str(entry.info.get("cpu", NOT_RECORDED))
+
+
 def _seconds_by_cpu(row: Row) -> dict[str, list[float]]:
-    """``row``'s seconds per CPU model they were measured on (entries imported from before the
-    cache recorded it: ``NOT_RECORDED``)."""
+    """``row``'s seconds per CPU model they were measured on."""
     out: dict[str, list[float]] = defaultdict(list)
     for e in row.entries:
-        out[str(e.info.get("cpu", NOT_RECORDED))].append(e.seconds)
+        out[entry_cpu(e)].append(e.seconds)
     return dict(out)
 
 

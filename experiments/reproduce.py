@@ -210,7 +210,8 @@ def _seconds(plan: Plan, shard: str) -> list[float]:
     """Seconds of the cached solves in ``shard`` that ran on this machine's CPU model, else of all of
     them (the same config took 0.85-2.0x as long on one of this project's machines as on another)."""
     entries = plan.cache.load(shard).values()
-    here = [e.seconds for e in entries if e.info.get("cpu") == cpu_model()]
+    cpu = cpu_model()
+    here = [e.seconds for e in entries if e.info.get("cpu") == cpu]
     return here or [e.seconds for e in entries]
 
 

@@ -7,10 +7,12 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
-__all__ = ["CAMOConfig", "TrainConfig", "Stage", "VALIDATION", "check_fields"]
+__all__ = ["CAMOConfig", "TrainConfig", "Stage", "VALIDATION", "MODES", "check_fields"]
 
 #: every validation set: (name, n, n_agents, seed); seeds apart from every standard test set
 VALIDATION = (("N20A2", 20, 2, 7001), ("N50A3", 50, 3, 7002), ("N100A4", 100, 4, 7003))
+#: training modes of :class:`TrainConfig`
+MODES = ("reinforce", "self-improve")
 #: the sets a run validates on when its stored config predates ``TrainConfig.val_sets``
 _LEGACY_VAL_SETS = ("N20A2", "N50A3")
 
@@ -112,6 +114,22 @@ class TrainConfig:
     """also checkpoint inside an epoch after this many seconds (resumes mid-epoch exactly)."""
     max_wall_s: float = 0.0
     """stop (after a checkpoint) once this run has trained this many seconds; 0 = no limit."""
+    mode: str = "reinforce"
+    """"reinforce": Algorithm 1 of the paper; "self-improve": cross-entropy on pseudo-labels (the
+    model's best sample improved by the local search, :mod:`camo.pseudo_labels`), relabelled every
+    epoch by the current model (:mod:`camo.self_improve`)."""
+    labels_per_epoch: int = 1024
+    """self-improve: instances labelled at the start of every epoch (rounded up to whole batches)."""
+    label_rounds: int = 2
+    """self-improve: an epoch's steps draw batches from the labels of its last ``label_rounds`` epochs."""
+    label_samples: int = 16
+    """self-improve: K sampled (and K greedy) rollouts per label before the local search."""
+    label_ls_steps: int = 1000
+    """self-improve: improving moves of the local search per label at most."""
+    label_ls_neighbors: int = 10
+    """self-improve: the local search's granular neighbourhood size."""
+    rl_weight: float = 0.0
+    """self-improve: weight of the REINFORCE loss added to the cross-entropy (0 = none)."""
 
     def __post_init__(self) -> None:
         for name in ("epochs", "instances_per_epoch", "batch_size", "n_min", "agents_min", "max_rollouts"):
@@ -125,6 +143,14 @@ class TrainConfig:
                 f"TrainConfig ranges must be non-empty: n {self.n_min}..{self.n_max}, "
                 f"agents {self.agents_min}..{self.agents_max}"
             )
+        if self.mode not in MODES:
+            raise ValueError(f"TrainConfig.mode must be one of {MODES}, got {self.mode!r}")
+        for name in ("labels_per_epoch", "label_rounds", "label_samples", "label_ls_neighbors"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"TrainConfig.{name} must be >= 1, got {getattr(self, name)}")
+        if self.label_ls_steps < 0 or not self.rl_weight >= 0:
+            raise ValueError(f"TrainConfig needs label_ls_steps >= 0 and rl_weight >= 0, got "
+                             f"{self.label_ls_steps}, {self.rl_weight}")
         for stage in self.schedule:
             if not 1 <= stage.n_min <= stage.n_max or stage.starts < 0 or stage.epoch < 0:
                 raise ValueError(f"bad schedule stage {stage}: need 0 <= epoch, 1 <= n_min <= n_max, starts >= 0")

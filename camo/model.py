@@ -30,6 +30,7 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 from .config import CAMOConfig
+from .teacher import collaborative_actions
 
 __all__ = ["ConditionalEncoder", "CAMOModel", "Encoding", "take_rows"]
 
@@ -192,12 +193,17 @@ class CAMOModel(ConditionalEncoder):
         """Uniforms a sampled decoding step draws: one for the agent, one for the node."""
         return 2
 
+    @staticmethod
+    def teacher_actions(routes, dist):
+        """The ``(T, 2)`` (agent, node) sequence this decoder builds ``routes`` by (:mod:`camo.teacher`)."""
+        return collaborative_actions(routes, dist)
+
     def rollout(self, enc: Encoding, coords: Tensor, dist: Tensor, row_instance: Tensor, n_agents: int,
-                first_nodes: Tensor | None, *, uniforms: Tensor | None = None):
+                first_nodes: Tensor | None, *, uniforms: Tensor | None = None, forced: Tensor | None = None):
         """:func:`camo.rollout.rollout` with this model."""
         from .rollout import rollout
 
-        return rollout(self, enc, coords, dist, row_instance, n_agents, first_nodes, uniforms=uniforms)
+        return rollout(self, enc, coords, dist, row_instance, n_agents, first_nodes, uniforms=uniforms, forced=forced)
 
     def first_node_scores(self, enc: Encoding, coords: Tensor) -> Tensor:
         """``(B, n)`` scores of agent 0's first node (the ranking of POMO starts)."""

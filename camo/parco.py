@@ -42,6 +42,7 @@ from torch import Tensor, nn
 from .config import CAMOConfig
 from .model import Aggregate, ConditionalEncoder, FeedForward, take_rows
 from .rollout import Rollout, _select
+from .teacher import parallel_actions
 
 __all__ = ["MOPARCOConfig", "MOPARCOModel", "ParcoEncoding", "parco_rollout", "resolve_conflicts"]
 
@@ -104,6 +105,11 @@ class MOPARCOModel(ConditionalEncoder):
         """Uniforms a sampled decoding step draws: one per agent."""
         return n_agents
 
+    @staticmethod
+    def teacher_actions(routes, dist):
+        """The ``(T, A)`` joint steps this decoder builds ``routes`` by (:mod:`camo.teacher`)."""
+        return parallel_actions(routes, dist)
+
     def encode(self, coords: Tensor, preference: Tensor) -> ParcoEncoding:
         nodes = self.embed(coords, preference)
         g, n, d = nodes.shape
@@ -142,8 +148,9 @@ class MOPARCOModel(ConditionalEncoder):
         return (self.cfg.clip * torch.tanh(score)).masked_fill(~allowed, float("-inf"))
 
     def rollout(self, enc: ParcoEncoding, coords: Tensor, dist: Tensor, row_instance: Tensor, n_agents: int,
-                first_nodes: Tensor | None, *, uniforms: Tensor | None = None) -> Rollout:
-        return parco_rollout(self, enc, coords, dist, row_instance, n_agents, first_nodes, uniforms=uniforms)
+                first_nodes: Tensor | None, *, uniforms: Tensor | None = None, forced: Tensor | None = None) -> Rollout:
+        return parco_rollout(self, enc, coords, dist, row_instance, n_agents, first_nodes, uniforms=uniforms,
+                             forced=forced)
 
     def first_node_scores(self, enc: ParcoEncoding, coords: Tensor) -> Tensor:
         """``(B, n)`` agent 0's scores of the nodes 1..n at the start (the ranking of POMO starts)."""
@@ -182,9 +189,12 @@ def resolve_conflicts(choice: Tensor, priority: Tensor, live: Tensor, active: Te
 
 
 def parco_rollout(model: MOPARCOModel, enc: ParcoEncoding, coords: Tensor, dist: Tensor, row_instance: Tensor,
-                  n_agents: int, first_nodes: Tensor | None, *, uniforms: Tensor | None = None) -> Rollout:
+                  n_agents: int, first_nodes: Tensor | None, *, uniforms: Tensor | None = None,
+                  forced: Tensor | None = None) -> Rollout:
     """Decode ``K`` parallel rollouts per encoded row (arguments as :func:`camo.rollout.rollout`;
-    ``uniforms: (B, K, T, A)`` with ``T >= n + A``, one draw per agent and step)."""
+    ``uniforms: (B, K, T, A)`` with ``T >= n + A``, one draw per agent and step; ``forced: (B, K, T, A)``
+    every agent's node of every step (teacher forcing, :mod:`camo.teacher`; 0 for finished agents and
+    done rollouts), with ``first_nodes`` None: ``log_prob`` is then their log-likelihood)."""
     b = coords.shape[0]
     k = 1 if first_nodes is None else first_nodes.shape[1]
     a, n_nodes = n_agents, dist.shape[-1]
@@ -193,6 +203,8 @@ def parco_rollout(model: MOPARCOModel, enc: ParcoEncoding, coords: Tensor, dist:
     sample = uniforms is not None
     if sample and (uniforms.shape[:2] != (b, k) or uniforms.shape[2] < steps or uniforms.shape[3] != a):
         raise ValueError(f"uniforms must be (B={b}, K={k}, T >= n + A = {steps}, A={a}), got {tuple(uniforms.shape)}")
+    if forced is not None and (first_nodes is not None or forced.shape[:2] != (b, k) or forced.shape[3] != a):
+        raise ValueError(f"forced must be (B={b}, K={k}, T, A={a}) with first_nodes None, got {tuple(forced.shape)}")
     inst = row_instance[:, None, None].expand(b, k, a)
     position = torch.zeros(b, k, a, dtype=torch.long, device=dev)
     length = torch.zeros(b, k, a, dtype=dist.dtype, device=dev)
@@ -212,7 +224,16 @@ def parco_rollout(model: MOPARCOModel, enc: ParcoEncoding, coords: Tensor, dist:
         allowed &= live[..., None]
         allowed[..., 0] |= ~live  # finished agents and done rollouts: a dummy 0 they always "choose"
         scores = model.logits(enc, position, length.to(dtype), remaining.to(dtype) / (n_nodes - 1), allowed)
-        choice = _select(scores, uniforms[:, :, t] if sample else None)
+        if forced is not None:
+            if t >= forced.shape[2]:
+                raise ValueError(f"forced actions end after {forced.shape[2]} steps, but some rollouts are not done")
+            choice = forced[:, :, t]
+            legal = allowed.gather(-1, choice[..., None])[..., 0]
+            if not bool(legal.all()):
+                bad = tuple((~legal).nonzero()[0].tolist())
+                raise ValueError(f"forced node {int(choice[bad])} of agent {bad[2]} at step {t} of rollout {bad[:2]} is illegal")
+        else:
+            choice = _select(scores, uniforms[:, :, t] if sample else None)
         logp = torch.log_softmax(scores, dim=-1).gather(-1, choice[..., None])[..., 0]  # (B, K, A)
         priority = logp.detach()
         if t == 0 and first_nodes is not None:  # POMO start: agent 0's first node is forced and wins
@@ -225,7 +246,11 @@ def parco_rollout(model: MOPARCOModel, enc: ParcoEncoding, coords: Tensor, dist:
         else:
             counted = live
         happens = resolve_conflicts(choice, priority, live, active, remaining)
-        if sample or torch.is_grad_enabled():
+        if forced is not None and not bool((happens | ~live).all()):
+            bad = tuple((live & ~happens).nonzero()[0].tolist())
+            raise ValueError(f"forced node {int(choice[bad])} of agent {bad[2]} at step {t} of rollout {bad[:2]} "
+                             f"does not happen (two agents chose it, or every agent chose to finish)")
+        if sample or forced is not None or torch.is_grad_enabled():
             log_prob = log_prob + torch.where(counted & happens, logp, torch.zeros_like(logp)).sum(-1)
         visits = happens & (choice > 0)
         home = happens & (choice == 0)

@@ -29,13 +29,14 @@ import torch.distributed as dist
 from .config import TrainConfig
 from .tchebycheff import tchebycheff
 
-__all__ = ["BACKWARD_RANGE", "Batch", "sample_batch", "train_step", "world"]
+__all__ = ["BACKWARD_RANGE", "Batch", "sample_batch", "seeded_generator", "reinforce_backward", "train_step", "world"]
 
 #: profiler range around backward and the optimizer step (the bench reports its share)
 BACKWARD_RANGE = "camo.backward_and_step"
 
 
-def _generator(*key: int) -> torch.Generator:
+def seeded_generator(*key: int) -> torch.Generator:
+    """A torch generator seeded by the integer tuple ``key`` (through numpy's SeedSequence)."""
     seed = int(np.random.SeedSequence(list(key)).generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
     return torch.Generator().manual_seed(seed)
 
@@ -63,12 +64,12 @@ def sample_batch(cfg: TrainConfig, epoch: int, step: int, draws_per_step, device
     """The batch of (epoch, step) for this rank; ``draws_per_step(n_agents)`` uniforms per decoding step."""
     rank, size = world()
     n_min, n_max, starts = cfg.stage(epoch)
-    shared = _generator(cfg.seed, epoch, step)
+    shared = seeded_generator(cfg.seed, epoch, step)
     n = int(torch.randint(n_min, n_max + 1, (1,), generator=shared))
     n_agents = int(torch.randint(cfg.agents_min, cfg.agents_max + 1, (1,), generator=shared))
     lam = torch.rand(2, generator=shared)
     lam = lam / lam.sum() if lam.sum() > 0 else torch.full((2,), 0.5)
-    own = _generator(cfg.seed, epoch, step, rank)
+    own = seeded_generator(cfg.seed, epoch, step, rank)
     b = max(1, cfg.batch_size // size)
     coords = torch.rand(b, n + 1, 2, generator=own)
     k = n if starts == 0 or starts >= n else starts
@@ -82,16 +83,17 @@ def sample_batch(cfg: TrainConfig, epoch: int, step: int, draws_per_step, device
     return Batch(coords, dists, lam, first, uniforms, n_agents)
 
 
-def train_step(
+def reinforce_backward(
     model: torch.nn.Module,
     core: torch.nn.Module,
-    optimizer: torch.optim.Optimizer,
     cfg: TrainConfig,
     epoch: int,
     step: int,
     device: torch.device,
+    weight: float = 1.0,
 ) -> tuple[float, float]:
-    """One REINFORCE step; returns ``(loss, mean reward)`` of this process's batch.
+    """Back-propagate ``weight`` x the REINFORCE loss of step (epoch, step) into the gradients (no
+    zeroing, no optimiser step); returns ``(loss, mean reward)`` of this process's batch.
 
     ``model`` is ``core`` or its DistributedDataParallel wrapper (whose forward is ``encode``).
     """
@@ -101,7 +103,6 @@ def train_step(
     b, k = first.shape
     amp = cfg.amp and device.type == "cuda"
     chunk = max(1, cfg.max_rollouts // k)  # instances per backward pass
-    optimizer.zero_grad(set_to_none=True)
     loss_sum = reward_sum = 0.0
     for lo in range(0, b, chunk):
         rows = slice(lo, min(b, lo + chunk))
@@ -117,9 +118,24 @@ def train_step(
             advantage = reward - reward.mean(dim=1, keepdim=True)
             loss = -(advantage.detach() * out.log_prob.float()).sum() / (b * k)  # this chunk's share of the mean
             with torch.profiler.record_function(BACKWARD_RANGE):
-                loss.backward()
+                (weight * loss).backward()
         loss_sum += float(loss.detach())
         reward_sum += float(reward.sum())
+    return loss_sum, reward_sum / (b * k)
+
+
+def train_step(
+    model: torch.nn.Module,
+    core: torch.nn.Module,
+    optimizer: torch.optim.Optimizer,
+    cfg: TrainConfig,
+    epoch: int,
+    step: int,
+    device: torch.device,
+) -> tuple[float, float]:
+    """One REINFORCE step (:func:`reinforce_backward`, then the optimiser); returns ``(loss, mean reward)``."""
+    optimizer.zero_grad(set_to_none=True)
+    result = reinforce_backward(model, core, cfg, epoch, step, device)
     with torch.profiler.record_function(BACKWARD_RANGE):
         optimizer.step()
-    return loss_sum, reward_sum / (b * k)
+    return result

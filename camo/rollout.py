@@ -81,6 +81,18 @@ class _Caches:
             self.keys.view(-1, d).index_copy_(0, flat, key.reshape(-1, d))
 
 
+def _forced(forced: Tensor, t: int, column: int, allowed: Tensor) -> Tensor:
+    """Column ``column`` of the forced actions of free step ``t``, ``(B, K)``, checked against ``allowed: (B, K, M)``."""
+    if t >= forced.shape[2]:
+        raise ValueError(f"forced actions end after {forced.shape[2]} steps, but some rollouts are not done")
+    choice = forced[:, :, t, column]
+    if not bool(allowed.gather(-1, choice[..., None]).all()):
+        bad = (~allowed.gather(-1, choice[..., None])[..., 0]).nonzero()[0].tolist()
+        what = "agent" if column == 0 else "node"
+        raise ValueError(f"forced {what} {int(choice[tuple(bad)])} at free step {t} of rollout {tuple(bad)} is illegal")
+    return choice
+
+
 def _log_prob(logits: Tensor, choice: Tensor) -> Tensor:
     return torch.log_softmax(logits, dim=-1).gather(-1, choice[..., None])[..., 0]
 
@@ -95,6 +107,7 @@ def rollout(
     first_nodes: Tensor | None,
     *,
     uniforms: Tensor | None = None,
+    forced: Tensor | None = None,
 ) -> Rollout:
     """Decode ``K`` rollouts for each of the ``B`` encoded rows.
 
@@ -106,6 +119,9 @@ def rollout(
             ``None`` for ``K = 1`` free rollout.
         uniforms: ``(B, K, T, 2)`` uniforms in [0, 1), ``T >= n + A``: sample the agent and the node of
             free step t from the policy with ``uniforms[:, :, t]`` (training); ``None``: greedy.
+        forced: ``(B, K, T, 2)`` int64 ``(agent, node)`` of every free step (teacher forcing, dummy
+            ``(0, 0)`` once a rollout is done; :mod:`camo.teacher`): ``log_prob`` is then the
+            log-likelihood of these actions. An illegal forced action is an error.
     """
     starts = 1 if first_nodes is None else first_nodes.shape[1]
     state = MTSPState(dist, row_instance, n_agents, starts)
@@ -115,6 +131,8 @@ def rollout(
     steps = dist.shape[-1] - 1 + n_agents
     if sample and (uniforms.shape[:2] != (b, starts) or uniforms.shape[2] < steps or uniforms.shape[3:] != (2,)):
         raise ValueError(f"uniforms must be (B={b}, K={starts}, T >= n + A = {steps}, 2), got {tuple(uniforms.shape)}")
+    if forced is not None and (forced.shape[:2] != (b, starts) or forced.shape[3:] != (2,)):
+        raise ValueError(f"forced must be (B={b}, K={starts}, T, 2), got {tuple(forced.shape)}")
     log_prob = torch.zeros(b, starts, dtype=coords.dtype, device=coords.device)
     agents, nodes = [], []
     if first_nodes is not None:
@@ -126,12 +144,17 @@ def rollout(
     t = 0
     while not bool(state.done.all()):
         agent_scores = model.agent_logits(enc, caches.pool, caches.keys, state.agent_mask())
-        agent = _select(agent_scores, uniforms[:, :, t, 0] if sample else None)
+        if forced is not None:
+            agent = _forced(forced, t, 0, state.agent_mask())
+        else:
+            agent = _select(agent_scores, uniforms[:, :, t, 0] if sample else None)
         here = state.agent_position(agent)
-        node_scores = model.node_logits(enc, here, state.agent_length(agent), state.node_mask(agent))
-        node = _select(node_scores, uniforms[:, :, t, 1] if sample else None)
+        node_mask = state.node_mask(agent)
+        node_scores = model.node_logits(enc, here, state.agent_length(agent), node_mask)
+        node = _forced(forced, t, 1, node_mask) if forced is not None else _select(
+            node_scores, uniforms[:, :, t, 1] if sample else None)
         t += 1
-        if sample or torch.is_grad_enabled():
+        if sample or forced is not None or torch.is_grad_enabled():
             log_prob = log_prob + _log_prob(agent_scores, agent) + _log_prob(node_scores, node)
         state.step(agent, node)
         caches.moved(state, agent, node)

@@ -32,6 +32,7 @@ from momtsp_env.atomic import atomic_write
 from .checkpoint import CheckpointError, build_model, load_model, load_weights, model_config, policy_name, read_checkpoint, save_checkpoint
 from .config import VALIDATION, CAMOConfig, Stage, TrainConfig
 from .reinforce import BACKWARD_RANGE, train_step, world
+from .self_improve import LabelMap, ensure_labels, label_chunks, self_improve_step, store_for
 from .validation import score, validate, validation_sets
 
 __all__ = ["TrainConfig", "Stage", "LOG_FIELDS", "BACKWARD_RANGE", "train", "train_step", "validation_sets", "validate"]
@@ -46,7 +47,8 @@ def _agreed(flag: bool, size: int, device: torch.device) -> bool:
     return bool(value.item())
 
 
-LOG_FIELDS = ("epoch", "instances", "wall_s", "loss", "reward", *(f"val_hv_{name}" for name, *_ in VALIDATION))
+LOG_FIELDS = ("epoch", "instances", "wall_s", "loss", "reward", "label_gain", "labelled", "label_s", "step_s", "label_cpu_s", "label_ls_cpu_s",
+              *(f"val_hv_{name}" for name, *_ in VALIDATION))
 
 
 def _write_log(path: Path, rows: list[dict]) -> None:
@@ -116,6 +118,7 @@ def train(
     device: str | None = None,
     progress: bool = True,
     wall_overrides: dict | None = None,
+    label_map: LabelMap | None = None,
 ) -> Path:
     """Train into ``out_dir``; returns the path of ``last.pt`` (see the module doc for the files).
 
@@ -128,6 +131,9 @@ def train(
         progress: show a tqdm bar (rank 0).
         wall_overrides: with ``resume``, new ``epochs`` (extend the run; no schedule depends on the
             total), ``max_wall_s`` or ``save_every_s``; none changes what the earlier steps computed.
+        label_map: ``mode="self-improve"``: where the labels are computed (a pool's or Ray's map of
+            :func:`camo.pseudo_labels.label_chunk`; default: in this process). Labels go to
+            ``out_dir/labels``.
     """
     out = Path(out_dir)
     ckpt_path, log_path, best_path = out / "last.pt", out / "log.csv", out / "best.pt"
@@ -148,6 +154,7 @@ def train(
 
         wrapped = DistributedDataParallel(model, device_ids=[dev.index] if dev.type == "cuda" else None)
     steps_per_epoch = -(-cfg.instances_per_epoch // cfg.batch_size)
+    store = store_for(out) if cfg.mode == "self-improve" else None
     sets = validation_sets(cfg.val_instances, cfg.val_sets) if cfg.val_instances > 0 and rank == 0 else {}
 
     def state(with_optimizer: bool) -> dict:
@@ -166,8 +173,19 @@ def train(
                disable=not progress or rank != 0, unit="step", desc="camo train")
     while counters["epoch"] < cfg.epochs:
         epoch = counters["epoch"]
+        if store is not None and rank == 0:
+            labelled = time.perf_counter()
+            ensure_labels(store, model, lambda: state(with_optimizer=False), cfg, epoch, label_map=label_map,
+                          progress=progress)
+            spent = time.perf_counter() - labelled
+            counters["label_s"] = counters.get("label_s", 0.0) + spent
+        if store is not None and size > 1:
+            dist.barrier()
         while counters["step"] < steps_per_epoch:
-            loss, reward = train_step(wrapped, model, optimizer, cfg, epoch, counters["step"], dev)
+            if store is None:
+                loss, reward = train_step(wrapped, model, optimizer, cfg, epoch, counters["step"], dev)
+            else:
+                loss, reward = self_improve_step(wrapped, model, optimizer, cfg, epoch, counters["step"], dev, store)
             now = time.perf_counter()
             counters.update(step=counters["step"] + 1, instances=counters["instances"] + cfg.batch_size,
                             loss_sum=counters["loss_sum"] + loss, reward_sum=counters["reward_sum"] + reward,
@@ -182,7 +200,13 @@ def train(
                 bar.close()
                 return ckpt_path
         row = {"epoch": epoch, "instances": counters["instances"], "wall_s": round(counters["wall_s"], 1),
-               "loss": counters["loss_sum"] / steps_per_epoch, "reward": counters["reward_sum"] / steps_per_epoch}
+               "loss": counters["loss_sum"] / steps_per_epoch,
+               "label_gain" if store is not None else "reward": counters["reward_sum"] / steps_per_epoch}
+        if store is not None:  # of wall_s so far: the time spent labelling, and the rest (steps, validation)
+            spent = store.seconds(epoch)
+            row.update(labelled=(epoch + 1) * label_chunks(cfg) * cfg.batch_size, label_s=round(counters["label_s"], 1),
+                       step_s=round(counters["wall_s"] - counters["label_s"], 1),
+                       label_cpu_s=round(spent["sample_s"], 2), label_ls_cpu_s=round(spent["ls_s"], 2))
         if sets:
             row.update({f"val_hv_{name}": value for name, value in validate(model, sets, cfg, dev).items()})
             model.train()
@@ -191,6 +215,8 @@ def train(
         if sets and score(row) > max((score(r) for r in log[:-1]), default=float("-inf")):
             save_checkpoint(best_path, state(with_optimizer=False))
         checkpoint()
+        if store is not None and rank == 0:  # the next epoch reads its last label_rounds epochs only
+            store.prune(counters["epoch"] - cfg.label_rounds + 1)
         last_save = time.perf_counter()
     bar.close()
     return ckpt_path

@@ -9,6 +9,9 @@
 ``--policy mo-parco`` trains MO-PARCO (PARCO's parallel decoder on CAMO's encoder) with the same loop.
 ``--no-gated-aggregation`` and ``--no-conditional-attention`` train the paper's ablations (w/o GA,
 w/o CA); ``--n-min 100 --n-max 100 --agents-min 4 --agents-max 4`` its fixed-size model (Table IV).
+``--mode self-improve`` trains on pseudo-labels instead (the model's best samples improved by the local
+search, relabelled every epoch into ``--out``/labels: :mod:`camo.self_improve`; ``--labels-per-epoch``,
+``--label-rounds``, ``--label-samples``, ``--rl-weight`` ...).
 ``--stage EPOCH,N_MIN,N_MAX,STARTS`` trains on n ~ U{N_MIN..N_MAX} with STARTS POMO rollouts
 (0 = n) from EPOCH on. Writes ``last.pt`` (atomic, every epoch and every ``--save-every`` s),
 ``best.pt`` (the weights of the epoch with the best mean validation HV) and ``log.csv`` (loss,
@@ -22,7 +25,7 @@ import os
 
 import torch
 
-from camo.config import CAMOConfig
+from camo.config import MODES, CAMOConfig
 from camo.parco import MOPARCOConfig
 from camo.train import Stage, TrainConfig, train
 
@@ -39,8 +42,9 @@ def _stage(text: str) -> Stage:
 
 #: TrainConfig fields with a command-line flag of their own, by type
 INT_FIELDS = ("epochs", "instances_per_epoch", "batch_size", "n_min", "n_max", "agents_min", "agents_max",
-              "starts", "max_rollouts", "seed", "val_instances", "val_preferences", "val_starts")
-FLOAT_FIELDS = ("lr", "weight_decay", "save_every_s", "max_wall_s")
+              "starts", "max_rollouts", "seed", "val_instances", "val_preferences", "val_starts",
+              "labels_per_epoch", "label_rounds", "label_samples", "label_ls_steps", "label_ls_neighbors")
+FLOAT_FIELDS = ("lr", "weight_decay", "save_every_s", "max_wall_s", "rl_weight")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -52,6 +56,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         parser.add_argument("--" + name.replace("_", "-"), type=int, default=None, help=f"default {getattr(defaults, name)}")
     for name in FLOAT_FIELDS:
         parser.add_argument("--" + name.replace("_", "-"), type=float, default=None, help=f"default {getattr(defaults, name)}")
+    parser.add_argument("--mode", default=None, choices=list(MODES),
+                        help="reinforce (the paper's Algorithm 1, default) or self-improve (cross-entropy on the "
+                             "model's samples improved by the local search, relabelled every epoch)")
     parser.add_argument("--stage", type=_stage, action="append", default=None, metavar="EPOCH,N_MIN,N_MAX,STARTS")
     parser.add_argument("--no-amp", action="store_true", help="no bfloat16 autocast on CUDA")
     for name in ("embed_dim", "n_heads", "ff_hidden", "n_layers"):
@@ -75,6 +82,8 @@ def run(args: argparse.Namespace) -> int:
     train_fields = {k: getattr(args, k) for k in INT_FIELDS + FLOAT_FIELDS if getattr(args, k) is not None}
     if args.stage:
         train_fields["schedule"] = tuple(args.stage)
+    if args.mode:
+        train_fields["mode"] = args.mode
     if args.no_amp:
         train_fields["amp"] = False
     if args.val_sets:

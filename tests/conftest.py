@@ -32,6 +32,15 @@ def reference_files(shared_dir: Path) -> list[Path]:
     return files
 
 
+def free_port() -> str:
+    """A TCP port nobody listens on now (a fixed port can still be held by an earlier run)."""
+    import socket
+
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return str(sock.getsockname()[1])
+
+
 def check_sampled_rollouts(model, n: int, agents: int) -> None:
     """Sample K rollouts of ``model`` (CAMO or MO-PARCO) on 3 instances with forced first nodes; every
     one must be feasible, start with its forced node, and have the objectives of a replay in the env."""

@@ -5,7 +5,6 @@ from __future__ import annotations
 import dataclasses
 import os
 import shutil
-import socket
 import subprocess
 import sys
 from pathlib import Path
@@ -24,16 +23,9 @@ from camo.rollout import rollout
 from camo.train import TrainConfig, train
 from momtsp_env import replay_many, uniform, uniform_preferences
 from solvers import get_solver
-from tests.conftest import check_sampled_rollouts
+from tests.conftest import check_sampled_rollouts, free_port
 
 TINY = CAMOConfig(embed_dim=16, n_heads=2, ff_hidden=32, n_layers=2)
-
-
-def _free_port() -> str:
-    """A TCP port nobody listens on now (a fixed port can still be held by an earlier run)."""
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return str(sock.getsockname()[1])
 
 
 def _model(cfg: CAMOConfig = TINY, seed: int = 0) -> CAMOModel:
@@ -261,7 +253,7 @@ def test_training_improves_the_tchebycheff_cost():
 def test_torchrun_gloo_keeps_replicas_identical(tmp_path):
     script = Path(__file__).with_name("ddp_two_steps.py")
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_port", _free_port(),
+    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_port", free_port(),
            str(script), str(tmp_path)]
     subprocess.run(cmd, check=True, env=env, timeout=240, capture_output=True)
     r0, r1 = (torch.load(tmp_path / f"rank{r}.pt", weights_only=True) for r in (0, 1))
@@ -354,7 +346,7 @@ def test_solver_warns_outside_the_unit_square(tmp_path):
 
 def test_torchrun_train_cli_stops_all_ranks_together(tmp_path):
     out = tmp_path / "ddp"
-    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_port", _free_port(),
+    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_port", free_port(),
            "-m", "experiments.cli", "train", "--out", str(out), "--device", "cpu", "--epochs", "2",
            "--instances-per-epoch", "8", "--batch-size", "4", "--n-min", "5", "--n-max", "6", "--val-instances", "1",
            "--val-preferences", "3", "--embed-dim", "16", "--n-heads", "2", "--ff-hidden", "32", "--n-layers", "1",

@@ -1,0 +1,121 @@
+"""Self-improvement training (beyond the paper): cross-entropy on pseudo-labels that the model and the
+project's local search make together, relabelled every epoch by the current model.
+
+After Luo et al., "Self-Improved Learning for Scalable Neural Combinatorial Optimization" (2024),
+and LEHD's supervised training on near-optimal labels (NeurIPS 2023), made preference-conditioned
+and multi-agent: at the start of epoch ``e`` the model of that moment labels ``labels_per_epoch``
+fresh instances (:mod:`camo.pseudo_labels`); each step of the epoch then takes one stored chunk of
+the last ``label_rounds`` epochs, turns its route sets into the decoder's canonical action sequence
+(:mod:`camo.teacher`: collaborative for CAMO, parallel for MO-PARCO) and minimises their negative
+log-likelihood under the chunk's preferences, per visited node:
+
+    loss = -(1 / (b n)) sum_i log p_theta(actions_i | instance_i, lam_i)  [+ rl_weight x REINFORCE]
+
+Which chunk a step takes comes from ``(seed, epoch, step)``, so a resumed run continues bit for bit;
+the labels themselves are on disk, written before the epoch's first step.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+from collections.abc import Callable, Iterable, Iterator
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm.auto import tqdm
+
+from solvers.encoding import decode
+
+from .checkpoint import save_checkpoint
+from .config import TrainConfig
+from .pseudo_labels import LABEL_STREAM, ChunkJob, LabelStore, label_chunk, make_chunk
+from .reinforce import BACKWARD_RANGE, reinforce_backward, seeded_generator, world
+from .teacher import pad_actions
+from .tchebycheff import tchebycheff
+
+__all__ = ["LabelMap", "label_chunks", "ensure_labels", "self_improve_step", "store_for"]
+
+#: ``label_map(fn, jobs)`` runs ``fn`` on every job (any order) and yields the results: a process
+#: pool's or Ray's map (``experiments``' backends); ``None`` labels in this process
+LabelMap = Callable[[Callable[[ChunkJob], float], Iterable[ChunkJob]], Iterator[float]]
+
+
+def label_chunks(cfg: TrainConfig) -> int:
+    """Chunks (batches) labelled per epoch."""
+    return -(-cfg.labels_per_epoch // cfg.batch_size)
+
+
+def ensure_labels(store: LabelStore, model: torch.nn.Module, model_state: Callable[[], dict], cfg: TrainConfig,
+                  epoch: int, *, label_map: LabelMap | None = None, progress: bool = True) -> None:
+    """Write every missing chunk of ``epoch`` (labelled by ``model`` as it is now)."""
+    missing = store.missing(epoch, label_chunks(cfg))
+    if not missing:
+        return
+    bar = tqdm(total=len(missing), disable=not progress, unit="chunk", desc=f"labels epoch {epoch}", leave=False)
+    if label_map is None:
+        for chunk in missing:
+            store.write(epoch, chunk, make_chunk(model, cfg, epoch, chunk))
+            bar.update(1)
+    else:  # workers read the labelling weights from the store
+        save_checkpoint(store.model_path(epoch), model_state())
+        jobs = [ChunkJob(str(store.root), str(store.model_path(epoch)), cfg.to_dict(), epoch, c) for c in missing]
+        for _ in label_map(label_chunk, jobs):
+            bar.update(1)
+    bar.close()
+    model.train()
+
+
+def _pick_chunk(cfg: TrainConfig, epoch: int, step: int) -> tuple[int, int]:
+    first = max(0, epoch - cfg.label_rounds + 1)
+    count = label_chunks(cfg)
+    g = seeded_generator(cfg.seed, LABEL_STREAM, epoch, step, 2)
+    index = int(torch.randint((epoch + 1 - first) * count, (1,), generator=g))
+    return first + index // count, index % count
+
+
+def _forced_batch(core: torch.nn.Module, data: dict, rows: np.ndarray, device: torch.device):
+    n, a = int(data["n"]), int(data["n_agents"])
+    coords = torch.as_tensor(data["coords"][rows], device=device)
+    dist = (coords[:, :, None] - coords[:, None]).norm(dim=-1)
+    dist64 = dist.double().cpu().numpy()
+    sequences = [core.teacher_actions(decode(data["routes"][i], n, a), dist64[j]) for j, i in enumerate(rows)]
+    forced = torch.as_tensor(pad_actions(sequences, n + a), device=device)[:, None]  # (b, 1, T, W)
+    lam = torch.as_tensor(data["preference"][rows], device=device)
+    return coords, dist, lam, forced, n, a
+
+
+def self_improve_step(model: torch.nn.Module, core: torch.nn.Module, optimizer: torch.optim.Optimizer,
+                      cfg: TrainConfig, epoch: int, step: int, device: torch.device,
+                      store: LabelStore) -> tuple[float, float]:
+    """One cross-entropy step on a stored chunk (plus ``rl_weight`` x REINFORCE); returns ``(loss,
+    label gain)``: the loss of this process's rows and the chunk's mean Tchebycheff gain of the label
+    over the labelling model's best sample (in %)."""
+    rank, size = world()
+    data = store.read(*_pick_chunk(cfg, epoch, step))
+    rows = np.arange(rank, len(data["coords"]), size)
+    coords, dist, lam, forced, n, a = _forced_batch(core, data, rows, device)
+    amp = cfg.amp and device.type == "cuda"
+    optimizer.zero_grad(set_to_none=True)
+    sync = model.no_sync() if cfg.rl_weight > 0 and hasattr(model, "no_sync") else contextlib.nullcontext()
+    with sync:
+        with torch.autocast(device.type, dtype=torch.bfloat16, enabled=amp):
+            enc = model(coords, lam)
+            out = core.rollout(enc, coords, dist, torch.arange(len(rows), device=device), a, None, forced=forced)
+        loss = -out.log_prob.float().sum() / (len(rows) * n)
+        with torch.profiler.record_function(BACKWARD_RANGE):
+            loss.backward()
+    if cfg.rl_weight > 0:
+        reinforce_backward(model, core, cfg, epoch, step, device, weight=cfg.rl_weight)
+    with torch.profiler.record_function(BACKWARD_RANGE):
+        optimizer.step()
+    lam_all = torch.as_tensor(data["preference"], dtype=torch.float64)
+    model_g = tchebycheff(torch.as_tensor(data["model_obj"]), lam_all)
+    label_g = tchebycheff(torch.as_tensor(data["label_obj"]), lam_all)
+    return float(loss.detach()), float(100 * (model_g / label_g - 1).mean())
+
+
+def store_for(out_dir: str | os.PathLike) -> LabelStore:
+    """The label store of a run folder (``labels/`` in it)."""
+    return LabelStore(Path(out_dir) / "labels")

@@ -114,6 +114,9 @@ class TrainConfig:
     """also checkpoint inside an epoch after this many seconds (resumes mid-epoch exactly)."""
     max_wall_s: float = 0.0
     """stop (after a checkpoint) once this run has trained this many seconds; 0 = no limit."""
+    snapshot_every: int = 0
+    """also keep the weights of every ``snapshot_every``-th epoch as ``snapshots/e{epoch:04d}.pt`` (the
+    learning curves' checkpoints); 0 = none."""
     mode: str = "reinforce"
     """"reinforce": Algorithm 1 of the paper; "self-improve": cross-entropy on pseudo-labels (the
     model's best sample improved by the local search, :mod:`camo.pseudo_labels`), relabelled every
@@ -148,6 +151,8 @@ class TrainConfig:
         for name in ("labels_per_epoch", "label_rounds", "label_samples", "label_ls_neighbors"):
             if getattr(self, name) < 1:
                 raise ValueError(f"TrainConfig.{name} must be >= 1, got {getattr(self, name)}")
+        if self.snapshot_every < 0:
+            raise ValueError(f"TrainConfig.snapshot_every must be >= 0, got {self.snapshot_every}")
         if self.label_ls_steps < 0 or not self.rl_weight >= 0:
             raise ValueError(f"TrainConfig needs label_ls_steps >= 0 and rl_weight >= 0, got "
                              f"{self.label_ls_steps}, {self.rl_weight}")

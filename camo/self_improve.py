@@ -48,11 +48,13 @@ def label_chunks(cfg: TrainConfig) -> int:
 
 
 def ensure_labels(store: LabelStore, model: torch.nn.Module, model_state: Callable[[], dict], cfg: TrainConfig,
-                  epoch: int, *, label_map: LabelMap | None = None, progress: bool = True) -> None:
-    """Write every missing chunk of ``epoch`` (labelled by ``model`` as it is now)."""
+                  epoch: int, *, label_map: LabelMap | None = None, progress: bool = True) -> float:
+    """Write every missing chunk of ``epoch`` (labelled by ``model`` as it is now); returns the CPU
+    seconds the workers of ``label_map`` spent (0 in this process: its own CPU time counts them)."""
     missing = store.missing(epoch, label_chunks(cfg))
+    worker_s = 0.0
     if not missing:
-        return
+        return worker_s
     bar = tqdm(total=len(missing), disable=not progress, unit="chunk", desc=f"labels epoch {epoch}", leave=False)
     if label_map is None:
         for chunk in missing:
@@ -61,10 +63,12 @@ def ensure_labels(store: LabelStore, model: torch.nn.Module, model_state: Callab
     else:  # workers read the labelling weights from the store
         save_checkpoint(store.model_path(epoch), model_state())
         jobs = [ChunkJob(str(store.root), str(store.model_path(epoch)), cfg.to_dict(), epoch, c) for c in missing]
-        for _ in label_map(label_chunk, jobs):
+        for seconds in label_map(label_chunk, jobs):
+            worker_s += seconds
             bar.update(1)
     bar.close()
     model.train()
+    return worker_s
 
 
 def _pick_chunk(cfg: TrainConfig, epoch: int, step: int) -> tuple[int, int]:

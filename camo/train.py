@@ -4,7 +4,8 @@ validation (:mod:`camo.validation`), checkpoints and resume.
 ``train(out_dir, cfg, model_cfg)`` writes ``last.pt`` (the full training checkpoint: model,
 optimiser, counters, log; every epoch and every ``save_every_s`` seconds; the one before it is kept as
 ``last.prev.pt`` until the new one is whole), ``best.pt`` (the weights of the epoch with the best
-mean validation HV) and ``log.csv``. ``resume=True`` restores model, optimiser and counters, so a
+mean validation HV), ``log.csv``, and with ``snapshot_every`` the weights after every k-th epoch in
+``snapshots/`` (named by the epochs done). ``resume=True`` restores model, optimiser and counters, so a
 resumed run continues bit for bit (every step's randomness comes from (seed, epoch, step[, rank])).
 
 Multi-process: run under ``torchrun``; each rank takes ``batch_size / world_size`` instances and
@@ -47,7 +48,7 @@ def _agreed(flag: bool, size: int, device: torch.device) -> bool:
     return bool(value.item())
 
 
-LOG_FIELDS = ("epoch", "instances", "wall_s", "loss", "reward", "label_gain", "labelled", "label_s", "step_s", "label_cpu_s", "label_ls_cpu_s",
+LOG_FIELDS = ("epoch", "instances", "wall_s", "cpu_s", "loss", "reward", "label_gain", "labelled", "label_s", "step_s", "label_cpu_s", "label_ls_cpu_s",
               *(f"val_hv_{name}" for name, *_ in VALIDATION))
 
 
@@ -167,16 +168,17 @@ def train(
             _save_keeping_previous(ckpt_path, prev_path, state(with_optimizer=True))
             _write_log(log_path, log)
 
-    started = time.perf_counter()
+    started, cpu_started = time.perf_counter(), time.process_time()
     base_wall, last_save = counters["wall_s"], started
+    base_cpu = counters.get("cpu_s", 0.0)  # this process's CPU seconds (and label workers'), over all sessions
     bar = tqdm(total=cfg.epochs * steps_per_epoch, initial=counters["epoch"] * steps_per_epoch + counters["step"],
                disable=not progress or rank != 0, unit="step", desc="camo train")
     while counters["epoch"] < cfg.epochs:
         epoch = counters["epoch"]
         if store is not None and rank == 0:
             labelled = time.perf_counter()
-            ensure_labels(store, model, lambda: state(with_optimizer=False), cfg, epoch, label_map=label_map,
-                          progress=progress)
+            base_cpu += ensure_labels(store, model, lambda: state(with_optimizer=False), cfg, epoch,
+                                      label_map=label_map, progress=progress)
             spent = time.perf_counter() - labelled
             counters["label_s"] = counters.get("label_s", 0.0) + spent
         if store is not None and size > 1:
@@ -189,9 +191,9 @@ def train(
             now = time.perf_counter()
             counters.update(step=counters["step"] + 1, instances=counters["instances"] + cfg.batch_size,
                             loss_sum=counters["loss_sum"] + loss, reward_sum=counters["reward_sum"] + reward,
-                            wall_s=base_wall + now - started)
+                            wall_s=base_wall + now - started, cpu_s=base_cpu + time.process_time() - cpu_started)
             bar.update(1)
-            bar.set_postfix(epoch=epoch, loss=f"{loss:.3f}", reward=f"{reward:.3f}")
+            bar.set_postfix({"epoch": epoch, "loss": f"{loss:.3f}", "gain %" if store else "reward": f"{reward:.3f}"})
             out_of_time = _agreed(cfg.max_wall_s > 0 and now - started >= cfg.max_wall_s, size, dev)
             if out_of_time or now - last_save >= cfg.save_every_s:
                 checkpoint()
@@ -199,7 +201,9 @@ def train(
             if out_of_time:
                 bar.close()
                 return ckpt_path
+        counters["cpu_s"] = base_cpu + time.process_time() - cpu_started
         row = {"epoch": epoch, "instances": counters["instances"], "wall_s": round(counters["wall_s"], 1),
+               "cpu_s": round(counters["cpu_s"], 1),
                "loss": counters["loss_sum"] / steps_per_epoch,
                "label_gain" if store is not None else "reward": counters["reward_sum"] / steps_per_epoch}
         if store is not None:  # of wall_s so far: the time spent labelling, and the rest (steps, validation)
@@ -214,6 +218,8 @@ def train(
         counters.update(epoch=epoch + 1, step=0, loss_sum=0.0, reward_sum=0.0)
         if sets and score(row) > max((score(r) for r in log[:-1]), default=float("-inf")):
             save_checkpoint(best_path, state(with_optimizer=False))
+        if rank == 0 and cfg.snapshot_every and (epoch + 1) % cfg.snapshot_every == 0:
+            save_checkpoint(out / "snapshots" / f"e{epoch + 1:04d}.pt", state(with_optimizer=False))
         checkpoint()
         if store is not None and rank == 0:  # the next epoch reads its last label_rounds epochs only
             store.prune(counters["epoch"] - cfg.label_rounds + 1)

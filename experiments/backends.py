@@ -115,15 +115,19 @@ class LocalBackend:
         return f"local process pool, {self.workers} worker(s) x {self.threads} thread(s)"
 
     def run(self, tasks: Iterable[Task]) -> Iterator[Done]:
-        tasks = list(tasks)
-        if not tasks:
+        return self.map(run_task, tasks)
+
+    def map(self, fn, items: Iterable) -> Iterator:
+        """``fn(item)`` for every item in the pool, yielded as they finish (``fn`` must be picklable)."""
+        items = list(items)
+        if not items:
             return
         # spawn, not fork: a fork of a process whose torch/OpenMP threads already ran can deadlock.
         # Leaving the block (done, an error, or the driver stopped) terminates the workers, so no
         # solve outlives its driver.
         context = multiprocessing.get_context("spawn")
         with context.Pool(self.workers, initializer=_init_worker, initargs=(self.threads,)) as pool:
-            yield from pool.imap_unordered(run_task, tasks)
+            yield from pool.imap_unordered(fn, items)
 
 
 class RayBackend:
@@ -148,14 +152,18 @@ class RayBackend:
         except (ConnectionError, RuntimeError, ValueError) as exc:
             raise ValueError(f"cannot reach the Ray cluster at {address!r}: {exc}") from exc
         self.address = address
-        self._remote = ray.remote(num_cpus=1)(run_task)
 
     def describe(self) -> str:
         cpus = self.ray.cluster_resources().get("CPU", 0)
         return f"Ray cluster {self.address or '(local)'} with {cpus:g} CPUs"
 
     def run(self, tasks: Iterable[Task]) -> Iterator[Done]:
-        pending = [self._remote.remote(t) for t in tasks]
+        return self.map(run_task, tasks)
+
+    def map(self, fn, items: Iterable) -> Iterator:
+        """``fn(item)`` as one Ray task per item, yielded as they finish."""
+        remote = self.ray.remote(num_cpus=1)(fn)
+        pending = [remote.remote(item) for item in items]
         while pending:
             finished, pending = self.ray.wait(pending, num_returns=1)
             for ref in finished:

@@ -43,7 +43,7 @@ def _stage(text: str) -> Stage:
 #: TrainConfig fields with a command-line flag of their own, by type
 INT_FIELDS = ("epochs", "instances_per_epoch", "batch_size", "n_min", "n_max", "agents_min", "agents_max",
               "starts", "max_rollouts", "seed", "val_instances", "val_preferences", "val_starts",
-              "labels_per_epoch", "label_rounds", "label_samples", "label_ls_steps", "label_ls_neighbors")
+              "snapshot_every", "labels_per_epoch", "label_rounds", "label_samples", "label_ls_steps", "label_ls_neighbors")
 FLOAT_FIELDS = ("lr", "weight_decay", "save_every_s", "max_wall_s", "rl_weight")
 
 
@@ -59,6 +59,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--mode", default=None, choices=list(MODES),
                         help="reinforce (the paper's Algorithm 1, default) or self-improve (cross-entropy on the "
                              "model's samples improved by the local search, relabelled every epoch)")
+    parser.add_argument("--label-workers", type=int, default=None,
+                        help="self-improve: label in this many worker processes (or Ray tasks) instead of in the "
+                             "training process")
+    parser.add_argument("--label-backend", default="local", choices=["local", "ray"],
+                        help="self-improve: where --label-workers run (the backends of momtsp reproduce)")
+    parser.add_argument("--address", default=None, help="--label-backend ray: HOST:PORT of a running cluster")
     parser.add_argument("--stage", type=_stage, action="append", default=None, metavar="EPOCH,N_MIN,N_MAX,STARTS")
     parser.add_argument("--no-amp", action="store_true", help="no bfloat16 autocast on CUDA")
     for name in ("embed_dim", "n_heads", "ff_hidden", "n_layers"):
@@ -103,15 +109,20 @@ def run(args: argparse.Namespace) -> int:
         import torch.distributed as dist
 
         dist.init_process_group("nccl" if torch.cuda.is_available() and args.device != "cpu" else "gloo")
+    label_map = None
+    if args.label_workers or args.label_backend == "ray":
+        from experiments.backends import make_backend
+
+        label_map = make_backend(args.label_backend, args.label_workers, args.address).map
     try:
         if args.resume:
             if model_fields or args.policy != "camo":
                 raise ValueError(f"--resume continues the stored model config; drop {sorted(model_fields) or ['--policy']}")
-            path = train(args.out, resume=True, device=args.device, wall_overrides=train_fields)
+            path = train(args.out, resume=True, device=args.device, wall_overrides=train_fields, label_map=label_map)
         else:
             path = train(
                 args.out, TrainConfig(**train_fields), config_cls(**model_fields),
-                init_from=args.init_from, device=args.device,
+                init_from=args.init_from, device=args.device, label_map=label_map,
             )
     finally:
         if world > 1:

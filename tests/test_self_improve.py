@@ -30,7 +30,7 @@ from tests.conftest import free_port
 TINY = dict(embed_dim=16, n_heads=2, ff_hidden=32, n_layers=1)
 SI = TrainConfig(mode="self-improve", epochs=2, instances_per_epoch=12, batch_size=4, labels_per_epoch=8,
                  n_min=5, n_max=7, agents_min=1, agents_max=3, val_instances=2, val_preferences=3, val_starts=2,
-                 lr=1e-3, label_samples=3)
+                 lr=1e-3, label_samples=3, snapshot_every=1)
 
 
 def _model(cls, cfg_cls, seed=0, **kw):
@@ -117,6 +117,10 @@ def test_self_improvement_training_resumes_bit_for_bit(tmp_path, model_cfg):
     row = a["log"][-1]
     assert row["labelled"] == 16 and row["label_cpu_s"] > 0 and row["label_gain"] >= 0
     assert 0 < row["label_s"] < row["wall_s"]
+    snaps = sorted(p.name for p in (tmp_path / "full" / "snapshots").iterdir())
+    assert snaps == ["e0001.pt", "e0002.pt"]
+    assert all(torch.equal(t, read_checkpoint(tmp_path / "full" / "snapshots" / "e0002.pt")["model"][k])
+               for k, t in a["model"].items())
     # only the labels the next epoch would read are kept
     assert sorted(p.name for p in (tmp_path / "full" / "labels").iterdir()) == ["e0001"]
 
@@ -131,3 +135,22 @@ def test_torchrun_self_improvement_keeps_replicas_identical(tmp_path):
     assert r0["losses"] != r1["losses"]  # each rank trained on its own rows of the chunk
     for name, tensor in r0["weights"].items():
         assert torch.equal(tensor, r1["weights"][name]), name
+
+
+def test_train_cli_labels_on_workers_as_in_process(tmp_path):
+    """Local workers; Ray's ``map`` is the one its ``run`` uses (tests/test_reproduce.py runs it)."""
+    from experiments.cli import main
+
+    common = ["--mode", "self-improve", "--epochs", "1", "--instances-per-epoch", "4", "--batch-size", "4",
+              "--labels-per-epoch", "8", "--label-samples", "2", "--n-min", "5", "--n-max", "6", "--val-instances", "0",
+              "--embed-dim", "16", "--n-heads", "2", "--ff-hidden", "32", "--n-layers", "1", "--threads", "1"]
+    assert main(["train", "--out", str(tmp_path / "here"), *common]) == 0
+    assert main(["train", "--out", str(tmp_path / "workers"), *common, "--label-workers", "2"]) == 0
+    here, there = LabelStore(tmp_path / "here" / "labels"), LabelStore(tmp_path / "workers" / "labels")
+    assert there.model_path(0).is_file() and not here.model_path(0).exists()
+    for chunk in range(2):
+        a, b = here.read(0, chunk), there.read(0, chunk)
+        for key in ("coords", "routes", "label_obj"):
+            np.testing.assert_array_equal(a[key], b[key])
+    a, b = read_checkpoint(tmp_path / "here" / "last.pt"), read_checkpoint(tmp_path / "workers" / "last.pt")
+    assert all(torch.equal(t, b["model"][k]) for k, t in a["model"].items())

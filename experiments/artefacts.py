@@ -13,9 +13,11 @@ from pathlib import Path
 
 from momtsp_env import STANDARD_DATASETS, TABLE_III
 
-__all__ = ["Method", "Artefact", "ARTEFACTS", "CHECKPOINTS", "method_by_label", "TIME_LIMITS"]
+__all__ = ["Method", "Artefact", "ARTEFACTS", "CHECKPOINTS", "method_by_label", "TIME_LIMITS", "LEARNING_RUNS",
+           "LEARNING_START", "LEARNING_START_LABEL", "learning_artefact"]
 
-_CKPT = Path(__file__).resolve().parent.parent / "camo" / "checkpoints"
+_ROOT = Path(__file__).resolve().parent.parent
+_CKPT = _ROOT / "camo" / "checkpoints"
 
 #: the checkpoints the artefacts use beyond the shipped model, and how each is made
 CHECKPOINTS = {
@@ -143,6 +145,25 @@ ANYTIME_METHODS = (
     + (Method("MOEA/D", "moead"), Method("NSGA-III", "nsga3"), Method("MO-PARCO", "mo-parco"), Method("CAMO-LS", "camo-ls"))
 )
 
+#: the learning curves' runs (label -> run folder), both from the shipped camo.pt on one machine, one thread
+#: each (runs/README.md has their commands); their ``snapshots/`` are the checkpoints measured on the test sets
+LEARNING_RUNS = {"REINFORCE": _ROOT / "runs" / "camo-rl-cont", "self-improvement": _ROOT / "runs" / "camo-si"}
+#: where both start: the shipped camo.pt is the weights after row 21 of its own run's log (its validation)
+LEARNING_START = (_ROOT / "runs" / "camo-main-n100" / "log.csv", 21)
+LEARNING_START_LABEL = "start (camo.pt)"
+
+
+def learning_artefact(runs: dict[str, Path] | None = None) -> Artefact:
+    """The learning-curve artefact: the start model and every snapshot of ``runs`` (default
+    :data:`LEARNING_RUNS`) found now, greedy CAMO (K = n) each, on 20 instances per Table I set."""
+    methods = [Method(LEARNING_START_LABEL, "camo")]
+    for label, run in (runs or LEARNING_RUNS).items():
+        for snap in sorted((Path(run) / "snapshots").glob("e[0-9]*.pt")):
+            methods.append(Method(f"{label} {snap.stem}", "camo", {"checkpoint": str(snap)}))
+    return Artefact("learning", "Learning curves: REINFORCE against self-improvement (beyond the paper)",
+                    ("N20A2", "N50A3", "N100A4"), tuple(methods), {m.label: 20 for m in methods}, "")
+
+
 ARTEFACTS: dict[str, Artefact] = {
     "table1": Artefact("table1", "Baseline comparison (the paper's Table I)", ("N20A2", "N50A3", "N100A4"),
                        TABLE_METHODS, TABLE1_COUNTS, "Table I"),
@@ -157,6 +178,7 @@ ARTEFACTS: dict[str, Artefact] = {
                          {m.label: {"N20A2": 100, "N50A3": 20, "N100A4": 20} for m in ABLATION_METHODS}, "Fig. Ablation"),
     "routes": Artefact("routes", "The paper's robot scenario: 50 targets, 3 agents, lambda = [1, 0] and [0, 1]",
                        ("robot",), (Method("CAMO", "camo"),), {}, "Fig. robot"),
+    "learning": learning_artefact(),
     "anytime": Artefact("anytime", "HV against wall-clock time (beyond the paper)", ("N20A2", "N50A3", "N100A4"),
                         ANYTIME_METHODS, {m.label: 10 for m in ANYTIME_METHODS}, ""),
 }

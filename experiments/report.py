@@ -369,6 +369,10 @@ def write_artefact(plan, *, reference: dict | None = None, wall_s: float = 0.0) 
         files, section = figures.write_anytime(plan, rows, out)
         extra += files
         markdown += section
+    if name == "learning":
+        files, section = figures.write_learning(plan, table, out)
+        extra += files
+        markdown += section
     return [
         _write(out / f"{name}.md", markdown),
         _write(out / f"{name}.csv", _csv(table)),

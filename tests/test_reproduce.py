@@ -329,3 +329,49 @@ def test_sets_and_cached_only(tmp_path):
     assert proc.returncode == 0, proc.stderr
     rows = {(r["set"], r["instances"]) for r in csv.DictReader(open(tmp_path / "table1.csv"))}
     assert ("N50A3", "1") in rows and ("N20A2", "0") in rows, rows  # written from the cache, nothing solved
+
+
+def test_learning_artefact_plots_both_runs_and_the_gaps_of_their_snapshots(tmp_path):
+    import torch
+
+    from camo.checkpoint import save_checkpoint
+    from camo.config import CAMOConfig
+    from camo.model import CAMOModel
+    from experiments.artefacts import learning_artefact
+    from experiments.backends import run_task
+    from experiments.figures import write_learning
+    from experiments.report import _table_rows, collect
+
+    runs = {}
+    for k, label in enumerate(("REINFORCE", "self-improvement")):
+        run = tmp_path / label
+        (run / "snapshots").mkdir(parents=True)
+        (run / "log.csv").write_text("epoch,instances,wall_s,cpu_s,val_hv_N20A2,val_hv_N50A3,val_hv_N100A4\n"
+                                     f"0,64,360,350,0.2{k},0.4{k},0.5{k}\n1,128,720,700,0.21,0.41,0.51\n")
+        torch.manual_seed(k)
+        model = CAMOModel(CAMOConfig(embed_dim=16, n_heads=2, ff_hidden=32, n_layers=1))
+        save_checkpoint(run / "snapshots" / "e0002.pt", {"model_config": model.cfg.to_dict(), "model": model.state_dict()})
+        runs[label] = run
+    artefact = learning_artefact(runs)
+    assert [m.label for m in artefact.methods] == ["start (camo.pt)", "REINFORCE e0002", "self-improvement e0002"]
+    plan = build_plan(artefact, out=tmp_path / "out", limit=1, methods=["REINFORCE e0002", "self-improvement e0002"],
+                      set_names=["N20A2"], overrides=["n_preferences=5"])
+
+    class InProcess:
+        def run(self, tasks):
+            return map(run_task, tasks)
+
+    execute(plan, InProcess(), progress=False)
+    table = _table_rows(plan, collect(plan), None)
+    files, section = write_learning(plan, table, tmp_path / "out", runs)
+    assert [f.name for f in files] == ["learning.png", "learning_curves.csv"] and files[0].stat().st_size > 10_000
+    with open(files[1]) as f:
+        rows = list(csv.DictReader(f))
+    assert [(r["run"], r["epoch"], r["cpu_h"]) for r in rows] == [
+        ("REINFORCE", "0", "0.0"), ("REINFORCE", "1", "0.097"), ("REINFORCE", "2", "0.194"),
+        ("self-improvement", "0", "0.0"), ("self-improvement", "1", "0.097"), ("self-improvement", "2", "0.194")]
+    gaps = {r["run"]: r["gap_best_N20A2"] for r in rows if r["epoch"] == "2"}
+    expected = {d["method"].split(" ")[0]: d["gap_to_best"] for d in table}
+    assert {k: float(v) for k, v in gaps.items()} == pytest.approx(expected, abs=1e-3)
+    assert min(expected.values()) == 0 < max(expected.values())  # the best-known front is their union
+    assert "| self-improvement | 2 | 128 | 0 | 0.19 |" in section

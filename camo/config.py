@@ -88,12 +88,17 @@ class TrainConfig:
     batch_size: int = 64
     """B, instances per step (over all processes)."""
     lr: float = 1e-4
+    """Adam's learning rate."""
     weight_decay: float = 1e-6
+    """Adam's weight decay."""
     n_min: int = 20
+    """smallest node count (n ~ U{n_min..n_max} per step)."""
     n_max: int = 100
-    """node counts drawn uniformly from n_min..n_max per step."""
+    """largest node count (n ~ U{n_min..n_max} per step)."""
     agents_min: int = 2
+    """fewest agents (A ~ U{agents_min..agents_max} per step)."""
     agents_max: int = 4
+    """most agents (A ~ U{agents_min..agents_max} per step)."""
     starts: int = 0
     """K, POMO rollouts per instance; 0 = n (the paper)."""
     schedule: tuple[Stage, ...] = ()
@@ -102,6 +107,7 @@ class TrainConfig:
     """memory bound: instances x K rollouts per backward pass; a larger batch is decoded in chunks of
     instances whose gradients add up to the batch's (each instance keeps its own K-start baseline)."""
     seed: int = 0
+    """seed of every random stream of the run (instances, preferences, actions, labels)."""
     amp: bool = True
     """bfloat16 autocast on CUDA (ignored on CPU)."""
     val_instances: int = 10

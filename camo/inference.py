@@ -29,7 +29,7 @@ import torch
 from momtsp_env import Instance, hypervolume, non_dominated, normalize_preference
 
 from .model import CAMOModel
-from .rollout import routes_from_actions
+from .decoding import routes_from_actions
 from .tchebycheff import tchebycheff
 
 __all__ = ["KEEP_MODES", "dihedral", "decode_instances"]

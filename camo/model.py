@@ -23,26 +23,16 @@ Choices where the paper leaves room (each says why):
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
-
 import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
 from .config import CAMOConfig
+from .gather import take_rows
+from .rollout import Encoding, first_node_scores, rollout
 from .teacher import collaborative_actions
 
-__all__ = ["ConditionalEncoder", "CAMOModel", "Encoding", "take_rows"]
-
-
-def take_rows(table: Tensor, index: Tensor) -> Tensor:
-    """``table[b, index[b, ...]]`` for ``table: (B, M, d)`` and ``index: (B, ...)`` int64; ``(B, ..., d)``.
-
-    One flat ``index_select`` (several times faster on CPU than ``gather`` with an expanded index).
-    """
-    b, m, d = table.shape
-    offset = (torch.arange(b, device=index.device) * m).view(b, *([1] * (index.dim() - 1)))
-    return table.reshape(b * m, d).index_select(0, (index + offset).reshape(-1)).view(*index.shape, d)
+__all__ = ["ConditionalEncoder", "CAMOModel", "Encoding"]
 
 
 class TokenNorm(nn.Module):
@@ -114,25 +104,6 @@ class ConditionalAttentionLayer(nn.Module):
         return self.aggregate_ff(x, self.mlp(self.norm_ff(x)))
 
 
-class Encoding(NamedTuple):
-    """What the decoder needs of one encoded batch, computed once per (instance, preference).
-
-    Attributes:
-        nodes: ``(G, N, d)`` final node embeddings h^L (also the SHA keys of node selection).
-        graph: ``(G, d)`` mean of the node embeddings.
-        keys, values: ``(G, heads, N, dk)`` node-selection MHA keys and values.
-        queries: ``(G, N, d)`` node part of the node-selection query, ``W_q[:, :d] h_j``.
-        targets: ``(G, N, d)`` keys of the final SHA with ``W^xi`` folded in, ``W^xi^T h_j``.
-    """
-
-    nodes: Tensor
-    graph: Tensor
-    keys: Tensor
-    values: Tensor
-    queries: Tensor
-    targets: Tensor
-
-
 class ConditionalEncoder(nn.Module):
     """CAMO's conditional encoder (paper §IV-B): depot, node and preference embeddings, then ``L``
     conditional-attention layers; :meth:`embed` gives the final node embeddings. The decoders of
@@ -201,14 +172,10 @@ class CAMOModel(ConditionalEncoder):
     def rollout(self, enc: Encoding, coords: Tensor, dist: Tensor, row_instance: Tensor, n_agents: int,
                 first_nodes: Tensor | None, *, uniforms: Tensor | None = None, forced: Tensor | None = None):
         """:func:`camo.rollout.rollout` with this model."""
-        from .rollout import rollout
-
         return rollout(self, enc, coords, dist, row_instance, n_agents, first_nodes, uniforms=uniforms, forced=forced)
 
     def first_node_scores(self, enc: Encoding, coords: Tensor) -> Tensor:
         """``(B, n)`` scores of agent 0's first node (the ranking of POMO starts)."""
-        from .rollout import first_node_scores
-
         return first_node_scores(self, enc, coords)
 
     def forward(self, coords: Tensor, preference: Tensor) -> Encoding:

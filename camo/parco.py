@@ -40,8 +40,10 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 from .config import CAMOConfig
-from .model import Aggregate, ConditionalEncoder, FeedForward, take_rows
-from .rollout import Rollout, _select
+from .decoding import Rollout, forced_choice, log_prob_of, select_actions
+from .gather import take_rows
+from .model import Aggregate, ConditionalEncoder, FeedForward
+from .state import ParallelMTSPState
 from .teacher import parallel_actions
 
 __all__ = ["MOPARCOConfig", "MOPARCOModel", "ParcoEncoding", "parco_rollout", "resolve_conflicts"]
@@ -205,36 +207,21 @@ def parco_rollout(model: MOPARCOModel, enc: ParcoEncoding, coords: Tensor, dist:
         raise ValueError(f"uniforms must be (B={b}, K={k}, T >= n + A = {steps}, A={a}), got {tuple(uniforms.shape)}")
     if forced is not None and (first_nodes is not None or forced.shape[:2] != (b, k) or forced.shape[3] != a):
         raise ValueError(f"forced must be (B={b}, K={k}, T, A={a}) with first_nodes None, got {tuple(forced.shape)}")
-    inst = row_instance[:, None, None].expand(b, k, a)
-    position = torch.zeros(b, k, a, dtype=torch.long, device=dev)
-    length = torch.zeros(b, k, a, dtype=dist.dtype, device=dev)
-    finished = torch.zeros(b, k, a, dtype=torch.bool, device=dev)
-    visited = torch.zeros(b, k, n_nodes, dtype=torch.bool, device=dev)
-    remaining = torch.full((b, k), n_nodes - 1, dtype=torch.long, device=dev)
-    active = torch.full((b, k), a, dtype=torch.long, device=dev)
+    state = ParallelMTSPState(dist, row_instance, a, k)
     log_prob = torch.zeros(b, k, dtype=dtype, device=dev)
     agents_seq, nodes_seq = [], []
     agent_ids = torch.arange(a, device=dev).expand(b, k, a)
     t = 0
-    while bool((active > 0).any()):
-        done = active == 0
-        live = ~finished & ~done[..., None]
-        allowed = ~visited[..., None, :].expand(b, k, a, n_nodes).clone()
-        allowed[..., 0] = ((active > 1) | (remaining == 0))[..., None].expand(b, k, a)
-        allowed &= live[..., None]
-        allowed[..., 0] |= ~live  # finished agents and done rollouts: a dummy 0 they always "choose"
-        scores = model.logits(enc, position, length.to(dtype), remaining.to(dtype) / (n_nodes - 1), allowed)
+    while not bool(state.done.all()):
+        live = state.live()
+        allowed = state.joint_mask()
+        scores = model.logits(enc, state.position, state.length.to(dtype), state.remaining.to(dtype) / (n_nodes - 1),
+                              allowed)
         if forced is not None:
-            if t >= forced.shape[2]:
-                raise ValueError(f"forced actions end after {forced.shape[2]} steps, but some rollouts are not done")
-            choice = forced[:, :, t]
-            legal = allowed.gather(-1, choice[..., None])[..., 0]
-            if not bool(legal.all()):
-                bad = tuple((~legal).nonzero()[0].tolist())
-                raise ValueError(f"forced node {int(choice[bad])} of agent {bad[2]} at step {t} of rollout {bad[:2]} is illegal")
+            choice = forced_choice(forced, t, allowed, "node")  # rollout index (b, k, agent)
         else:
-            choice = _select(scores, uniforms[:, :, t] if sample else None)
-        logp = torch.log_softmax(scores, dim=-1).gather(-1, choice[..., None])[..., 0]  # (B, K, A)
+            choice = select_actions(scores, uniforms[:, :, t] if sample else None)
+        logp = log_prob_of(scores, choice)  # (B, K, A)
         priority = logp.detach()
         if t == 0 and first_nodes is not None:  # POMO start: agent 0's first node is forced and wins
             choice = choice.clone()
@@ -245,36 +232,19 @@ def parco_rollout(model: MOPARCOModel, enc: ParcoEncoding, coords: Tensor, dist:
             counted[..., 0] = False
         else:
             counted = live
-        happens = resolve_conflicts(choice, priority, live, active, remaining)
+        happens = resolve_conflicts(choice, priority, live, state.active, state.remaining)
         if forced is not None and not bool((happens | ~live).all()):
             bad = tuple((live & ~happens).nonzero()[0].tolist())
-            raise ValueError(f"forced node {int(choice[bad])} of agent {bad[2]} at step {t} of rollout {bad[:2]} "
-                             f"does not happen (two agents chose it, or every agent chose to finish)")
+            raise ValueError(f"forced node {int(choice[bad])} at step {t} of rollout {bad} does not happen (two "
+                             f"agents chose it, or every agent chose to finish)")
         if sample or forced is not None or torch.is_grad_enabled():
             log_prob = log_prob + torch.where(counted & happens, logp, torch.zeros_like(logp)).sum(-1)
         visits = happens & (choice > 0)
-        home = happens & (choice == 0)
-        step_len = dist[inst, position, choice]
-        length = length + torch.where(happens, step_len, torch.zeros_like(step_len))
-        position = torch.where(happens, choice, position)
-        visited = visited.scatter(2, torch.where(visits, choice, 0), visits) | visited
-        visited[..., 0] = False
-        remaining = remaining - visits.sum(-1)
-        finished = finished | home
-        active = active - home.sum(-1)
-        last = (remaining == 0) & (active > 0)
-        if bool(last.any()):
-            back = last[..., None] & ~finished
-            way_home = dist[inst, position, torch.zeros_like(position)]
-            length = length + torch.where(back, way_home, torch.zeros_like(way_home))
-            position = position.masked_fill(back, 0)
-            finished = finished | back
-            active = active.masked_fill(last, 0)
+        state.joint_step(choice, happens)
         agents_seq.append(agent_ids)
         nodes_seq.append(torch.where(visits, choice, torch.zeros_like(choice)))
         t += 1
     agents_out = torch.stack(agents_seq, dim=2).reshape(b, k, -1)
     nodes_out = torch.stack(nodes_seq, dim=2).reshape(b, k, -1)
-    objectives = torch.stack([length.sum(-1), length.max(-1).values], dim=-1)
-    return Rollout(agents_out, nodes_out, log_prob, objectives)
+    return Rollout(agents_out, nodes_out, log_prob, state.objectives())
 

@@ -37,7 +37,7 @@ from solvers.local_search import improve, routes_state
 
 from .config import TrainConfig
 from .reinforce import seeded_generator
-from .rollout import routes_from_actions
+from .decoding import routes_from_actions
 from .tchebycheff import tchebycheff
 
 __all__ = ["ChunkJob", "LabelStore", "label_chunk", "chunk_sizes", "LABEL_STREAM"]

@@ -8,55 +8,51 @@ the moved agent's key network runs each step).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple, Protocol
 
-import numpy as np
 import torch
 from torch import Tensor
 
-from .model import CAMOModel, Encoding, take_rows
+from .decoding import Rollout, forced_choice, log_prob_of, select_actions
+from .gather import take_rows
 from .state import MTSPState
 
-__all__ = ["Rollout", "rollout", "first_node_scores", "routes_from_actions"]
+__all__ = ["Encoding", "CollaborativePolicy", "rollout", "first_node_scores"]
 
 
-@dataclass
-class Rollout:
-    """Decoded rollouts of ``B x K``.
+class Encoding(NamedTuple):
+    """What the decoder needs of one encoded batch, computed once per (instance, preference).
 
     Attributes:
-        agents, nodes: ``(B, K, T)`` int64, the action of every step (the forced first one included;
-            dummy ``(0, 0)`` steps after a rollout is done).
-        log_prob: ``(B, K)`` sum of log-probabilities of the free (not forced) steps.
-        objectives: ``(B, K, 2)`` (total length, makespan) from the state.
+        nodes: ``(G, N, d)`` final node embeddings h^L (also the SHA keys of node selection).
+        graph: ``(G, d)`` mean of the node embeddings.
+        keys, values: ``(G, heads, N, dk)`` node-selection MHA keys and values.
+        queries: ``(G, N, d)`` node part of the node-selection query, ``W_q[:, :d] h_j``.
+        targets: ``(G, N, d)`` keys of the final SHA with ``W^xi`` folded in, ``W^xi^T h_j``.
     """
 
-    agents: Tensor
     nodes: Tensor
-    log_prob: Tensor
-    objectives: Tensor
+    graph: Tensor
+    keys: Tensor
+    values: Tensor
+    queries: Tensor
+    targets: Tensor
 
 
-def _select(logits: Tensor, uniform: Tensor | None) -> Tensor:
-    """Argmax of ``logits: (B, K, M)``, or with ``uniform: (B, K)`` in [0, 1) a sample by inverse CDF.
+class CollaborativePolicy(Protocol):
+    """What the decoding loop needs of a model (:class:`camo.model.CAMOModel` is one)."""
 
-    Each rollout's draw depends on its own uniform only, so decoding a batch in chunks samples the
-    same actions as decoding it whole. Entries of probability 0 (masked) are never drawn.
-    """
-    if uniform is None:
-        return logits.argmax(dim=-1)
-    probs = torch.softmax(logits, dim=-1)
-    cdf = probs.cumsum(dim=-1)
-    pick = torch.searchsorted(cdf, (uniform * cdf[..., -1])[..., None].contiguous(), right=True)[..., 0]
-    index = torch.arange(probs.shape[-1], device=probs.device)
-    last = torch.where(probs > 0, index, -1).max(dim=-1).values  # rounding can put the draw past the end
-    return torch.minimum(pick, last)
+    def agent_keys(self, position_xy: Tensor, length: Tensor) -> Tensor: ...
+
+    def agent_logits(self, enc: Encoding, pool: Tensor, keys: Tensor, allowed: Tensor) -> Tensor: ...
+
+    def node_logits(self, enc: Encoding, current: Tensor, length: Tensor, allowed: Tensor) -> Tensor: ...
 
 
 class _Caches:
     """Per-agent max-pool and key vectors, ``(B, K, A, d)`` each, updated for the moved agent only."""
 
-    def __init__(self, model: CAMOModel, enc: Encoding, coords: Tensor, starts: int, n_agents: int) -> None:
+    def __init__(self, model: CollaborativePolicy, enc: Encoding, coords: Tensor, starts: int, n_agents: int) -> None:
         b, _, d = enc.nodes.shape
         self.model, self.enc, self.coords = model, enc, coords
         self.pool = enc.nodes[:, 0][:, None, None].expand(b, starts, n_agents, d)
@@ -81,24 +77,8 @@ class _Caches:
             self.keys.view(-1, d).index_copy_(0, flat, key.reshape(-1, d))
 
 
-def _forced(forced: Tensor, t: int, column: int, allowed: Tensor) -> Tensor:
-    """Column ``column`` of the forced actions of free step ``t``, ``(B, K)``, checked against ``allowed: (B, K, M)``."""
-    if t >= forced.shape[2]:
-        raise ValueError(f"forced actions end after {forced.shape[2]} steps, but some rollouts are not done")
-    choice = forced[:, :, t, column]
-    if not bool(allowed.gather(-1, choice[..., None]).all()):
-        bad = (~allowed.gather(-1, choice[..., None])[..., 0]).nonzero()[0].tolist()
-        what = "agent" if column == 0 else "node"
-        raise ValueError(f"forced {what} {int(choice[tuple(bad)])} at free step {t} of rollout {tuple(bad)} is illegal")
-    return choice
-
-
-def _log_prob(logits: Tensor, choice: Tensor) -> Tensor:
-    return torch.log_softmax(logits, dim=-1).gather(-1, choice[..., None])[..., 0]
-
-
 def rollout(
-    model: CAMOModel,
+    model: CollaborativePolicy,
     enc: Encoding,
     coords: Tensor,
     dist: Tensor,
@@ -145,17 +125,17 @@ def rollout(
     while not bool(state.done.all()):
         agent_scores = model.agent_logits(enc, caches.pool, caches.keys, state.agent_mask())
         if forced is not None:
-            agent = _forced(forced, t, 0, state.agent_mask())
+            agent = forced_choice(forced[..., 0], t, state.agent_mask(), "agent")
         else:
-            agent = _select(agent_scores, uniforms[:, :, t, 0] if sample else None)
+            agent = select_actions(agent_scores, uniforms[:, :, t, 0] if sample else None)
         here = state.agent_position(agent)
         node_mask = state.node_mask(agent)
         node_scores = model.node_logits(enc, here, state.agent_length(agent), node_mask)
-        node = _forced(forced, t, 1, node_mask) if forced is not None else _select(
+        node = forced_choice(forced[..., 1], t, node_mask, "node") if forced is not None else select_actions(
             node_scores, uniforms[:, :, t, 1] if sample else None)
         t += 1
         if sample or forced is not None or torch.is_grad_enabled():
-            log_prob = log_prob + _log_prob(agent_scores, agent) + _log_prob(node_scores, node)
+            log_prob = log_prob + log_prob_of(agent_scores, agent) + log_prob_of(node_scores, node)
         state.step(agent, node)
         caches.moved(state, agent, node)
         agents.append(agent)
@@ -163,7 +143,7 @@ def rollout(
     return Rollout(torch.stack(agents, -1), torch.stack(nodes, -1), log_prob, state.objectives())
 
 
-def first_node_scores(model: CAMOModel, enc: Encoding, coords: Tensor) -> Tensor:
+def first_node_scores(model: CollaborativePolicy, enc: Encoding, coords: Tensor) -> Tensor:
     """``(B, n)`` scores of agent 0's first node among 1..n (the greedy ranking of POMO starts)."""
     b, n_nodes, _ = coords.shape
     zero = torch.zeros(b, 1, dtype=torch.long, device=coords.device)
@@ -171,12 +151,3 @@ def first_node_scores(model: CAMOModel, enc: Encoding, coords: Tensor) -> Tensor
     allowed[..., 0] = False
     length = torch.zeros(b, 1, dtype=coords.dtype, device=coords.device)
     return model.node_logits(enc, zero, length, allowed)[:, 0, 1:]
-
-
-def routes_from_actions(agents: np.ndarray, nodes: np.ndarray, n_agents: int) -> list[list[int]]:
-    """Route set of one rollout from its ``(T,)`` agent and node actions (node 0 adds nothing)."""
-    routes: list[list[int]] = [[] for _ in range(n_agents)]
-    for a, v in zip(agents.tolist(), nodes.tolist()):
-        if v > 0:
-            routes[a].append(v)
-    return routes

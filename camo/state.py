@@ -15,7 +15,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor
 
-__all__ = ["MTSPState"]
+__all__ = ["MTSPState", "ParallelMTSPState"]
 
 
 class MTSPState:
@@ -85,7 +85,10 @@ class MTSPState:
         visits = live & (node > 0)
         self.visited.scatter_(2, node[..., None], (torch.gather(self.visited, 2, node[..., None])[..., 0] | visits)[..., None])
         self.remaining -= visits.long()
-        last = visits & (self.remaining == 0)
+        self._return_home(visits & (self.remaining == 0))
+
+    def _return_home(self, last: Tensor) -> None:
+        """Send every unfinished agent of the rollouts ``last: (B, K)`` (their last node was just visited) home."""
         if bool(last.any()):
             home = self.dist[self._inst[..., None], self.position, torch.zeros_like(self.position)]  # (B, K, A)
             back = last[..., None] & ~self.finished
@@ -97,3 +100,38 @@ class MTSPState:
     def objectives(self) -> Tensor:
         """``(B, K, 2)``: (total length, makespan) of the lengths so far (the final ones once done)."""
         return torch.stack([self.length.sum(-1), self.length.max(-1).values], dim=-1)
+
+
+class ParallelMTSPState(MTSPState):
+    """The same state under the parallel env's rules (MO-PARCO): every unfinished agent chooses a node
+    each step, node 0 (return and finish) closed to all while a single agent is unfinished and nodes
+    remain; which choices happen is the caller's conflict handler's (:func:`camo.parco.resolve_conflicts`).
+    Finished agents and done rollouts always "choose" node 0, which changes nothing."""
+
+    def live(self) -> Tensor:
+        """``(B, K, A)`` bool, unfinished agents of rollouts not done."""
+        return ~self.finished & ~self.done[..., None]
+
+    def joint_mask(self) -> Tensor:
+        """``(B, K, A, N)`` bool, each agent's legal nodes (only node 0 for agents that are not live)."""
+        b, k, a = self.position.shape
+        live = self.live()
+        allowed = ~self.visited[..., None, :].expand(b, k, a, self.visited.shape[-1]).clone()
+        allowed[..., 0] = ((self.active > 1) | (self.remaining == 0))[..., None].expand(b, k, a)
+        allowed &= live[..., None]
+        allowed[..., 0] |= ~live
+        return allowed
+
+    def joint_step(self, choice: Tensor, happens: Tensor) -> None:
+        """Apply the choices ``choice: (B, K, A)`` of the agents where ``happens: (B, K, A)`` (the others stay)."""
+        visits = happens & (choice > 0)
+        home = happens & (choice == 0)
+        edge = self.dist[self._inst[..., None], self.position, choice]
+        self.length += torch.where(happens, edge, torch.zeros_like(edge))
+        self.position = torch.where(happens, choice, self.position)
+        self.visited = self.visited.scatter(2, torch.where(visits, choice, 0), visits) | self.visited
+        self.visited[..., 0] = False
+        self.remaining -= visits.sum(-1)
+        self.finished |= home
+        self.active -= home.sum(-1)
+        self._return_home((self.remaining == 0) & (self.active > 0))

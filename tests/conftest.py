@@ -47,7 +47,7 @@ def check_sampled_rollouts(model, n: int, agents: int) -> None:
     import numpy as np
     import torch
 
-    from camo.rollout import routes_from_actions
+    from camo.decoding import routes_from_actions
     from momtsp_env import check_routes, replay_many, uniform
 
     inst = [uniform(n, agents, seed=10 * n + s) for s in range(3)]

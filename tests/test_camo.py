@@ -115,13 +115,13 @@ def test_log_prob_is_the_sum_of_sampled_step_log_probs():
 
 
 def test_sampling_draws_from_the_policy_and_never_a_masked_entry():
-    from camo.rollout import _select
+    from camo.decoding import select_actions
 
     logits = torch.tensor([float("-inf"), 0.0, 1.0, float("-inf"), -1.0, float("-inf")])
     probs = torch.softmax(logits, dim=0)
     u = torch.rand(200_000, generator=torch.Generator().manual_seed(3))
     u = torch.cat([u, torch.tensor([0.0, 1.0 - 2.0**-24])])  # both ends of [0, 1)
-    picks = _select(logits.expand(1, len(u), 6), u[None])[0]
+    picks = select_actions(logits.expand(1, len(u), 6), u[None])[0]
     assert set(picks.tolist()) <= {1, 2, 4} and picks[-2] == 1 and picks[-1] == 4
     freq = torch.bincount(picks, minlength=6).double() / len(u)
     assert torch.allclose(freq, probs.double(), atol=5e-3)

@@ -56,6 +56,36 @@ def test_conflict_handler_equals_the_env_rule():
         assert set(np.flatnonzero(got.numpy()).tolist()) == set(expected), (choice, priority, live)
 
 
+def test_parallel_state_follows_the_parallel_env_rules():
+    from camo.state import ParallelMTSPState
+
+    rng = np.random.default_rng(1)
+    for _ in range(60):
+        a, n = int(rng.integers(1, 5)), int(rng.integers(1, 9))
+        inst = uniform(n, a, seed=int(rng.integers(1000)))
+        game = MomtspGame(inst)
+        state = ParallelMTSPState(torch.tensor(inst.dist)[None], torch.zeros(1, dtype=torch.long), a, 1)
+        while not game.done:
+            live = ~game.finished
+            mask = state.joint_mask()[0, 0].numpy()
+            np.testing.assert_array_equal(mask[live], game.masks()[live].astype(bool))
+            assert np.array_equal(state.live()[0, 0].numpy(), live) and mask[~live, 0].all() and not mask[~live, 1:].any()
+            choice = np.array([rng.choice(np.flatnonzero(mask[i])) for i in range(a)])
+            priority = np.round(rng.random(a), 1)
+            moves = game.resolve({int(i): int(choice[i]) for i in np.flatnonzero(live)}, "priority", priority)
+            happens = np.zeros(a, dtype=bool)
+            happens[list(moves)] = True
+            game.apply_joint(moves)
+            state.joint_step(torch.as_tensor(choice)[None, None], torch.as_tensor(happens)[None, None])
+            np.testing.assert_allclose(state.length[0, 0].numpy(), game.lengths, rtol=1e-12)
+            assert np.array_equal(state.position[0, 0].numpy(), game.position)
+            assert np.array_equal(state.finished[0, 0].numpy(), game.finished)
+            assert np.array_equal(state.visited[0, 0, 1:].numpy(), game.visited[1:])
+            assert (int(state.remaining), int(state.active)) == (game.remaining, game.active)
+        assert bool(state.done.all())
+        np.testing.assert_allclose(state.objectives()[0, 0].numpy(), game.objectives(), rtol=1e-12)
+
+
 def test_policy_in_the_parallel_env_equals_batched_greedy():
     model = _model(seed=4).double()
     prefs = np.array([[1.0, 0.0], [0.3, 0.7], [0.0, 1.0]])

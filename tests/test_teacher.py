@@ -13,7 +13,7 @@ import momtsp_env
 from camo.config import CAMOConfig
 from camo.model import CAMOModel
 from camo.parco import MOPARCOConfig, MOPARCOModel
-from camo.rollout import routes_from_actions
+from camo.decoding import routes_from_actions
 from camo.teacher import canonical_routes, collaborative_actions, pad_actions, parallel_actions
 
 TINY = dict(embed_dim=16, n_heads=2, ff_hidden=32, n_layers=1)
@@ -79,14 +79,14 @@ def test_the_rule_orients_routes_from_the_nearer_end_and_puts_the_longest_first(
 def test_an_illegal_forced_action_is_an_error_naming_the_step():
     inst = momtsp_env.uniform(4, 2, seed=0)
     bad = np.array([[0, 1], [1, 1], [0, 2], [0, 3], [0, 4], [0, 0]])  # node 1 twice
-    with pytest.raises(ValueError, match="forced node 1 at free step 1"):
+    with pytest.raises(ValueError, match=r"forced node 1 at step 1 of rollout \(0, 0\) is illegal"):
         _forced_objectives(CAMOModel(CAMOConfig(**TINY)).eval(), inst, bad)
     short = np.array([[0, 1], [0, 2]])
     with pytest.raises(ValueError, match="forced actions end after 2 steps"):
         _forced_objectives(CAMOModel(CAMOConfig(**TINY)).eval(), inst, short)
     joint = np.array([[1, 1], [2, 3], [4, 0]])
-    with pytest.raises(ValueError, match="forced node 1 of agent [01] at step 0 .* does not happen"):
+    with pytest.raises(ValueError, match=r"forced node 1 at step 0 of rollout \(0, 0, [01]\) does not happen"):
         _forced_objectives(MOPARCOModel(MOPARCOConfig(**TINY)).eval(), inst, joint)
     joint = np.array([[1, 2], [1, 3], [4, 0]])
-    with pytest.raises(ValueError, match="forced node 1 of agent 0 at step 1 .* is illegal"):
+    with pytest.raises(ValueError, match=r"forced node 1 at step 1 of rollout \(0, 0, 0\) is illegal"):
         _forced_objectives(MOPARCOModel(MOPARCOConfig(**TINY)).eval(), inst, joint)

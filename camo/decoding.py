@@ -1,0 +1,73 @@
+"""What both decoders (CAMO's collaborative one, MO-PARCO's parallel one) share: the decoded
+:class:`Rollout`, greedy or inverse-CDF sampled choices, forced (teacher) choices, log-probabilities,
+and route sets from action sequences."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import Tensor
+
+__all__ = ["Rollout", "select_actions", "forced_choice", "log_prob_of", "routes_from_actions"]
+
+
+@dataclass
+class Rollout:
+    """Decoded rollouts of ``B x K``.
+
+    Attributes:
+        agents, nodes: ``(B, K, T)`` int64, the action of every step (the forced first one included;
+            dummy ``(0, 0)`` steps after a rollout is done).
+        log_prob: ``(B, K)`` sum of log-probabilities of the free (not forced) steps.
+        objectives: ``(B, K, 2)`` (total length, makespan) from the state.
+    """
+
+    agents: Tensor
+    nodes: Tensor
+    log_prob: Tensor
+    objectives: Tensor
+
+
+def select_actions(logits: Tensor, uniform: Tensor | None) -> Tensor:
+    """Argmax of ``logits: (B, K, M)``, or with ``uniform: (B, K)`` in [0, 1) a sample by inverse CDF.
+
+    Each rollout's draw depends on its own uniform only, so decoding a batch in chunks samples the
+    same actions as decoding it whole. Entries of probability 0 (masked) are never drawn.
+    """
+    if uniform is None:
+        return logits.argmax(dim=-1)
+    probs = torch.softmax(logits, dim=-1)
+    cdf = probs.cumsum(dim=-1)
+    pick = torch.searchsorted(cdf, (uniform * cdf[..., -1])[..., None].contiguous(), right=True)[..., 0]
+    index = torch.arange(probs.shape[-1], device=probs.device)
+    last = torch.where(probs > 0, index, -1).max(dim=-1).values  # rounding can put the draw past the end
+    return torch.minimum(pick, last)
+
+
+def forced_choice(forced: Tensor, t: int, allowed: Tensor, what: str) -> Tensor:
+    """The forced choices of step ``t``: ``forced[:, :, t]`` of ``forced: (B, K, T, ...)``, checked against
+    ``allowed: (B, K, ..., M)``; an illegal one is an error naming ``what``, the step and the rollout."""
+    if t >= forced.shape[2]:
+        raise ValueError(f"forced actions end after {forced.shape[2]} steps, but some rollouts are not done")
+    choice = forced[:, :, t]
+    legal = allowed.gather(-1, choice[..., None])[..., 0]
+    if not bool(legal.all()):
+        bad = tuple((~legal).nonzero()[0].tolist())
+        raise ValueError(f"forced {what} {int(choice[bad])} at step {t} of rollout {bad} is illegal")
+    return choice
+
+
+def log_prob_of(logits: Tensor, choice: Tensor) -> Tensor:
+    """``log softmax(logits)[choice]`` over the last axis; ``choice`` has ``logits``' shape without it."""
+    return torch.log_softmax(logits, dim=-1).gather(-1, choice[..., None])[..., 0]
+
+
+def routes_from_actions(agents: np.ndarray, nodes: np.ndarray, n_agents: int) -> list[list[int]]:
+    """Route set of one rollout from its ``(T,)`` agent and node actions (node 0 adds nothing)."""
+    routes: list[list[int]] = [[] for _ in range(n_agents)]
+    for a, v in zip(agents.tolist(), nodes.tolist()):
+        if v > 0:
+            routes[a].append(v)
+    return routes

@@ -1,15 +1,17 @@
 """Teacher forcing: a route set as the action sequence of each decoder, by one canonical rule.
 
-A route set does not fix the order in which CAMO's decoder would build it (which agent acts when,
-which agent gets which route, in which direction each route is driven). The rule, applied before
-either decoder's sequence is made:
+A route set does not fix the order in which CAMO's decoder would build it: which agent acts when,
+which agent gets which route, in which direction each route is driven. The rule:
 
-1. **Orientation.** Each route is driven from the end nearer the depot: reversed when
-   ``dist[0, first] > dist[last, 0]`` (ties: the end with the smaller node id first).
-2. **Assignment.** Non-empty routes go to agents 0, 1, ... in descending length (ties: smaller
-   first node first); idle agents (empty routes) come last.
-
-Then:
+1. **Orientation and assignment: as given.** Route ``k`` is agent ``k``'s, driven in the order listed.
+   A pseudo-label keeps those of the labelling model's own sample (the local search keeps each
+   route's slot and, mostly, its direction), so the model is taught its own habits there. Measured
+   on the shipped camo.pt's greedy solutions (8 instances each at N50A3 / N100A4): re-oriented from
+   the end nearer the depot and reassigned longest-first, its own solutions had a log-likelihood of
+   -3.3 / -4.0 per node under it; as given, -1.3 / -1.5. :func:`canonical_routes` gives the one
+   canonical form (nearer end first, longest route to agent 0, idle agents last) for route sets
+   with no such origin.
+2. **Interleaving**, by decoder:
 
 - **Collaborative decoder (CAMO, the AEC env).** The agent that acts next is the unfinished agent
   with the smallest distance travelled so far (ties: the lowest index), as if robots drove at one
@@ -21,7 +23,8 @@ Then:
   ``len(route_k)``. Routes are disjoint, so no step has a conflict. Actions ``(T, A)`` (0 for agents
   already finished); ``T = longest route``; the last step that visits a node ends the episode.
 
-Both replay to the same routes and objectives (tests/test_teacher.py); the log-likelihood of a
+An agent whose route is empty finishes at its first turn. Both replay to the same routes and
+objectives (tests/test_teacher.py); the log-likelihood of a
 sequence under a model is :func:`camo.rollout.rollout` / :func:`camo.parco.parco_rollout` with
 ``forced`` actions.
 """
@@ -41,7 +44,9 @@ def _length(route: Sequence[int], dist: np.ndarray) -> float:
 
 
 def canonical_routes(routes: Sequence[Sequence[int]], dist: np.ndarray) -> list[list[int]]:
-    """``routes`` (A lists of nodes 1..n) oriented and assigned by the module's rule; ``dist: (n+1, n+1)``."""
+    """``routes`` (A lists of nodes 1..n) in canonical form: each driven from the end nearer the depot
+    (``dist[0, first] > dist[last, 0]`` reverses it; ties: the smaller end node first), non-empty
+    routes in descending length (ties: smaller first node first), idle agents last; ``dist: (n+1, n+1)``."""
     oriented = []
     for route in routes:
         r = [int(v) for v in route]
@@ -53,8 +58,8 @@ def canonical_routes(routes: Sequence[Sequence[int]], dist: np.ndarray) -> list[
 
 
 def collaborative_actions(routes: Sequence[Sequence[int]], dist: np.ndarray) -> np.ndarray:
-    """The collaborative decoder's ``(T, 2)`` int64 ``(agent, node)`` sequence of ``routes`` (canonical rule)."""
-    routes = canonical_routes(routes, dist)
+    """The collaborative decoder's ``(T, 2)`` int64 ``(agent, node)`` sequence of ``routes`` (the module's rule)."""
+    routes = [[int(v) for v in r] for r in routes]
     a = len(routes)
     remaining = sum(len(r) for r in routes)
     if remaining == 0:
@@ -76,8 +81,7 @@ def collaborative_actions(routes: Sequence[Sequence[int]], dist: np.ndarray) -> 
 
 
 def parallel_actions(routes: Sequence[Sequence[int]], dist: np.ndarray) -> np.ndarray:
-    """The parallel decoder's ``(T, A)`` int64 joint steps of ``routes`` (canonical rule)."""
-    routes = canonical_routes(routes, dist)
+    """The parallel decoder's ``(T, A)`` int64 joint steps of ``routes`` (the module's rule)."""
     steps = max(len(r) for r in routes)
     if steps == 0:
         raise ValueError("a route set needs at least one node")

@@ -21,7 +21,7 @@ from camo.parco import MOPARCOConfig, MOPARCOModel
 from camo.pseudo_labels import LabelStore, chunk_sizes, label_chunk, make_chunk
 from camo.decoding import routes_from_actions
 from camo.self_improve import ensure_labels, label_chunks
-from camo.teacher import canonical_routes, pad_actions
+from camo.teacher import pad_actions
 from camo.train import train
 from momtsp_env import tchebycheff
 from solvers.encoding import decode
@@ -61,7 +61,7 @@ def test_a_model_trained_on_a_few_labels_decodes_them_greedily(cls, cfg_cls):
         out = model.rollout(model.encode(coords, lam), coords, dist, rows, 2, None)
     for i, inst in enumerate(instances):
         got = routes_from_actions(out.agents[i, 0].numpy(), out.nodes[i, 0].numpy(), 2)
-        assert got == canonical_routes(labels[i], inst.dist), i
+        assert got == labels[i], i
 
 
 def test_a_label_chunk_is_seeded_replays_and_beats_the_models_own_samples():

@@ -53,8 +53,7 @@ def test_canonical_sequences_replay_to_the_same_routes_and_objectives(n, a, seed
 
     seq = collaborative_actions(routes, inst.dist)
     assert len(seq) <= n + a
-    got = routes_from_actions(seq[:, 0], seq[:, 1], a)
-    assert got == canon
+    assert routes_from_actions(seq[:, 0], seq[:, 1], a) == routes  # agent k drives route k as listed
     out = _forced_objectives(CAMOModel(CAMOConfig(**TINY)).eval(), inst, pad_actions([seq], n + a)[0])
     np.testing.assert_allclose(out.objectives[0, 0].double().numpy(), want, rtol=1e-5)
     assert torch.isfinite(out.log_prob).all() and float(out.log_prob.detach()) <= 0
@@ -62,18 +61,20 @@ def test_canonical_sequences_replay_to_the_same_routes_and_objectives(n, a, seed
     joint = parallel_actions(routes, inst.dist)
     out = _forced_objectives(MOPARCOModel(MOPARCOConfig(**TINY)).eval(), inst, pad_actions([joint], n + a)[0])
     np.testing.assert_allclose(out.objectives[0, 0].double().numpy(), want, rtol=1e-5)
-    assert routes_from_actions(out.agents[0, 0].numpy(), out.nodes[0, 0].numpy(), a) == canon
+    assert routes_from_actions(out.agents[0, 0].numpy(), out.nodes[0, 0].numpy(), a) == routes
     assert torch.isfinite(out.log_prob).all()
 
 
-def test_the_rule_orients_routes_from_the_nearer_end_and_puts_the_longest_first():
+def test_the_canonical_form_and_the_least_travelled_agent_acting_first():
     coords = np.array([[0.0, 0.0], [0.1, 0.0], [0.9, 0.0], [0.0, 0.5], [0.0, 0.2]])
     inst = momtsp_env.Instance(coords, 3)
     canon = canonical_routes([[4, 3], [], [2, 1]], inst.dist)
     assert canon == [[1, 2], [4, 3], []]  # route [2, 1] is longer (1.8 vs 1.0) and starts at node 1, nearer the depot
-    seq = collaborative_actions(canon, inst.dist)
-    # agents 0, 1, 2 act in turn at length 0 (agent 2 is idle and goes home), then the shortest travelled
-    assert seq[:3].tolist() == [[0, 1], [1, 4], [2, 0]]
+    seq = collaborative_actions([[3, 4], [], [2, 1]], inst.dist)
+    # agents 0, 1, 2 act in turn at length 0 (agent 1 is idle and goes home); then agent 0 (0.5 travelled)
+    # before agent 2 (0.9), agent 0 again (0.8) and home, then agent 2
+    assert seq.tolist() == [[0, 3], [1, 0], [2, 2], [0, 4], [0, 0], [2, 1]]
+    assert parallel_actions([[3, 4], [], [2, 1]], inst.dist).tolist() == [[3, 0, 2], [4, 0, 1]]
 
 
 def test_an_illegal_forced_action_is_an_error_naming_the_step():

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from momtsp_env import evaluate, normalized_hv, routes_from_giant_tour
+from momtsp_env import evaluate, normalized_hv, pick, routes_from_giant_tour
 from momtsp_env.atomic import atomic_write
 from momtsp_env.render import plot_routes, save_figure
 
@@ -166,14 +166,6 @@ def ablation_chart(table: list[dict], path: Path) -> Path:
 
 
 # -- routes --------------------------------------------------------------------------------------
-def _pick(points: np.ndarray, lam: tuple[float, float]) -> int:
-    """The front member a Tchebycheff preference picks (ties: the smaller weighted sum)."""
-    w = np.asarray(lam, dtype=float)
-    g = np.max(points * w, axis=1)
-    order = np.lexsort((points @ np.where(w > 0, w, 1e-9), g))
-    return int(order[0])
-
-
 def _positions(instance, route: list[int], t: float) -> np.ndarray:
     """Where an agent driving ``route`` (depot at both ends) at unit speed is at time ``t``."""
     xy = instance.coords
@@ -198,7 +190,7 @@ def write_routes(plan, rows, out: Path) -> list[Path]:
     inst = cell.instances[0]
     entry = row.entries[0]
     routes = [routes_from_giant_tour(t, inst.n_agents) for t in entry.info["routes"]]
-    picks = {lam: _pick(entry.points, lam) for lam in ((1.0, 0.0), (0.0, 1.0))}
+    picks = {lam: pick(entry.points, lam) for lam in ((1.0, 0.0), (0.0, 1.0))}
     fig = _figure(10, 4.8)
     for k, (lam, i) in enumerate(picks.items()):
         ax = fig.add_subplot(1, 2, k + 1)

@@ -16,7 +16,7 @@ from .replay import replay, replay_many
 from .routes import check_routes, giant_tour, routes_from_giant_tour
 from .sites import Site, load_instance
 from .spaces import MASK_LOCATIONS, ObservationFormat, observation_layout
-from .scalarization import normalize_preference, tchebycheff, uniform_preferences, weighted_sum
+from .scalarization import normalize_preference, pick, tchebycheff, uniform_preferences, weighted_sum
 from .tsplib import TABLE_III, load_tsplib, tsplib_instance
 from .wrappers import ParallelTchebycheffReward, ParallelWeightedSumReward, TchebycheffReward, WeightedSumReward
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["normalize_preference", "uniform_preferences", "tchebycheff", "weighted_sum"]
+__all__ = ["normalize_preference", "uniform_preferences", "tchebycheff", "weighted_sum", "pick"]
 
 
 def normalize_preference(preference: object) -> np.ndarray:
@@ -56,3 +56,20 @@ def tchebycheff(objectives: np.ndarray, preference: np.ndarray, ideal: np.ndarra
 def weighted_sum(objectives: np.ndarray, preference: np.ndarray) -> np.ndarray:
     """Weighted sum ``sum_j lam_j F_j``; ``objectives: (..., 2)`` -> ``(...)``."""
     return np.sum(np.asarray(preference) * np.asarray(objectives, dtype=np.float64), axis=-1)
+
+
+def pick(points: np.ndarray, preference: object) -> int:
+    """Index of the front member a Tchebycheff preference picks, the project's one pick rule:
+    ``min_i max_j w_j (f_ij - z_j) / r_j`` with ``z`` the front's ideal point and ``r`` its range per
+    objective (1 where a range is 0); ties: the smaller weighted sum of the normalised objectives
+    (an absent weight counts 1e-9), then the lower index. ``(1, 0)`` picks the shortest total,
+    ``(0, 1)`` the shortest makespan. ``points: (k, 2)``."""
+    w = normalize_preference(preference)
+    pts = np.asarray(points, dtype=np.float64)
+    if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) == 0:
+        raise ValueError(f"a front to pick from must be (k >= 1, 2) objective vectors, got shape {pts.shape}")
+    ideal = pts.min(axis=0)
+    span = np.where(pts.max(axis=0) > ideal, pts.max(axis=0) - ideal, 1.0)
+    normed = (pts - ideal) / span
+    g = np.max(normed * w, axis=1)
+    return int(np.lexsort((normed @ np.where(w > 0, w, 1e-9), g))[0])

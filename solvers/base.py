@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from momtsp_env import Instance, non_dominated, normalize_preference, replay_many, route_lengths
+from momtsp_env import Instance, non_dominated, pick, replay_many, route_lengths
 
 __all__ = ["ParetoSet", "Solver", "Callback", "pareto_set"]
 
@@ -43,18 +43,10 @@ class ParetoSet:
         return len(self.routes)
 
     def pick(self, preference: object) -> int:
-        """Index of the solution a Tchebycheff preference picks: ``min_i max_j w_j (f_ij - z_j) / r_j``
-        with ``z`` the front's ideal point and ``r`` its range per objective (ties: the smaller
-        weighted sum), so that ``(1, 0)`` picks the shortest total and ``(0, 1)`` the shortest makespan."""
-        w = normalize_preference(preference)
-        pts = np.asarray(self.points, dtype=np.float64)
-        if len(pts) == 0:
+        """Index of the solution a preference picks (:func:`momtsp_env.pick`, the one pick rule)."""
+        if len(self.points) == 0:
             raise ValueError("an empty front has no solution to pick")
-        ideal = pts.min(axis=0)
-        span = np.where(pts.max(axis=0) > ideal, pts.max(axis=0) - ideal, 1.0)
-        normed = (pts - ideal) / span
-        g = np.max(normed * w, axis=1)
-        return int(np.lexsort((normed @ np.where(w > 0, w, 1e-9), g))[0])
+        return pick(self.points, preference)
 
     def to_csv(self, scale: float = 1.0) -> str:
         """The front as CSV text: ``solution,f1,f2`` per row, objectives times ``scale`` (a

@@ -74,3 +74,26 @@ def test_reference_fronts_reproduced(reference_files):
             got_replay = replay_many(inst, solutions)
             np.testing.assert_allclose(got_eval, expected, rtol=0, atol=1e-9)
             assert np.array_equal(got_replay, got_eval)
+
+
+def test_the_one_pick_rule_normalises_the_front():
+    from momtsp_env import pick
+    from solvers.base import ParetoSet
+
+    points = np.array([[1.0, 100.0], [1.5, 60.0], [2.0, 50.0]])
+    # normalised: (0, 1), (0.5, 0.2), (1, 0): (0.5, 0.5) picks the middle; raw objectives would pick the last
+    assert pick(points, (0.5, 0.5)) == 1
+    assert int(np.argmin(np.max(points * 0.5, axis=1))) == 2
+    assert pick(points, (1, 0)) == 0 and pick(points, (0, 1)) == 2 and pick(points, (3, 0)) == 0
+    assert pick(np.array([[2.0, 1.0], [2.0, 1.0]]), (0.5, 0.5)) == 0  # a tie goes to the lower index
+    front = ParetoSet(routes=[[[1]], [[2]], [[3]]], points=points)
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        pts = np.sort(rng.random((6, 2)), axis=0) * [1, -1] + [0, 1]
+        w = rng.random(2)
+        assert ParetoSet(routes=[[[1]]] * 6, points=pts).pick(w) == pick(pts, w)
+    assert front.pick((0.5, 0.5)) == 1
+    with pytest.raises(ValueError, match="negative"):
+        pick(points, (-1, 2))
+    with pytest.raises(ValueError, match="empty front"):
+        ParetoSet(routes=[], points=np.zeros((0, 2))).pick((1, 1))

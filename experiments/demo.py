@@ -27,9 +27,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, default=Path("momtsp_demo"), help="folder for the PNG")
 
 
-def _timed(solve):
+def _timed(solver, instance, seed):
+    """``solver``'s front of ``instance`` and the seconds of the solve (its kernels compiled first)."""
+    solver.prepare()
     start = time.perf_counter()
-    result = solve()
+    result = solver.solve(instance, seed=seed)
     return result, time.perf_counter() - start
 
 
@@ -40,14 +42,12 @@ def run(args: argparse.Namespace) -> int:
     ref = REFERENCE_POINTS["N20A2"]
     print(f"instance {instance.name}: n={instance.n}, agents={instance.n_agents}; HV reference point {ref}")
 
-    camo, camo_time = _timed(lambda: get_solver("camo-ia", checkpoint=args.checkpoint).solve(instance, seed=0))
-    nsga, nsga_time = _timed(lambda: get_solver("nsga2", n_gen=args.n_gen).solve(instance, seed=args.seed))
-
-    def greedy_front():
-        points = replay_many(instance, [greedy_routes(instance, lam) for lam in uniform_preferences(101)])
-        return points[non_dominated(points)]
-
-    greedy, greedy_time = _timed(greedy_front)
+    camo, camo_time = _timed(get_solver("camo-ia", checkpoint=args.checkpoint), instance, 0)
+    nsga, nsga_time = _timed(get_solver("nsga2", n_gen=args.n_gen), instance, args.seed)
+    start = time.perf_counter()
+    greedy = replay_many(instance, [greedy_routes(instance, lam) for lam in uniform_preferences(101)])
+    greedy = greedy[non_dominated(greedy)]
+    greedy_time = time.perf_counter() - start
 
     print(f"\nCAMO-IA front (101 preferences, K = n starts, 8 augmentations; {args.checkpoint}):")
     print(f"{'#':>3} {'f1 total':>10} {'f2 makespan':>12}  routes")

@@ -92,6 +92,10 @@ class Solver(abc.ABC):
     def solve(self, instance: Instance, *, seed: int, callback: Callback | None = None) -> ParetoSet:
         """Approximate the Pareto front of ``instance``; the same seed gives the same result."""
 
+    def prepare(self) -> None:
+        """Compile or load what the solver needs once per process (numba kernels, ...), so that a
+        timed ``solve`` measures solving; ``solve`` calls it itself when it shows a progress bar."""
+
     def __repr__(self) -> str:
         fields = ", ".join(f"{f.name}={getattr(self.config, f.name)!r}" for f in dataclasses.fields(self.config))
         return f"{type(self).__name__}({fields})"

@@ -9,6 +9,9 @@ first-improvement local search on a random weight vector applied to a share of t
 
 from __future__ import annotations
 
+import dataclasses
+import sys
+import threading
 import time
 from dataclasses import dataclass
 from typing import ClassVar
@@ -173,6 +176,37 @@ class PymooStepper:
         return X, self.front()
 
 
+#: solvers (by name) whose kernels this process has warmed up
+_WARMED: set[str] = set()
+#: say what is happening when a warm-up takes longer than this (seconds)
+WARM_NOTICE_S = 1.0
+
+
+def warm_up(name: str, solver_cls, cfg) -> None:
+    """Solve a tiny instance once per process with ``cfg`` (2 generations, no bar) before a solver's
+    progress bar starts: its numba kernels compile there, not inside the bar's first step (whose time
+    estimate would read hours). The first run after an install compiles for about a minute (numba caches
+    the result on disk; later runs load it in about a second); a notice says so when it takes longer
+    than :data:`WARM_NOTICE_S`."""
+    if name in _WARMED:
+        return
+    tiny = Instance(np.random.default_rng(0).random((8, 2)), 2, name="warm-up")
+    steps = {"n_iter": 2} if hasattr(cfg, "n_iter") else {"n_gen": 2}
+    quiet = dataclasses.replace(cfg, progress=False, time_limit=None, init=None, **steps)
+    start = time.perf_counter()
+    notice = threading.Timer(WARM_NOTICE_S, lambda: print(
+        f"{name}: compiling the numba kernels (once per install, about a minute; cached after that) ...",
+        file=sys.stderr, flush=True))
+    notice.start()
+    try:
+        solver_cls(quiet).solve(tiny, seed=0)
+    finally:
+        notice.cancel()
+    if time.perf_counter() - start > WARM_NOTICE_S:
+        print(f"{name}: kernels ready in {time.perf_counter() - start:.0f} s", file=sys.stderr, flush=True)
+    _WARMED.add(name)
+
+
 def run_generations(
     stepper,
     *,
@@ -218,6 +252,9 @@ ENGINES = ("array", "pymoo")
 
 
 class _MOEASolver(Solver):
+    def prepare(self) -> None:
+        warm_up(f"{self.name} ({self.config.engine})", type(self), self.config)
+
     def _algorithm(self, problem: MTSPProblem, X0: np.ndarray | None) -> Algorithm:
         """pymoo's ``Algorithm`` (engine "pymoo"), its initial population ``X0`` if given."""
         raise NotImplementedError
@@ -234,6 +271,8 @@ class _MOEASolver(Solver):
         cfg = self.config
         if cfg.engine not in ENGINES:
             raise ValueError(f"engine must be one of {list(ENGINES)}, got {cfg.engine!r}")
+        if cfg.progress:
+            self.prepare()
         problem = MTSPProblem(instance)
         initial = (lambda: warm_start(instance, cfg.init, seed, self.name)) if cfg.init is not None else None
         if cfg.engine == "pymoo":

@@ -26,7 +26,7 @@ from .base import Callback, ParetoSet, Solver, pareto_set
 from .encoding import canonical_hashes, decode
 from .local_search import SCALARIZATIONS, TCHEBYCHEFF, WEIGHTED_SUM, local_search, local_search_population
 from .array_moea import first_unique
-from .moea import PymooStepper, run_generations, warm_start
+from .moea import PymooStepper, run_generations, warm_start, warm_up
 from .operators import MTSPProblem, OrderCrossover, random_weights
 
 __all__ = ["MOGLSConfig", "MOGLS", "MOGLSSolver"]
@@ -155,8 +155,13 @@ class MOGLS(Algorithm):
 class MOGLSSolver(Solver):
     name = "mogls"
 
+    def prepare(self) -> None:
+        warm_up(self.name, type(self), self.config)
+
     def solve(self, instance: Instance, *, seed: int, callback: Callback | None = None) -> ParetoSet:
         cfg = self.config
+        if cfg.progress:
+            self.prepare()
         problem = MTSPProblem(instance)
         initial = (lambda: warm_start(instance, cfg.init, seed, self.name)) if cfg.init is not None else None
         X, info = run_generations(

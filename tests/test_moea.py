@@ -83,3 +83,20 @@ def test_single_agent_and_many_agents():
             evaluate(inst, routes)
         if a == 1:
             assert len(result) == 1 and result.points[0, 0] == result.points[0, 1]
+
+
+def test_kernels_compile_before_the_progress_bar_with_a_notice(monkeypatch, capsys):
+    import solvers.moea as moea
+
+    monkeypatch.setattr(moea, "_WARMED", set())
+    monkeypatch.setattr(moea, "WARM_NOTICE_S", 0.0)  # as slow as a first run after an install
+    inst = uniform(6, 2, seed=1, name="tiny")
+    solver = get_solver("nsga2", n_gen=3, pop_size=10, progress=True)
+    solver.solve(inst, seed=0)
+    err = capsys.readouterr().err
+    assert "nsga2 (array): compiling the numba kernels (once per install" in err and "kernels ready in" in err
+    assert err.index("compiling") < err.index("nsga2 tiny")  # before the bar starts
+    solver.solve(inst, seed=0)
+    assert "compiling" not in capsys.readouterr().err  # once per process
+    get_solver("nsga2", n_gen=3, pop_size=10, progress=False).solve(inst, seed=0)
+    assert moea._WARMED == {"nsga2 (array)"}

@@ -26,7 +26,7 @@ from collections.abc import Sequence
 import numpy as np
 import torch
 
-from momtsp_env import Instance, hypervolume, non_dominated, normalize_preference
+from momtsp_env import Instance, hypervolume, non_dominated, normalize_preference, reference_point
 
 from .model import CAMOModel
 from .decoding import routes_from_actions
@@ -147,7 +147,7 @@ def _kept_routes(objectives, actions, n_inst, n_view, n_pref, n_agents, keep, pr
         block = slice(i * per_inst, (i + 1) * per_inst)
         if keep == "best_view":
             obj = objectives[block].reshape(n_view, n_pref, 2)
-            ref = 1.1 * obj.reshape(-1, 2).max(axis=0)
+            ref = reference_point(obj.reshape(-1, 2), round_up=False)
             view = int(np.argmax([hypervolume(obj[v], ref) for v in range(n_view)]))
             chosen = [moves[block][view * n_pref + p, 0] for p in range(n_pref)]
         elif keep == "best":

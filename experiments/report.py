@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from momtsp_env import REFERENCE_POINTS, gap, non_dominated, normalized_hv
+from momtsp_env import REFERENCE_POINTS, gap, non_dominated, normalized_hv, reference_point
 from momtsp_env.atomic import atomic_write
 
 from .backends import cpu_model
@@ -66,14 +66,12 @@ class Row:
         return np.array([e.seconds for e in self.entries])
 
 
-def best_known(cache, set_name: str, extra: dict[str, np.ndarray] | None = None) -> dict[str, np.ndarray]:
+def best_known(cache, set_name: str) -> dict[str, np.ndarray]:
     """Per instance name of ``set_name``: the non-dominated union of every cached front of it."""
     union: dict[str, list[np.ndarray]] = defaultdict(list)
     for shard in cache.root.glob(f"*__{set_name}__*.npz"):
         for entry in cache.load(shard.stem).values():
             union[entry.instance].append(entry.points)
-    for name, pts in (extra or {}).items():
-        union[name].append(pts)
     out = {}
     for name, fronts in union.items():
         pts = np.concatenate(fronts)
@@ -85,7 +83,7 @@ def tsplib_reference_point(rows: list[Row]) -> tuple[float, float]:
     """The paper's rule where no reference point is given: 1.1 x the largest objective value over
     all methods' fronts, rounded up."""
     pts = np.concatenate([e.points for r in rows for e in r.entries]) if any(r.entries for r in rows) else np.ones((1, 2))
-    return tuple(float(math.ceil(1.1 * v)) for v in pts.max(axis=0))
+    return reference_point(pts)
 
 
 def collect(plan) -> list[Row]:
@@ -191,10 +189,7 @@ def _table_rows(plan, rows: list[Row], reference: dict | None) -> list[dict]:
     by_set: dict[str, dict[str, Row]] = defaultdict(dict)
     for row in rows:
         by_set[row.set_name][row.label] = row
-    bests = {}
-    for set_name in by_set:
-        extra = {}
-        bests[set_name] = best_known(plan.cache, set_name, extra)
+    bests = {set_name: best_known(plan.cache, set_name) for set_name in by_set}
     out = []
     method_of = {c.method.label: c.method for c in plan.cells}
     for row in rows:

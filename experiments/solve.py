@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from momtsp_env import gap, load_instance, normalize_preference, normalized_hv, open_npz
+from momtsp_env import gap, load_instance, normalize_preference, normalized_hv, open_npz, reference_point
 from solvers import ParetoSet, available_solvers
 
 from .runs import reference_point, resolve_instances, solve_instances
@@ -104,7 +104,7 @@ def _solve_site(args: argparse.Namespace) -> int:
         ref = tuple(args.ref_point)
         how = "given"
     else:
-        ref = tuple(float(np.ceil(1.1 * v)) for v in points.max(axis=0))
+        ref = reference_point(points)
         how = "the paper's rule: 1.1 x the largest objective value, rounded up"
     print(f"{site.source}: {site.instance.n} targets, {args.agents} agents; units of the file")
     print(f"{'solution':>8} {'f1 total':>12} {'f2 makespan':>12}")

@@ -7,7 +7,8 @@ one hypervolume module. Pure numpy; knows nothing of solvers.
 
 from .aec import env, raw_env
 from .datasets import STANDARD_DATASETS, dataset, generate_dataset, load_dataset, open_npz, save_dataset
-from .hv import REFERENCE_POINTS, gap, hypervolume, mean_normalized_hv, non_dominated, normalized_hv, pareto_front
+from .hv import (REFERENCE_POINTS, gap, hypervolume, mean_normalized_hv, non_dominated, normalized_hv, pareto_front,
+                 reference_point)
 from .instance import Instance, uniform
 from .objectives import evaluate, route_lengths
 from .parallel import parallel_env, parallel_raw_env
@@ -48,6 +49,7 @@ __all__ = [
     "normalize_preference",
     "uniform_preferences",
     "tchebycheff",
+    "pick",
     "weighted_sum",
     "REFERENCE_POINTS",
     "hypervolume",
@@ -56,6 +58,7 @@ __all__ = [
     "non_dominated",
     "pareto_front",
     "gap",
+    "reference_point",
     "TABLE_III",
     "load_tsplib",
     "tsplib_instance",

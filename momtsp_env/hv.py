@@ -26,6 +26,7 @@ __all__ = [
     "normalized_hv",
     "mean_normalized_hv",
     "gap",
+    "reference_point",
 ]
 
 #: The paper's HV reference points per configuration (f1 total length, f2 makespan).
@@ -118,6 +119,16 @@ def mean_normalized_hv(fronts: Iterable[object], ref: object) -> float:
     if not values:
         raise ValueError("mean_normalized_hv needs at least one front")
     return float(np.mean(values))
+
+
+def reference_point(points: object, *, round_up: bool = True) -> tuple[float, float]:
+    """The paper's rule where no reference point is given: 1.1 x the largest value of each objective
+    over ``points: (k, 2)`` (every method's solutions), rounded up to an integer unless ``round_up`` is False."""
+    pts = _as_points(points, 2)
+    if len(pts) == 0:
+        raise ValueError("a reference point needs at least one point")
+    ref = 1.1 * pts.max(axis=0)
+    return tuple(float(v) for v in (np.ceil(ref) if round_up else ref))
 
 
 def gap(hv: float, hv_best: float) -> float:

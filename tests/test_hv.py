@@ -87,3 +87,13 @@ def test_stored_exact_fronts_normalized_hv(reference_files):
             front = data["front_points"][off[i] : off[i + 1]]
             assert len(non_dominated(front)) == len(front), "stored fronts are non-dominated"
             assert normalized_hv(front, ref) == pytest.approx(float(data["hv_norm"][i]), rel=0, abs=1e-12)
+
+
+def test_the_reference_point_rule():
+    from momtsp_env import reference_point
+
+    pts = np.array([[1.0, 4.2], [2.5, 3.0]])
+    assert reference_point(pts) == (3.0, 5.0)  # 1.1 x (2.5, 4.2) = (2.75, 4.62), rounded up
+    assert reference_point(pts, round_up=False) == pytest.approx((2.75, 4.62))
+    with pytest.raises(ValueError):
+        reference_point(np.zeros((0, 2)))

@@ -6,10 +6,8 @@ returns a :class:`Done`. Backends yield results as they finish; only the driver 
 
 from __future__ import annotations
 
-import functools
 import multiprocessing
 import os
-import platform
 import socket
 import time
 from collections.abc import Iterable, Iterator
@@ -19,7 +17,9 @@ import numpy as np
 
 from momtsp_env import Instance, giant_tour
 
-__all__ = ["Task", "Done", "run_task", "LocalBackend", "RayBackend", "make_backend", "cpu_model"]
+from .provenance import solve_record
+
+__all__ = ["Task", "Done", "run_task", "LocalBackend", "RayBackend", "make_backend"]
 
 
 @dataclass(frozen=True)
@@ -46,28 +46,6 @@ class Done:
     info: dict = field(default_factory=dict)
 
 
-@functools.lru_cache(maxsize=None)
-def cpu_model() -> str:
-    """The CPU's model name (``/proc/cpuinfo``), else ``platform.processor()``; read once per process."""
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
-
-
-def _gpu_model() -> str:
-    try:
-        import torch
-
-        return torch.cuda.get_device_name(0) if torch.cuda.is_available() else "none"
-    except Exception:  # noqa: BLE001 - no torch or no driver: no GPU to report
-        return "none"
-
-
 def run_task(task: Task) -> Done:
     """Solve ``task`` (in whatever process runs it)."""
     from solvers import get_solver
@@ -77,7 +55,7 @@ def run_task(task: Task) -> Done:
     front = solver.solve(task.instance, seed=task.seed)
     seconds = time.perf_counter() - start
     info = {k: v for k, v in front.info.items() if isinstance(v, (int, float, str, bool))}
-    info.update(host=socket.gethostname(), cpu=cpu_model(), gpu=_gpu_model(), pid=os.getpid())
+    info.update(solve_record())
     if task.keep_routes:
         info["routes"] = [giant_tour(r).tolist() for r in front.routes]
     return Done(task.key, task.shard, task.instance.name, task.seed, seconds, np.asarray(front.points), info)

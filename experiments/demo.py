@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 
 from momtsp_env import REFERENCE_POINTS, dataset, non_dominated, normalized_hv, replay_many, uniform_preferences
-from momtsp_env.render import plot_front, plot_routes, save_figure
+from momtsp_env.plotting import plot_front, plot_routes, save_figure
 from solvers import get_solver
 from solvers.greedy import greedy_routes
 

@@ -2,7 +2,7 @@
 ``pick.json`` (what a dispatcher runs), all in the instance file's units.
 
     from experiments.export import export_front
-    site = momtsp_env.load_instance("examples/warehouse.csv", n_agents=3)
+    site = momtsp_env.load_site("examples/warehouse.csv", n_agents=3)
     front = get_solver("camo-ls").solve(site.instance, seed=0)
     export_front(front, site, "plan/", preference=(0.5, 0.5))
 """
@@ -15,7 +15,7 @@ from pathlib import Path
 
 from momtsp_env import Instance, Site
 from momtsp_env.atomic import atomic_write
-from momtsp_env.render import plot_front, plot_routes, save_figure
+from momtsp_env.plotting import plot_front, plot_routes, save_figure
 from solvers import ParetoSet
 
 __all__ = ["export_front"]

@@ -13,7 +13,7 @@ import numpy as np
 
 from momtsp_env import evaluate, normalized_hv, pick, routes_from_giant_tour
 from momtsp_env.atomic import atomic_write
-from momtsp_env.render import plot_routes, save_figure
+from momtsp_env.plotting import plot_routes, save_figure
 
 from .artefacts import TIME_LIMITS
 
@@ -37,7 +37,8 @@ def write_table3(plan, rows, out: Path) -> list[Path]:
     """Obj.Sum (min f1) and Obj.Max (min f2) of each method's front per TSPLIB instance, in the
     unit-square units of ``momtsp_env.tsplib_instance`` (per-axis scaling), beside the best over all
     methods run (the cache's union, the ``reference`` solver's included where it ran) and the paper's."""
-    from .report import best_known, cpu_legend, cpu_letters, entry_cpu, paper_numbers, tsplib_reference_point
+    from .provenance import cpu_legend, cpu_letters, entry_cpu, environment
+    from .report import best_known, paper_numbers, tsplib_reference_point
 
     paper = paper_numbers()
     methods = list(dict.fromkeys(r.label for r in rows))
@@ -56,7 +57,7 @@ def write_table3(plan, rows, out: Path) -> list[Path]:
             pts = r.entries[0].points
             d[m] = {"obj_sum": float(pts[:, 0].min()), "obj_max": float(pts[:, 1].min()), "hv": normalized_hv(pts, ref),
                     "seconds": r.entries[0].seconds, "front_size": int(len(pts)),
-                    "cpu": entry_cpu(r.entries[0])}
+                    "cpu": entry_cpu(r.entries[0].info)}
             key = cell_method[m].paper
             if key:
                 for metric in ("obj_sum", "obj_max"):
@@ -109,9 +110,7 @@ def write_table3(plan, rows, out: Path) -> list[Path]:
             v = d.get(m, {})
             writer.writerow([d["instance"], m, v.get("obj_sum"), v.get("obj_max"), v.get("hv"), v.get("seconds"),
                              v.get("paper_obj_sum"), v.get("paper_obj_max"), v.get("status")])
-    from .report import _environment
-
-    data = {"artefact": "table3", "environment": _environment(plan), "rows": table,
+    data = {"artefact": "table3", "environment": environment(), "rows": table,
             "configs": {c.method.label: c.meta for c in plan.cells if c.meta}}
     return [_write(out / "table3.md", md), _write(out / "table3.tex", "\n".join(tex) + "\n"),
             _write(out / "table3.csv", flat.getvalue()), _write(out / "table3.json", json.dumps(data, indent=1, default=str))]

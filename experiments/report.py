@@ -15,7 +15,6 @@ import csv
 import io
 import json
 import math
-import platform
 from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -25,11 +24,10 @@ import numpy as np
 from momtsp_env import REFERENCE_POINTS, gap, non_dominated, normalized_hv, reference_point
 from momtsp_env.atomic import atomic_write
 
-from .backends import cpu_model
+from .provenance import cpu_legend, cpu_letters, entry_cpu, environment
 from .cache import Entry
 
-__all__ = ["Row", "paper_numbers", "collect", "write_artefact", "best_known", "tsplib_reference_point", "cpu_letters",
-           "cpu_legend", "entry_cpu", "NOT_RECORDED"]
+__all__ = ["Row", "paper_numbers", "collect", "write_artefact", "best_known", "tsplib_reference_point"]
 
 PAPER_FILE = Path(__file__).with_name("paper_numbers.csv")
 
@@ -122,33 +120,12 @@ def _best_gap(row: Row, best: dict[str, np.ndarray]) -> float | None:
     return gap(float(np.mean(row.hv)), float(np.mean(best_hv)))
 
 
-NOT_RECORDED = "not recorded"
-
-
-def entry_cpu(entry: Entry) -> str:
-    """The CPU model a cached solve ran on (``NOT_RECORDED`` for entries imported from before the
-    cache recorded it)."""
-    return str(entry.info.get("cpu", NOT_RECORDED))
-
-
 def _seconds_by_cpu(row: Row) -> dict[str, list[float]]:
     """``row``'s seconds per CPU model they were measured on."""
     out: dict[str, list[float]] = defaultdict(list)
     for e in row.entries:
-        out[entry_cpu(e)].append(e.seconds)
+        out[entry_cpu(e.info)].append(e.seconds)
     return dict(out)
-
-
-def cpu_letters(models) -> dict[str, str]:
-    """A letter per CPU model, in order of first appearance (``NOT_RECORDED``: ``?``)."""
-    return {model: ("?" if model == NOT_RECORDED else chr(ord("A") + i)) for i, model in enumerate(dict.fromkeys(models))}
-
-
-def cpu_legend(letter: dict[str, str]) -> str:
-    """The line under a table that names its CPU letters."""
-    names = "; ".join(f"{code} = {'not recorded (imported from a run before the cache recorded the CPU)' if m == NOT_RECORDED else m}"
-                      for m, code in letter.items())
-    return f"CPUs the seconds were measured on: {names}."
 
 
 def _fmt(value, spec: str, none: str = "") -> str:
@@ -164,21 +141,6 @@ def _time(seconds: float | None) -> str:
     if seconds < 3600:
         return f"{seconds / 60:.2f}m"
     return f"{seconds / 3600:.2f}h"
-
-
-def _environment(plan) -> dict:
-    import importlib.metadata as md
-
-    versions = {}
-    for pkg in ("momtsp", "numpy", "torch", "pymoo", "numba", "pettingzoo", "gymnasium", "pyvrp", "ray"):
-        try:
-            versions[pkg] = md.version(pkg)
-        except md.PackageNotFoundError:
-            pass
-    from .reproduce import _git_commit
-
-    return {"git_commit": _git_commit(), "python": platform.python_version(), "packages": versions,
-            "driver_cpu": cpu_model(), "platform": platform.platform()}
 
 
 def _table_rows(plan, rows: list[Row], reference: dict | None) -> list[dict]:
@@ -332,7 +294,7 @@ def _json(plan, rows: list[Row], table: list[dict], wall_s: float) -> str:
                     "solver": c.meta["solver"], "config": c.meta["config"], "checkpoint_sha256": c.meta["checkpoint_sha256"]}
             item.update({k: e.info[k] for k in ("git_commit", "host", "cpu", "gpu") if k in e.info})
             per_instance.append(item)
-    data = {"artefact": plan.artefact.name, "title": plan.artefact.title, "environment": _environment(plan),
+    data = {"artefact": plan.artefact.name, "title": plan.artefact.title, "environment": environment(),
             "wall_s": wall_s, "rows": table, "instances": per_instance}
     return json.dumps(data, indent=1, default=str)
 

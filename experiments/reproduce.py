@@ -33,7 +33,8 @@ from momtsp_env import STANDARD_DATASETS, Instance, dataset, tsplib_instance, un
 from solvers import available_solvers, solver_config
 
 from .artefacts import ARTEFACTS, CHECKPOINTS, TABLE3_EXTRA, Artefact, Method
-from .backends import Done, Task, cpu_model, make_backend, usable_cores
+from .backends import Done, Task, make_backend, usable_cores
+from .provenance import cpu_model, git_commit
 from .cache import Cache, Entry, asdict_config, checkpoint_sha256, config_fingerprint, task_key
 
 __all__ = ["Cell", "Plan", "build_plan", "execute", "add_arguments", "run", "ROBOT_INSTANCE", "DEFAULT_TSPLIB"]
@@ -307,7 +308,7 @@ def execute(plan: Plan, backend, progress: bool = True) -> float:
     metas = {cell.shard: cell.meta for cell in plan.cells if cell.shard}
     estimate = {task.key: est for task, est in tasks}
     start = time.perf_counter()
-    commit = _git_commit()
+    commit = git_commit()
     # the bar counts estimated seconds in floats: rounding each task would overrun the rounded total
     with tqdm(total=sum(estimate.values()), unit="s", desc=f"reproduce {plan.artefact.name}",
               disable=not progress or not tasks, bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} est. s [{elapsed}<{remaining}]") as bar:
@@ -320,17 +321,6 @@ def execute(plan: Plan, backend, progress: bool = True) -> float:
 def _store(cache: Cache, done: Done, meta: dict, commit: str) -> None:
     info = dict(done.info, git_commit=commit)
     cache.add(done.shard, Entry(done.key, done.instance, done.seed, done.seconds, done.points, info), meta)
-
-
-def _git_commit() -> str:
-    import subprocess
-
-    try:
-        root = Path(__file__).resolve().parent.parent
-        out = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10)
-        return out.stdout.strip() or "unknown"
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

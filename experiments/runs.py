@@ -7,7 +7,8 @@ interrupted experiment resumes where it stopped).
 
 File arrays: ``names``, ``hv`` (normalized, per instance; NaN without a reference point),
 ``seconds``, ``front_offsets`` (k+1,), ``front_points`` (K, 2), ``front_routes`` (K, n+A+1) giant
-tours, and ``meta`` (JSON: method, seed, config, ref).
+tours, ``meta`` (JSON: method, seed, config, ref) and ``provenance`` (JSON: git commit, packages,
+host, CPU, GPU of the process that wrote it: :mod:`experiments.provenance`).
 """
 
 from __future__ import annotations
@@ -42,8 +43,9 @@ from momtsp_env.atomic import atomic_write
 from solvers import ParetoSet, get_solver
 
 from .cache import asdict_config, checkpoint_sha256
+from .provenance import environment, solve_record
 
-__all__ = ["RunResult", "resolve_instances", "reference_point", "solve_instances", "load_run"]
+__all__ = ["RunResult", "resolve_instances", "standard_reference_point", "solve_instances", "load_run"]
 
 
 @dataclass
@@ -78,7 +80,7 @@ def resolve_instances(spec: str, limit: int | None = None, tsplib_dir: str | Non
     return insts, label
 
 
-def reference_point(label: str, instances: list[Instance]) -> tuple[float, float] | None:
+def standard_reference_point(label: str, instances: list[Instance]) -> tuple[float, float] | None:
     """The paper's reference point for a standard configuration (``N20A2``...), else ``None``."""
     key = f"N{instances[0].n}A{instances[0].n_agents}"
     return REFERENCE_POINTS.get(label.split("_")[0], REFERENCE_POINTS.get(key))
@@ -108,6 +110,7 @@ def _save(path: Path, result: RunResult) -> None:
         "front_points": points,
         "front_routes": tour_arr,
         "meta": np.array(json.dumps(result.meta)),
+        "provenance": np.array(json.dumps({**environment(), **solve_record()})),
     }
     atomic_write(path, lambda f: np.savez(f, **arrays))
 

@@ -6,7 +6,7 @@
 
 Prints per-instance and mean normalized HV, the Gap to known fronts (``--fronts``: per-instance
 ``hv_norm`` of exact or best-known fronts, e.g. ``shared/data/reference/N20A2_public.npz``) and the
-time; ``--instance FILE --agents K`` solves a CSV/JSON/TSPLIB site (:func:`momtsp_env.load_instance`),
+time; ``--instance FILE --agents K`` solves a CSV/JSON/TSPLIB site (:func:`momtsp_env.load_site`),
 prints the front in the file's units and the HV reference point it used (the paper's rule: 1.1 x the
 largest objective value, rounded up, unless ``--ref-point`` gives one in the file's units), and
 ``--export DIR`` writes it for a fleet (:func:`experiments.export.export_front`). Writes the fronts to
@@ -22,10 +22,10 @@ from pathlib import Path
 
 import numpy as np
 
-from momtsp_env import gap, load_instance, normalize_preference, normalized_hv, open_npz, reference_point
+from momtsp_env import gap, load_site, normalize_preference, normalized_hv, open_npz, reference_point
 from solvers import ParetoSet, available_solvers
 
-from .runs import reference_point, resolve_instances, solve_instances
+from .runs import resolve_instances, solve_instances, standard_reference_point
 
 
 #: where ``momtsp solve`` writes when no --out is given (scratch: git-ignored; kept results live in results/)
@@ -93,7 +93,7 @@ def _solve_site(args: argparse.Namespace) -> int:
         raise ValueError("--instance needs --agents K (the number of robots)")
     if args.preference is not None and args.export is None:
         raise ValueError("--preference is used with --export")
-    site = load_instance(args.instance, args.agents)
+    site = load_site(args.instance, args.agents)
     preference = _preference(args.preference)
     if args.export is not None and args.export.exists() and not args.export.is_dir():
         raise ValueError(f"--export {args.export} is a file; give a folder")
@@ -131,7 +131,7 @@ def run(args: argparse.Namespace) -> int:
     if args.agents is not None or args.export is not None:
         raise ValueError("--agents and --export go with --instance")
     instances, label = resolve_instances(args.dataset, args.limit, args.tsplib_dir)
-    ref = tuple(args.ref_point) if args.ref_point else reference_point(label, instances)
+    ref = tuple(args.ref_point) if args.ref_point else standard_reference_point(label, instances)
     best = _fronts_hv(args.fronts, len(instances)) if args.fronts is not None else None
     out = args.out or Path(DEFAULT_OUT) / f"{args.method}_{label}.npz"
     result = solve_instances(

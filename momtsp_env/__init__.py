@@ -13,9 +13,9 @@ from .instance import Instance, uniform
 from .objectives import evaluate, route_lengths
 from .parallel import parallel_env, parallel_raw_env
 from . import momtsp_v0  # noqa: E402  (the versioned entry point)
-from .replay import replay, replay_many
+from .playback import replay, replay_many
 from .routes import check_routes, giant_tour, routes_from_giant_tour
-from .sites import Site, load_instance
+from .sites import Site, load_site
 from .spaces import MASK_LOCATIONS, ObservationFormat, observation_layout
 from .scalarization import normalize_preference, pick, tchebycheff, uniform_preferences, weighted_sum
 from .tsplib import TABLE_III, load_tsplib, tsplib_instance
@@ -63,7 +63,7 @@ __all__ = [
     "load_tsplib",
     "tsplib_instance",
     "Site",
-    "load_instance",
+    "load_site",
     "momtsp_v0",
     "MASK_LOCATIONS",
     "ObservationFormat",

@@ -59,8 +59,8 @@ from pettingzoo.utils import wrappers
 from .game import TURN_RULES, MomtspGame
 from .rendering import RenderMixin
 from .spaces import ObservationFormat, observation_layout
-from .instance import Instance, _check_count
-from .episode import start_episode
+from .instance import Instance, check_count
+from .reset import start_episode
 
 __all__ = ["raw_env", "env", "observation_layout"]
 
@@ -91,8 +91,8 @@ class raw_env(RenderMixin, AECEnv, EzPickle):
     ) -> None:
         EzPickle.__init__(self, n_nodes, n_agents, turn_rule, render_mode, mask_location, observation_key, mask_key, bounded)
         super().__init__()
-        self.n_nodes = _check_count(n_nodes, "n_nodes", 1)
-        self.n_agents = _check_count(n_agents, "n_agents", 1)
+        self.n_nodes = check_count(n_nodes, "n_nodes", 1)
+        self.n_agents = check_count(n_agents, "n_agents", 1)
         if turn_rule not in TURN_RULES:
             raise ValueError(f"turn_rule must be one of {TURN_RULES}, got {turn_rule!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:

@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from .atomic import atomic_write
-from .instance import Instance, _check_count
+from .instance import Instance, check_count
 
 __all__ = ["DatasetSpec", "STANDARD_DATASETS", "generate_dataset", "dataset", "save_dataset", "load_dataset", "open_npz"]
 
@@ -62,8 +62,8 @@ STANDARD_DATASETS: dict[str, DatasetSpec] = {
 
 def generate_dataset(n: int, n_agents: int, num: int, seed: int, name: str = "") -> list[Instance]:
     """``num`` uniform instances from one generator (see module doc); named ``f"{name}#{i}"``."""
-    n = _check_count(n, "n", 1)
-    num = _check_count(num, "num", 1)
+    n = check_count(n, "n", 1)
+    num = check_count(num, "num", 1)
     coords = np.random.default_rng(seed).random((num, n + 1, 2))
     label = name or f"N{n}A{n_agents}"
     return [Instance(c, n_agents, name=f"{label}#{i}") for i, c in enumerate(coords)]
@@ -75,7 +75,7 @@ def dataset(name: str, num: int | None = None) -> list[Instance]:
     if spec is None:
         raise ValueError(f"unknown dataset {name!r}; standard datasets are {list(STANDARD_DATASETS)}")
     if num is not None:
-        num = _check_count(num, "num", 0)
+        num = check_count(num, "num", 0)
     if num is not None and not 1 <= num <= spec.size:
         raise ValueError(f"num must be in 1..{spec.size} for {name}, got {num}")
     # generate the full set so that a prefix is bit-identical to the full set's first instances
@@ -134,7 +134,7 @@ def load_dataset(path: str | os.PathLike) -> list[Instance]:
         raise ValueError(f"{path}: coords must have shape (num, n+1, 2), got {coords.shape}")
     if raw_agents.shape != () or raw_agents.dtype.kind not in "iu":
         raise ValueError(f"{path}: n_agents must be one integer, got {raw_agents.tolist()!r} ({raw_agents.dtype})")
-    n_agents = _check_count(int(raw_agents), f"{path}: n_agents", 1)
+    n_agents = check_count(int(raw_agents), f"{path}: n_agents", 1)
     if names is None:
         names = [f"{path.stem}#{i}" for i in range(len(coords))]
     elif isinstance(names, str) or len(names) != len(coords):

@@ -11,7 +11,7 @@ import numbers
 
 import numpy as np
 
-__all__ = ["Instance", "uniform", "euclidean_matrix"]
+__all__ = ["Instance", "uniform", "euclidean_matrix", "check_count"]
 
 
 def euclidean_matrix(coords: np.ndarray) -> np.ndarray:
@@ -20,7 +20,7 @@ def euclidean_matrix(coords: np.ndarray) -> np.ndarray:
     return np.sqrt(np.einsum("ijk,ijk->ij", diff, diff))
 
 
-def _check_count(value: object, what: str, minimum: int) -> int:
+def check_count(value: object, what: str, minimum: int) -> int:
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
         raise ValueError(f"{what} must be an integer, got {value!r}")
     if value < minimum:
@@ -65,7 +65,7 @@ class Instance:
         bad = np.flatnonzero(~np.isfinite(xy).all(axis=1))
         if bad.size:
             raise ValueError(f"coords must be finite, row {bad[0]} is {xy[bad[0]].tolist()}")
-        n_agents = _check_count(n_agents, "n_agents", 1)
+        n_agents = check_count(n_agents, "n_agents", 1)
         if dist is None:
             with np.errstate(over="ignore"):
                 matrix = euclidean_matrix(xy)
@@ -130,6 +130,6 @@ def uniform(n: int, n_agents: int, seed: int | np.random.Generator | None = None
     The coordinates are ``numpy.random.default_rng(seed).random((n + 1, 2))`` (depot row 0), so the
     same seed gives the same instance everywhere in the project.
     """
-    n = _check_count(n, "n", 1)
+    n = check_count(n, "n", 1)
     rng = np.random.default_rng(seed)
     return Instance(rng.random((n + 1, 2)), n_agents, name=name)

@@ -47,8 +47,8 @@ from pettingzoo import ParallelEnv
 from .game import CONFLICT_RULES, MomtspGame
 from .rendering import RenderMixin
 from .spaces import ObservationFormat, observation_layout
-from .instance import Instance, _check_count
-from .episode import start_episode
+from .instance import Instance, check_count
+from .reset import start_episode
 
 __all__ = ["parallel_raw_env", "parallel_env", "ILLEGAL_ACTIONS"]
 
@@ -67,8 +67,8 @@ class parallel_raw_env(RenderMixin, ParallelEnv, EzPickle):
                  observation_key: str = "observation", mask_key: str = "action_mask", bounded: bool = False) -> None:
         EzPickle.__init__(self, n_nodes, n_agents, conflict_rule, illegal_action, render_mode, mask_location,
                           observation_key, mask_key, bounded)
-        self.n_nodes = _check_count(n_nodes, "n_nodes", 1)
-        self.n_agents = _check_count(n_agents, "n_agents", 1)
+        self.n_nodes = check_count(n_nodes, "n_nodes", 1)
+        self.n_agents = check_count(n_agents, "n_agents", 1)
         if conflict_rule not in CONFLICT_RULES:
             raise ValueError(f"conflict_rule must be one of {CONFLICT_RULES}, got {conflict_rule!r}")
         if illegal_action not in ILLEGAL_ACTIONS:

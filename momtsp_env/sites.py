@@ -1,6 +1,6 @@
 """Your own depot and targets: CSV, JSON or TSPLIB files in any unit, normalised for the solvers.
 
-``load_instance(path, n_agents)`` reads
+``load_site(path, n_agents)`` reads
 
 - CSV: a header with ``x`` and ``y`` (and optionally ``id``), one row per point, the first row the
   depot; ``id`` values become the names (else ``depot``, ``1``, ``2``, ...);
@@ -26,9 +26,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .instance import Instance, _check_count
+from .instance import Instance, check_count
+from .tsplib import load_tsplib, scale_to_unit_square
 
-__all__ = ["Site", "load_instance"]
+__all__ = ["Site", "load_site"]
 
 
 @dataclass(frozen=True)
@@ -134,16 +135,14 @@ def _read_json(path: Path) -> tuple[np.ndarray, list[str]]:
 
 
 def _read_tsplib(path: Path) -> tuple[np.ndarray, list[str]]:
-    from .tsplib import load_tsplib
-
     coords = load_tsplib(path).planar_coords()  # as written (GEO in degrees; MDS for explicit matrices)
     return np.asarray(coords, dtype=np.float64), [str(i) for i in range(1, len(coords) + 1)]
 
 
-def load_instance(path: str | os.PathLike, n_agents: int) -> Site:
+def load_site(path: str | os.PathLike, n_agents: int) -> Site:
     """A :class:`Site` from a CSV, JSON or TSPLIB ``.tsp`` file (by suffix) with ``n_agents`` agents."""
     path = Path(path)
-    n_agents = _check_count(n_agents, "the agent count (--agents)", 1)
+    n_agents = check_count(n_agents, "the agent count (--agents)", 1)
     if not path.is_file():
         raise FileNotFoundError(f"no instance file at {path}")
     suffix = path.suffix.lower()
@@ -156,10 +155,8 @@ def load_instance(path: str | os.PathLike, n_agents: int) -> Site:
         if name in seen:
             raise _bad(path, "", f"the id {name!r} is used twice (points {seen[name]} and {i}, the depot is 0)")
         seen[name] = i
-    low = coords.min(axis=0)
-    span = float((coords.max(axis=0) - low).max())
+    span = float((coords.max(axis=0) - coords.min(axis=0)).max())
     if span == 0:
         raise _bad(path, "", "all points are at the same place")
-    unit = (coords - low) / span
-    instance = Instance(unit, n_agents, name=path.stem)
+    instance = Instance(scale_to_unit_square(coords, "uniform"), n_agents, name=path.stem)
     return Site(instance, tuple(names), coords, span, str(path))

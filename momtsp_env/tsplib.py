@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .instance import Instance, _check_count
+from .instance import Instance, check_count
 
 __all__ = [
     "TABLE_III",
@@ -128,7 +128,7 @@ class TSPLIBProblem:
 
     def to_instance(self, n_agents: int, scaling: str = "per_axis", name: str | None = None) -> Instance:
         """A MOMTSP instance: node 1 is the depot, coordinates scaled into the unit square."""
-        n_agents = _check_count(n_agents, "n_agents", 1)
+        n_agents = check_count(n_agents, "n_agents", 1)
         coords = scale_to_unit_square(self.planar_coords(), scaling)
         return Instance(coords, n_agents, name=name or f"{self.path.stem}-A{n_agents}")
 

@@ -1,3 +1,5 @@
+import json
+
 import numpy as np
 import pytest
 
@@ -38,6 +40,9 @@ def test_solve_writes_fronts_and_resumes(tmp_path, capsys):
     assert second.names[:2] == first.names and len(second.names) == 3
     assert all(np.array_equal(a, b) for a, b in zip(second.fronts, first.fronts))
     assert "mean over 3: HV" in capsys.readouterr().out
+    with np.load(out) as data:  # every written result says where and with what it was made
+        provenance = json.loads(str(data["provenance"]))
+    assert len(provenance["git_commit"]) >= 7 and provenance["cpu"] and "numpy" in provenance["packages"]
     with pytest.raises(SystemExit):  # other settings into the same file: a clear error, exit 2
         main(["solve", "--method", "nsga2", "--dataset", "N20A2", "--limit", "3", "--set", "n_gen=6", "--out", str(out)])
     assert "holds a run with other settings" in capsys.readouterr().err

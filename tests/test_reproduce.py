@@ -123,7 +123,7 @@ def test_tables_name_the_cpu_each_row_was_timed_on(tmp_path):
 def test_estimate_prefers_timings_of_this_cpu(tmp_path):
     """Where the cache holds a config's solves on this machine's CPU model, the estimate is theirs alone;
     solves on other CPUs count only where there are none of this one."""
-    from experiments.backends import cpu_model
+    from experiments.provenance import cpu_model
     from experiments.cache import Entry
 
     plan = build_plan(ARTEFACTS["table1"], out=tmp_path, limit=4, methods=["NSGA-II"], set_names=["N20A2"], overrides=["n_gen=5"])

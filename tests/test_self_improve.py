@@ -18,7 +18,7 @@ from camo.checkpoint import read_checkpoint
 from camo.config import CAMOConfig, TrainConfig
 from camo.model import CAMOModel
 from camo.parco import MOPARCOConfig, MOPARCOModel
-from camo.pseudo_labels import LabelStore, chunk_sizes, label_chunk, make_chunk
+from camo.pseudo_labels import LabelStore, chunk_sizes, make_chunk
 from camo.decoding import routes_from_actions
 from camo.self_improve import ensure_labels, label_chunks
 from camo.teacher import pad_actions

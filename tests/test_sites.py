@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from experiments.export import export_front
-from momtsp_env import load_instance, replay
+from momtsp_env import load_site, replay
 from solvers import get_solver
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -25,22 +25,22 @@ def _write(tmp_path, name, text):
 
 def test_csv_with_ids_keeps_names_and_units(tmp_path):
     path = _write(tmp_path, "s.csv", "id,x,y\ndock,0,0\nA,100,0\nB,100,50\nC,0,50\n")
-    site = load_instance(path, 2)
+    site = load_site(path, 2)
     assert site.names == ("dock", "A", "B", "C") and site.scale == 100.0
     assert site.instance.coords.min() == 0.0 and site.instance.coords.max() == 1.0
     np.testing.assert_allclose(site.to_user(site.instance.dist[0, 2]), np.hypot(100, 50))
 
 
 def test_csv_without_ids_json_and_tsplib(tmp_path):
-    plain = load_instance(_write(tmp_path, "p.csv", "x,y\n1,1\n3,1\n3,4\n"), 1)
+    plain = load_site(_write(tmp_path, "p.csv", "x,y\n1,1\n3,1\n3,4\n"), 1)
     assert plain.names == ("depot", "1", "2")
     doc = {"depot": [0, 0], "targets": [[10, 0], [0, 20]], "names": ["north", "east"], "depot_name": "base"}
-    js = load_instance(_write(tmp_path, "s.json", json.dumps(doc)), 2)
+    js = load_site(_write(tmp_path, "s.json", json.dumps(doc)), 2)
     assert js.names == ("base", "north", "east") and js.scale == 20.0
-    assert load_instance(_write(tmp_path, "t.json", json.dumps({"depot": [0, 0], "targets": [[1, 1]]})), 1).names == ("depot", "1")
+    assert load_site(_write(tmp_path, "t.json", json.dumps({"depot": [0, 0], "targets": [[1, 1]]})), 1).names == ("depot", "1")
     tsp = _write(tmp_path, "tiny.tsp", "NAME: tiny\nTYPE: TSP\nDIMENSION: 4\nEDGE_WEIGHT_TYPE: EUC_2D\n"
                  "NODE_COORD_SECTION\n1 0 0\n2 30 0\n3 30 40\n4 0 40\nEOF\n")
-    site = load_instance(tsp, 2)
+    site = load_site(tsp, 2)
     assert site.names == ("1", "2", "3", "4") and site.instance.n == 3
     np.testing.assert_allclose(site.to_user(site.instance.dist[0, 2]), 50.0)
 
@@ -63,18 +63,18 @@ def test_csv_without_ids_json_and_tsplib(tmp_path):
 def test_bad_files_name_the_file_the_line_and_the_rule(tmp_path, name, text, message):
     path = _write(tmp_path, name, text)
     with pytest.raises(ValueError, match=message.replace("[", r"\[").replace("]", r"\]")) as info:
-        load_instance(path, 2)
+        load_site(path, 2)
     assert str(path) in str(info.value)
 
 
 def test_agent_count_below_one(tmp_path):
     path = _write(tmp_path, "s.csv", "x,y\n0,0\n1,1\n")
     with pytest.raises(ValueError, match="agent count .--agents. must be >= 1, got 0"):
-        load_instance(path, 0)
+        load_site(path, 0)
 
 
 def test_export_round_trip_replays_to_the_exported_objectives(tmp_path):
-    site = load_instance(EXAMPLE, 3)
+    site = load_site(EXAMPLE, 3)
     front = get_solver("nsga2", n_gen=60, pop_size=40, progress=False).solve(site.instance, seed=0)
     files = export_front(front, site, tmp_path / "plan", preference=(0.5, 0.5))
     assert {p.name for p in files} == {"front.csv", "routes.json", "front.png", "pick.json"}

@@ -10,7 +10,7 @@ import numpy as np
 import torch
 from torch import Tensor
 
-__all__ = ["Rollout", "select_actions", "forced_choice", "log_prob_of", "routes_from_actions"]
+__all__ = ["Rollout", "select_actions", "next_stop", "check_forced", "log_prob_of", "routes_from_actions"]
 
 
 @dataclass
@@ -46,17 +46,24 @@ def select_actions(logits: Tensor, uniform: Tensor | None) -> Tensor:
     return torch.minimum(pick, last)
 
 
-def forced_choice(forced: Tensor, t: int, allowed: Tensor, what: str) -> Tensor:
-    """The forced choices of step ``t``: ``forced[:, :, t]`` of ``forced: (B, K, T, ...)``, checked against
-    ``allowed: (B, K, ..., M)``; an illegal one is an error naming ``what``, the step and the rollout."""
-    if t >= forced.shape[2]:
-        raise ValueError(f"forced actions end after {forced.shape[2]} steps, but some rollouts are not done")
-    choice = forced[:, :, t]
+def next_stop(routes: Tensor, stop: Tensor, agent: Tensor, allowed: Tensor, t: int) -> Tensor:
+    """``(B, K)`` next stop of ``agent: (B, K)`` on its route of ``routes: (B, K, A, L)`` (0 once it
+    is done), whose position ``stop: (B, K, A)`` it advances; checked against ``allowed: (B, K, N)``."""
+    b, k, a, width = routes.shape
+    own = torch.gather(routes, 2, agent[..., None, None].expand(b, k, 1, width))[:, :, 0]  # (B, K, L)
+    at = torch.gather(stop, 2, agent[..., None])[..., 0]
+    node = torch.where(at < width, own.gather(-1, at.clamp(max=width - 1)[..., None])[..., 0], torch.zeros_like(at))
+    check_forced(node, allowed, t)
+    stop.scatter_add_(2, agent[..., None], (node > 0).long()[..., None])
+    return node
+
+
+def check_forced(choice: Tensor, allowed: Tensor, t: int) -> None:
+    """An error naming the step and the rollout when a forced ``choice: (B, K, ...)`` is not ``allowed: (B, K, ..., M)``."""
     legal = allowed.gather(-1, choice[..., None])[..., 0]
     if not bool(legal.all()):
         bad = tuple((~legal).nonzero()[0].tolist())
-        raise ValueError(f"forced {what} {int(choice[bad])} at step {t} of rollout {bad} is illegal")
-    return choice
+        raise ValueError(f"forced node {int(choice[bad])} at step {t} of rollout {bad} is illegal")
 
 
 def log_prob_of(logits: Tensor, choice: Tensor) -> Tensor:

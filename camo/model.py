@@ -30,7 +30,6 @@ from torch import Tensor, nn
 from .config import CAMOConfig
 from .gather import take_rows
 from .rollout import Encoding, first_node_scores, rollout
-from .teacher import collaborative_actions
 
 __all__ = ["ConditionalEncoder", "CAMOModel", "Encoding"]
 
@@ -164,10 +163,6 @@ class CAMOModel(ConditionalEncoder):
         """Uniforms a sampled decoding step draws: one for the agent, one for the node."""
         return 2
 
-    @staticmethod
-    def teacher_actions(routes, dist):
-        """The ``(T, 2)`` (agent, node) sequence this decoder builds ``routes`` by (:mod:`camo.teacher`)."""
-        return collaborative_actions(routes, dist)
 
     def rollout(self, enc: Encoding, coords: Tensor, dist: Tensor, row_instance: Tensor, n_agents: int,
                 first_nodes: Tensor | None, *, uniforms: Tensor | None = None, forced: Tensor | None = None):

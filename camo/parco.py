@@ -40,11 +40,10 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 from .config import CAMOConfig
-from .decoding import Rollout, forced_choice, log_prob_of, select_actions
+from .decoding import Rollout, check_forced, log_prob_of, select_actions
 from .gather import take_rows
 from .model import Aggregate, ConditionalEncoder, FeedForward
 from .state import ParallelMTSPState
-from .teacher import parallel_actions
 
 __all__ = ["MOPARCOConfig", "MOPARCOModel", "ParcoEncoding", "parco_rollout", "resolve_conflicts"]
 
@@ -107,10 +106,6 @@ class MOPARCOModel(ConditionalEncoder):
         """Uniforms a sampled decoding step draws: one per agent."""
         return n_agents
 
-    @staticmethod
-    def teacher_actions(routes, dist):
-        """The ``(T, A)`` joint steps this decoder builds ``routes`` by (:mod:`camo.teacher`)."""
-        return parallel_actions(routes, dist)
 
     def encode(self, coords: Tensor, preference: Tensor) -> ParcoEncoding:
         nodes = self.embed(coords, preference)
@@ -194,9 +189,10 @@ def parco_rollout(model: MOPARCOModel, enc: ParcoEncoding, coords: Tensor, dist:
                   n_agents: int, first_nodes: Tensor | None, *, uniforms: Tensor | None = None,
                   forced: Tensor | None = None) -> Rollout:
     """Decode ``K`` parallel rollouts per encoded row (arguments as :func:`camo.rollout.rollout`;
-    ``uniforms: (B, K, T, A)`` with ``T >= n + A``, one draw per agent and step; ``forced: (B, K, T, A)``
-    every agent's node of every step (teacher forcing, :mod:`camo.teacher`; 0 for finished agents and
-    done rollouts), with ``first_nodes`` None: ``log_prob`` is then their log-likelihood)."""
+    ``uniforms: (B, K, T, A)`` with ``T >= n + A``, one draw per agent and step; ``forced: (B, K, A, L)``
+    each agent's stops, 0-padded (teacher forcing, :mod:`camo.teacher`): agent ``k`` goes to stop
+    ``t`` at step ``t``; ``log_prob`` is then the log-likelihood of those choices, agent 0's first
+    one excepted when it is ``first_nodes``)."""
     b = coords.shape[0]
     k = 1 if first_nodes is None else first_nodes.shape[1]
     a, n_nodes = n_agents, dist.shape[-1]
@@ -205,8 +201,11 @@ def parco_rollout(model: MOPARCOModel, enc: ParcoEncoding, coords: Tensor, dist:
     sample = uniforms is not None
     if sample and (uniforms.shape[:2] != (b, k) or uniforms.shape[2] < steps or uniforms.shape[3] != a):
         raise ValueError(f"uniforms must be (B={b}, K={k}, T >= n + A = {steps}, A={a}), got {tuple(uniforms.shape)}")
-    if forced is not None and (first_nodes is not None or forced.shape[:2] != (b, k) or forced.shape[3] != a):
-        raise ValueError(f"forced must be (B={b}, K={k}, T, A={a}) with first_nodes None, got {tuple(forced.shape)}")
+    if forced is not None:
+        if forced.dim() != 4 or forced.shape[:3] != (b, k, a):
+            raise ValueError(f"forced must be (B={b}, K={k}, A={a}, L), got {tuple(forced.shape)}")
+        if first_nodes is not None and not torch.equal(forced[:, :, 0, 0], first_nodes):
+            raise ValueError("first_nodes must be the first stops of route 0 of forced")
     state = ParallelMTSPState(dist, row_instance, a, k)
     log_prob = torch.zeros(b, k, dtype=dtype, device=dev)
     agents_seq, nodes_seq = [], []
@@ -218,7 +217,8 @@ def parco_rollout(model: MOPARCOModel, enc: ParcoEncoding, coords: Tensor, dist:
         scores = model.logits(enc, state.position, state.length.to(dtype), state.remaining.to(dtype) / (n_nodes - 1),
                               allowed)
         if forced is not None:
-            choice = forced_choice(forced, t, allowed, "node")  # rollout index (b, k, agent)
+            choice = forced[..., t] if t < forced.shape[-1] else torch.zeros_like(state.position)
+            check_forced(choice, allowed, t)  # rollout index (b, k, agent)
         else:
             choice = select_actions(scores, uniforms[:, :, t] if sample else None)
         logp = log_prob_of(scores, choice)  # (B, K, A)

@@ -13,7 +13,7 @@ from typing import NamedTuple, Protocol
 import torch
 from torch import Tensor
 
-from .decoding import Rollout, forced_choice, log_prob_of, select_actions
+from .decoding import Rollout, log_prob_of, next_stop, select_actions
 from .gather import take_rows
 from .state import MTSPState
 
@@ -99,9 +99,11 @@ def rollout(
             ``None`` for ``K = 1`` free rollout.
         uniforms: ``(B, K, T, 2)`` uniforms in [0, 1), ``T >= n + A``: sample the agent and the node of
             free step t from the policy with ``uniforms[:, :, t]`` (training); ``None``: greedy.
-        forced: ``(B, K, T, 2)`` int64 ``(agent, node)`` of every free step (teacher forcing, dummy
-            ``(0, 0)`` once a rollout is done; :mod:`camo.teacher`): ``log_prob`` is then the
-            log-likelihood of these actions. An illegal forced action is an error.
+        forced: ``(B, K, A, L)`` int64 stops of each agent's route, 0-padded (teacher forcing,
+            :mod:`camo.teacher`): the agent that acts is the model's greedy choice, its node the
+            next stop of its route (home once the route is done); ``log_prob`` is then the
+            log-likelihood of the free steps' agent and node choices. With ``first_nodes``, they must be
+            route 0's first stops. A stop that is not legal then is an error.
     """
     starts = 1 if first_nodes is None else first_nodes.shape[1]
     state = MTSPState(dist, row_instance, n_agents, starts)
@@ -111,8 +113,13 @@ def rollout(
     steps = dist.shape[-1] - 1 + n_agents
     if sample and (uniforms.shape[:2] != (b, starts) or uniforms.shape[2] < steps or uniforms.shape[3:] != (2,)):
         raise ValueError(f"uniforms must be (B={b}, K={starts}, T >= n + A = {steps}, 2), got {tuple(uniforms.shape)}")
-    if forced is not None and (forced.shape[:2] != (b, starts) or forced.shape[3:] != (2,)):
-        raise ValueError(f"forced must be (B={b}, K={starts}, T, 2), got {tuple(forced.shape)}")
+    if forced is not None:
+        if forced.dim() != 4 or forced.shape[:3] != (b, starts, n_agents):
+            raise ValueError(f"forced must be (B={b}, K={starts}, A={n_agents}, L), got {tuple(forced.shape)}")
+        if first_nodes is not None and not torch.equal(forced[:, :, 0, 0], first_nodes):
+            raise ValueError("first_nodes must be the first stops of route 0 of forced")
+        stop = torch.zeros(b, starts, n_agents, dtype=torch.long, device=coords.device)
+        stop[..., 0] = int(first_nodes is not None)
     log_prob = torch.zeros(b, starts, dtype=coords.dtype, device=coords.device)
     agents, nodes = [], []
     if first_nodes is not None:
@@ -124,15 +131,14 @@ def rollout(
     t = 0
     while not bool(state.done.all()):
         agent_scores = model.agent_logits(enc, caches.pool, caches.keys, state.agent_mask())
-        if forced is not None:
-            agent = forced_choice(forced[..., 0], t, state.agent_mask(), "agent")
-        else:
-            agent = select_actions(agent_scores, uniforms[:, :, t, 0] if sample else None)
+        agent = select_actions(agent_scores, uniforms[:, :, t, 0] if sample and forced is None else None)
         here = state.agent_position(agent)
         node_mask = state.node_mask(agent)
         node_scores = model.node_logits(enc, here, state.agent_length(agent), node_mask)
-        node = forced_choice(forced[..., 1], t, node_mask, "node") if forced is not None else select_actions(
-            node_scores, uniforms[:, :, t, 1] if sample else None)
+        if forced is not None:
+            node = next_stop(forced, stop, agent, node_mask, t)
+        else:
+            node = select_actions(node_scores, uniforms[:, :, t, 1] if sample else None)
         t += 1
         if sample or forced is not None or torch.is_grad_enabled():
             log_prob = log_prob + log_prob_of(agent_scores, agent) + log_prob_of(node_scores, node)

@@ -21,7 +21,7 @@ from camo.parco import MOPARCOConfig, MOPARCOModel
 from camo.pseudo_labels import LabelStore, chunk_sizes, make_chunk
 from camo.decoding import routes_from_actions
 from camo.self_improve import ensure_labels, label_chunks
-from camo.teacher import pad_actions
+from camo.teacher import route_table
 from camo.train import train
 from momtsp_env import tchebycheff
 from solvers.encoding import decode
@@ -47,21 +47,22 @@ def test_a_model_trained_on_a_few_labels_decodes_them_greedily(cls, cfg_cls):
     coords = torch.tensor(np.stack([i.coords for i in instances]), dtype=torch.float32)
     dist = torch.tensor(np.stack([i.dist for i in instances]), dtype=torch.float32)
     lam = torch.tensor([[0.2, 0.8], [0.5, 0.5], [0.9, 0.1]])
-    forced = torch.as_tensor(pad_actions([model.teacher_actions(r, i.dist) for r, i in zip(labels, instances)], 8))[:, None]
+    forced = torch.as_tensor(route_table(labels, 6))[:, None]
+    first = forced[:, :, 0, 0]
     rows = torch.arange(3)
     opt = torch.optim.Adam(model.parameters(), lr=3e-3)
     model.train()
-    for _ in range(300):
+    for _ in range(200):
         opt.zero_grad()
-        loss = -model.rollout(model.encode(coords, lam), coords, dist, rows, 2, None, forced=forced).log_prob.sum()
+        loss = -model.rollout(model.encode(coords, lam), coords, dist, rows, 2, first, forced=forced).log_prob.sum()
         loss.backward()
         opt.step()
     model.eval()
     with torch.no_grad():
-        out = model.rollout(model.encode(coords, lam), coords, dist, rows, 2, None)
+        out = model.rollout(model.encode(coords, lam), coords, dist, rows, 2, first)
     for i, inst in enumerate(instances):
         got = routes_from_actions(out.agents[i, 0].numpy(), out.nodes[i, 0].numpy(), 2)
-        assert got == labels[i], i
+        assert sorted(got) == sorted(labels[i]), i  # the same route set (CAMO's agents may take either route)
 
 
 def test_a_label_chunk_is_seeded_replays_and_beats_the_models_own_samples():

@@ -17,8 +17,9 @@ route, in which direction each route is driven. The rule:
    model surer of its own choices: without it the choices of the untrained head drifted as the
    shared encoder learnt, and a small model imitating 3 labels did not converge in 600 steps (with
    it, in 100). A fixed interleaving ("the agent that has travelled least acts next", the env's
-   default turn rule) made the shipped model re-learn its agent selection instead: its validation
-   HV fell from 0.4011 to 0.3936 over 5 epochs of self-improvement (runs/README.md).
+   default turn rule) makes the shipped model re-learn its agent selection (its own choice is that
+   agent in 82 % / 59 % of its decisions at N50A3 / N100A4); with it, 8 epochs of self-improvement
+   left the validation HV where it was (0.4011 -> 0.4001, 0.3933 at its lowest; runs/README.md).
 3. **The parallel decoder** (MO-PARCO): every unfinished agent moves each step, agent ``k`` to the
    ``t``-th stop of its route at step ``t`` and home at step ``len(route_k)``; routes are disjoint, so
    no step has a conflict.

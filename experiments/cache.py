@@ -28,7 +28,7 @@ import numpy as np
 from momtsp_env import Instance
 from momtsp_env.atomic import atomic_write
 
-__all__ = ["Entry", "Cache", "task_key", "instance_fingerprint", "config_fingerprint", "asdict_config", "checkpoint_sha256"]
+__all__ = ["Entry", "Cache", "ShardName", "task_key", "instance_fingerprint", "config_fingerprint", "asdict_config", "checkpoint_sha256"]
 
 
 def instance_fingerprint(instance: Instance) -> str:
@@ -61,11 +61,44 @@ class Entry:
     info: dict = field(default_factory=dict)
 
 
+@dataclass(frozen=True)
+class ShardName:
+    """The one shard name format: ``{solver}__{set}__{first 12 hex digits of the config fingerprint}``."""
+
+    solver: str
+    set_name: str
+    config: str
+
+    def __str__(self) -> str:
+        return f"{self.solver}__{self.set_name}__{self.config}"
+
+    @classmethod
+    def make(cls, solver: str, set_name: str, fingerprint: str) -> ShardName:
+        return cls(solver, set_name, fingerprint[:12])
+
+    @classmethod
+    def parse(cls, stem: str) -> ShardName:
+        parts = stem.split("__")
+        if len(parts) != 3:
+            raise ValueError(f"{stem!r} is not a shard name (solver__set__config)")
+        return cls(*parts)
+
+
 class Cache:
     """A folder of shards; ``shard`` names one (method config, instance set)."""
 
     def __init__(self, root: str | os.PathLike) -> None:
         self.root = Path(root)
+
+    def shards(self, solver: str | None = None, set_name: str | None = None, config: str | None = None) -> list[ShardName]:
+        """The shards present, those of ``solver`` / ``set_name`` / ``config`` where given."""
+        names = []
+        for path in sorted(self.root.glob("*__*__*.npz")):
+            name = ShardName.parse(path.stem)
+            if (solver or name.solver) == name.solver and (set_name or name.set_name) == name.set_name \
+                    and (config or name.config) == name.config:
+                names.append(name)
+        return names
 
     def path(self, shard: str) -> Path:
         return self.root / f"{shard}.npz"

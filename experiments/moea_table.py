@@ -22,6 +22,7 @@ from momtsp_env.atomic import atomic_write
 
 from .artefacts import Artefact, Method
 from .backends import LocalBackend
+from .options import read_fronts
 from .report import collect
 from .reproduce import build_plan, execute
 
@@ -49,8 +50,7 @@ def main(argv: list[str] | None = None) -> None:
     execute(plan, LocalBackend(args.workers))
     exact = None
     if args.fronts is not None:
-        with np.load(args.fronts) as data:
-            exact = data["hv_norm"]
+        exact = read_fronts(args.fronts)
     rows = {(r.label, r.set_name): r for r in collect(plan)}
     lines = ["| method | N20A2 HV | Gap to exact | exact fronts | s/inst | N50A3 HV | s/inst | N100A4 HV | s/inst |",
              "|---|---|---|---|---|---|---|---|---|"]

@@ -1,4 +1,5 @@
-"""Command-line options made from config dataclasses: one flag per field, its help the field's docstring.
+"""The parsers every command shares: options made from config dataclasses (one flag per field, its
+help the field's docstring), ``--set`` overrides and ``--fronts`` files.
 
 The dataclass is the one source of a command's settings (as CleanRL's ``Args``): a field added to
 :class:`camo.config.TrainConfig` is a ``momtsp train`` flag with no other edit. ``--field-name`` takes
@@ -12,10 +13,15 @@ import argparse
 import ast
 import dataclasses
 import inspect
+import json
+import re
 import textwrap
 from functools import lru_cache
+from pathlib import Path
 
-__all__ = ["field_docs", "add_dataclass_arguments", "dataclass_overrides"]
+import numpy as np
+
+__all__ = ["field_docs", "add_dataclass_arguments", "dataclass_overrides", "parse_set", "read_fronts"]
 
 
 @lru_cache(maxsize=None)
@@ -63,3 +69,39 @@ def add_dataclass_arguments(parser: argparse.ArgumentParser, cls: type, *, exclu
 def dataclass_overrides(args: argparse.Namespace, names: list[str]) -> dict:
     """``{field: value}`` of the flags among ``names`` that were given."""
     return {name: getattr(args, name) for name in names if getattr(args, name) is not None}
+
+
+def parse_set(items: list[str]) -> list[tuple[str | None, str, object]]:
+    """``--set [SOLVER.]FIELD=VALUE`` items as ``(solver or None, field, value)``; a value is read as
+    JSON where it parses (numbers, true, lists), else kept as text."""
+    out = []
+    for item in items:
+        match = re.fullmatch(r"(?:([\w-]+)\.)?(\w+)=(.*)", item)
+        if not match:
+            raise ValueError(f"--set takes [SOLVER.]FIELD=VALUE, got {item!r}")
+        solver, name, text = match.groups()
+        try:
+            value = json.loads(text)
+        except json.JSONDecodeError:
+            value = text
+        out.append((solver, name, value))
+    return out
+
+
+def read_fronts(path: Path, count: int | None = None, n: int | None = None) -> np.ndarray:
+    """``--fronts``: the per-instance normalized HV (``hv_norm``) of known fronts in ``path``, the first
+    ``count`` of them; checked before any solving (its instances must have ``n`` nodes where the file
+    says)."""
+    from momtsp_env import open_npz
+
+    with open_npz(path, "--fronts file") as data:
+        if "hv_norm" not in data:
+            raise ValueError(f"--fronts {path}: has no 'hv_norm' array (found {list(data)}); it must hold the "
+                             f"per-instance normalized HV of the known fronts")
+        hv = np.asarray(data["hv_norm"], dtype=float)
+        coords = np.asarray(data["coords"]) if "coords" in data else None
+    if n is not None and coords is not None and coords.shape[1:] != (n + 1, 2):
+        raise ValueError(f"--fronts {path}: holds instances of {coords.shape[1] - 1} nodes, these have {n}")
+    if hv.ndim != 1 or len(hv) < max(1, count or 0):
+        raise ValueError(f"--fronts {path}: hv_norm holds {hv.shape} values, {count or 1} instances need one each")
+    return hv if count is None else hv[:count]

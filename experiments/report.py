@@ -67,8 +67,8 @@ class Row:
 def best_known(cache, set_name: str) -> dict[str, np.ndarray]:
     """Per instance name of ``set_name``: the non-dominated union of every cached front of it."""
     union: dict[str, list[np.ndarray]] = defaultdict(list)
-    for shard in cache.root.glob(f"*__{set_name}__*.npz"):
-        for entry in cache.load(shard.stem).values():
+    for shard in cache.shards(set_name=set_name):
+        for entry in cache.load(str(shard)).values():
             union[entry.instance].append(entry.points)
     out = {}
     for name, fronts in union.items():

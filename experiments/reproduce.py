@@ -18,8 +18,6 @@ machine). Every solve goes through ``solvers.get_solver`` (instance ``i`` of a s
 from __future__ import annotations
 
 import argparse
-import json
-import re
 import signal
 import sys
 import time
@@ -34,8 +32,9 @@ from solvers import available_solvers, solver_config
 
 from .artefacts import ARTEFACTS, CHECKPOINTS, TABLE3_EXTRA, Artefact, Method
 from .backends import Done, Task, make_backend, usable_cores
+from .options import parse_set, read_fronts
 from .provenance import cpu_model, git_commit
-from .cache import Cache, Entry, asdict_config, checkpoint_sha256, config_fingerprint, task_key
+from .cache import Cache, Entry, ShardName, asdict_config, checkpoint_sha256, config_fingerprint, task_key
 
 __all__ = ["Cell", "Plan", "build_plan", "execute", "add_arguments", "run", "ROBOT_INSTANCE", "DEFAULT_TSPLIB"]
 
@@ -89,22 +88,6 @@ class Plan:
         return self.cache.load(cell.shard) if cell.shard else {}
 
 
-def _set_overrides(items: list[str]) -> list[tuple[str | None, str, object]]:
-    """``--set [SOLVER.]FIELD=VALUE`` items as ``(solver or None, field, value)``."""
-    out = []
-    for item in items:
-        match = re.fullmatch(r"(?:([\w-]+)\.)?(\w+)=(.*)", item)
-        if not match:
-            raise ValueError(f"--set takes [SOLVER.]FIELD=VALUE, got {item!r}")
-        solver, name, text = match.groups()
-        try:
-            value = json.loads(text)
-        except json.JSONDecodeError:
-            value = text
-        out.append((solver, name, value))
-    return out
-
-
 def instances_for(set_name: str, count: int, tsplib_dir: str | Path | None) -> list[Instance]:
     """The first ``count`` instances of a standard set, a TSPLIB ``name-A<k>``, or the robot scenario."""
     if set_name in STANDARD_DATASETS:
@@ -127,6 +110,17 @@ def _methods(artefact: Artefact, labels: list[str] | None) -> tuple[Method, ...]
     return tuple(pool[label] for label in labels)
 
 
+def _check_set_fields(sets, chosen: tuple[Method, ...], registered: set[str], artefact: str) -> None:
+    """Refuse a ``--set`` that no planned method would use: an unknown solver prefix, or a field no
+    planned method's config has (a misspelt field would otherwise leave the default budget running)."""
+    fields = {f for m in chosen if m.solver in registered for f in asdict_config(solver_config(m.solver))}
+    for solver, name, _ in sets:
+        if solver is not None and solver not in registered:
+            raise ValueError(f"--set {solver}.{name}: there is no solver {solver!r}; valid are {sorted(registered)}")
+        if solver is None and name not in fields:
+            raise ValueError(f"--set {name}: no method of {artefact} has a config field {name!r}; valid are {sorted(fields)}")
+
+
 def build_plan(
     artefact: Artefact,
     *,
@@ -144,8 +138,9 @@ def build_plan(
     unknown_sets = sorted(set(set_names or ()) - set(artefact.sets))
     if unknown_sets:
         raise ValueError(f"{artefact.name} has no instance set(s) {unknown_sets}; valid are {list(artefact.sets)}")
-    sets = _set_overrides(list(overrides))
+    sets = parse_set(list(overrides))
     registered = set(available_solvers())
+    _check_set_fields(sets, _methods(artefact, methods), registered, artefact.name)
     if artefact.name == "table3":
         folder = Path(tsplib_dir) if tsplib_dir else DEFAULT_TSPLIB
         if not folder.is_dir():
@@ -198,7 +193,7 @@ def build_plan(
             cell.instances = instance_cache[(set_name, count)]
             sha = checkpoint_sha256(config)
             fp = config_fingerprint(method.solver, config, sha)
-            cell.shard = f"{method.solver}__{set_name}__{fp[:12]}"
+            cell.shard = str(ShardName.make(method.solver, set_name, fp))
             cell.keys = [task_key(fp, inst, seed) for seed, inst in enumerate(cell.instances)]
             cell.solver_overrides = solver_overrides
             cell.meta = {"solver": method.solver, "set": set_name, "config": config, "checkpoint_sha256": sha}
@@ -219,7 +214,7 @@ def _seconds(plan: Plan, shard: str) -> list[float]:
 def _solver_rate(plan: Plan, solver: str, set_name: str, n: int) -> float:
     """Mean seconds per instance of every cached solve of ``solver`` on ``set_name`` (any config), else
     the built-in rate at ``n`` nodes."""
-    measured = [t for s in plan.cache.root.glob(f"{solver}__{set_name}__*.npz") for t in _seconds(plan, s.stem)]
+    measured = [t for s in plan.cache.shards(solver, set_name) for t in _seconds(plan, str(s))]
     return sum(measured) / len(measured) if measured else builtin_rate(solver, n)
 
 
@@ -228,11 +223,10 @@ def _scaled_rate(plan: Plan, cell: Cell, n: int) -> float | None:
     sets: the power law in n fitted to their means (least squares in log-log; through one set, the
     built-in exponent); ``None`` when the config has run on no other standard set."""
     points = []
-    for path in plan.cache.root.glob(f"{cell.method.solver}__*__{cell.shard.rsplit('__', 1)[1]}.npz"):
-        set_name = path.stem.split("__")[1]
-        seconds = _seconds(plan, path.stem)
-        if set_name != cell.set_name and set_name in STANDARD_DATASETS and seconds:
-            points.append((STANDARD_DATASETS[set_name].n, sum(seconds) / len(seconds)))
+    for shard in plan.cache.shards(cell.method.solver, config=ShardName.parse(cell.shard).config):
+        seconds = _seconds(plan, str(shard))
+        if shard.set_name != cell.set_name and shard.set_name in STANDARD_DATASETS and seconds:
+            points.append((STANDARD_DATASETS[shard.set_name].n, sum(seconds) / len(seconds)))
     if not points:
         return None
     log_n, log_s = np.log([p[0] for p in points]), np.log([p[1] for p in points])
@@ -377,22 +371,9 @@ def _stop(signum: int, frame: object) -> None:
 
 
 def _read_reference(path: Path) -> dict:
-    """``--fronts``: exact N20A2 fronts' ``hv_norm``; refused if it does not fit N20A2."""
-    import numpy as np
-
-    if not path.is_file():
-        raise FileNotFoundError(f"--fronts {path}: no such file")
-    try:
-        with np.load(path) as data:
-            hv = np.asarray(data["hv_norm"], dtype=float)
-            coords = np.asarray(data["coords"]) if "coords" in data else None
-    except (OSError, ValueError) as exc:
-        raise ValueError(f"--fronts {path}: not a readable .npz ({exc})") from exc
-    except KeyError as exc:
-        raise ValueError(f"--fronts {path}: has no 'hv_norm' array (per-instance normalized HV of the exact fronts)") from exc
+    """``--fronts``: the exact N20A2 fronts' ``hv_norm`` (:func:`experiments.options.read_fronts`)."""
     spec = STANDARD_DATASETS["N20A2"]
-    if coords is not None and coords.shape[1:] != (spec.n + 1, 2):
-        raise ValueError(f"--fronts {path}: holds instances of {coords.shape[1] - 1} nodes, N20A2 has {spec.n}")
-    if hv.ndim != 1 or len(hv) < 1 or len(hv) > spec.size:
+    hv = read_fronts(path, n=spec.n)
+    if len(hv) > spec.size:
         raise ValueError(f"--fronts {path}: hv_norm has shape {hv.shape}; N20A2 needs 1..{spec.size} values")
     return {"N20A2": hv}

@@ -17,14 +17,14 @@ was cut off; a second run on the same file is refused while the first one writes
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 import numpy as np
 
-from momtsp_env import gap, load_site, normalize_preference, normalized_hv, open_npz, reference_point
+from momtsp_env import gap, load_site, normalize_preference, normalized_hv, reference_point
 from solvers import ParetoSet, available_solvers
 
+from .options import parse_set, read_fronts
 from .runs import resolve_instances, solve_instances, standard_reference_point
 
 
@@ -32,17 +32,14 @@ from .runs import resolve_instances, solve_instances, standard_reference_point
 DEFAULT_OUT = "momtsp_runs"
 
 
-def _parse_set(items: list[str]) -> dict:
-    overrides = {}
-    for item in items:
-        if "=" not in item:
-            raise SystemExit(f"--set takes FIELD=VALUE, got {item!r}")
-        key, value = item.split("=", 1)
-        try:
-            overrides[key] = json.loads(value)
-        except json.JSONDecodeError:
-            overrides[key] = value
-    return overrides
+def _overrides(items: list[str], method: str) -> dict:
+    """``--set`` items of one method (a ``SOLVER.`` prefix must name it)."""
+    out = {}
+    for solver, name, value in parse_set(items):
+        if solver not in (None, method):
+            raise ValueError(f"--set {solver}.{name}: this run solves with {method}, not {solver}")
+        out[name] = value
+    return out
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -63,18 +60,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--tsplib-dir", default=None, help="folder holding TSPLIB .tsp files")
     parser.add_argument("--workers", type=int, default=1, help="instances solved in parallel processes")
     parser.add_argument("--out", type=Path, default=None, help="result file (default momtsp_runs/<method>_<dataset>.npz)")
-
-
-def _fronts_hv(path: Path, count: int) -> np.ndarray:
-    """``hv_norm`` of the first ``count`` instances of ``--fronts``, checked before any solving."""
-    with open_npz(path, "--fronts file") as data:
-        if "hv_norm" not in data:
-            raise ValueError(f"--fronts {path}: has no 'hv_norm' array (found {list(data)}); it must hold the "
-                             f"per-instance normalized HV of the known fronts")
-        hv = np.asarray(data["hv_norm"], dtype=float)
-    if hv.ndim != 1 or len(hv) < count:
-        raise ValueError(f"--fronts {path}: hv_norm holds {hv.shape} values, {count} instances need one each")
-    return hv[:count]
 
 
 def _preference(text: str | None):
@@ -98,7 +83,7 @@ def _solve_site(args: argparse.Namespace) -> int:
     if args.export is not None and args.export.exists() and not args.export.is_dir():
         raise ValueError(f"--export {args.export} is a file; give a folder")
     out = args.out or Path(DEFAULT_OUT) / f"{args.method}_{site.instance.name}.npz"
-    result = solve_instances(args.method, [site.instance], seed=args.seed, overrides=_parse_set(args.set), out=out)
+    result = solve_instances(args.method, [site.instance], seed=args.seed, overrides=_overrides(args.set, args.method), out=out)
     points = site.to_user(result.fronts[0])
     if args.ref_point is not None:
         ref = tuple(args.ref_point)
@@ -132,10 +117,10 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError("--agents and --export go with --instance")
     instances, label = resolve_instances(args.dataset, args.limit, args.tsplib_dir)
     ref = tuple(args.ref_point) if args.ref_point else standard_reference_point(label, instances)
-    best = _fronts_hv(args.fronts, len(instances)) if args.fronts is not None else None
+    best = read_fronts(args.fronts, len(instances)) if args.fronts is not None else None
     out = args.out or Path(DEFAULT_OUT) / f"{args.method}_{label}.npz"
     result = solve_instances(
-        args.method, instances, seed=args.seed, overrides=_parse_set(args.set), ref=ref, out=out, workers=args.workers
+        args.method, instances, seed=args.seed, overrides=_overrides(args.set, args.method), ref=ref, out=out, workers=args.workers
     )
     print(f"{'instance':<16} {'points':>6} {'min f1':>8} {'min f2':>8} {'HV':>8} {'Gap %':>8} {'time s':>8}")
     for i, name in enumerate(result.names):

@@ -214,6 +214,8 @@ def test_ray_backend_gives_the_local_results(tmp_path):
     (["table3", "--tsplib-dir", "/nonexistent/tsplib"], "needs the TSPLIB files"),
     (["table1", "--limit", "0"], "--limit must be >= 1"),
     (["table1", "--set", "nsga2.n_gens=3"], "nsga2 has no config field 'n_gens'"),
+    (["table1", "--set", "n_gens=50"], "--set n_gens: no method of table1 has a config field 'n_gens'"),
+    (["table1", "--set", "nsga9.n_gen=5"], "--set nsga9.n_gen: there is no solver 'nsga9'"),
     (["table1", "--backend", "ray", "--address", "127.0.0.1:1"], "cannot reach the Ray cluster"),
 ])
 def test_bad_input_is_refused_before_solving(tmp_path, args, message):
@@ -231,7 +233,7 @@ def test_reference_file_of_the_wrong_size_is_refused(tmp_path):
     np.savez(bad, hv_norm=np.ones(3), coords=np.zeros((3, 31, 2)))
     proc = subprocess.run([sys.executable, "-m", "experiments.cli", "reproduce", "table1", "--fronts", str(bad),
                            "--out", str(tmp_path / "o"), "--dry-run"], cwd=ROOT, capture_output=True, text=True, timeout=120)
-    assert proc.returncode == 2 and "holds instances of 30 nodes, N20A2 has 20" in proc.stderr
+    assert proc.returncode == 2 and "holds instances of 30 nodes, these have 20" in proc.stderr
     np.savez(bad, other=np.ones(3))
     proc = subprocess.run([sys.executable, "-m", "experiments.cli", "reproduce", "table1", "--fronts", str(bad),
                            "--out", str(tmp_path / "o"), "--dry-run"], cwd=ROOT, capture_output=True, text=True, timeout=120)

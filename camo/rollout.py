@@ -100,9 +100,9 @@ def rollout(
         uniforms: ``(B, K, T, 2)`` uniforms in [0, 1), ``T >= n + A``: sample the agent and the node of
             free step t from the policy with ``uniforms[:, :, t]`` (training); ``None``: greedy.
         forced: ``(B, K, A, L)`` int64 stops of each agent's route, 0-padded (teacher forcing,
-            :mod:`camo.teacher`): the agent that acts is the model's greedy choice, its node the
-            next stop of its route (home once the route is done); ``log_prob`` is then the
-            log-likelihood of the free steps' agent and node choices. With ``first_nodes``, they must be
+            :mod:`camo.teacher`): the agent that acts is the unfinished one that has travelled
+            least, its node the next stop of its route (home once the route is done); ``log_prob``
+            is then the log-likelihood of the free steps' agent and node choices. With ``first_nodes``, they must be
             route 0's first stops. A stop that is not legal then is an error.
     """
     starts = 1 if first_nodes is None else first_nodes.shape[1]
@@ -131,7 +131,10 @@ def rollout(
     t = 0
     while not bool(state.done.all()):
         agent_scores = model.agent_logits(enc, caches.pool, caches.keys, state.agent_mask())
-        agent = select_actions(agent_scores, uniforms[:, :, t, 0] if sample and forced is None else None)
+        if forced is not None:  # the unfinished agent that has travelled least (ties: the lowest index)
+            agent = torch.where(state.agent_mask(), state.length, torch.inf).argmin(dim=-1)
+        else:
+            agent = select_actions(agent_scores, uniforms[:, :, t, 0] if sample else None)
         here = state.agent_position(agent)
         node_mask = state.node_mask(agent)
         node_scores = model.node_logits(enc, here, state.agent_length(agent), node_mask)

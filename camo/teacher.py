@@ -10,22 +10,22 @@ route, in which direction each route is driven. The rule:
    shipped camo.pt's own greedy solutions had a log-likelihood of -3.3 / -4.0 nats per node under it
    (N50A3 / N100A4, 8 instances each) once re-oriented from the end nearer the depot and reassigned
    longest-first, -1.3 / -1.5 as given (with the interleaving fixed to "least travelled first").
-2. **Which agent acts next** (the collaborative decoder, CAMO): the model's own greedy choice among
-   the unfinished agents, as at inference; the chosen agent goes to its route's next stop, or home
-   (node 0, finished) once its route is done. The route set does not depend on the interleaving, so
-   any agent is right; the loss counts the chosen agent's log-probability too, which only makes the
-   model surer of its own choices: without it the choices of the untrained head drifted as the
-   shared encoder learnt, and a small model imitating 3 labels did not converge in 600 steps (with
-   it, in 100). A fixed interleaving ("the agent that has travelled least acts next", the env's
-   default turn rule) makes the shipped model re-learn its agent selection (its own choice is that
-   agent in 82 % / 59 % of its decisions at N50A3 / N100A4); with it, 8 epochs of self-improvement
-   left the validation HV where it was (0.4011 -> 0.4001, 0.3933 at its lowest; runs/README.md).
+2. **Which agent acts next** (the collaborative decoder, CAMO): the unfinished agent that has
+   travelled least (ties: the lowest index), as if robots drove at one speed and the one that
+   arrives first chooses first (the env's default turn rule); it goes to its route's next stop, or
+   home (node 0, finished) once its route is done. Two other rules were tried (runs/README.md): the
+   canonical re-orientation above, and the model's own greedy agent choice (the label giving only
+   where it goes, the loss also counting the chosen agent to keep those choices steady). The
+   latter collapsed within one epoch: the shipped model began to send agents home at once
+   (validation HV 0.4022 -> 0.3835; at the preference (0, 1) an agent idle and the makespan 3.8-4.4
+   instead of 2.8-3.4 on three N50A3 instances).
 3. **The parallel decoder** (MO-PARCO): every unfinished agent moves each step, agent ``k`` to the
    ``t``-th stop of its route at step ``t`` and home at step ``len(route_k)``; routes are disjoint, so
    no step has a conflict.
 
 Both take the same ``(A, L)`` table of stops (:func:`route_table`, 0-padded); the first stop of
-route 0 is the rollout's ``first_nodes`` (not imitated: it was a forced start when the label was made).
+route 0 is the rollout's ``first_nodes``, not imitated: it was a random forced start when the label
+was made, and imitating it would teach the first-node scores that rank the POMO starts to be flat.
 The forced rollouts replay to the same routes and objectives (tests/test_teacher.py); their
 ``log_prob`` is the log-likelihood of the choices (:func:`camo.rollout.rollout`,
 :func:`camo.parco.parco_rollout` with ``forced``).

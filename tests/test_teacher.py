@@ -53,19 +53,21 @@ def test_forced_rollouts_replay_to_the_same_routes_and_objectives(n, a, seed, fi
         assert torch.isfinite(out.log_prob).all() and float(out.log_prob.detach()) <= 0
 
 
-def test_the_agent_is_the_models_choice_and_the_first_stop_is_the_start():
+def test_the_least_travelled_agent_acts_and_the_first_stop_is_the_start():
     inst = momtsp_env.uniform(7, 3, seed=2)
     routes = [[3, 1], [5, 7, 2], [4, 6]]
     torch.manual_seed(0)
     model = CAMOModel(CAMOConfig(**TINY)).eval()
     with_start, without = _forced(model, inst, routes), _forced(model, inst, routes, first=False)
     assert float(with_start.log_prob.detach()) > float(without.log_prob.detach())  # the start's node is not counted
-    # the agents that act are the model's own greedy choices
-    coords = torch.tensor(inst.coords, dtype=torch.float32)[None]
-    enc = model.encode(coords, torch.tensor([[0.5, 0.5]]))
-    free = model.rollout(enc, coords, torch.tensor(inst.dist, dtype=torch.float32)[None], torch.zeros(1, dtype=torch.long),
-                         3, torch.tensor([[3]]))
-    assert free.agents[0, 0, 1] == with_start.agents[0, 0, 1]  # the first free agent choice is the model's
+    agents, nodes = with_start.agents[0, 0].tolist(), with_start.nodes[0, 0].tolist()
+    length, position, done = np.zeros(3), [0, 0, 0], [False] * 3
+    for k, (agent, node) in enumerate(zip(agents, nodes)):
+        if k:  # after the forced start, always the unfinished agent that has travelled least
+            assert agent == min((i for i in range(3) if not done[i]), key=lambda i: (length[i], i))
+        length[agent] += inst.dist[position[agent], node]
+        position[agent], done[agent] = node, node == 0
+    assert agents[:3] == [0, 1, 2] and nodes[:3] == [3, 5, 4]
 
 
 def test_bad_forced_routes_are_errors_naming_the_step():

@@ -136,93 +136,125 @@ def train(
             :func:`camo.pseudo_labels.label_chunk`; default: in this process). Labels go to
             ``out_dir/labels``.
     """
-    out = Path(out_dir)
-    ckpt_path, log_path, best_path = out / "last.pt", out / "log.csv", out / "best.pt"
-    prev_path = out / "last.prev.pt"  # the checkpoint before last.pt, kept until a newer one is whole
-    rank, size = world()
-    dev = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
-    if dev.type == "cuda" and size > 1:
-        dev = torch.device("cuda", int(os.environ.get("LOCAL_RANK", 0)))
-    cfg, model_cfg, model, opt_state, counters, log = _start(ckpt_path, prev_path, cfg, model_cfg, resume, init_from,
-                                                             wall_overrides)
-    model.to(dev).train()
-    optimizer = torch.optim.Adam(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
-    if opt_state is not None:
-        optimizer.load_state_dict(opt_state)
-    wrapped: torch.nn.Module = model
-    if size > 1:
-        from torch.nn.parallel import DistributedDataParallel
+    run = _Run(Path(out_dir), cfg, model_cfg, resume, init_from, device, wall_overrides)
+    return run.train(progress, label_map)
 
-        wrapped = DistributedDataParallel(model, device_ids=[dev.index] if dev.type == "cuda" else None)
-    steps_per_epoch = -(-cfg.instances_per_epoch // cfg.batch_size)
-    store = store_for(out) if cfg.mode == "self-improve" else None
-    sets = validation_sets(cfg.val_instances, cfg.val_sets) if cfg.val_instances > 0 and rank == 0 else {}
 
-    def state(with_optimizer: bool) -> dict:
-        data = {"policy": policy_name(model_cfg), "model_config": model_cfg.to_dict(), "model": model.state_dict(),
-                "train_config": cfg.to_dict(), "progress": counters, "log": log}
-        return {**data, "optimizer": optimizer.state_dict()} if with_optimizer else data
+class _Run:
+    """One training run: its model, optimiser, counters and log, the files it writes, and its loop."""
 
-    def checkpoint() -> None:
-        if rank == 0:
-            _save_keeping_previous(ckpt_path, prev_path, state(with_optimizer=True))
-            _write_log(log_path, log)
+    def __init__(self, out: Path, cfg, model_cfg, resume: bool, init_from, device, wall_overrides) -> None:
+        self.out = out
+        self.ckpt_path, self.log_path, self.best_path = out / "last.pt", out / "log.csv", out / "best.pt"
+        self.prev_path = out / "last.prev.pt"  # the checkpoint before last.pt, kept until a newer one is whole
+        self.rank, self.size = world()
+        dev = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
+        if dev.type == "cuda" and self.size > 1:
+            dev = torch.device("cuda", int(os.environ.get("LOCAL_RANK", 0)))
+        self.dev = dev
+        self.cfg, self.model_cfg, self.model, opt_state, self.counters, self.log = _start(
+            self.ckpt_path, self.prev_path, cfg, model_cfg, resume, init_from, wall_overrides)
+        self.model.to(dev).train()
+        self.optimizer = torch.optim.Adam(self.model.parameters(), lr=self.cfg.lr, weight_decay=self.cfg.weight_decay)
+        if opt_state is not None:
+            self.optimizer.load_state_dict(opt_state)
+        self.wrapped: torch.nn.Module = self.model
+        if self.size > 1:
+            from torch.nn.parallel import DistributedDataParallel
 
-    started, cpu_started = time.perf_counter(), time.process_time()
-    base_wall, last_save = counters["wall_s"], started
-    base_cpu = counters.get("cpu_s", 0.0)  # this process's CPU seconds (and label workers'), over all sessions
-    bar = tqdm(total=cfg.epochs * steps_per_epoch, initial=counters["epoch"] * steps_per_epoch + counters["step"],
-               disable=not progress or rank != 0, unit="step", desc="camo train")
-    while counters["epoch"] < cfg.epochs:
-        epoch = counters["epoch"]
-        if store is not None and rank == 0:
+            self.wrapped = DistributedDataParallel(self.model, device_ids=[dev.index] if dev.type == "cuda" else None)
+        self.steps_per_epoch = -(-self.cfg.instances_per_epoch // self.cfg.batch_size)
+        self.store = store_for(out) if self.cfg.mode == "self-improve" else None
+        self.sets = (validation_sets(self.cfg.val_instances, self.cfg.val_sets)
+                     if self.cfg.val_instances > 0 and self.rank == 0 else {})
+
+    def state(self, with_optimizer: bool) -> dict:
+        data = {"policy": policy_name(self.model_cfg), "model_config": self.model_cfg.to_dict(),
+                "model": self.model.state_dict(), "train_config": self.cfg.to_dict(), "progress": self.counters,
+                "log": self.log}
+        return {**data, "optimizer": self.optimizer.state_dict()} if with_optimizer else data
+
+    def checkpoint(self) -> None:
+        if self.rank == 0:
+            _save_keeping_previous(self.ckpt_path, self.prev_path, self.state(with_optimizer=True))
+            _write_log(self.log_path, self.log)
+
+    def train(self, progress: bool, label_map: LabelMap | None) -> Path:
+        cfg, counters = self.cfg, self.counters
+        self.started, self.cpu_started = time.perf_counter(), time.process_time()
+        self.base_wall, self.last_save = counters["wall_s"], self.started
+        self.base_cpu = counters.get("cpu_s", 0.0)  # this process's CPU seconds (and label workers'), all sessions
+        bar = tqdm(total=cfg.epochs * self.steps_per_epoch, initial=counters["epoch"] * self.steps_per_epoch
+                   + counters["step"], disable=not progress or self.rank != 0, unit="step", desc="camo train")
+        try:
+            while counters["epoch"] < cfg.epochs:
+                epoch = counters["epoch"]
+                self.label(epoch, label_map, progress)
+                if not self.steps(epoch, bar):
+                    return self.ckpt_path
+                self.end_epoch(epoch)
+        finally:
+            bar.close()
+        return self.ckpt_path
+
+    def label(self, epoch: int, label_map: LabelMap | None, progress: bool) -> None:
+        """Self-improvement: the epoch's labels, by the model as it is now (rank 0 writes them)."""
+        if self.store is None:
+            return
+        if self.rank == 0:
             labelled = time.perf_counter()
-            base_cpu += ensure_labels(store, model, lambda: state(with_optimizer=False), cfg, epoch,
-                                      label_map=label_map, progress=progress)
-            spent = time.perf_counter() - labelled
-            counters["label_s"] = counters.get("label_s", 0.0) + spent
-        if store is not None and size > 1:
+            self.base_cpu += ensure_labels(self.store, self.model, lambda: self.state(with_optimizer=False), self.cfg,
+                                           epoch, label_map=label_map, progress=progress)
+            self.counters["label_s"] = self.counters.get("label_s", 0.0) + time.perf_counter() - labelled
+        if self.size > 1:
             dist.barrier()
-        while counters["step"] < steps_per_epoch:
-            if store is None:
-                loss, reward = train_step(wrapped, model, optimizer, cfg, epoch, counters["step"], dev)
+
+    def steps(self, epoch: int, bar) -> bool:
+        """The epoch's remaining steps; False when the run stopped on ``max_wall_s`` (after a checkpoint)."""
+        cfg, counters = self.cfg, self.counters
+        while counters["step"] < self.steps_per_epoch:
+            if self.store is None:
+                loss, reward = train_step(self.wrapped, self.model, self.optimizer, cfg, epoch, counters["step"], self.dev)
             else:
-                loss, reward = self_improve_step(wrapped, model, optimizer, cfg, epoch, counters["step"], dev, store)
+                loss, reward = self_improve_step(self.wrapped, self.model, self.optimizer, cfg, epoch, counters["step"],
+                                                 self.dev, self.store)
             now = time.perf_counter()
             counters.update(step=counters["step"] + 1, instances=counters["instances"] + cfg.batch_size,
                             loss_sum=counters["loss_sum"] + loss, reward_sum=counters["reward_sum"] + reward,
-                            wall_s=base_wall + now - started, cpu_s=base_cpu + time.process_time() - cpu_started)
+                            wall_s=self.base_wall + now - self.started,
+                            cpu_s=self.base_cpu + time.process_time() - self.cpu_started)
             bar.update(1)
-            bar.set_postfix({"epoch": epoch, "loss": f"{loss:.3f}", "gain %" if store else "reward": f"{reward:.3f}"})
-            out_of_time = _agreed(cfg.max_wall_s > 0 and now - started >= cfg.max_wall_s, size, dev)
-            if out_of_time or now - last_save >= cfg.save_every_s:
-                checkpoint()
-                last_save = now
+            bar.set_postfix({"epoch": epoch, "loss": f"{loss:.3f}", "gain %" if self.store else "reward": f"{reward:.3f}"})
+            out_of_time = _agreed(cfg.max_wall_s > 0 and now - self.started >= cfg.max_wall_s, self.size, self.dev)
+            if out_of_time or now - self.last_save >= cfg.save_every_s:
+                self.checkpoint()
+                self.last_save = now
             if out_of_time:
-                bar.close()
-                return ckpt_path
-        counters["cpu_s"] = base_cpu + time.process_time() - cpu_started
+                return False
+        return True
+
+    def end_epoch(self, epoch: int) -> None:
+        """The epoch's log row and validation, best.pt, a snapshot, the checkpoint, old labels pruned."""
+        cfg, counters, log = self.cfg, self.counters, self.log
+        counters["cpu_s"] = self.base_cpu + time.process_time() - self.cpu_started
         row = {"epoch": epoch, "instances": counters["instances"], "wall_s": round(counters["wall_s"], 1),
-               "cpu_s": round(counters["cpu_s"], 1),
-               "loss": counters["loss_sum"] / steps_per_epoch,
-               "label_gain" if store is not None else "reward": counters["reward_sum"] / steps_per_epoch}
-        if store is not None:  # of wall_s so far: the time spent labelling, and the rest (steps, validation)
-            spent = store.seconds(epoch)
+               "cpu_s": round(counters["cpu_s"], 1), "loss": counters["loss_sum"] / self.steps_per_epoch,
+               "label_gain" if self.store is not None else "reward": counters["reward_sum"] / self.steps_per_epoch}
+        if self.store is not None:  # of wall_s so far: the time spent labelling, and the rest (steps, validation)
+            spent = self.store.seconds(epoch)
             row.update(labelled=(epoch + 1) * label_chunks(cfg) * cfg.batch_size, label_s=round(counters["label_s"], 1),
                        step_s=round(counters["wall_s"] - counters["label_s"], 1),
                        label_cpu_s=round(spent["sample_s"], 2), label_ls_cpu_s=round(spent["ls_s"], 2))
-        if sets:
-            row.update({f"val_hv_{name}": value for name, value in validate(model, sets, cfg, dev).items()})
-            model.train()
+        if self.sets:
+            row.update({f"val_hv_{name}": value for name, value in validate(self.model, self.sets, cfg, self.dev).items()})
+            self.model.train()
         log.append(row)
         counters.update(epoch=epoch + 1, step=0, loss_sum=0.0, reward_sum=0.0)
-        if sets and score(row) > max((score(r) for r in log[:-1]), default=float("-inf")):
-            save_checkpoint(best_path, state(with_optimizer=False))
-        if rank == 0 and cfg.snapshot_every and (epoch + 1) % cfg.snapshot_every == 0:
-            save_checkpoint(out / "snapshots" / f"e{epoch + 1:04d}.pt", state(with_optimizer=False))
-        checkpoint()
-        if store is not None and rank == 0:  # the next epoch reads its last label_rounds epochs only
-            store.prune(counters["epoch"] - cfg.label_rounds + 1)
-        last_save = time.perf_counter()
-    bar.close()
-    return ckpt_path
+        if self.sets and score(row) > max((score(r) for r in log[:-1]), default=float("-inf")):
+            save_checkpoint(self.best_path, self.state(with_optimizer=False))
+        if self.rank == 0 and cfg.snapshot_every and (epoch + 1) % cfg.snapshot_every == 0:
+            save_checkpoint(self.out / "snapshots" / f"e{epoch + 1:04d}.pt", self.state(with_optimizer=False))
+        self.checkpoint()
+        if self.store is not None and self.rank == 0:  # the next epoch reads its last label_rounds epochs only
+            self.store.prune(counters["epoch"] - cfg.label_rounds + 1)
+        self.last_save = time.perf_counter()

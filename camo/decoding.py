@@ -10,7 +10,7 @@ import numpy as np
 import torch
 from torch import Tensor
 
-__all__ = ["Rollout", "select_actions", "next_stop", "check_forced", "log_prob_of", "routes_from_actions"]
+__all__ = ["Rollout", "select_actions", "check_decoding_inputs", "next_stop", "check_forced", "log_prob_of", "routes_from_actions"]
 
 
 @dataclass
@@ -44,6 +44,20 @@ def select_actions(logits: Tensor, uniform: Tensor | None) -> Tensor:
     index = torch.arange(probs.shape[-1], device=probs.device)
     last = torch.where(probs > 0, index, -1).max(dim=-1).values  # rounding can put the draw past the end
     return torch.minimum(pick, last)
+
+
+def check_decoding_inputs(b: int, k: int, a: int, n_nodes: int, draws: int, uniforms: Tensor | None,
+                          forced: Tensor | None, first_nodes: Tensor | None) -> None:
+    """Refuse ``uniforms`` other than ``(B, K, T >= n + A, draws)`` and ``forced`` other than
+    ``(B, K, A, L)`` whose route 0 starts with ``first_nodes`` (where given): both decoders' inputs."""
+    steps = n_nodes - 1 + a
+    if uniforms is not None and (uniforms.shape[:2] != (b, k) or uniforms.shape[2] < steps or uniforms.shape[3:] != (draws,)):
+        raise ValueError(f"uniforms must be (B={b}, K={k}, T >= n + A = {steps}, {draws}), got {tuple(uniforms.shape)}")
+    if forced is not None:
+        if forced.dim() != 4 or forced.shape[:3] != (b, k, a):
+            raise ValueError(f"forced must be (B={b}, K={k}, A={a}, L), got {tuple(forced.shape)}")
+        if first_nodes is not None and not torch.equal(forced[:, :, 0, 0], first_nodes):
+            raise ValueError("first_nodes must be the first stops of route 0 of forced")
 
 
 def next_stop(routes: Tensor, stop: Tensor, agent: Tensor, allowed: Tensor, t: int) -> Tensor:

@@ -40,7 +40,7 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 from .config import CAMOConfig
-from .decoding import Rollout, check_forced, log_prob_of, select_actions
+from .decoding import Rollout, check_decoding_inputs, check_forced, log_prob_of, select_actions
 from .gather import take_rows
 from .model import Aggregate, ConditionalEncoder, FeedForward
 from .state import ParallelMTSPState
@@ -185,6 +185,25 @@ def resolve_conflicts(choice: Tensor, priority: Tensor, live: Tensor, active: Te
     return happens & ~refuse
 
 
+def _pomo_start(choice: Tensor, priority: Tensor, live: Tensor, first_nodes: Tensor | None):
+    """``(choice, priority, counted)`` of a step: with ``first_nodes`` (the first step of POMO starts)
+    agent 0's choice is forced to them, wins every conflict and is not counted in the log-probability."""
+    if first_nodes is None:
+        return choice, priority, live
+    choice, priority, counted = choice.clone(), priority.clone(), live.clone()
+    choice[..., 0] = first_nodes
+    priority[..., 0] = float("inf")
+    counted[..., 0] = False
+    return choice, priority, counted
+
+
+def _check_forced_happen(choice: Tensor, happens: Tensor, live: Tensor, t: int) -> None:
+    if not bool((happens | ~live).all()):
+        bad = tuple((live & ~happens).nonzero()[0].tolist())
+        raise ValueError(f"forced node {int(choice[bad])} at step {t} of rollout {bad} does not happen (two "
+                         f"agents chose it, or every agent chose to finish)")
+
+
 def parco_rollout(model: MOPARCOModel, enc: ParcoEncoding, coords: Tensor, dist: Tensor, row_instance: Tensor,
                   n_agents: int, first_nodes: Tensor | None, *, uniforms: Tensor | None = None,
                   forced: Tensor | None = None) -> Rollout:
@@ -197,15 +216,8 @@ def parco_rollout(model: MOPARCOModel, enc: ParcoEncoding, coords: Tensor, dist:
     k = 1 if first_nodes is None else first_nodes.shape[1]
     a, n_nodes = n_agents, dist.shape[-1]
     dev, dtype = coords.device, coords.dtype
-    steps = n_nodes - 1 + a
     sample = uniforms is not None
-    if sample and (uniforms.shape[:2] != (b, k) or uniforms.shape[2] < steps or uniforms.shape[3] != a):
-        raise ValueError(f"uniforms must be (B={b}, K={k}, T >= n + A = {steps}, A={a}), got {tuple(uniforms.shape)}")
-    if forced is not None:
-        if forced.dim() != 4 or forced.shape[:3] != (b, k, a):
-            raise ValueError(f"forced must be (B={b}, K={k}, A={a}, L), got {tuple(forced.shape)}")
-        if first_nodes is not None and not torch.equal(forced[:, :, 0, 0], first_nodes):
-            raise ValueError("first_nodes must be the first stops of route 0 of forced")
+    check_decoding_inputs(b, k, a, n_nodes, a, uniforms, forced, first_nodes)
     state = ParallelMTSPState(dist, row_instance, a, k)
     log_prob = torch.zeros(b, k, dtype=dtype, device=dev)
     agents_seq, nodes_seq = [], []
@@ -222,21 +234,10 @@ def parco_rollout(model: MOPARCOModel, enc: ParcoEncoding, coords: Tensor, dist:
         else:
             choice = select_actions(scores, uniforms[:, :, t] if sample else None)
         logp = log_prob_of(scores, choice)  # (B, K, A)
-        priority = logp.detach()
-        if t == 0 and first_nodes is not None:  # POMO start: agent 0's first node is forced and wins
-            choice = choice.clone()
-            choice[..., 0] = first_nodes
-            priority = priority.clone()
-            priority[..., 0] = float("inf")
-            counted = live.clone()
-            counted[..., 0] = False
-        else:
-            counted = live
+        choice, priority, counted = _pomo_start(choice, logp.detach(), live, first_nodes if t == 0 else None)
         happens = resolve_conflicts(choice, priority, live, state.active, state.remaining)
-        if forced is not None and not bool((happens | ~live).all()):
-            bad = tuple((live & ~happens).nonzero()[0].tolist())
-            raise ValueError(f"forced node {int(choice[bad])} at step {t} of rollout {bad} does not happen (two "
-                             f"agents chose it, or every agent chose to finish)")
+        if forced is not None:
+            _check_forced_happen(choice, happens, live, t)
         if sample or forced is not None or torch.is_grad_enabled():
             log_prob = log_prob + torch.where(counted & happens, logp, torch.zeros_like(logp)).sum(-1)
         visits = happens & (choice > 0)

@@ -13,7 +13,7 @@ from typing import NamedTuple, Protocol
 import torch
 from torch import Tensor
 
-from .decoding import Rollout, log_prob_of, next_stop, select_actions
+from .decoding import Rollout, check_decoding_inputs, log_prob_of, next_stop, select_actions
 from .gather import take_rows
 from .state import MTSPState
 
@@ -102,22 +102,16 @@ def rollout(
         forced: ``(B, K, A, L)`` int64 stops of each agent's route, 0-padded (teacher forcing,
             :mod:`camo.teacher`): the agent that acts is the unfinished one that has travelled
             least, its node the next stop of its route (home once the route is done); ``log_prob``
-            is then the log-likelihood of the free steps' agent and node choices. With ``first_nodes``, they must be
-            route 0's first stops. A stop that is not legal then is an error.
+            is then the log-likelihood of the free steps' agent and node choices. With
+            ``first_nodes``, they must be route 0's first stops. A stop that is not legal then is an error.
     """
     starts = 1 if first_nodes is None else first_nodes.shape[1]
     state = MTSPState(dist, row_instance, n_agents, starts)
     caches = _Caches(model, enc, coords, starts, n_agents)
     b = coords.shape[0]
     sample = uniforms is not None
-    steps = dist.shape[-1] - 1 + n_agents
-    if sample and (uniforms.shape[:2] != (b, starts) or uniforms.shape[2] < steps or uniforms.shape[3:] != (2,)):
-        raise ValueError(f"uniforms must be (B={b}, K={starts}, T >= n + A = {steps}, 2), got {tuple(uniforms.shape)}")
+    check_decoding_inputs(b, starts, n_agents, dist.shape[-1], 2, uniforms, forced, first_nodes)
     if forced is not None:
-        if forced.dim() != 4 or forced.shape[:3] != (b, starts, n_agents):
-            raise ValueError(f"forced must be (B={b}, K={starts}, A={n_agents}, L), got {tuple(forced.shape)}")
-        if first_nodes is not None and not torch.equal(forced[:, :, 0, 0], first_nodes):
-            raise ValueError("first_nodes must be the first stops of route 0 of forced")
         stop = torch.zeros(b, starts, n_agents, dtype=torch.long, device=coords.device)
         stop[..., 0] = int(first_nodes is not None)
     log_prob = torch.zeros(b, starts, dtype=coords.dtype, device=coords.device)

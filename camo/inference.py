@@ -86,6 +86,36 @@ def decode_instances(
     if keep not in KEEP_MODES:
         raise ValueError(f"keep must be one of {KEEP_MODES}, got {keep!r}")
     n, n_agents = _check_batch(instances)
+    _check_preferences(preferences)
+    k = n if starts == 0 else int(starts)
+    if not 1 <= k <= n:
+        raise ValueError(f"starts must be in 0..n={n} (0 = n), got {starts}")
+    model.eval()
+    dtype = next(model.parameters()).dtype
+    prefs = torch.as_tensor(np.asarray(preferences, dtype=np.float64), dtype=dtype, device=device)
+    n_pref = prefs.shape[0]
+    coords = torch.as_tensor(np.stack([inst.coords for inst in instances]), dtype=dtype, device=device)
+    dist = torch.as_tensor(np.stack([inst.dist for inst in instances]), dtype=dtype, device=device)
+    views = dihedral(coords) if augment else coords[None]  # (V, I, N, 2)
+    n_view, n_inst = views.shape[0], coords.shape[0]
+    total = n_inst * n_view * n_pref  # rows ordered (instance, view, preference)
+    chunk = max(1, max_rollouts // k)
+    objectives = np.empty((total, k, 2)) if keep == "union" else np.empty((total, 2))
+    actions: list[np.ndarray] = []  # per chunk: (rows, K or 1, 2, T)
+    for lo in range(0, total, chunk):
+        rows = torch.arange(lo, min(total, lo + chunk), device=device)
+        inst, view, pref = rows // (n_view * n_pref), (rows // n_pref) % n_view, prefs[rows % n_pref]
+        with torch.autocast(torch.device(device).type, dtype=torch.bfloat16, enabled=bf16):
+            out = _greedy(model, views[view, inst], dist, inst, pref, n_agents, k)
+        obj, moves = _kept_candidates(out, pref, keep)
+        objectives[lo : lo + len(rows)] = obj
+        actions.append(moves)
+        if on_chunk is not None:
+            on_chunk(len(rows))
+    return _kept_routes(objectives, actions, n_inst, n_view, n_pref, n_agents, keep, prefs.double().cpu().numpy())
+
+
+def _check_preferences(preferences) -> None:
     preferences = np.asarray(preferences, dtype=np.float64)
     if preferences.ndim != 2 or preferences.shape[1] != 2 or len(preferences) == 0:
         raise ValueError(f"preferences must have shape (P, 2) with P >= 1, got {preferences.shape}")
@@ -94,48 +124,26 @@ def decode_instances(
             normalize_preference(row)
         except ValueError as exc:
             raise ValueError(f"preference row {i}: {exc}") from None
-    k = n if starts == 0 else int(starts)
-    if not 1 <= k <= n:
-        raise ValueError(f"starts must be in 0..n={n} (0 = n), got {starts}")
-    model.eval()
-    dtype = next(model.parameters()).dtype
-    prefs = torch.as_tensor(np.asarray(preferences), dtype=dtype, device=device)
-    n_pref = prefs.shape[0]
-    coords = torch.as_tensor(np.stack([inst.coords for inst in instances]), dtype=dtype, device=device)
-    dist = torch.as_tensor(np.stack([inst.dist for inst in instances]), dtype=dtype, device=device)
-    views = dihedral(coords) if augment else coords[None]  # (V, I, N, 2)
-    n_view, n_inst = views.shape[0], coords.shape[0]
-    # rows ordered (instance, view, preference)
-    total = n_inst * n_view * n_pref
-    chunk = max(1, max_rollouts // k)
-    objectives = np.empty((total, k, 2)) if keep == "union" else np.empty((total, 2))
-    actions: list[np.ndarray] = []  # per chunk: (rows, K or 1, 2, T)
-    for lo in range(0, total, chunk):
-        rows = torch.arange(lo, min(total, lo + chunk), device=device)
-        inst = rows // (n_view * n_pref)
-        view = (rows // n_pref) % n_view
-        pref = prefs[rows % n_pref]
-        xy = views[view, inst]
-        with torch.autocast(torch.device(device).type, dtype=torch.bfloat16, enabled=bf16):
-            enc = model.encode(xy, pref)
-            first = None
-            if k > 1:
-                first = model.first_node_scores(enc, xy).topk(k, dim=-1).indices + 1
-            out = model.rollout(enc, xy, dist, inst, n_agents, first)
-        obj = out.objectives.double()  # (R, K, 2)
-        moves = torch.stack([out.agents, out.nodes], dim=2)  # (R, K, 2, T)
-        if keep != "union":
-            tcheb = tchebycheff(obj, pref[:, None].double())  # (R, K)
-            pick = tcheb.argmin(dim=-1)
-            ar = torch.arange(len(rows), device=device)
-            objectives[lo : lo + len(rows)] = obj[ar, pick].cpu().numpy()
-            moves = moves[ar, pick][:, None]
-        else:
-            objectives[lo : lo + len(rows)] = obj.cpu().numpy()
-        actions.append(moves.to(torch.int16).cpu().numpy())
-        if on_chunk is not None:
-            on_chunk(len(rows))
-    return _kept_routes(objectives, actions, n_inst, n_view, n_pref, n_agents, keep, prefs.double().cpu().numpy())
+
+
+def _greedy(model, xy, dist, inst, pref, n_agents: int, k: int):
+    """Greedy rollouts of rows ``xy: (R, N, 2)`` under ``pref: (R, 2)``: one free (``k = 1``) or the ``k``
+    best-scored first nodes of agent 0 (POMO starts)."""
+    enc = model.encode(xy, pref)
+    first = model.first_node_scores(enc, xy).topk(k, dim=-1).indices + 1 if k > 1 else None
+    return model.rollout(enc, xy, dist, inst, n_agents, first)
+
+
+def _kept_candidates(out, pref, keep: str) -> tuple[np.ndarray, np.ndarray]:
+    """Objectives and ``int16`` moves ``(R, K or 1, 2, T)`` of a chunk: every start (``union``) or each
+    row's start of the smallest Tchebycheff value."""
+    obj = out.objectives.double()  # (R, K, 2)
+    moves = torch.stack([out.agents, out.nodes], dim=2)  # (R, K, 2, T)
+    if keep != "union":
+        pick = tchebycheff(obj, pref[:, None].double()).argmin(dim=-1)
+        ar = torch.arange(len(obj), device=obj.device)
+        obj, moves = obj[ar, pick], moves[ar, pick][:, None]
+    return obj.cpu().numpy(), moves.to(torch.int16).cpu().numpy()
 
 
 def _kept_routes(objectives, actions, n_inst, n_view, n_pref, n_agents, keep, prefs):

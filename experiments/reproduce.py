@@ -138,68 +138,88 @@ def build_plan(
     unknown_sets = sorted(set(set_names or ()) - set(artefact.sets))
     if unknown_sets:
         raise ValueError(f"{artefact.name} has no instance set(s) {unknown_sets}; valid are {list(artefact.sets)}")
+    chosen = _methods(artefact, methods)
     sets = parse_set(list(overrides))
     registered = set(available_solvers())
-    _check_set_fields(sets, _methods(artefact, methods), registered, artefact.name)
+    _check_set_fields(sets, chosen, registered, artefact.name)
     if artefact.name == "table3":
-        folder = Path(tsplib_dir) if tsplib_dir else DEFAULT_TSPLIB
-        if not folder.is_dir():
-            raise FileNotFoundError(
-                f"table3 needs the TSPLIB files: {folder} is not a folder (pass --tsplib-dir; README 'TSPLIB')")
-        tsplib_dir = folder
-    cache = Cache(out / "cache")
+        tsplib_dir = _tsplib_folder(tsplib_dir)
     cells = []
-    instance_cache: dict[tuple[str, int], list[Instance]] = {}
-    for method in _methods(artefact, methods):
+    instances: dict[tuple[str, int], list[Instance]] = {}  # one list per (set, count), shared by the cells
+    for method in chosen:
         for set_name in artefact.sets:
-            if set_names and set_name not in set_names:
-                continue
-            if method.sets is not None and set_name not in method.sets:
-                continue
-            cell = Cell(method, set_name)
-            cells.append(cell)
-            if method.solver not in registered:
-                cell.status = f"not available: solver {method.solver!r} is not registered yet"
-                continue
-            missing = [key for key in method.needs if not CHECKPOINTS[key][0].exists()]
-            if missing:
-                path, how = CHECKPOINTS[missing[0]]
-                cell.status = f"missing {path.relative_to(path.parents[2])}: {how}"
-                continue
-            solver_overrides = method.overrides_with_files()
-            for solver, name, value in sets:
-                if solver in (None, method.solver):
-                    fields = asdict_config(solver_config(method.solver)).keys()
-                    if name in fields:
-                        solver_overrides[name] = value
-                    elif solver is not None:
-                        raise ValueError(f"--set {solver}.{name}: {solver} has no config field {name!r}; valid are {sorted(fields)}")
-            try:
-                config = asdict_config(solver_config(method.solver, **solver_overrides))
-            except (ValueError, TypeError) as exc:
-                cell.status = f"not available: {exc}"
-                continue
-            if config.get("checkpoint") and not Path(config["checkpoint"]).is_file():
-                cell.status = (f"missing checkpoint {config['checkpoint']}: train it (momtsp train, README 'CAMO') "
-                               f"and export it (python -m experiments.export_camo)")
+            if (set_names and set_name not in set_names) or (method.sets is not None and set_name not in method.sets):
                 continue
             count = artefact.count(method, set_name)
             count = min(count, limit) if limit else count
-            if count == 0:
-                cells.pop()
-                continue
-            if (set_name, count) not in instance_cache:
-                instance_cache[(set_name, count)] = instances_for(set_name, count, tsplib_dir)
-            cell.instances = instance_cache[(set_name, count)]
-            sha = checkpoint_sha256(config)
-            fp = config_fingerprint(method.solver, config, sha)
-            cell.shard = str(ShardName.make(method.solver, set_name, fp))
-            cell.keys = [task_key(fp, inst, seed) for seed, inst in enumerate(cell.instances)]
-            cell.solver_overrides = solver_overrides
-            cell.meta = {"solver": method.solver, "set": set_name, "config": config, "checkpoint_sha256": sha}
+            cell = Cell(method, set_name)
+            cell.status = _availability(method, registered)
+            if cell.status is None:
+                cell.solver_overrides = _solver_overrides(method, sets)
+                config, cell.status = _config(method.solver, cell.solver_overrides)
+                if cell.status is None and count == 0:
+                    continue
+                if cell.status is None:
+                    key = (set_name, count)
+                    instances[key] = instances.get(key) or instances_for(set_name, count, tsplib_dir)
+                    _key_cell(cell, config, instances[key])
+            cells.append(cell)
     if not cells:
         raise ValueError(f"{artefact.name}: no method selected")
-    return Plan(artefact, cells, cache)
+    return Plan(artefact, cells, Cache(out / "cache"))
+
+
+def _tsplib_folder(tsplib_dir: str | Path | None) -> Path:
+    folder = Path(tsplib_dir) if tsplib_dir else DEFAULT_TSPLIB
+    if not folder.is_dir():
+        raise FileNotFoundError(f"table3 needs the TSPLIB files: {folder} is not a folder (pass --tsplib-dir; README 'TSPLIB')")
+    return folder
+
+
+def _availability(method: Method, registered: set[str]) -> str | None:
+    """Why ``method`` can not run here (an unregistered solver, a checkpoint not made yet), or None."""
+    if method.solver not in registered:
+        return f"not available: solver {method.solver!r} is not registered yet"
+    missing = [key for key in method.needs if not CHECKPOINTS[key][0].exists()]
+    if missing:
+        path, how = CHECKPOINTS[missing[0]]
+        return f"missing {path.relative_to(path.parents[2])}: {how}"
+    return None
+
+
+def _solver_overrides(method: Method, sets) -> dict:
+    """``method``'s own overrides and checkpoint, then the ``--set`` fields its solver has."""
+    out = method.overrides_with_files()
+    fields = asdict_config(solver_config(method.solver)).keys()
+    for solver, name, value in sets:
+        if solver in (None, method.solver):
+            if name in fields:
+                out[name] = value
+            elif solver is not None:
+                raise ValueError(f"--set {solver}.{name}: {solver} has no config field {name!r}; valid are {sorted(fields)}")
+    return out
+
+
+def _config(solver: str, overrides: dict) -> tuple[dict, str | None]:
+    """The full config of ``solver`` with ``overrides``, and why it can not run (or None)."""
+    try:
+        config = asdict_config(solver_config(solver, **overrides))
+    except (ValueError, TypeError) as exc:
+        return {}, f"not available: {exc}"
+    if config.get("checkpoint") and not Path(config["checkpoint"]).is_file():
+        return config, (f"missing checkpoint {config['checkpoint']}: train it (momtsp train, README 'CAMO') "
+                        f"and export it (python -m experiments.export_camo)")
+    return config, None
+
+
+def _key_cell(cell: Cell, config: dict, instances: list[Instance]) -> None:
+    """Give ``cell`` its instances, shard, per-instance cache keys and the shard's metadata."""
+    sha = checkpoint_sha256(config)
+    fp = config_fingerprint(cell.method.solver, config, sha)
+    cell.instances = instances
+    cell.shard = str(ShardName.make(cell.method.solver, cell.set_name, fp))
+    cell.keys = [task_key(fp, inst, seed) for seed, inst in enumerate(instances)]
+    cell.meta = {"solver": cell.method.solver, "set": cell.set_name, "config": config, "checkpoint_sha256": sha}
 
 
 def _seconds(plan: Plan, shard: str) -> list[float]:

@@ -11,9 +11,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from momtsp_env import STANDARD_DATASETS, TABLE_III
+from momtsp_env import TABLE_III
 
-__all__ = ["Method", "Artefact", "ARTEFACTS", "CHECKPOINTS", "method_by_label", "TIME_LIMITS", "LEARNING_RUNS",
+__all__ = ["Method", "Artefact", "ARTEFACTS", "CHECKPOINTS", "TIME_LIMITS", "LEARNING_RUNS",
            "LEARNING_START", "LEARNING_START_LABEL", "learning_artefact"]
 
 _ROOT = Path(__file__).resolve().parent.parent
@@ -184,15 +184,3 @@ ARTEFACTS: dict[str, Artefact] = {
 }
 #: ``--methods`` extends table3 with these (by label)
 TABLE3_EXTRA = {m.label: m for m in TABLE_METHODS}
-
-
-def method_by_label(label: str) -> Method:
-    """A table method by its label (as ``--methods`` takes them)."""
-    for m in TABLE_METHODS:
-        if m.label == label or m.solver == label and not m.overrides:
-            return m
-    raise ValueError(f"unknown method {label!r}; valid are {[m.label for m in TABLE_METHODS]}")
-
-
-def is_standard(set_name: str) -> bool:
-    return set_name in STANDARD_DATASETS

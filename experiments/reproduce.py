@@ -18,6 +18,7 @@ machine). Every solve goes through ``solvers.get_solver`` (instance ``i`` of a s
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 import time
@@ -36,13 +37,13 @@ from .options import parse_set, read_fronts
 from .provenance import cpu_model, git_commit
 from .cache import Cache, Entry, ShardName, asdict_config, checkpoint_sha256, config_fingerprint, task_key
 
-__all__ = ["Cell", "Plan", "build_plan", "execute", "add_arguments", "run", "ROBOT_INSTANCE", "DEFAULT_TSPLIB"]
+__all__ = ["Cell", "Plan", "build_plan", "execute", "add_arguments", "run", "ROBOT_INSTANCE", "TSPLIB_ENV"]
 
 #: the routes figure's scenario: the paper's robots had 50 targets and 3 agents (its coordinates
 #: are not published: a fixed uniform instance stands in)
 ROBOT_INSTANCE = {"n": 50, "n_agents": 3, "seed": 51}
-#: where Table III looks for the TSPLIB files when --tsplib-dir is not given
-DEFAULT_TSPLIB = Path(__file__).resolve().parent.parent.parent / "shared" / "data" / "tsplib"
+#: the environment variable naming the TSPLIB folder when --tsplib-dir is not given (Table III)
+TSPLIB_ENV = "MOMTSP_TSPLIB_DIR"
 
 #: seconds per instance on this project's 2-core machine (one core) at n = 20 and n = 100 (measured:
 #: results/moea, results/camo, results/reference), for estimates before the cache has measured a
@@ -170,7 +171,10 @@ def build_plan(
 
 
 def _tsplib_folder(tsplib_dir: str | Path | None) -> Path:
-    folder = Path(tsplib_dir) if tsplib_dir else DEFAULT_TSPLIB
+    given = tsplib_dir or os.environ.get(TSPLIB_ENV)
+    if not given:
+        raise FileNotFoundError(f"table3 needs the TSPLIB files: pass --tsplib-dir DIR or set {TSPLIB_ENV} (README 'TSPLIB')")
+    folder = Path(given)
     if not folder.is_dir():
         raise FileNotFoundError(f"table3 needs the TSPLIB files: {folder} is not a folder (pass --tsplib-dir; README 'TSPLIB')")
     return folder
@@ -349,7 +353,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--methods", nargs="+", default=None, help="method labels (default: the artefact's)")
     parser.add_argument("--sets", nargs="+", default=None, help="instance sets (default: the artefact's)")
     parser.add_argument("--set", nargs="*", default=[], metavar="[SOLVER.]FIELD=VALUE", help="config overrides")
-    parser.add_argument("--tsplib-dir", default=None, help=f"TSPLIB .tsp folder for table3 (default {DEFAULT_TSPLIB})")
+    parser.add_argument("--tsplib-dir", default=None, help=f"TSPLIB .tsp folder for table3 (default: the {TSPLIB_ENV} environment variable)")
     parser.add_argument("--fronts", type=Path, default=None,
                         help="exact fronts of N20A2 (.npz with hv_norm per instance) for the Gap to exact")
 

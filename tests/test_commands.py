@@ -62,7 +62,7 @@ def test_bench_camo():
 def test_reproduce_dry_run_of_everything():
     if not (SHARED / "data" / "tsplib").is_dir():
         pytest.skip("table3 needs ../shared/data/tsplib")
-    out = _run("experiments.cli", "reproduce", "all", "--dry-run")
+    out = _run("experiments.cli", "reproduce", "all", "--dry-run", "--tsplib-dir", str(SHARED / "data" / "tsplib"))
     for name in ("table1", "table2", "table3", "table4", "ablation", "routes", "learning", "anytime"):
         assert f"{name}:" in out
     assert out.count("estimated remaining") == 8

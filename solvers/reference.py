@@ -196,65 +196,86 @@ class ReferenceSolver(Solver):
         start = time.perf_counter()
         vrp = _VRP(instance, cfg.resolution)
         deadline = None if cfg.time_limit is None else start + cfg.time_limit
-
-        def out_of_time() -> bool:
-            return deadline is not None and time.perf_counter() >= deadline
-        d = instance.dist
         total = 2 + cfg.bisection_steps + cfg.n_eps
         bar = tqdm(total=total, desc=f"reference {instance.name}".strip(), disable=not cfg.progress, leave=False)
-        solutions: list[list[list[int]]] = []
-
-        def makespan(routes):
-            return float(route_lengths(d, routes).max())
-
-        free = vrp.solve(None, cfg.time_per_solve, seed)  # unconstrained min-sum
-        bar.update(1)
-        solutions.append(free)
-        top = makespan(free)
-        tsp = vrp.solve(None, cfg.time_per_solve, seed + 1, vehicles=1)  # strong giant tour
-        bar.update(1)
+        sweep = _Sweep(instance, vrp, cfg, deadline, bar)
+        free = sweep.solve(None, seed)  # unconstrained min-sum
+        top = sweep.makespan(free)
+        tsp = sweep.solve(None, seed + 1, vehicles=1)  # strong giant tour
         giant = [v for r in tsp for v in r]
-        lo, hi = float(2 * d[0, 1:].max()), top
-        for step in range(cfg.bisection_steps):
-            if out_of_time():
+        hi = sweep.bisect(float(2 * instance.dist[0, 1:].max()), top, seed + 2)
+        sweep.epsilon_steps(hi, top, seed + 100)
+        bar.close()
+        hi = sweep.polish(hi, top, giant, seed)
+        result = pareto_set(instance, sweep.solutions, {"seconds": time.perf_counter() - start, "eps_min": hi, "eps_max": top})
+        if callback is not None:
+            callback(1, result.points)
+        return result
+
+
+class _Sweep:
+    """The epsilon-constraint sweep of one instance: every solution found, in the order found."""
+
+    def __init__(self, instance: Instance, vrp: _VRP, cfg, deadline: float | None, bar) -> None:
+        self.instance, self.vrp, self.cfg, self.deadline, self.bar = instance, vrp, cfg, deadline, bar
+        self.solutions: list[list[list[int]]] = []
+
+    def out_of_time(self) -> bool:
+        return self.deadline is not None and time.perf_counter() >= self.deadline
+
+    def makespan(self, routes) -> float:
+        return float(route_lengths(self.instance.dist, routes).max())
+
+    def solve(self, eps: float | None, seed: int, vehicles: int | None = None):
+        """One PyVRP solve under makespan bound ``eps``; a feasible result joins the solutions (but
+        the single-vehicle giant tour)."""
+        found = self.vrp.solve(eps, self.cfg.time_per_solve, seed, vehicles=vehicles)
+        self.bar.update(1)
+        if found is not None and vehicles is None:
+            self.solutions.append(found)
+        return found
+
+    def bisect(self, lo: float, hi: float, seed: int) -> float:
+        """Bisection on the makespan bound between ``lo`` and ``hi``; returns the lowest makespan found."""
+        for step in range(self.cfg.bisection_steps):
+            if self.out_of_time():
                 break
-            mid = 0.5 * (lo + hi)
-            found = vrp.solve(mid, cfg.time_per_solve, seed + 2 + step)
-            bar.update(1)
+            found = self.solve(0.5 * (lo + hi), seed + step)
             if found is None:
-                lo = mid
+                lo = 0.5 * (lo + hi)
             else:
-                solutions.append(found)
-                hi = makespan(found)
-        grid = (top - hi) / cfg.n_eps
+                hi = self.makespan(found)
+        return hi
+
+    def epsilon_steps(self, hi: float, top: float, seed: int) -> None:
+        """``n_eps`` bounds from ``top`` down, each just below the last makespan found."""
+        grid = (top - hi) / self.cfg.n_eps
         eps, last = top, top
-        for k in range(cfg.n_eps):
-            if out_of_time():
+        for k in range(self.cfg.n_eps):
+            if self.out_of_time():
                 break
             eps = min(last * (1 - 1e-9), eps - grid)
             if eps < hi:  # below the bisection's best: plain epsilon steps until PyVRP fails
                 eps = last * (1 - 1e-9)
-            found = vrp.solve(float(eps), cfg.time_per_solve, seed + 100 + k)
-            bar.update(1)
+            found = self.solve(float(eps), seed + k)
             if found is not None:
-                solutions.append(found)
-                last = makespan(found)
+                last = self.makespan(found)
             elif eps < hi:
                 break
-        bar.close()
-        # the low-makespan end: the project's local search on a makespan-heavy weighted sum
-        lowest = min(solutions, key=makespan)
-        x = encode(lowest, instance.n)
-        y, _ = local_search(x, d, neighbor_lists(d, 10), instance.n, instance.n_agents, np.array([0.01, 0.99]),
-                            np.zeros(2), np.ones(2), WEIGHTED_SUM, 10**6, seed)
-        solutions.append(decode(y, instance.n, instance.n_agents))
-        hi = min(hi, makespan(solutions[-1]))
+
+    def polish(self, hi: float, top: float, giant: list[int], seed: int) -> float:
+        """Both ends of the front: the local search on a makespan-heavy weighted sum from the lowest
+        makespan found, then ``n_polish`` splits of the giant tour, each route re-optimised; returns
+        the lowest makespan."""
+        inst, d = self.instance, self.instance.dist
+        lowest = min(self.solutions, key=self.makespan)
+        y, _ = local_search(encode(lowest, inst.n), d, neighbor_lists(d, 10), inst.n, inst.n_agents,
+                            np.array([0.01, 0.99]), np.zeros(2), np.ones(2), WEIGHTED_SUM, 10**6, seed)
+        self.solutions.append(decode(y, inst.n, inst.n_agents))
+        hi = min(hi, self.makespan(self.solutions[-1]))
         nbr = neighbor_lists(d, 10)
-        for k, eps in enumerate(np.linspace(hi, top, cfg.n_polish)):
-            routes = split_tour(instance, giant, float(eps))
+        for k, eps in enumerate(np.linspace(hi, top, self.cfg.n_polish)):
+            routes = split_tour(inst, giant, float(eps))
             if routes is not None:
-                solutions.append(_reoptimise(instance, routes, nbr, seed + k))
-        result = pareto_set(instance, solutions, {"seconds": time.perf_counter() - start, "eps_min": hi, "eps_max": top})
-        if callback is not None:
-            callback(1, result.points)
-        return result
+                self.solutions.append(_reoptimise(inst, routes, nbr, seed + k))
+        return hi

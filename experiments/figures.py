@@ -37,11 +37,28 @@ def write_table3(plan, rows, out: Path) -> list[Path]:
     """Obj.Sum (min f1) and Obj.Max (min f2) of each method's front per TSPLIB instance, in the
     unit-square units of ``momtsp_env.tsplib_instance`` (per-axis scaling), beside the best over all
     methods run (the cache's union, the ``reference`` solver's included where it ran) and the paper's."""
-    from .provenance import cpu_legend, cpu_letters, entry_cpu, environment
+    from .provenance import environment
+
+    methods = list(dict.fromkeys(r.label for r in rows))
+    table = _table3_rows(plan, rows, methods)
+    data = {"artefact": "table3", "environment": environment(), "rows": table,
+            "configs": {c.method.label: c.meta for c in plan.cells if c.meta}}
+    return [_write(out / "table3.md", _table3_markdown(plan, table, methods)),
+            _write(out / "table3.tex", _table3_tex(table, methods)), _write(out / "table3.csv", _table3_csv(table, methods)),
+            _write(out / "table3.json", json.dumps(data, indent=1, default=str))]
+
+
+def _extremes(pts: np.ndarray, ref) -> dict:
+    return {"obj_sum": float(pts[:, 0].min()), "obj_max": float(pts[:, 1].min()), "hv": normalized_hv(pts, ref)}
+
+
+def _table3_rows(plan, rows, methods: list[str]) -> list[dict]:
+    """Per TSPLIB instance: each method's extremes, HV, seconds and CPU (or why it did not run), the
+    best-known front's, and the paper's numbers."""
+    from .provenance import entry_cpu
     from .report import best_known, paper_numbers, tsplib_reference_point
 
     paper = paper_numbers()
-    methods = list(dict.fromkeys(r.label for r in rows))
     by = {(r.label, r.set_name): r for r in rows}
     cell_method = {c.method.label: c.method for c in plan.cells}
     table = []
@@ -55,18 +72,21 @@ def write_table3(plan, rows, out: Path) -> list[Path]:
                 d[m] = {"status": r.status if r else "not run"}
                 continue
             pts = r.entries[0].points
-            d[m] = {"obj_sum": float(pts[:, 0].min()), "obj_max": float(pts[:, 1].min()), "hv": normalized_hv(pts, ref),
-                    "seconds": r.entries[0].seconds, "front_size": int(len(pts)),
+            d[m] = {**_extremes(pts, ref), "seconds": r.entries[0].seconds, "front_size": int(len(pts)),
                     "cpu": entry_cpu(r.entries[0].info)}
             key = cell_method[m].paper
-            if key:
-                for metric in ("obj_sum", "obj_max"):
-                    if (plan.artefact.name, key, set_name, metric) in paper:
-                        d[m]["paper_" + metric] = paper[(plan.artefact.name, key, set_name, metric)]
+            for metric in ("obj_sum", "obj_max") if key else ():
+                if (plan.artefact.name, key, set_name, metric) in paper:
+                    d[m]["paper_" + metric] = paper[(plan.artefact.name, key, set_name, metric)]
         if set_name in best:
-            pts = best[set_name]
-            d["best"] = {"obj_sum": float(pts[:, 0].min()), "obj_max": float(pts[:, 1].min()), "hv": normalized_hv(pts, ref)}
+            d["best"] = _extremes(best[set_name], ref)
         table.append(d)
+    return table
+
+
+def _table3_markdown(plan, table: list[dict], methods: list[str]) -> str:
+    from .provenance import cpu_legend, cpu_letters
+
     head = "| instance | " + " | ".join(f"{m} Obj.Sum | {m} Obj.Max | {m} HV | {m} s" for m in methods) + \
         " | best Obj.Sum | best Obj.Max | best HV | paper NSGA-II Sum / Max | paper CAMO Sum / Max |"
     lines = [f"# {plan.artefact.title}", "",
@@ -90,7 +110,10 @@ def write_table3(plan, rows, out: Path) -> list[Path]:
             cells.append(f"{v['paper_obj_sum']:.2f} / {v['paper_obj_max']:.2f}" if "paper_obj_sum" in v else "")
         lines.append("| " + " | ".join(cells) + " |")
     lines += ["", cpu_legend(letter) + (" The letter after each time names its CPU." if len(letter) > 1 else "")]
-    md = "\n".join(lines) + "\n"
+    return "\n".join(lines) + "\n"
+
+
+def _table3_tex(table: list[dict], methods: list[str]) -> str:
     tex = [r"\begin{tabular}{l " + "cc " * len(methods) + "cc}", r"\toprule",
            r"\multirow{2}{*}{Instance} & \multicolumn{" + str(len(methods) + 1) + r"}{c}{Obj.Sum $\downarrow$} & \multicolumn{"
            + str(len(methods) + 1) + r"}{c}{Obj.Max $\downarrow$} \\",
@@ -102,6 +125,10 @@ def write_table3(plan, rows, out: Path) -> list[Path]:
         tex.append(d["instance"] + " & " + " & ".join(sums + [f"{b['obj_sum']:.2f}" if b else "--"]) + " & "
                    + " & ".join(maxs + [f"{b['obj_max']:.2f}" if b else "--"]) + r" \\")
     tex += [r"\bottomrule", r"\end{tabular}"]
+    return "\n".join(tex) + "\n"
+
+
+def _table3_csv(table: list[dict], methods: list[str]) -> str:
     flat = io.StringIO()
     writer = csv.writer(flat)
     writer.writerow(["instance", "method", "obj_sum", "obj_max", "hv", "seconds", "paper_obj_sum", "paper_obj_max", "status"])
@@ -110,10 +137,7 @@ def write_table3(plan, rows, out: Path) -> list[Path]:
             v = d.get(m, {})
             writer.writerow([d["instance"], m, v.get("obj_sum"), v.get("obj_max"), v.get("hv"), v.get("seconds"),
                              v.get("paper_obj_sum"), v.get("paper_obj_max"), v.get("status")])
-    data = {"artefact": "table3", "environment": environment(), "rows": table,
-            "configs": {c.method.label: c.meta for c in plan.cells if c.meta}}
-    return [_write(out / "table3.md", md), _write(out / "table3.tex", "\n".join(tex) + "\n"),
-            _write(out / "table3.csv", flat.getvalue()), _write(out / "table3.json", json.dumps(data, indent=1, default=str))]
+    return flat.getvalue()
 
 
 # -- Table IV ----------------------------------------------------------------------------------

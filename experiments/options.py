@@ -21,7 +21,12 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["field_docs", "add_dataclass_arguments", "dataclass_overrides", "parse_set", "read_fronts"]
+__all__ = ["field_docs", "add_dataclass_arguments", "dataclass_overrides", "parse_set", "read_fronts",
+           "ROBOT_INSTANCE", "resolve_instances"]
+
+#: the routes figure's scenario: the paper's robots had 50 targets and 3 agents (its coordinates
+#: are not published: a fixed uniform instance stands in)
+ROBOT_INSTANCE = {"n": 50, "n_agents": 3, "seed": 51}
 
 
 @lru_cache(maxsize=None)
@@ -105,3 +110,22 @@ def read_fronts(path: Path, count: int | None = None, n: int | None = None) -> n
     if hv.ndim != 1 or len(hv) < max(1, count or 0):
         raise ValueError(f"--fronts {path}: hv_norm holds {hv.shape} values, {count or 1} instances need one each")
     return hv if count is None else hv[:count]
+
+
+def resolve_instances(spec: str, limit: int | None = None, tsplib_dir: str | Path | None = None) -> tuple[list, str]:
+    """The instances an instance spec names, and a label for file names: a standard set (``N20A2``
+    ...), a dataset ``.npz``, a TSPLIB ``name-A<k>`` (from ``tsplib_dir``) or ``robot`` (the routes
+    figure's scenario); the first ``limit`` of them."""
+    from momtsp_env import dataset, load_dataset, tsplib_instance, uniform
+
+    if limit is not None and limit < 1:
+        raise ValueError(f"--limit must be >= 1, got {limit}")
+    if spec == "robot":
+        return [uniform(ROBOT_INSTANCE["n"], ROBOT_INSTANCE["n_agents"], seed=ROBOT_INSTANCE["seed"], name="robot")], spec
+    if re.fullmatch(r".+-A\d+", spec) and not spec.endswith(".npz"):
+        return [tsplib_instance(spec, tsplib_dir)], spec
+    if spec.endswith(".npz"):
+        insts, label = load_dataset(spec), Path(spec).stem
+    else:
+        insts, label = dataset(spec, num=limit), spec
+    return (insts[:limit] if limit is not None else insts), label

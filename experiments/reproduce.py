@@ -28,20 +28,17 @@ from pathlib import Path
 import numpy as np
 from tqdm.auto import tqdm
 
-from momtsp_env import STANDARD_DATASETS, Instance, dataset, tsplib_instance, uniform
+from momtsp_env import STANDARD_DATASETS, Instance
 from solvers import available_solvers, solver_config
 
 from .artefacts import ARTEFACTS, CHECKPOINTS, TABLE3_EXTRA, Artefact, Method
 from .backends import Done, Task, make_backend, usable_cores
-from .options import parse_set, read_fronts
+from .options import parse_set, read_fronts, resolve_instances
 from .provenance import cpu_model, git_commit
 from .cache import Cache, Entry, ShardName, asdict_config, checkpoint_sha256, config_fingerprint, task_key
 
-__all__ = ["Cell", "Plan", "build_plan", "execute", "add_arguments", "run", "ROBOT_INSTANCE", "TSPLIB_ENV"]
+__all__ = ["Cell", "Plan", "build_plan", "execute", "add_arguments", "run", "TSPLIB_ENV"]
 
-#: the routes figure's scenario: the paper's robots had 50 targets and 3 agents (its coordinates
-#: are not published: a fixed uniform instance stands in)
-ROBOT_INSTANCE = {"n": 50, "n_agents": 3, "seed": 51}
 #: the environment variable naming the TSPLIB folder when --tsplib-dir is not given (Table III)
 TSPLIB_ENV = "MOMTSP_TSPLIB_DIR"
 
@@ -87,15 +84,6 @@ class Plan:
 
     def cached(self, cell: Cell) -> dict[str, Entry]:
         return self.cache.load(cell.shard) if cell.shard else {}
-
-
-def instances_for(set_name: str, count: int, tsplib_dir: str | Path | None) -> list[Instance]:
-    """The first ``count`` instances of a standard set, a TSPLIB ``name-A<k>``, or the robot scenario."""
-    if set_name in STANDARD_DATASETS:
-        return dataset(set_name, num=count)
-    if set_name == "robot":
-        return [uniform(ROBOT_INSTANCE["n"], ROBOT_INSTANCE["n_agents"], seed=ROBOT_INSTANCE["seed"], name="robot")]
-    return [tsplib_instance(set_name, tsplib_dir)]
 
 
 def _methods(artefact: Artefact, labels: list[str] | None) -> tuple[Method, ...]:
@@ -162,7 +150,7 @@ def build_plan(
                     continue
                 if cell.status is None:
                     key = (set_name, count)
-                    instances[key] = instances.get(key) or instances_for(set_name, count, tsplib_dir)
+                    instances[key] = instances.get(key) or resolve_instances(set_name, count, tsplib_dir)[0]
                     _key_cell(cell, config, instances[key])
             cells.append(cell)
     if not cells:

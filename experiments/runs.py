@@ -19,7 +19,6 @@ import multiprocessing
 import json
 import os
 import zipfile
-import re
 import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -28,24 +27,14 @@ from pathlib import Path
 import numpy as np
 from tqdm.auto import tqdm
 
-from momtsp_env import (
-    REFERENCE_POINTS,
-    Instance,
-    dataset,
-    giant_tour,
-    load_dataset,
-    normalized_hv,
-    open_npz,
-    routes_from_giant_tour,
-    tsplib_instance,
-)
+from momtsp_env import REFERENCE_POINTS, Instance, giant_tour, normalized_hv, open_npz, routes_from_giant_tour
 from momtsp_env.atomic import atomic_write
 from solvers import ParetoSet, get_solver
 
 from .cache import asdict_config, checkpoint_sha256
 from .provenance import environment, solve_record
 
-__all__ = ["RunResult", "resolve_instances", "standard_reference_point", "solve_instances", "load_run"]
+__all__ = ["RunResult", "standard_reference_point", "solve_instances", "load_run"]
 
 
 @dataclass
@@ -58,26 +47,6 @@ class RunResult:
     hv: np.ndarray
     seconds: np.ndarray
     meta: dict
-
-
-def resolve_instances(spec: str, limit: int | None = None, tsplib_dir: str | None = None) -> tuple[list[Instance], str]:
-    """Instances from a standard dataset name, a dataset ``.npz``, or a TSPLIB ``name-A<k>`` spec.
-
-    Returns the instances and a label for file names.
-    """
-    if re.fullmatch(r".+-A\d+", spec) and not spec.endswith(".npz"):
-        return [tsplib_instance(spec, tsplib_dir)], spec
-    if spec.endswith(".npz"):
-        insts = load_dataset(spec)
-        label = Path(spec).stem
-    else:
-        insts = dataset(spec)
-        label = spec
-    if limit is not None:
-        if limit < 1:
-            raise ValueError(f"--limit must be >= 1, got {limit}")
-        insts = insts[:limit]
-    return insts, label
 
 
 def standard_reference_point(label: str, instances: list[Instance]) -> tuple[float, float] | None:

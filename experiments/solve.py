@@ -24,8 +24,8 @@ import numpy as np
 from momtsp_env import gap, load_site, normalize_preference, normalized_hv, reference_point
 from solvers import ParetoSet, available_solvers
 
-from .options import parse_set, read_fronts
-from .runs import resolve_instances, solve_instances, standard_reference_point
+from .options import parse_set, read_fronts, resolve_instances
+from .runs import solve_instances, standard_reference_point
 
 
 #: where ``momtsp solve`` writes when no --out is given (scratch: git-ignored; kept results live in results/)

@@ -10,7 +10,7 @@ import numpy as np
 import torch
 from torch import Tensor
 
-__all__ = ["Rollout", "select_actions", "check_decoding_inputs", "next_stop", "check_forced", "log_prob_of", "routes_from_actions"]
+__all__ = ["Rollout", "select_actions", "check_decoding_inputs", "forced_choice", "check_forced", "log_prob_of", "routes_from_actions"]
 
 
 @dataclass
@@ -47,29 +47,25 @@ def select_actions(logits: Tensor, uniform: Tensor | None) -> Tensor:
 
 
 def check_decoding_inputs(b: int, k: int, a: int, n_nodes: int, draws: int, uniforms: Tensor | None,
-                          forced: Tensor | None, first_nodes: Tensor | None) -> None:
+                          forced: Tensor | None, forced_tail: tuple[int, ...]) -> None:
     """Refuse ``uniforms`` other than ``(B, K, T >= n + A, draws)`` and ``forced`` other than
-    ``(B, K, A, L)`` whose route 0 starts with ``first_nodes`` (where given): both decoders' inputs."""
+    ``(B, K, T, *forced_tail)``: both decoders' inputs."""
     steps = n_nodes - 1 + a
     if uniforms is not None and (uniforms.shape[:2] != (b, k) or uniforms.shape[2] < steps or uniforms.shape[3:] != (draws,)):
         raise ValueError(f"uniforms must be (B={b}, K={k}, T >= n + A = {steps}, {draws}), got {tuple(uniforms.shape)}")
-    if forced is not None:
-        if forced.dim() != 4 or forced.shape[:3] != (b, k, a):
-            raise ValueError(f"forced must be (B={b}, K={k}, A={a}, L), got {tuple(forced.shape)}")
-        if first_nodes is not None and not torch.equal(forced[:, :, 0, 0], first_nodes):
-            raise ValueError("first_nodes must be the first stops of route 0 of forced")
+    if forced is not None and (forced.dim() != 3 + len(forced_tail) or forced.shape[:2] != (b, k)
+                               or tuple(forced.shape[3:]) != forced_tail):
+        tail = ", ".join(str(v) for v in forced_tail)
+        raise ValueError(f"forced must be (B={b}, K={k}, T, {tail}), got {tuple(forced.shape)}")
 
 
-def next_stop(routes: Tensor, stop: Tensor, agent: Tensor, allowed: Tensor, t: int) -> Tensor:
-    """``(B, K)`` next stop of ``agent: (B, K)`` on its route of ``routes: (B, K, A, L)`` (0 once it
-    is done), whose position ``stop: (B, K, A)`` it advances; checked against ``allowed: (B, K, N)``."""
-    b, k, a, width = routes.shape
-    own = torch.gather(routes, 2, agent[..., None, None].expand(b, k, 1, width))[:, :, 0]  # (B, K, L)
-    at = torch.gather(stop, 2, agent[..., None])[..., 0]
-    node = torch.where(at < width, own.gather(-1, at.clamp(max=width - 1)[..., None])[..., 0], torch.zeros_like(at))
-    check_forced(node, allowed, t)
-    stop.scatter_add_(2, agent[..., None], (node > 0).long()[..., None])
-    return node
+def forced_choice(forced: Tensor, t: int, allowed: Tensor) -> Tensor:
+    """``forced[:, :, t]`` of ``forced: (B, K, T, ...)``, checked against ``allowed: (B, K, ..., M)``."""
+    if t >= forced.shape[2]:
+        raise ValueError(f"forced actions end after {forced.shape[2]} steps, but some rollouts are not done")
+    choice = forced[:, :, t]
+    check_forced(choice, allowed, t)
+    return choice
 
 
 def check_forced(choice: Tensor, allowed: Tensor, t: int) -> None:

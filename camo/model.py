@@ -30,6 +30,7 @@ from torch import Tensor, nn
 from .config import CAMOConfig
 from .gather import take_rows
 from .rollout import Encoding, first_node_scores, rollout
+from .teacher import sample_order_actions
 
 __all__ = ["ConditionalEncoder", "CAMOModel", "Encoding"]
 
@@ -162,6 +163,12 @@ class CAMOModel(ConditionalEncoder):
     def draws_per_step(self, n_agents: int) -> int:
         """Uniforms a sampled decoding step draws: one for the agent, one for the node."""
         return 2
+
+    @staticmethod
+    def teacher_actions(routes, visit_step, home_step):
+        """``(first node, (T, 2) free steps)`` this decoder is taught ``routes`` by (:mod:`camo.teacher`)."""
+        seq = sample_order_actions(routes, visit_step, home_step)
+        return int(seq[0, 1]), seq[1:]
 
 
     def rollout(self, enc: Encoding, coords: Tensor, dist: Tensor, row_instance: Tensor, n_agents: int,

@@ -40,10 +40,11 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 from .config import CAMOConfig
-from .decoding import Rollout, check_decoding_inputs, check_forced, log_prob_of, select_actions
+from .decoding import Rollout, check_decoding_inputs, forced_choice, log_prob_of, select_actions
 from .gather import take_rows
 from .model import Aggregate, ConditionalEncoder, FeedForward
 from .state import ParallelMTSPState
+from .teacher import parallel_actions
 
 __all__ = ["MOPARCOConfig", "MOPARCOModel", "ParcoEncoding", "parco_rollout", "resolve_conflicts"]
 
@@ -105,6 +106,13 @@ class MOPARCOModel(ConditionalEncoder):
     def draws_per_step(self, n_agents: int) -> int:
         """Uniforms a sampled decoding step draws: one per agent."""
         return n_agents
+
+    @staticmethod
+    def teacher_actions(routes, visit_step, home_step):
+        """``(first node, (T, A) joint steps)`` this decoder is taught ``routes`` by (:mod:`camo.teacher`;
+        the first step includes agent 0's first node)."""
+        seq = parallel_actions(routes)
+        return int(seq[0, 0]), seq
 
 
     def encode(self, coords: Tensor, preference: Tensor) -> ParcoEncoding:
@@ -208,16 +216,18 @@ def parco_rollout(model: MOPARCOModel, enc: ParcoEncoding, coords: Tensor, dist:
                   n_agents: int, first_nodes: Tensor | None, *, uniforms: Tensor | None = None,
                   forced: Tensor | None = None) -> Rollout:
     """Decode ``K`` parallel rollouts per encoded row (arguments as :func:`camo.rollout.rollout`;
-    ``uniforms: (B, K, T, A)`` with ``T >= n + A``, one draw per agent and step; ``forced: (B, K, A, L)``
-    each agent's stops, 0-padded (teacher forcing, :mod:`camo.teacher`): agent ``k`` goes to stop
-    ``t`` at step ``t``; ``log_prob`` is then the log-likelihood of those choices, agent 0's first
-    one excepted when it is ``first_nodes``)."""
+    ``uniforms: (B, K, T, A)`` with ``T >= n + A``, one draw per agent and step; ``forced: (B, K, T, A)``
+    every agent's node of every step (teacher forcing, :mod:`camo.teacher`; 0 for finished agents and
+    done rollouts); ``log_prob`` is then the log-likelihood of those choices, agent 0's first one
+    excepted when ``first_nodes`` is given (they must agree))."""
     b = coords.shape[0]
     k = 1 if first_nodes is None else first_nodes.shape[1]
     a, n_nodes = n_agents, dist.shape[-1]
     dev, dtype = coords.device, coords.dtype
     sample = uniforms is not None
-    check_decoding_inputs(b, k, a, n_nodes, a, uniforms, forced, first_nodes)
+    check_decoding_inputs(b, k, a, n_nodes, a, uniforms, forced, (a,))
+    if forced is not None and first_nodes is not None and not torch.equal(forced[:, :, 0, 0], first_nodes):
+        raise ValueError("first_nodes must be agent 0's forced node of step 0")
     state = ParallelMTSPState(dist, row_instance, a, k)
     log_prob = torch.zeros(b, k, dtype=dtype, device=dev)
     agents_seq, nodes_seq = [], []
@@ -229,8 +239,7 @@ def parco_rollout(model: MOPARCOModel, enc: ParcoEncoding, coords: Tensor, dist:
         scores = model.logits(enc, state.position, state.length.to(dtype), state.remaining.to(dtype) / (n_nodes - 1),
                               allowed)
         if forced is not None:
-            choice = forced[..., t] if t < forced.shape[-1] else torch.zeros_like(state.position)
-            check_forced(choice, allowed, t)  # rollout index (b, k, agent)
+            choice = forced_choice(forced, t, allowed)  # rollout index (b, k, agent)
         else:
             choice = select_actions(scores, uniforms[:, :, t] if sample else None)
         logp = log_prob_of(scores, choice)  # (B, K, A)

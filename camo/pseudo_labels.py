@@ -40,7 +40,7 @@ from .reinforce import seeded_generator
 from .decoding import routes_from_actions
 from .tchebycheff import tchebycheff
 
-__all__ = ["ChunkJob", "LabelStore", "label_chunk", "chunk_sizes", "LABEL_STREAM"]
+__all__ = ["ChunkJob", "LabelStore", "label_chunk", "chunk_sizes", "make_chunk", "sample_times", "LABEL_STREAM"]
 
 #: first key of the labels' random streams (apart from the REINFORCE steps' (seed, epoch, step))
 LABEL_STREAM = 7_771
@@ -134,7 +134,9 @@ def label_chunk(job: ChunkJob) -> float:
 def make_chunk(model: torch.nn.Module, cfg: TrainConfig, epoch: int, chunk: int) -> dict:
     """The arrays of one chunk: ``coords (b, n+1, 2)`` float32, ``preference (b, 2)``, ``routes (b, n+A-1)``
     (the labels' delimiter encodings, :mod:`solvers.encoding`), ``label_obj`` / ``model_obj (b, 2)``
-    (the label's objectives and the best sample's), ``n``, ``n_agents``, ``sample_s``, ``ls_s``."""
+    (the label's objectives and the best sample's), ``visit_step (b, n+1)`` / ``home_step (b, A)`` (when
+    the best sample visited each node and sent each agent home: :func:`sample_times`), ``n``,
+    ``n_agents``, ``sample_s``, ``ls_s``."""
     n, a = chunk_sizes(cfg, epoch, chunk)
     g = seeded_generator(cfg.seed, LABEL_STREAM, epoch, chunk, 1)
     b = cfg.batch_size
@@ -157,8 +159,9 @@ def make_chunk(model: torch.nn.Module, cfg: TrainConfig, epoch: int, chunk: int)
     nodes = torch.cat([F.pad(c.nodes, (0, width - c.nodes.shape[-1])) for c in candidates], dim=1)
     pick = tchebycheff(obj, lam[:, None].double()).argmin(dim=1)
     model_obj = obj[rows, pick].numpy()
-    X = np.stack([encode(routes_from_actions(agents[i, pick[i]].numpy(), nodes[i, pick[i]].numpy(), a), n)
-                  for i in range(b)])
+    chosen = [(agents[i, pick[i]].numpy(), nodes[i, pick[i]].numpy()) for i in range(b)]
+    X = np.stack([encode(routes_from_actions(ag, nd, a), n) for ag, nd in chosen])
+    times = [sample_times(ag, nd, n, a) for ag, nd in chosen]
     sample_s = time.process_time() - start
     start = time.process_time()
     dist64 = dist.double().numpy()
@@ -169,7 +172,23 @@ def make_chunk(model: torch.nn.Module, cfg: TrainConfig, epoch: int, chunk: int)
     label_obj = np.stack([_objectives(Y[i], dist64[i], n, a) for i in range(b)])
     return {"coords": coords.numpy(), "preference": lam.numpy(), "routes": Y.astype(np.int16),
             "label_obj": label_obj, "model_obj": model_obj, "n": np.int64(n), "n_agents": np.int64(a),
+            "visit_step": np.stack([t[0] for t in times]), "home_step": np.stack([t[1] for t in times]),
             "sample_s": np.float64(sample_s), "ls_s": np.float64(ls_s)}
+
+
+def sample_times(agents: np.ndarray, nodes: np.ndarray, n: int, a: int) -> tuple[np.ndarray, np.ndarray]:
+    """When a decoded rollout ``(T,)`` agents / nodes did what: the step each node was visited at,
+    ``(n+1,)`` int32 (entry 0 unused), and the step each agent went home at, ``(A,)`` (the step after
+    the last visit for agents the game sent home; the dummy steps after it do not count)."""
+    visit = np.zeros(n + 1, dtype=np.int32)
+    steps = np.flatnonzero(nodes > 0)
+    visit[nodes[steps]] = steps
+    end = int(steps.max()) + 1 if len(steps) else 0
+    home = np.full(a, end, dtype=np.int32)
+    for t in range(end):
+        if nodes[t] == 0 and home[agents[t]] == end:
+            home[agents[t]] = t
+    return visit, home
 
 
 def _objectives(x: np.ndarray, dist: np.ndarray, n: int, a: int) -> np.ndarray:

@@ -13,7 +13,7 @@ from typing import NamedTuple, Protocol
 import torch
 from torch import Tensor
 
-from .decoding import Rollout, check_decoding_inputs, log_prob_of, next_stop, select_actions
+from .decoding import Rollout, check_decoding_inputs, forced_choice, log_prob_of, select_actions
 from .gather import take_rows
 from .state import MTSPState
 
@@ -99,21 +99,16 @@ def rollout(
             ``None`` for ``K = 1`` free rollout.
         uniforms: ``(B, K, T, 2)`` uniforms in [0, 1), ``T >= n + A``: sample the agent and the node of
             free step t from the policy with ``uniforms[:, :, t]`` (training); ``None``: greedy.
-        forced: ``(B, K, A, L)`` int64 stops of each agent's route, 0-padded (teacher forcing,
-            :mod:`camo.teacher`): the agent that acts is the unfinished one that has travelled
-            least, its node the next stop of its route (home once the route is done); ``log_prob``
-            is then the log-likelihood of the free steps' agent and node choices. With
-            ``first_nodes``, they must be route 0's first stops. A stop that is not legal then is an error.
+        forced: ``(B, K, T, 2)`` int64 ``(agent, node)`` of every free step (teacher forcing,
+            :mod:`camo.teacher`; dummy ``(0, 0)`` once a rollout is done): ``log_prob`` is then the
+            log-likelihood of these actions. An illegal forced action is an error.
     """
     starts = 1 if first_nodes is None else first_nodes.shape[1]
     state = MTSPState(dist, row_instance, n_agents, starts)
     caches = _Caches(model, enc, coords, starts, n_agents)
     b = coords.shape[0]
     sample = uniforms is not None
-    check_decoding_inputs(b, starts, n_agents, dist.shape[-1], 2, uniforms, forced, first_nodes)
-    if forced is not None:
-        stop = torch.zeros(b, starts, n_agents, dtype=torch.long, device=coords.device)
-        stop[..., 0] = int(first_nodes is not None)
+    check_decoding_inputs(b, starts, n_agents, dist.shape[-1], 2, uniforms, forced, (2,))
     log_prob = torch.zeros(b, starts, dtype=coords.dtype, device=coords.device)
     agents, nodes = [], []
     if first_nodes is not None:
@@ -125,15 +120,15 @@ def rollout(
     t = 0
     while not bool(state.done.all()):
         agent_scores = model.agent_logits(enc, caches.pool, caches.keys, state.agent_mask())
-        if forced is not None:  # the unfinished agent that has travelled least (ties: the lowest index)
-            agent = torch.where(state.agent_mask(), state.length, torch.inf).argmin(dim=-1)
+        if forced is not None:
+            agent = forced_choice(forced[..., 0], t, state.agent_mask())
         else:
             agent = select_actions(agent_scores, uniforms[:, :, t, 0] if sample else None)
         here = state.agent_position(agent)
         node_mask = state.node_mask(agent)
         node_scores = model.node_logits(enc, here, state.agent_length(agent), node_mask)
         if forced is not None:
-            node = next_stop(forced, stop, agent, node_mask, t)
+            node = forced_choice(forced[..., 1], t, node_mask)
         else:
             node = select_actions(node_scores, uniforms[:, :, t, 1] if sample else None)
         t += 1

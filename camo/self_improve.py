@@ -5,9 +5,9 @@ After Luo et al., "Self-Improved Learning for Scalable Neural Combinatorial Opti
 and LEHD's supervised training on near-optimal labels (NeurIPS 2023), made preference-conditioned
 and multi-agent: at the start of epoch ``e`` the model of that moment labels ``labels_per_epoch``
 fresh instances (:mod:`camo.pseudo_labels`); each step of the epoch then takes one stored chunk of
-the last ``label_rounds`` epochs and minimises the negative log-likelihood of its route sets under the
-chunk's preferences (:mod:`camo.teacher`: the model picks which agent acts, the label where it goes;
-MO-PARCO: every agent one stop per step), per node:
+the last ``label_rounds`` epochs and minimises the negative log-likelihood of its labels under the
+chunk's preferences, as the decoder's action sequence (:mod:`camo.teacher`: the labelling sample's
+agents, directions and order of moves where the local search kept them), per node:
 
     loss = -(1 / (b n)) sum_i log p_theta(actions_i | instance_i, lam_i)  [+ rl_weight x REINFORCE]
 
@@ -32,7 +32,7 @@ from .checkpoint import save_checkpoint
 from .config import TrainConfig
 from .pseudo_labels import LABEL_STREAM, ChunkJob, LabelStore, label_chunk, make_chunk
 from .reinforce import BACKWARD_RANGE, reinforce_backward, seeded_generator, world
-from .teacher import route_table
+from .teacher import check_route_set, pad_actions
 from .tchebycheff import tchebycheff
 
 __all__ = ["LabelMap", "label_chunks", "ensure_labels", "self_improve_step", "store_for"]
@@ -79,15 +79,20 @@ def _pick_chunk(cfg: TrainConfig, epoch: int, step: int) -> tuple[int, int]:
     return first + index // count, index % count
 
 
-def _forced_batch(data: dict, rows: np.ndarray, device: torch.device):
-    """The rows' coordinates, distances, preferences, stop tables ``(b, 1, A, n)`` and first nodes ``(b, 1)``."""
+def _forced_batch(core: torch.nn.Module, data: dict, rows: np.ndarray, device: torch.device):
+    """The rows' coordinates, distances, preferences, forced actions ``(b, 1, T, W)`` and first nodes ``(b, 1)``."""
     n, a = int(data["n"]), int(data["n_agents"])
     coords = torch.as_tensor(data["coords"][rows], device=device)
     dist = (coords[:, :, None] - coords[:, None]).norm(dim=-1)
-    table = route_table([decode(data["routes"][i], n, a) for i in rows], n)
-    forced = torch.as_tensor(table, device=device)[:, None]
+    taught = []
+    for i in rows:
+        routes = decode(data["routes"][i], n, a)
+        check_route_set(routes, n)
+        taught.append(core.teacher_actions(routes, data["visit_step"][i], data["home_step"][i]))
+    forced = torch.as_tensor(pad_actions([seq for _, seq in taught], n + a), device=device)[:, None]
+    first = torch.tensor([[f] for f, _ in taught], device=device)
     lam = torch.as_tensor(data["preference"][rows], device=device)
-    return coords, dist, lam, forced, forced[:, :, 0, 0], n, a
+    return coords, dist, lam, forced, first, n, a
 
 
 def self_improve_step(model: torch.nn.Module, core: torch.nn.Module, optimizer: torch.optim.Optimizer,
@@ -99,7 +104,7 @@ def self_improve_step(model: torch.nn.Module, core: torch.nn.Module, optimizer: 
     rank, size = world()
     data = store.read(*_pick_chunk(cfg, epoch, step))
     rows = np.arange(rank, len(data["coords"]), size)
-    coords, dist, lam, forced, first, n, a = _forced_batch(data, rows, device)
+    coords, dist, lam, forced, first, n, a = _forced_batch(core, data, rows, device)
     amp = cfg.amp and device.type == "cuda"
     optimizer.zero_grad(set_to_none=True)
     sync = model.no_sync() if cfg.rl_weight > 0 and hasattr(model, "no_sync") else contextlib.nullcontext()

@@ -21,7 +21,7 @@ from camo.parco import MOPARCOConfig, MOPARCOModel
 from camo.pseudo_labels import LabelStore, chunk_sizes, make_chunk
 from camo.decoding import routes_from_actions
 from camo.self_improve import ensure_labels, label_chunks
-from camo.teacher import route_table
+from camo.teacher import pad_actions
 from camo.train import train
 from momtsp_env import tchebycheff
 from solvers.encoding import decode
@@ -47,8 +47,9 @@ def test_a_model_trained_on_a_few_labels_decodes_them_greedily(cls, cfg_cls):
     coords = torch.tensor(np.stack([i.coords for i in instances]), dtype=torch.float32)
     dist = torch.tensor(np.stack([i.dist for i in instances]), dtype=torch.float32)
     lam = torch.tensor([[0.2, 0.8], [0.5, 0.5], [0.9, 0.1]])
-    forced = torch.as_tensor(route_table(labels, 6))[:, None]
-    first = forced[:, :, 0, 0]
+    taught = [model.teacher_actions(r, np.arange(7), np.full(2, 99)) for r in labels]
+    forced = torch.as_tensor(pad_actions([seq for _, seq in taught], 8))[:, None]
+    first = torch.tensor([[f] for f, _ in taught])
     rows = torch.arange(3)
     opt = torch.optim.Adam(model.parameters(), lr=3e-3)
     model.train()
@@ -62,7 +63,7 @@ def test_a_model_trained_on_a_few_labels_decodes_them_greedily(cls, cfg_cls):
         out = model.rollout(model.encode(coords, lam), coords, dist, rows, 2, first)
     for i, inst in enumerate(instances):
         got = routes_from_actions(out.agents[i, 0].numpy(), out.nodes[i, 0].numpy(), 2)
-        assert sorted(got) == sorted(labels[i]), i  # the same route set (CAMO's agents may take either route)
+        assert got == labels[i], i
 
 
 def test_a_label_chunk_is_seeded_replays_and_beats_the_models_own_samples():

@@ -41,6 +41,23 @@ def free_port() -> str:
         return str(sock.getsockname()[1])
 
 
+def train_whole_and_in_cuts(tmp_path, cfg, model_cfg) -> tuple[dict, dict]:
+    """Train ``cfg`` once whole and once stopped after every step (``max_wall_s``) and resumed until it
+    ends; returns both final checkpoints (``tmp_path / "full"`` and ``"cut"``)."""
+    import dataclasses
+
+    from camo.checkpoint import read_checkpoint
+    from camo.train import train
+
+    full = train(tmp_path / "full", cfg, model_cfg, progress=False)
+    train(tmp_path / "cut", dataclasses.replace(cfg, max_wall_s=1e-9), model_cfg, progress=False)
+    for _ in range(50):
+        if read_checkpoint(tmp_path / "cut" / "last.pt")["progress"]["epoch"] >= cfg.epochs:
+            break
+        train(tmp_path / "cut", resume=True, progress=False)
+    return read_checkpoint(full), read_checkpoint(tmp_path / "cut" / "last.pt")
+
+
 def check_sampled_rollouts(model, n: int, agents: int) -> None:
     """Sample K rollouts of ``model`` (CAMO or MO-PARCO) on 3 instances with forced first nodes; every
     one must be feasible, start with its forced node, and have the objectives of a replay in the env."""

@@ -23,7 +23,7 @@ from camo.rollout import rollout
 from camo.train import TrainConfig, train
 from momtsp_env import replay_many, uniform, uniform_preferences
 from solvers import get_solver
-from tests.conftest import check_sampled_rollouts, free_port
+from tests.conftest import check_sampled_rollouts, free_port, train_whole_and_in_cuts
 
 TINY = CAMOConfig(embed_dim=16, n_heads=2, ff_hidden=32, n_layers=2)
 
@@ -203,14 +203,7 @@ TRAIN = TrainConfig(
 
 
 def test_training_resumes_bit_for_bit(tmp_path):
-    full = train(tmp_path / "full", TRAIN, TINY, progress=False)
-    cut = dataclasses.replace(TRAIN, max_wall_s=1e-9)  # stops (after a checkpoint) after every step
-    train(tmp_path / "cut", cut, TINY, progress=False)
-    for _ in range(20):
-        if read_checkpoint(tmp_path / "cut" / "last.pt")["progress"]["epoch"] >= TRAIN.epochs:
-            break
-        train(tmp_path / "cut", resume=True, progress=False)
-    a, b = read_checkpoint(full), read_checkpoint(tmp_path / "cut" / "last.pt")
+    a, b = train_whole_and_in_cuts(tmp_path, TRAIN, TINY)
     assert a["progress"]["instances"] == b["progress"]["instances"] == 24
     for name, tensor in a["model"].items():
         assert torch.equal(tensor, b["model"][name]), name

@@ -1,20 +1,19 @@
 """MO-PARCO: parallel decoding, PARCO's conflict handler, the parallel-env policy, training and checkpoints."""
 
-import dataclasses
 
 import numpy as np
 import pytest
 import torch
 
 import momtsp_env
-from camo.checkpoint import load_model, read_checkpoint
+from camo.checkpoint import load_model
 from camo.inference import decode_instances
 from camo.parco import MOPARCOConfig, MOPARCOModel, resolve_conflicts
 from camo.policy import MOPARCOPolicy
-from camo.train import TrainConfig, train, train_step
+from camo.train import TrainConfig, train_step
 from momtsp_env import replay_many, uniform, uniform_preferences
 from momtsp_env.game import MomtspGame
-from tests.conftest import check_sampled_rollouts
+from tests.conftest import check_sampled_rollouts, train_whole_and_in_cuts
 
 TINY = MOPARCOConfig(embed_dim=16, n_heads=2, ff_hidden=32, n_layers=2)
 
@@ -118,14 +117,8 @@ def test_log_prob_has_gradients_for_every_parameter():
 def test_mo_parco_trains_resumes_and_loads_through_camos_loop(tmp_path):
     cfg = TrainConfig(epochs=2, instances_per_epoch=8, batch_size=4, n_min=5, n_max=7, agents_min=1, agents_max=3,
                       val_instances=1, val_preferences=3, val_starts=2, lr=1e-3)
-    full = train(tmp_path / "full", cfg, TINY, progress=False)
-    cut = dataclasses.replace(cfg, max_wall_s=1e-9)
-    train(tmp_path / "cut", cut, TINY, progress=False)
-    for _ in range(10):
-        if read_checkpoint(tmp_path / "cut" / "last.pt")["progress"]["epoch"] >= cfg.epochs:
-            break
-        train(tmp_path / "cut", resume=True, progress=False)
-    a, b = read_checkpoint(full), read_checkpoint(tmp_path / "cut" / "last.pt")
+    a, b = train_whole_and_in_cuts(tmp_path, cfg, TINY)
+    full = tmp_path / "full" / "last.pt"
     assert a["policy"] == "mo-parco" and all(torch.equal(t, b["model"][k]) for k, t in a["model"].items())
     model = load_model(full)
     assert isinstance(model, MOPARCOModel) and model.cfg == TINY

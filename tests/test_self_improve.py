@@ -22,10 +22,9 @@ from camo.pseudo_labels import LabelStore, chunk_sizes, make_chunk
 from camo.decoding import routes_from_actions
 from camo.self_improve import ensure_labels, label_chunks
 from camo.teacher import pad_actions
-from camo.train import train
 from momtsp_env import tchebycheff
 from solvers.encoding import decode
-from tests.conftest import free_port
+from tests.conftest import free_port, train_whole_and_in_cuts
 
 TINY = dict(embed_dim=16, n_heads=2, ff_hidden=32, n_layers=1)
 SI = TrainConfig(mode="self-improve", epochs=2, instances_per_epoch=12, batch_size=4, labels_per_epoch=8,
@@ -105,14 +104,7 @@ def test_the_store_resumes_missing_chunks_and_workers_label_alike(tmp_path):
 @pytest.mark.parametrize("model_cfg", [CAMOConfig(**TINY), MOPARCOConfig(**TINY)], ids=["camo", "mo-parco"])
 def test_self_improvement_training_resumes_bit_for_bit(tmp_path, model_cfg):
     cfg = dataclasses.replace(SI, rl_weight=0.5) if isinstance(model_cfg, MOPARCOConfig) else SI
-    full = train(tmp_path / "full", cfg, model_cfg, progress=False)
-    cut = dataclasses.replace(cfg, max_wall_s=1e-9)  # stops after every step
-    train(tmp_path / "cut", cut, model_cfg, progress=False)
-    for _ in range(20):
-        if read_checkpoint(tmp_path / "cut" / "last.pt")["progress"]["epoch"] >= cfg.epochs:
-            break
-        train(tmp_path / "cut", resume=True, progress=False)
-    a, b = read_checkpoint(full), read_checkpoint(tmp_path / "cut" / "last.pt")
+    a, b = train_whole_and_in_cuts(tmp_path, cfg, model_cfg)
     for name, tensor in a["model"].items():
         assert torch.equal(tensor, b["model"][name]), name
     assert [r["loss"] for r in a["log"]] == [r["loss"] for r in b["log"]]

@@ -3,9 +3,12 @@ and the table scripts.
 
 Results go to one ``.npz`` per run, rewritten atomically after every instance; a run that is
 started again with the same file, method, seed and config skips the instances already done (so an
-interrupted experiment resumes where it stopped).
+interrupted experiment resumes where it stopped). Instances are identified by contents, as in the
+reproduce cache (``keys``: :func:`experiments.cache.task_key`): a file whose instance has the same
+name but other coordinates or agents is refused, never reused. Instances run in parallel on
+:class:`experiments.backends.LocalBackend`, the pool of ``momtsp reproduce``.
 
-File arrays: ``names``, ``hv`` (normalized, per instance; NaN without a reference point),
+File arrays: ``names``, ``keys``, ``hv`` (normalized, per instance; NaN without a reference point),
 ``seconds``, ``front_offsets`` (k+1,), ``front_points`` (K, 2), ``front_routes`` (K, n+A+1) giant
 tours, ``meta`` (JSON: method, seed, config, ref) and ``provenance`` (JSON: git commit, packages,
 host, CPU, GPU of the process that wrote it: :mod:`experiments.provenance`).
@@ -15,13 +18,11 @@ from __future__ import annotations
 
 import contextlib
 import fcntl
-import multiprocessing
 import json
 import os
 import zipfile
 import time
-from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -31,7 +32,8 @@ from momtsp_env import REFERENCE_POINTS, Instance, giant_tour, normalized_hv, op
 from momtsp_env.atomic import atomic_write
 from solvers import ParetoSet, get_solver
 
-from .cache import asdict_config, checkpoint_sha256
+from .backends import LocalBackend
+from .cache import asdict_config, checkpoint_sha256, config_fingerprint, task_key
 from .provenance import environment, solve_record
 
 __all__ = ["RunResult", "standard_reference_point", "solve_instances", "load_run"]
@@ -39,7 +41,8 @@ __all__ = ["RunResult", "standard_reference_point", "solve_instances", "load_run
 
 @dataclass
 class RunResult:
-    """Fronts of one method on a list of instances (same order)."""
+    """Fronts of one method on a list of instances (same order); ``keys`` are their cache keys
+    (:func:`experiments.cache.task_key`: solver config, instance contents, seed)."""
 
     names: list[str]
     fronts: list[np.ndarray]
@@ -47,6 +50,7 @@ class RunResult:
     hv: np.ndarray
     seconds: np.ndarray
     meta: dict
+    keys: list[str] = field(default_factory=list)
 
 
 def standard_reference_point(label: str, instances: list[Instance]) -> tuple[float, float] | None:
@@ -55,12 +59,12 @@ def standard_reference_point(label: str, instances: list[Instance]) -> tuple[flo
     return REFERENCE_POINTS.get(label.split("_")[0], REFERENCE_POINTS.get(key))
 
 
-def _solve_one(args) -> tuple[ParetoSet, float]:
-    method, overrides, instance, seed = args
+def _solve_one(args) -> tuple[int, ParetoSet, float]:
+    index, method, overrides, instance, seed = args
     solver = get_solver(method, **{**overrides, "progress": False})
     start = time.perf_counter()
     result = solver.solve(instance, seed=seed)
-    return result, time.perf_counter() - start
+    return index, result, time.perf_counter() - start
 
 
 def _save(path: Path, result: RunResult) -> None:
@@ -73,6 +77,7 @@ def _save(path: Path, result: RunResult) -> None:
         tour_arr[i, : len(t)] = t
     arrays = {
         "names": np.array(result.names),
+        "keys": np.array(result.keys),
         "hv": result.hv,
         "seconds": result.seconds,
         "front_offsets": offsets,
@@ -101,7 +106,9 @@ def _load_run(path: str | os.PathLike) -> RunResult:
         fronts = [pts[off[i] : off[i + 1]] for i in range(len(off) - 1)]
         sets = [routes_from_giant_tour(t[t >= 0], int((t == 0).sum()) - 1) for t in tours]
         routes = [sets[off[i] : off[i + 1]] for i in range(len(off) - 1)]
-        return RunResult(list(data["names"].tolist()), fronts, routes, data["hv"].copy(), data["seconds"].copy(), meta)
+        keys = list(data["keys"].tolist()) if "keys" in data else []
+        return RunResult(list(data["names"].tolist()), fronts, routes, data["hv"].copy(), data["seconds"].copy(), meta,
+                         keys)
 
 
 def solve_instances(
@@ -119,12 +126,15 @@ def solve_instances(
     overrides = dict(overrides or {})
     config = asdict_config(get_solver(method, **overrides).config)
     meta = {"method": method, "seed": seed, "config": config, "ref": list(ref) if ref else None}
+    sha = checkpoint_sha256(config)
     if config.get("checkpoint"):
-        meta["checkpoint_sha256"] = checkpoint_sha256(config)
+        meta["checkpoint_sha256"] = sha
+    fp = config_fingerprint(method, config, sha)
+    keys = [task_key(fp, inst, seed + i) for i, inst in enumerate(instances)]
     result = RunResult([], [], [], np.zeros(0), np.zeros(0), meta)
     path = Path(out) if out else None
     with _exclusive(path):
-        return _solve(method, instances, seed, overrides, ref, path, workers, progress, meta, result)
+        return _solve(method, instances, keys, seed, overrides, ref, path, workers, progress, meta, result)
 
 
 @contextlib.contextmanager
@@ -148,33 +158,45 @@ def _exclusive(path: Path | None):
             fcntl.flock(lock, fcntl.LOCK_UN)
 
 
-def _solve(method, instances, seed, overrides, ref, path, workers, progress, meta, result) -> RunResult:
+def _solve(method, instances, keys, seed, overrides, ref, path, workers, progress, meta, result) -> RunResult:
     if path is not None and path.exists():
-        done = load_run(path)
-        if done.meta != json.loads(json.dumps(meta)):
-            raise ValueError(f"{path} holds a run with other settings ({done.meta}); remove it or choose another --out")
-        if done.names != [inst.name for inst in instances[: len(done.names)]]:
-            raise ValueError(f"{path} holds other instances ({done.names[:3]}...); remove it or choose another --out")
-        result = done
+        result = _resumable(path, meta, instances, keys)
     todo = list(range(len(result.names), len(instances)))
-    jobs = [(method, overrides, instances[i], seed + i) for i in todo]
+    jobs = [(i, method, overrides, instances[i], seed + i) for i in todo]
     bar = tqdm(total=len(instances), initial=len(result.names), desc=method, disable=not progress)
-    # spawn, not fork: a fork of a process whose torch/OpenMP threads already ran can deadlock
-    pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) if workers > 1 else None
+    arrived: dict[int, tuple[ParetoSet, float]] = {}
+    outputs = LocalBackend(workers).map(_solve_one, jobs) if workers > 1 else map(_solve_one, jobs)
     try:
-        outputs = pool.map(_solve_one, jobs) if pool else map(_solve_one, jobs)
-        for i, (front, seconds) in zip(todo, outputs):
-            hv = normalized_hv(front.points, ref) if ref else float("nan")
-            result.names.append(instances[i].name)
-            result.fronts.append(front.points)
-            result.routes.append(front.routes)
-            result.hv = np.append(result.hv, hv)
-            result.seconds = np.append(result.seconds, seconds)
-            if path is not None:
-                _save(path, result)
-            bar.update(1)
+        for i, front, seconds in outputs:  # the pool's order; kept in instance order
+            arrived[i] = (front, seconds)
+            while len(result.names) in arrived:
+                j = len(result.names)
+                front, seconds = arrived.pop(j)
+                result.names.append(instances[j].name)
+                result.keys.append(keys[j])
+                result.fronts.append(front.points)
+                result.routes.append(front.routes)
+                result.hv = np.append(result.hv, normalized_hv(front.points, ref) if ref else float("nan"))
+                result.seconds = np.append(result.seconds, seconds)
+                if path is not None:
+                    _save(path, result)
+                bar.update(1)
     finally:
         bar.close()
-        if pool:
-            pool.shutdown()
     return result
+
+
+def _resumable(path: Path, meta: dict, instances: list[Instance], keys: list[str]) -> RunResult:
+    """The run in ``path`` when it is this run's beginning: the same settings and, instance by
+    instance, the same contents (an instance is identified by its coordinates and agent count, not
+    its name, so a moved point or another agent count is not given the old front)."""
+    done = load_run(path)
+    if done.meta != json.loads(json.dumps(meta)):
+        raise ValueError(f"{path} holds a run with other settings ({done.meta}); remove it or choose another --out")
+    if done.names != [inst.name for inst in instances[: len(done.names)]]:
+        raise ValueError(f"{path} holds other instances ({done.names[:3]}...); remove it or choose another --out")
+    for name, old, new in zip(done.names, done.keys or [None] * len(done.names), keys):
+        if old != new:
+            raise ValueError(f"{path} holds a front of another {name!r} (its coordinates or agent count differ, or the "
+                             f"file predates content keys); remove it or choose another --out")
+    return done

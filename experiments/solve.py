@@ -17,6 +17,7 @@ was cut off; a second run on the same file is refused while the first one writes
 from __future__ import annotations
 
 import argparse
+import hashlib
 from pathlib import Path
 
 import numpy as np
@@ -24,12 +25,20 @@ import numpy as np
 from momtsp_env import gap, load_site, normalize_preference, normalized_hv, reference_point
 from solvers import ParetoSet, available_solvers
 
+from .cache import instance_fingerprint
 from .options import parse_set, read_fronts, resolve_instances
 from .runs import solve_instances, standard_reference_point
 
 
 #: where ``momtsp solve`` writes when no --out is given (scratch: git-ignored; kept results live in results/)
 DEFAULT_OUT = "momtsp_runs"
+
+
+def _default_out(method: str, label: str, instances) -> Path:
+    """``momtsp_runs/<method>_<label>_<contents>.npz``: named by the instances' contents too, so that a
+    site whose points or agents changed gets a run file of its own instead of the old front."""
+    digest = hashlib.sha256("".join(instance_fingerprint(inst) for inst in instances).encode()).hexdigest()[:10]
+    return Path(DEFAULT_OUT) / f"{method}_{label}_{digest}.npz"
 
 
 def _overrides(items: list[str], method: str) -> dict:
@@ -82,7 +91,7 @@ def _solve_site(args: argparse.Namespace) -> int:
     preference = _preference(args.preference)
     if args.export is not None and args.export.exists() and not args.export.is_dir():
         raise ValueError(f"--export {args.export} is a file; give a folder")
-    out = args.out or Path(DEFAULT_OUT) / f"{args.method}_{site.instance.name}.npz"
+    out = args.out or _default_out(args.method, site.instance.name, [site.instance])
     result = solve_instances(args.method, [site.instance], seed=args.seed, overrides=_overrides(args.set, args.method), out=out)
     points = site.to_user(result.fronts[0])
     if args.ref_point is not None:
@@ -118,7 +127,7 @@ def run(args: argparse.Namespace) -> int:
     instances, label = resolve_instances(args.dataset, args.limit, args.tsplib_dir)
     ref = tuple(args.ref_point) if args.ref_point else standard_reference_point(label, instances)
     best = read_fronts(args.fronts, len(instances)) if args.fronts is not None else None
-    out = args.out or Path(DEFAULT_OUT) / f"{args.method}_{label}.npz"
+    out = args.out or _default_out(args.method, label, instances)
     result = solve_instances(
         args.method, instances, seed=args.seed, overrides=_overrides(args.set, args.method), ref=ref, out=out, workers=args.workers
     )

@@ -109,3 +109,30 @@ def test_solve_cli_on_a_site(tmp_path):
     bad = subprocess.run([sys.executable, "-m", "experiments.cli", "solve", "--method", "nsga2", "--instance",
                           str(EXAMPLE)], cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and "--instance needs --agents" in bad.stderr
+
+
+def test_a_rerun_never_returns_the_front_of_a_changed_site(tmp_path, monkeypatch, capsys):
+    from experiments.cli import main
+
+    monkeypatch.chdir(tmp_path)  # the default run folder momtsp_runs/ lands here
+    site = tmp_path / "site.csv"
+    site.write_text("x,y,id\n0,0,depot\n4,1,a\n2,5,b\n6,6,c\n1,3,d\n")
+    common = ["solve", "--method", "nsga2", "--instance", str(site), "--set", "n_gen=10", "pop_size=10"]
+
+    def totals(*extra) -> list[float]:
+        assert main([*common, *extra]) == 0
+        rows = capsys.readouterr().out.split("f2 makespan")[1].strip().splitlines()
+        return [float(line.split()[1]) for line in rows if line.split() and line.split()[0].isdigit()]
+
+    first = totals("--agents", "2")
+    site.write_text("x,y,id\n0,0,depot\n4,1,a\n2,5,b\n9,9,c\n1,3,d\n")  # point c moved
+    moved = totals("--agents", "2")
+    assert moved != first and max(moved) > max(first)  # solved again, not the old front
+    assert totals("--agents", "1") != moved  # another agent count: another run
+    assert len(list((tmp_path / "momtsp_runs").glob("nsga2_site_*.npz"))) == 3
+    out = str(tmp_path / "run.npz")
+    assert totals("--agents", "2", "--out", out) == moved
+    site.write_text("x,y,id\n0,0,depot\n4,1,a\n2,5,b\n6,6,c\n1,3,d\n")
+    with pytest.raises(SystemExit):  # an explicit --out holding another site of that name: refused
+        main([*common, "--agents", "2", "--out", out])
+    assert "holds a front of another 'site'" in capsys.readouterr().err

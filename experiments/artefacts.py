@@ -14,7 +14,7 @@ from pathlib import Path
 from momtsp_env import TABLE_III
 
 __all__ = ["Method", "Artefact", "ARTEFACTS", "CHECKPOINTS", "TIME_LIMITS", "LEARNING_RUNS",
-           "LEARNING_START", "LEARNING_START_LABEL", "learning_artefact"]
+           "LEARNING_ABLATIONS", "LEARNING_START", "LEARNING_START_LABEL", "learning_artefact"]
 
 _ROOT = Path(__file__).resolve().parent.parent
 _CKPT = _ROOT / "camo" / "checkpoints"
@@ -148,6 +148,16 @@ ANYTIME_METHODS = (
 #: the learning curves' runs (label -> run folder), both from the shipped camo.pt on one machine, one thread
 #: each (runs/README.md has their commands); their ``snapshots/`` are the checkpoints measured on the test sets
 LEARNING_RUNS = {"REINFORCE": _ROOT / "runs" / "camo-rl-cont", "self-improvement": _ROOT / "runs" / "camo-si"}
+#: the self-improvement ablations drawn beside them (thin lines; runs/README.md says what each changed)
+LEARNING_ABLATIONS = {
+    "SI + REINFORCE (rl_weight 1, K 8)": _ROOT / "runs" / "camo-si-rl",
+    "SI, labels = own best samples (no local search)": _ROOT / "runs" / "camo-si-nols",
+    "SI, 20 local-search moves": _ROOT / "runs" / "camo-si-ls20",
+    "SI, least-travelled turns, start not imitated": _ROOT / "runs" / "camo-si-turns-nostart",
+    "SI, least-travelled turns": _ROOT / "runs" / "camo-si-fixed-turns",
+    "SI, canonical routes and turns": _ROOT / "runs" / "camo-si-canonical",
+    "SI, the model's own turns": _ROOT / "runs" / "camo-si-model-turns",
+}
 #: where both start: the shipped camo.pt is the weights after row 21 of its own run's log (its validation)
 LEARNING_START = (_ROOT / "runs" / "camo-main-n100" / "log.csv", 21)
 LEARNING_START_LABEL = "start (camo.pt)"
@@ -157,7 +167,7 @@ def learning_artefact(runs: dict[str, Path] | None = None) -> Artefact:
     """The learning-curve artefact: the start model and every snapshot of ``runs`` (default
     :data:`LEARNING_RUNS`) found now, greedy CAMO (K = n) each, on 20 instances per Table I set."""
     methods = [Method(LEARNING_START_LABEL, "camo")]
-    for label, run in (runs or LEARNING_RUNS).items():
+    for label, run in (LEARNING_RUNS if runs is None else runs).items():
         for snap in sorted((Path(run) / "snapshots").glob("e[0-9]*.pt")):
             methods.append(Method(f"{label} {snap.stem}", "camo", {"checkpoint": str(snap)}))
     return Artefact("learning", "Learning curves: REINFORCE against self-improvement (beyond the paper)",

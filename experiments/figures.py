@@ -357,7 +357,7 @@ def learning_curves(runs: dict[str, Path] | None = None) -> dict[str, list[dict]
     start = {"epoch": 0, "instances": 0, "labelled": 0, "cpu_h": 0.0, "wall_h": 0.0,
              **{f"val_hv_{s}": base[f"val_hv_{s}"] for s in _VAL}}
     curves = {}
-    for label, run in (runs or LEARNING_RUNS).items():
+    for label, run in (LEARNING_RUNS if runs is None else runs).items():
         log = Path(run) / "log.csv"
         points = [dict(start)]
         for r in _read_log(log) if log.is_file() else []:
@@ -413,17 +413,22 @@ def _paper_gaps(plan) -> dict[str, float]:
     return out
 
 
-def write_learning(plan, table: list[dict], out: Path, runs: dict[str, Path] | None = None) -> tuple[list[Path], str]:
-    """The learning-curve PNG (validation HV against training instances and CPU hours; Gap to
-    best-known of the snapshots against CPU hours), its CSV, and a markdown section."""
+def write_learning(plan, table: list[dict], out: Path, runs: dict[str, Path] | None = None,
+                   ablations: dict[str, Path] | None = None) -> tuple[list[Path], str]:
+    """The learning-curve PNG (validation HV against training instances and CPU hours, the ablations'
+    thin; Gap to best-known of the snapshots against CPU hours), its CSV, and a markdown section."""
+    from .artefacts import LEARNING_ABLATIONS
+
     curves = learning_curves(runs)
+    extra = {k: v for k, v in learning_curves(LEARNING_ABLATIONS if ablations is None else ablations).items()
+             if len(v) > 1}
     gaps = _snapshot_gaps(table, curves)
     paper_gap = _paper_gaps(plan)
     fig = _figure(13.5, 4.2)
     axes = [fig.add_subplot(1, 3, k + 1) for k in range(3)]
     colors = {label: f"C{i}" for i, label in enumerate(curves)}
     for label, points in curves.items():
-        axes[0].plot([max(p["instances"], 1) for p in points], [p["val_hv"] for p in points], "-", color=colors[label],
+        axes[0].plot([p["instances"] for p in points], [p["val_hv"] for p in points], "-", color=colors[label],
                      label=label, lw=1.2)
         axes[1].plot([p["cpu_h"] for p in points], [p["val_hv"] for p in points], "-", color=colors[label], label=label,
                      lw=1.2)
@@ -432,13 +437,16 @@ def write_learning(plan, table: list[dict], out: Path, runs: dict[str, Path] | N
             if pts:
                 axes[2].plot([g["cpu_h"] for g in pts], [g[s] for g in pts], style, color=colors[label], ms=4,
                              label=f"{label} {s}")
-    axes[0].set_xscale("log")
+    for i, (label, points) in enumerate(extra.items()):
+        for ax, x in ((axes[0], [p["instances"] for p in points]), (axes[1], [p["cpu_h"] for p in points])):
+            ax.plot(x, [p["val_hv"] for p in points], "-", color=f"C{i + 2}", lw=0.7, alpha=0.8, label=label)
+    axes[0].set_xscale("symlog", linthresh=3200)  # the start (0 instances) stays on the axis
     axes[0].axvline(PAPER_BUDGET["instances"], color="k", ls="--", lw=0.8)
     axes[0].text(PAPER_BUDGET["instances"], axes[0].get_ylim()[0], " paper: 40 M", fontsize=7, rotation=90, va="bottom")
     axes[0].set_xlabel("training instances (gradient steps x batch)")
     axes[1].set_xlabel("CPU hours (one thread; labels included)")
-    for ax in axes[:2]:
-        ax.set_ylabel("validation HV (mean of N20A2, N50A3, N100A4)")
+    axes[0].set_ylabel("validation HV (mean of N20A2, N50A3, N100A4)")
+    fig.subplots_adjust(wspace=0.3)
     for s, style in zip(_VAL, ("-", "--", ":")):
         if s in paper_gap:
             axes[2].axhline(paper_gap[s], color="k", ls=style, lw=0.7, label=f"paper's CAMO {s}")
@@ -452,7 +460,7 @@ def write_learning(plan, table: list[dict], out: Path, runs: dict[str, Path] | N
             ax.legend(fontsize=6)
     png = save_figure(fig, out / "learning.png")
     rows = []
-    for label, points in curves.items():
+    for label, points in {**curves, **extra}.items():
         by_epoch = {g["epoch"]: g for g in gaps.get(label, [])}
         for p in points:
             g = by_epoch.get(p["epoch"], {})
@@ -473,7 +481,7 @@ def write_learning(plan, table: list[dict], out: Path, runs: dict[str, Path] | N
              "time on one thread (label workers' CPU time added), every point of both runs on one machine.", "",
              "| run | epochs | training instances | labelled | CPU h | val HV start -> last | best val HV (epoch) |",
              "|---|---|---|---|---|---|---|"]
-    for label, points in curves.items():
+    for label, points in {**curves, **extra}.items():
         last = points[-1]
         best = max(points, key=lambda p: p["val_hv"])
         lines.append(f"| {label} | {last['epoch']} | {int(last['instances']):,} | {int(last['labelled']):,} | "

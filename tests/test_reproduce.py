@@ -365,7 +365,7 @@ def test_learning_artefact_plots_both_runs_and_the_gaps_of_their_snapshots(tmp_p
 
     execute(plan, InProcess(), progress=False)
     table = _table_rows(plan, collect(plan), None)
-    files, section = write_learning(plan, table, tmp_path / "out", runs)
+    files, section = write_learning(plan, table, tmp_path / "out", runs, ablations={})
     assert [f.name for f in files] == ["learning.png", "learning_curves.csv"] and files[0].stat().st_size > 10_000
     with open(files[1]) as f:
         rows = list(csv.DictReader(f))

@@ -56,7 +56,7 @@ def _table3_rows(plan, rows, methods: list[str]) -> list[dict]:
     """Per TSPLIB instance: each method's extremes, HV, seconds and CPU (or why it did not run), the
     best-known front's, and the paper's numbers."""
     from .provenance import entry_cpu
-    from .report import best_known, paper_numbers, tsplib_reference_point
+    from .scores import best_known, paper_numbers, tsplib_reference_point
 
     paper = paper_numbers()
     by = {(r.label, r.set_name): r for r in rows}
@@ -145,7 +145,7 @@ def table4_cards(plan) -> str:
     """Training time and instances seen of each Table IV checkpoint, from the checkpoint itself."""
     from camo.checkpoint import read_checkpoint
 
-    from .report import paper_numbers
+    from .scores import paper_numbers
 
     paper = paper_numbers()
     lines = ["", "## Training (from each checkpoint's own record)", "",
@@ -398,7 +398,7 @@ def _paper_gaps(plan) -> dict[str, float]:
     from momtsp_env import REFERENCE_POINTS
 
     from .artefacts import TABLE1_COUNTS
-    from .report import best_known, paper_numbers
+    from .scores import best_known, paper_numbers
 
     paper = paper_numbers()
     out = {}

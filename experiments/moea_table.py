@@ -23,7 +23,7 @@ from momtsp_env.atomic import atomic_write
 from .artefacts import Artefact, Method
 from .backends import LocalBackend
 from .options import read_fronts
-from .report import collect
+from .scores import collect
 from .reproduce import build_plan, execute
 
 

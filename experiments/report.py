@@ -16,109 +16,17 @@ import io
 import json
 import math
 from collections import defaultdict
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from momtsp_env import REFERENCE_POINTS, gap, non_dominated, normalized_hv, reference_point
+from momtsp_env import gap
 from momtsp_env.atomic import atomic_write
 
 from .provenance import cpu_legend, cpu_letters, entry_cpu, environment
-from .cache import Entry
+from .scores import Row, best_gap, best_known, collect, common_gap, paper_numbers
 
-__all__ = ["Row", "paper_numbers", "collect", "write_artefact", "best_known", "tsplib_reference_point"]
-
-PAPER_FILE = Path(__file__).with_name("paper_numbers.csv")
-
-
-def paper_numbers() -> dict[tuple[str, str, str, str], float]:
-    """``{(artefact, method, set, metric): value}`` from ``paper_numbers.csv``."""
-    text = "".join(line for line in PAPER_FILE.read_text().splitlines(keepends=True) if not line.startswith("#"))
-    out = {}
-    for row in csv.DictReader(io.StringIO(text)):
-        if row["metric"] == "ref_point":
-            continue
-        out[(row["artefact"], row["method"], row["set"], row["metric"])] = float(row["value"])
-    return out
-
-
-@dataclass
-class Row:
-    """One (method, set) of an artefact, aggregated."""
-
-    label: str
-    set_name: str
-    status: str | None
-    entries: list[Entry] = field(default_factory=list)
-    hv: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    names: list[str] = field(default_factory=list)
-    planned: int = 0
-
-    @property
-    def n(self) -> int:
-        return len(self.entries)
-
-    @property
-    def seconds(self) -> np.ndarray:
-        return np.array([e.seconds for e in self.entries])
-
-
-def best_known(cache, set_name: str) -> dict[str, np.ndarray]:
-    """Per instance name of ``set_name``: the non-dominated union of every cached front of it."""
-    union: dict[str, list[np.ndarray]] = defaultdict(list)
-    for shard in cache.shards(set_name=set_name):
-        for entry in cache.load(str(shard)).values():
-            union[entry.instance].append(entry.points)
-    out = {}
-    for name, fronts in union.items():
-        pts = np.concatenate(fronts)
-        out[name] = pts[non_dominated(pts)]
-    return out
-
-
-def tsplib_reference_point(rows: list[Row]) -> tuple[float, float]:
-    """The paper's rule where no reference point is given: 1.1 x the largest objective value over
-    all methods' fronts, rounded up."""
-    pts = np.concatenate([e.points for r in rows for e in r.entries]) if any(r.entries for r in rows) else np.ones((1, 2))
-    return reference_point(pts)
-
-
-def collect(plan) -> list[Row]:
-    """Rows of ``plan`` from its cache, instances in plan order (only those measured)."""
-    rows = []
-    for cell in plan.cells:
-        row = Row(cell.method.label, cell.set_name, cell.status, planned=len(cell.keys))
-        if cell.status is None:
-            done = plan.cached(cell)
-            row.entries = [done[k] for k in cell.keys if k in done]
-            row.names = [e.instance for e in row.entries]
-            ref = REFERENCE_POINTS.get(cell.set_name)
-            if ref is not None:
-                row.hv = np.array([normalized_hv(e.points, ref) for e in row.entries])
-        rows.append(row)
-    return rows
-
-
-def _common_gap(row: Row, base: Row | None) -> float | None:
-    """The paper's Gap of ``row`` to ``base`` over the instances both measured."""
-    if base is None or not row.n or not base.n:
-        return None
-    own = dict(zip(row.names, row.hv))
-    theirs = dict(zip(base.names, base.hv))
-    common = [k for k in own if k in theirs]
-    if not common:
-        return None
-    return gap(float(np.mean([own[k] for k in common])), float(np.mean([theirs[k] for k in common])))
-
-
-def _best_gap(row: Row, best: dict[str, np.ndarray]) -> float | None:
-    if not row.n or row.set_name not in REFERENCE_POINTS:
-        return None
-    ref = REFERENCE_POINTS[row.set_name]
-    best_hv = [normalized_hv(best[name], ref) for name in row.names]
-    return gap(float(np.mean(row.hv)), float(np.mean(best_hv)))
-
+__all__ = ["write_artefact", "table_rows"]
 
 def _seconds_by_cpu(row: Row) -> dict[str, list[float]]:
     """``row``'s seconds per CPU model they were measured on."""
@@ -143,7 +51,7 @@ def _time(seconds: float | None) -> str:
     return f"{seconds / 3600:.2f}h"
 
 
-def _table_rows(plan, rows: list[Row], reference: dict | None) -> list[dict]:
+def table_rows(plan, rows: list[Row], reference: dict | None) -> list[dict]:
     """Aggregated dicts (one per row) with ours and the paper's numbers."""
     paper = paper_numbers()
     art = plan.artefact.name
@@ -159,8 +67,8 @@ def _table_rows(plan, rows: list[Row], reference: dict | None) -> list[dict]:
         d = {"method": row.label, "set": row.set_name, "status": row.status, "instances": row.n, "planned": row.planned}
         if row.n:
             d["hv"] = float(np.mean(row.hv)) if len(row.hv) else None
-            d["gap_to_" + base_label.lower()] = _common_gap(row, by_set[row.set_name].get(base_label))
-            d["gap_to_best"] = _best_gap(row, bests[row.set_name])
+            d["gap_to_" + base_label.lower()] = common_gap(row, by_set[row.set_name].get(base_label))
+            d["gap_to_best"] = best_gap(row, bests[row.set_name])
             if reference and row.set_name in reference and len(row.hv):
                 exact = reference[row.set_name]
                 idx = [int(name.split("#")[1]) for name in row.names]
@@ -315,7 +223,7 @@ def write_artefact(plan, *, reference: dict | None = None, wall_s: float = 0.0) 
         return figures.write_table3(plan, rows, out)
     if name == "routes":
         return figures.write_routes(plan, rows, out)
-    table = _table_rows(plan, rows, reference)
+    table = table_rows(plan, rows, reference)
     markdown = _markdown_tables(plan, table, wall_s)
     extra: list[Path] = []
     if name == "table4":

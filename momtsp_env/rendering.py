@@ -20,7 +20,7 @@ class RenderMixin:
         if self.render_mode is None:
             gymnasium.logger.warn("render() called without a render_mode; pass render_mode to the env")
             return None
-        from . import render as draw
+        from . import plotting as draw
 
         f = self.current_objectives()
         title = f"remaining {self.game.remaining}, f = ({f[0]:.3f}, {f[1]:.3f})"
@@ -34,7 +34,7 @@ class RenderMixin:
 
     def close(self) -> None:
         if self._figure is not None:
-            from . import render as draw
+            from . import plotting as draw
 
             draw.close(self._figure)
             self._figure = None

@@ -17,7 +17,8 @@ from experiments.backends import LocalBackend
 from experiments.cache import Cache
 from experiments.figures import ahead, first_crossing
 from experiments.reproduce import build_plan, describe, execute, todo
-from experiments.report import paper_numbers, write_artefact
+from experiments.report import write_artefact
+from experiments.scores import paper_numbers
 
 ROOT = Path(__file__).resolve().parent.parent
 QUICK = ["--limit", "4", "--methods", "NSGA-II", "MOGLS", "--set", "n_gen=120", "pop_size=30", "n_iter=600"]
@@ -342,7 +343,8 @@ def test_learning_artefact_plots_both_runs_and_the_gaps_of_their_snapshots(tmp_p
     from experiments.artefacts import learning_artefact
     from experiments.backends import run_task
     from experiments.figures import write_learning
-    from experiments.report import _table_rows, collect
+    from experiments.report import table_rows
+    from experiments.scores import collect
 
     runs = {}
     for k, label in enumerate(("REINFORCE", "self-improvement")):
@@ -364,7 +366,7 @@ def test_learning_artefact_plots_both_runs_and_the_gaps_of_their_snapshots(tmp_p
             return map(run_task, tasks)
 
     execute(plan, InProcess(), progress=False)
-    table = _table_rows(plan, collect(plan), None)
+    table = table_rows(plan, collect(plan), None)
     files, section = write_learning(plan, table, tmp_path / "out", runs, ablations={})
     assert [f.name for f in files] == ["learning.png", "learning_curves.csv"] and files[0].stat().st_size > 10_000
     with open(files[1]) as f:

@@ -99,7 +99,7 @@ def _start(ckpt_path: Path, prev_path: Path, cfg, model_cfg, resume: bool, init_
     for given, stored, what in ((cfg, stored_cfg, "train"), (model_cfg, stored_model, "model")):
         if given is not None and given != stored:
             raise CheckpointError(f"{ckpt_path}: --resume with a different {what} config ({given} vs stored {stored})")
-    allowed = {"epochs", "max_wall_s", "save_every_s"}  # extending a run or its wall time changes nothing done
+    allowed = {"epochs", "max_wall_s", "save_every_s", "snapshot_every"}  # none changes what a step computes
     extra = sorted(set(wall_overrides or {}) - allowed)
     if extra:
         raise ValueError(f"resume continues the stored configs (only {sorted(allowed)} may change); drop {extra}")
@@ -131,7 +131,7 @@ def train(
         device: ``"cpu"``, ``"cuda"``, ... (default: cuda when available, else cpu).
         progress: show a tqdm bar (rank 0).
         wall_overrides: with ``resume``, new ``epochs`` (extend the run; no schedule depends on the
-            total), ``max_wall_s`` or ``save_every_s``; none changes what the earlier steps computed.
+            total), ``max_wall_s``, ``save_every_s`` or ``snapshot_every``; none changes what a step computes.
         label_map: ``mode="self-improve"``: where the labels are computed (a pool's or Ray's map of
             :func:`camo.pseudo_labels.label_chunk`; default: in this process). Labels go to
             ``out_dir/labels``.

@@ -147,10 +147,11 @@ ANYTIME_METHODS = (
 
 #: the learning curves' runs (label -> run folder), both from the shipped camo.pt on one machine, one thread
 #: each (runs/README.md has their commands); their ``snapshots/`` are the checkpoints measured on the test sets
-LEARNING_RUNS = {"REINFORCE": _ROOT / "runs" / "camo-rl-cont", "self-improvement": _ROOT / "runs" / "camo-si"}
+LEARNING_RUNS = {"REINFORCE": _ROOT / "runs" / "camo-rl-cont",
+                 "self-improvement + REINFORCE": _ROOT / "runs" / "camo-si-rl"}
 #: the self-improvement ablations drawn beside them (thin lines; runs/README.md says what each changed)
 LEARNING_ABLATIONS = {
-    "SI + REINFORCE (rl_weight 1, K 8)": _ROOT / "runs" / "camo-si-rl",
+    "SI, cross-entropy only, the sample's order": _ROOT / "runs" / "camo-si-sample-order",
     "SI, labels = own best samples (no local search)": _ROOT / "runs" / "camo-si-nols",
     "SI, 20 local-search moves": _ROOT / "runs" / "camo-si-ls20",
     "SI, least-travelled turns, start not imitated": _ROOT / "runs" / "camo-si-turns-nostart",

@@ -60,8 +60,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--label-backend", default="local", choices=["local", "ray"],
                         help="self-improve: where --label-workers run (the backends of momtsp reproduce)")
     parser.add_argument("--address", default=None, help="--label-backend ray: HOST:PORT of a running cluster")
-    parser.add_argument("--policy", default="camo", choices=["camo", "mo-parco"],
-                        help="camo (sequential agent + node selection) or mo-parco (PARCO's parallel moves)")
+    parser.add_argument("--policy", default=None, choices=["camo", "mo-parco"],
+                        help="camo (sequential agent + node selection) or mo-parco (PARCO's parallel moves); "
+                             "default: --init-from's, else camo")
     parser.add_argument("--device", default=None, help="cpu, cuda, cuda:1 ... (default: cuda if available)")
     parser.add_argument("--threads", type=int, default=None, help="torch CPU threads")
     parser.set_defaults(train_fields=add_dataclass_arguments(parser, TrainConfig, choices={"mode": MODES},
@@ -69,6 +70,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     model = add_dataclass_arguments(parser, MOPARCOConfig, exclude=("clip",),
                                     title="model (CAMOConfig; comm_layers: MO-PARCO only; defaults: the paper's)")
     parser.set_defaults(model_fields=[f for f in model if f in _MODEL_FIELDS or f == "comm_layers"])
+
+
+def _policy(args: argparse.Namespace) -> str:
+    """``--policy``, else the policy of the ``--init-from`` checkpoint, else camo."""
+    if args.init_from is None or args.resume:
+        return args.policy or "camo"
+    from camo.checkpoint import read_checkpoint
+
+    stored = read_checkpoint(args.init_from).get("policy", "camo")
+    if args.policy is not None and args.policy != stored:
+        raise ValueError(f"--init-from {args.init_from} holds a {stored} model; --policy {args.policy} does not fit it")
+    return stored
 
 
 def run(args: argparse.Namespace) -> int:
@@ -80,9 +93,10 @@ def run(args: argparse.Namespace) -> int:
     if args.val_sets:
         train_fields["val_sets"] = tuple(s.strip() for s in args.val_sets.split(",") if s.strip())
     model_fields = dataclass_overrides(args, args.model_fields)
-    if "comm_layers" in model_fields and args.policy != "mo-parco":
+    policy = _policy(args)
+    if "comm_layers" in model_fields and policy != "mo-parco":
         raise ValueError("--comm-layers is a mo-parco setting; add --policy mo-parco")
-    config_cls = MOPARCOConfig if args.policy == "mo-parco" else CAMOConfig
+    config_cls = MOPARCOConfig if policy == "mo-parco" else CAMOConfig
     world = int(os.environ.get("WORLD_SIZE", "1"))
     if world > 1:
         import torch.distributed as dist
@@ -95,7 +109,7 @@ def run(args: argparse.Namespace) -> int:
         label_map = make_backend(args.label_backend, args.label_workers, args.address).map
     try:
         if args.resume:
-            if model_fields or args.policy != "camo":
+            if model_fields or args.policy is not None:
                 raise ValueError(f"--resume continues the stored model config; drop {sorted(model_fields) or ['--policy']}")
             path = train(args.out, resume=True, device=args.device, wall_overrides=train_fields, label_map=label_map)
         else:

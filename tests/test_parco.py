@@ -148,3 +148,19 @@ def test_training_improves_the_tchebycheff_cost():
         train_step(model, model, opt, cfg, 0, step, torch.device("cpu"))
     model.eval()
     assert cost() < 0.9 * before
+
+
+def test_train_cli_takes_the_policy_of_init_from(tmp_path, capsys):
+    from camo.checkpoint import save_checkpoint
+    from experiments.cli import main
+
+    torch.manual_seed(0)
+    source = tmp_path / "parco.pt"
+    save_checkpoint(source, {"policy": "mo-parco", "model_config": TINY.to_dict(), "model": MOPARCOModel(TINY).state_dict()})
+    common = ["--epochs", "1", "--instances-per-epoch", "4", "--batch-size", "4", "--n-min", "5", "--n-max", "5",
+              "--val-instances", "0", "--init-from", str(source)]
+    assert main(["train", "--out", str(tmp_path / "run"), *common]) == 0
+    assert load_model(tmp_path / "run" / "last.pt").cfg == TINY
+    with pytest.raises(SystemExit):
+        main(["train", "--out", str(tmp_path / "bad"), *common, "--policy", "camo"])
+    assert "holds a mo-parco model; --policy camo does not fit it" in capsys.readouterr().err

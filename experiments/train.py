@@ -84,6 +84,16 @@ def _policy(args: argparse.Namespace) -> str:
     return stored
 
 
+def _model_config(args: argparse.Namespace, config_cls, fields: dict):
+    """The new run's model config: ``--init-from``'s (what it was trained with), else the paper's, with
+    the model flags given (which must then fit the checkpoint's weights)."""
+    if args.init_from is None:
+        return config_cls(**fields)
+    from camo.checkpoint import model_config, read_checkpoint
+
+    return config_cls(**{**model_config(read_checkpoint(args.init_from)).to_dict(), **fields})
+
+
 def run(args: argparse.Namespace) -> int:
     if args.threads is not None:
         torch.set_num_threads(args.threads)
@@ -114,7 +124,7 @@ def run(args: argparse.Namespace) -> int:
             path = train(args.out, resume=True, device=args.device, wall_overrides=train_fields, label_map=label_map)
         else:
             path = train(
-                args.out, TrainConfig(**train_fields), config_cls(**model_fields),
+                args.out, TrainConfig(**train_fields), _model_config(args, config_cls, model_fields),
                 init_from=args.init_from, device=args.device, label_map=label_map,
             )
     finally:

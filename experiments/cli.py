@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from . import demo, reproduce, solve, train
+from experiments.commands import demo, reproduce, solve, train
 
 
 def main(argv: list[str] | None = None) -> int:

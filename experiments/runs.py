@@ -1,17 +1,17 @@
-"""Solve a set of instances with one method and keep the fronts: the engine behind ``momtsp solve``
-and the table scripts.
+"""Solve a list of instances with one method: the engine behind ``momtsp solve`` and the table scripts.
 
-Results go to one ``.npz`` per run, rewritten atomically after every instance; a run that is
-started again with the same file, method, seed and config skips the instances already done (so an
-interrupted experiment resumes where it stopped). Instances are identified by contents, as in the
-reproduce cache (``keys``: :func:`experiments.cache.task_key`): a file whose instance has the same
-name but other coordinates or agents is refused, never reused. Instances run in parallel on
-:class:`experiments.backends.LocalBackend`, the pool of ``momtsp reproduce``.
+Every solve goes through the one store and pool of ``momtsp reproduce``: tasks run on
+:class:`experiments.execute.LocalBackend`, each result is added to a :class:`experiments.store.Cache`
+as it arrives (keyed by solver config, instance contents and seed), so an interrupted run resumes
+where it stopped and a solve already in the store (also one ``momtsp reproduce`` made, given the
+same cache folder) is not made again. The run's fronts, with their routes, are then written to one
+``.npz`` (the run file), atomically; while a run writes a file, a second run on it is refused, and a
+file holding a run of other settings or of another instance with the same name is never replaced.
 
-File arrays: ``names``, ``keys``, ``hv`` (normalized, per instance; NaN without a reference point),
-``seconds``, ``front_offsets`` (k+1,), ``front_points`` (K, 2), ``front_routes`` (K, n+A+1) giant
-tours, ``meta`` (JSON: method, seed, config, ref) and ``provenance`` (JSON: git commit, packages,
-host, CPU, GPU of the process that wrote it: :mod:`experiments.provenance`).
+Run file arrays: ``names``, ``keys``, ``hv`` (normalized, per instance; NaN without a reference
+point), ``seconds``, ``front_offsets`` (k+1,), ``front_points`` (K, 2), ``front_routes`` (K, n+A+1)
+giant tours, ``meta`` (JSON: method, seed, config, ref) and ``provenance`` (JSON: git commit,
+packages, host, CPU, GPU of the process that wrote it: :mod:`experiments.provenance`).
 """
 
 from __future__ import annotations
@@ -21,28 +21,29 @@ import fcntl
 import json
 import os
 import zipfile
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from tqdm.auto import tqdm
 
 from momtsp_env import REFERENCE_POINTS, Instance, giant_tour, normalized_hv, open_npz, routes_from_giant_tour
 from momtsp_env.atomic import atomic_write
-from solvers import ParetoSet, get_solver
+from solvers import get_solver
 
-from .backends import LocalBackend
-from .cache import asdict_config, checkpoint_sha256, config_fingerprint, task_key
-from .provenance import environment, solve_record
+from experiments.execute import LocalBackend, Task, solve_into
+from experiments.store import Cache, Entry, asdict_config, solve_keys
+from experiments.provenance import environment, solve_record
 
-__all__ = ["RunResult", "standard_reference_point", "solve_instances", "load_run"]
+__all__ = ["RunResult", "DEFAULT_STORE", "standard_reference_point", "solve_instances", "load_run"]
+
+#: the store of ``momtsp solve`` when none is given (scratch: git-ignored)
+DEFAULT_STORE = "momtsp_runs/cache"
 
 
 @dataclass
 class RunResult:
     """Fronts of one method on a list of instances (same order); ``keys`` are their cache keys
-    (:func:`experiments.cache.task_key`: solver config, instance contents, seed)."""
+    (:func:`experiments.store.task_key`: solver config, instance contents, seed)."""
 
     names: list[str]
     fronts: list[np.ndarray]
@@ -57,14 +58,6 @@ def standard_reference_point(label: str, instances: list[Instance]) -> tuple[flo
     """The paper's reference point for a standard configuration (``N20A2``...), else ``None``."""
     key = f"N{instances[0].n}A{instances[0].n_agents}"
     return REFERENCE_POINTS.get(label.split("_")[0], REFERENCE_POINTS.get(key))
-
-
-def _solve_one(args) -> tuple[int, ParetoSet, float]:
-    index, method, overrides, instance, seed = args
-    solver = get_solver(method, **{**overrides, "progress": False})
-    start = time.perf_counter()
-    result = solver.solve(instance, seed=seed)
-    return index, result, time.perf_counter() - start
 
 
 def _save(path: Path, result: RunResult) -> None:
@@ -115,26 +108,46 @@ def solve_instances(
     method: str,
     instances: list[Instance],
     *,
+    label: str,
     seed: int = 0,
     overrides: dict | None = None,
     ref: tuple[float, float] | None = None,
+    store: str | os.PathLike = DEFAULT_STORE,
     out: str | os.PathLike | None = None,
     workers: int = 1,
     progress: bool = True,
 ) -> RunResult:
-    """Solve every instance (seed ``seed + i`` for instance ``i``), score it, save after each one."""
+    """Solve every instance of the set ``label`` (seed ``seed + i`` for instance ``i``) into the store
+    ``store`` (solves it holds are reused), score each front, write the run file ``out``."""
     overrides = dict(overrides or {})
     config = asdict_config(get_solver(method, **overrides).config)
+    shard, keys, shard_meta = solve_keys(method, config, label, instances, first_seed=seed)
     meta = {"method": method, "seed": seed, "config": config, "ref": list(ref) if ref else None}
-    sha = checkpoint_sha256(config)
     if config.get("checkpoint"):
-        meta["checkpoint_sha256"] = sha
-    fp = config_fingerprint(method, config, sha)
-    keys = [task_key(fp, inst, seed + i) for i, inst in enumerate(instances)]
-    result = RunResult([], [], [], np.zeros(0), np.zeros(0), meta)
+        meta["checkpoint_sha256"] = shard_meta["checkpoint_sha256"]
     path = Path(out) if out else None
     with _exclusive(path):
-        return _solve(method, instances, keys, seed, overrides, ref, path, workers, progress, meta, result)
+        if path is not None and path.exists():
+            _check_replaceable(path, meta, instances, keys)
+        cache = Cache(store)
+        held = cache.load(shard)
+        tasks = [(Task(key, shard, method, overrides, inst, seed + i, keep_routes=True), 1.0)
+                 for i, (inst, key) in enumerate(zip(instances, keys))
+                 if key not in held or "routes" not in held[key].info]  # one made without routes is made again
+        solve_into(cache, tasks, {shard: shard_meta}, LocalBackend(workers), desc=method, unit="instances",
+                   progress=progress)
+        held = cache.load(shard)
+        result = _result(instances, [held[k] for k in keys], keys, ref, meta)
+        if path is not None:
+            _save(path, result)
+        return result
+
+
+def _result(instances: list[Instance], entries: list[Entry], keys: list[str], ref, meta: dict) -> RunResult:
+    routes = [[routes_from_giant_tour(t, inst.n_agents) for t in e.info["routes"]] for inst, e in zip(instances, entries)]
+    hv = np.array([normalized_hv(e.points, ref) if ref else float("nan") for e in entries])
+    return RunResult([inst.name for inst in instances], [e.points for e in entries], routes, hv,
+                     np.array([e.seconds for e in entries]), meta, list(keys))
 
 
 @contextlib.contextmanager
@@ -158,38 +171,9 @@ def _exclusive(path: Path | None):
             fcntl.flock(lock, fcntl.LOCK_UN)
 
 
-def _solve(method, instances, keys, seed, overrides, ref, path, workers, progress, meta, result) -> RunResult:
-    if path is not None and path.exists():
-        result = _resumable(path, meta, instances, keys)
-    todo = list(range(len(result.names), len(instances)))
-    jobs = [(i, method, overrides, instances[i], seed + i) for i in todo]
-    bar = tqdm(total=len(instances), initial=len(result.names), desc=method, disable=not progress)
-    arrived: dict[int, tuple[ParetoSet, float]] = {}
-    outputs = LocalBackend(workers).map(_solve_one, jobs) if workers > 1 else map(_solve_one, jobs)
-    try:
-        for i, front, seconds in outputs:  # the pool's order; kept in instance order
-            arrived[i] = (front, seconds)
-            while len(result.names) in arrived:
-                j = len(result.names)
-                front, seconds = arrived.pop(j)
-                result.names.append(instances[j].name)
-                result.keys.append(keys[j])
-                result.fronts.append(front.points)
-                result.routes.append(front.routes)
-                result.hv = np.append(result.hv, normalized_hv(front.points, ref) if ref else float("nan"))
-                result.seconds = np.append(result.seconds, seconds)
-                if path is not None:
-                    _save(path, result)
-                bar.update(1)
-    finally:
-        bar.close()
-    return result
-
-
-def _resumable(path: Path, meta: dict, instances: list[Instance], keys: list[str]) -> RunResult:
-    """The run in ``path`` when it is this run's beginning: the same settings and, instance by
-    instance, the same contents (an instance is identified by its coordinates and agent count, not
-    its name, so a moved point or another agent count is not given the old front)."""
+def _check_replaceable(path: Path, meta: dict, instances: list[Instance], keys: list[str]) -> None:
+    """Refuse to replace the run file ``path`` unless it holds a run of the same settings on a beginning
+    of the same instances, instance by instance of the same contents (coordinates and agent count)."""
     done = load_run(path)
     if done.meta != json.loads(json.dumps(meta)):
         raise ValueError(f"{path} holds a run with other settings ({done.meta}); remove it or choose another --out")
@@ -199,4 +183,3 @@ def _resumable(path: Path, meta: dict, instances: list[Instance], keys: list[str
         if old != new:
             raise ValueError(f"{path} holds a front of another {name!r} (its coordinates or agent count differ, or the "
                              f"file predates content keys); remove it or choose another --out")
-    return done

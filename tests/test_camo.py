@@ -361,7 +361,7 @@ def test_init_from_starts_a_new_run_from_weights(tmp_path):
 
 
 def test_validate_camo_scores_checkpoints_on_three_validation_sets(capsys):
-    from experiments.validate_camo import main as validate_main
+    from experiments.scripts.validate_camo import main as validate_main
 
     from camo.solver import DEFAULT_CHECKPOINT
 

@@ -20,41 +20,41 @@ pytestmark = pytest.mark.slow
 
 
 def test_bench_env():
-    out = _run("experiments.bench_env", "--episodes", "2")
+    out = _run("experiments.scripts.bench_env", "--episodes", "2")
     assert "parallel" in out and "peak memory" in out
 
 
 def test_bench_moea_both_engines_and_profile():
-    out = _run("experiments.bench_moea", "--configs", "N20A2", "--methods", "nsga2", "mogls", "--generations", "5")
+    out = _run("experiments.scripts.bench_moea", "--configs", "N20A2", "--methods", "nsga2", "mogls", "--generations", "5")
     assert "pymoo/array" in out and "where the time goes" in out and "local search" in out
 
 
 def test_engine_check(tmp_path):
-    out = _run("experiments.engine_check", "--methods", "nsga2", "--instances", "2", "--seeds", "1", "--n-gen", "5",
+    out = _run("experiments.scripts.engine_check", "--methods", "nsga2", "--instances", "2", "--seeds", "1", "--n-gen", "5",
                "--out", str(tmp_path))
     assert "Wilcoxon" in out and "nsga2" in out
 
 
 def test_moea_table(tmp_path):
-    _run("experiments.moea_table", "--methods", "nsga2", "--n20", "2", "--n50", "0", "--n100", "0", "--set", "n_gen=5",
+    _run("experiments.scripts.moea_table", "--methods", "nsga2", "--n20", "2", "--n50", "0", "--n100", "0", "--set", "n_gen=5",
          "--workers", "1", "--cache", str(tmp_path), "--table", str(tmp_path / "t.md"))
     assert "| nsga2 |" in (tmp_path / "t.md").read_text()
 
 
 def test_check_exact():
-    out = _run("experiments.check_exact", "--sizes", "8:2", "6:3")
+    out = _run("experiments.scripts.check_exact", "--sizes", "8:2", "6:3")
     assert "8" in out
 
 
 def test_reference_table(tmp_path):
     pytest.importorskip("pyvrp")
-    _run("experiments.reference_table", "--n20", "1", "--n50", "0", "--n100", "0", "--budget", "0.05",
+    _run("experiments.scripts.reference_table", "--n20", "1", "--n50", "0", "--n100", "0", "--budget", "0.05",
          "--workers", "1", "--out", str(tmp_path))
     assert (tmp_path / "table.md").is_file()
 
 
 def test_bench_camo():
-    out = _run("experiments.bench_camo", "--configs", "N20A2", "--starts", "1", "--instances", "1", "--no-ia",
+    out = _run("experiments.scripts.bench_camo", "--configs", "N20A2", "--starts", "1", "--instances", "1", "--no-ia",
                "--threads", "1")
     assert "N20A2" in out
 
@@ -70,5 +70,5 @@ def test_reproduce_dry_run_of_everything():
 
 def test_marl_clients(tmp_path):
     pytest.importorskip("supersuit")
-    _run("experiments.marl_clients", "--clients", "supersuit", "--out", str(tmp_path / "m.md"))
+    _run("experiments.scripts.marl_clients", "--clients", "supersuit", "--out", str(tmp_path / "m.md"))
     assert "| supersuit |" in (tmp_path / "m.md").read_text()

@@ -61,7 +61,7 @@ def test_exact_reproduces_reference_n12a3(reference_files):
 
 
 def test_exact_reproduces_reference_n20a2_sample(reference_files):
-    """Every 20th instance here (about 2 s each); ``python -m experiments.check_exact`` checks all."""
+    """Every 20th instance here (about 2 s each); ``python -m experiments.scripts.check_exact`` checks all."""
     path = next((f for f in reference_files if f.name.startswith("N20A2")), None)
     if path is None:
         pytest.skip("no N20A2 reference")

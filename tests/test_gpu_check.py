@@ -1,10 +1,10 @@
-"""The prepared GPU check (experiments/gpu_check.py) runs end to end on CPU at its tiny size."""
+"""The prepared GPU check (experiments/scripts/gpu_check.py) runs end to end on CPU at its tiny size."""
 
 from __future__ import annotations
 
 import json
 
-from experiments.gpu_check import PAPER_SECONDS, main
+from experiments.scripts.gpu_check import PAPER_SECONDS, main
 
 
 def test_gpu_check_runs_on_cpu_at_a_tiny_size(tmp_path, capsys):

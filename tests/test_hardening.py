@@ -55,20 +55,25 @@ def test_config_ranges(name, field, value, message):
 
 def test_out_folder_truncated_file_and_second_writer(tmp_path):
     insts = momtsp_env.dataset("N20A2", num=2)
+
+    def solve(out, n_gen=2):
+        return solve_instances("nsga2", insts, label="N20A2", store=tmp_path / "store", overrides={"n_gen": n_gen},
+                               out=out, progress=False)
+
     with pytest.raises(ValueError, match="is a folder"):
-        solve_instances("nsga2", insts, overrides={"n_gen": 2}, out=tmp_path, progress=False)
+        solve(tmp_path)
     broken = tmp_path / "broken.npz"
     broken.write_bytes(b"")
     with pytest.raises(ValueError, match=r"broken.npz: not a run file"):
-        solve_instances("nsga2", insts, overrides={"n_gen": 2}, out=broken, progress=False)
+        solve(broken)
     out = tmp_path / "run.npz"
     with open(out.with_name(".run.npz.lock"), "a") as lock:  # another run holds the file
         fcntl.flock(lock, fcntl.LOCK_EX)
         with pytest.raises(ValueError, match="being written by another run"):
-            solve_instances("nsga2", insts, overrides={"n_gen": 2}, out=out, progress=False)
-    solve_instances("nsga2", insts, overrides={"n_gen": 2}, out=out, progress=False)
+            solve(out)
+    solve(out)
     with pytest.raises(ValueError, match="holds a run with other settings"):
-        solve_instances("nsga2", insts, overrides={"n_gen": 3}, out=out, progress=False)
+        solve(out, n_gen=3)
 
 
 def test_two_solve_processes_on_one_file_never_both_write(tmp_path):

@@ -1,6 +1,7 @@
 """The layout's rules, read from the sources: no import circles between the project's modules, and
 no upward imports (momtsp_env < solvers < camo < experiments: the core knows no solver, the solvers
-know no experiment)."""
+know no experiment; inside experiments, the engine (store, execute, runs, options, provenance,
+export) < harness < commands < cli and scripts). ``python tests/test_layout.py`` prints the graph."""
 
 from __future__ import annotations
 
@@ -10,6 +11,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 LAYERS = ("momtsp_env", "solvers", "camo", "experiments")
+#: the layers inside experiments, bottom first (a module not in a subpackage is the engine)
+EXPERIMENT_LAYERS = ("engine", "harness", "commands", "top")
+TOP = {"experiments.cli", "experiments.scripts"}
 
 
 def _module(path: Path) -> str:
@@ -83,7 +87,29 @@ def test_no_upward_imports():
     assert upward == []
 
 
+def _experiment_layer(module: str) -> int:
+    parts = module.split(".")
+    if ".".join(parts[:2]) in TOP:
+        return EXPERIMENT_LAYERS.index("top")
+    if len(parts) > 2 and parts[1] in EXPERIMENT_LAYERS:
+        return EXPERIMENT_LAYERS.index(parts[1])
+    return EXPERIMENT_LAYERS.index("engine")
+
+
+def test_no_upward_imports_inside_experiments():
+    graph = import_graph()
+    upward = sorted((a, b) for a, targets in graph.items() for b in targets
+                    if a.startswith("experiments") and b.startswith("experiments") and _experiment_layer(b) > _experiment_layer(a))
+    assert upward == []
+    assert "experiments.harness.plan" in graph["experiments.commands.reproduce"]  # the checker sees the subpackages
+
+
 def test_the_checker_sees_a_circle():
     assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == [["a", "b", "c", "a"]]
     graph = import_graph()
     assert "momtsp_env.plotting" in graph["momtsp_env.rendering"]  # a lazy `from . import plotting` counts
+
+
+if __name__ == "__main__":
+    for module, targets in sorted(import_graph().items()):
+        print(f"{module} -> {', '.join(sorted(targets))}")

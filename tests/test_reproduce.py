@@ -12,13 +12,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from experiments.artefacts import ARTEFACTS
-from experiments.backends import LocalBackend
-from experiments.cache import Cache
-from experiments.figures import ahead, first_crossing
-from experiments.reproduce import build_plan, describe, execute, todo
-from experiments.report import write_artefact
-from experiments.scores import paper_numbers
+from experiments.harness.artefacts import ARTEFACTS
+from experiments.execute import LocalBackend
+from experiments.store import Cache
+from experiments.harness.figures import ahead, first_crossing
+from experiments.commands.reproduce import execute
+from experiments.harness.estimate import describe, todo
+from experiments.harness.plan import build_plan
+from experiments.harness.report import write_artefact
+from experiments.harness.scores import paper_numbers
 
 ROOT = Path(__file__).resolve().parent.parent
 QUICK = ["--limit", "4", "--methods", "NSGA-II", "MOGLS", "--set", "n_gen=120", "pop_size=30", "n_iter=600"]
@@ -51,7 +53,7 @@ def test_paper_numbers_are_transcribed():
 def test_plan_marks_what_cannot_run_and_estimates(tmp_path):
     plan = build_plan(ARTEFACTS["table1"], out=tmp_path, limit=2)
     status = {(c.method.label, c.set_name): c.status for c in plan.cells}
-    from experiments.artefacts import Artefact, Method
+    from experiments.harness.artefacts import Artefact, Method
 
     fake = Artefact("x", "x", ("N20A2",), (Method("nope", "no-such-solver"),))
     assert "not registered" in build_plan(fake, out=tmp_path).cells[0].status
@@ -69,7 +71,7 @@ def test_plan_marks_what_cannot_run_and_estimates(tmp_path):
 def test_estimate_of_a_time_limited_run_is_capped_by_its_limit(tmp_path):
     """A run under ``time_limit`` is estimated at about its limit, not at the full budget's measured rate;
     one whose warm start takes longer than the limit at about the warm start's time."""
-    from experiments.artefacts import Artefact, Method
+    from experiments.harness.artefacts import Artefact, Method
 
     plan = build_plan(ARTEFACTS["table1"], out=tmp_path, limit=1, methods=["NSGA-II"], set_names=["N20A2"],
                       overrides=["n_gen=400"])
@@ -89,7 +91,7 @@ def test_estimate_of_a_time_limited_run_is_capped_by_its_limit(tmp_path):
 def test_estimate_scales_a_config_measured_on_other_sets_by_its_power_law_in_n(tmp_path):
     """A config timed at n = 20 (1 s) and n = 100 (25 s) is estimated at n = 50 on the fitted power law
     (n squared: 6.25 s), not at the built-in or another config's rate."""
-    from experiments.cache import Entry
+    from experiments.store import Entry
 
     plan = build_plan(ARTEFACTS["table1"], out=tmp_path, limit=1, methods=["NSGA-II"], overrides=["n_gen=5"])
     cells = {cell.set_name: cell for cell in plan.cells}
@@ -104,7 +106,7 @@ def test_estimate_scales_a_config_measured_on_other_sets_by_its_power_law_in_n(t
 def test_tables_name_the_cpu_each_row_was_timed_on(tmp_path):
     """A row whose solves ran on two CPU models says so (letters named under the tables) and gives
     its seconds per CPU; the CSV and JSON carry the counts by model."""
-    from experiments.cache import Entry
+    from experiments.store import Entry
 
     plan = build_plan(ARTEFACTS["table1"], out=tmp_path, limit=3, methods=["NSGA-II"], set_names=["N20A2"])
     cell, = plan.cells
@@ -125,7 +127,7 @@ def test_estimate_prefers_timings_of_this_cpu(tmp_path):
     """Where the cache holds a config's solves on this machine's CPU model, the estimate is theirs alone;
     solves on other CPUs count only where there are none of this one."""
     from experiments.provenance import cpu_model
-    from experiments.cache import Entry
+    from experiments.store import Entry
 
     plan = build_plan(ARTEFACTS["table1"], out=tmp_path, limit=4, methods=["NSGA-II"], set_names=["N20A2"], overrides=["n_gen=5"])
     cell, = plan.cells
@@ -195,7 +197,7 @@ def test_two_drivers_on_one_cache_lose_nothing(tmp_path):
 
 def test_ray_backend_gives_the_local_results(tmp_path):
     pytest.importorskip("ray", reason='Ray is an optional extra: pip install -e ".[distributed]"')
-    from experiments.backends import RayBackend
+    from experiments.execute import RayBackend
 
     args = dict(limit=1, methods=["NSGA-II", "exact"], overrides=["n_gen=15", "pop_size=20"])
     local = build_plan(ARTEFACTS["table1"], out=tmp_path / "local", **args)
@@ -300,11 +302,11 @@ def _alive(pid: int) -> bool:
 
 @pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="needs Linux /proc to see the worker processes")
 def test_terminated_driver_takes_its_workers_with_it(tmp_path):
-    cmd = [sys.executable, "-m", "experiments.cli", "reproduce", "table1", "--out", str(tmp_path), "--workers", "1",
-           "--limit", "1", "--methods", "NSGA-II", "--sets", "N20A2", "--set", "n_gen=1000000"]
+    cmd = [sys.executable, "-m", "experiments.cli", "reproduce", "table1", "--out", str(tmp_path), "--workers", "2",
+           "--limit", "2", "--methods", "NSGA-II", "--sets", "N20A2", "--set", "n_gen=1000000"]
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     deadline, workers = time.time() + 120, set()
-    while time.time() < deadline and len(workers) < 2:  # the pool's worker and its resource tracker
+    while time.time() < deadline and len(workers) < 3:  # the pool's two workers and its resource tracker
         time.sleep(0.2)
         workers = _children(proc.pid)
     assert workers, "the driver started no worker"
@@ -340,11 +342,11 @@ def test_learning_artefact_plots_both_runs_and_the_gaps_of_their_snapshots(tmp_p
     from camo.checkpoint import save_checkpoint
     from camo.config import CAMOConfig
     from camo.model import CAMOModel
-    from experiments.artefacts import learning_artefact
-    from experiments.backends import run_task
-    from experiments.figures import write_learning
-    from experiments.report import table_rows
-    from experiments.scores import collect
+    from experiments.harness.artefacts import learning_artefact
+    from experiments.execute import run_task
+    from experiments.harness.learning import write_learning
+    from experiments.harness.report import table_rows
+    from experiments.harness.scores import collect
 
     runs = {}
     for k, label in enumerate(("REINFORCE", "self-improvement")):
@@ -379,3 +381,24 @@ def test_learning_artefact_plots_both_runs_and_the_gaps_of_their_snapshots(tmp_p
     assert {k: float(v) for k, v in gaps.items()} == pytest.approx(expected, abs=1e-3)
     assert min(expected.values()) == 0 < max(expected.values())  # the best-known front is their union
     assert "| self-improvement | 2 | 128 | 0 | 0.19 |" in section
+
+
+def test_a_run_in_phases_is_one_curve_and_its_snapshots_count_all_epochs(tmp_path):
+    from experiments.harness.artefacts import LearningRun, Phase, phase_snapshots
+    from experiments.harness.learning import learning_curves
+
+    header = "epoch,instances,wall_s,cpu_s,val_hv_N20A2,val_hv_N50A3,val_hv_N100A4\n"
+    first, second = tmp_path / "a", tmp_path / "b"
+    for run, rows in ((first, ["0,100,10,9,0.2,0.4,0.5", "1,200,20,18,0.21,0.41,0.51"]),
+                      (second, ["0,100,30,27,0.22,0.42,0.52", "1,200,60,54,0.23,0.43,0.53", "2,300,90,81,0.24,0.44,0.54"])):
+        (run / "snapshots").mkdir(parents=True)
+        (run / "log.csv").write_text(header + "\n".join(rows) + "\n")
+    (first / "weights.pt").write_bytes(b"")  # the first phase's final weights
+    (second / "snapshots" / "e0002.pt").write_bytes(b"")
+    run = LearningRun("camo", (Phase(first), Phase(second, after=0)))  # the second's epoch 0 is dropped
+    (curve,) = learning_curves({"x": run}).values()
+    assert [(p["epoch"], p["instances"], p["cpu_h"] * 3600) for p in curve[1:]] == [
+        (1, 100, 9), (2, 200, 18), (3, 300, pytest.approx(45)), (4, 400, pytest.approx(72))]
+    assert curve[-1]["val_hv"] == pytest.approx((0.24 + 0.44 + 0.54) / 3)
+    # the second phase's e0002 is the weights after its rows 0 and 1: the curve's epoch 3
+    assert phase_snapshots(run) == [(2, first / "weights.pt"), (3, second / "snapshots" / "e0002.pt")]

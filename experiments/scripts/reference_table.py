@@ -1,6 +1,6 @@
 """Quality of the PyVRP epsilon-constraint reference front (the reference-fronts issue's table).
 
-    python -m experiments.reference_table --fronts ../shared/data/reference/N20A2_public.npz \
+    python -m experiments.scripts.reference_table --fronts ../shared/data/reference/N20A2_public.npz \
         [--n20 20] [--n50 10] [--n100 10] [--budget 2.0] [--workers 2]
 
 For each per-solve budget in ``--budget`` and ``2 * --budget`` (convergence): mean normalized HV on
@@ -19,7 +19,7 @@ import numpy as np
 from momtsp_env import REFERENCE_POINTS, dataset, gap
 from momtsp_env.atomic import atomic_write
 
-from .runs import solve_instances
+from experiments.runs import solve_instances
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -48,8 +48,9 @@ def main(argv: list[str] | None = None) -> None:
                 cells += [""] * (3 if name == "N20A2" else 2)
                 continue
             run = solve_instances(
-                "reference", dataset(name, num=count), seed=args.seed, overrides={"time_per_solve": budget},
-                ref=REFERENCE_POINTS[name], out=args.out / f"reference_{budget:g}s_{name}.npz", workers=args.workers,
+                "reference", dataset(name, num=count), label=name, seed=args.seed, overrides={"time_per_solve": budget},
+                ref=REFERENCE_POINTS[name], store=args.out / "cache", out=args.out / f"reference_{budget:g}s_{name}.npz",
+                workers=args.workers,
             )
             hv = float(np.mean(run.hv))
             cells.append(f"{hv:.5f} ({count})")

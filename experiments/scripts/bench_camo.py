@@ -1,6 +1,6 @@
 """Benchmark CAMO: inference time (and HV) for 100 instances x 101 preferences, and training speed.
 
-    python -m experiments.bench_camo [--checkpoint camo/checkpoints/camo.pt] [--threads 2]
+    python -m experiments.scripts.bench_camo [--checkpoint camo/checkpoints/camo.pt] [--threads 2]
         [--configs N20A2 N50A3 N100A4] [--starts 1 8 n] [--instances 100] [--no-ia] [--train]
 
 Inference: greedy decoding of the first ``--instances`` standard instances (batched across them),

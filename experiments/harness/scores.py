@@ -1,6 +1,6 @@
 """The scores of ``momtsp reproduce``: the rows of an artefact from its cache (per-instance HV with
 the paper's reference points), the best-known fronts, the two Gaps, and the paper's own numbers.
-The tables (:mod:`experiments.report`) and the figures (:mod:`experiments.figures`) both read them.
+The tables (:mod:`experiments.harness.report`) and the figures (:mod:`experiments.harness.figures`) both read them.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import numpy as np
 
 from momtsp_env import REFERENCE_POINTS, gap, non_dominated, normalized_hv, reference_point
 
-from .cache import Entry
+from experiments.store import Entry
 
 __all__ = ["Row", "paper_numbers", "collect", "best_known", "tsplib_reference_point", "common_gap", "best_gap"]
 

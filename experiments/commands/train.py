@@ -29,7 +29,7 @@ from camo.config import MODES, CAMOConfig
 from camo.parco import MOPARCOConfig
 from camo.train import Stage, TrainConfig, train
 
-from .options import add_dataclass_arguments, dataclass_overrides
+from experiments.options import add_dataclass_arguments, dataclass_overrides
 
 
 def _stage(text: str) -> Stage:
@@ -114,7 +114,7 @@ def run(args: argparse.Namespace) -> int:
         dist.init_process_group("nccl" if torch.cuda.is_available() and args.device != "cpu" else "gloo")
     label_map = None
     if args.label_workers or args.label_backend == "ray":
-        from experiments.backends import make_backend
+        from experiments.execute import make_backend
 
         label_map = make_backend(args.label_backend, args.label_workers, args.address).map
     try:

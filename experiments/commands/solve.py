@@ -9,9 +9,11 @@ Prints per-instance and mean normalized HV, the Gap to known fronts (``--fronts`
 time; ``--instance FILE --agents K`` solves a CSV/JSON/TSPLIB site (:func:`momtsp_env.load_site`),
 prints the front in the file's units and the HV reference point it used (the paper's rule: 1.1 x the
 largest objective value, rounded up, unless ``--ref-point`` gives one in the file's units), and
-``--export DIR`` writes it for a fleet (:func:`experiments.export.export_front`). Writes the fronts to
-``--out`` (default ``momtsp_runs/<method>_<dataset>.npz``, a scratch folder), resuming a run that
-was cut off; a second run on the same file is refused while the first one writes it.
+``--export DIR`` writes it for a fleet (:func:`experiments.export.export_front`). Every solve goes into the store
+``--store`` (default ``momtsp_runs/cache``; the format of ``momtsp reproduce``'s cache, which it may
+name), so a run that was cut off resumes and a solve the store holds is not made again; the fronts
+go to the run file ``--out`` (default ``momtsp_runs/<method>_<dataset>_<contents>.npz``, a scratch
+folder); a second run on the same file is refused while the first one writes it.
 """
 
 from __future__ import annotations
@@ -25,9 +27,9 @@ import numpy as np
 from momtsp_env import gap, load_site, normalize_preference, normalized_hv, reference_point
 from solvers import ParetoSet, available_solvers
 
-from .cache import instance_fingerprint
-from .options import parse_set, read_fronts, resolve_instances
-from .runs import solve_instances, standard_reference_point
+from experiments.store import instance_fingerprint
+from experiments.options import parse_set, read_fronts, resolve_instances
+from experiments.runs import DEFAULT_STORE, solve_instances, standard_reference_point
 
 
 #: where ``momtsp solve`` writes when no --out is given (scratch: git-ignored; kept results live in results/)
@@ -68,7 +70,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--fronts", type=Path, default=None, help=".npz with the per-instance hv_norm of known fronts (Gap)")
     parser.add_argument("--tsplib-dir", default=None, help="folder holding TSPLIB .tsp files")
     parser.add_argument("--workers", type=int, default=1, help="instances solved in parallel processes")
-    parser.add_argument("--out", type=Path, default=None, help="result file (default momtsp_runs/<method>_<dataset>.npz)")
+    parser.add_argument("--out", type=Path, default=None, help="run file (default momtsp_runs/<method>_<dataset>_<contents>.npz)")
+    parser.add_argument("--store", type=Path, default=Path(DEFAULT_STORE),
+                        help=f"the solve store, shared with momtsp reproduce's (default {DEFAULT_STORE}; e.g. results/paper/cache)")
 
 
 def _preference(text: str | None):
@@ -92,7 +96,8 @@ def _solve_site(args: argparse.Namespace) -> int:
     if args.export is not None and args.export.exists() and not args.export.is_dir():
         raise ValueError(f"--export {args.export} is a file; give a folder")
     out = args.out or _default_out(args.method, site.instance.name, [site.instance])
-    result = solve_instances(args.method, [site.instance], seed=args.seed, overrides=_overrides(args.set, args.method), out=out)
+    result = solve_instances(args.method, [site.instance], label=site.instance.name, seed=args.seed,
+                             overrides=_overrides(args.set, args.method), store=args.store, out=out)
     points = site.to_user(result.fronts[0])
     if args.ref_point is not None:
         ref = tuple(args.ref_point)
@@ -107,7 +112,7 @@ def _solve_site(args: argparse.Namespace) -> int:
     print(f"HV {normalized_hv(points, ref):.4f} (normalized) with reference point {ref} ({how}); "
           f"time {result.seconds[0]:.2f} s; fronts in {out}")
     if args.export is not None:
-        from .export import export_front
+        from experiments.export import export_front
 
         front = ParetoSet(routes=result.routes[0], points=result.fronts[0])
         written = export_front(front, site, args.export, preference)
@@ -129,7 +134,8 @@ def run(args: argparse.Namespace) -> int:
     best = read_fronts(args.fronts, len(instances)) if args.fronts is not None else None
     out = args.out or _default_out(args.method, label, instances)
     result = solve_instances(
-        args.method, instances, seed=args.seed, overrides=_overrides(args.set, args.method), ref=ref, out=out, workers=args.workers
+        args.method, instances, label=label, seed=args.seed, overrides=_overrides(args.set, args.method), ref=ref,
+        store=args.store, out=out, workers=args.workers,
     )
     print(f"{'instance':<16} {'points':>6} {'min f1':>8} {'min f2':>8} {'HV':>8} {'Gap %':>8} {'time s':>8}")
     for i, name in enumerate(result.names):

@@ -14,9 +14,9 @@ from pathlib import Path
 from momtsp_env import TABLE_III
 
 __all__ = ["Method", "Artefact", "ARTEFACTS", "CHECKPOINTS", "TIME_LIMITS", "LEARNING_RUNS",
-           "LEARNING_ABLATIONS", "LEARNING_START", "LEARNING_START_LABEL", "learning_artefact"]
+           "LEARNING_ABLATIONS", "LEARNING_STARTS", "LearningRun", "Phase", "phase_snapshots", "learning_artefact"]
 
-_ROOT = Path(__file__).resolve().parent.parent
+_ROOT = Path(__file__).resolve().parents[2]
 _CKPT = _ROOT / "camo" / "checkpoints"
 
 #: the checkpoints the artefacts use beyond the shipped model, and how each is made
@@ -145,32 +145,88 @@ ANYTIME_METHODS = (
     + (Method("MOEA/D", "moead"), Method("NSGA-III", "nsga3"), Method("MO-PARCO", "mo-parco"), Method("CAMO-LS", "camo-ls"))
 )
 
-#: the learning curves' runs (label -> run folder), both from the shipped camo.pt on one machine, one thread
-#: each (runs/README.md has their commands); their ``snapshots/`` are the checkpoints measured on the test sets
-LEARNING_RUNS = {"REINFORCE": _ROOT / "runs" / "camo-rl-cont",
-                 "self-improvement + REINFORCE": _ROOT / "runs" / "camo-si-rl"}
+@dataclass(frozen=True)
+class Phase:
+    """One ``momtsp train`` run folder of a learning curve; ``after``: its log rows up to that epoch are
+    dropped (the weights after it are the curve's start), -1 keeps them all."""
+
+    folder: Path
+    after: int = -1
+
+
+@dataclass(frozen=True)
+class LearningRun:
+    """A learning curve: ``solver`` (``camo`` or ``mo-parco``) trained in ``phases``, each from the weights
+    the one before ended with (a new phase starts a fresh Adam: ``momtsp train --init-from``)."""
+
+    solver: str
+    phases: tuple[Phase, ...]
+
+    @classmethod
+    def of(cls, spec: LearningRun | Path | str) -> LearningRun:
+        """``spec`` itself, or one CAMO run folder."""
+        return spec if isinstance(spec, LearningRun) else cls("camo", (Phase(Path(spec)),))
+
+
+_RUNS = _ROOT / "runs"
+#: the learning curves' runs, each from its shipped model, one thread each (runs/README.md has their commands
+#: and machines); their ``snapshots/`` (and a phase's final ``weights.pt``) are the checkpoints measured on the test sets
+LEARNING_RUNS = {
+    "REINFORCE": LearningRun("camo", (Phase(_RUNS / "camo-rl-cont"),)),
+    "self-improvement + REINFORCE": LearningRun("camo", (Phase(_RUNS / "camo-si-rl"),)),
+    "MO-PARCO, REINFORCE": LearningRun("mo-parco", (Phase(_RUNS / "mo-parco", after=10),)),
+    "MO-PARCO, self-improvement + REINFORCE": LearningRun("mo-parco", (Phase(_RUNS / "parco-si-rl"),
+                                                                        Phase(_RUNS / "parco-si-rl-2"))),
+}
 #: the self-improvement ablations drawn beside them (thin lines; runs/README.md says what each changed)
 LEARNING_ABLATIONS = {
-    "SI, cross-entropy only, the sample's order": _ROOT / "runs" / "camo-si-sample-order",
-    "SI, labels = own best samples (no local search)": _ROOT / "runs" / "camo-si-nols",
-    "SI, 20 local-search moves": _ROOT / "runs" / "camo-si-ls20",
-    "SI, least-travelled turns, start not imitated": _ROOT / "runs" / "camo-si-turns-nostart",
-    "SI, least-travelled turns": _ROOT / "runs" / "camo-si-fixed-turns",
-    "SI, canonical routes and turns": _ROOT / "runs" / "camo-si-canonical",
-    "SI, the model's own turns": _ROOT / "runs" / "camo-si-model-turns",
+    "SI, cross-entropy only, the sample's order": _RUNS / "camo-si-sample-order",
+    "SI, labels = own best samples (no local search)": _RUNS / "camo-si-nols",
+    "SI, 20 local-search moves": _RUNS / "camo-si-ls20",
+    "SI, least-travelled turns, start not imitated": _RUNS / "camo-si-turns-nostart",
+    "SI, least-travelled turns": _RUNS / "camo-si-fixed-turns",
+    "SI, canonical routes and turns": _RUNS / "camo-si-canonical",
+    "SI, the model's own turns": _RUNS / "camo-si-model-turns",
 }
-#: where both start: the shipped camo.pt is the weights after row 21 of its own run's log (its validation)
-LEARNING_START = (_ROOT / "runs" / "camo-main-n100" / "log.csv", 21)
-LEARNING_START_LABEL = "start (camo.pt)"
+#: where each solver's curves start: the shipped model is the weights after that row of its own run's log
+LEARNING_STARTS = {"camo": (_RUNS / "camo-main-n100" / "log.csv", 21, "start (camo.pt)"),
+                   "mo-parco": (_RUNS / "mo-parco" / "log.csv", 10, "start (mo-parco.pt)")}
 
 
-def learning_artefact(runs: dict[str, Path] | None = None) -> Artefact:
-    """The learning-curve artefact: the start model and every snapshot of ``runs`` (default
-    :data:`LEARNING_RUNS`) found now, greedy CAMO (K = n) each, on 20 instances per Table I set."""
-    methods = [Method(LEARNING_START_LABEL, "camo")]
-    for label, run in (LEARNING_RUNS if runs is None else runs).items():
-        for snap in sorted((Path(run) / "snapshots").glob("e[0-9]*.pt")):
-            methods.append(Method(f"{label} {snap.stem}", "camo", {"checkpoint": str(snap)}))
+def phase_snapshots(run: LearningRun) -> list[tuple[int, Path]]:
+    """``(epoch counted over all phases, checkpoint)`` of every snapshot of ``run`` found now, and each
+    phase's final ``weights.pt`` at its last logged epoch."""
+    out, offset = [], 0
+    for phase in run.phases:
+        epochs = _logged_epochs(phase)
+        skipped = phase.after + 1  # epochs before the curve's start (a snapshot there is the start or older)
+        found = {offset + int(snap.stem[1:]) - skipped: snap for snap in (phase.folder / "snapshots").glob("e[0-9]*.pt")
+                 if int(snap.stem[1:]) > skipped}
+        if epochs and (phase.folder / "weights.pt").is_file():
+            found.setdefault(offset + epochs, phase.folder / "weights.pt")
+        out += sorted(found.items())
+        offset += epochs
+    return out
+
+
+def _logged_epochs(phase: Phase) -> int:
+    """How many epochs of ``phase``'s log count (its rows after ``phase.after``)."""
+    log = phase.folder / "log.csv"
+    if not log.is_file():
+        return 0
+    with open(log) as f:
+        return sum(1 for line in list(f)[1:] if line.strip() and int(line.split(",")[0]) > phase.after)
+
+
+def learning_artefact(runs: dict | None = None) -> Artefact:
+    """The learning-curve artefact: each solver's start model and every snapshot of ``runs`` (default
+    :data:`LEARNING_RUNS`; a plain folder is a CAMO run) found now, greedy (K = n) each, on 20 instances per
+    Table I set."""
+    runs = {label: LearningRun.of(spec) for label, spec in (LEARNING_RUNS if runs is None else runs).items()}
+    methods = [Method(LEARNING_STARTS[solver][2], solver) for solver in dict.fromkeys(r.solver for r in runs.values())]
+    for label, run in runs.items():
+        for epoch, snap in phase_snapshots(run):
+            methods.append(Method(f"{label} e{epoch:04d}", run.solver, {"checkpoint": str(snap)}))
     return Artefact("learning", "Learning curves: REINFORCE against self-improvement (beyond the paper)",
                     ("N20A2", "N50A3", "N100A4"), tuple(methods), {m.label: 20 for m in methods}, "")
 

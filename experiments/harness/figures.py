@@ -1,5 +1,6 @@
 """The figures and the special tables of ``momtsp reproduce``: Table III (TSPLIB), Table IV's
-training cards, the ablation bar chart, the routes figure and animation, the anytime plot."""
+training cards, the ablation bar chart, the routes figure and animation, the anytime plot (the
+learning curves: :mod:`experiments.harness.learning`)."""
 
 from __future__ import annotations
 
@@ -15,10 +16,9 @@ from momtsp_env import evaluate, normalized_hv, pick, routes_from_giant_tour
 from momtsp_env.atomic import atomic_write
 from momtsp_env.plotting import plot_routes, save_figure
 
-from .artefacts import TIME_LIMITS
+from experiments.harness.artefacts import TIME_LIMITS
 
-__all__ = ["write_table3", "table4_cards", "ablation_chart", "write_routes", "write_anytime", "first_crossing", "ahead",
-           "write_learning", "learning_curves", "PAPER_BUDGET"]
+__all__ = ["write_table3", "table4_cards", "ablation_chart", "write_routes", "write_anytime", "first_crossing", "ahead"]
 
 
 def _write(path: Path, text: str) -> Path:
@@ -37,7 +37,7 @@ def write_table3(plan, rows, out: Path) -> list[Path]:
     """Obj.Sum (min f1) and Obj.Max (min f2) of each method's front per TSPLIB instance, in the
     unit-square units of ``momtsp_env.tsplib_instance`` (per-axis scaling), beside the best over all
     methods run (the cache's union, the ``reference`` solver's included where it ran) and the paper's."""
-    from .provenance import environment
+    from experiments.provenance import environment
 
     methods = list(dict.fromkeys(r.label for r in rows))
     table = _table3_rows(plan, rows, methods)
@@ -55,8 +55,8 @@ def _extremes(pts: np.ndarray, ref) -> dict:
 def _table3_rows(plan, rows, methods: list[str]) -> list[dict]:
     """Per TSPLIB instance: each method's extremes, HV, seconds and CPU (or why it did not run), the
     best-known front's, and the paper's numbers."""
-    from .provenance import entry_cpu
-    from .scores import best_known, paper_numbers, tsplib_reference_point
+    from experiments.provenance import entry_cpu
+    from experiments.harness.scores import best_known, paper_numbers, tsplib_reference_point
 
     paper = paper_numbers()
     by = {(r.label, r.set_name): r for r in rows}
@@ -85,7 +85,7 @@ def _table3_rows(plan, rows, methods: list[str]) -> list[dict]:
 
 
 def _table3_markdown(plan, table: list[dict], methods: list[str]) -> str:
-    from .provenance import cpu_legend, cpu_letters
+    from experiments.provenance import cpu_legend, cpu_letters
 
     head = "| instance | " + " | ".join(f"{m} Obj.Sum | {m} Obj.Max | {m} HV | {m} s" for m in methods) + \
         " | best Obj.Sum | best Obj.Max | best HV | paper NSGA-II Sum / Max | paper CAMO Sum / Max |"
@@ -145,7 +145,7 @@ def table4_cards(plan) -> str:
     """Training time and instances seen of each Table IV checkpoint, from the checkpoint itself."""
     from camo.checkpoint import read_checkpoint
 
-    from .scores import paper_numbers
+    from experiments.harness.scores import paper_numbers
 
     paper = paper_numbers()
     lines = ["", "## Training (from each checkpoint's own record)", "",
@@ -332,168 +332,3 @@ def write_anytime(plan, rows, out: Path) -> tuple[list[Path], str]:
             if a and b:
                 lines.append(f"| {s} | {limit:g} | {a[0]:.4f} | {a[1]:.2f} | {b[0]:.4f} | {b[1]:.2f} | {ahead(a[0], b[0], b[1], limit)} |")
     return [png], "\n".join(lines) + "\n"
-
-
-
-# -- learning curves --------------------------------------------------------------------------
-#: the paper's training budget (sec. V-A): 400 epochs x 100,000 instances in about 70 h on an A100
-PAPER_BUDGET = {"instances": 40_000_000, "hours": 70.0}
-_VAL = ("N20A2", "N50A3", "N100A4")
-
-
-def _read_log(path: Path) -> list[dict]:
-    with open(path, newline="") as f:
-        return [{k: float(v) for k, v in row.items() if v != ""} for row in csv.DictReader(f)]
-
-
-def learning_curves(runs: dict[str, Path] | None = None) -> dict[str, list[dict]]:
-    """Per run label of ``runs`` (default :data:`~experiments.artefacts.LEARNING_RUNS`): its start point
-    (the shipped model's own log row) and every logged epoch, each with ``instances``, ``labelled``,
-    ``cpu_h``, ``wall_h`` and ``val_hv`` (mean over the validation sets)."""
-    from .artefacts import LEARNING_RUNS, LEARNING_START
-
-    start_log, start_row = LEARNING_START
-    base = next(r for r in _read_log(start_log) if int(r["epoch"]) == start_row)
-    start = {"epoch": 0, "instances": 0, "labelled": 0, "cpu_h": 0.0, "wall_h": 0.0,
-             **{f"val_hv_{s}": base[f"val_hv_{s}"] for s in _VAL}}
-    curves = {}
-    for label, run in (LEARNING_RUNS if runs is None else runs).items():
-        log = Path(run) / "log.csv"
-        points = [dict(start)]
-        for r in _read_log(log) if log.is_file() else []:
-            points.append({"epoch": int(r["epoch"]) + 1, "instances": r["instances"], "labelled": r.get("labelled", 0.0),
-                           "cpu_h": r.get("cpu_s", r["wall_s"]) / 3600, "wall_h": r["wall_s"] / 3600,
-                           **{f"val_hv_{s}": r[f"val_hv_{s}"] for s in _VAL if f"val_hv_{s}" in r}})
-        for p in points:
-            p["val_hv"] = float(np.mean([p[f"val_hv_{s}"] for s in _VAL]))
-        curves[label] = points
-    return curves
-
-
-def _snapshot_gaps(table: list[dict], curves: dict[str, list[dict]]) -> dict[str, list[dict]]:
-    """Per run label: the Gap to best-known of each measured snapshot, with its CPU hours and instances."""
-    from .artefacts import LEARNING_START_LABEL
-
-    gaps: dict[str, dict[int, dict]] = defaultdict(dict)
-    for d in table:
-        if d.get("gap_to_best") is None:
-            continue
-        if d["method"] == LEARNING_START_LABEL:
-            targets = [(label, 0) for label in curves]
-        else:
-            label, snap = d["method"].rsplit(" ", 1)
-            targets = [(label, int(snap[1:]))]
-        for label, epoch in targets:
-            point = next((p for p in curves.get(label, []) if p["epoch"] == epoch), None)
-            if point is not None:
-                entry = gaps[label].setdefault(epoch, {"epoch": epoch, "cpu_h": point["cpu_h"],
-                                                       "instances": point["instances"]})
-                entry[d["set"]] = d["gap_to_best"]  # in %
-    return {label: [v for _, v in sorted(by.items())] for label, by in gaps.items()}
-
-
-def _paper_gaps(plan) -> dict[str, float]:
-    """The paper's CAMO HV (Table I) as a Gap to the mean HV of our best-known fronts, on the instances of
-    Table I where the MOEAs with local search ran too (100 / 20 / 20: there the best-known fronts are strong)."""
-    from momtsp_env import REFERENCE_POINTS
-
-    from .artefacts import TABLE1_COUNTS
-    from .scores import best_known, paper_numbers
-
-    paper = paper_numbers()
-    out = {}
-    for s in _VAL:
-        theirs = paper.get(("table1", "camo", s, "hv"))
-        best = best_known(plan.cache, s)
-        count = TABLE1_COUNTS["NSGA-II"][s]
-        fronts = [best[f"{s}#{i}"] for i in range(count) if f"{s}#{i}" in best]
-        if theirs is not None and len(fronts) == count:
-            best_hv = float(np.mean([normalized_hv(f, REFERENCE_POINTS[s]) for f in fronts]))
-            out[s] = 100 * (best_hv - theirs) / best_hv
-    return out
-
-
-def write_learning(plan, table: list[dict], out: Path, runs: dict[str, Path] | None = None,
-                   ablations: dict[str, Path] | None = None) -> tuple[list[Path], str]:
-    """The learning-curve PNG (validation HV against training instances and CPU hours, the ablations'
-    thin; Gap to best-known of the snapshots against CPU hours), its CSV, and a markdown section."""
-    from .artefacts import LEARNING_ABLATIONS
-
-    curves = learning_curves(runs)
-    extra = {k: v for k, v in learning_curves(LEARNING_ABLATIONS if ablations is None else ablations).items()
-             if len(v) > 1}
-    gaps = _snapshot_gaps(table, curves)
-    paper_gap = _paper_gaps(plan)
-    fig = _figure(13.5, 4.2)
-    axes = [fig.add_subplot(1, 3, k + 1) for k in range(3)]
-    colors = {label: f"C{i}" for i, label in enumerate(curves)}
-    for label, points in curves.items():
-        axes[0].plot([p["instances"] for p in points], [p["val_hv"] for p in points], "-", color=colors[label],
-                     label=label, lw=1.2)
-        axes[1].plot([p["cpu_h"] for p in points], [p["val_hv"] for p in points], "-", color=colors[label], label=label,
-                     lw=1.2)
-        for s, style in zip(_VAL, ("o-", "s--", "^:")):
-            pts = [g for g in gaps.get(label, []) if s in g]
-            if pts:
-                axes[2].plot([g["cpu_h"] for g in pts], [g[s] for g in pts], style, color=colors[label], ms=4,
-                             label=f"{label} {s}")
-    for i, (label, points) in enumerate(extra.items()):
-        for ax, x in ((axes[0], [p["instances"] for p in points]), (axes[1], [p["cpu_h"] for p in points])):
-            ax.plot(x, [p["val_hv"] for p in points], "-", color=f"C{i + 2}", lw=0.7, alpha=0.8, label=label)
-    axes[0].set_xscale("symlog", linthresh=3200)  # the start (0 instances) stays on the axis
-    axes[0].axvline(PAPER_BUDGET["instances"], color="k", ls="--", lw=0.8)
-    axes[0].text(PAPER_BUDGET["instances"], axes[0].get_ylim()[0], " paper: 40 M", fontsize=7, rotation=90, va="bottom")
-    axes[0].set_xlabel("training instances (gradient steps x batch)")
-    axes[1].set_xlabel("CPU hours (one thread; labels included)")
-    axes[0].set_ylabel("validation HV (mean of N20A2, N50A3, N100A4)")
-    fig.subplots_adjust(wspace=0.3)
-    for s, style in zip(_VAL, ("-", "--", ":")):
-        if s in paper_gap:
-            axes[2].axhline(paper_gap[s], color="k", ls=style, lw=0.7, label=f"paper's CAMO {s}")
-    axes[2].set_xlabel("CPU hours")
-    axes[2].set_ylabel("Gap to best-known on the test sets (%)")
-    axes[1].set_title(f"paper: {PAPER_BUDGET['hours']:g} h on an A100, {PAPER_BUDGET['instances'] / 1e6:g} M instances",
-                      fontsize=8)
-    for ax in axes:
-        ax.grid(alpha=0.3)
-        if ax.get_legend_handles_labels()[0]:
-            ax.legend(fontsize=6)
-    png = save_figure(fig, out / "learning.png")
-    rows = []
-    for label, points in {**curves, **extra}.items():
-        by_epoch = {g["epoch"]: g for g in gaps.get(label, [])}
-        for p in points:
-            g = by_epoch.get(p["epoch"], {})
-            rows.append({"run": label, "epoch": p["epoch"], "instances": int(p["instances"]), "labelled": int(p["labelled"]),
-                         "cpu_h": round(p["cpu_h"], 3), "wall_h": round(p["wall_h"], 3),
-                         **{f"val_hv_{s}": round(p[f"val_hv_{s}"], 5) for s in _VAL},
-                         "val_hv": round(p["val_hv"], 5), **{f"gap_best_{s}": round(g[s], 3) for s in _VAL if s in g}})
-    fields = list(dict.fromkeys(k for r in rows for k in r))
-    text = io.StringIO()
-    writer = csv.DictWriter(text, fieldnames=fields)
-    writer.writeheader()
-    writer.writerows(rows)
-    curves_csv = _write(out / "learning_curves.csv", text.getvalue())
-    lines = ["", "## Learning curves", "",
-             "Validation HV: greedy CAMO, 101 preferences, 8 starts, on the 10 validation instances per set (seeds",
-             "7001-7003, no test set), as each run logged it; the start is the shipped camo.pt (its own run's log).",
-             "Gap: greedy CAMO (K = n) on the test sets above at each snapshot. CPU hours: the training process's CPU",
-             "time on one thread (label workers' CPU time added), every point of both runs on one machine.", "",
-             "| run | epochs | training instances | labelled | CPU h | val HV start -> last | best val HV (epoch) |",
-             "|---|---|---|---|---|---|---|"]
-    for label, points in {**curves, **extra}.items():
-        last = points[-1]
-        best = max(points, key=lambda p: p["val_hv"])
-        lines.append(f"| {label} | {last['epoch']} | {int(last['instances']):,} | {int(last['labelled']):,} | "
-                     f"{last['cpu_h']:.2f} | {points[0]['val_hv']:.4f} -> {last['val_hv']:.4f} | "
-                     f"{best['val_hv']:.4f} ({best['epoch']}) |")
-    lines += ["", "Gap to best-known (%) at the snapshots:", "", "| run | epoch | CPU h | " + " | ".join(_VAL) + " |",
-              "|---|---|---|" + "---|" * len(_VAL)]
-    for label, items in gaps.items():
-        for g in items:
-            lines.append(f"| {label} | {g['epoch']} | {g['cpu_h']:.2f} | "
-                         + " | ".join(f"{g[s]:.2f}" if s in g else "" for s in _VAL) + " |")
-    if paper_gap:
-        lines.append("| the paper's CAMO (its Table I HV against our best-known, 100 / 20 / 20 instances) | | | "
-                     + " | ".join(f"{paper_gap[s]:.2f}" if s in paper_gap else "" for s in _VAL) + " |")
-    return [png, curves_csv], "\n".join(lines) + "\n"

@@ -1,6 +1,6 @@
 """What each MARL client can do with the env: installs, rollout, a training step, vector reward, seeding.
 
-    python -m experiments.marl_clients [--clients supersuit tianshou torchrl rllib] [--out results/marl_clients.md]
+    python -m experiments.scripts.marl_clients [--clients supersuit tianshou torchrl rllib] [--out results/marl_clients.md]
 
 For each installed client (the ``[marl]`` extra): its version; a rollout with a mask-respecting random
 policy whose per-agent returns must equal the scalarised -g(f1, f2) of the final routes; one training

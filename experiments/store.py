@@ -20,6 +20,7 @@ import fcntl
 import hashlib
 import json
 import os
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -28,7 +29,8 @@ import numpy as np
 from momtsp_env import Instance
 from momtsp_env.atomic import atomic_write
 
-__all__ = ["Entry", "Cache", "ShardName", "task_key", "instance_fingerprint", "config_fingerprint", "asdict_config", "checkpoint_sha256"]
+__all__ = ["Entry", "Cache", "ShardName", "task_key", "instance_fingerprint", "config_fingerprint", "asdict_config", "checkpoint_sha256",
+           "solve_keys", "shard_safe"]
 
 
 def instance_fingerprint(instance: Instance) -> str:
@@ -163,3 +165,20 @@ def checkpoint_sha256(config: dict) -> str | None:
     weights at the same path are another run."""
     path = config.get("checkpoint")
     return hashlib.sha256(Path(path).read_bytes()).hexdigest() if path else None
+
+
+def shard_safe(label: str) -> str:
+    """``label`` as the set part of a shard name: characters other than letters, digits, ``.``, ``-``
+    and ``+`` become ``-`` (so that a site's file name cannot break the ``__`` separators)."""
+    return re.sub(r"[^A-Za-z0-9.+-]", "-", label) or "-"
+
+
+def solve_keys(solver: str, config: dict, set_name: str, instances: list[Instance],
+               first_seed: int = 0) -> tuple[str, list[str], dict]:
+    """The identity of solving ``instances`` with ``solver``'s full ``config``, instance ``i`` with seed
+    ``first_seed + i``: the shard name, the per-instance keys and the shard's metadata."""
+    sha = checkpoint_sha256(config)
+    fp = config_fingerprint(solver, config, sha)
+    shard = str(ShardName.make(solver, shard_safe(set_name), fp))
+    keys = [task_key(fp, inst, first_seed + i) for i, inst in enumerate(instances)]
+    return shard, keys, {"solver": solver, "set": set_name, "config": config, "checkpoint_sha256": sha}

@@ -1,6 +1,6 @@
 """Check the exact solver on every stored reference front and time it at its documented limits.
 
-    python -m experiments.check_exact --fronts-dir ../shared/data/reference
+    python -m experiments.scripts.check_exact --fronts-dir ../shared/data/reference
 
 For every instance of every ``*.npz`` there: the exact front must equal ``front_points`` to 1e-9
 and its normalized HV ``hv_norm`` to 1e-12. Then the time of one uniform instance per size in

@@ -1,11 +1,11 @@
 """Quality of the evolutionary baselines at the paper's budgets: HV, Gap to the exact fronts and exact
 fronts reached on N20A2, HV on N50A3 and N100A4.
 
-    python -m experiments.moea_table --fronts ../shared/data/reference/N20A2_public.npz \
+    python -m experiments.scripts.moea_table --fronts ../shared/data/reference/N20A2_public.npz \
         [--methods nsga2 nsga3 moead mogls] [--n20 100] [--n50 10] [--n100 10] [--workers 2] \
         [--cache results/paper] [--set FIELD=VALUE ...] [--table results/moea/table_array.md]
 
-The solves go through the reproduction harness (:mod:`experiments.reproduce`): the same cache as
+The solves go through the reproduction harness (:mod:`experiments.commands.reproduce`): the same cache as
 ``momtsp reproduce table1`` (instance ``i`` gets seed ``i``), so what one of them has solved the
 other reads. Any registered solver can be listed (``--methods nsga2 camo camo-ia``).
 """
@@ -20,11 +20,12 @@ import numpy as np
 from momtsp_env import gap
 from momtsp_env.atomic import atomic_write
 
-from .artefacts import Artefact, Method
-from .backends import LocalBackend
-from .options import read_fronts
-from .scores import collect
-from .reproduce import build_plan, execute
+from experiments.harness.artefacts import Artefact, Method
+from experiments.execute import LocalBackend
+from experiments.options import read_fronts
+from experiments.harness.scores import collect
+from experiments.commands.reproduce import execute
+from experiments.harness.plan import build_plan
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -1,7 +1,9 @@
-"""Where ``momtsp reproduce`` runs its solves: a local process pool or a Ray cluster.
+"""The one place solves run: a local process pool or a Ray cluster, for ``momtsp reproduce``,
+``momtsp solve``, the label workers of ``momtsp train`` and the scripts.
 
 A task is a picklable :class:`Task`; :func:`run_task` solves it through the solver interface and
-returns a :class:`Done`. Backends yield results as they finish; only the driver writes the cache.
+returns a :class:`Done`. Backends yield results as they finish; only the driver writes the store
+(:func:`solve_into`).
 """
 
 from __future__ import annotations
@@ -14,12 +16,14 @@ from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
+from tqdm.auto import tqdm
 
 from momtsp_env import Instance, giant_tour
 
-from .provenance import solve_record
+from experiments.provenance import git_commit, solve_record
+from experiments.store import Cache, Entry
 
-__all__ = ["Task", "Done", "run_task", "LocalBackend", "RayBackend", "make_backend"]
+__all__ = ["Task", "Done", "run_task", "solve_into", "LocalBackend", "RayBackend", "make_backend", "usable_cores"]
 
 
 @dataclass(frozen=True)
@@ -50,7 +54,7 @@ def run_task(task: Task) -> Done:
     """Solve ``task`` (in whatever process runs it)."""
     from solvers import get_solver
 
-    solver = get_solver(task.solver, progress=False, **task.overrides)
+    solver = get_solver(task.solver, **{**task.overrides, "progress": False})  # display only: never a bar in a worker
     start = time.perf_counter()
     front = solver.solve(task.instance, seed=task.seed)
     seconds = time.perf_counter() - start
@@ -80,7 +84,8 @@ def usable_cores() -> int:
 
 
 class LocalBackend:
-    """A process pool of ``workers`` on this machine (each with ``usable cores // workers`` torch threads)."""
+    """A process pool of ``workers`` on this machine (each with ``usable cores // workers`` torch threads);
+    one worker solves in this process."""
 
     def __init__(self, workers: int | None = None) -> None:
         cores = usable_cores()
@@ -99,6 +104,9 @@ class LocalBackend:
         """``fn(item)`` for every item in the pool, yielded as they finish (``fn`` must be picklable)."""
         items = list(items)
         if not items:
+            return
+        if self.workers == 1:  # one worker: in this process (no start-up, no second numba load)
+            yield from map(fn, items)
             return
         # spawn, not fork: a fork of a process whose torch/OpenMP threads already ran can deadlock.
         # Leaving the block (done, an error, or the driver stopped) terminates the workers, so no
@@ -174,3 +182,21 @@ def make_backend(name: str, workers: int | None, address: str | None):
     if name == "ray":
         return RayBackend(address, workers)
     raise ValueError(f"unknown backend {name!r}; valid are ['local', 'ray']")
+
+
+def solve_into(store: Cache, tasks: list[tuple[Task, float]], metas: dict[str, dict], backend, *, desc: str,
+               unit: str = "est. s", progress: bool = True) -> float:
+    """Solve ``tasks`` (each with its estimated seconds) on ``backend`` and add each result to ``store``
+    as it arrives (``metas``: each shard's metadata, stored with it); returns wall seconds. The bar
+    counts the estimates (in ``unit``: estimated seconds move it as much as each task costs)."""
+    estimate = {task.key: est for task, est in tasks}
+    start = time.perf_counter()
+    commit = git_commit()
+    # the bar counts estimated seconds in floats: rounding each task would overrun the rounded total
+    with tqdm(total=sum(estimate.values()), unit="s", desc=desc, disable=not progress or not tasks,
+              bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} " + unit + " [{elapsed}<{remaining}]") as bar:
+        for done in backend.run([t for t, _ in tasks]):
+            info = dict(done.info, git_commit=commit)
+            store.add(done.shard, Entry(done.key, done.instance, done.seed, done.seconds, done.points, info), metas[done.shard])
+            bar.update(estimate[done.key])
+    return time.perf_counter() - start

@@ -1,6 +1,6 @@
 """Do the two MOEA engines ("array" and pymoo's "pymoo") find equally good fronts?
 
-    python -m experiments.engine_check [--methods nsga2 nsga3 moead] [--dataset N50A3] [--instances 10]
+    python -m experiments.scripts.engine_check [--methods nsga2 nsga3 moead] [--dataset N50A3] [--instances 10]
                                        [--seeds 2] [--n-gen 4000] [--workers 1] [--out results/moea/engine_check]
 
 Both engines run every method on the first ``--instances`` instances of ``--dataset`` with seeds
@@ -20,7 +20,7 @@ from scipy.stats import wilcoxon
 
 from momtsp_env import REFERENCE_POINTS, dataset
 
-from .runs import solve_instances
+from experiments.runs import solve_instances
 
 
 def paired_summary(a: np.ndarray, b: np.ndarray, seed: int = 0) -> tuple[float, float, float, float]:
@@ -52,8 +52,9 @@ def main(argv: list[str] | None = None) -> None:
         hv, seconds = {}, {}
         for engine in ("array", "pymoo"):
             runs = [
-                solve_instances(method, insts, seed=1000 * s, overrides={"engine": engine, "n_gen": args.n_gen}, ref=ref,
-                                out=args.out / f"{method}_{engine}_{args.dataset}_s{s}.npz", workers=args.workers)
+                solve_instances(method, insts, label=args.dataset, seed=1000 * s, overrides={"engine": engine, "n_gen": args.n_gen}, ref=ref,
+                                store=args.out / "cache", out=args.out / f"{method}_{engine}_{args.dataset}_s{s}.npz",
+                                workers=args.workers)
                 for s in range(args.seeds)
             ]
             hv[engine] = np.concatenate([r.hv for r in runs])

@@ -1,7 +1,7 @@
 """Benchmark the evolutionary solvers: full-budget seconds per instance, both engines in one run,
 and where a generation's time goes.
 
-    python -m experiments.bench_moea [--configs N20A2 N50A3 N100A4] [--methods nsga2 nsga3 moead mogls]
+    python -m experiments.scripts.bench_moea [--configs N20A2 N50A3 N100A4] [--methods nsga2 nsga3 moead mogls]
                                      [--engines pymoo array] [--quick] [--repeats 1] [--no-profile]
 
 One core (threads pinned to 1), the first instance of each standard dataset, seed 0, the paper's

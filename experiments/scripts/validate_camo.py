@@ -1,6 +1,6 @@
 """Validation HV of CAMO checkpoints, to choose which one to ship.
 
-    python -m experiments.validate_camo runs/x/best.pt runs/x/last.pt [--instances 10] [--starts 8]
+    python -m experiments.scripts.validate_camo runs/x/best.pt runs/x/last.pt [--instances 10] [--starts 8]
 
 Greedy decoding with ``--starts`` starts and 101 preferences on the training validation sets
 (``camo.train.VALIDATION``: N20A2, N50A3, N100A4, seeds 7001-7003), none of them a test set. Prints

@@ -1,8 +1,8 @@
 """One prepared check for a CUDA machine (under 10 minutes there): training throughput of both loops
 with AMP, and 100-instance inference at K = n against the paper's A100 times.
 
-    python -m experiments.gpu_check --out gpu_check            # on the GPU machine (cuda if present)
-    python -m experiments.gpu_check --out /tmp/gc --tiny        # a seconds-long CPU run (the tests' size)
+    python -m experiments.scripts.gpu_check --out gpu_check            # on the GPU machine (cuda if present)
+    python -m experiments.scripts.gpu_check --out /tmp/gc --tiny        # a seconds-long CPU run (the tests' size)
 
 1. ``--steps`` training steps of REINFORCE (the paper's settings: batch 64, n ~ U{20..100}, K = n)
    and of self-improvement (the same batch, labels of the same size made by the model first), from

@@ -23,8 +23,8 @@ import numpy as np
 from momtsp_env import gap
 from momtsp_env.atomic import atomic_write
 
-from .provenance import cpu_legend, cpu_letters, entry_cpu, environment
-from .scores import Row, best_gap, best_known, collect, common_gap, paper_numbers
+from experiments.provenance import cpu_legend, cpu_letters, entry_cpu, environment
+from experiments.harness.scores import Row, best_gap, best_known, collect, common_gap, paper_numbers
 
 __all__ = ["write_artefact", "table_rows"]
 
@@ -99,7 +99,7 @@ def _markdown_tables(plan, table: list[dict], wall_s: float) -> str:
              f"front (every cached front of that instance; the exact front at N20A2 once `exact` ran). Time total "
              f"= the sum over the instances measured (the paper's unit, over 100 instances), one core per solve, on the "
              f"CPU of the cpu column (its letters are named below the tables; each instance's CPU is in "
-             f"`{art.name}.json`); n = instances measured / planned (the planned counts, `experiments/artefacts.py`, keep "
+             f"`{art.name}.json`); n = instances measured / planned (the planned counts, `experiments/harness/artefacts.py`, keep "
              f"each method's row within about an hour of one core of this machine: 100 per set for the cheap methods, "
              f"fewer for the others).", ""]
     letter = cpu_letters(m for d in table for m in d.get("cpu", {}))
@@ -214,7 +214,7 @@ def _write(path: Path, text: str) -> Path:
 
 def write_artefact(plan, *, reference: dict | None = None, wall_s: float = 0.0) -> list[Path]:
     """Write the artefact's files into the plan's output folder; returns their paths."""
-    from . import figures
+    from experiments.harness import figures, learning
 
     out = plan.cache.root.parent
     name = plan.artefact.name
@@ -235,7 +235,7 @@ def write_artefact(plan, *, reference: dict | None = None, wall_s: float = 0.0) 
         extra += files
         markdown += section
     if name == "learning":
-        files, section = figures.write_learning(plan, table, out)
+        files, section = learning.write_learning(plan, table, out)
         extra += files
         markdown += section
     return [

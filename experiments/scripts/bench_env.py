@@ -1,6 +1,6 @@
 """Benchmark the environments: steps per second under random legal play, and replay time.
 
-    python -m experiments.bench_env [--episodes 200] [--seed 0]
+    python -m experiments.scripts.bench_env [--episodes 200] [--seed 0]
 
 Runs on one core (BLAS/OpenMP threads pinned to 1). A step is one ``env.step`` of an acting agent,
 with the observation (``env.last()``) and a uniformly random legal action drawn from its mask

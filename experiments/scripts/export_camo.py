@@ -1,6 +1,6 @@
 """Ship a trained CAMO model: weights-only checkpoint plus its model card.
 
-    python -m experiments.export_camo runs/camo-cpu/last.pt camo/checkpoints/camo.pt \
+    python -m experiments.scripts.export_camo runs/camo-cpu/last.pt camo/checkpoints/camo.pt \
         --hardware "2-core CPU, 1 torch thread" --note "..."
 
 Writes the target (no optimiser state) and its card (``--card``, default ``<target stem>.md`` beside

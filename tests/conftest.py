@@ -1,7 +1,9 @@
-"""Shared fixtures: the read-only ``../shared`` material, skipped cleanly when absent."""
+"""Shared fixtures: the read-only ``../shared`` material, skipped cleanly when absent; one thread per
+test process."""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
@@ -83,3 +85,13 @@ def check_sampled_rollouts(model, n: int, agents: int) -> None:
             check_routes(routes, instance.n, agents)  # every node once, right number of agents
             assert routes[0][0] == int(first[b, j])  # the forced POMO start
         np.testing.assert_allclose(replay_many(instance, solutions), out.objectives[b].numpy(), rtol=1e-5, atol=1e-5)
+
+
+def pytest_configure(config):
+    """One torch/OpenMP thread in the test process and in every process it starts (they inherit the
+    variable; the reproduce pool's workers set their own): the tests' models are tiny, and two threads
+    made the torch tests 1.8x slower on this project's 2-core machine (165 s against 94 s, session 10)."""
+    os.environ["OMP_NUM_THREADS"] = "1"
+    import torch
+
+    torch.set_num_threads(1)

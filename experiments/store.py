@@ -41,7 +41,10 @@ def instance_fingerprint(instance: Instance) -> str:
 
 
 def config_fingerprint(solver: str, config: dict, checkpoint_sha256: str | None) -> str:
-    """sha256 of what a solver computes with: registry name, full config, checkpoint contents."""
+    """sha256 of what a solver computes with: registry name, full config, checkpoint contents (a
+    checkpoint counts by its sha256, not its path: the same file in another clone is the same solve)."""
+    if checkpoint_sha256 is not None:
+        config = {k: v for k, v in config.items() if k != "checkpoint"}
     text = json.dumps({"solver": solver, "config": config, "checkpoint": checkpoint_sha256}, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()
 
@@ -121,6 +124,24 @@ class Cache:
                 }
         except (OSError, ValueError, KeyError) as exc:
             raise ValueError(f"{path}: not a readable cache shard ({exc}); move it away to recompute its entries") from exc
+
+    def meta(self, shard: str) -> dict:
+        """The metadata ``shard`` was written with (method, set, config, checkpoint sha256), without the
+        per-entry info."""
+        with np.load(self.path(shard), allow_pickle=False) as data:
+            meta = json.loads(str(data["meta"]))
+        meta.pop("info", None)
+        return meta
+
+    def move(self, shard: str, new: str, entries: list[Entry]) -> None:
+        """Replace ``shard`` by ``new`` holding ``entries`` (new keys of the same solves) beside what ``new``
+        already holds; the new one is written before the old one is removed."""
+        meta = self.meta(shard)
+        with self._locked(new):
+            held = self.load(new)
+            held.update({e.key: e for e in entries})
+            self._write(new, list(held.values()), meta)
+        self.path(shard).unlink()
 
     @contextlib.contextmanager
     def _locked(self, shard: str):

@@ -305,14 +305,19 @@ def test_terminated_driver_takes_its_workers_with_it(tmp_path):
     cmd = [sys.executable, "-m", "experiments.cli", "reproduce", "table1", "--out", str(tmp_path), "--workers", "2",
            "--limit", "2", "--methods", "NSGA-II", "--sets", "N20A2", "--set", "n_gen=1000000"]
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    deadline, workers = time.time() + 120, set()
-    while time.time() < deadline and len(workers) < 3:  # the pool's two workers and its resource tracker
-        time.sleep(0.2)
-        workers = _children(proc.pid)
-    assert workers, "the driver started no worker"
-    time.sleep(2.0)  # the worker is solving
-    proc.send_signal(signal.SIGTERM)
-    _, err = proc.communicate(timeout=60)
+    try:
+        deadline, workers = time.time() + 120, set()
+        while time.time() < deadline and len(workers) < 3:  # the pool's two workers and its resource tracker
+            time.sleep(0.2)
+            workers = _children(proc.pid)
+        assert workers, "the driver started no worker"
+        time.sleep(2.0)  # the workers are solving
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=60)
+    finally:  # a failed check above must not leave a driver solving for ever
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
     assert proc.returncode != 0
     deadline = time.time() + 30
     while time.time() < deadline and any(_alive(p) for p in workers):
@@ -402,3 +407,36 @@ def test_a_run_in_phases_is_one_curve_and_its_snapshots_count_all_epochs(tmp_pat
     assert curve[-1]["val_hv"] == pytest.approx((0.24 + 0.44 + 0.54) / 3)
     # the second phase's e0002 is the weights after its rows 0 and 1: the curve's epoch 3
     assert phase_snapshots(run) == [(2, first / "weights.pt"), (3, second / "snapshots" / "e0002.pt")]
+
+
+def test_a_checkpoint_counts_by_its_contents_not_its_path(tmp_path):
+    """The committed cache must work from a clone at any path: a copy of a checkpoint elsewhere has the
+    same shard and keys; other weights at the same path do not."""
+    import shutil
+
+    from experiments.harness.artefacts import Artefact, Method
+    from experiments.scripts.rekey_cache import rekey
+    from experiments.store import Entry, ShardName
+
+    ckpt = ROOT / "camo" / "checkpoints" / "camo.pt"
+    copy = tmp_path / "elsewhere" / "camo.pt"
+    copy.parent.mkdir()
+    shutil.copy(ckpt, copy)
+
+    def cell(path):
+        art = Artefact("t", "t", ("N20A2",), (Method("CAMO", "camo", {"checkpoint": str(path)}),), {"CAMO": 2}, "")
+        return build_plan(art, out=tmp_path / "out").cells[0]
+
+    here, there = cell(ckpt), cell(copy)
+    assert (here.shard, here.keys) == (there.shard, there.keys)
+    changed = tmp_path / "changed.pt"
+    changed.write_bytes(ckpt.read_bytes() + b"\0")
+    assert cell(changed).shard != here.shard
+    # a shard keyed the old way (another name, other keys) gets this cell's name and keys
+    cache = Cache(tmp_path / "out" / "cache")
+    old = str(ShardName("camo", "N20A2", "0123456789ab"))
+    for seed in range(2):
+        cache.add(old, Entry(f"old{seed}", f"N20A2#{seed}", seed, 1.0, np.ones((1, 2)) * seed, {}), here.meta)
+    assert rekey(cache) == [(old, here.shard)]
+    assert sorted(cache.load(here.shard)) == sorted(here.keys) and not cache.path(old).exists()
+    assert rekey(cache) == []

@@ -36,7 +36,7 @@ from experiments.provenance import environment, solve_record
 
 __all__ = ["RunResult", "DEFAULT_STORE", "standard_reference_point", "solve_instances", "load_run"]
 
-#: the store of ``momtsp solve`` when none is given (scratch: git-ignored)
+#: the store of ``momtsp solve`` when neither --store nor --out is given (scratch: git-ignored)
 DEFAULT_STORE = "momtsp_runs/cache"
 
 

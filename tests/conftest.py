@@ -88,10 +88,13 @@ def check_sampled_rollouts(model, n: int, agents: int) -> None:
 
 
 def pytest_configure(config):
-    """One torch/OpenMP thread in the test process and in every process it starts (they inherit the
-    variable; the reproduce pool's workers set their own): the tests' models are tiny, and two threads
-    made the torch tests 1.8x slower on this project's 2-core machine (165 s against 94 s, session 10)."""
-    os.environ["OMP_NUM_THREADS"] = "1"
-    import torch
+    """Under pytest-xdist (setup.cfg runs two workers), one torch/OpenMP thread per worker and per
+    process it starts (they inherit the variable; the reproduce pool's workers set their own): two
+    workers of two threads each on two cores oversubscribe them. Measured on this project's 2-core
+    machine, session 10, on the torch tests (test_camo, test_parco, test_self_improve, test_gpu_check):
+    one process 70 s, two workers of one thread 54 s, two workers of two threads 293 s."""
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        os.environ["OMP_NUM_THREADS"] = "1"
+        import torch
 
-    torch.set_num_threads(1)
+        torch.set_num_threads(1)

@@ -10,8 +10,8 @@ time; ``--instance FILE --agents K`` solves a CSV/JSON/TSPLIB site (:func:`momts
 prints the front in the file's units and the HV reference point it used (the paper's rule: 1.1 x the
 largest objective value, rounded up, unless ``--ref-point`` gives one in the file's units), and
 ``--export DIR`` writes it for a fleet (:func:`experiments.export.export_front`). Every solve goes into the store
-``--store`` (default ``momtsp_runs/cache``; the format of ``momtsp reproduce``'s cache, which it may
-name), so a run that was cut off resumes and a solve the store holds is not made again; the fronts
+``--store`` (default: ``cache/`` beside the run file, so ``momtsp_runs/cache``; the format of
+``momtsp reproduce``'s cache, which it may name), so a run that was cut off resumes and a solve the store holds is not made again; the fronts
 go to the run file ``--out`` (default ``momtsp_runs/<method>_<dataset>_<contents>.npz``, a scratch
 folder); a second run on the same file is refused while the first one writes it.
 """
@@ -43,6 +43,11 @@ def _default_out(method: str, label: str, instances) -> Path:
     return Path(DEFAULT_OUT) / f"{method}_{label}_{digest}.npz"
 
 
+def _store(args: argparse.Namespace, out: Path) -> Path:
+    """``--store``, else ``cache/`` in the run file's folder."""
+    return args.store if args.store is not None else out.parent / "cache"
+
+
 def _overrides(items: list[str], method: str) -> dict:
     """``--set`` items of one method (a ``SOLVER.`` prefix must name it)."""
     out = {}
@@ -71,8 +76,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--tsplib-dir", default=None, help="folder holding TSPLIB .tsp files")
     parser.add_argument("--workers", type=int, default=1, help="instances solved in parallel processes")
     parser.add_argument("--out", type=Path, default=None, help="run file (default momtsp_runs/<method>_<dataset>_<contents>.npz)")
-    parser.add_argument("--store", type=Path, default=Path(DEFAULT_STORE),
-                        help=f"the solve store, shared with momtsp reproduce's (default {DEFAULT_STORE}; e.g. results/paper/cache)")
+    parser.add_argument("--store", type=Path, default=None,
+                        help=f"the solve store, the format of momtsp reproduce's (default: cache/ beside the run file, "
+                             f"{DEFAULT_STORE}; e.g. results/paper/cache)")
 
 
 def _preference(text: str | None):
@@ -97,7 +103,7 @@ def _solve_site(args: argparse.Namespace) -> int:
         raise ValueError(f"--export {args.export} is a file; give a folder")
     out = args.out or _default_out(args.method, site.instance.name, [site.instance])
     result = solve_instances(args.method, [site.instance], label=site.instance.name, seed=args.seed,
-                             overrides=_overrides(args.set, args.method), store=args.store, out=out)
+                             overrides=_overrides(args.set, args.method), store=_store(args, out), out=out)
     points = site.to_user(result.fronts[0])
     if args.ref_point is not None:
         ref = tuple(args.ref_point)
@@ -135,7 +141,7 @@ def run(args: argparse.Namespace) -> int:
     out = args.out or _default_out(args.method, label, instances)
     result = solve_instances(
         args.method, instances, label=label, seed=args.seed, overrides=_overrides(args.set, args.method), ref=ref,
-        store=args.store, out=out, workers=args.workers,
+        store=_store(args, out), out=out, workers=args.workers,
     )
     print(f"{'instance':<16} {'points':>6} {'min f1':>8} {'min f2':>8} {'HV':>8} {'Gap %':>8} {'time s':>8}")
     for i, name in enumerate(result.names):

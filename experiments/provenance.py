@@ -16,7 +16,7 @@ import subprocess
 from collections.abc import Iterable
 from pathlib import Path
 
-__all__ = ["NOT_RECORDED", "PACKAGES", "cpu_model", "gpu_model", "git_commit", "environment", "solve_record",
+__all__ = ["NOT_RECORDED", "PACKAGES", "ROOT", "portable_config", "cpu_model", "gpu_model", "git_commit", "environment", "solve_record",
            "entry_cpu", "cpu_letters", "cpu_legend"]
 
 #: what an entry made before the cache recorded CPUs says
@@ -48,11 +48,23 @@ def gpu_model() -> str:
         return "none"
 
 
+#: the project's root (the folder of the checkout, or of the installed packages)
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def portable_config(config: dict) -> dict:
+    """``config`` with a checkpoint path inside the project written relative to its root, so that a
+    result written from two clones reads the same (the checkpoint counts by its sha256 anyway)."""
+    path = config.get("checkpoint")
+    if not path or not Path(path).is_absolute() or not Path(path).resolve().is_relative_to(ROOT):
+        return config
+    return {**config, "checkpoint": str(Path(path).resolve().relative_to(ROOT))}
+
+
 def git_commit() -> str:
     """The project's checked-out commit, or ``"unknown"`` outside a git checkout."""
     try:
-        root = Path(__file__).resolve().parent.parent
-        out = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10)
+        out = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10)
         return out.stdout.strip() or "unknown"
     except (OSError, subprocess.SubprocessError):
         return "unknown"

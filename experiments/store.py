@@ -1,8 +1,10 @@
-"""The result cache of ``momtsp reproduce``: one entry per (method, full config, checkpoint sha256,
-instance, seed), kept in one shard file per (method config, instance set).
+"""The one solve store (``momtsp reproduce``'s cache, ``momtsp solve``'s store): one entry per (method,
+full config, checkpoint contents, instance contents, seed), kept in one shard file per (method config,
+instance set).
 
 Entries hold what every artefact needs: the front's objective vectors (replayed through the env by
-the solver interface), seconds and solver info. The driver is the only writer: each write takes an
+the solver interface), seconds and solver info (with the routes as giant tours where the caller
+asked for them). The driver is the only writer: each write takes an
 exclusive ``flock`` on the shard, reloads it, adds the entry and replaces the file atomically, so
 two drivers on one cache never lose each other's entries and a killed driver loses at most what
 was in flight.

@@ -440,3 +440,12 @@ def test_a_checkpoint_counts_by_its_contents_not_its_path(tmp_path):
     assert rekey(cache) == [(old, here.shard)]
     assert sorted(cache.load(here.shard)) == sorted(here.keys) and not cache.path(old).exists()
     assert rekey(cache) == []
+
+
+def test_results_name_project_checkpoints_relative_to_the_project(tmp_path):
+    from experiments.provenance import ROOT as PROJECT, portable_config
+
+    inside = {"checkpoint": str(PROJECT / "camo" / "checkpoints" / "camo.pt"), "starts": 0}
+    assert portable_config(inside) == {"checkpoint": "camo/checkpoints/camo.pt", "starts": 0}
+    outside = {"checkpoint": str(tmp_path / "model.pt")}
+    assert portable_config(outside) == outside and portable_config({"n_gen": 5}) == {"n_gen": 5}

@@ -17,6 +17,7 @@ from momtsp_env.atomic import atomic_write
 from momtsp_env.plotting import plot_routes, save_figure
 
 from experiments.harness.artefacts import TIME_LIMITS
+from experiments.provenance import portable_config
 
 __all__ = ["write_table3", "table4_cards", "ablation_chart", "write_routes", "write_anytime", "first_crossing", "ahead"]
 
@@ -42,7 +43,7 @@ def write_table3(plan, rows, out: Path) -> list[Path]:
     methods = list(dict.fromkeys(r.label for r in rows))
     table = _table3_rows(plan, rows, methods)
     data = {"artefact": "table3", "environment": environment(), "rows": table,
-            "configs": {c.method.label: c.meta for c in plan.cells if c.meta}}
+            "configs": {c.method.label: {**c.meta, "config": portable_config(c.meta["config"])} for c in plan.cells if c.meta}}
     return [_write(out / "table3.md", _table3_markdown(plan, table, methods)),
             _write(out / "table3.tex", _table3_tex(table, methods)), _write(out / "table3.csv", _table3_csv(table, methods)),
             _write(out / "table3.json", json.dumps(data, indent=1, default=str))]
@@ -250,7 +251,7 @@ def write_routes(plan, rows, out: Path) -> list[Path]:
     anim.save(str(tmp), writer=PillowWriter(fps=12))
     tmp.replace(gif)
     data = {"instance": {"name": inst.name, "coords": inst.coords.tolist(), "n_agents": inst.n_agents},
-            "config": cell.meta, "front": entry.points.tolist(),
+            "config": {**cell.meta, "config": portable_config(cell.meta["config"])}, "front": entry.points.tolist(),
             "picked": {f"{lam[0]:g},{lam[1]:g}": {"routes": routes[i], "objectives": entry.points[i].tolist()}
                        for lam, i in picks.items()}}
     return [png, gif, _write(out / "routes.json", json.dumps(data, indent=1, default=str))]

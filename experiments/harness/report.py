@@ -23,7 +23,7 @@ import numpy as np
 from momtsp_env import gap
 from momtsp_env.atomic import atomic_write
 
-from experiments.provenance import cpu_legend, cpu_letters, entry_cpu, environment
+from experiments.provenance import cpu_legend, cpu_letters, entry_cpu, environment, portable_config
 from experiments.harness.scores import Row, best_gap, best_known, collect, common_gap, paper_numbers
 
 __all__ = ["write_artefact", "table_rows"]
@@ -199,7 +199,7 @@ def _json(plan, rows: list[Row], table: list[dict], wall_s: float) -> str:
         for i, e in enumerate(row.entries):
             item = {"method": row.label, "set": row.set_name, "instance": e.instance, "seed": e.seed, "seconds": e.seconds,
                     "front_size": int(len(e.points)), "hv": float(row.hv[i]) if len(row.hv) else None,
-                    "solver": c.meta["solver"], "config": c.meta["config"], "checkpoint_sha256": c.meta["checkpoint_sha256"]}
+                    "solver": c.meta["solver"], "config": portable_config(c.meta["config"]), "checkpoint_sha256": c.meta["checkpoint_sha256"]}
             item.update({k: e.info[k] for k in ("git_commit", "host", "cpu", "gpu") if k in e.info})
             per_instance.append(item)
     data = {"artefact": plan.artefact.name, "title": plan.artefact.title, "environment": environment(),

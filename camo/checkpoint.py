@@ -107,10 +107,14 @@ def load_weights(model: CAMOModel, state: dict, where: str) -> None:
     model.load_state_dict(state)
 
 
-def load_model(path: str | os.PathLike, config: CAMOConfig | None = None) -> CAMOModel:
-    """The model stored at ``path``; ``config``, when given, must equal the stored one."""
+def load_model(path: str | os.PathLike, config: CAMOConfig | None = None, policy: str | None = None) -> CAMOModel:
+    """The model stored at ``path``; ``config``, when given, must equal the stored one, and ``policy``
+    ("camo" or "mo-parco"), when given, must be the stored model's."""
     data = read_checkpoint(path)
     stored = model_config(data)
+    if policy is not None and policy_name(stored) != policy:
+        raise CheckpointError(f"{path} holds a {policy_name(stored)} model, not a {policy} one: give a {policy} "
+                              f"checkpoint, or solve with the {policy_name(stored)} method")
     if config is not None and config != stored:
         raise CheckpointError(f"{path}: stored model config {stored} differs from the requested {config}")
     model = build_model(stored)

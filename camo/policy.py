@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import torch
 
+from .checkpoint import policy_name
 from .model import CAMOModel
 
 __all__ = ["CAMOPolicy", "MOPARCOPolicy"]
@@ -24,7 +25,12 @@ __all__ = ["CAMOPolicy", "MOPARCOPolicy"]
 class CAMOPolicy:
     """Greedy CAMO decisions for the AEC env; the encoding is cached per (instance, preference)."""
 
+    POLICY = "camo"
+
     def __init__(self, model: CAMOModel) -> None:
+        if policy_name(model.cfg) != self.POLICY:
+            raise ValueError(f"{type(self).__name__} plays a {self.POLICY} model, got a {policy_name(model.cfg)} one "
+                             f"({type(model).__name__}); use {'MOPARCOPolicy' if self.POLICY == 'camo' else 'CAMOPolicy'}")
         self.model = model.eval()
         self._key: tuple | None = None
         self._enc = None
@@ -74,6 +80,8 @@ class MOPARCOPolicy(CAMOPolicy):
     log-probabilities of those choices, so the env's conflict rule is PARCO's handler and the play
     equals batched greedy decoding with one rollout (``starts=1``), exactly in float64.
     """
+
+    POLICY = "mo-parco"
 
     @torch.no_grad()
     def act(self, raw_env) -> tuple[dict[str, int], dict[str, float]]:

@@ -35,6 +35,8 @@ class CAMOSolverConfig:
 
     RANGES: ClassVar[dict] = {"n_preferences": (1, None), "starts": (0, None), "max_rollouts": (1, None),
                               "threads": (0, None), "keep": KEEP_MODES}
+    POLICY: ClassVar[str] = "camo"
+    """the model a checkpoint must hold (:data:`camo.checkpoint.POLICIES`)"""
 
     checkpoint: str = str(DEFAULT_CHECKPOINT)
     """path of a CAMO checkpoint (default: the shipped one)."""
@@ -77,6 +79,7 @@ class CAMOIAConfig(CAMOSolverConfig):
 class MOPARCOSolverConfig(CAMOSolverConfig):
     """MO-PARCO with CAMO's inference settings (the decoding is the model's own: parallel moves)."""
 
+    POLICY: ClassVar[str] = "mo-parco"
     checkpoint: str = str(MOPARCO_CHECKPOINT)
 
 
@@ -88,14 +91,14 @@ class MOPARCOIAConfig(MOPARCOSolverConfig):
 
 
 @lru_cache(maxsize=4)
-def _cached_model(path: str, stamp: float, device: str):
-    return load_model(path).to(device)
+def _cached_model(path: str, stamp: float, device: str, policy: str):
+    return load_model(path, policy=policy).to(device)
 
 
-def _model(path: str, device: str):
-    """The model at ``path``, loaded once per file version (modification time) and device."""
+def _model(path: str, device: str, policy: str):
+    """The ``policy`` model at ``path``, loaded once per file version (modification time) and device."""
     stamp = Path(path).stat().st_mtime if Path(path).is_file() else 0.0
-    return _cached_model(path, stamp, device)
+    return _cached_model(path, stamp, device, policy)
 
 
 class CAMOSolver(Solver):
@@ -126,7 +129,7 @@ class CAMOSolver(Solver):
         n = instances[0].n
         starts = n if cfg.starts == 0 else min(cfg.starts, n)
         return decode_instances(
-            _model(cfg.checkpoint, cfg.device), instances, uniform_preferences(cfg.n_preferences), starts=starts,
+            _model(cfg.checkpoint, cfg.device, cfg.POLICY), instances, uniform_preferences(cfg.n_preferences), starts=starts,
             augment=cfg.augment, keep=cfg.keep, max_rollouts=cfg.max_rollouts, device=cfg.device, bf16=cfg.bf16,
         )
 

@@ -23,6 +23,7 @@ import hashlib
 import json
 import os
 import re
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -91,6 +92,16 @@ class ShardName:
         return cls(*parts)
 
 
+#: what reading a damaged shard raises: unreadable, truncated (a zip without its directory, a cut
+#: member), random bytes, a missing array
+_DAMAGED = (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile)
+
+
+def _damaged(path: Path, exc: Exception) -> ValueError:
+    return ValueError(f"{path}: not a readable cache shard ({type(exc).__name__}: {exc}); move it away to recompute "
+                      f"its entries")
+
+
 class Cache:
     """A folder of shards; ``shard`` names one (method config, instance set)."""
 
@@ -124,14 +135,17 @@ class Cache:
                                   meta["info"][i])
                     for i, (k, name, seed, sec) in enumerate(zip(data["keys"], data["instances"], data["seeds"], data["seconds"]))
                 }
-        except (OSError, ValueError, KeyError) as exc:
-            raise ValueError(f"{path}: not a readable cache shard ({exc}); move it away to recompute its entries") from exc
+        except _DAMAGED as exc:
+            raise _damaged(path, exc) from exc
 
     def meta(self, shard: str) -> dict:
         """The metadata ``shard`` was written with (method, set, config, checkpoint sha256), without the
         per-entry info."""
-        with np.load(self.path(shard), allow_pickle=False) as data:
-            meta = json.loads(str(data["meta"]))
+        try:
+            with np.load(self.path(shard), allow_pickle=False) as data:
+                meta = json.loads(str(data["meta"]))
+        except _DAMAGED as exc:
+            raise _damaged(self.path(shard), exc) from exc
         meta.pop("info", None)
         return meta
 

@@ -18,6 +18,7 @@ that name the file, the line (CSV) or entry (JSON) and the rule.
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 import os
@@ -68,15 +69,24 @@ def _number(path: Path, where: str, text: object, what: str) -> float:
     try:
         value = float(text)
     except (TypeError, ValueError):
-        raise _bad(path, where, f"{what} must be a number, got {text!r}") from None
+        raise _bad(path, where, f"{what} must be a number, got {text!r:.60}") from None
+    except OverflowError:  # an integer too large for a float (JSON allows any number of digits)
+        raise _bad(path, where, f"{what} must be finite, got an integer of {len(str(text))} digits") from None
     if not math.isfinite(value):
         raise _bad(path, where, f"{what} must be finite, got {text!r}")
     return value
 
 
+def _text(path: Path) -> str:
+    """The file as UTF-8 text (a byte-order mark allowed), else an error naming it."""
+    try:
+        return path.read_text(encoding="utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise _bad(path, f"byte {exc.start}", f"is not UTF-8 text ({exc.reason}); save it as UTF-8") from None
+
+
 def _read_csv(path: Path) -> tuple[np.ndarray, list[str]]:
-    with open(path, newline="", encoding="utf-8-sig") as f:
-        rows = list(csv.reader(f))
+    rows = list(csv.reader(io.StringIO(_text(path), newline="")))
     rows = [(i + 1, r) for i, r in enumerate(rows) if any(cell.strip() for cell in r)]
     if not rows:
         raise _bad(path, "", "is empty: it needs a header (x,y[,id]), the depot's row and at least one target")
@@ -108,7 +118,7 @@ def _read_csv(path: Path) -> tuple[np.ndarray, list[str]]:
 
 def _read_json(path: Path) -> tuple[np.ndarray, list[str]]:
     try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
+        doc = json.loads(_text(path))
     except json.JSONDecodeError as exc:
         raise _bad(path, f"line {exc.lineno}", f"is not valid JSON ({exc.msg})") from None
     if not isinstance(doc, dict):
@@ -155,6 +165,10 @@ def load_site(path: str | os.PathLike, n_agents: int) -> Site:
         if name in seen:
             raise _bad(path, "", f"the id {name!r} is used twice (points {seen[name]} and {i}, the depot is 0)")
         seen[name] = i
+    try:  # the rule of arrays: distances and tour lengths in the file's units must be finite
+        Instance(coords, n_agents)
+    except ValueError as exc:
+        raise _bad(path, "", str(exc)) from None
     span = float((coords.max(axis=0) - coords.min(axis=0)).max())
     if span == 0:
         raise _bad(path, "", "all points are at the same place")

@@ -174,3 +174,22 @@ def test_resume_falls_back_to_the_previous_checkpoint(tmp_path):
     (run / "last.pt").write_bytes((run / "last.pt").read_bytes()[:1000])  # a truncated checkpoint
     with pytest.warns(UserWarning, match="resuming from the previous checkpoint"):
         train(run, resume=True, progress=False, wall_overrides={"epochs": 3})
+
+
+def test_a_checkpoint_of_the_other_model_is_refused():
+    from camo.checkpoint import CheckpointError, load_model
+    from camo.policy import CAMOPolicy, MOPARCOPolicy
+    from camo.solver import DEFAULT_CHECKPOINT, MOPARCO_CHECKPOINT
+
+    inst = momtsp_env.dataset("N20A2", num=1)[0]
+    with pytest.raises(CheckpointError, match="holds a camo model, not a mo-parco one"):
+        get_solver("mo-parco", checkpoint=str(DEFAULT_CHECKPOINT), n_preferences=3).solve(inst)
+    with pytest.raises(CheckpointError, match="holds a mo-parco model, not a camo one"):
+        get_solver("camo", checkpoint=str(MOPARCO_CHECKPOINT), n_preferences=3).solve(inst)
+    with pytest.raises(CheckpointError, match="holds a mo-parco model"):
+        get_solver("camo-ls", checkpoint=str(MOPARCO_CHECKPOINT), n_preferences=3).solve(inst)
+    with pytest.raises(ValueError, match="CAMOPolicy plays a camo model, got a mo-parco one"):
+        CAMOPolicy(load_model(MOPARCO_CHECKPOINT))
+    with pytest.raises(ValueError, match="MOPARCOPolicy plays a mo-parco model, got a camo one"):
+        MOPARCOPolicy(load_model(DEFAULT_CHECKPOINT))
+    assert len(get_solver("mo-parco", n_preferences=3).solve(inst).points) >= 1

@@ -449,3 +449,24 @@ def test_results_name_project_checkpoints_relative_to_the_project(tmp_path):
     assert portable_config(inside) == {"checkpoint": "camo/checkpoints/camo.pt", "starts": 0}
     outside = {"checkpoint": str(tmp_path / "model.pt")}
     assert portable_config(outside) == outside and portable_config({"n_gen": 5}) == {"n_gen": 5}
+
+
+@pytest.mark.parametrize("damage", ["empty", "cut in half", "tail cut", "random bytes"])
+def test_a_damaged_shard_is_an_error_naming_it_in_every_mode(tmp_path, damage, capsys):
+    from experiments.cli import main
+    from experiments.store import Entry
+
+    args = ["reproduce", "table1", "--limit", "1", "--methods", "NSGA-II", "--sets", "N20A2", "--set", "n_gen=3",
+            "--workers", "1", "--out", str(tmp_path)]
+    plan = build_plan(ARTEFACTS["table1"], out=tmp_path, limit=1, methods=["NSGA-II"], set_names=["N20A2"],
+                      overrides=["n_gen=3"])
+    cell = plan.cells[0]
+    plan.cache.add(cell.shard, Entry(cell.keys[0], "N20A2#0", 0, 1.0, np.ones((3, 2)), {}), cell.meta)
+    shard = plan.cache.path(cell.shard)
+    data = shard.read_bytes()
+    shard.write_bytes({"empty": b"", "cut in half": data[: len(data) // 2], "tail cut": data[:-30],
+                       "random bytes": np.random.default_rng(0).bytes(len(data))}[damage])
+    for mode in (["--dry-run"], ["--cached-only"], []):
+        with pytest.raises(SystemExit) as stop:
+            main(args + mode)
+        assert stop.value.code == 2 and f"{shard}: not a readable cache shard" in capsys.readouterr().err, mode

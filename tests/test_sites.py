@@ -136,3 +136,23 @@ def test_a_rerun_never_returns_the_front_of_a_changed_site(tmp_path, monkeypatch
     with pytest.raises(SystemExit):  # an explicit --out holding another site of that name: refused
         main([*common, "--agents", "2", "--out", out])
     assert "holds a front of another 'site'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("name,text,message", [
+    ("huge.csv", "x,y\n0,0\n1e300,1e300\n-1e300,5\n", "coords are too large"),
+    ("huge.json", '{"depot": [0, 0], "targets": [[1e300, 1e300], [-1e300, 0]]}', "coords are too large"),
+    ("digits.json", '{"depot": [0, 0], "targets": [[1' + "0" * 400 + ', 1]]}', "x must be finite, got an integer of 401 digits"),
+])
+def test_sites_whose_numbers_overflow_are_refused(tmp_path, name, text, message):
+    path = tmp_path / name
+    path.write_text(text)
+    with pytest.raises(ValueError, match=message) as err:
+        load_site(path, 2)
+    assert str(path) in str(err.value)
+
+
+def test_a_site_that_is_not_utf8_is_refused_naming_the_file(tmp_path):
+    path = tmp_path / "latin.csv"
+    path.write_bytes("x,y,id\n0,0,dépôt\n1,1,a\n".encode("latin-1"))
+    with pytest.raises(ValueError, match=r"latin.csv, byte \d+: is not UTF-8 text"):
+        load_site(path, 1)

@@ -1,6 +1,8 @@
 """Atomic file writes: write a temporary file beside the target, then rename it into place.
 
-A crash or interrupt never leaves a half-written result or checkpoint behind.
+A crash or interrupt never leaves a half-written result or checkpoint behind. The temporary file's
+name holds its writer's process id; a temporary file of the same target whose writer is gone (a
+``kill -9`` during a save) is removed by the next write.
 """
 
 from __future__ import annotations
@@ -21,7 +23,8 @@ def atomic_write(path: str | os.PathLike, write: Callable[[IO[bytes]], object]) 
     """
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    _remove_orphans(target)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.{os.getpid()}.", suffix=".tmp", dir=target.parent)
     umask = os.umask(0)
     os.umask(umask)
     try:
@@ -36,3 +39,24 @@ def atomic_write(path: str | os.PathLike, write: Callable[[IO[bytes]], object]) 
             os.unlink(tmp)
         raise
     return target
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process
+        return True
+    return True
+
+
+def _remove_orphans(target: Path) -> None:
+    """Remove the temporary files of ``target`` left by writers that no longer run."""
+    for tmp in target.parent.glob(f".{target.name}.*.tmp"):
+        pid = tmp.name[len(target.name) + 2:].split(".")[0]
+        if pid.isdigit() and not _alive(int(pid)):
+            try:
+                tmp.unlink()
+            except FileNotFoundError:  # another writer removed it first
+                pass

@@ -351,13 +351,18 @@ def test_torchrun_train_cli_stops_all_ranks_together(tmp_path):
     assert (progress["epoch"], progress["step"]) == (0, 1)
 
 
-def test_init_from_starts_a_new_run_from_weights(tmp_path):
+def test_init_from_starts_a_new_run_from_weights(tmp_path, capsys):
     first = train(tmp_path / "a", TRAIN, TINY, progress=False)
     phase = dataclasses.replace(TRAIN, epochs=1, val_instances=0)
     second = train(tmp_path / "b", phase, TINY, init_from=first, progress=False)
     assert read_checkpoint(second)["progress"]["instances"] == 12  # a new run, counted from zero
     with pytest.raises(CheckpointError, match="differs from the requested"):
         train(tmp_path / "c", phase, dataclasses.replace(TINY, n_layers=1), init_from=first, progress=False)
+    from experiments.cli import main
+
+    with pytest.raises(SystemExit) as stop:  # both: refused, not --init-from silently dropped
+        main(["train", "--out", str(tmp_path / "b"), "--resume", "--init-from", str(first)])
+    assert stop.value.code == 2 and "give one of them" in capsys.readouterr().err
 
 
 def test_validate_camo_scores_checkpoints_on_three_validation_sets(capsys):

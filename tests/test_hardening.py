@@ -1,6 +1,7 @@
 """Bad input and faults: clear errors before any work, no hang, no silent loss (the hardening issue)."""
 
 import fcntl
+import os
 import subprocess
 import sys
 import time
@@ -193,3 +194,25 @@ def test_a_checkpoint_of_the_other_model_is_refused():
     with pytest.raises(ValueError, match="MOPARCOPolicy plays a mo-parco model, got a camo one"):
         MOPARCOPolicy(load_model(DEFAULT_CHECKPOINT))
     assert len(get_solver("mo-parco", n_preferences=3).solve(inst).points) >= 1
+
+
+def test_a_save_killed_midway_leaves_no_temporary_file_for_ever(tmp_path):
+    from momtsp_env.atomic import atomic_write
+
+    target = tmp_path / "last.pt"
+    script = ("import os, sys, time\nfrom momtsp_env.atomic import atomic_write\n"
+              "def write(f):\n    f.write(b'x' * 1000); f.flush(); print('writing', flush=True); time.sleep(60)\n"
+              f"atomic_write({str(target)!r}, write)\n")
+    proc = subprocess.Popen([sys.executable, "-c", script], cwd=ROOT, stdout=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().strip() == "writing"
+        proc.kill()  # kill -9 in the middle of the save
+        proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert len(list(tmp_path.glob(".last.pt.*.tmp"))) == 1 and not target.exists()
+    other = tmp_path / f".last.pt.{os.getpid()}.live.tmp"  # a live writer's file stays
+    other.write_bytes(b"")
+    atomic_write(target, lambda f: f.write(b"ok"))
+    assert target.read_bytes() == b"ok" and list(tmp_path.glob(".last.pt.*.tmp")) == [other]

@@ -470,3 +470,11 @@ def test_a_damaged_shard_is_an_error_naming_it_in_every_mode(tmp_path, damage, c
         with pytest.raises(SystemExit) as stop:
             main(args + mode)
         assert stop.value.code == 2 and f"{shard}: not a readable cache shard" in capsys.readouterr().err, mode
+
+
+def test_the_papers_numbers_print_as_the_paper_prints_them():
+    from experiments.harness.report import _fmt
+
+    hv = paper_numbers()[("table4", "camo-sampled", "N200A4", "hv")]
+    assert hv == pytest.approx(0.734) and str(hv) == "0.7340" and _fmt(hv, ".3f") == "0.7340"
+    assert _fmt(paper_numbers()[("table1", "camo", "N20A2", "hv")], ".3f") == "0.240" and _fmt(0.73404, ".3f") == "0.734"

@@ -95,6 +95,9 @@ def _model_config(args: argparse.Namespace, config_cls, fields: dict):
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.resume and args.init_from is not None:
+        raise ValueError(f"--resume continues the run in {args.out} from its own last.pt; --init-from {args.init_from} "
+                         f"starts a new run from other weights: give one of them (a new phase: another --out)")
     if args.threads is not None:
         torch.set_num_threads(args.threads)
     train_fields = dataclass_overrides(args, args.train_fields)

@@ -24,7 +24,7 @@ from momtsp_env import gap
 from momtsp_env.atomic import atomic_write
 
 from experiments.provenance import cpu_legend, cpu_letters, entry_cpu, environment, portable_config
-from experiments.harness.scores import Row, best_gap, best_known, collect, common_gap, paper_numbers
+from experiments.harness.scores import Printed, Row, best_gap, best_known, collect, common_gap, paper_numbers
 
 __all__ = ["write_artefact", "table_rows"]
 
@@ -37,7 +37,10 @@ def _seconds_by_cpu(row: Row) -> dict[str, list[float]]:
 
 
 def _fmt(value, spec: str, none: str = "") -> str:
-    return none if value is None or (isinstance(value, float) and not math.isfinite(value)) else format(value, spec)
+    """``value`` in ``spec``; a number of the paper (:class:`~experiments.harness.scores.Printed`) as the paper prints it."""
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return none
+    return str(value) if isinstance(value, Printed) else format(value, spec)
 
 
 def _time(seconds: float | None) -> str:

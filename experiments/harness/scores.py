@@ -17,21 +17,35 @@ from momtsp_env import REFERENCE_POINTS, gap, non_dominated, normalized_hv, refe
 
 from experiments.store import Entry
 
-__all__ = ["Row", "paper_numbers", "collect", "best_known", "tsplib_reference_point", "common_gap", "best_gap"]
+__all__ = ["Row", "Printed", "paper_numbers", "collect", "best_known", "tsplib_reference_point", "common_gap", "best_gap"]
 
 
 #: the paper's own numbers, transcribed once with their table of origin
 PAPER_FILE = Path(__file__).with_name("paper_numbers.csv")
 
 
-def paper_numbers() -> dict[tuple[str, str, str, str], float]:
-    """``{(artefact, method, set, metric): value}`` from ``paper_numbers.csv``."""
+class Printed(float):
+    """A number of the paper that remembers how the paper prints it (``str`` gives that text: 0.7340,
+    not 0.734)."""
+
+    def __new__(cls, text: str) -> Printed:
+        value = super().__new__(cls, text)
+        value.text = text.strip()
+        return value
+
+    def __str__(self) -> str:
+        return self.text
+
+
+def paper_numbers() -> dict[tuple[str, str, str, str], Printed]:
+    """``{(artefact, method, set, metric): value}`` from ``paper_numbers.csv``, each value a float that
+    prints as the paper does (:class:`Printed`)."""
     text = "".join(line for line in PAPER_FILE.read_text().splitlines(keepends=True) if not line.startswith("#"))
     out = {}
     for row in csv.DictReader(io.StringIO(text)):
         if row["metric"] == "ref_point":
             continue
-        out[(row["artefact"], row["method"], row["set"], row["metric"])] = float(row["value"])
+        out[(row["artefact"], row["method"], row["set"], row["metric"])] = Printed(row["value"])
     return out
 
 

@@ -9,31 +9,37 @@
 
 from __future__ import annotations
 
+import io
 import json
 import os
 from pathlib import Path
 
 from momtsp_env import Instance, Site
 from momtsp_env.atomic import atomic_write
-from momtsp_env.plotting import plot_front, plot_routes, save_figure
+from momtsp_env.plotting import plot_front, plot_routes
 from solvers import ParetoSet
 
 __all__ = ["export_front"]
 
 
-def _write(path: Path, text: str) -> Path:
-    return atomic_write(path, lambda f: f.write(text.encode()))
-
-
 def export_front(front: ParetoSet, site: Site, directory: str | os.PathLike, preference=None) -> list[Path]:
-    """Write the export files of ``front`` (solved on ``site.instance``) into ``directory``."""
+    """Write the export files of ``front`` (solved on ``site.instance``) into ``directory``: every file
+    is made in memory first, so a failure writes none of them; each is then written atomically."""
     out = Path(directory)
     if out.exists() and not out.is_dir():
         raise ValueError(f"--export {out} is a file; give a folder")
-    written = [
-        _write(out / "front.csv", front.to_csv(site.scale)),
-        _write(out / "routes.json", front.to_json(site.instance, site.names, site.scale)),
-    ]
+    files = {"front.csv": front.to_csv(site.scale).encode(),
+             "routes.json": front.to_json(site.instance, site.names, site.scale).encode(),
+             "front.png": _figure_png(front, site)}
+    if preference is not None:
+        index = front.pick(preference)
+        routes = json.loads(files["routes.json"])["solutions"][index]
+        files["pick.json"] = json.dumps({"preference": list(map(float, preference)), **routes}, indent=1).encode()
+    return [atomic_write(out / name, lambda f, data=data: f.write(data)) for name, data in files.items()]
+
+
+def _figure_png(front: ParetoSet, site: Site) -> bytes:
+    """The front and the routes of both extremes, in the file's units, as PNG bytes."""
     from matplotlib.figure import Figure
 
     shown = Instance(site.coords, site.instance.n_agents, name=site.instance.name)  # the file's units
@@ -47,9 +53,6 @@ def export_front(front: ParetoSet, site: Site, directory: str | os.PathLike, pre
         plot_routes(ax, shown, front.routes[index])
         f1, f2 = site.to_user(front.points[index])
         ax.set_title(f"{label}: total {f1:.4g}, makespan {f2:.4g}", fontsize=9)
-    written.append(save_figure(fig, out / "front.png"))
-    if preference is not None:
-        index = front.pick(preference)
-        routes = json.loads(front.to_json(site.instance, site.names, site.scale))["solutions"][index]
-        written.append(_write(out / "pick.json", json.dumps({"preference": list(map(float, preference)), **routes}, indent=1)))
-    return written
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=fig.dpi, bbox_inches="tight")
+    return buffer.getvalue()

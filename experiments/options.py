@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["field_docs", "add_dataclass_arguments", "dataclass_overrides", "parse_set", "read_fronts",
+__all__ = ["field_docs", "add_dataclass_arguments", "dataclass_overrides", "parse_set", "check_folder", "read_fronts",
            "ROBOT_INSTANCE", "resolve_instances"]
 
 #: the routes figure's scenario: the paper's robots had 50 targets and 3 agents (its coordinates
@@ -91,6 +91,17 @@ def parse_set(items: list[str]) -> list[tuple[str | None, str, object]]:
             value = text
         out.append((solver, name, value))
     return out
+
+
+def check_folder(path: Path, flag: str) -> Path:
+    """Refuse ``path`` as an output folder before anything runs: it, or the first of its parents that
+    exists, must be a folder (``--export afile/sub`` would fail only after solving)."""
+    for where in (path, *path.parents):
+        if where.exists():
+            if not where.is_dir():
+                raise ValueError(f"{flag} {path}: {where} is a file, not a folder")
+            return path
+    return path
 
 
 def read_fronts(path: Path, count: int | None = None, n: int | None = None) -> np.ndarray:

@@ -21,6 +21,14 @@ finish while nodes remain.
 Box; ``observation_key`` / ``mask_key`` rename the Dict's entries; ``bounded=True`` gives finite
 bounds for unit-square instances (:mod:`momtsp_env.spaces`).
 
+## Illegal actions and the step limit
+``illegal_action="raise"`` (default): an illegal action raises ``ValueError`` naming the agent, the
+action and the rule. ``"stay"`` (for clients that sample without masks, such as RLlib's default
+modules): the agent stays where it is, the team reward of the step is 0, ``infos[agent]
+["illegal_action"]`` is True, and the turn rule picks the next agent. ``max_steps``: the episode is
+truncated (``truncations``) after this many steps; by default ``4 (n + A)`` under ``"stay"``, none
+under ``"raise"`` (:func:`momtsp_env.reset.step_limit`).
+
 ## Reward
 A team reward: after every step each agent receives ``-(F_t - F_{t-1})`` where ``F_t`` is
 (total, longest) distance travelled so far, so each agent's episode sum is ``-(f1, f2)`` of the final
@@ -60,7 +68,7 @@ from .game import TURN_RULES, MomtspGame
 from .rendering import RenderMixin
 from .spaces import ObservationFormat, observation_layout
 from .instance import Instance, check_count
-from .reset import start_episode
+from .reset import start_episode, step_limit
 
 __all__ = ["raw_env", "env", "observation_layout"]
 
@@ -88,8 +96,11 @@ class raw_env(RenderMixin, AECEnv, EzPickle):
         observation_key: str = "observation",
         mask_key: str = "action_mask",
         bounded: bool = False,
+        illegal_action: str = "raise",
+        max_steps: int | None = None,
     ) -> None:
-        EzPickle.__init__(self, n_nodes, n_agents, turn_rule, render_mode, mask_location, observation_key, mask_key, bounded)
+        EzPickle.__init__(self, n_nodes, n_agents, turn_rule, render_mode, mask_location, observation_key, mask_key, bounded,
+                          illegal_action, max_steps)
         super().__init__()
         self.n_nodes = check_count(n_nodes, "n_nodes", 1)
         self.n_agents = check_count(n_agents, "n_agents", 1)
@@ -99,6 +110,8 @@ class raw_env(RenderMixin, AECEnv, EzPickle):
             raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
         self.turn_rule = turn_rule
         self.render_mode = render_mode
+        self.illegal_action = illegal_action
+        self.max_steps = step_limit(illegal_action, max_steps, self.n_nodes, self.n_agents)
         self.possible_agents = [f"agent_{i}" for i in range(self.n_agents)]
         self._index = {name: i for i, name in enumerate(self.possible_agents)}
         self._format = ObservationFormat(self.n_nodes, self.n_agents, mask_location, observation_key, mask_key, bounded)
@@ -141,6 +154,7 @@ class raw_env(RenderMixin, AECEnv, EzPickle):
         self.terminations = {a: False for a in self.agents}
         self.truncations = {a: False for a in self.agents}
         self._objectives = self.game.objectives()
+        self._steps = 0
         self.infos = self._infos()
         obs = np.zeros(self._layout["preference"].stop, dtype=np.float32)
         obs[self._layout["coords"]] = instance.coords.ravel()
@@ -177,11 +191,14 @@ class raw_env(RenderMixin, AECEnv, EzPickle):
         obs[self._layout["self"].start + index] = 1.0
         return self._format.observation(obs, self.game.action_mask(index))
 
-    def _infos(self) -> dict[str, dict]:
+    def _infos(self, illegal: str | None = None) -> dict[str, dict]:
+        """Every agent's info, with the same keys from reset on: ``objectives``, ``illegal_action`` (the
+        last step's action of this agent was illegal and ignored, under ``"stay"``), and the mask under
+        ``mask_location="info"``."""
         objectives = self._objectives.astype(np.float32)
         masks = self.game.masks()
-        return {name: {"objectives": objectives.copy(), **self._format.info(masks[self._index[name]])}
-                for name in self.agents}
+        return {name: {"objectives": objectives.copy(), "illegal_action": name == illegal,
+                       **self._format.info(masks[self._index[name]])} for name in self.agents}
 
     def current_objectives(self) -> np.ndarray:
         """(total, longest) distance travelled so far, ``(2,)`` float64; ``(f1, f2)`` at the end."""
@@ -209,22 +226,34 @@ class raw_env(RenderMixin, AECEnv, EzPickle):
             self._was_dead_step(action)
             return
         index = self._index[agent]
-        act = self.game.check_action(index, action)
+        try:
+            act = self.game.check_action(index, action)
+        except ValueError:
+            if self.illegal_action == "raise":
+                raise
+            act = None  # "stay": the agent stays where it is, and it is the turn rule's next agent's turn
         read = self._reported if self._reported in self._cum else agent
         self._cum[read] = np.zeros(2, dtype=np.float32)
         self._reported = None
         game = self.game
-        moved = game.apply(index, act)
-        previous, self._objectives = self._objectives, game.objectives()
-        reward = (previous - self._objectives).astype(np.float32)
+        if act is not None:
+            moved = game.apply(index, act)
+            previous, self._objectives = self._objectives, game.objectives()
+            reward = (previous - self._objectives).astype(np.float32)
+            self._update_obs(moved, act)
+        else:
+            reward = np.zeros(2, dtype=np.float32)
         for name in self.agents:
             self.rewards[name] = reward.copy()
-        self.infos = self._infos()
-        self._update_obs(moved, act)
+        self.infos = self._infos(illegal=agent if act is None else None)
+        self._steps += 1
         if game.done:
             for name in self.agents:
                 self.terminations[name] = True
         else:
+            if self.max_steps is not None and self._steps >= self.max_steps:
+                for name in self.agents:
+                    self.truncations[name] = True
             self.agent_selection = self.possible_agents[game.next_agent(index)]
         self._accumulate_rewards()
         if self.render_mode == "human":

@@ -13,9 +13,11 @@ Documented results for edge cases:
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 
 import moocore
+
 import numpy as np
 
 __all__ = [
@@ -65,11 +67,25 @@ def _as_ref(ref: object) -> np.ndarray:
     return r
 
 
-def non_dominated(points: object) -> np.ndarray:
-    """Indices of the non-dominated points of ``points: (k, m)``, duplicates kept once.
+#: objective values equal within this relative tolerance are ties in :func:`non_dominated` (the same
+#: route summed in another order differs in the last bits)
+TIE_RTOL = 1e-9
 
-    Sorted by the first objective ascending (then the following ones), so
-    ``points[non_dominated(points)]`` is the front in plotting order.
+
+def _tied(a, b, rtol: float) -> np.ndarray:
+    """``a`` and ``b`` equal within ``rtol`` (an infinite sentinel ties with nothing)."""
+    a, b = np.asarray(a), np.asarray(b)
+    with np.errstate(invalid="ignore"):  # the sentinel: inf - inf, 0 * inf
+        return (np.abs(a - b) <= rtol * np.maximum(np.abs(a), np.abs(b))) & np.isfinite(a) & np.isfinite(b)
+
+
+def non_dominated(points: object, rtol: float = TIE_RTOL) -> np.ndarray:
+    """Indices of the non-dominated points of ``points: (k, m)``, ties kept once.
+
+    Values within ``rtol`` (relative) of each other count as equal: of points tied in every
+    objective one is kept, and a point tied in some objectives and worse in another is dominated
+    (``rtol=0``: the exact rule). Sorted by the first objective ascending (then the following
+    ones), so ``points[non_dominated(points)]`` is the front in plotting order.
     """
     pts = _as_points(points)
     if len(pts) == 0:
@@ -77,16 +93,46 @@ def non_dominated(points: object) -> np.ndarray:
     order = np.lexsort(pts.T[::-1])
     sorted_pts = pts[order]
     if pts.shape[1] == 2:
-        # after sorting by (f1, f2), a point survives iff its f2 is below every earlier f2
-        best_before = np.minimum.accumulate(np.concatenate(([np.inf], sorted_pts[:-1, 1])))
-        return order[sorted_pts[:, 1] < best_before]
-    keep = []
+        return order[_front_2d(sorted_pts, rtol)]
+    keep: list[int] = []
     for i, p in enumerate(sorted_pts):
-        earlier = sorted_pts[:i]
-        dominated = np.any(np.all(earlier <= p, axis=1))
-        if not dominated:
+        not_worse = np.all((sorted_pts <= p) | _tied(sorted_pts, p, rtol), axis=1)
+        better = np.any((sorted_pts < p) & ~_tied(sorted_pts, p, rtol), axis=1)
+        duplicate = any(np.all(_tied(sorted_pts[j], p, rtol)) for j in keep)
+        if not np.any(not_worse & better) and not duplicate:
             keep.append(i)
     return order[np.asarray(keep, dtype=np.int64)]
+
+
+def _front_2d(sorted_pts: np.ndarray, rtol: float) -> np.ndarray:
+    """Positions of the front in ``sorted_pts: (k, 2)`` (sorted by f1, then f2): runs of f1 tied to
+    their neighbour act as one f1 with their lowest f2 (the first of the run); a run's point is
+    kept iff its f2 is below, and not tied with, every f2 kept before."""
+    f1, f2 = sorted_pts[:, 0], sorted_pts[:, 1]
+    new_run = np.ones(len(f1), dtype=bool)
+    new_run[1:] = ~_tied(f1[1:], f1[:-1], rtol)
+    starts = np.flatnonzero(new_run)
+    lowest = _run_minima(f2, starts)
+    low = f2[lowest]
+    before = np.minimum.accumulate(np.concatenate(([np.inf], low[:-1])))
+    # clearly above an earlier run's f2: dominated by that point (vectorised); the rest in order
+    maybe = lowest[(low < before) | _tied(low, before, rtol)]
+    keep, best = [], math.inf
+    for i, v in zip(maybe.tolist(), f2[maybe].tolist()):
+        if v < best and (best == math.inf or best - v > rtol * max(abs(v), abs(best))):
+            keep.append(i)
+            best = v
+    return np.asarray(keep, dtype=np.int64)
+
+
+def _run_minima(values: np.ndarray, starts: np.ndarray) -> np.ndarray:
+    """Position of the first lowest value in each run ``values[starts[r]:starts[r + 1]]``."""
+    if len(starts) == len(values):  # no tied f1: every run is one point
+        return starts
+    run = np.repeat(np.arange(len(starts)), np.diff(np.append(starts, len(values))))
+    at_min = np.flatnonzero(values == np.minimum.reduceat(values, starts)[run])
+    _, first = np.unique(run[at_min], return_index=True)
+    return at_min[first]
 
 
 def pareto_front(points: object) -> np.ndarray:

@@ -14,7 +14,14 @@ Same instance, feasibility rules, vector team reward and observation layout as t
 - In a step every unfinished agent gives an action: an unvisited node, or 0 to return and finish.
   An agent may stay idle at the depot by finishing there at once (PARCO's HCVRP env instead sends
   every agent out at t = 0). An agent that has returned is finished: it stays in ``agents`` until
-  the episode ends (so that it keeps receiving the team reward) and its actions are ignored.
+  the episode ends (so that it keeps receiving the team reward), its only legal action is 0, a no-op
+  (SMAC's convention: every agent in ``agents`` has a legal action, so masked samplers such as
+  TorchRL's ``MaskedCategorical`` never see an all-zero mask), and its actions are ignored. A client
+  tells a finished agent by ``infos[agent]["finished"]`` or the observation's ``finished`` flags, and
+  should leave its ignored actions out of a loss (TorchRL's per-agent "done" reads False for it until
+  the episode ends).
+- Infos have the same keys from reset on: ``objectives``, ``finished``, ``moved``, ``illegal_action``
+  (and the mask under ``mask_location="info"``).
 - Conflicts (``conflict_rule``, :data:`momtsp_env.game.CONFLICT_RULES`): when several agents choose
   the same node, one gets it and the others stay where they are for this step, as in PARCO.
   ``"nearest"`` (default): the agent with the shortest way there; ``"lowest_index"``;
@@ -27,6 +34,8 @@ Same instance, feasibility rules, vector team reward and observation layout as t
 - ``illegal_action="raise"`` (default): an illegal action raises ``ValueError`` naming the agent, the
   action and the rule; ``"stay"``: the agent stays where it is and ``infos[agent]["illegal_action"]``
   says so (for harnesses that sample without masks, such as PettingZoo's parallel seed test).
+- ``max_steps``: the episode is truncated (PettingZoo ``truncations``) after this many steps; by
+  default ``4 (n + A)`` under ``"stay"``, none under ``"raise"`` (:func:`momtsp_env.reset.step_limit`).
 
 Rewards: after every step each agent receives ``-(F_t - F_{t-1})`` with ``F_t`` the (total, longest)
 distance travelled so far, so each agent's episode sum is ``-(f1, f2)`` and ``replay`` of the final
@@ -48,12 +57,9 @@ from .game import CONFLICT_RULES, MomtspGame
 from .rendering import RenderMixin
 from .spaces import ObservationFormat, observation_layout
 from .instance import Instance, check_count
-from .reset import start_episode
+from .reset import ILLEGAL_ACTIONS, start_episode, step_limit
 
 __all__ = ["parallel_raw_env", "parallel_env", "ILLEGAL_ACTIONS"]
-
-ILLEGAL_ACTIONS = ("raise", "stay")
-
 
 class parallel_raw_env(RenderMixin, ParallelEnv, EzPickle):
     """The simultaneous-move MOMTSP env (see module doc)."""
@@ -64,15 +70,15 @@ class parallel_raw_env(RenderMixin, ParallelEnv, EzPickle):
 
     def __init__(self, n_nodes: int = 20, n_agents: int = 2, conflict_rule: str = "nearest",
                  illegal_action: str = "raise", render_mode: str | None = None, mask_location: str = "obs",
-                 observation_key: str = "observation", mask_key: str = "action_mask", bounded: bool = False) -> None:
+                 observation_key: str = "observation", mask_key: str = "action_mask", bounded: bool = False,
+                 max_steps: int | None = None) -> None:
         EzPickle.__init__(self, n_nodes, n_agents, conflict_rule, illegal_action, render_mode, mask_location,
-                          observation_key, mask_key, bounded)
+                          observation_key, mask_key, bounded, max_steps)
         self.n_nodes = check_count(n_nodes, "n_nodes", 1)
         self.n_agents = check_count(n_agents, "n_agents", 1)
         if conflict_rule not in CONFLICT_RULES:
             raise ValueError(f"conflict_rule must be one of {CONFLICT_RULES}, got {conflict_rule!r}")
-        if illegal_action not in ILLEGAL_ACTIONS:
-            raise ValueError(f"illegal_action must be one of {ILLEGAL_ACTIONS}, got {illegal_action!r}")
+        self.max_steps = step_limit(illegal_action, max_steps, self.n_nodes, self.n_agents)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
         self.conflict_rule, self.illegal_action, self.render_mode = conflict_rule, illegal_action, render_mode
@@ -110,7 +116,8 @@ class parallel_raw_env(RenderMixin, ParallelEnv, EzPickle):
         self.agents = self.possible_agents[:]
         self._objectives = self.game.objectives()
         self._priority = None
-        return self._observations(), self._infos({})
+        self._steps = 0
+        return self._observations(), self._infos()
 
     def set_priorities(self, priorities: dict[str, float]) -> None:
         """Priorities of this step's conflicts (``conflict_rule="priority"``): larger wins."""
@@ -148,14 +155,13 @@ class parallel_raw_env(RenderMixin, ParallelEnv, EzPickle):
         reward = (previous - self._objectives).astype(np.float32)
         rewards = {name: reward.copy() for name in self.agents}
         done = game.done
+        self._steps += 1
+        cut = not done and self.max_steps is not None and self._steps >= self.max_steps
         terminations = {name: done for name in self.agents}
-        truncations = {name: False for name in self.agents}
+        truncations = {name: cut for name in self.agents}
         observations = self._observations()
-        infos = self._infos({name: {"illegal_action": True} for name in illegal})
-        for index, name in enumerate(self.possible_agents):
-            if name in infos:
-                infos[name]["moved"] = index in moves
-        if done:
+        infos = self._infos(moves, illegal)
+        if done or cut:
             self.agents = []
         if self.render_mode == "human":
             self.render()
@@ -170,7 +176,7 @@ class parallel_raw_env(RenderMixin, ParallelEnv, EzPickle):
         obs[lay["length"]] = game.lengths
         obs[lay["finished"]] = game.finished
         obs[lay["preference"]] = self.preference
-        out, masks = {}, game.masks()
+        out, masks = {}, self._masks()
         for name in self.agents:
             index = self._index[name]
             own = obs.copy()
@@ -178,11 +184,27 @@ class parallel_raw_env(RenderMixin, ParallelEnv, EzPickle):
             out[name] = self._format.observation(own, masks[index])
         return out
 
-    def _infos(self, extra: dict[str, dict]) -> dict[str, dict]:
-        objectives = self._objectives.astype(np.float32)
+    def _masks(self) -> np.ndarray:
+        """``(A, n+1)`` int8 legal actions: the game's, and for a finished agent action 0 only (a no-op the
+        env ignores), so that every agent in ``agents`` has a legal action (SMAC's convention)."""
         masks = self.game.masks()
-        return {name: {"objectives": objectives.copy(), **self._format.info(masks[self._index[name]]), **extra.get(name, {})}
-                for name in self.agents}
+        masks[self.game.finished, 0] = 1
+        return masks
+
+    def _infos(self, moved=(), illegal=()) -> dict[str, dict]:
+        """Every agent's info, with the same keys from reset on: ``objectives``, ``finished`` (the agent has
+        returned: its actions are ignored), ``moved`` (it moved in the last step; a conflict can keep it
+        where it was), ``illegal_action`` (its action was illegal and ignored, under ``"stay"``), and the
+        mask under ``mask_location="info"``."""
+        objectives = self._objectives.astype(np.float32)
+        masks = self._masks()
+        out = {}
+        for name in self.agents:
+            index = self._index[name]
+            out[name] = {"objectives": objectives.copy(), "finished": bool(self.game.finished[index]),
+                         "moved": index in moved, "illegal_action": name in illegal,
+                         **self._format.info(masks[index])}
+        return out
 
     def current_objectives(self) -> np.ndarray:
         """(total, longest) distance travelled so far, ``(2,)`` float64; ``(f1, f2)`` at the end."""

@@ -1,4 +1,5 @@
-"""What both envs do at ``reset``: seeding, the options, the episode's instance and preference."""
+"""What both envs do at ``reset``: seeding, the options, the episode's instance and preference, and
+the episode rules they share (what an illegal action does, the step limit)."""
 
 from __future__ import annotations
 
@@ -11,9 +12,25 @@ from gymnasium.utils import seeding
 from .instance import Instance
 from .scalarization import normalize_preference
 
-__all__ = ["RESET_OPTIONS", "start_episode"]
+__all__ = ["RESET_OPTIONS", "ILLEGAL_ACTIONS", "start_episode", "step_limit"]
 
 RESET_OPTIONS = ("instance", "preference")
+#: what an illegal action does: ``"raise"`` a ValueError naming the agent, the action and the rule, or
+#: ``"stay"``: the agent stays where it is and its info's ``illegal_action`` says so
+ILLEGAL_ACTIONS = ("raise", "stay")
+
+
+def step_limit(illegal_action: str, max_steps: int | None, n_nodes: int, n_agents: int) -> int | None:
+    """The episode's step limit (truncation after it): ``max_steps`` if given, else under ``"stay"``
+    ``4 (n + A)`` (a policy that keeps choosing visited nodes would otherwise play for ever), else none
+    (under ``"raise"`` every step moves the play on: it ends within ``n + A`` steps)."""
+    if illegal_action not in ILLEGAL_ACTIONS:
+        raise ValueError(f"illegal_action must be one of {ILLEGAL_ACTIONS}, got {illegal_action!r}")
+    if max_steps is not None:
+        if isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) or max_steps < 1:
+            raise ValueError(f"max_steps must be a positive integer or None, got {max_steps!r}")
+        return int(max_steps)
+    return 4 * (n_nodes + n_agents) if illegal_action == "stay" else None
 
 
 def start_episode(env, seed: int | None, options: dict[str, Any] | None) -> tuple[Instance, np.ndarray]:

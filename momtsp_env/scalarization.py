@@ -32,10 +32,10 @@ def normalize_preference(preference: object) -> np.ndarray:
         raise ValueError(f"preference must be finite, got {lam.tolist()}")
     if (lam < 0).any():
         raise ValueError(f"preference entries must be non-negative, got {lam.tolist()}")
-    total = lam.sum()
-    if total == 0:
+    if lam.max() == 0:
         raise ValueError(f"preference must not be all zeros, got {lam.tolist()}")
-    return lam / total
+    lam = lam / lam.max()  # first: the sum of two huge entries would overflow
+    return lam / lam.sum()
 
 
 def uniform_preferences(count: int = 101) -> np.ndarray:

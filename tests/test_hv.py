@@ -97,3 +97,39 @@ def test_the_reference_point_rule():
     assert reference_point(pts, round_up=False) == pytest.approx((2.75, 4.62))
     with pytest.raises(ValueError):
         reference_point(np.zeros((0, 2)))
+
+
+def _tie_rules(points, kept, rtol):
+    """The filter's definition, checked pair by pair: nothing dominates a kept point, no two kept
+    points are tied in every objective, and every other point is dominated by or tied to a kept one."""
+    def tied(a, b):
+        return np.abs(a - b) <= rtol * np.maximum(np.abs(a), np.abs(b))
+
+    def dominates(q, p):
+        return np.all((q <= p) | tied(q, p)) and np.any((q < p) & ~tied(q, p))
+
+    kept_pts = points[kept]
+    assert not any(dominates(q, p) for p in kept_pts for q in points)
+    assert not any(np.all(tied(kept_pts[i], kept_pts[j])) for i in range(len(kept)) for j in range(i))
+    for i in set(range(len(points))) - set(kept.tolist()):
+        assert any(dominates(q, points[i]) or np.all(tied(q, points[i])) for q in kept_pts)
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.integers(0, 10_000), st.integers(1, 40), st.sampled_from([2, 3]))
+def test_values_a_few_bits_apart_are_ties(seed, k, m):
+    rng = np.random.default_rng(seed)
+    grid = np.round(rng.random((k, m)) * 5) / 5 + 1.0
+    noisy = grid * (1 + rng.integers(-4, 5, size=grid.shape) * 1e-15)  # the same sums in another order
+    got = non_dominated(noisy)
+    _tie_rules(noisy, got, 1e-9)
+    assert {tuple(p) for p in grid[got]} == brute_nondominated(grid)  # the exact grid's front, once each
+    if m == 2:
+        ref = (7.0, 7.0)
+        assert hypervolume(noisy[got], ref) == pytest.approx(hypervolume(noisy, ref), rel=1e-12)
+
+
+def test_the_reversed_tour_of_nsga2_is_no_longer_kept():
+    front = np.array([[4.5258, 2.347780770877999], [4.4714, 2.3477807708779994], [5.0, 2.0]])
+    assert non_dominated(front).tolist() == [1, 2]  # (4.5258, ...) ties the makespan of a shorter plan
+    assert non_dominated(front, rtol=0).tolist() == [1, 0, 2]  # the exact rule kept it

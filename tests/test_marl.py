@@ -113,6 +113,33 @@ def test_torchrl_rollout_returns_the_scalarised_objectives():
         assert got == pytest.approx(-g, rel=1e-5), agent
 
 
+def test_torchrl_masked_categorical_plays_the_parallel_env_without_glue():
+    """A finished agent has a legal no-op and the infos keep their keys: TorchRL's MaskedCategorical
+    and its masked random actions play whole episodes of the parallel env."""
+    pytest.importorskip("torchrl", reason='TorchRL is in the [marl] extra: pip install -e ".[marl]"')
+    import torch
+    from torchrl.envs.libs.pettingzoo import PettingZooWrapper
+    from torchrl.modules import MaskedCategorical
+
+    base = momtsp_env.parallel_env(n_nodes=8, n_agents=3, mask_location="info")
+    env = PettingZooWrapper(ParallelTchebycheffReward(base), use_mask=True, seed=3)
+    torch.manual_seed(0)
+
+    def policy(td):
+        mask = td["agent", "action_mask"]
+        logits = torch.zeros(mask.shape)
+        logits[0, 0] = 10.0  # agent 0 goes home at once and then plays its no-op
+        td["agent", "action"] = MaskedCategorical(logits=logits, mask=mask).sample()
+        return td
+
+    rollout = env.rollout(100, policy=policy, break_when_any_done=True)
+    assert bool(rollout["next", "done"][-1]) and base.unwrapped.game.done
+    np.testing.assert_allclose(rollout["next", "agent", "reward"].sum(0).squeeze(-1).numpy(), -_g(base.unwrapped),
+                               rtol=1e-5)
+    assert rollout["next", "agent", "info", "finished"][:-1, 0].all()  # finished early, then the no-op
+    assert env.rollout(40, break_when_any_done=True).shape[0] >= 1  # the spec's masked random actions
+
+
 def test_rllib_rollouts_return_the_scalarised_objectives():
     pytest.importorskip("ray.rllib", reason='RLlib is in the [marl] extra: pip install -e ".[marl]"')
     from ray.rllib.env.wrappers.pettingzoo_env import ParallelPettingZooEnv, PettingZooEnv

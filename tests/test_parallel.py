@@ -121,9 +121,13 @@ def test_illegal_actions_raise_or_stay():
 
 def test_finished_agents_stay_in_the_episode_and_get_the_team_reward():
     env = parallel_env(n_nodes=4, n_agents=2)
-    obs, _ = env.reset(seed=3)
-    obs, rewards, *_ = env.step({"agent_0": 0, "agent_1": 1})  # agent 0 stays idle at the depot
-    assert "agent_0" in env.agents and not obs["agent_0"]["action_mask"].any()
+    obs, infos = env.reset(seed=3)
+    keys = {a: set(i) for a, i in infos.items()}
+    obs, rewards, _, _, infos = env.step({"agent_0": 0, "agent_1": 1})  # agent 0 stays idle at the depot
+    assert {a: set(i) for a, i in infos.items()} == keys  # the same info keys as at reset
+    # a finished agent has one legal action, 0, a no-op (SMAC's convention), and its info says it is finished
+    assert "agent_0" in env.agents and obs["agent_0"]["action_mask"].tolist() == [1, 0, 0, 0, 0]
+    assert infos["agent_0"]["finished"] and not infos["agent_1"]["finished"]
     sums = {a: rewards[a].copy() for a in rewards}
     while env.agents:
         legal = np.flatnonzero(obs["agent_1"]["action_mask"][1:]) + 1
@@ -154,3 +158,35 @@ def test_rgb_array_render_of_the_parallel_env():
     image = env.render()
     assert image.ndim == 3 and image.shape[2] == 3 and image.dtype == np.uint8
     env.close()
+
+
+def test_stay_has_a_step_limit_in_both_envs():
+    """A policy that keeps choosing a visited node ends its episode by truncation, in both envs."""
+    par = parallel_env(n_nodes=4, n_agents=2, illegal_action="stay")
+    assert par.max_steps == 4 * (4 + 2) and parallel_env(n_nodes=4, n_agents=2).max_steps is None
+    par.reset(seed=0)
+    par.step({"agent_0": 1, "agent_1": 2})
+    steps, trunc = 1, {}
+    while par.agents:
+        _, _, _, trunc, infos = par.step({"agent_0": 1, "agent_1": 2})  # both visited: illegal, ignored
+        steps += 1
+        assert infos["agent_0"]["illegal_action"] and infos["agent_1"]["illegal_action"]
+    assert steps == par.max_steps and all(trunc.values()) and not par.unwrapped.game.done
+
+    aec = momtsp_env.env(n_nodes=4, n_agents=2, illegal_action="stay", max_steps=7)
+    aec.reset(seed=0)
+    aec.step(1)
+    steps = 1
+    for agent in aec.agent_iter():
+        *_, termination, truncation, info = aec.last()
+        if termination or truncation:
+            aec.step(None)
+            continue
+        aec.step(1)  # node 1 is visited: illegal, the agent stays
+        steps += 1
+        assert aec.infos[agent]["illegal_action"] or not aec.agents
+    assert steps == 7 and not aec.unwrapped.game.done
+    with pytest.raises(ValueError, match="max_steps must be a positive integer or None, got 0"):
+        momtsp_env.env(n_nodes=4, n_agents=2, max_steps=0)
+    with pytest.raises(ValueError, match="illegal_action must be one of"):
+        momtsp_env.env(n_nodes=4, n_agents=2, illegal_action="ignore")

@@ -156,3 +156,30 @@ def test_a_site_that_is_not_utf8_is_refused_naming_the_file(tmp_path):
     path.write_bytes("x,y,id\n0,0,dépôt\n1,1,a\n".encode("latin-1"))
     with pytest.raises(ValueError, match=r"latin.csv, byte \d+: is not UTF-8 text"):
         load_site(path, 1)
+
+
+def test_late_export_errors_come_before_solving_and_an_export_is_whole_or_absent(tmp_path, monkeypatch):
+    import experiments.export as export
+    from momtsp_env import normalize_preference
+
+    assert normalize_preference([1e308, 1e308]).tolist() == [0.5, 0.5]  # no overflow to inf
+    afile = tmp_path / "afile"
+    afile.write_text("")
+    for cmd, message in (
+        (["solve", "--method", "nsga2", "--instance", str(EXAMPLE), "--agents", "2", "--export", str(afile / "sub")],
+         f"--export {afile / 'sub'}: {afile} is a file, not a folder"),
+        (["reproduce", "table1", "--limit", "1", "--methods", "NSGA-II", "--out", str(afile)], f"--out {afile}: {afile} is a file"),
+    ):
+        proc = subprocess.run([sys.executable, "-m", "experiments.cli", *cmd], cwd=ROOT, capture_output=True, text=True,
+                              timeout=120)
+        assert proc.returncode == 2 and message in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
+    site = load_site(EXAMPLE, 2)
+    front = get_solver("nsga2", n_gen=5, pop_size=10).solve(site.instance, seed=0)
+
+    def broken(*args):
+        raise RuntimeError("the figure failed")
+
+    monkeypatch.setattr(export, "_figure_png", broken)
+    with pytest.raises(RuntimeError, match="the figure failed"):
+        export_front(front, site, tmp_path / "plan", preference=(0.5, 0.5))
+    assert not (tmp_path / "plan").exists() or not any((tmp_path / "plan").iterdir())  # nothing half-exported

@@ -28,7 +28,7 @@ from experiments.execute import make_backend, solve_into, usable_cores
 from experiments.harness.artefacts import ARTEFACTS
 from experiments.harness.estimate import describe, todo
 from experiments.harness.plan import TSPLIB_ENV, Plan, build_plan
-from experiments.options import read_fronts
+from experiments.options import check_folder, read_fronts
 
 __all__ = ["add_arguments", "run", "execute"]
 
@@ -60,6 +60,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from experiments.harness.report import write_artefact
 
+    check_folder(args.out, "--out")
     names = list(ARTEFACTS) if args.artefact == "all" else [args.artefact]
     reference = _read_reference(args.fronts) if args.fronts else None
     plans = [build_plan(ARTEFACTS[name], out=args.out, limit=args.limit, methods=args.methods, set_names=args.sets,

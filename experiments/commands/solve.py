@@ -28,7 +28,7 @@ from momtsp_env import gap, load_site, normalize_preference, normalized_hv, refe
 from solvers import ParetoSet, available_solvers
 
 from experiments.store import instance_fingerprint
-from experiments.options import parse_set, read_fronts, resolve_instances
+from experiments.options import check_folder, parse_set, read_fronts, resolve_instances
 from experiments.runs import DEFAULT_STORE, solve_instances, standard_reference_point
 
 
@@ -99,8 +99,8 @@ def _solve_site(args: argparse.Namespace) -> int:
         raise ValueError("--preference is used with --export")
     site = load_site(args.instance, args.agents)
     preference = _preference(args.preference)
-    if args.export is not None and args.export.exists() and not args.export.is_dir():
-        raise ValueError(f"--export {args.export} is a file; give a folder")
+    if args.export is not None:
+        check_folder(args.export, "--export")
     out = args.out or _default_out(args.method, site.instance.name, [site.instance])
     result = solve_instances(args.method, [site.instance], label=site.instance.name, seed=args.seed,
                              overrides=_overrides(args.set, args.method), store=_store(args, out), out=out)

@@ -168,3 +168,33 @@ def test_rllib_rollouts_return_the_scalarised_objectives():
         done = term["__all__"]
     for a, total in totals.items():
         assert total == pytest.approx(-_g(aec.env.unwrapped), rel=1e-6), a
+
+
+def test_rllib_ppo_trains_on_the_readmes_env_with_its_action_masking_module():
+    """The README's RLlib path: PPO with RLlib's own ActionMaskingTorchRLModule on the parallel env
+    unchanged (masked, so no illegal action and every episode ends within n + A steps)."""
+    pytest.importorskip("ray.rllib", reason='RLlib is in the [marl] extra: pip install -e ".[marl]"')
+    import ray
+    from ray.rllib.algorithms.ppo import PPOConfig
+    from ray.rllib.core.rl_module.rl_module import RLModuleSpec
+    from ray.rllib.env.wrappers.pettingzoo_env import ParallelPettingZooEnv
+    from ray.rllib.examples.rl_modules.classes.action_masking_rlm import ActionMaskingTorchRLModule
+    from ray.tune.registry import register_env
+
+    register_env("momtsp_readme", lambda cfg: ParallelPettingZooEnv(ParallelTchebycheffReward(
+        momtsp_env.parallel_env(n_nodes=8, n_agents=2, observation_key="observations"), split=True)))
+    ray.init(num_cpus=1, include_dashboard=False, log_to_driver=False, _node_ip_address="127.0.0.1")
+    try:
+        config = (PPOConfig().environment("momtsp_readme").env_runners(num_env_runners=0)
+                  .training(train_batch_size_per_learner=128, minibatch_size=64, num_epochs=1)
+                  .multi_agent(policies={"shared"}, policy_mapping_fn=lambda agent, *args, **kwargs: "shared")
+                  .rl_module(rl_module_spec=RLModuleSpec(module_class=ActionMaskingTorchRLModule,
+                                                         model_config={"head_fcnet_hiddens": [32]}))
+                  .debugging(seed=0))
+        algo = config.build_algo()
+        result = algo.train()["env_runners"]
+        algo.stop()
+    finally:
+        ray.shutdown()
+    assert result["num_env_steps_sampled"] == 128 and result["num_episodes"] >= 128 // (8 + 2)
+    assert -10 < result["episode_return_mean"] < 0

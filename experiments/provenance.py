@@ -83,8 +83,12 @@ def environment() -> dict:
 
 
 def solve_record() -> dict:
-    """Where one solve ran: host, CPU, GPU and process id."""
-    return {"host": socket.gethostname(), "cpu": cpu_model(), "gpu": gpu_model(), "pid": os.getpid()}
+    """Where one solve ran: host, CPU, GPU, process id and the process's speed index
+    (:func:`experiments.speed.speed_index`)."""
+    from experiments.speed import speed_index
+
+    return {"host": socket.gethostname(), "cpu": cpu_model(), "gpu": gpu_model(), "pid": os.getpid(),
+            "speed": round(speed_index(), 4)}
 
 
 def entry_cpu(info: dict) -> str:

@@ -478,3 +478,31 @@ def test_the_papers_numbers_print_as_the_paper_prints_them():
     hv = paper_numbers()[("table4", "camo-sampled", "N200A4", "hv")]
     assert hv == pytest.approx(0.734) and str(hv) == "0.7340" and _fmt(hv, ".3f") == "0.7340"
     assert _fmt(paper_numbers()[("table1", "camo", "N20A2", "hv")], ".3f") == "0.240" and _fmt(0.73404, ".3f") == "0.734"
+
+
+def test_every_solve_records_a_speed_index_and_the_tables_normalise_by_it(tmp_path):
+    from experiments.execute import Task, run_task
+    from experiments.harness.estimate import _seconds
+    from experiments.harness.report import table_rows
+    from experiments.harness.scores import collect
+    from experiments.speed import REFERENCE_SECONDS, speed_index
+
+    index = speed_index()
+    assert 0.05 < index < 50 and speed_index() == index  # measured once per process
+    assert REFERENCE_SECONDS > 0
+    plan = build_plan(ARTEFACTS["table1"], out=tmp_path, limit=2, methods=["NSGA-II"], set_names=["N20A2"],
+                      overrides=["n_gen=3", "pop_size=10"])
+    execute(plan, LocalBackend(1), progress=False)
+    cell = plan.cells[0]
+    entries = plan.cache.load(cell.shard)
+    assert all(e.info["speed"] == round(index, 4) for e in entries.values())
+    (row,) = table_rows(plan, collect(plan), None)
+    want = np.mean([e.seconds * e.info["speed"] for e in entries.values()])
+    assert row["time_per_instance_ref_s"] == pytest.approx(want) and row["timed_with_index"] == 2
+    # an entry timed at half the speed took twice as long: the estimate here is the same
+    slow = {k: e for k, e in entries.items()}
+    for e in slow.values():
+        e.seconds, e.info["speed"] = 2 * e.seconds, e.info["speed"] / 2
+        plan.cache.add(cell.shard, e, cell.meta)
+    assert _seconds(plan, cell.shard) == pytest.approx([e.seconds * e.info["speed"] / index for e in slow.values()])
+    assert np.mean(_seconds(plan, cell.shard)) == pytest.approx(want / index)

@@ -11,6 +11,7 @@ from momtsp_env import STANDARD_DATASETS
 from experiments.execute import Task
 from experiments.harness.plan import Cell, Plan
 from experiments.provenance import cpu_model
+from experiments.speed import speed_index
 from experiments.store import ShardName
 
 __all__ = ["BUILTIN_RATES", "builtin_rate", "todo", "describe"]
@@ -35,9 +36,15 @@ def builtin_rate(solver: str, n: int) -> float:
 
 
 def _seconds(plan: Plan, shard: str) -> list[float]:
-    """Seconds of the cached solves in ``shard`` that ran on this machine's CPU model, else of all of
-    them (the same config took 0.85-2.0x as long on one of this project's machines as on another)."""
+    """Seconds the cached solves in ``shard`` would take here: those timed with a speed index scaled by
+    it and this process's (:mod:`experiments.speed`); without an index, those that ran on this machine's
+    CPU model, else all of them (the same config took 0.85-3.6x as long on one of this project's
+    machines as on another)."""
     entries = plan.cache.load(shard).values()
+    indexed = [e.seconds * e.info["speed"] for e in entries if e.info.get("speed")]
+    if indexed:
+        here_speed = speed_index()
+        return [s / here_speed for s in indexed]
     cpu = cpu_model()
     here = [e.seconds for e in entries if e.info.get("cpu") == cpu]
     return here or [e.seconds for e in entries]

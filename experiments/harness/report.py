@@ -43,6 +43,14 @@ def _fmt(value, spec: str, none: str = "") -> str:
     return str(value) if isinstance(value, Printed) else format(value, spec)
 
 
+def _ref_cell(d: dict) -> str:
+    """Seconds per instance on the reference machine, with the count timed with a speed index when not all were."""
+    if "time_per_instance_ref_s" not in d:
+        return ""
+    partial = f" ({d['timed_with_index']})" if d["timed_with_index"] < d["instances"] else ""
+    return f"{d['time_per_instance_ref_s']:.2f}{partial}"
+
+
 def _time(seconds: float | None) -> str:
     """Seconds in the paper's units (s, m, h)."""
     if seconds is None or not math.isfinite(seconds):
@@ -79,6 +87,10 @@ def table_rows(plan, rows: list[Row], reference: dict | None) -> list[dict]:
                     d["gap_to_exact"] = gap(float(np.mean(row.hv)), float(np.mean(exact[idx])))
             d["time_total_s"] = float(row.seconds.sum())
             d["time_per_instance_s"] = float(row.seconds.mean())
+            ref = [s * e.info["speed"] for s, e in zip(row.seconds, row.entries) if e.info.get("speed")]
+            if ref:  # seconds on the reference machine (experiments.speed), over the entries timed with an index
+                d["time_per_instance_ref_s"] = float(np.mean(ref))
+                d["timed_with_index"] = len(ref)
             by_cpu = _seconds_by_cpu(row)
             d["cpu"] = {model: len(sec) for model, sec in by_cpu.items()}
             if len(by_cpu) > 1:
@@ -102,7 +114,9 @@ def _markdown_tables(plan, table: list[dict], wall_s: float) -> str:
              f"front (every cached front of that instance; the exact front at N20A2 once `exact` ran). Time total "
              f"= the sum over the instances measured (the paper's unit, over 100 instances), one core per solve, on the "
              f"CPU of the cpu column (its letters are named below the tables; each instance's CPU is in "
-             f"`{art.name}.json`); n = instances measured / planned (the planned counts, `experiments/harness/artefacts.py`, keep "
+             f"`{art.name}.json`); s/inst ref = the same seconds on the reference machine of `experiments/speed.py` (each "
+             f"solve's seconds times the speed index its worker measured; blank for solves made before the index, "
+             f"the count in brackets where only some have one); n = instances measured / planned (the planned counts, `experiments/harness/artefacts.py`, keep "
              f"each method's row within about an hour of one core of this machine: 100 per set for the cheap methods, "
              f"fewer for the others).", ""]
     letter = cpu_letters(m for d in table for m in d.get("cpu", {}))
@@ -117,17 +131,18 @@ def _markdown_tables(plan, table: list[dict], wall_s: float) -> str:
         if not rows:
             continue
         lines += [f"## {set_name}", "",
-                  "| method | HV | Gap % | Gap best % | time total | s/inst | n | cpu | paper HV | paper Gap % | paper time |",
-                  "|---|---|---|---|---|---|---|---|---|---|---|"]
+                  "| method | HV | Gap % | Gap best % | time total | s/inst | s/inst ref | n | cpu | paper HV | paper Gap % | paper time |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for d in rows:
             if d["status"]:
-                lines.append(f"| {d['method']} | {d['status']} | | | | | 0 | | {_fmt(d.get('paper_hv'), '.3f')} | "
+                lines.append(f"| {d['method']} | {d['status']} | | | | | | 0 | | {_fmt(d.get('paper_hv'), '.3f')} | "
                              f"{_fmt(d.get('paper_gap_pct'), '.2f')} | {_time(d.get('paper_time_s'))} |")
                 continue
             g = d.get(f"gap_to_{base}")
             lines.append(
                 f"| {d['method']} | {_fmt(d.get('hv'), '.4f', 'not run')} | {_fmt(g, '.2f')} | {_fmt(d.get('gap_to_best'), '.3f')} | "
-                f"{_time(d.get('time_total_s'))} | {_fmt(d.get('time_per_instance_s'), '.2f')} | {d['instances']}/{d['planned']} | "
+                f"{_time(d.get('time_total_s'))} | {_fmt(d.get('time_per_instance_s'), '.2f')} | {_ref_cell(d)} | "
+                f"{d['instances']}/{d['planned']} | "
                 f"{cpu_cell(d.get('cpu', {}))} | {_fmt(d.get('paper_hv'), '.3f')} | {_fmt(d.get('paper_gap_pct'), '.2f')} | {_time(d.get('paper_time_s'))} |")
         lines.append("")
     if letter:

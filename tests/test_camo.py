@@ -428,3 +428,16 @@ def test_warm_start_from_camo_keeps_its_front(method, engine):
     assert momtsp_env.normalized_hv(warm.points, ref) > momtsp_env.normalized_hv(cold.points, ref)
     with pytest.raises(ValueError, match="init must name another registered solver"):
         get_solver(method, **dict(options, init=method)).solve(inst, seed=0)
+
+
+def test_a_model_card_shows_reinforce_and_self_improvement_epochs():
+    from experiments.scripts.export_camo import model_card
+
+    log = [{"epoch": 0, "instances": 64, "wall_s": 36.0, "loss": 1.0, "reward": -5.0, "val_hv_N20A2": 0.2},
+           {"epoch": 1, "instances": 128, "wall_s": 72.0, "cpu_s": 70.0, "loss": 0.9, "label_gain": 8.5, "labelled": 1600,
+            "val_hv_N20A2": 0.21}]
+    card = model_card({"policy": "mo-parco", "model_config": {"embed_dim": 16}, "log": log,
+                       "progress": {"instances": 128, "wall_s": 72.0, "cpu_s": 70.0, "epoch": 2}, "card": {"note 1": "x"}}, "m.pt")
+    assert card.startswith("# MO-PARCO model card: `m.pt`") and "(CPU time 0.02 h)" in card
+    assert "| 0 | 64 | 0.01 |  | 1.0000 | -5.0000 |  |  | 0.2000 |" in card
+    assert "| 1 | 128 | 0.02 | 0.02 | 0.9000 |  | 8.50 | 1,600 | 0.2100 |" in card

@@ -29,6 +29,8 @@ CHECKPOINTS = {
                    "momtsp train ... --no-conditional-attention (the variants' schedule: camo/checkpoints/variants/README.md)"),
     "camo-n100a4": (_CKPT / "variants" / "camo-n100a4.pt",
                     "momtsp train ... --n-min 100 --n-max 100 --agents-min 4 --agents-max 4 (camo/checkpoints/variants/README.md)"),
+    "mo-parco-reinforce": (_CKPT / "variants" / "mo-parco-reinforce.pt",
+                           "MO-PARCO trained by REINFORCE (runs/mo-parco; its card mo-parco-reinforce.md beside it)"),
 }
 
 
@@ -88,7 +90,10 @@ NO_LS = tuple(
     for m in MOEAS if m.solver != "mogls"
 )
 NEURAL = (
-    Method("MO-PARCO", "mo-parco", paper="mo-parco"),
+    Method("MO-PARCO", "mo-parco", paper="mo-parco",
+           note="self-improvement + REINFORCE from the REINFORCE model (camo/checkpoints/mo-parco.md)"),
+    Method("MO-PARCO (REINFORCE)", "mo-parco", needs=("mo-parco-reinforce",),
+           note="the REINFORCE model shipped before self-improvement"),
     Method("CAMO", "camo", paper="camo"),
     Method("CAMO-IA", "camo-ia", paper="camo-ia"),
     Method("CAMO-IA (best view)", "camo-ia", {"keep": "best_view"},
@@ -114,9 +119,10 @@ TABLE1_COUNTS.update({
     "CAMO-IA (best view)": {"N20A2": 100, "N50A3": 20, "N100A4": 0},
     "CAMO-IA-LS": {"N20A2": 100, "N50A3": 20, "N100A4": 20},
     "MO-PARCO": {"N20A2": 100, "N50A3": 20, "N100A4": 20},
+    "MO-PARCO (REINFORCE)": {"N20A2": 100, "N50A3": 20, "N100A4": 20},
 })
 TABLE2_COUNTS = {m.label: 10 for m in TABLE_METHODS}
-TABLE2_COUNTS.update({"CAMO": 20, "MO-PARCO": 5, "CAMO-LS": 20, "reference (PyVRP)": 3, "CAMO-IA": 3, "CAMO-IA-LS": 3,
+TABLE2_COUNTS.update({"CAMO": 20, "MO-PARCO": 5, "MO-PARCO (REINFORCE)": 5, "CAMO-LS": 20, "reference (PyVRP)": 3, "CAMO-IA": 3, "CAMO-IA-LS": 3,
                       "CAMO-IA (best view)": 0})
 
 ABLATION_METHODS = (
@@ -188,9 +194,10 @@ LEARNING_ABLATIONS = {
     "SI, canonical routes and turns": _RUNS / "camo-si-canonical",
     "SI, the model's own turns": _RUNS / "camo-si-model-turns",
 }
-#: where each solver's curves start: the shipped model is the weights after that row of its own run's log
-LEARNING_STARTS = {"camo": (_RUNS / "camo-main-n100" / "log.csv", 21, "start (camo.pt)"),
-                   "mo-parco": (_RUNS / "mo-parco" / "log.csv", 10, "start (mo-parco.pt)")}
+#: where each solver's curves start: (log, row, label, checkpoint key or None for the shipped default) -- the
+#: model is the weights after that row of its own run's log
+LEARNING_STARTS = {"camo": (_RUNS / "camo-main-n100" / "log.csv", 21, "start (camo.pt)", None),
+                   "mo-parco": (_RUNS / "mo-parco" / "log.csv", 10, "start (mo-parco REINFORCE)", "mo-parco-reinforce")}
 
 
 def phase_snapshots(run: LearningRun) -> list[tuple[int, Path]]:
@@ -223,7 +230,8 @@ def learning_artefact(runs: dict | None = None) -> Artefact:
     :data:`LEARNING_RUNS`; a plain folder is a CAMO run) found now, greedy (K = n) each, on 20 instances per
     Table I set."""
     runs = {label: LearningRun.of(spec) for label, spec in (LEARNING_RUNS if runs is None else runs).items()}
-    methods = [Method(LEARNING_STARTS[solver][2], solver) for solver in dict.fromkeys(r.solver for r in runs.values())]
+    methods = [Method(LEARNING_STARTS[solver][2], solver, needs=(LEARNING_STARTS[solver][3],) if LEARNING_STARTS[solver][3] else ())
+               for solver in dict.fromkeys(r.solver for r in runs.values())]
     for label, run in runs.items():
         for epoch, snap in phase_snapshots(run):
             methods.append(Method(f"{label} e{epoch:04d}", run.solver, {"checkpoint": str(snap)}))

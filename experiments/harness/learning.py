@@ -40,7 +40,7 @@ def _counters(row: dict) -> dict:
 
 def _start(solver: str) -> dict:
     """The start point of ``solver``'s curves: the shipped model's row of its own run's log."""
-    log, row, _ = LEARNING_STARTS[solver]
+    log, row, _, _ = LEARNING_STARTS[solver]
     base = next(r for r in _read_log(log) if int(r["epoch"]) == row)
     return {"epoch": 0, "instances": 0, "labelled": 0, "cpu_h": 0.0, "wall_h": 0.0,
             **{f"val_hv_{s}": base[f"val_hv_{s}"] for s in _VAL}}
@@ -177,7 +177,7 @@ def _markdown(curves, gaps, paper_gap) -> str:
     lines = ["", "## Learning curves", "",
              "Validation HV: greedy decoding, 101 preferences, 8 starts, on the 10 validation instances per set (seeds",
              "7001-7003, no test set), as each run logged it; each curve starts at its shipped model (camo.pt or",
-             "mo-parco.pt: the row of its own training log). Gap: greedy decoding (K = n) on the test sets above at",
+             "mo-parco's REINFORCE model: the row of its own training log). Gap: greedy decoding (K = n) on the test sets above at",
              "each snapshot. CPU hours: the training process's CPU time on one thread (label workers' CPU time added;",
              "a log without it, its wall time). A run in phases continues from the weights of the phase before with",
              "a fresh Adam; runs/README.md says on which machine each phase ran.", "",

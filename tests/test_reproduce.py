@@ -481,7 +481,6 @@ def test_the_papers_numbers_print_as_the_paper_prints_them():
 
 
 def test_every_solve_records_a_speed_index_and_the_tables_normalise_by_it(tmp_path):
-    from experiments.execute import Task, run_task
     from experiments.harness.estimate import _seconds
     from experiments.harness.report import table_rows
     from experiments.harness.scores import collect

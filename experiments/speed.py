@@ -18,11 +18,11 @@ import time
 import numba
 import numpy as np
 
-__all__ = ["REFERENCE_SECONDS", "REFERENCE_MACHINE", "speed_index", "normalised_seconds"]
+__all__ = ["REFERENCE_SECONDS", "speed_index", "normalised_seconds"]
 
-#: the workload's best-of-three seconds on the reference machine (session 10, one core idle)
+#: the workload's best-of-three seconds on the reference machine: the project's 2-core AMD EPYC machine of
+#: session 10, one process on an idle core
 REFERENCE_SECONDS = 0.0284
-REFERENCE_MACHINE = "the project's 2-core AMD EPYC machine of session 10 (one process on an idle core)"
 
 
 @numba.njit(cache=True)
@@ -57,6 +57,8 @@ def speed_index() -> float:
     return REFERENCE_SECONDS / min(_workload() for _ in range(3))
 
 
-def normalised_seconds(seconds: float, index: float | None) -> float | None:
-    """``seconds`` measured at speed ``index`` as seconds on the reference machine (None without an index)."""
-    return None if index is None else seconds * index
+def normalised_seconds(seconds: float, info: dict) -> float | None:
+    """``seconds`` of a solve whose ``info`` recorded a speed index, as seconds on the reference machine
+    (None for a solve made before the index)."""
+    index = info.get("speed")
+    return seconds * index if index else None

@@ -13,7 +13,6 @@ Documented results for edge cases:
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable
 
 import moocore
@@ -106,8 +105,8 @@ def non_dominated(points: object, rtol: float = TIE_RTOL) -> np.ndarray:
 
 def _front_2d(sorted_pts: np.ndarray, rtol: float) -> np.ndarray:
     """Positions of the front in ``sorted_pts: (k, 2)`` (sorted by f1, then f2): runs of f1 tied to
-    their neighbour act as one f1 with their lowest f2 (the first of the run); a run's point is
-    kept iff its f2 is below, and not tied with, every f2 kept before."""
+    their neighbour act as one f1 with their lowest f2 (the first such point of the run); a run's
+    point is kept iff its f2 is below, and not tied with, every f2 kept before."""
     f1, f2 = sorted_pts[:, 0], sorted_pts[:, 1]
     new_run = np.ones(len(f1), dtype=bool)
     new_run[1:] = ~_tied(f1[1:], f1[:-1], rtol)
@@ -117,9 +116,9 @@ def _front_2d(sorted_pts: np.ndarray, rtol: float) -> np.ndarray:
     before = np.minimum.accumulate(np.concatenate(([np.inf], low[:-1])))
     # clearly above an earlier run's f2: dominated by that point (vectorised); the rest in order
     maybe = lowest[(low < before) | _tied(low, before, rtol)]
-    keep, best = [], math.inf
-    for i, v in zip(maybe.tolist(), f2[maybe].tolist()):
-        if v < best and (best == math.inf or best - v > rtol * max(abs(v), abs(best))):
+    keep, best = [int(maybe[0])], float(f2[maybe[0]])  # the first run is always on the front
+    for i, v in zip(maybe[1:].tolist(), f2[maybe[1:]].tolist()):
+        if v < best and best - v > rtol * max(abs(v), abs(best)):  # _tied's rule, on Python floats (a hot loop)
             keep.append(i)
             best = v
     return np.asarray(keep, dtype=np.int64)

@@ -11,7 +11,7 @@ from momtsp_env import STANDARD_DATASETS
 from experiments.execute import Task
 from experiments.harness.plan import Cell, Plan
 from experiments.provenance import cpu_model
-from experiments.speed import speed_index
+from experiments.speed import normalised_seconds, speed_index
 from experiments.store import ShardName
 
 __all__ = ["BUILTIN_RATES", "builtin_rate", "todo", "describe"]
@@ -41,7 +41,7 @@ def _seconds(plan: Plan, shard: str) -> list[float]:
     CPU model, else all of them (the same config took 0.85-3.6x as long on one of this project's
     machines as on another)."""
     entries = plan.cache.load(shard).values()
-    indexed = [e.seconds * e.info["speed"] for e in entries if e.info.get("speed")]
+    indexed = [r for e in entries if (r := normalised_seconds(e.seconds, e.info)) is not None]
     if indexed:
         here_speed = speed_index()
         return [s / here_speed for s in indexed]

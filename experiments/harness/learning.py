@@ -25,7 +25,6 @@ __all__ = ["learning_curves", "write_learning", "PAPER_BUDGET"]
 #: the paper's training budget (sec. V-A): 400 epochs x 100,000 instances in about 70 h on an A100
 PAPER_BUDGET = {"instances": 40_000_000, "hours": 70.0}
 _VAL = ("N20A2", "N50A3", "N100A4")
-_PAPER_METHOD = {"camo": "camo", "mo-parco": "mo-parco"}
 
 
 def _read_log(path: Path) -> list[dict]:
@@ -102,7 +101,7 @@ def _paper_gaps(plan, solver: str) -> dict[str, float]:
     paper = paper_numbers()
     out = {}
     for s in _VAL:
-        theirs = paper.get(("table1", _PAPER_METHOD[solver], s, "hv"))
+        theirs = paper.get(("table1", solver, s, "hv"))  # the paper rows are named by solver
         best = best_known(plan.cache, s)
         count = TABLE1_COUNTS["NSGA-II"][s]
         fronts = [best[f"{s}#{i}"] for i in range(count) if f"{s}#{i}" in best]

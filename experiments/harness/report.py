@@ -24,6 +24,7 @@ from momtsp_env import gap
 from momtsp_env.atomic import atomic_write
 
 from experiments.provenance import cpu_legend, cpu_letters, entry_cpu, environment, portable_config
+from experiments.speed import normalised_seconds
 from experiments.harness.scores import Printed, Row, best_gap, best_known, collect, common_gap, paper_numbers
 
 __all__ = ["write_artefact", "table_rows"]
@@ -87,7 +88,7 @@ def table_rows(plan, rows: list[Row], reference: dict | None) -> list[dict]:
                     d["gap_to_exact"] = gap(float(np.mean(row.hv)), float(np.mean(exact[idx])))
             d["time_total_s"] = float(row.seconds.sum())
             d["time_per_instance_s"] = float(row.seconds.mean())
-            ref = [s * e.info["speed"] for s, e in zip(row.seconds, row.entries) if e.info.get("speed")]
+            ref = [r for s, e in zip(row.seconds, row.entries) if (r := normalised_seconds(float(s), e.info)) is not None]
             if ref:  # seconds on the reference machine (experiments.speed), over the entries timed with an index
                 d["time_per_instance_ref_s"] = float(np.mean(ref))
                 d["timed_with_index"] = len(ref)

@@ -16,8 +16,8 @@ from typing import ClassVar
 
 import numpy as np
 
-from momtsp_env import Instance, uniform_preferences
-from solvers.base import Callback, ParetoSet, Solver, pareto_set
+from momtsp_env import Residual, uniform_preferences
+from solvers.base import Callback, Solver
 from solvers.encoding import decode, encode
 from solvers.local_search import SCALARIZATIONS, improve
 
@@ -67,17 +67,17 @@ class CAMOLSSolver(Solver):
 
     name = "camo-ls"
 
-    def solve(self, instance: Instance, *, seed: int = 0, callback: Callback | None = None) -> ParetoSet:
+    def solve_residual(self, problem: Residual, *, seed: int = 0, callback: Callback | None = None):
         cfg = self.config
         start = time.perf_counter()
-        base = CAMOSolver(cfg).decode(instance)  # one route set per preference, preference order
+        base, _ = CAMOSolver(cfg).solve_residual(problem)  # one route set per preference, preference order
         prefs = uniform_preferences(cfg.n_preferences)
-        X = np.stack([encode(routes, instance.n) for routes in base])
+        X = np.stack([encode(routes, problem.n) for routes in base])
         rng = np.random.default_rng(seed)
         improved = [
-            improve(X, instance.dist, prefs, seeds=rng.integers(0, 2**31 - 1, size=len(X)), scalarization=kind,
-                    max_steps=cfg.ls_steps, neighbors=cfg.ls_neighbors)
+            improve(X, None, prefs, seeds=rng.integers(0, 2**31 - 1, size=len(X)), scalarization=kind,
+                    max_steps=cfg.ls_steps, neighbors=cfg.ls_neighbors, residual=problem)
             for kind in cfg.ls_scalarizations
         ]
-        solutions = list(base) + [decode(x, instance.n, instance.n_agents) for Y in improved for x in Y]
-        return pareto_set(instance, solutions, {"seconds": time.perf_counter() - start, "augment": cfg.augment})
+        solutions = list(base) + [decode(x, problem.n, problem.n_agents) for Y in improved for x in Y]
+        return solutions, {"seconds": time.perf_counter() - start, "augment": cfg.augment}

@@ -26,13 +26,14 @@ from collections.abc import Sequence
 import numpy as np
 import torch
 
-from momtsp_env import Instance, hypervolume, non_dominated, normalize_preference, reference_point
+from momtsp_env import Instance, Situation, hypervolume, non_dominated, normalize_preference, reference_point
 
 from .model import CAMOModel
 from .decoding import routes_from_actions
+from .state import Start, start_of
 from .tchebycheff import tchebycheff
 
-__all__ = ["KEEP_MODES", "dihedral", "decode_instances"]
+__all__ = ["KEEP_MODES", "dihedral", "decode_instances", "decode_situation"]
 
 KEEP_MODES = ("best", "union", "best_view")
 
@@ -83,19 +84,59 @@ def decode_instances(
             CUDA; the lengths and the choice per preference stay float32).
         on_chunk: optional callable ``on_chunk(rows_done)`` after each chunk.
     """
-    if keep not in KEEP_MODES:
-        raise ValueError(f"keep must be one of {KEEP_MODES}, got {keep!r}")
     n, n_agents = _check_batch(instances)
-    _check_preferences(preferences)
     k = n if starts == 0 else int(starts)
     if not 1 <= k <= n:
         raise ValueError(f"starts must be in 0..n={n} (0 = n), got {starts}")
+    return _decode(model, np.stack([inst.coords for inst in instances]), np.stack([inst.dist for inst in instances]),
+                   n_agents, preferences, k, augment, keep, max_rollouts, device, bf16, on_chunk, None)
+
+
+@torch.no_grad()
+def decode_situation(
+    model: CAMOModel,
+    situation: Situation,
+    preferences: np.ndarray,
+    *,
+    starts: int = 0,
+    augment: bool = False,
+    keep: str = "best",
+    max_rollouts: int = 2048,
+    device: str | torch.device = "cpu",
+    bf16: bool = False,
+) -> list[list[list[int]]]:
+    """Decode the rest of a plan part-way (``situation``, with targets left) under every preference,
+    the decoder starting from its state (:func:`camo.state.start_of`: the model encodes the whole
+    instance, visited targets and robots' positions as visited rows); returns the kept route sets as
+    every robot's whole route (executed stops first). ``starts``: K, 0 = the number of targets left
+    (POMO starts force the first move of the first robot in service); other arguments as
+    :func:`decode_instances`."""
+    left = int(situation.remaining.size)
+    if left == 0:
+        raise ValueError("the situation has no target left to decode")
+    k = left if starts == 0 else int(starts)
+    if not 1 <= k <= left:
+        raise ValueError(f"starts must be in 0..{left} (0 = the {left} targets left), got {starts}")
+    dtype = next(model.parameters()).dtype
+    coords, dist, start = start_of(situation, dtype, device)
+    kept = _decode(model, coords[None], dist[None], situation.instance.n_agents, preferences, k, augment, keep,
+                   max_rollouts, device, bf16, None, start)[0]
+    return [[list(done) + route for done, route in zip(situation.executed, routes)] for routes in kept]
+
+
+def _decode(model, coords: np.ndarray, dist: np.ndarray, n_agents: int, preferences, k: int, augment: bool, keep: str,
+            max_rollouts: int, device, bf16: bool, on_chunk, start: Start | None) -> list[list[list[list[int]]]]:
+    """The chunked decoding of :func:`decode_instances` and :func:`decode_situation`: ``coords: (I, N, 2)``,
+    ``dist: (I, N, N)``; route sets of the new stops per instance."""
+    if keep not in KEEP_MODES:
+        raise ValueError(f"keep must be one of {KEEP_MODES}, got {keep!r}")
+    _check_preferences(preferences)
     model.eval()
     dtype = next(model.parameters()).dtype
     prefs = torch.as_tensor(np.asarray(preferences, dtype=np.float64), dtype=dtype, device=device)
     n_pref = prefs.shape[0]
-    coords = torch.as_tensor(np.stack([inst.coords for inst in instances]), dtype=dtype, device=device)
-    dist = torch.as_tensor(np.stack([inst.dist for inst in instances]), dtype=dtype, device=device)
+    coords = torch.as_tensor(coords, dtype=dtype, device=device)
+    dist = torch.as_tensor(dist, dtype=dtype, device=device)
     views = dihedral(coords) if augment else coords[None]  # (V, I, N, 2)
     n_view, n_inst = views.shape[0], coords.shape[0]
     total = n_inst * n_view * n_pref  # rows ordered (instance, view, preference)
@@ -106,7 +147,7 @@ def decode_instances(
         rows = torch.arange(lo, min(total, lo + chunk), device=device)
         inst, view, pref = rows // (n_view * n_pref), (rows // n_pref) % n_view, prefs[rows % n_pref]
         with torch.autocast(torch.device(device).type, dtype=torch.bfloat16, enabled=bf16):
-            out = _greedy(model, views[view, inst], dist, inst, pref, n_agents, k)
+            out = _greedy(model, views[view, inst], dist, inst, pref, n_agents, k, start)
         obj, moves = _kept_candidates(out, pref, keep)
         objectives[lo : lo + len(rows)] = obj
         actions.append(moves)
@@ -126,12 +167,12 @@ def _check_preferences(preferences) -> None:
             raise ValueError(f"preference row {i}: {exc}") from None
 
 
-def _greedy(model, xy, dist, inst, pref, n_agents: int, k: int):
+def _greedy(model, xy, dist, inst, pref, n_agents: int, k: int, start: Start | None = None):
     """Greedy rollouts of rows ``xy: (R, N, 2)`` under ``pref: (R, 2)``: one free (``k = 1``) or the ``k``
-    best-scored first nodes of agent 0 (POMO starts)."""
+    best-scored first nodes of agent 0, or of a ``start``'s lead agent (POMO starts)."""
     enc = model.encode(xy, pref)
-    first = model.first_node_scores(enc, xy).topk(k, dim=-1).indices + 1 if k > 1 else None
-    return model.rollout(enc, xy, dist, inst, n_agents, first)
+    first = model.first_node_scores(enc, xy, start).topk(k, dim=-1).indices + 1 if k > 1 else None
+    return model.rollout(enc, xy, dist, inst, n_agents, first, start=start)
 
 
 def _kept_candidates(out, pref, keep: str) -> tuple[np.ndarray, np.ndarray]:

@@ -172,13 +172,15 @@ class CAMOModel(ConditionalEncoder):
 
 
     def rollout(self, enc: Encoding, coords: Tensor, dist: Tensor, row_instance: Tensor, n_agents: int,
-                first_nodes: Tensor | None, *, uniforms: Tensor | None = None, forced: Tensor | None = None):
+                first_nodes: Tensor | None, *, uniforms: Tensor | None = None, forced: Tensor | None = None,
+                start=None):
         """:func:`camo.rollout.rollout` with this model."""
-        return rollout(self, enc, coords, dist, row_instance, n_agents, first_nodes, uniforms=uniforms, forced=forced)
+        return rollout(self, enc, coords, dist, row_instance, n_agents, first_nodes, uniforms=uniforms, forced=forced,
+                       start=start)
 
-    def first_node_scores(self, enc: Encoding, coords: Tensor) -> Tensor:
-        """``(B, n)`` scores of agent 0's first node (the ranking of POMO starts)."""
-        return first_node_scores(self, enc, coords)
+    def first_node_scores(self, enc: Encoding, coords: Tensor, start=None) -> Tensor:
+        """``(B, n)`` scores of agent 0's first node, or a ``start``'s lead agent's (the ranking of POMO starts)."""
+        return first_node_scores(self, enc, coords, start)
 
     def forward(self, coords: Tensor, preference: Tensor) -> Encoding:
         return self.encode(coords, preference)

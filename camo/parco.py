@@ -43,7 +43,7 @@ from .config import CAMOConfig
 from .decoding import Rollout, check_decoding_inputs, forced_choice, log_prob_of, select_actions
 from .gather import take_rows
 from .model import Aggregate, ConditionalEncoder, FeedForward
-from .state import ParallelMTSPState
+from .state import ParallelMTSPState, Start
 from .teacher import parallel_actions
 
 __all__ = ["MOPARCOConfig", "MOPARCOModel", "ParcoEncoding", "parco_rollout", "resolve_conflicts"]
@@ -153,20 +153,31 @@ class MOPARCOModel(ConditionalEncoder):
         return (self.cfg.clip * torch.tanh(score)).masked_fill(~allowed, float("-inf"))
 
     def rollout(self, enc: ParcoEncoding, coords: Tensor, dist: Tensor, row_instance: Tensor, n_agents: int,
-                first_nodes: Tensor | None, *, uniforms: Tensor | None = None, forced: Tensor | None = None) -> Rollout:
+                first_nodes: Tensor | None, *, uniforms: Tensor | None = None, forced: Tensor | None = None,
+                start: Start | None = None) -> Rollout:
         return parco_rollout(self, enc, coords, dist, row_instance, n_agents, first_nodes, uniforms=uniforms,
-                             forced=forced)
+                             forced=forced, start=start)
 
-    def first_node_scores(self, enc: ParcoEncoding, coords: Tensor) -> Tensor:
-        """``(B, n)`` agent 0's scores of the nodes 1..n at the start (the ranking of POMO starts)."""
+    def first_node_scores(self, enc: ParcoEncoding, coords: Tensor, start: Start | None = None) -> Tensor:
+        """``(B, n)`` agent 0's scores of the nodes 1..n at the start, or a ``start``'s lead agent's from
+        where it stands, the others as they stand (the ranking of POMO starts)."""
         b, n_nodes, _ = coords.shape
-        a = 1
-        zeros = torch.zeros(b, 1, a, dtype=torch.long, device=coords.device)
-        allowed = torch.ones(b, 1, a, n_nodes, dtype=torch.bool, device=coords.device)
+        dev = coords.device
+        if start is None:
+            position = torch.zeros(b, 1, 1, dtype=torch.long, device=dev)
+            allowed = torch.ones(b, 1, 1, n_nodes, dtype=torch.bool, device=dev)
+            length = torch.zeros(b, 1, 1, dtype=coords.dtype, device=dev)
+            remaining = torch.ones(b, 1, dtype=coords.dtype, device=dev)
+            lead, targets = 0, n_nodes - 1
+        else:
+            a, lead, targets = start.position.shape[0], start.lead, start.targets
+            position = start.position.to(dev).expand(b, 1, a)
+            allowed = (~start.visited).to(dev).expand(b, 1, a, n_nodes).clone()
+            length = start.length.to(dev, coords.dtype).expand(b, 1, a)
+            left = int((~start.visited[1:targets + 1]).sum())
+            remaining = torch.full((b, 1), left / targets, dtype=coords.dtype, device=dev)
         allowed[..., 0] = False
-        length = torch.zeros(b, 1, a, dtype=coords.dtype, device=coords.device)
-        remaining = torch.ones(b, 1, dtype=coords.dtype, device=coords.device)
-        return self.logits(enc, zeros, length, remaining, allowed)[:, 0, 0, 1:]
+        return self.logits(enc, position, length, remaining, allowed)[:, 0, lead, 1:targets + 1]
 
 
 def resolve_conflicts(choice: Tensor, priority: Tensor, live: Tensor, active: Tensor, remaining: Tensor) -> Tensor:
@@ -193,15 +204,15 @@ def resolve_conflicts(choice: Tensor, priority: Tensor, live: Tensor, active: Te
     return happens & ~refuse
 
 
-def _pomo_start(choice: Tensor, priority: Tensor, live: Tensor, first_nodes: Tensor | None):
+def _pomo_start(choice: Tensor, priority: Tensor, live: Tensor, first_nodes: Tensor | None, lead: int = 0):
     """``(choice, priority, counted)`` of a step: with ``first_nodes`` (the first step of POMO starts)
-    agent 0's choice is forced to them, wins every conflict and is not counted in the log-probability."""
+    agent ``lead``'s choice is forced to them, wins every conflict and is not counted in the log-probability."""
     if first_nodes is None:
         return choice, priority, live
     choice, priority, counted = choice.clone(), priority.clone(), live.clone()
-    choice[..., 0] = first_nodes
-    priority[..., 0] = float("inf")
-    counted[..., 0] = False
+    choice[..., lead] = first_nodes
+    priority[..., lead] = float("inf")
+    counted[..., lead] = False
     return choice, priority, counted
 
 
@@ -214,12 +225,13 @@ def _check_forced_happen(choice: Tensor, happens: Tensor, live: Tensor, t: int) 
 
 def parco_rollout(model: MOPARCOModel, enc: ParcoEncoding, coords: Tensor, dist: Tensor, row_instance: Tensor,
                   n_agents: int, first_nodes: Tensor | None, *, uniforms: Tensor | None = None,
-                  forced: Tensor | None = None) -> Rollout:
+                  forced: Tensor | None = None, start: Start | None = None) -> Rollout:
     """Decode ``K`` parallel rollouts per encoded row (arguments as :func:`camo.rollout.rollout`;
     ``uniforms: (B, K, T, A)`` with ``T >= n + A``, one draw per agent and step; ``forced: (B, K, T, A)``
     every agent's node of every step (teacher forcing, :mod:`camo.teacher`; 0 for finished agents and
     done rollouts); ``log_prob`` is then the log-likelihood of those choices, agent 0's first one
-    excepted when ``first_nodes`` is given (they must agree))."""
+    excepted when ``first_nodes`` is given (they must agree)); from a ``start`` (a plan part-way,
+    :class:`camo.state.Start`) ``first_nodes`` are its lead agent's)."""
     b = coords.shape[0]
     k = 1 if first_nodes is None else first_nodes.shape[1]
     a, n_nodes = n_agents, dist.shape[-1]
@@ -228,7 +240,8 @@ def parco_rollout(model: MOPARCOModel, enc: ParcoEncoding, coords: Tensor, dist:
     check_decoding_inputs(b, k, a, n_nodes, a, uniforms, forced, (a,))
     if forced is not None and first_nodes is not None and not torch.equal(forced[:, :, 0, 0], first_nodes):
         raise ValueError("first_nodes must be agent 0's forced node of step 0")
-    state = ParallelMTSPState(dist, row_instance, a, k)
+    state = ParallelMTSPState(dist, row_instance, a, k, start)
+    lead, targets = (0, n_nodes - 1) if start is None else (start.lead, start.targets)
     log_prob = torch.zeros(b, k, dtype=dtype, device=dev)
     agents_seq, nodes_seq = [], []
     agent_ids = torch.arange(a, device=dev).expand(b, k, a)
@@ -236,14 +249,14 @@ def parco_rollout(model: MOPARCOModel, enc: ParcoEncoding, coords: Tensor, dist:
     while not bool(state.done.all()):
         live = state.live()
         allowed = state.joint_mask()
-        scores = model.logits(enc, state.position, state.length.to(dtype), state.remaining.to(dtype) / (n_nodes - 1),
+        scores = model.logits(enc, state.position, state.length.to(dtype), state.remaining.to(dtype) / targets,
                               allowed)
         if forced is not None:
             choice = forced_choice(forced, t, allowed)  # rollout index (b, k, agent)
         else:
             choice = select_actions(scores, uniforms[:, :, t] if sample else None)
         logp = log_prob_of(scores, choice)  # (B, K, A)
-        choice, priority, counted = _pomo_start(choice, logp.detach(), live, first_nodes if t == 0 else None)
+        choice, priority, counted = _pomo_start(choice, logp.detach(), live, first_nodes if t == 0 else None, lead)
         happens = resolve_conflicts(choice, priority, live, state.active, state.remaining)
         if forced is not None:
             _check_forced_happen(choice, happens, live, t)

@@ -33,7 +33,7 @@ import torch.nn.functional as F
 
 from momtsp_env.atomic import atomic_write
 from solvers.encoding import encode
-from solvers.local_search import improve, routes_state
+from solvers.local_search import fresh_origin, improve, routes_state
 
 from .config import TrainConfig
 from .reinforce import seeded_generator
@@ -193,5 +193,5 @@ def sample_times(agents: np.ndarray, nodes: np.ndarray, n: int, a: int) -> tuple
 
 def _objectives(x: np.ndarray, dist: np.ndarray, n: int, a: int) -> np.ndarray:
     """(total length, makespan) of the delimiter encoding ``x``."""
-    _, _, L, *_ = routes_state(np.asarray(x, dtype=np.int64), dist, n, a)
+    _, _, L, *_ = routes_state(np.asarray(x, dtype=np.int64), dist, n, a, *fresh_origin(a)[:2])
     return np.array([L.sum(), L.max()])

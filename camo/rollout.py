@@ -15,7 +15,7 @@ from torch import Tensor
 
 from .decoding import Rollout, check_decoding_inputs, forced_choice, log_prob_of, select_actions
 from .gather import take_rows
-from .state import MTSPState
+from .state import MTSPState, Start
 
 __all__ = ["Encoding", "CollaborativePolicy", "rollout", "first_node_scores"]
 
@@ -50,14 +50,27 @@ class CollaborativePolicy(Protocol):
 
 
 class _Caches:
-    """Per-agent max-pool and key vectors, ``(B, K, A, d)`` each, updated for the moved agent only."""
+    """Per-agent max-pool and key vectors, ``(B, K, A, d)`` each, updated for the moved agent only.
 
-    def __init__(self, model: CollaborativePolicy, enc: Encoding, coords: Tensor, starts: int, n_agents: int) -> None:
+    From a :class:`camo.state.Start`, each agent's pool starts as the max over the depot and the rows it
+    has stood on, and its key from where it stands with its travelled length."""
+
+    def __init__(self, model: CollaborativePolicy, enc: Encoding, coords: Tensor, starts: int, n_agents: int,
+                 start: Start | None = None) -> None:
         b, _, d = enc.nodes.shape
         self.model, self.enc, self.coords = model, enc, coords
-        self.pool = enc.nodes[:, 0][:, None, None].expand(b, starts, n_agents, d)
-        depot_key = model.agent_keys(coords[:, 0], torch.zeros(b, dtype=coords.dtype, device=coords.device))
-        self.keys = depot_key[:, None, None].expand(b, starts, n_agents, d)
+        if start is None:
+            self.pool = enc.nodes[:, 0][:, None, None].expand(b, starts, n_agents, d)
+            depot_key = model.agent_keys(coords[:, 0], torch.zeros(b, dtype=coords.dtype, device=coords.device))
+            self.keys = depot_key[:, None, None].expand(b, starts, n_agents, d)
+        else:
+            seen = start.seen.clone()
+            seen[:, 0] = True  # (A, N)
+            nodes = enc.nodes[:, None].masked_fill(~seen[None, :, :, None], float("-inf"))  # (B, A, N, d)
+            self.pool = nodes.max(dim=2).values[:, None].expand(b, starts, n_agents, d)
+            xy = coords[:, start.position]  # (B, A, 2)
+            keys = model.agent_keys(xy, start.length.to(coords.dtype)[None].expand(b, n_agents))
+            self.keys = keys[:, None].expand(b, starts, n_agents, d)
         self._owned = False  # pool and keys are still broadcast views
 
     def moved(self, state: MTSPState, agent: Tensor, node: Tensor) -> None:
@@ -88,6 +101,7 @@ def rollout(
     *,
     uniforms: Tensor | None = None,
     forced: Tensor | None = None,
+    start: Start | None = None,
 ) -> Rollout:
     """Decode ``K`` rollouts for each of the ``B`` encoded rows.
 
@@ -102,17 +116,19 @@ def rollout(
         forced: ``(B, K, T, 2)`` int64 ``(agent, node)`` of every free step (teacher forcing,
             :mod:`camo.teacher`; dummy ``(0, 0)`` once a rollout is done): ``log_prob`` is then the
             log-likelihood of these actions. An illegal forced action is an error.
+        start: begin from a plan part-way (:class:`camo.state.Start`); ``first_nodes`` are then the
+            first moves of its lead agent (the first one in service).
     """
     starts = 1 if first_nodes is None else first_nodes.shape[1]
-    state = MTSPState(dist, row_instance, n_agents, starts)
-    caches = _Caches(model, enc, coords, starts, n_agents)
+    state = MTSPState(dist, row_instance, n_agents, starts, start)
+    caches = _Caches(model, enc, coords, starts, n_agents, start)
     b = coords.shape[0]
     sample = uniforms is not None
     check_decoding_inputs(b, starts, n_agents, dist.shape[-1], 2, uniforms, forced, (2,))
     log_prob = torch.zeros(b, starts, dtype=coords.dtype, device=coords.device)
     agents, nodes = [], []
     if first_nodes is not None:
-        agent = torch.zeros_like(first_nodes)
+        agent = torch.full_like(first_nodes, 0 if start is None else start.lead)
         state.step(agent, first_nodes)
         caches.moved(state, agent, first_nodes)
         agents.append(agent)
@@ -141,11 +157,20 @@ def rollout(
     return Rollout(torch.stack(agents, -1), torch.stack(nodes, -1), log_prob, state.objectives())
 
 
-def first_node_scores(model: CollaborativePolicy, enc: Encoding, coords: Tensor) -> Tensor:
-    """``(B, n)`` scores of agent 0's first node among 1..n (the greedy ranking of POMO starts)."""
+def first_node_scores(model: CollaborativePolicy, enc: Encoding, coords: Tensor, start: Start | None = None) -> Tensor:
+    """``(B, n)`` scores of the first node among 1..n of agent 0 (from a ``start``: of its lead agent,
+    from where it stands, visited targets at ``-inf``): the greedy ranking of POMO starts."""
     b, n_nodes, _ = coords.shape
-    zero = torch.zeros(b, 1, dtype=torch.long, device=coords.device)
-    allowed = torch.ones(b, 1, n_nodes, dtype=torch.bool, device=coords.device)
+    if start is None:
+        here = torch.zeros(b, 1, dtype=torch.long, device=coords.device)
+        allowed = torch.ones(b, 1, n_nodes, dtype=torch.bool, device=coords.device)
+        length = torch.zeros(b, 1, dtype=coords.dtype, device=coords.device)
+        targets = n_nodes - 1
+    else:
+        lead = start.lead
+        here = start.position[lead].expand(b, 1).to(coords.device)
+        allowed = (~start.visited).expand(b, 1, n_nodes).clone().to(coords.device)
+        length = start.length[lead].to(coords.dtype).expand(b, 1).to(coords.device)
+        targets = start.targets
     allowed[..., 0] = False
-    length = torch.zeros(b, 1, dtype=coords.dtype, device=coords.device)
-    return model.node_logits(enc, zero, length, allowed)[:, 0, 1:]
+    return model.node_logits(enc, here, length, allowed)[:, 0, 1:targets + 1]

@@ -12,11 +12,13 @@ from pathlib import Path
 
 import torch
 
-from momtsp_env import Instance, uniform_preferences
+import numpy as np
+
+from momtsp_env import Instance, Residual, uniform_preferences
 from solvers.base import Callback, ParetoSet, Solver, pareto_set
 
 from .checkpoint import load_model
-from .inference import KEEP_MODES, decode_instances
+from .inference import KEEP_MODES, decode_instances, decode_situation
 
 __all__ = ["DEFAULT_CHECKPOINT", "MOPARCO_CHECKPOINT", "CAMOSolverConfig", "CAMOIAConfig", "MOPARCOSolverConfig",
            "MOPARCOIAConfig", "CAMOSolver"]
@@ -107,8 +109,26 @@ class CAMOSolver(Solver):
 
     name = "camo"
 
-    def solve(self, instance: Instance, *, seed: int = 0, callback: Callback | None = None) -> ParetoSet:
-        return self.solve_many([instance])[0]
+    def solve_residual(self, problem: Residual, *, seed: int = 0, callback: Callback | None = None):
+        """A fresh plan: :meth:`solve_many`'s decoding; a re-plan: the decoder starts from the situation
+        (:func:`camo.inference.decode_situation`, no retraining)."""
+        start = time.perf_counter()
+        if problem.situation.is_start:
+            routes = self._decode_group([problem.instance])[0]
+        else:
+            cfg = self.config
+            self._prepare_threads()
+            situation = problem.situation
+            self._check_unit_square(np.vstack([situation.instance.coords, situation.point]), situation.instance.name)
+            left = problem.n
+            whole = decode_situation(
+                _model(cfg.checkpoint, cfg.device, cfg.POLICY), situation, uniform_preferences(cfg.n_preferences),
+                starts=left if cfg.starts == 0 else min(cfg.starts, left), augment=cfg.augment, keep=cfg.keep,
+                max_rollouts=cfg.max_rollouts, device=cfg.device, bf16=cfg.bf16)
+            routes = [problem.residual_routes(r) for r in whole]
+        left = problem.n
+        return routes, {"seconds": time.perf_counter() - start, "augment": self.config.augment,
+                        "starts": left if self.config.starts == 0 else min(self.config.starts, left)}
 
     def decode(self, instance: Instance) -> list[list[list[int]]]:
         """The kept route sets of one instance (with ``keep="best"``: one per preference, in order)."""
@@ -117,21 +137,28 @@ class CAMOSolver(Solver):
     def _decode_group(self, instances: Sequence[Instance]) -> list[list[list[list[int]]]]:
         """:func:`camo.inference.decode_instances` with this config, for instances of one (n, n_agents)."""
         cfg = self.config
-        if cfg.threads:
-            torch.set_num_threads(cfg.threads)
+        self._prepare_threads()
         for inst in instances:
-            low, high = float(inst.coords.min()), float(inst.coords.max())
-            if low < -0.01 or high > 1.01:
-                warnings.warn(
-                    f"CAMO was trained on coordinates in the unit square; {inst.name or 'an instance'} spans "
-                    f"[{low:.3g}, {high:.3g}] (momtsp_env.tsplib.scale_to_unit_square rescales)", stacklevel=3
-                )
+            self._check_unit_square(inst.coords, inst.name)
         n = instances[0].n
         starts = n if cfg.starts == 0 else min(cfg.starts, n)
         return decode_instances(
             _model(cfg.checkpoint, cfg.device, cfg.POLICY), instances, uniform_preferences(cfg.n_preferences), starts=starts,
             augment=cfg.augment, keep=cfg.keep, max_rollouts=cfg.max_rollouts, device=cfg.device, bf16=cfg.bf16,
         )
+
+    def _prepare_threads(self) -> None:
+        if self.config.threads:
+            torch.set_num_threads(self.config.threads)
+
+    @staticmethod
+    def _check_unit_square(coords, name: str) -> None:
+        low, high = float(coords.min()), float(coords.max())
+        if low < -0.01 or high > 1.01:
+            warnings.warn(
+                f"CAMO was trained on coordinates in the unit square; {name or 'an instance'} spans "
+                f"[{low:.3g}, {high:.3g}] (momtsp_env.tsplib.scale_to_unit_square rescales)", stacklevel=4
+            )
 
     def solve_many(self, instances: Sequence[Instance]) -> list[ParetoSet]:
         """Solve instances together (batched across instances that share n and n_agents)."""

@@ -8,14 +8,80 @@ done keeps stepping with a dummy action (agent 0, node 0) that changes nothing.
 Distances come from each instance's own matrix (``dist: (I, N, N)``, ``row_instance: (B,)`` says
 which instance row b belongs to), so lengths are the environment's; reported objectives are still
 taken from :func:`momtsp_env.replay` of the decoded routes.
+
+A :class:`Start` begins every rollout from a plan part-way (:func:`start_of`: a
+:class:`momtsp_env.Situation` on its instance, with one extra pre-visited row per robot between
+stops), instead of every agent at the depot with nothing visited.
 """
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
+import numpy as np
 import torch
 from torch import Tensor
 
-__all__ = ["MTSPState", "ParallelMTSPState"]
+from momtsp_env import Situation
+
+__all__ = ["Start", "start_of", "MTSPState", "ParallelMTSPState"]
+
+
+class Start(NamedTuple):
+    """Where every rollout begins, one situation for all rows.
+
+    Attributes:
+        position: ``(A,)`` int64, the row each agent stands on.
+        length: ``(A,)`` its travelled distance.
+        finished: ``(A,)`` bool, failed agents (they never act).
+        visited: ``(N,)`` bool, visited targets and the robots' own rows (never a destination).
+        seen: ``(A, N)`` bool, the rows each agent has stood on (its visited targets, its own row): the
+            decoders' per-agent memory starts from them.
+        targets: number of targets ``n`` (rows ``1..n``; rows ``n+1..`` are robots' positions).
+    """
+
+    position: Tensor
+    length: Tensor
+    finished: Tensor
+    visited: Tensor
+    seen: Tensor
+    targets: int
+
+    @property
+    def lead(self) -> int:
+        """The first agent in service: the one whose first move POMO starts force."""
+        return int((~self.finished).nonzero()[0, 0])
+
+
+def start_of(situation: Situation, dtype: torch.dtype = torch.float32,
+             device: str | torch.device = "cpu") -> tuple[np.ndarray, np.ndarray, Start]:
+    """``(coords (N, 2), dist (N, N), start)`` to decode ``situation`` from: its instance's rows, then one
+    row per robot between stops (``N = n + 1 + P``; distances from those rows are Euclidean)."""
+    inst = situation.instance
+    n, a = inst.n, inst.n_agents
+    between = np.flatnonzero(situation.node < 0)
+    coords = np.vstack([inst.coords, situation.point[between]])
+    size = n + 1 + between.size
+    dist = np.zeros((size, size))
+    dist[:n + 1, :n + 1] = inst.dist
+    if between.size:
+        rows = situation.start_rows()[between]
+        dist[n + 1:, :n + 1], dist[:n + 1, n + 1:] = rows, rows.T
+        points = situation.point[between]
+        dist[n + 1:, n + 1:] = np.sqrt(((points[:, None] - points[None]) ** 2).sum(-1))
+    position = situation.node.copy()
+    position[between] = n + 1 + np.arange(between.size)
+    visited = np.zeros(size, dtype=bool)
+    visited[1:n + 1] = situation.visited[1:]
+    visited[n + 1:] = True
+    seen = np.zeros((a, size), dtype=bool)
+    for k in range(a):
+        seen[k, list(situation.executed[k])] = True
+        seen[k, position[k]] = position[k] > 0
+    start = Start(torch.as_tensor(position, device=device), torch.as_tensor(situation.travelled.copy(), dtype=dtype, device=device),
+                  torch.as_tensor(situation.failed.copy(), device=device), torch.as_tensor(visited, device=device),
+                  torch.as_tensor(seen, device=device), n)
+    return coords, dist, start
 
 
 class MTSPState:
@@ -30,18 +96,26 @@ class MTSPState:
         active: ``(B, K)`` int64, unfinished agents.
     """
 
-    def __init__(self, dist: Tensor, row_instance: Tensor, n_agents: int, starts: int) -> None:
+    def __init__(self, dist: Tensor, row_instance: Tensor, n_agents: int, starts: int, start: Start | None = None) -> None:
         self.dist = dist
         self.row_instance = row_instance
         b, k, n_nodes = row_instance.shape[0], starts, dist.shape[-1]
         dev = dist.device
         self.n_agents = n_agents
-        self.position = torch.zeros(b, k, n_agents, dtype=torch.long, device=dev)
-        self.length = torch.zeros(b, k, n_agents, dtype=dist.dtype, device=dev)
-        self.finished = torch.zeros(b, k, n_agents, dtype=torch.bool, device=dev)
-        self.visited = torch.zeros(b, k, n_nodes, dtype=torch.bool, device=dev)
-        self.remaining = torch.full((b, k), n_nodes - 1, dtype=torch.long, device=dev)
-        self.active = torch.full((b, k), n_agents, dtype=torch.long, device=dev)
+        if start is None:
+            self.position = torch.zeros(b, k, n_agents, dtype=torch.long, device=dev)
+            self.length = torch.zeros(b, k, n_agents, dtype=dist.dtype, device=dev)
+            self.finished = torch.zeros(b, k, n_agents, dtype=torch.bool, device=dev)
+            self.visited = torch.zeros(b, k, n_nodes, dtype=torch.bool, device=dev)
+            self.remaining = torch.full((b, k), n_nodes - 1, dtype=torch.long, device=dev)
+            self.active = torch.full((b, k), n_agents, dtype=torch.long, device=dev)
+        else:
+            self.position = start.position.to(dev).expand(b, k, n_agents).clone()
+            self.length = start.length.to(dev, dist.dtype).expand(b, k, n_agents).clone()
+            self.finished = start.finished.to(dev).expand(b, k, n_agents).clone()
+            self.visited = start.visited.to(dev).expand(b, k, n_nodes).clone()
+            self.remaining = torch.full((b, k), int((~start.visited[1:start.targets + 1]).sum()), dtype=torch.long, device=dev)
+            self.active = torch.full((b, k), int((~start.finished).sum()), dtype=torch.long, device=dev)
         self._inst = row_instance[:, None].expand(b, k)
 
     @property

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from tqdm.auto import tqdm
 
-from momtsp_env import Instance, giant_tour
+from momtsp_env import Instance, Situation, giant_tour
 
 from experiments.provenance import git_commit, solve_record
 from experiments.store import Cache, Entry
@@ -28,7 +28,8 @@ __all__ = ["Task", "Done", "run_task", "solve_into", "LocalBackend", "RayBackend
 
 @dataclass(frozen=True)
 class Task:
-    """One solve: ``solver`` with ``overrides`` on ``instance`` with ``seed``; ``key`` names its cache entry."""
+    """One solve: ``solver`` with ``overrides`` on ``instance`` with ``seed`` (a re-plan from ``situation``
+    when given); ``key`` names its cache entry."""
 
     key: str
     shard: str
@@ -37,6 +38,7 @@ class Task:
     instance: Instance
     seed: int
     keep_routes: bool = False
+    situation: Situation | None = None
 
 
 @dataclass
@@ -56,7 +58,7 @@ def run_task(task: Task) -> Done:
 
     solver = get_solver(task.solver, **{**task.overrides, "progress": False})  # display only: never a bar in a worker
     start = time.perf_counter()
-    front = solver.solve(task.instance, seed=task.seed)
+    front = solver.solve(task.instance, seed=task.seed, situation=task.situation)
     seconds = time.perf_counter() - start
     info = {k: v for k, v in front.info.items() if isinstance(v, (int, float, str, bool))}
     info.update(solve_record())

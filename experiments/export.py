@@ -14,23 +14,25 @@ import json
 import os
 from pathlib import Path
 
-from momtsp_env import Instance, Site
+from momtsp_env import Instance, Site, Situation
 from momtsp_env.atomic import atomic_write
-from momtsp_env.plotting import plot_front, plot_routes
+from momtsp_env.plotting import plot_front, plot_replan, plot_routes
 from solvers import ParetoSet
 
 __all__ = ["export_front"]
 
 
-def export_front(front: ParetoSet, site: Site, directory: str | os.PathLike, preference=None) -> list[Path]:
-    """Write the export files of ``front`` (solved on ``site.instance``) into ``directory``: every file
-    is made in memory first, so a failure writes none of them; each is then written atomically."""
+def export_front(front: ParetoSet, site: Site, directory: str | os.PathLike, preference=None,
+                 situation: Situation | None = None) -> list[Path]:
+    """Write the export files of ``front`` (solved on ``site.instance``, from ``situation`` for a
+    re-plan: whole routes, executed stops first) into ``directory``: every file is made in memory
+    first, so a failure writes none of them; each is then written atomically."""
     out = Path(directory)
     if out.exists() and not out.is_dir():
         raise ValueError(f"--export {out} is a file; give a folder")
     files = {"front.csv": front.to_csv(site.scale).encode(),
-             "routes.json": front.to_json(site.instance, site.names, site.scale).encode(),
-             "front.png": _figure_png(front, site)}
+             "routes.json": front.to_json(site.instance, site.names, site.scale, situation).encode(),
+             "front.png": _figure_png(front, site, situation)}
     if preference is not None:
         index = front.pick(preference)
         routes = json.loads(files["routes.json"])["solutions"][index]
@@ -38,8 +40,9 @@ def export_front(front: ParetoSet, site: Site, directory: str | os.PathLike, pre
     return [atomic_write(out / name, lambda f, data=data: f.write(data)) for name, data in files.items()]
 
 
-def _figure_png(front: ParetoSet, site: Site) -> bytes:
-    """The front and the routes of both extremes, in the file's units, as PNG bytes."""
+def _figure_png(front: ParetoSet, site: Site, situation: Situation | None) -> bytes:
+    """The front and the routes of both extremes, in the file's units, as PNG bytes (a re-plan: the
+    executed part dashed, the robots where they were, the new routes solid)."""
     from matplotlib.figure import Figure
 
     shown = Instance(site.coords, site.instance.n_agents, name=site.instance.name)  # the file's units
@@ -50,7 +53,11 @@ def _figure_png(front: ParetoSet, site: Site) -> bytes:
     extremes = {"shortest total": front.pick((1.0, 0.0)), "shortest makespan": front.pick((0.0, 1.0))}
     for k, (label, index) in enumerate(extremes.items()):
         ax = fig.add_subplot(1, 3, k + 2)
-        plot_routes(ax, shown, front.routes[index])
+        if situation is None:
+            plot_routes(ax, shown, front.routes[index])
+        else:
+            plot_replan(ax, site.coords, situation, front.routes[index], situation.point * site.scale + site.origin,
+                        situation.added)
         f1, f2 = site.to_user(front.points[index])
         ax.set_title(f"{label}: total {f1:.4g}, makespan {f2:.4g}", fontsize=9)
     buffer = io.BytesIO()

@@ -21,7 +21,10 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["field_docs", "add_dataclass_arguments", "dataclass_overrides", "parse_set", "check_folder", "read_fronts",
+from momtsp_env import normalize_preference
+
+__all__ = ["field_docs", "add_dataclass_arguments", "dataclass_overrides", "parse_set", "method_overrides",
+           "parse_preference", "check_folder", "read_fronts",
            "ROBOT_INSTANCE", "resolve_instances"]
 
 #: the routes figure's scenario: the paper's robots had 50 targets and 3 agents (its coordinates
@@ -91,6 +94,27 @@ def parse_set(items: list[str]) -> list[tuple[str | None, str, object]]:
             value = text
         out.append((solver, name, value))
     return out
+
+
+def method_overrides(items: list[str], method: str) -> dict:
+    """``--set`` items of one method (a ``SOLVER.`` prefix must name it)."""
+    out = {}
+    for solver, name, value in parse_set(items):
+        if solver not in (None, method):
+            raise ValueError(f"--set {solver}.{name}: this run solves with {method}, not {solver}")
+        out[name] = value
+    return out
+
+
+def parse_preference(text: str | None):
+    """``--preference W1,W2`` as a normalised preference (None when not given)."""
+    if text is None:
+        return None
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise ValueError(f"--preference takes W1,W2 (two numbers), got {text!r}") from None
+    return normalize_preference(values)
 
 
 def check_folder(path: Path, flag: str) -> Path:

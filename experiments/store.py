@@ -29,17 +29,28 @@ from pathlib import Path
 
 import numpy as np
 
-from momtsp_env import Instance
+from momtsp_env import Instance, Situation
 from momtsp_env.atomic import atomic_write
 
 __all__ = ["Entry", "Cache", "ShardName", "task_key", "instance_fingerprint", "config_fingerprint", "asdict_config", "checkpoint_sha256",
-           "solve_keys", "shard_safe"]
+           "solve_keys", "shard_safe", "situation_fingerprint"]
 
 
 def instance_fingerprint(instance: Instance) -> str:
     """sha256 of an instance's coordinates and agent count (its name does not count)."""
     digest = hashlib.sha256(np.ascontiguousarray(instance.coords, dtype=np.float64).tobytes())
     digest.update(str(instance.n_agents).encode())
+    return digest.hexdigest()
+
+
+def situation_fingerprint(situation: Situation | None) -> str:
+    """sha256 of what a re-plan starts from (every field of a :class:`momtsp_env.Situation`); "" for a fresh plan."""
+    if situation is None:
+        return ""
+    digest = hashlib.sha256(instance_fingerprint(situation.instance).encode())
+    for array in (situation.node, situation.point, situation.travelled, situation.failed):
+        digest.update(np.ascontiguousarray(array).tobytes())
+    digest.update(json.dumps([situation.executed, situation.added, situation.planned]).encode())
     return digest.hexdigest()
 
 
@@ -52,9 +63,12 @@ def config_fingerprint(solver: str, config: dict, checkpoint_sha256: str | None)
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def task_key(config_fp: str, instance: Instance, seed: int) -> str:
-    """The cache key of one solve."""
-    return hashlib.sha256(f"{config_fp}:{instance_fingerprint(instance)}:{seed}".encode()).hexdigest()[:32]
+def task_key(config_fp: str, instance: Instance, seed: int, situation: Situation | None = None) -> str:
+    """The cache key of one solve (of a re-plan from ``situation`` when given)."""
+    text = f"{config_fp}:{instance_fingerprint(instance)}:{seed}"
+    if situation is not None:
+        text += f":{situation_fingerprint(situation)}"
+    return hashlib.sha256(text.encode()).hexdigest()[:32]
 
 
 @dataclass
@@ -211,11 +225,13 @@ def shard_safe(label: str) -> str:
 
 
 def solve_keys(solver: str, config: dict, set_name: str, instances: list[Instance],
-               first_seed: int = 0) -> tuple[str, list[str], dict]:
-    """The identity of solving ``instances`` with ``solver``'s full ``config``, instance ``i`` with seed
-    ``first_seed + i``: the shard name, the per-instance keys and the shard's metadata."""
+               first_seed: int = 0, situations: list[Situation] | None = None) -> tuple[str, list[str], dict]:
+    """The identity of solving ``instances`` (re-planning ``situations`` of them, when given) with
+    ``solver``'s full ``config``, instance ``i`` with seed ``first_seed + i``: the shard name, the
+    per-instance keys and the shard's metadata."""
     sha = checkpoint_sha256(config)
     fp = config_fingerprint(solver, config, sha)
     shard = str(ShardName.make(solver, shard_safe(set_name), fp))
-    keys = [task_key(fp, inst, first_seed + i) for i, inst in enumerate(instances)]
+    states = situations if situations is not None else [None] * len(instances)
+    keys = [task_key(fp, inst, first_seed + i, state) for i, (inst, state) in enumerate(zip(instances, states))]
     return shard, keys, {"solver": solver, "set": set_name, "config": config, "checkpoint_sha256": sha}

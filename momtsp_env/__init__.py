@@ -16,6 +16,8 @@ from . import momtsp_v0  # noqa: E402  (the versioned entry point)
 from .playback import replay, replay_many
 from .routes import check_routes, giant_tour, routes_from_giant_tour
 from .sites import Site, load_site
+from .situation import Residual, Situation, residual_of
+from .events import Failure, NewTargets, drive, situation_after
 from .spaces import MASK_LOCATIONS, ObservationFormat, observation_layout
 from .scalarization import normalize_preference, pick, tchebycheff, uniform_preferences, weighted_sum
 from .tsplib import TABLE_III, load_tsplib, tsplib_instance
@@ -64,6 +66,13 @@ __all__ = [
     "tsplib_instance",
     "Site",
     "load_site",
+    "Situation",
+    "Residual",
+    "residual_of",
+    "Failure",
+    "NewTargets",
+    "drive",
+    "situation_after",
     "momtsp_v0",
     "MASK_LOCATIONS",
     "ObservationFormat",

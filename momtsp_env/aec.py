@@ -50,6 +50,13 @@ The episode terminates when every node is visited; unfinished agents then return
 uniform one is drawn from the env's seeded generator; without a preference one is drawn uniformly
 from ``[0, 1]^2`` and normalised. The instance must match ``n_nodes`` and ``n_agents``.
 
+``options={"situation": Situation}`` (:mod:`momtsp_env.situation`) starts from a plan part-way: its
+instance (added targets included), visited targets closed, each robot where it stands with its
+travelled length in the observation's ``position`` and ``length`` fields, failed robots finished
+(``finished`` flag set, never selected). The first agent to act is the turn rule's. The rewards then
+sum to minus the *remaining* part of (f1, f2): ``infos[agent]["objectives"]`` starts at what was
+already travelled and ends at the whole plan's (f1, f2).
+
 ## Version history
 - v0: first release.
 """
@@ -143,9 +150,9 @@ class raw_env(RenderMixin, AECEnv, EzPickle):
 
     # -- episode ----------------------------------------------------------------------------
     def reset(self, seed: int | None = None, options: dict[str, Any] | None = None) -> None:
-        instance, self.preference = start_episode(self, seed, options)
+        instance, self.preference, situation = start_episode(self, seed, options)
         self.instance = instance
-        self.game = MomtspGame(instance, self.turn_rule)
+        self.game = MomtspGame(instance, self.turn_rule, situation)
         self.agents = self.possible_agents[:]
         zero = np.zeros(2, dtype=np.float32)
         self.rewards = {a: zero.copy() for a in self.agents}
@@ -158,11 +165,11 @@ class raw_env(RenderMixin, AECEnv, EzPickle):
         self.infos = self._infos()
         obs = np.zeros(self._layout["preference"].stop, dtype=np.float32)
         obs[self._layout["coords"]] = instance.coords.ravel()
-        depot = instance.coords[0]
-        obs[self._layout["position"]] = np.tile(depot, self.n_agents)
+        obs[self._layout["visited"]] = self.game.visited
         obs[self._layout["preference"]] = self.preference
         self._obs = obs
-        self.agent_selection = self.possible_agents[0]
+        self._update_obs(range(self.n_agents), 0)
+        self.agent_selection = self.possible_agents[self.game.next_agent(-1)]
         if self.render_mode == "human":
             self.render()
 
@@ -263,7 +270,7 @@ class raw_env(RenderMixin, AECEnv, EzPickle):
         lay, game, obs = self._layout, self.game, self._obs
         if action:
             obs[lay["visited"].start + action] = 1.0
-        coords = self.instance.coords
+        coords = game.coords
         for a in agents:
             p = lay["position"].start + 2 * a
             obs[p : p + 2] = coords[game.position[a]]

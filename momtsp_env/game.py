@@ -1,6 +1,8 @@
 """Game logic of MOMTSP construction, independent of PettingZoo.
 
-Agents ``0..n_agents-1`` start at the depot. An action of agent ``a`` is ``0`` (return to the depot
+Agents ``0..n_agents-1`` start at the depot, or where a :class:`momtsp_env.situation.Situation` puts
+them (a plan part-way: visited targets closed, each robot at its node or point with its travelled
+length, failed robots finished where they stand). An action of agent ``a`` is ``0`` (return to the depot
 and finish; an agent that never left stays idle) or a node ``i`` in 1..n (go there). Rules:
 
 - a visited node can not be chosen again;
@@ -9,7 +11,7 @@ and finish; an agent that never left stays idle) or a node ``i`` in 1..n (go the
 - once every node is visited, every unfinished agent returns to the depot and the game is over.
 
 Tour lengths are accumulated edge by edge in float64, the same sums as
-:func:`momtsp_env.objectives.route_lengths`.
+:func:`momtsp_env.objectives.route_lengths` (and :meth:`Situation.lengths` from a situation).
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ import numpy as np
 
 from .instance import Instance
 from .objectives import objectives_from_lengths
+from .situation import Situation
 
 __all__ = ["TURN_RULES", "CONFLICT_RULES", "MomtspGame"]
 
@@ -32,30 +35,48 @@ class MomtspGame:
     """Mutable state of one construction episode on ``instance``.
 
     Attributes:
-        position: ``(n_agents,)`` int64, the node each agent stands on (0 = depot).
+        position: ``(n_agents,)`` int64, the row of :attr:`dist` and :attr:`coords` each agent stands on:
+            a node (0 = depot), or ``n+1+k`` for agent ``k`` between stops at the start of a situation.
+        dist: ``(n+1+P, n+1)`` the instance's distances, plus a row for each of the ``P`` agents between
+            stops (from its point to every node).
+        coords: ``(n+1+P, 2)`` the positions of those rows.
         lengths: ``(n_agents,)`` float64, distance travelled so far by each agent.
         finished: ``(n_agents,)`` bool, agents that have returned for good.
         visited: ``(n+1,)`` bool, visited nodes (entry 0, the depot, stays False).
         routes: the partial solution in the project's route format.
     """
 
-    def __init__(self, instance: Instance, turn_rule: str = "least_cost") -> None:
+    def __init__(self, instance: Instance, turn_rule: str = "least_cost", situation: Situation | None = None) -> None:
         if turn_rule not in TURN_RULES:
             raise ValueError(f"turn_rule must be one of {TURN_RULES}, got {turn_rule!r}")
         self.instance = instance
         self.turn_rule = turn_rule
-        self._dist = instance.dist
         n, a = instance.n, instance.n_agents
+        self.dist, self.coords = instance.dist, instance.coords
         self.position = np.zeros(a, dtype=np.int64)
         self.lengths = np.zeros(a, dtype=np.float64)
         self.finished = np.zeros(a, dtype=bool)
         self.visited = np.zeros(n + 1, dtype=bool)
         self.routes: list[list[int]] = [[] for _ in range(a)]
-        self.remaining = n
-        self.active = a
+        if situation is not None:
+            self._start_from(situation)
+        self.remaining = n - int(self.visited.sum())
+        self.active = a - int(self.finished.sum())
         # node part of every unfinished agent's mask: 1 for unvisited nodes
-        self._open = np.ones(n + 1, dtype=np.int8)
+        self._open = (~self.visited).astype(np.int8)
         self._open[0] = 0
+
+    def _start_from(self, situation: Situation) -> None:
+        between = np.flatnonzero(situation.node < 0)
+        if between.size:
+            self.dist = np.vstack([self.dist, situation.start_rows()[between]])
+            self.coords = np.vstack([self.coords, situation.point[between]])
+        self.position[:] = situation.node
+        self.position[between] = self.instance.n + 1 + np.arange(between.size)
+        self.lengths[:] = situation.travelled
+        self.finished[:] = situation.failed
+        self.visited[:] = situation.visited
+        self.routes = [list(route) for route in situation.executed]
 
     @property
     def done(self) -> bool:
@@ -116,7 +137,7 @@ class MomtspGame:
             self._return(agent)
             return [agent]
         moved = [agent]
-        self.lengths[agent] += self._dist[self.position[agent], action]
+        self.lengths[agent] += self.dist[self.position[agent], action]
         self.position[agent] = action
         self.visited[action] = True
         self._open[action] = 0
@@ -130,7 +151,7 @@ class MomtspGame:
         return sorted(set(moved))
 
     def _return(self, agent: int) -> None:
-        self.lengths[agent] += self._dist[self.position[agent], 0]
+        self.lengths[agent] += self.dist[self.position[agent], 0]
         self.position[agent] = 0
         self.finished[agent] = True
         self.active -= 1
@@ -161,7 +182,7 @@ class MomtspGame:
                 moves.update({a: node for a in agents})
                 continue
             if rule == "nearest":
-                key = [(self._dist[self.position[a], node], a) for a in agents]
+                key = [(self.dist[self.position[a], node], a) for a in agents]
             elif rule == "priority":
                 key = [(-float(priority[a]), a) for a in agents]
             else:

@@ -20,6 +20,9 @@ Same instance, feasibility rules, vector team reward and observation layout as t
   tells a finished agent by ``infos[agent]["finished"]`` or the observation's ``finished`` flags, and
   should leave its ignored actions out of a loss (TorchRL's per-agent "done" reads False for it until
   the episode ends).
+- ``reset(options={"situation": Situation})`` starts from a plan part-way, as the AEC env does: failed
+  robots are finished from the first step (their only legal action is the no-op 0), and the rewards
+  sum to minus the remaining part of (f1, f2).
 - Infos have the same keys from reset on: ``objectives``, ``finished``, ``moved``, ``illegal_action``
   (and the mask under ``mask_location="info"``).
 - Conflicts (``conflict_rule``, :data:`momtsp_env.game.CONFLICT_RULES`): when several agents choose
@@ -110,9 +113,9 @@ class parallel_raw_env(RenderMixin, ParallelEnv, EzPickle):
         return self._rew_space
 
     def reset(self, seed: int | None = None, options: dict[str, Any] | None = None):
-        instance, self.preference = start_episode(self, seed, options)
+        instance, self.preference, situation = start_episode(self, seed, options)
         self.instance = instance
-        self.game = MomtspGame(instance)
+        self.game = MomtspGame(instance, situation=situation)
         self.agents = self.possible_agents[:]
         self._objectives = self.game.objectives()
         self._priority = None
@@ -172,7 +175,7 @@ class parallel_raw_env(RenderMixin, ParallelEnv, EzPickle):
         obs = np.zeros(lay["preference"].stop, dtype=np.float32)
         obs[lay["coords"]] = inst.coords.ravel()
         obs[lay["visited"]] = game.visited
-        obs[lay["position"]] = inst.coords[game.position].ravel()
+        obs[lay["position"]] = game.coords[game.position].ravel()
         obs[lay["length"]] = game.lengths
         obs[lay["finished"]] = game.finished
         obs[lay["preference"]] = self.preference

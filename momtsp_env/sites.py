@@ -50,10 +50,42 @@ class Site:
     coords: np.ndarray
     scale: float
     source: str
+    origin: np.ndarray | None = None
+    """the file's point that maps to (0, 0): its lower-left corner when read"""
+
+    def __post_init__(self) -> None:
+        if self.origin is None:
+            object.__setattr__(self, "origin", np.asarray(self.coords, dtype=np.float64).min(axis=0))
 
     def to_user(self, values) -> np.ndarray:
         """Objective values (or lengths) of the normalised instance in the file's units."""
         return np.asarray(values, dtype=np.float64) * self.scale
+
+    def to_solver(self, points) -> np.ndarray:
+        """Points ``(k, 2)`` in the file's units as the solvers see them (the same map as the site's)."""
+        return (np.asarray(points, dtype=np.float64) - self.origin) / self.scale
+
+    def with_targets(self, names, points) -> Site:
+        """This site with targets added after the others (``names``, ``points: (k, 2)`` in the file's units),
+        normalised by the same map, so that ids ``1..n`` keep their places and the new ones follow.
+
+        Raises:
+            ValueError: for a name already used or given twice, or a non-finite point.
+        """
+        names = [str(v) for v in names]
+        xy = np.asarray(points, dtype=np.float64).reshape(len(names), 2)
+        seen = set(self.names)
+        for i, name in enumerate(names):
+            if name in seen:
+                raise ValueError(f"new target {i}: the id {name!r} is already used")
+            seen.add(name)
+        bad = np.flatnonzero(~np.isfinite(xy).all(axis=1))
+        if bad.size:
+            raise ValueError(f"new target {names[bad[0]]!r}: its coordinates must be finite, got {xy[bad[0]].tolist()}")
+        coords = np.vstack([self.coords, xy])
+        instance = Instance(np.vstack([self.instance.coords, self.to_solver(xy)]), self.instance.n_agents,
+                            name=self.instance.name)
+        return Site(instance, self.names + tuple(names), coords, self.scale, self.source, self.origin)
 
     def user_lengths(self, routes) -> list[float]:
         """Each route's length in the file's units (depot at both ends)."""

@@ -92,6 +92,16 @@ class ObservationFormat:
         """The entries an agent's info gets besides its objectives (the mask when it lives there)."""
         return {self.mask_key: mask} if self.mask_location == "info" else {}
 
+    def check_situation(self, situation) -> None:
+        """With ``bounded``: refuse robots outside the unit square or with more travelled than the bound."""
+        if not self.bounded:
+            return
+        limit = (self.n_nodes + 1) * np.sqrt(2.0)
+        if situation.point.min() < 0.0 or situation.point.max() > 1.0 or situation.travelled.max() > limit:
+            raise ValueError(f"bounded=True assumes robots in the unit square with travelled <= (n+1) sqrt 2 = {limit:.4g}; "
+                             f"this situation has positions in [{situation.point.min():.3g}, {situation.point.max():.3g}] "
+                             f"and travelled up to {situation.travelled.max():.4g} (build the env with bounded=False)")
+
     def check_instance(self, coords: np.ndarray) -> None:
         """With ``bounded``: refuse coordinates outside the unit square, which the bounds assume."""
         if self.bounded and (coords.min() < 0.0 or coords.max() > 1.0):

@@ -22,6 +22,7 @@ _REGISTRY: dict[str, tuple[str, str, str]] = {
     "mogls": ("solvers.mogls", "MOGLSSolver", "MOGLSConfig"),
     "exact": ("solvers.exact", "ExactSolver", "ExactConfig"),
     "reference": ("solvers.reference", "ReferenceSolver", "ReferenceConfig"),
+    "repair": ("solvers.repair", "RepairSolver", "RepairConfig"),
     "camo": ("camo.solver", "CAMOSolver", "CAMOSolverConfig"),
     "camo-ia": ("camo.solver", "CAMOSolver", "CAMOIAConfig"),
     "mo-parco": ("camo.solver", "CAMOSolver", "MOPARCOSolverConfig"),

@@ -38,7 +38,6 @@ from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
 from pymoo.util.randomized_argsort import randomized_argsort
 from scipy.spatial.distance import cdist
 
-from .encoding import canonical_hashes
 from .operators import (
     InversionLocalSearch,
     MTSPProblem,
@@ -150,9 +149,9 @@ def moead_replacement(
     return np.where(wins, best, -1)
 
 
-def first_unique(X: np.ndarray, n: int) -> np.ndarray:
-    """The rows of ``X`` that encode a solution no earlier row encodes, in order."""
-    _, first = np.unique(canonical_hashes(np.ascontiguousarray(X, dtype=np.int64), n), return_index=True)
+def first_unique(X: np.ndarray, problem) -> np.ndarray:
+    """The rows of ``X`` that encode a solution no earlier row encodes (``problem.hashes``), in order."""
+    _, first = np.unique(problem.hashes(X), return_index=True)
     return X[np.sort(first)]
 
 
@@ -177,7 +176,7 @@ class _ArrayGA:
     def initialize(self) -> None:
         X = self.sample(self.pop_size)
         if self.initial is not None:
-            X = first_unique(np.concatenate([self.initial(), X]), self.problem.n)[: self.pop_size]
+            X = first_unique(np.concatenate([self.initial(), X]), self.problem)[: self.pop_size]
         self.X, self.F = X, self.problem.objectives(X)
 
     def step(self) -> int:
@@ -190,7 +189,7 @@ class _ArrayGA:
         initial duplicate elimination)."""
         rs = self.random_state
         X = np.argsort(rs.random((m, self.problem.n_var)), axis=1).astype(np.int64)
-        return first_unique(X, self.problem.n)
+        return first_unique(X, self.problem)
 
     def front(self) -> np.ndarray:
         """Objective vectors of the current candidates, ``(k, 2)`` (the callback filters them)."""

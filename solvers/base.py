@@ -1,8 +1,12 @@
 """The one solver interface of the project.
 
-``solver.solve(instance, *, seed, callback=None) -> ParetoSet``. Every solver returns its final
-route sets; :func:`pareto_set` replays them through :func:`momtsp_env.replay` and keeps the
-non-dominated ones, so reported objectives never come from a solver's own arithmetic.
+``solver.solve(instance, *, seed, callback=None, situation=None) -> ParetoSet``. With a ``situation``
+(:class:`momtsp_env.Situation`, a plan part-way: robots mid-route, failed robots, added targets) the
+solver re-plans what is left. Either way a solver implements one method, :meth:`Solver.solve_residual`,
+on the left-over problem (:class:`momtsp_env.Residual`; for a fresh plan, the instance itself); the
+base class maps its routes back to whole routes and :func:`pareto_set` replays them through
+:func:`momtsp_env.replay` (from the situation) and keeps the non-dominated ones, so reported
+objectives never come from a solver's own arithmetic.
 """
 
 from __future__ import annotations
@@ -15,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from momtsp_env import Instance, non_dominated, pick, replay_many, route_lengths
+from momtsp_env import Instance, Residual, Situation, non_dominated, pick, replay_many, residual_of, route_lengths
 
 __all__ = ["ParetoSet", "Solver", "Callback", "pareto_set"]
 
@@ -54,26 +58,42 @@ class ParetoSet:
         lines = ["solution,f1,f2"] + [f"{i},{f1 * scale:.10g},{f2 * scale:.10g}" for i, (f1, f2) in enumerate(self.points)]
         return "\n".join(lines) + "\n"
 
-    def to_json(self, instance: Instance, names: Sequence[str] | None = None, scale: float = 1.0) -> str:
+    def to_json(self, instance: Instance, names: Sequence[str] | None = None, scale: float = 1.0,
+                situation: Situation | None = None) -> str:
         """Every solution's routes as JSON: per solution f1, f2 and per agent the ordered stops (names,
-        depot at both ends) and the length, all distances times ``scale``."""
+        depot at both ends) and the length, all distances times ``scale``. From a ``situation`` (a
+        re-plan) each agent also says how many of its stops were already ``executed`` and whether it
+        ``failed`` (a failed robot's stops end where it stopped), and lengths count what was travelled."""
         names = list(names) if names is not None else ["depot"] + [str(i) for i in range(1, instance.n + 1)]
         if len(names) != instance.n + 1:
             raise ValueError(f"names must give the depot and every node ({instance.n + 1}), got {len(names)}")
-        lengths = [route_lengths(instance.dist, routes) for routes in self.routes]
+        if situation is None:
+            lengths = [route_lengths(instance.dist, routes) for routes in self.routes]
+        else:
+            lengths = [situation.lengths(situation.suffixes(routes)) for routes in self.routes]
+
+        def agent(a: int, route, length: float) -> dict:
+            failed = situation is not None and bool(situation.failed[a])
+            stops = [names[0], *(names[v] for v in route)] + ([] if failed or not route else [names[0]])
+            entry = {"agent": a, "stops": stops, "length": float(length * scale)}
+            if situation is not None:
+                entry.update(executed=len(situation.executed[a]), failed=failed)
+            return entry
+
         solutions = [{
             "solution": i, "f1": float(self.points[i][0] * scale), "f2": float(self.points[i][1] * scale),
-            "agents": [{"agent": a, "stops": [names[0], *(names[v] for v in route), names[0]] if route else [names[0]],
-                        "length": float(lengths[i][a] * scale)} for a, route in enumerate(routes)],
+            "agents": [agent(a, route, lengths[i][a]) for a, route in enumerate(routes)],
         } for i, routes in enumerate(self.routes)]
         return json.dumps({"instance": instance.name, "n_agents": instance.n_agents, "solutions": solutions}, indent=1)
 
 
-def pareto_set(instance: Instance, solutions: Sequence[Sequence[Sequence[int]]], info: dict | None = None) -> ParetoSet:
-    """Replay ``solutions`` on ``instance`` and keep the non-dominated ones (duplicates once)."""
+def pareto_set(instance: Instance, solutions: Sequence[Sequence[Sequence[int]]], info: dict | None = None,
+               situation: Situation | None = None) -> ParetoSet:
+    """Replay ``solutions`` on ``instance`` (from ``situation`` when given: whole routes, executed stops
+    first) and keep the non-dominated ones (duplicates once)."""
     if len(solutions) == 0:
         raise ValueError("a solver returned no solution")
-    points = replay_many(instance, list(solutions))
+    points = replay_many(instance, list(solutions), situation)
     keep = non_dominated(points)
     routes = [[list(map(int, r)) for r in solutions[i]] for i in keep]
     return ParetoSet(routes=routes, points=points[keep], info=dict(info or {}))
@@ -88,9 +108,23 @@ class Solver(abc.ABC):
     def __init__(self, config) -> None:
         self.config = config
 
+    def solve(self, instance: Instance, *, seed: int = 0, callback: Callback | None = None,
+              situation: Situation | None = None) -> ParetoSet:
+        """Approximate the Pareto front of ``instance``, or with ``situation`` (whose instance is
+        ``instance``) the front of whole plans that keep its executed part; the same seed gives the
+        same result. A situation with every target visited has one plan left: each robot drives home."""
+        residual = residual_of(instance, situation)
+        if residual.instance is None:
+            solutions, info = [[[] for _ in range(residual.n_agents)]], {"seconds": 0.0}
+        else:
+            solutions, info = self.solve_residual(residual, seed=seed, callback=callback)
+        return pareto_set(instance, [residual.full_routes(routes) for routes in solutions], info, situation)
+
     @abc.abstractmethod
-    def solve(self, instance: Instance, *, seed: int, callback: Callback | None = None) -> ParetoSet:
-        """Approximate the Pareto front of ``instance``; the same seed gives the same result."""
+    def solve_residual(self, problem: Residual, *, seed: int, callback: Callback | None = None
+                       ) -> tuple[list[list[list[int]]], dict]:
+        """Route sets of ``problem`` (residual node ids 1..m, one route per active robot, each from the
+        robot's start: ``problem.starts``, ``problem.offsets``) and the solver's statistics."""
 
     def prepare(self) -> None:
         """Compile or load what the solver needs once per process (numba kernels, ...), so that a

@@ -12,6 +12,11 @@ crossovers and mutations work unchanged, and an O(n) decode keeps evaluation che
 (the order of the routes and of the delimiters does not matter) is handled by a canonical hash in
 duplicate elimination (:func:`canonical_hashes`).
 
+Re-planning from a situation (:class:`momtsp_env.Residual`) changes where routes start: agent ``r``
+starts at row ``starts[r]`` of the (augmented) distance matrix with ``offsets[r]`` already travelled,
+and the failed robots add ``base = (their total, their longest)`` to (f1, f2). A fresh plan has every
+start 0 and zero offsets and base, and the kernels then compute exactly what they computed before.
+
 The objectives computed here are the search's internal fitness only; every reported front is
 recomputed by :func:`momtsp_env.replay`.
 """
@@ -53,11 +58,11 @@ def decode(x: np.ndarray, n: int, n_agents: int) -> list[list[int]]:
 
 
 @nb.njit(cache=True)
-def decode_into(x, n, R, cnt):
-    """Fill ``R: (A, n+2)`` with depot-padded routes ``[0, nodes..., 0]`` and ``cnt: (A,)`` sizes."""
+def decode_into(x, n, R, cnt, starts):
+    """Fill ``R: (A, n+2)`` with padded routes ``[starts[r], nodes..., 0]`` and ``cnt: (A,)`` sizes."""
     r = 0
     cnt[:] = 0
-    R[:, 0] = 0
+    R[:, 0] = starts
     for v in x:
         if v >= n:
             R[r, cnt[r] + 1] = 0
@@ -82,23 +87,28 @@ def encode_into(R, cnt, n, out):
 
 
 @nb.njit(cache=True)
-def population_objectives(X, dist, n):
-    """(total length, makespan) of each row of ``X: (m, n+A-1)``; returns ``(m, 2)`` float64."""
+def population_objectives(X, dist, n, starts, offsets, base):
+    """(total length, makespan) of each row of ``X: (m, n+A-1)``; returns ``(m, 2)`` float64.
+
+    Route ``r`` starts at row ``starts[r]`` of ``dist`` with ``offsets[r]`` travelled; ``base: (2,)`` is
+    the failed robots' (total, longest)."""
     m = X.shape[0]
     F = np.empty((m, 2))
     for row in range(m):
-        total = 0.0
-        longest = 0.0
-        length = 0.0
-        prev = 0
+        total = base[0]
+        longest = base[1]
+        r = 0
+        length = offsets[0]
+        prev = starts[0]
         for v in X[row]:
             if v >= n:
                 length += dist[prev, 0]
                 total += length
                 if length > longest:
                     longest = length
-                length = 0.0
-                prev = 0
+                r += 1
+                length = offsets[r]
+                prev = starts[r]
             else:
                 node = v + 1
                 length += dist[prev, node]
@@ -121,11 +131,12 @@ def _mix(h):
 
 
 @nb.njit(cache=True)
-def canonical_hashes(X, n):
+def canonical_hashes(X, n, symmetric):
     """A 64-bit key per row that is equal for encodings of the same solution.
 
-    Invariant to the order of the routes, to reversing a route, and to which delimiter is which;
-    idle agents do not count.
+    ``symmetric`` (agents interchangeable, every route starts at the depot): invariant to the order of
+    the routes, to reversing a route, and to which delimiter is which; idle agents do not count.
+    Otherwise (routes from robots' own positions) a route's agent and direction are part of the key.
     """
     m, length = X.shape
     keys = np.zeros(m, dtype=np.uint64)
@@ -133,6 +144,7 @@ def canonical_hashes(X, n):
     for row in range(m):
         key = np.uint64(0)
         start = 0
+        route = 0
         for pos in range(length + 1):
             end_of_route = pos == length or X[row, pos] >= n
             if not end_of_route:
@@ -140,12 +152,15 @@ def canonical_hashes(X, n):
                 continue
             size = pos - start
             if size > 0:
-                forward = buf[start] <= buf[pos - 1]
+                forward = (not symmetric) or buf[start] <= buf[pos - 1]
                 h = np.uint64(1469598103934665603)
+                if not symmetric:
+                    h = _mix(h ^ np.uint64(route + 7919))
                 for k in range(size):
                     v = buf[start + k] if forward else buf[pos - 1 - k]
                     h = _mix(h ^ np.uint64(v + 1))
                 key += _mix(h + np.uint64(size))
             start = pos + 1
+            route += 1
         keys[row] = key
     return keys

@@ -7,6 +7,11 @@
    partition once; fewer blocks = idle agents) has ``f1 = sum c(block)``, ``f2 = max c(block)``;
    a streaming Pareto archive keeps the non-dominated ones, with one optimal route set per point.
 
+Re-planning (:class:`momtsp_env.Residual`): a robot starts from its own position with its travelled
+offset, so the DP runs once per robot from its start row (``c_r(S)`` = offset + the best path start
+-> S -> depot, ``c_r(empty)`` = offset + start -> depot), blocks belong to robots (every assignment of
+nodes to robots, ``A^n`` of them, instead of partitions), and the failed robots' part enters (f1, f2).
+
 Cost: the DP holds ``2^n * n`` float64 (n = 20: 168 MB) and takes O(2^n n^2) steps; the
 enumeration visits ``sum_{k <= A} S(n, k)`` partitions (Stirling numbers of the second kind:
 n = 20, A = 2: 5.2e5; n = 14, A = 3: 8.0e5; n = 16, A = 4: 1.7e8). Instances beyond
@@ -22,9 +27,9 @@ from typing import ClassVar
 import numba as nb
 import numpy as np
 
-from momtsp_env import Instance
+from momtsp_env import Instance, Residual, residual_of
 
-from .base import Callback, ParetoSet, Solver, pareto_set
+from .base import Callback, Solver
 
 __all__ = ["ExactConfig", "ExactSolver", "subset_tour_costs", "partition_count", "exact_front"]
 
@@ -44,12 +49,12 @@ class ExactConfig:
 
 
 @nb.njit(cache=True)
-def _held_karp(dist, n):
+def _held_karp(dist, n, start):
     size = 1 << n
     dp = np.full((size, n), np.inf)
     parent = np.full((size, n), -1, dtype=np.int8)
     for j in range(n):
-        dp[1 << j, j] = dist[0, j + 1]
+        dp[1 << j, j] = dist[start, j + 1]
     for mask in range(1, size):
         for j in range(n):
             cur = dp[mask, j]
@@ -64,6 +69,7 @@ def _held_karp(dist, n):
                     dp[nxt, k] = cand
                     parent[nxt, k] = j
     cost = np.zeros(size)
+    cost[0] = dist[start, 0]
     last = np.full(size, -1, dtype=np.int8)
     for mask in range(1, size):
         best = np.inf
@@ -77,10 +83,11 @@ def _held_karp(dist, n):
     return cost, last, parent
 
 
-def subset_tour_costs(instance: Instance) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Optimal closed-tour cost of every subset (bit k = node k+1), ``(2^n,)``, and the DP's
-    back-pointers ``(last (2^n,), parent (2^n, n))`` for :func:`_tour`."""
-    return _held_karp(np.ascontiguousarray(instance.dist), instance.n)
+def subset_tour_costs(dist: np.ndarray, n: int, start: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Optimal cost of start -> every subset -> depot (bit k = node k+1; a closed tour for start 0),
+    ``(2^n,)``, and the DP's back-pointers ``(last (2^n,), parent (2^n, n))`` for :func:`_tour`;
+    ``dist``: the (augmented) matrix whose rows 0..n are the depot and the nodes."""
+    return _held_karp(np.ascontiguousarray(dist), n, start)
 
 
 def _tour(mask: int, last: np.ndarray, parent: np.ndarray) -> list[int]:
@@ -95,11 +102,13 @@ def _tour(mask: int, last: np.ndarray, parent: np.ndarray) -> list[int]:
 
 
 @nb.njit(cache=True)
-def _partitions_front(cost, n, a):
+def _partitions_front(cost, n, a, labelled, base):
     """Non-dominated (f1, f2) over partitions into <= a blocks; returns points and block masks.
 
-    Partitions are restricted growth strings ``label`` (``label[0] = 0``, ``label[i] <=
-    max(label[:i]) + 1``, labels < a), visited in lexicographic order; equal points keep the first.
+    ``cost: (a, 2^n)``, block ``b``'s cost is ``cost[b, mask]``; ``base``: (total, longest) added to
+    (f1, f2). Unlabelled (interchangeable agents): partitions are restricted growth strings ``label``
+    (``label[0] = 0``, ``label[i] <= max(label[:i]) + 1``, labels < a); labelled: every ``label`` in
+    ``0..a-1`` per node. Visited in lexicographic order; equal points keep the first.
     """
     cap = 64
     pts = np.empty((cap, 2))
@@ -112,10 +121,10 @@ def _partitions_front(cost, n, a):
         masks[:] = 0
         for k in range(n):
             masks[label[k]] |= 1 << k
-        f1 = 0.0
-        f2 = 0.0
+        f1 = base[0]
+        f2 = base[1]
         for b in range(a):
-            c = cost[masks[b]]
+            c = cost[b, masks[b]]
             f1 += c
             if c > f2:
                 f2 = c
@@ -143,54 +152,64 @@ def _partitions_front(cost, n, a):
             pts[count, 1] = f2
             blocks[count] = masks
             count += 1
-        # next restricted growth string: bump the rightmost label that can grow, zero the rest
+        # next label string: bump the rightmost label that can grow, zero the rest
+        first = 0 if labelled else 1
         i = n - 1
-        while i >= 1 and label[i] >= min(top[i - 1] + 1, a - 1):
+        while i >= first and label[i] >= (a - 1 if labelled else min(top[i - 1] + 1, a - 1)):
             i -= 1
-        if i < 1:
+        if i < first:
             break
         label[i] += 1
-        top[i] = max(top[i - 1], label[i])
+        top[i] = label[i] if i == 0 else max(top[i - 1], label[i])
         for j in range(i + 1, n):
             label[j] = 0
             top[j] = top[j - 1]
     return pts[:count], blocks[:count]
 
 
-def partition_count(n: int, n_agents: int) -> int:
-    """Partitions of n labelled nodes into at most n_agents blocks (sum of Stirling numbers)."""
+def partition_count(n: int, n_agents: int, labelled: bool = False) -> int:
+    """Partitions of n labelled nodes into at most n_agents blocks (sum of Stirling numbers), or with
+    ``labelled`` blocks (robots that differ) every assignment, ``n_agents ** n``."""
+    if labelled:
+        return n_agents ** n
     row = [1] + [0] * n_agents  # S(0, k)
     for m in range(1, n + 1):
         row = [0] + [k * row[k] + row[k - 1] for k in range(1, n_agents + 1)]
     return sum(row[1:]) if n else 1
 
 
-def exact_front(instance: Instance, max_nodes: int = 20, max_partitions: float = 5e7) -> tuple[np.ndarray, list]:
-    """The exact front ``(k, 2)`` (f1 ascending) and one optimal route set per point."""
-    n, a = instance.n, instance.n_agents
+def exact_front(problem: Instance | Residual, max_nodes: int = 20, max_partitions: float = 5e7) -> tuple[np.ndarray, list]:
+    """The exact front ``(k, 2)`` (f1 ascending) and one optimal route set per point, of an instance
+    or a residual problem (its internal (f1, f2); reported objectives come from replay)."""
+    residual = problem if isinstance(problem, Residual) else residual_of(problem, None)
+    n, a = residual.n, residual.n_agents
+    labelled = not residual.symmetric
     if n > max_nodes:
         raise ValueError(f"exact solver: n={n} exceeds max_nodes={max_nodes} (its subset DP needs 2^n*n*9 bytes)")
-    count = partition_count(n, a)
+    count = partition_count(n, a, labelled)
     if count > max_partitions:
-        raise ValueError(
-            f"exact solver: n={n} with {a} agents has {count:.3g} partitions, over max_partitions={max_partitions:.3g}"
-        )
-    cost, last, parent = subset_tour_costs(instance)
-    pts, blocks = _partitions_front(cost, n, a)
+        what = "assignments to robots" if labelled else "partitions"
+        raise ValueError(f"exact solver: n={n} with {a} agents has {count:.3g} {what}, over max_partitions={max_partitions:.3g}")
+    tables = {}
+    for start in dict.fromkeys(residual.starts.tolist()):
+        tables[start] = subset_tour_costs(residual.dist, n, start)
+    cost = np.stack([tables[int(s)][0] + residual.offsets[r] for r, s in enumerate(residual.starts)])
+    pts, blocks = _partitions_front(cost, n, a, labelled, np.ascontiguousarray(residual.base, dtype=np.float64))
     order = np.lexsort((pts[:, 1], pts[:, 0]))
-    routes = [[_tour(int(m), last, parent) if m else [] for m in blocks[i]] for i in order]
+    routes = []
+    for i in order:
+        routes.append([_tour(int(m), *tables[int(residual.starts[r])][1:]) if m else [] for r, m in enumerate(blocks[i])])
     return pts[order], routes
 
 
 class ExactSolver(Solver):
     name = "exact"
 
-    def solve(self, instance: Instance, *, seed: int = 0, callback: Callback | None = None) -> ParetoSet:
+    def solve_residual(self, problem: Residual, *, seed: int = 0, callback: Callback | None = None):
         """The exact front (``seed`` is unused: the result is deterministic)."""
         cfg = self.config
         start = time.perf_counter()
-        _, routes = exact_front(instance, cfg.max_nodes, cfg.max_partitions)
-        result = pareto_set(instance, routes, {"seconds": time.perf_counter() - start})
+        points, routes = exact_front(problem, cfg.max_nodes, cfg.max_partitions)
         if callback is not None:
-            callback(1, result.points)
-        return result
+            callback(1, points)
+        return routes, {"seconds": time.perf_counter() - start}

@@ -1,9 +1,13 @@
 """MTSP local search (after Lacomme, Prins and Sevaux 2006): numba kernels with O(1) move deltas.
 
-Routes live in a depot-padded array ``R: (A, n+2)`` (route ``r`` is ``R[r, 0..cnt[r]+1]``, with
-``R[r, 0] = R[r, cnt[r]+1] = 0``), tour lengths in ``L: (A,)`` and prefix lengths in
-``P: (A, n+2)`` (``P[r, k]`` = distance from the depot to position ``k`` along route ``r``).
-Distances must be symmetric (every :class:`momtsp_env.Instance` is).
+Routes live in a padded array ``R: (A, n+2)`` (route ``r`` is ``R[r, 0..cnt[r]+1]``, with
+``R[r, 0] = starts[r]`` and ``R[r, cnt[r]+1] = 0``), tour lengths in ``L: (A,)`` and prefix lengths
+in ``P: (A, n+2)`` (``P[r, k]`` = ``offsets[r]`` plus the distance from the start to position ``k``
+along route ``r``). A fresh plan starts every route at the depot (row 0) with no offset; a re-plan
+(:class:`momtsp_env.Residual`) starts each at its robot's own row of an augmented distance matrix,
+whose first ``n+1`` rows are the nodes; no move ever changes position 0. The failed robots' part
+``base = (total, longest)`` enters (f1, f2). Distances must be symmetric (every
+:class:`momtsp_env.Instance` and every residual matrix is).
 
 Moves, each with a pure ``delta_*`` function returning the new lengths of the routes it touches:
 
@@ -38,6 +42,8 @@ __all__ = [
     "SCALARIZATIONS",
     "local_search",
     "local_search_population",
+    "fresh_origin",
+    "residual_origin",
     "routes_state",
     "recompute",
     "neighbor_lists",
@@ -68,7 +74,6 @@ _TOL = 1e-10
 def recompute(S, dist, r):
     """Recompute prefix lengths, length and node positions of route ``r`` (O(route size))."""
     R, cnt, L, P, pr, pi = S
-    P[r, 0] = 0.0
     for k in range(1, cnt[r] + 2):
         P[r, k] = P[r, k - 1] + dist[R[r, k - 1], R[r, k]]
     L[r] = P[r, cnt[r] + 1]
@@ -78,21 +83,25 @@ def recompute(S, dist, r):
 
 
 @nb.njit(cache=True)
-def routes_state(x, dist, n, a):
-    """Decode permutation ``x`` into a state ``(R, cnt, L, P, pr, pi)``."""
+def routes_state(x, dist, n, a, starts, offsets):
+    """Decode permutation ``x`` into a state ``(R, cnt, L, P, pr, pi)``; route ``r`` starts at row
+    ``starts[r]`` of ``dist`` with ``offsets[r]`` travelled (``P[r, 0]``, kept by every move)."""
     R = np.zeros((a, n + 2), dtype=np.int64)
     cnt = np.zeros(a, dtype=np.int64)
-    decode_into(x, n, R, cnt)
+    decode_into(x, n, R, cnt, starts)
     pr = np.full(n + 1, -1, dtype=np.int64)
     pi = np.full(n + 1, -1, dtype=np.int64)
-    S = (R, cnt, np.zeros(a), np.zeros((a, n + 2)), pr, pi)
+    P = np.zeros((a, n + 2))
+    P[:, 0] = offsets
+    S = (R, cnt, np.zeros(a), P, pr, pi)
     for r in range(a):
         recompute(S, dist, r)
     return S
 
 
 def neighbor_lists(dist: np.ndarray, k: int) -> np.ndarray:
-    """The ``k`` nearest other nodes of every node, ``(n+1, k)`` int64 (row 0, the depot, unused)."""
+    """The ``k`` nearest other nodes of every node, ``(n+1, k)`` int64 (row 0, the depot, unused), from
+    the node part ``dist: (n+1, n+1)`` of the distances."""
     n = dist.shape[0] - 1
     k = max(1, min(k, n - 1)) if n > 1 else 1
     d = dist[:, 1:].copy()
@@ -265,8 +274,9 @@ def _better(f1n, f2n, f, gcur, w, z, s, kind):
 
 @nb.njit(cache=True, inline="always")
 def _update_f(L, f):
-    total = 0.0
-    longest = 0.0
+    # f = (f1, f2, base total, base longest): the failed robots' part is in f[2], f[3]
+    total = f[2]
+    longest = f[3]
     for r in range(L.size):
         total += L[r]
         if L[r] > longest:
@@ -277,7 +287,7 @@ def _update_f(L, f):
 
 # -- neighbourhood scans: granular (Toth and Vigo 2003), node by node ----------------------------
 # Candidate moves make a node ``v`` adjacent to one of its nearest neighbours ``nbr[v]``;
-# relocations of ``v`` to the ends of every route (next to the depot) and into one idle agent are
+# relocations of ``v`` to the ends of every route (next to its start and the depot) and into one idle agent (per start) are
 # always tried. The driver keeps a queue of "dirty" nodes (don't-look bits, Bentley 1992): a node
 # leaves it when no move around it improves, and re-enters when a move changes its adjacency.
 
@@ -297,12 +307,12 @@ def _top3(L):
 
 
 @nb.njit(cache=True, inline="always")
-def _om(L, top, r1, r2):
-    """Longest length among routes other than ``r1`` and ``r2`` (0 if none)."""
+def _om(L, top, r1, r2, floor):
+    """Longest length among routes other than ``r1`` and ``r2``, and ``floor`` (the failed robots')."""
     for t in top:
         if t >= 0 and t != r1 and t != r2:
-            return L[t]
-    return 0.0
+            return max(L[t], floor)
+    return floor
 
 
 # A found move is written to ``mv`` = (operator, r1, i, r2, j, k, rev) and applied by ``_apply``
@@ -321,7 +331,7 @@ def _node_two_opt(S, dist, nbr, f, w, z, s, kind, gcur, top, v, mv):
     R, cnt, L, P, pr, pi = S
     r = pr[v]
     iv = pi[v]
-    om = _om(L, top, r, r)
+    om = _om(L, top, r, r, f[3])
     for u in nbr[v]:
         if pr[u] != r:
             continue
@@ -344,7 +354,7 @@ def _node_or_opt(S, dist, nbr, f, w, z, s, kind, gcur, top, v, mv):
     r = pr[v]
     i = pi[v]
     m = cnt[r]
-    om = _om(L, top, r, r)
+    om = _om(L, top, r, r, f[3])
     for k in range(1, 4):
         if i + k - 1 > m or m - k < 1:
             break
@@ -372,7 +382,7 @@ def _node_or_opt(S, dist, nbr, f, w, z, s, kind, gcur, top, v, mv):
 def _pair_better(L, f, w, z, s, kind, gcur, top, r1, r2, l1, l2):
     """Is a move that gives routes ``r1, r2`` the lengths ``l1, l2`` an improvement?"""
     f1n = f[0] + l1 - L[r1] + l2 - L[r2]
-    f2n = max(max(l1, l2), _om(L, top, r1, r2))
+    f2n = max(max(l1, l2), _om(L, top, r1, r2, f[3]))
     return _better(f1n, f2n, f, gcur, w, z, s, kind)
 
 
@@ -395,14 +405,14 @@ def _node_relocate(S, dist, nbr, f, w, z, s, kind, gcur, top, v, mv):
         for j in (pi[u], pi[u] - 1):
             if _relocate_ok(R, L, dist, f, w, z, s, kind, gcur, top, r1, i, r2, j):
                 return _found(mv, RELOCATE, r1, i, r2, j, 0, 0)
-    seen_empty = False
+    seen_empty = -1
     for r2 in range(a):
         if r2 == r1:
             continue
         if cnt[r2] == 0:
-            if seen_empty:
-                continue  # all idle agents are alike: try one
-            seen_empty = True
+            if seen_empty >= 0 and R[r2, 0] == R[seen_empty, 0] and P[r2, 0] == P[seen_empty, 0]:
+                continue  # idle agents with the same start and offset are alike: try one
+            seen_empty = r2
         for j in (0, cnt[r2]):
             if _relocate_ok(R, L, dist, f, w, z, s, kind, gcur, top, r1, i, r2, j):
                 return _found(mv, RELOCATE, r1, i, r2, j, 0, 0)
@@ -467,8 +477,9 @@ def _apply(S, dist, mv, touched):
         nodes = (R[r1, i], R[r1, i + 1], R[r2, j], R[r2, j + 1], 0, 0)
         apply_two_opt_star(S, dist, r1, i, r2, j)
     touched[0] = 0
+    n_rows = S[4].size  # nodes 0..n: a route's start row (a robot's own, > n) is no node
     for v in nodes:
-        if v > 0:
+        if 0 < v < n_rows:
             touched[0] += 1
             touched[touched[0]] = v
 
@@ -483,10 +494,11 @@ def _push(queue, dirty, head, size, v):
 
 
 @nb.njit(cache=True)
-def _search(S, dist, nbr, w, z, s, kind, max_steps):
+def _search(S, dist, nbr, w, z, s, kind, max_steps, base):
     R, cnt, L, P, pr, pi = S
     n = pr.size - 1
-    f = np.zeros(2)
+    f = np.zeros(4)
+    f[2], f[3] = base[0], base[1]
     _update_f(L, f)
     queue = np.random.permutation(n) + 1  # circular FIFO of dirty nodes
     head, size = 0, n
@@ -534,28 +546,41 @@ def _search(S, dist, nbr, w, z, s, kind, max_steps):
 
 
 @nb.njit(cache=True)
-def local_search(x, dist, nbr, n, a, w, z, s, kind, max_steps, seed):
+def local_search(x, dist, nbr, n, a, w, z, s, kind, max_steps, seed, starts, offsets, base):
     """Improve permutation ``x`` for weights ``w: (2,)``; returns ``(new x, improving moves made)``.
 
     ``nbr``: neighbour lists (:func:`neighbor_lists`); ``z``/``s``: (2,) ideal point and scale of
-    the objectives; ``kind``: WEIGHTED_SUM or TCHEBYCHEFF; ``seed`` fixes the random scan order.
+    the objectives; ``kind``: WEIGHTED_SUM or TCHEBYCHEFF; ``seed`` fixes the random scan order;
+    ``starts, offsets, base``: where the routes start (module doc; zeros for a fresh plan).
     """
     np.random.seed(seed)
-    S = routes_state(x, dist, n, a)
+    S = routes_state(x, dist, n, a, starts, offsets)
     ws = w / s
-    steps = _search(S, dist, nbr, ws, z, s, kind, max_steps)
+    steps = _search(S, dist, nbr, ws, z, s, kind, max_steps, base)
     out = np.empty_like(x)
     encode_into(S[0], S[1], n, out)
     return out, steps
 
 
 @nb.njit(cache=True)
-def local_search_population(X, dist, nbr, n, a, W, z, s, kind, max_steps, seeds):
+def local_search_population(X, dist, nbr, n, a, W, z, s, kind, max_steps, seeds, starts, offsets, base):
     """:func:`local_search` on every row of ``X: (m, n+A-1)`` with weights ``W: (m, 2)``."""
     out = np.empty_like(X)
     for row in range(X.shape[0]):
-        out[row], _ = local_search(X[row], dist, nbr, n, a, W[row], z, s, kind, max_steps, seeds[row])
+        out[row], _ = local_search(X[row], dist, nbr, n, a, W[row], z, s, kind, max_steps, seeds[row], starts, offsets,
+                                   base)
     return out
+
+
+def fresh_origin(n_agents: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(starts, offsets, base)`` of a fresh plan: every route from the depot, nothing travelled."""
+    return np.zeros(n_agents, dtype=np.int64), np.zeros(n_agents), np.zeros(2)
+
+
+def residual_origin(residual) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(starts, offsets, base)`` of a :class:`momtsp_env.Residual` (a re-plan)."""
+    return (np.ascontiguousarray(residual.starts, dtype=np.int64), np.ascontiguousarray(residual.offsets, dtype=np.float64),
+            np.ascontiguousarray(residual.base, dtype=np.float64))
 
 
 def improve(
@@ -569,23 +594,30 @@ def improve(
     scale: np.ndarray | None = None,
     max_steps: int = 30,
     neighbors: int = 10,
+    residual=None,
 ) -> np.ndarray:
     """The local search on every row of ``X: (m, n+A-1)`` (delimiter encodings), keyword form.
 
-    ``weights: (m, 2)`` per row; ``scalarization`` "tchebycheff" or "weighted_sum" of
-    ``(f - ideal) / scale`` (default ideal 0, scale 1); at most ``max_steps`` improving moves per row;
-    ``neighbors`` nearest neighbours per node (granular moves); ``seeds: (m,)`` fix the scan orders.
-    Returns the improved encodings ``(m, n+A-1)``.
+    ``dist: (n+1, n+1)`` of a fresh plan, or ``residual`` (a :class:`momtsp_env.Residual`: its matrix,
+    starts and offsets; ``dist`` is then ignored and may be None); ``weights: (m, 2)`` per row;
+    ``scalarization`` "tchebycheff" or "weighted_sum" of ``(f - ideal) / scale`` (default ideal 0,
+    scale 1); at most ``max_steps`` improving moves per row; ``neighbors`` nearest neighbours per node
+    (granular moves); ``seeds: (m,)`` fix the scan orders. Returns the improved encodings ``(m, n+A-1)``.
     """
     if scalarization not in SCALARIZATIONS:
         raise ValueError(f"scalarization must be one of {list(SCALARIZATIONS)}, got {scalarization!r}")
-    dist = np.ascontiguousarray(dist, dtype=np.float64)
-    n = dist.shape[0] - 1
     X = np.ascontiguousarray(X, dtype=np.int64)
-    n_agents = X.shape[1] - n + 1
+    if residual is None:
+        dist = np.ascontiguousarray(dist, dtype=np.float64)
+        n = dist.shape[0] - 1
+        n_agents = X.shape[1] - n + 1
+        origin = fresh_origin(n_agents)
+    else:
+        dist, n, n_agents = np.ascontiguousarray(residual.dist), residual.n, residual.n_agents
+        origin = residual_origin(residual)
     W = np.ascontiguousarray(np.broadcast_to(weights, (len(X), 2)), dtype=np.float64)
     z = np.zeros(2) if ideal is None else np.asarray(ideal, dtype=np.float64)
     s = np.ones(2) if scale is None else np.asarray(scale, dtype=np.float64)
-    nbr = neighbor_lists(dist, neighbors)
+    nbr = neighbor_lists(dist[:n + 1, :n + 1], neighbors)
     return local_search_population(X, dist, nbr, n, n_agents, W, z, s, SCALARIZATIONS[scalarization], int(max_steps),
-                                   np.asarray(seeds, dtype=np.int64))
+                                   np.asarray(seeds, dtype=np.int64), *origin)

@@ -27,10 +27,10 @@ from pymoo.operators.selection.tournament import TournamentSelection
 from pymoo.util.ref_dirs import get_reference_directions
 from tqdm.auto import tqdm
 
-from momtsp_env import Instance, non_dominated
+from momtsp_env import Instance, Residual, non_dominated
 
 from .array_moea import ArrayMOEAD, ArrayNSGA2, ArrayNSGA3
-from .base import Callback, ParetoSet, Solver, pareto_set
+from .base import Callback, Solver
 from .encoding import decode, encode
 from .operators import (
     ArrayMating,
@@ -119,8 +119,8 @@ class MOEADConfig(MOEAConfig):
     """probability of mating within the neighbourhood (the paper's 0.7)"""
 
 
-def warm_start(instance: Instance, init: str | None, seed: int, own_name: str) -> np.ndarray | None:
-    """Encodings ``(k, n+A-1)`` of the front solver ``init`` finds on ``instance`` (None without one)."""
+def warm_start(problem: Residual, init: str | None, seed: int, own_name: str) -> np.ndarray | None:
+    """Encodings ``(k, n+A-1)`` of the front solver ``init`` finds on ``problem`` (None without one)."""
     if init is None:
         return None
     from . import available_solvers, get_solver
@@ -128,8 +128,8 @@ def warm_start(instance: Instance, init: str | None, seed: int, own_name: str) -
     if init == own_name or init not in available_solvers():
         valid = [s for s in available_solvers() if s != own_name]
         raise ValueError(f"init must name another registered solver ({valid}), got {init!r}")
-    front = get_solver(init, progress=False).solve(instance, seed=seed)
-    return np.stack([encode(routes, instance.n) for routes in front.routes])
+    routes, _ = get_solver(init, progress=False).solve_residual(problem, seed=seed)
+    return np.stack([encode(r, problem.n) for r in routes])
 
 
 def random_fill(X0: np.ndarray | None, size: int, n_var: int, seed: int) -> np.ndarray | None:
@@ -267,24 +267,23 @@ class _MOEASolver(Solver):
         X = random_fill(X0, size, problem.n_var, seed)
         return PermutationRandomSampling() if X is None else X
 
-    def solve(self, instance: Instance, *, seed: int, callback: Callback | None = None) -> ParetoSet:
+    def solve_residual(self, problem: Residual, *, seed: int, callback: Callback | None = None):
         cfg = self.config
         if cfg.engine not in ENGINES:
             raise ValueError(f"engine must be one of {list(ENGINES)}, got {cfg.engine!r}")
         if cfg.progress:
             self.prepare()
-        problem = MTSPProblem(instance)
-        initial = (lambda: warm_start(instance, cfg.init, seed, self.name)) if cfg.init is not None else None
+        mtsp = MTSPProblem(problem)
+        initial = (lambda: warm_start(problem, cfg.init, seed, self.name)) if cfg.init is not None else None
         if cfg.engine == "pymoo":
-            stepper = PymooStepper(lambda X0: self._algorithm(problem, X0, seed), problem, cfg.n_gen, seed, initial)
+            stepper = PymooStepper(lambda X0: self._algorithm(mtsp, X0, seed), mtsp, cfg.n_gen, seed, initial)
         else:
-            stepper = self._array_algorithm(problem, seed, initial)
+            stepper = self._array_algorithm(mtsp, seed, initial)
         X, info = run_generations(
             stepper, n_gen=cfg.n_gen, time_limit=cfg.time_limit, progress=cfg.progress, callback=callback,
-            desc=f"{self.name} {instance.name}".strip(),
+            desc=f"{self.name} {problem.instance.name}".strip(),
         )
-        solutions = [decode(x, instance.n, instance.n_agents) for x in X]
-        return pareto_set(instance, solutions, info)
+        return [decode(x, problem.n, problem.n_agents) for x in X], info
 
 
 class NSGA2Solver(_MOEASolver):
@@ -297,7 +296,7 @@ class NSGA2Solver(_MOEASolver):
             pop_size=cfg.pop_size,
             sampling=self._sampling(X0, cfg.pop_size, problem, seed),
             mating=ArrayMating(selection, OrderCrossover(cfg.crossover_prob), cfg.mutation()),
-            eliminate_duplicates=CanonicalDuplicateElimination(problem.n),
+            eliminate_duplicates=CanonicalDuplicateElimination(problem),
         )
 
     def _array_algorithm(self, problem, seed, initial):
@@ -318,7 +317,7 @@ class NSGA3Solver(_MOEASolver):
             mating=ArrayMating(
                 TournamentSelection(func_comp=random_tournament), OrderCrossover(cfg.crossover_prob), cfg.mutation()
             ),
-            eliminate_duplicates=CanonicalDuplicateElimination(problem.n),
+            eliminate_duplicates=CanonicalDuplicateElimination(problem),
         )
 
     def _array_algorithm(self, problem, seed, initial):

@@ -19,12 +19,12 @@ import numpy as np
 from pymoo.core.algorithm import Algorithm
 from pymoo.core.population import Population
 
-from momtsp_env import Instance, non_dominated
+from momtsp_env import Residual, non_dominated
 from momtsp_env.scalarization import tchebycheff, weighted_sum
 
-from .base import Callback, ParetoSet, Solver, pareto_set
-from .encoding import canonical_hashes, decode
-from .local_search import SCALARIZATIONS, TCHEBYCHEFF, WEIGHTED_SUM, local_search, local_search_population
+from .base import Callback, Solver
+from .encoding import decode
+from .local_search import SCALARIZATIONS, TCHEBYCHEFF, WEIGHTED_SUM
 from .array_moea import first_unique
 from .moea import PymooStepper, run_generations, warm_start, warm_up
 from .operators import MTSPProblem, OrderCrossover, random_weights
@@ -104,13 +104,10 @@ class MOGLS(Algorithm):
         p, rs, cfg = self.problem, self.random_state, self.config
         X = np.argsort(rs.random((cfg.pop_size, p.n_var)), axis=1).astype(np.int64)
         if self.initial is not None:
-            X = first_unique(np.concatenate([self.initial, X]), p.n)[: cfg.pop_size]
+            X = first_unique(np.concatenate([self.initial, X]), p)[: cfg.pop_size]
         W = random_weights(rs, len(X))
         seeds = rs.integers(0, 2**31 - 1, size=len(X))
-        X = local_search_population(
-            X, p.dist, p.neighbors(cfg.ls_neighbors), p.n, p.n_agents, W, np.zeros(2), np.ones(2),
-            self.kind, cfg.ls_steps, seeds,
-        )
+        X = p.local_search(X, W, np.zeros(2), np.ones(2), self.kind, cfg.ls_steps, seeds, cfg.ls_neighbors)
         return Population.new("X", X)
 
     def _initialize_advance(self, infills=None, **kwargs):
@@ -127,10 +124,8 @@ class MOGLS(Algorithm):
         a, b = rs.choice(elite, size=2, replace=False)
         child = self.crossover.mate(self.cs_X[a][None], self.cs_X[b][None], rs)[0]
         ideal, span = self._scale()
-        child, _ = local_search(
-            child, p.dist, p.neighbors(cfg.ls_neighbors), p.n, p.n_agents, w, ideal, span,
-            self.kind, cfg.ls_steps, int(rs.integers(0, 2**31 - 1)),
-        )
+        child = p.local_search(child[None], w[None], ideal, span, self.kind, cfg.ls_steps,
+                               rs.integers(0, 2**31 - 1, size=1), cfg.ls_neighbors)[0]
         self._weights, self._elite = w, elite
         return Population.new("X", child[None])
 
@@ -139,8 +134,7 @@ class MOGLS(Algorithm):
         f = np.asarray(infills.get("F"), dtype=np.float64)
         elite_g = self._g(self.cs_F[self._elite], self._weights)
         better = self._g(f, self._weights)[0] < elite_g.max()
-        n = self.problem.n
-        fresh = canonical_hashes(x, n)[0] not in set(canonical_hashes(self.cs_X[self._elite], n).tolist())
+        fresh = self.problem.hashes(x)[0] not in set(self.problem.hashes(self.cs_X[self._elite]).tolist())
         if better and fresh:
             if len(self.cs_X) >= self.config.pop_size:  # queue: the oldest leaves
                 self.cs_X, self.cs_F = self.cs_X[1:], self.cs_F[1:]
@@ -158,16 +152,15 @@ class MOGLSSolver(Solver):
     def prepare(self) -> None:
         warm_up(self.name, type(self), self.config)
 
-    def solve(self, instance: Instance, *, seed: int, callback: Callback | None = None) -> ParetoSet:
+    def solve_residual(self, problem: Residual, *, seed: int, callback: Callback | None = None):
         cfg = self.config
         if cfg.progress:
             self.prepare()
-        problem = MTSPProblem(instance)
-        initial = (lambda: warm_start(instance, cfg.init, seed, self.name)) if cfg.init is not None else None
+        mtsp = MTSPProblem(problem)
+        initial = (lambda: warm_start(problem, cfg.init, seed, self.name)) if cfg.init is not None else None
         X, info = run_generations(
-            PymooStepper(lambda X0: MOGLS(cfg, X0), problem, cfg.n_iter, seed, initial), n_gen=cfg.n_iter,
+            PymooStepper(lambda X0: MOGLS(cfg, X0), mtsp, cfg.n_iter, seed, initial), n_gen=cfg.n_iter,
             time_limit=cfg.time_limit,
-            progress=cfg.progress, callback=callback, desc=f"mogls {instance.name}".strip(),
+            progress=cfg.progress, callback=callback, desc=f"mogls {problem.instance.name}".strip(),
         )
-        solutions = [decode(x, instance.n, instance.n_agents) for x in X]
-        return pareto_set(instance, solutions, info)
+        return [decode(x, problem.n, problem.n_agents) for x in X], info

@@ -16,10 +16,10 @@ from pymoo.core.mutation import Mutation
 from pymoo.core.population import Population
 from pymoo.core.problem import Problem
 
-from momtsp_env import Instance
+from momtsp_env import Instance, Residual, residual_of
 
 from .encoding import canonical_hashes, n_var, population_objectives
-from .local_search import SCALARIZATIONS, local_search_population, neighbor_lists
+from .local_search import SCALARIZATIONS, local_search_population, neighbor_lists, residual_origin
 
 __all__ = [
     "MTSPProblem",
@@ -39,26 +39,51 @@ __all__ = [
 
 
 class MTSPProblem(Problem):
-    """Bi-objective MOMTSP (total length, makespan) on the delimiter encoding of ``instance``."""
+    """Bi-objective MOMTSP (total length, makespan) on the delimiter encoding of a residual problem
+    (:class:`momtsp_env.Residual`: a fresh instance, or what a situation leaves to re-plan).
 
-    def __init__(self, instance: Instance) -> None:
-        self.instance = instance
-        self.n = instance.n
-        self.n_agents = instance.n_agents
-        self.dist = np.ascontiguousarray(instance.dist)
+    The one place that knows where routes start: every kernel call of the MOEAs goes through its
+    methods (:meth:`objectives`, :meth:`hashes`, :meth:`local_search`)."""
+
+    def __init__(self, residual: Residual) -> None:
+        self.residual = residual
+        self.instance = residual.instance
+        self.n = residual.n
+        self.n_agents = residual.n_agents
+        self.dist = np.ascontiguousarray(residual.dist)
+        self.origin = residual_origin(residual)
+        self.symmetric = residual.symmetric
         size = n_var(self.n, self.n_agents)
         self._neighbors: dict[int, np.ndarray] = {}
         super().__init__(n_var=size, n_obj=2, xl=0, xu=size - 1, vtype=int)
 
+    @classmethod
+    def of(cls, instance: Instance) -> MTSPProblem:
+        """The problem of a fresh plan of ``instance``."""
+        return cls(residual_of(instance, None))
+
     def neighbors(self, k: int) -> np.ndarray:
         """The ``k`` nearest neighbours of every node, ``(n+1, k)`` (computed once per k)."""
         if k not in self._neighbors:
-            self._neighbors[k] = neighbor_lists(self.dist, k)
+            self._neighbors[k] = neighbor_lists(self.dist[:self.n + 1, :self.n + 1], k)
         return self._neighbors[k]
 
     def objectives(self, X: np.ndarray) -> np.ndarray:
         """(total length, makespan) of every row of ``X: (m, n_var)``, ``(m, 2)``: the search's fitness."""
-        return population_objectives(np.ascontiguousarray(X, dtype=np.int64), self.dist, self.n)
+        return population_objectives(np.ascontiguousarray(X, dtype=np.int64), self.dist, self.n, *self.origin)
+
+    def hashes(self, X: np.ndarray) -> np.ndarray:
+        """``(m,)`` keys equal for encodings of the same solution (:func:`canonical_hashes`)."""
+        return canonical_hashes(np.ascontiguousarray(X, dtype=np.int64), self.n, self.symmetric)
+
+    def local_search(self, X: np.ndarray, W: np.ndarray, ideal: np.ndarray, scale: np.ndarray, kind: int,
+                     max_steps: int, seeds: np.ndarray, neighbors: int) -> np.ndarray:
+        """The MTSP local search (:func:`solvers.local_search.local_search_population`) on every row of
+        ``X: (m, n_var)`` with weights ``W: (m, 2)``; returns the improved rows."""
+        return local_search_population(np.ascontiguousarray(X, dtype=np.int64), self.dist, self.neighbors(neighbors),
+                                       self.n, self.n_agents, np.ascontiguousarray(W, dtype=np.float64),
+                                       np.asarray(ideal, dtype=np.float64), np.asarray(scale, dtype=np.float64), kind,
+                                       int(max_steps), np.asarray(seeds, dtype=np.int64), *self.origin)
 
     def _evaluate(self, X, out, *args, **kwargs):
         out["F"] = self.objectives(X)
@@ -165,11 +190,8 @@ class InversionLocalSearch(Mutation):
         if improve.size and self.ls_steps > 0:
             W = random_weights(random_state, improve.size)
             seeds = random_state.integers(0, 2**31 - 1, size=improve.size)
-            Y[improve] = local_search_population(
-                np.ascontiguousarray(Y[improve]), problem.dist, problem.neighbors(self.ls_neighbors),
-                problem.n, problem.n_agents,
-                W, np.zeros(2), np.ones(2), self.kind, self.ls_steps, seeds,
-            )
+            Y[improve] = problem.local_search(Y[improve], W, np.zeros(2), np.ones(2), self.kind, self.ls_steps, seeds,
+                                              self.ls_neighbors)
         return Y
 
 
@@ -188,7 +210,7 @@ def mate_arrays(
     :func:`canonical_hashes`), and repeat until ``n_offsprings`` or ``n_max_iterations`` passes.
     Returns ``(<= n_offsprings, n_var)`` encodings."""
     X = np.ascontiguousarray(X, dtype=np.int64)
-    seen = canonical_hashes(X, problem.n)
+    seen = problem.hashes(X)
     out: list[np.ndarray] = []
     count = 0
     for _ in range(n_max_iterations):
@@ -198,7 +220,7 @@ def mate_arrays(
         P = np.asarray(select((need + 1) // 2), dtype=np.int64)
         children = crossover.mate(X[P[:, 0]], X[P[:, 1]], random_state)
         Y = mutation._do(problem, children, random_state=random_state)
-        keys = canonical_hashes(Y, problem.n)
+        keys = problem.hashes(Y)
         _, first = np.unique(keys, return_index=True)  # the first child of each solution
         fresh = np.sort(first)
         fresh = fresh[~np.isin(keys[fresh], seen)][:need]
@@ -230,24 +252,21 @@ class ArrayMating(Mating):
 
 
 class CanonicalDuplicateElimination(DuplicateElimination):
-    """Duplicates are encodings of the same route set (see :func:`canonical_hashes`); O(m) hashing.
+    """Duplicates are encodings of the same route set (see :func:`canonical_hashes`); O(m) hashing
+    through ``problem.hashes`` (:class:`MTSPProblem`)."""
 
-    ``n``: the number of nodes (values >= n in an encoding are delimiters).
-    """
-
-    def __init__(self, n: int) -> None:
+    def __init__(self, problem: MTSPProblem) -> None:
         super().__init__()
-        self.n = n
+        self.problem = problem
 
     def _do(self, pop, other, is_duplicate):
-        n = self.n
-        keys = canonical_hashes(np.ascontiguousarray(pop.get("X"), dtype=np.int64), n)
+        keys = self.problem.hashes(pop.get("X"))
         if other is None:
             _, first = np.unique(keys, return_index=True)
             dup = np.ones(len(keys), dtype=bool)
             dup[first] = False
         else:
-            other_keys = canonical_hashes(np.ascontiguousarray(other.get("X"), dtype=np.int64), n)
+            other_keys = self.problem.hashes(other.get("X"))
             dup = np.isin(keys, other_keys)
         is_duplicate[dup] = True
         return is_duplicate

@@ -16,6 +16,13 @@ at most ``n_agents`` routes, each of length <= eps (``max_distance``). The sweep
    one vehicle) is split optimally (Prins' split, at most ``n_agents`` consecutive segments) for
    ``n_polish`` bounds, and every route is then re-optimised as a TSP by the project's local search.
 
+Re-planning (:class:`momtsp_env.Residual`): each robot away from the depot is a vehicle type of its
+own that starts at a depot placed where the robot is and ends at the depot; robots at the depot with
+the same travelled distance share one. A robot's ``max_distance`` is the bound minus what it has
+travelled, and a bound below any robot's way home (or the failed robots' longest) is infeasible
+without a solve. The giant-tour polish (step 5) needs interchangeable robots, so it runs only when
+every robot is at the depot with the same offset.
+
 PyVRP works in integers: distances are scaled so that the instance's longest distance becomes
 ``resolution`` units and rounded (a fixed factor overflowed PyVRP's arithmetic on instances in
 large units, where it then never returned); every returned solution is re-scored through
@@ -34,11 +41,11 @@ import numba as nb
 import numpy as np
 from tqdm.auto import tqdm
 
-from momtsp_env import Instance, route_lengths
+from momtsp_env import Instance, Residual
 
-from .base import Callback, ParetoSet, Solver, pareto_set
+from .base import Callback, Solver
 from .encoding import decode, encode
-from .local_search import WEIGHTED_SUM, local_search, neighbor_lists
+from .local_search import WEIGHTED_SUM, fresh_origin, improve, local_search, neighbor_lists
 
 __all__ = ["ReferenceConfig", "ReferenceSolver", "split_tour"]
 
@@ -79,45 +86,66 @@ def _pyvrp():
 
 
 class _VRP:
-    """One PyVRP model per instance; ``solve(eps)`` re-solves with a new route-length bound."""
+    """One PyVRP model per residual problem; ``solve(eps)`` re-solves with a new makespan bound."""
 
-    def __init__(self, instance: Instance, resolution: float) -> None:
+    def __init__(self, problem: Residual, resolution: float) -> None:
         pyvrp, self.stop = _pyvrp()
-        longest = float(instance.dist.max())
-        self.instance, self.scale = instance, resolution / longest if longest > 0 else 1.0
-        self.dist = np.rint(instance.dist * self.scale).astype(np.int64)
+        longest = float(problem.dist.max())
+        self.problem, self.scale = problem, resolution / longest if longest > 0 else 1.0
+        self.dist = np.rint(problem.dist * self.scale).astype(np.int64)
         self.pyvrp = pyvrp
+        # robots that start alike (same row, same offset) share a vehicle type: {(start, offset): agents}
+        self.types: dict[tuple[int, float], list[int]] = {}
+        for r, (start, offset) in enumerate(zip(problem.starts.tolist(), problem.offsets.tolist())):
+            self.types.setdefault((start, offset), []).append(r)
 
-    def _model(self, vehicles: int, max_distance: int | None):
-        m = self.pyvrp.Model()
-        locs = [m.add_location(float(x), float(y)) for x, y in self.instance.coords]
-        m.add_depot(locs[0])
-        for loc in locs[1:]:
+    def _model(self, vehicles: int | None, eps: float | None):
+        m, n = self.pyvrp.Model(), self.problem.n
+        locs = [m.add_location(float(x), float(y)) for x, y in self.problem.coords]
+        depots = {0: m.add_depot(locs[0])}
+        for loc in locs[1:n + 1]:
             m.add_client(loc)
+        for row in range(n + 1, len(locs)):
+            depots[row] = m.add_depot(locs[row])
         for i, a in enumerate(locs):
             for j, b in enumerate(locs):
                 if i != j:
                     m.add_edge(a, b, int(self.dist[i, j]))
-        kwargs = {} if max_distance is None else {"max_distance": int(max_distance)}
-        m.add_vehicle_type(num_available=vehicles, **kwargs)
+        for (start, offset), agents in self.types.items():
+            kwargs = {} if eps is None else {"max_distance": int(np.floor((eps - offset) * self.scale))}
+            m.add_vehicle_type(num_available=vehicles or len(agents), start_depot=depots[start], end_depot=depots[0],
+                               **kwargs)
         return m
 
+    def feasible_bound(self, eps: float) -> bool:
+        """Can every robot at least drive home within ``eps`` (and the failed ones' longest fit)?"""
+        p = self.problem
+        home = p.offsets + p.dist[p.starts, 0]
+        return bool(eps >= home.max() and eps >= p.base[1])
+
     def solve(self, eps: float | None, seconds: float, seed: int, vehicles: int | None = None):
-        """Routes (project format, ``n_agents`` lists) of the best feasible solution, or ``None``."""
-        a = self.instance.n_agents
-        bound = None if eps is None else int(np.floor(eps * self.scale))
-        model = self._model(vehicles or a, bound)
+        """Routes (residual format, ``n_agents`` lists) of the best feasible solution, or ``None``."""
+        if eps is not None and not self.feasible_bound(eps):
+            return None
+        model = self._model(vehicles, eps)
         with warnings.catch_warnings():  # PyVRP warns when a bound is infeasible: expected in bisection
             warnings.simplefilter("ignore")
             res = model.solve(stop=self.stop.MaxRuntime(seconds), seed=seed, display=False, collect_stats=False)
         best = res.best
         if not best.is_feasible():
             return None
-        routes = [[act.idx + 1 for act in route if act.is_client()] for route in best.routes()]
-        routes = [r for r in routes if r]
-        if len(routes) > a:
-            return None
-        return routes + [[] for _ in range(a - len(routes))]
+        a = self.problem.n_agents
+        routes: list[list[int]] = [[] for _ in range(a)]
+        free = [list(agents) for agents in self.types.values()]
+        for route in best.routes():
+            stops = [act.idx + 1 for act in route if act.is_client()]
+            if not stops:
+                continue
+            pool = free[route.vehicle_type()]
+            if not pool:
+                return None
+            routes[pool.pop(0)] = stops
+        return routes
 
 
 @nb.njit(cache=True)
@@ -183,48 +211,57 @@ def _reoptimise(instance: Instance, routes: list[list[int]], nbr: np.ndarray, se
         x = encode([list(range(1, m + 1))], m)
         sub_nbr = neighbor_lists(sub.dist, min(10, nbr.shape[1]))
         y, _ = local_search(x, sub.dist, sub_nbr, m, 1, np.array([1.0, 0.0]), np.zeros(2), np.ones(2),
-                            WEIGHTED_SUM, 10**6, seed + k)
+                            WEIGHTED_SUM, 10**6, seed + k, *fresh_origin(1))
         out.append([int(nodes[v + 1]) for v in y])
     return out
+
+
+def _lowest_bound(problem: Residual) -> float:
+    """No plan has a smaller makespan: every robot drives home, every target is reached by some robot
+    and left for the depot, and the failed robots' longest counts (fresh: ``max_i 2 d(0, i)``)."""
+    p, n = problem, problem.n
+    reach = (p.offsets[:, None] + p.dist[p.starts][:, 1:n + 1]).min(axis=0) + p.dist[1:n + 1, 0]
+    return float(max(reach.max(), (p.offsets + p.dist[p.starts, 0]).max(), p.base[1]))
 
 
 class ReferenceSolver(Solver):
     name = "reference"
 
-    def solve(self, instance: Instance, *, seed: int, callback: Callback | None = None) -> ParetoSet:
+    def solve_residual(self, problem: Residual, *, seed: int, callback: Callback | None = None):
         cfg = self.config
         start = time.perf_counter()
-        vrp = _VRP(instance, cfg.resolution)
+        vrp = _VRP(problem, cfg.resolution)
         deadline = None if cfg.time_limit is None else start + cfg.time_limit
         total = 2 + cfg.bisection_steps + cfg.n_eps
-        bar = tqdm(total=total, desc=f"reference {instance.name}".strip(), disable=not cfg.progress, leave=False)
-        sweep = _Sweep(instance, vrp, cfg, deadline, bar)
+        bar = tqdm(total=total, desc=f"reference {problem.instance.name}".strip(), disable=not cfg.progress, leave=False)
+        sweep = _Sweep(problem, vrp, cfg, deadline, bar)
         free = sweep.solve(None, seed)  # unconstrained min-sum
         top = sweep.makespan(free)
-        tsp = sweep.solve(None, seed + 1, vehicles=1)  # strong giant tour
-        giant = [v for r in tsp for v in r]
-        hi = sweep.bisect(float(2 * instance.dist[0, 1:].max()), top, seed + 2)
+        giant = None
+        if problem.symmetric:
+            tsp = sweep.solve(None, seed + 1, vehicles=1)  # strong giant tour
+            giant = [v for r in tsp for v in r]
+        hi = sweep.bisect(_lowest_bound(problem), top, seed + 2)
         sweep.epsilon_steps(hi, top, seed + 100)
         bar.close()
         hi = sweep.polish(hi, top, giant, seed)
-        result = pareto_set(instance, sweep.solutions, {"seconds": time.perf_counter() - start, "eps_min": hi, "eps_max": top})
         if callback is not None:
-            callback(1, result.points)
-        return result
+            callback(1, np.array([problem.objectives(r) for r in sweep.solutions]))
+        return sweep.solutions, {"seconds": time.perf_counter() - start, "eps_min": hi, "eps_max": top}
 
 
 class _Sweep:
     """The epsilon-constraint sweep of one instance: every solution found, in the order found."""
 
-    def __init__(self, instance: Instance, vrp: _VRP, cfg, deadline: float | None, bar) -> None:
-        self.instance, self.vrp, self.cfg, self.deadline, self.bar = instance, vrp, cfg, deadline, bar
+    def __init__(self, problem: Residual, vrp: _VRP, cfg, deadline: float | None, bar) -> None:
+        self.problem, self.vrp, self.cfg, self.deadline, self.bar = problem, vrp, cfg, deadline, bar
         self.solutions: list[list[list[int]]] = []
 
     def out_of_time(self) -> bool:
         return self.deadline is not None and time.perf_counter() >= self.deadline
 
     def makespan(self, routes) -> float:
-        return float(route_lengths(self.instance.dist, routes).max())
+        return float(self.problem.objectives(routes)[1])
 
     def solve(self, eps: float | None, seed: int, vehicles: int | None = None):
         """One PyVRP solve under makespan bound ``eps``; a feasible result joins the solutions (but
@@ -263,19 +300,22 @@ class _Sweep:
             elif eps < hi:
                 break
 
-    def polish(self, hi: float, top: float, giant: list[int], seed: int) -> float:
+    def polish(self, hi: float, top: float, giant: list[int] | None, seed: int) -> float:
         """Both ends of the front: the local search on a makespan-heavy weighted sum from the lowest
-        makespan found, then ``n_polish`` splits of the giant tour, each route re-optimised; returns
-        the lowest makespan."""
-        inst, d = self.instance, self.instance.dist
+        makespan found, then (with a ``giant`` tour) ``n_polish`` splits of it, each route
+        re-optimised; returns the lowest makespan."""
+        p = self.problem
         lowest = min(self.solutions, key=self.makespan)
-        y, _ = local_search(encode(lowest, inst.n), d, neighbor_lists(d, 10), inst.n, inst.n_agents,
-                            np.array([0.01, 0.99]), np.zeros(2), np.ones(2), WEIGHTED_SUM, 10**6, seed)
-        self.solutions.append(decode(y, inst.n, inst.n_agents))
+        y = improve(encode(lowest, p.n)[None], None, np.array([0.01, 0.99]), seeds=np.array([seed]),
+                    scalarization="weighted_sum", max_steps=10**6, neighbors=10, residual=p)[0]
+        self.solutions.append(decode(y, p.n, p.n_agents))
         hi = min(hi, self.makespan(self.solutions[-1]))
-        nbr = neighbor_lists(d, 10)
+        if giant is None:
+            return hi
+        inst, offset = p.instance, float(p.offsets[0])
+        nbr = neighbor_lists(inst.dist, 10)
         for k, eps in enumerate(np.linspace(hi, top, self.cfg.n_polish)):
-            routes = split_tour(inst, giant, float(eps))
+            routes = split_tour(inst, giant, float(eps) - offset)
             if routes is not None:
                 self.solutions.append(_reoptimise(inst, routes, nbr, seed + k))
         return hi

@@ -63,7 +63,7 @@ def test_nsga3_survival_equals_pymoo(seed):
     rng = np.random.default_rng(seed)
     ref_dirs = _ref_dirs(12)
     theirs = ReferenceDirectionSurvival(ref_dirs)
-    algo = ArrayNSGA3(MTSPProblem(uniform(6, 2, seed=0)), OrderCrossover(), None, ref_dirs, seed=0)
+    algo = ArrayNSGA3(MTSPProblem.of(uniform(6, 2, seed=0)), OrderCrossover(), None, ref_dirs, seed=0)
     for generation in range(3):  # the normalisation carries state across generations
         F = _objectives(rng, 30, ties=False) + generation
         X = np.arange(len(F))[:, None]
@@ -130,7 +130,7 @@ def test_moead_offspring_come_from_their_own_subproblems_parents():
     from solvers.array_moea import ArrayMOEAD
     from solvers.operators import InversionLocalSearch
 
-    problem = MTSPProblem(uniform(9, 2, seed=3))
+    problem = MTSPProblem.of(uniform(9, 2, seed=3))
     algo = ArrayMOEAD(problem, OrderCrossover(0.0), InversionLocalSearch(inversion_prob=0.0, ls_prob=0.0),
                       _ref_dirs(12), n_neighbors=4, prob_neighbor_mating=1.0, seed=0)
     algo.initialize()

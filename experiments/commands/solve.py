@@ -24,11 +24,11 @@ from pathlib import Path
 
 import numpy as np
 
-from momtsp_env import gap, load_site, normalize_preference, normalized_hv, reference_point
+from momtsp_env import gap, load_site, normalized_hv, reference_point
 from solvers import ParetoSet, available_solvers
 
 from experiments.store import instance_fingerprint
-from experiments.options import check_folder, parse_set, read_fronts, resolve_instances
+from experiments.options import check_folder, method_overrides, parse_preference, read_fronts, resolve_instances
 from experiments.runs import DEFAULT_STORE, solve_instances, standard_reference_point
 
 
@@ -46,16 +46,6 @@ def _default_out(method: str, label: str, instances) -> Path:
 def _store(args: argparse.Namespace, out: Path) -> Path:
     """``--store``, else ``cache/`` in the run file's folder."""
     return args.store if args.store is not None else out.parent / "cache"
-
-
-def _overrides(items: list[str], method: str) -> dict:
-    """``--set`` items of one method (a ``SOLVER.`` prefix must name it)."""
-    out = {}
-    for solver, name, value in parse_set(items):
-        if solver not in (None, method):
-            raise ValueError(f"--set {solver}.{name}: this run solves with {method}, not {solver}")
-        out[name] = value
-    return out
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -81,16 +71,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              f"{DEFAULT_STORE}; e.g. results/paper/cache)")
 
 
-def _preference(text: str | None):
-    if text is None:
-        return None
-    try:
-        values = [float(v) for v in text.split(",")]
-    except ValueError:
-        raise ValueError(f"--preference takes W1,W2 (two numbers), got {text!r}") from None
-    return normalize_preference(values)
-
-
 def _solve_site(args: argparse.Namespace) -> int:
     """``--instance``: one user site, reported in the file's units, optionally exported."""
     if args.agents is None:
@@ -98,12 +78,12 @@ def _solve_site(args: argparse.Namespace) -> int:
     if args.preference is not None and args.export is None:
         raise ValueError("--preference is used with --export")
     site = load_site(args.instance, args.agents)
-    preference = _preference(args.preference)
+    preference = parse_preference(args.preference)
     if args.export is not None:
         check_folder(args.export, "--export")
     out = args.out or _default_out(args.method, site.instance.name, [site.instance])
     result = solve_instances(args.method, [site.instance], label=site.instance.name, seed=args.seed,
-                             overrides=_overrides(args.set, args.method), store=_store(args, out), out=out)
+                             overrides=method_overrides(args.set, args.method), store=_store(args, out), out=out)
     points = site.to_user(result.fronts[0])
     if args.ref_point is not None:
         ref = tuple(args.ref_point)
@@ -140,7 +120,7 @@ def run(args: argparse.Namespace) -> int:
     best = read_fronts(args.fronts, len(instances)) if args.fronts is not None else None
     out = args.out or _default_out(args.method, label, instances)
     result = solve_instances(
-        args.method, instances, label=label, seed=args.seed, overrides=_overrides(args.set, args.method), ref=ref,
+        args.method, instances, label=label, seed=args.seed, overrides=method_overrides(args.set, args.method), ref=ref,
         store=_store(args, out), out=out, workers=args.workers,
     )
     print(f"{'instance':<16} {'points':>6} {'min f1':>8} {'min f2':>8} {'HV':>8} {'Gap %':>8} {'time s':>8}")

@@ -13,7 +13,9 @@ from pathlib import Path
 
 from momtsp_env import TABLE_III
 
-__all__ = ["Method", "Artefact", "ARTEFACTS", "CHECKPOINTS", "TIME_LIMITS", "LEARNING_RUNS",
+from experiments.harness.scenarios import SCENARIO_SETS
+
+__all__ = ["Method", "Artefact", "ARTEFACTS", "CHECKPOINTS", "TIME_LIMITS", "REPLAN_LIMITS", "REPLAN_METHODS", "LEARNING_RUNS",
            "LEARNING_ABLATIONS", "LEARNING_STARTS", "LearningRun", "Phase", "phase_snapshots", "learning_artefact"]
 
 _ROOT = Path(__file__).resolve().parents[2]
@@ -151,6 +153,20 @@ ANYTIME_METHODS = (
     + (Method("MOEA/D", "moead"), Method("NSGA-III", "nsga3"), Method("MO-PARCO", "mo-parco"), Method("CAMO-LS", "camo-ls"))
 )
 
+#: the event simulator's wall-clock limits per re-plan (seconds)
+REPLAN_LIMITS = (0.1, 0.5, 2.0)
+_EVENT_SETS = tuple(s for s in SCENARIO_SETS if not s.endswith(" start"))
+REPLAN_METHODS = (
+    (Method("naive repair", "repair", sets=_EVENT_SETS, note="cheapest insertion of the orphaned and new targets"),)
+    + tuple(Method(f"{m.label} @ {t:g} s", m.solver, {"time_limit": t}) for m in MOEAS for t in REPLAN_LIMITS)
+    + tuple(Method(m.label, m.solver, note="full budget: the limit") for m in MOEAS)
+    + tuple(Method(f"reference (PyVRP) @ {t:g} s", "reference", {"time_limit": t, "time_per_solve": t / 20})
+            for t in REPLAN_LIMITS[1:])
+    + (Method("CAMO K=1", "camo", {"starts": 1}), Method("CAMO", "camo"), Method("CAMO-LS", "camo-ls"),
+       Method("MO-PARCO K=1", "mo-parco", {"starts": 1}), Method("MO-PARCO", "mo-parco"))
+)
+
+
 @dataclass(frozen=True)
 class Phase:
     """One ``momtsp train`` run folder of a learning curve; ``after``: its log rows up to that epoch are
@@ -256,6 +272,8 @@ ARTEFACTS: dict[str, Artefact] = {
     "learning": learning_artefact(),
     "anytime": Artefact("anytime", "HV against wall-clock time (beyond the paper)", ("N20A2", "N50A3", "N100A4"),
                         ANYTIME_METHODS, {m.label: 10 for m in ANYTIME_METHODS}, ""),
+    "replan": Artefact("replan", "Re-planning after events: a robot fails or targets appear (beyond the paper)",
+                       SCENARIO_SETS, REPLAN_METHODS, {}, ""),
 }
 #: ``--methods`` extends table3 with these (by label)
 TABLE3_EXTRA = {m.label: m for m in TABLE_METHODS}

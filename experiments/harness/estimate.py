@@ -111,7 +111,8 @@ def todo(plan: Plan) -> list[tuple[Task, float]]:
         for seed, (inst, key) in enumerate(zip(cell.instances, cell.keys)):
             if key not in done:
                 task = Task(key, cell.shard, cell.method.solver, cell.solver_overrides, inst, seed,
-                            keep_routes=plan.artefact.name == "routes")
+                            keep_routes=plan.artefact.name in ("routes", "replan"),
+                            situation=cell.situations[seed] if cell.situations is not None else None)
                 out.append((task, rate))
     return out
 

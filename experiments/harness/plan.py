@@ -9,10 +9,11 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from momtsp_env import Instance
+from momtsp_env import Instance, Situation
 from solvers import available_solvers, solver_config
 
 from experiments.harness.artefacts import CHECKPOINTS, TABLE3_EXTRA, Artefact, Method
+from experiments.harness.scenarios import SCENARIO_SETS, scenario_situations
 from experiments.options import parse_set, resolve_instances
 from experiments.store import Cache, Entry, asdict_config, solve_keys
 
@@ -28,6 +29,8 @@ class Cell:
     method: Method
     set_name: str
     instances: list[Instance] = field(default_factory=list)
+    situations: list[Situation] | None = None
+    """the re-planning scenarios of the instances (the event simulator's sets), else None"""
     keys: list[str] = field(default_factory=list)
     shard: str = ""
     solver_overrides: dict = field(default_factory=dict)
@@ -95,6 +98,7 @@ def build_plan(
         tsplib_dir = _tsplib_folder(tsplib_dir)
     cells = []
     instances: dict[tuple[str, int], list[Instance]] = {}  # one list per (set, count), shared by the cells
+    situations: dict[tuple[str, int], list[Situation]] = {}
     for method in chosen:
         for set_name in artefact.sets:
             if (set_names and set_name not in set_names) or (method.sets is not None and set_name not in method.sets):
@@ -110,8 +114,11 @@ def build_plan(
                     continue
                 if cell.status is None:
                     key = (set_name, count)
+                    if set_name in SCENARIO_SETS:
+                        situations[key] = situations.get(key) or scenario_situations(set_name, count)
+                        instances[key] = [s.instance for s in situations[key]]
                     instances[key] = instances.get(key) or resolve_instances(set_name, count, tsplib_dir)[0]
-                    _key_cell(cell, config, instances[key])
+                    _key_cell(cell, config, instances[key], situations.get(key))
             cells.append(cell)
     if not cells:
         raise ValueError(f"{artefact.name}: no method selected")
@@ -164,7 +171,8 @@ def _config(solver: str, overrides: dict) -> tuple[dict, str | None]:
     return config, None
 
 
-def _key_cell(cell: Cell, config: dict, instances: list[Instance]) -> None:
-    """Give ``cell`` its instances, shard, per-instance cache keys and the shard's metadata."""
-    cell.instances = instances
-    cell.shard, cell.keys, cell.meta = solve_keys(cell.method.solver, config, cell.set_name, instances)
+def _key_cell(cell: Cell, config: dict, instances: list[Instance], situations: list[Situation] | None) -> None:
+    """Give ``cell`` its instances (and situations), shard, per-instance cache keys and the shard's metadata."""
+    cell.instances, cell.situations = instances, situations
+    cell.shard, cell.keys, cell.meta = solve_keys(cell.method.solver, config, cell.set_name, instances,
+                                                  situations=situations)

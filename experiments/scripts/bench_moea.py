@@ -33,11 +33,9 @@ ENGINE_METHODS = ("nsga2", "nsga3", "moead")
 
 #: profiled parts: name -> [(module, attribute)] whose calls are timed
 PARTS = {
-    "local search": [("solvers.operators", "local_search_population"), ("solvers.mogls", "local_search"),
-                     ("solvers.mogls", "local_search_population")],
+    "local search": [("solvers.operators", "local_search_population")],  # every MOEA's calls go through MTSPProblem
     "variation kernels": [("solvers.operators", "order_crossover"), ("solvers.operators", "inversion"),
-                          ("solvers.operators", "canonical_hashes"), ("solvers.array_moea", "canonical_hashes"),
-                          ("solvers.operators", "population_objectives")],
+                          ("solvers.operators", "canonical_hashes"), ("solvers.operators", "population_objectives")],
     "survival / replacement": [("solvers.array_moea", "rank_and_crowding"), ("solvers.array_moea.ArrayNSGA3", "_survive"),
                                ("solvers.array_moea", "moead_replacement")],
 }

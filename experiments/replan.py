@@ -1,0 +1,160 @@
+"""``momtsp replan``'s engine: a site, the plan ``momtsp solve --export`` wrote, and what happened since.
+
+The plan is ``routes.json`` (with the solution's index) or ``pick.json`` of the same site. The events
+file is JSON, times in the site file's units of distance (robots drive at unit speed), or as a
+fraction of the plan's makespan::
+
+    {"events": [
+        {"time": 120.0, "fail": 1},
+        {"fraction": 0.5, "add": [{"id": "T51", "x": 40.0, "y": 12.5}]}
+    ]}
+
+``fail`` names a robot by its index (``agent`` in ``routes.json``); ``add`` gives new targets with ids
+that the site does not use yet. The robots in service drive the plan up to the last event, a failed
+robot stops where it was when it failed (:func:`momtsp_env.situation_after`), and the chosen method
+re-plans the rest. Every entry is checked before any solving; an error names the file, the entry and
+the rule.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+
+from momtsp_env import Failure, NewTargets, Site, Situation, check_routes, situation_after
+from momtsp_env.events import plan_end
+
+__all__ = ["read_plan", "read_events", "situation_of"]
+
+
+def _load_json(path: Path, what: str):
+    if not Path(path).is_file():
+        raise FileNotFoundError(f"no {what} file at {path}")
+    try:
+        return json.loads(Path(path).read_text(encoding="utf-8-sig"))
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{path}, line {exc.lineno}: is not valid JSON ({exc.msg})") from None
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{path}, byte {exc.start}: is not UTF-8 text") from None
+
+
+def read_plan(path: str | os.PathLike, site: Site, solution: int | None = None) -> list[list[int]]:
+    """The routes (node ids of ``site``) of the plan in ``path``: a ``pick.json``, or a ``routes.json``
+    and the index of its ``solution`` (needed when it holds several).
+
+    Raises:
+        ValueError: naming the file and entry when the plan does not match the site (another agent
+            count, an unknown stop, a route that does not start and end at the depot, a target missed
+            or visited twice).
+    """
+    path = Path(path)
+    doc = _load_json(path, "plan")
+    if isinstance(doc, dict) and "solutions" in doc:
+        solutions = doc["solutions"]
+        if not isinstance(solutions, list) or not solutions:
+            raise ValueError(f"{path}: \"solutions\" must be a non-empty list")
+        if solution is None:
+            if len(solutions) > 1:
+                raise ValueError(f"{path} holds {len(solutions)} solutions: say which one was executed (--solution I)")
+            solution = 0
+        if not 0 <= solution < len(solutions):
+            raise ValueError(f"--solution {solution}: {path} holds solutions 0..{len(solutions) - 1}")
+        doc = solutions[solution]
+    elif solution is not None:
+        raise ValueError(f"--solution goes with a routes.json; {path} holds one plan")
+    agents = doc.get("agents") if isinstance(doc, dict) else None
+    if not isinstance(agents, list):
+        raise ValueError(f"{path}: a plan has \"agents\": [{{\"agent\": k, \"stops\": [...]}}, ...] (momtsp solve --export)")
+    a = site.instance.n_agents
+    if len(agents) != a:
+        raise ValueError(f"{path}: the plan has {len(agents)} agents but the site is solved with {a} (--agents)")
+    index = {name: i for i, name in enumerate(site.names)}
+    depot = site.names[0]
+    routes = []
+    for k, entry in enumerate(agents):
+        stops = entry.get("stops") if isinstance(entry, dict) else None
+        if not isinstance(stops, list) or not stops or stops[0] != depot or (len(stops) > 1 and stops[-1] != depot):
+            raise ValueError(f"{path}, agent {k}: \"stops\" must start and end at the depot {depot!r}, got {stops!r:.80}")
+        route = []
+        for name in stops[1:-1]:
+            if str(name) not in index or index[str(name)] == 0:
+                raise ValueError(f"{path}, agent {k}: stop {name!r} is not a target of the site {site.source}")
+            route.append(index[str(name)])
+        routes.append(route)
+    try:
+        check_routes(routes, site.instance.n, a)
+    except ValueError as exc:
+        raise ValueError(f"{path}: the plan does not match the site {site.source}: {exc}") from None
+    return routes
+
+
+def read_events(path: str | os.PathLike, site: Site, routes: list[list[int]]) -> tuple[list, Site]:
+    """The events of ``path`` in the solvers' units (:class:`momtsp_env.Failure`,
+    :class:`momtsp_env.NewTargets`) and the site with the added targets (after the others, in order).
+
+    Raises:
+        ValueError: naming the file and event: no time, a time that is not a finite number >= 0,
+            neither ``fail`` nor ``add``, a new target without an id or with an id in use, a
+            coordinate that is not a finite number, an event after the plan has ended. Unknown robots
+            and repeated failures are refused by :func:`situation_of`.
+    """
+    path = Path(path)
+    doc = _load_json(path, "events")
+    events = doc.get("events") if isinstance(doc, dict) else None
+    if not isinstance(events, list) or not events:
+        raise ValueError(f"{path}: an events file is {{\"events\": [{{\"time\": T, \"fail\": k}}, ...]}} with at least one event")
+    end = plan_end(site.instance, routes)
+    out, names, points = [], [], []
+    for i, event in enumerate(events):
+        where = f"{path}, event {i}"
+        if not isinstance(event, dict):
+            raise ValueError(f"{where}: must be an object with \"time\" or \"fraction\" and \"fail\" or \"add\"")
+        if ("time" in event) == ("fraction" in event):
+            raise ValueError(f"{where}: give exactly one of \"time\" (file units) and \"fraction\" (of the makespan)")
+        key = "time" if "time" in event else "fraction"
+        value = event[key]
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
+            raise ValueError(f"{where}: \"{key}\" must be a finite number >= 0, got {value!r}")
+        at = value / site.scale if key == "time" else value * end
+        if at > end:
+            raise ValueError(f"{where}: at time {at * site.scale:.6g} (file units) it is after the plan has ended "
+                             f"(its makespan is {end * site.scale:.6g})")
+        if ("fail" in event) == ("add" in event):
+            raise ValueError(f"{where}: give exactly one of \"fail\" (a robot index) and \"add\" (new targets)")
+        if "fail" in event:
+            out.append(Failure(at, event["fail"]))
+            continue
+        added = event["add"]
+        if not isinstance(added, list) or not added:
+            raise ValueError(f"{where}: \"add\" must be a non-empty list of {{\"id\": ..., \"x\": ..., \"y\": ...}}")
+        xy = []
+        for j, target in enumerate(added):
+            if not isinstance(target, dict) or "id" not in target:
+                raise ValueError(f"{where}, target {j}: needs an \"id\", \"x\" and \"y\"")
+            coords = []
+            for axis in ("x", "y"):
+                v = target.get(axis)
+                if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                    raise ValueError(f"{where}, target {target['id']!r}: \"{axis}\" must be a finite number, got {v!r}")
+                coords.append(float(v))
+            names.append(str(target["id"]))
+            xy.append(coords)
+            points.append(coords)
+        out.append(NewTargets(at, site.to_solver(np.asarray(xy))))
+    try:
+        extended = site.with_targets(names, np.asarray(points).reshape(-1, 2)) if names else site
+    except ValueError as exc:
+        raise ValueError(f"{path}: {exc}") from None
+    return out, extended
+
+
+def situation_of(site: Site, routes: list[list[int]], events: list, path: str | os.PathLike = "events") -> Situation:
+    """The situation to re-plan (:func:`momtsp_env.situation_after`), errors prefixed with ``path``."""
+    try:
+        return situation_after(site.instance, routes, events)
+    except ValueError as exc:
+        raise ValueError(f"{path}: {exc}") from None

@@ -1,0 +1,107 @@
+"""``momtsp replan``: solve --export, then re-plan after events; every bad input named before solving."""
+
+from __future__ import annotations
+
+import json
+import re
+
+import numpy as np
+import pytest
+
+from experiments.cli import main
+
+SITE = "id,x,y\ndock,0,0\nT1,10,0\nT2,20,5\nT3,20,15\nT4,5,20\nT5,0,10\nT6,12,12\nT7,30,10\n"
+
+
+@pytest.fixture(scope="module")
+def plan(tmp_path_factory):
+    """A site and the plan ``momtsp solve --export`` wrote for it (exact front, pick at (0.5, 0.5))."""
+    root = tmp_path_factory.mktemp("replan")
+    site = root / "site.csv"
+    site.write_text(SITE)
+    assert main(["solve", "--method", "exact", "--instance", str(site), "--agents", "2", "--export", str(root / "plan"),
+                 "--preference", "0.5,0.5", "--out", str(root / "run.npz")]) == 0
+    return root, site
+
+
+def _events(root, doc, name="events.json"):
+    path = root / name
+    path.write_text(json.dumps(doc) if not isinstance(doc, str) else doc)
+    return path
+
+
+def _replan(root, site, events, *extra, plan="plan/pick.json"):
+    return main(["replan", "--instance", str(site), "--agents", "2", "--plan", str(root / plan), "--events", str(events),
+                 "--method", "exact", *extra])
+
+
+def test_replan_after_a_failure_and_new_targets(plan, capsys):
+    root, site = plan
+    events = _events(root, {"events": [{"fraction": 0.4, "fail": 0},
+                                       {"fraction": 0.5, "add": [{"id": "N1", "x": 25, "y": 25}, {"id": "N2", "x": 2, "y": 30}]}]})
+    assert _replan(root, site, events, "--export", str(root / "new"), "--preference", "0.5,0.5") == 0
+    out = capsys.readouterr().out
+    assert "robot 0: FAILED" in out and "targets left" in out and "added: N1, N2" in out
+    doc = json.loads((root / "new" / "routes.json").read_text())
+    old = json.loads((root / "plan" / "pick.json").read_text())
+    for solution in doc["solutions"]:
+        robot0 = solution["agents"][0]  # failed: its stops end where it stopped, it never drives home
+        assert robot0["failed"] and robot0["stops"] == old["agents"][0]["stops"][:1 + robot0["executed"]]
+        # the executed stops are the old plan's first ones
+        for agent, before in zip(solution["agents"], old["agents"]):
+            done = agent["stops"][1:1 + agent["executed"]]
+            assert done == before["stops"][1:1 + agent["executed"]]
+        visited = [s for a in solution["agents"] for s in a["stops"] if s != "dock"]
+        assert sorted(visited) == sorted(["T1", "T2", "T3", "T4", "T5", "T6", "T7", "N1", "N2"])
+        # f2 is the largest robot length, f1 their sum (file units)
+        lengths = [a["length"] for a in solution["agents"]]
+        assert np.isclose(solution["f1"], sum(lengths)) and np.isclose(solution["f2"], max(lengths))
+    assert (root / "new" / "pick.json").is_file() and (root / "new" / "front.png").stat().st_size > 1000
+
+
+@pytest.mark.parametrize("doc, message", [
+    ({"events": [{"time": 1.0, "fail": 5}]}, "event 0: robot 5 is unknown; robots are 0..1"),
+    ({"events": [{"time": 1.0, "fail": 1}, {"time": 2.0, "fail": 1}]}, "event 1: robot 1 fails twice"),
+    ({"events": [{"fraction": 1.5, "fail": 0}]}, "event 0: at time .* it is after the plan has ended"),
+    ('{"events": [{"time": 1.0, "add": [{"id": "N1", "x": NaN, "y": 3}]}]}', "target 'N1': \"x\" must be a finite number, got nan"),
+    ({"events": [{"time": 1.0, "add": [{"id": "T3", "x": 1, "y": 3}]}]}, "new target 0: the id 'T3' is already used"),
+    ({"events": [{"time": 1.0, "add": [{"id": "N1", "x": 1, "y": 3}, {"id": "N1", "x": 2, "y": 3}]}]},
+     "new target 1: the id 'N1' is already used"),
+    ({"events": [{"time": 1.0}]}, "give exactly one of \"fail\" \\(a robot index\\) and \"add\""),
+    ({"events": [{"fail": 0}]}, "give exactly one of \"time\" \\(file units\\) and \"fraction\""),
+    ({"events": []}, "with at least one event"),
+    ("{not json", "is not valid JSON"),
+])
+def test_bad_events_are_refused_before_solving(plan, capsys, doc, message):
+    root, site = plan
+    with pytest.raises(SystemExit) as stop:
+        _replan(root, site, _events(root, doc, "bad.json"), "--export", str(root / "never"))
+    assert stop.value.code == 2
+    assert re.search(message, capsys.readouterr().err), message
+    assert not (root / "never").exists()
+
+
+def test_a_plan_that_does_not_match_the_site(plan, capsys):
+    root, site = plan
+    events = _events(root, {"events": [{"time": 1.0, "fail": 0}]})
+    pick = json.loads((root / "plan" / "pick.json").read_text())
+    cases = []
+    wrong = json.loads(json.dumps(pick))
+    wrong["agents"][0]["stops"].insert(1, "T99")
+    cases.append((wrong, "stop 'T99' is not a target of the site"))
+    short = json.loads(json.dumps(pick))
+    short["agents"] = short["agents"][:1]
+    cases.append((short, "the plan has 1 agents but the site is solved with 2"))
+    dropped = json.loads(json.dumps(pick))
+    route = next(a for a in dropped["agents"] if len(a["stops"]) > 2)
+    route["stops"].pop(1)
+    cases.append((dropped, "the plan does not match the site .* are not visited"))
+    for i, (doc, message) in enumerate(cases):
+        path = root / f"wrong{i}.json"
+        path.write_text(json.dumps(doc))
+        with pytest.raises(SystemExit):
+            _replan(root, site, events, plan=path.name)
+        assert re.search(message, capsys.readouterr().err), message
+    with pytest.raises(SystemExit):
+        _replan(root, site, events, plan="plan/routes.json")
+    assert "say which one was executed (--solution I)" in capsys.readouterr().err

@@ -17,7 +17,7 @@ from typing import ClassVar
 import numpy as np
 
 from momtsp_env import Residual, uniform_preferences
-from solvers.base import Callback, Solver
+from solvers.base import Callback, Solver, prepare_once, tiny_instance
 from solvers.encoding import decode, encode
 from solvers.local_search import SCALARIZATIONS, improve
 
@@ -66,6 +66,12 @@ class CAMOLSSolver(Solver):
     """CAMO's per-preference solutions, each improved by the local search; ``seed`` fixes the scan order."""
 
     name = "camo-ls"
+
+    def prepare(self) -> None:
+        CAMOSolver(self.config).prepare()
+        tiny = tiny_instance()
+        prepare_once("local search", lambda: improve(np.arange(tiny.n + 1)[None], tiny.dist, np.array([[0.5, 0.5]]),
+                                                     seeds=np.zeros(1, dtype=np.int64)))
 
     def solve_residual(self, problem: Residual, *, seed: int = 0, callback: Callback | None = None):
         cfg = self.config

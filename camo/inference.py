@@ -93,34 +93,29 @@ def decode_instances(
 
 
 @torch.no_grad()
-def decode_situation(
-    model: CAMOModel,
-    situation: Situation,
-    preferences: np.ndarray,
-    *,
-    starts: int = 0,
-    augment: bool = False,
-    keep: str = "best",
-    max_rollouts: int = 2048,
-    device: str | torch.device = "cpu",
-    bf16: bool = False,
-) -> list[list[list[int]]]:
+def decode_situation(model: CAMOModel, situation: Situation, preferences: np.ndarray, *, starts: int = 0,
+                     **options) -> list[list[list[int]]]:
     """Decode the rest of a plan part-way (``situation``, with targets left) under every preference,
     the decoder starting from its state (:func:`camo.state.start_of`: the model encodes the whole
     instance, visited targets and robots' positions as visited rows); returns the kept route sets as
     every robot's whole route (executed stops first). ``starts``: K, 0 = the number of targets left
-    (POMO starts force the first move of the first robot in service); other arguments as
-    :func:`decode_instances`."""
+    (POMO starts force the first move of the first robot in service); ``options``: ``augment``,
+    ``keep``, ``max_rollouts``, ``device``, ``bf16`` as :func:`decode_instances`."""
     left = int(situation.remaining.size)
     if left == 0:
         raise ValueError("the situation has no target left to decode")
     k = left if starts == 0 else int(starts)
     if not 1 <= k <= left:
         raise ValueError(f"starts must be in 0..{left} (0 = the {left} targets left), got {starts}")
+    settings = {"augment": False, "keep": "best", "max_rollouts": 2048, "device": "cpu", "bf16": False}
+    unknown = sorted(set(options) - set(settings))
+    if unknown:
+        raise TypeError(f"decode_situation got unknown options {unknown}; valid are {sorted(settings)}")
+    settings.update(options)
     dtype = next(model.parameters()).dtype
-    coords, dist, start = start_of(situation, dtype, device)
-    kept = _decode(model, coords[None], dist[None], situation.instance.n_agents, preferences, k, augment, keep,
-                   max_rollouts, device, bf16, None, start)[0]
+    coords, dist, start = start_of(situation, dtype, settings["device"])
+    kept = _decode(model, coords[None], dist[None], situation.instance.n_agents, preferences, k, settings["augment"],
+                   settings["keep"], settings["max_rollouts"], settings["device"], settings["bf16"], None, start)[0]
     return [[list(done) + route for done, route in zip(situation.executed, routes)] for routes in kept]
 
 

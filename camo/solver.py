@@ -109,6 +109,12 @@ class CAMOSolver(Solver):
 
     name = "camo"
 
+    def prepare(self) -> None:
+        """Load the checkpoint (once per file version and device) before a timed solve."""
+        cfg = self.config
+        self._prepare_threads()
+        _model(cfg.checkpoint, cfg.device, cfg.POLICY)
+
     def solve_residual(self, problem: Residual, *, seed: int = 0, callback: Callback | None = None):
         """A fresh plan: :meth:`solve_many`'s decoding; a re-plan: the decoder starts from the situation
         (:func:`camo.inference.decode_situation`, no retraining)."""

@@ -57,6 +57,7 @@ def run_task(task: Task) -> Done:
     from solvers import get_solver
 
     solver = get_solver(task.solver, **{**task.overrides, "progress": False})  # display only: never a bar in a worker
+    solver.prepare()  # kernels compiled, models loaded: the clock measures solving
     start = time.perf_counter()
     front = solver.solve(task.instance, seed=task.seed, situation=task.situation)
     seconds = time.perf_counter() - start

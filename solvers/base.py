@@ -21,7 +21,7 @@ import numpy as np
 
 from momtsp_env import Instance, Residual, Situation, non_dominated, pick, replay_many, residual_of, route_lengths
 
-__all__ = ["ParetoSet", "Solver", "Callback", "pareto_set"]
+__all__ = ["ParetoSet", "Solver", "Callback", "pareto_set", "prepare_once", "tiny_instance"]
 
 #: Called after each generation/iteration with ``(generation, points)``: the current
 #: non-dominated objective vectors ``(k, 2)`` of the search (internal fitness, for convergence plots).
@@ -97,6 +97,22 @@ def pareto_set(instance: Instance, solutions: Sequence[Sequence[Sequence[int]]],
     keep = non_dominated(points)
     routes = [[list(map(int, r)) for r in solutions[i]] for i in keep]
     return ParetoSet(routes=routes, points=points[keep], info=dict(info or {}))
+
+
+#: what this process has prepared (:func:`prepare_once`)
+_PREPARED: set[str] = set()
+
+
+def prepare_once(key: str, work: Callable[[], object]) -> None:
+    """Run ``work`` (compile kernels, load a model) the first time ``key`` is asked for in this process."""
+    if key not in _PREPARED:
+        work()
+        _PREPARED.add(key)
+
+
+def tiny_instance() -> Instance:
+    """A 7-target, 2-agent instance to warm a solver up on."""
+    return Instance(np.random.default_rng(0).random((8, 2)), 2, name="warm-up")
 
 
 class Solver(abc.ABC):

@@ -29,7 +29,7 @@ import numpy as np
 
 from momtsp_env import Instance, Residual, residual_of
 
-from .base import Callback, Solver
+from .base import Callback, Solver, prepare_once, tiny_instance
 
 __all__ = ["ExactConfig", "ExactSolver", "subset_tour_costs", "partition_count", "exact_front"]
 
@@ -204,6 +204,9 @@ def exact_front(problem: Instance | Residual, max_nodes: int = 20, max_partition
 
 class ExactSolver(Solver):
     name = "exact"
+
+    def prepare(self) -> None:
+        prepare_once("exact", lambda: exact_front(tiny_instance()))
 
     def solve_residual(self, problem: Residual, *, seed: int = 0, callback: Callback | None = None):
         """The exact front (``seed`` is unused: the result is deterministic)."""

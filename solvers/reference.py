@@ -32,6 +32,7 @@ large units, where it then never returned); every returned solution is re-scored
 
 from __future__ import annotations
 
+import dataclasses
 import time
 import warnings
 from dataclasses import dataclass
@@ -43,7 +44,7 @@ from tqdm.auto import tqdm
 
 from momtsp_env import Instance, Residual
 
-from .base import Callback, Solver
+from .base import Callback, Solver, prepare_once, tiny_instance
 from .encoding import decode, encode
 from .local_search import WEIGHTED_SUM, fresh_origin, improve, local_search, neighbor_lists
 
@@ -226,6 +227,11 @@ def _lowest_bound(problem: Residual) -> float:
 
 class ReferenceSolver(Solver):
     name = "reference"
+
+    def prepare(self) -> None:
+        quick = dataclasses.replace(self.config, time_per_solve=0.01, n_eps=1, bisection_steps=1, n_polish=2,
+                                    time_limit=None, progress=False)
+        prepare_once("reference", lambda: ReferenceSolver(quick).solve(tiny_instance()))
 
     def solve_residual(self, problem: Residual, *, seed: int, callback: Callback | None = None):
         cfg = self.config

@@ -285,6 +285,27 @@ def test_routes_artefact_writes_png_gif_and_routes(tmp_path):
     assert os.path.getsize(tmp_path / "routes.gif") > 10_000
 
 
+def test_replan_artefact_measures_re_plans_against_the_full_budget(tmp_path):
+    """The simulator on one N50A3 scenario: the repair, a time-limited and a (short) full NSGA-II, CAMO; its
+    section's gap to the limit and the GIF; the keys differ from a fresh plan's on the same instance."""
+    methods = ["naive repair", "NSGA-II @ 0.1 s", "NSGA-II", "CAMO K=1"]
+    plan = build_plan(ARTEFACTS["replan"], out=tmp_path, limit=1, methods=methods,
+                      set_names=["N50A3 fail@25%", "N50A3 start"], overrides=["n_gen=30", "n_preferences=5"])
+    cells = {(c.method.label, c.set_name): c for c in plan.cells}
+    assert ("naive repair", "N50A3 start") not in cells  # nothing to repair on a fresh plan
+    fail = cells[("NSGA-II", "N50A3 fail@25%")]
+    assert fail.situations[0].failed.sum() == 1 and fail.keys != cells[("NSGA-II", "N50A3 start")].keys
+    execute(plan, LocalBackend(1), progress=False)
+    files = {p.name for p in write_artefact(plan)}
+    assert {"replan.md", "replan.csv", "replan.json", "replan.gif"} <= files
+    md = (tmp_path / "replan.md").read_text()
+    section = md.split("## The simulator")[1]
+    row = next(line for line in section.splitlines() if line.startswith("| NSGA-II | "))
+    assert row.count("+0.00 %") == 2  # the only full-budget row is its own limit, on both sets
+    assert "| naive repair |" in md and "## The neural models on situations and on fresh starts" in md
+    assert os.path.getsize(tmp_path / "replan.gif") > 10_000
+
+
 def _children(pid: int) -> set[int]:
     found = set()
     for task in Path(f"/proc/{pid}/task").iterdir():

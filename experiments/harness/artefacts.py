@@ -163,7 +163,9 @@ REPLAN_METHODS = (
     + tuple(Method(f"reference (PyVRP) @ {t:g} s", "reference", {"time_limit": t, "time_per_solve": t / 20})
             for t in REPLAN_LIMITS[1:])
     + (Method("CAMO K=1", "camo", {"starts": 1}), Method("CAMO", "camo"), Method("CAMO-LS", "camo-ls"),
-       Method("MO-PARCO K=1", "mo-parco", {"starts": 1}), Method("MO-PARCO", "mo-parco"))
+       Method("MO-PARCO K=1", "mo-parco", {"starts": 1}),
+       Method("MO-PARCO", "mo-parco", sets=tuple(s for s in SCENARIO_SETS if s.startswith("N50A3")),
+              note="K = n at N100A4 takes about a minute per re-plan: N50A3 only"))
 )
 
 

@@ -1,8 +1,9 @@
 """The event simulator's scenarios (``momtsp reproduce replan``): plans part-way after an event.
 
 On each of the first instances of N50A3 (the paper's robot scenario) and N100A4, the robots execute one
-plan: the greedy construction for lambda = (0.5, 0.5), improved by the project's local search on that
-Tchebycheff scalarisation to a local optimum. They drive it at unit speed; at 25 % or 50 % of its
+plan: the greedy construction for lambda proportional to (1, A), improved by the project's local search
+on that Tchebycheff scalarisation to a local optimum (``max(f1, A f2)`` is least near ``f1 = A f2``: the
+work shared evenly among the ``A`` robots; equal weights would minimise f1 alone, one long tour). They drive it at unit speed; at 25 % or 50 % of its
 makespan one robot fails (drawn among those with stops left, seeded per instance) or 10 % new targets
 appear (uniform in the unit square, seeded). A scenario set is named ``"<size> <kind>"``:
 ``N50A3 fail@25%``, ``N100A4 add@50%``, ...; ``<size> start`` is the fresh plan (every robot at the
@@ -20,15 +21,19 @@ from solvers.encoding import decode, encode
 from solvers.greedy import greedy_routes
 from solvers.local_search import improve
 
-__all__ = ["SIZES", "KINDS", "SCENARIO_SETS", "executed_plan", "scenario", "scenario_situations", "base_set"]
+__all__ = ["SIZES", "KINDS", "SCENARIO_SETS", "executed_plan", "scenario_events", "scenario", "scenario_situations", "base_set"]
 
 #: sizes and how many of their instances (the first of each standard set)
-SIZES = {"N50A3": 10, "N100A4": 5}
+SIZES = {"N50A3": 10, "N100A4": 3}
 #: the event of each scenario: (kind, fraction of the makespan)
 KINDS = {"start": (None, 0.0), "fail@25%": ("fail", 0.25), "fail@50%": ("fail", 0.5),
          "add@25%": ("add", 0.25), "add@50%": ("add", 0.5)}
 SCENARIO_SETS = tuple(f"{size} {kind}" for size in SIZES for kind in KINDS)
-PLAN_PREFERENCE = (0.5, 0.5)
+
+
+def plan_preference(n_agents: int) -> np.ndarray:
+    """The executed plan's preference: (1, A), normalised."""
+    return np.array([1.0, float(n_agents)]) / (1.0 + n_agents)
 
 
 def base_set(set_name: str) -> str:
@@ -37,28 +42,36 @@ def base_set(set_name: str) -> str:
 
 
 def executed_plan(instance: Instance) -> list[list[int]]:
-    """The plan the robots execute: greedy for lambda = (0.5, 0.5), then the local search to a local optimum."""
-    routes = greedy_routes(instance, PLAN_PREFERENCE)
-    x = improve(encode(routes, instance.n)[None], instance.dist, np.array([PLAN_PREFERENCE]), seeds=np.array([0]),
+    """The plan the robots execute: greedy for :func:`plan_preference`, then the local search to a local optimum."""
+    lam = plan_preference(instance.n_agents)
+    routes = greedy_routes(instance, lam)
+    x = improve(encode(routes, instance.n)[None], instance.dist, lam[None], seeds=np.array([0]),
                 scalarization="tchebycheff", max_steps=10**6)[0]
     return decode(x, instance.n, instance.n_agents)
 
 
-def scenario(instance: Instance, index: int, kind: str) -> Situation:
-    """The situation of scenario ``kind`` (:data:`KINDS`) on ``instance``, the ``index``-th of its set."""
+def scenario_events(instance: Instance, index: int, kind: str) -> tuple[list[list[int]], list]:
+    """The executed plan of ``instance`` (the ``index``-th of its set) and the events of scenario ``kind``
+    (:data:`KINDS`; none for ``start``)."""
     if kind not in KINDS:
         raise ValueError(f"scenario kind must be one of {list(KINDS)}, got {kind!r}")
     event, fraction = KINDS[kind]
-    if event is None:
-        return Situation.start(instance)
     plan = executed_plan(instance)
+    if event is None:
+        return plan, []
     t = fraction * plan_end(instance, plan)
     rng = np.random.default_rng([index, list(KINDS).index(kind)])
     if event == "fail":
         busy = [k for k, route in enumerate(plan) if len(position_at(instance, route, t)[0]) < len(route)]
-        events = [Failure(t, int(rng.choice(busy)))]
-    else:
-        events = [NewTargets(t, rng.random((max(1, round(0.1 * instance.n)), 2)))]
+        return plan, [Failure(t, int(rng.choice(busy)))]
+    return plan, [NewTargets(t, rng.random((max(1, round(0.1 * instance.n)), 2)))]
+
+
+def scenario(instance: Instance, index: int, kind: str) -> Situation:
+    """The situation of scenario ``kind`` (:data:`KINDS`) on ``instance``, the ``index``-th of its set."""
+    if KINDS.get(kind, (0,))[0] is None:
+        return Situation.start(instance)
+    plan, events = scenario_events(instance, index, kind)
     return situation_after(instance, plan, events)
 
 

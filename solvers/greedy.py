@@ -40,7 +40,7 @@ def greedy_routes(instance: Instance, preference: object, situation: Situation |
         d_f2 = np.maximum(grown, others[:, None]) - makespan
         score = lam[0] * d_f1 + lam[1] * d_f2
         legal = game.masks().astype(bool)
-        legal[:, 0] = False  # the greedy never sends an agent home early
+        legal[:, 0] &= game.remaining == 0  # the greedy never sends an agent home early (a situation may have none left)
         score[~legal] = np.inf
         agent, node = np.unravel_index(np.argmin(score), score.shape)
         env.select_agent(env.possible_agents[int(agent)])

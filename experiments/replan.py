@@ -99,8 +99,8 @@ def read_events(path: str | os.PathLike, site: Site, routes: list[list[int]]) ->
     Raises:
         ValueError: naming the file and event: no time, a time that is not a finite number >= 0,
             neither ``fail`` nor ``add``, a new target without an id or with an id in use, a
-            coordinate that is not a finite number, an event after the plan has ended. Unknown robots
-            and repeated failures are refused by :func:`situation_of`.
+            coordinate that is not a finite number, an event after the plan has ended, an unknown
+            robot, a robot that fails twice.
     """
     path = Path(path)
     doc = _load_json(path, "events")
@@ -109,6 +109,7 @@ def read_events(path: str | os.PathLike, site: Site, routes: list[list[int]]) ->
         raise ValueError(f"{path}: an events file is {{\"events\": [{{\"time\": T, \"fail\": k}}, ...]}} with at least one event")
     end = plan_end(site.instance, routes)
     out, names, points = [], [], []
+    failed: dict[int, float] = {}
     for i, event in enumerate(events):
         where = f"{path}, event {i}"
         if not isinstance(event, dict):
@@ -126,7 +127,14 @@ def read_events(path: str | os.PathLike, site: Site, routes: list[list[int]]) ->
         if ("fail" in event) == ("add" in event):
             raise ValueError(f"{where}: give exactly one of \"fail\" (a robot index) and \"add\" (new targets)")
         if "fail" in event:
-            out.append(Failure(at, event["fail"]))
+            robot = event["fail"]
+            a = site.instance.n_agents
+            if isinstance(robot, bool) or not isinstance(robot, int) or not 0 <= robot < a:
+                raise ValueError(f"{where}: robot {robot!r} is unknown; the plan's robots are 0..{a - 1}")
+            if robot in failed:
+                raise ValueError(f"{where}: robot {robot} fails twice (first at time {failed[robot]:.6g} in file units)")
+            failed[robot] = at * site.scale
+            out.append(Failure(at, robot))
             continue
         added = event["add"]
         if not isinstance(added, list) or not added:

@@ -285,6 +285,23 @@ def test_routes_artefact_writes_png_gif_and_routes(tmp_path):
     assert os.path.getsize(tmp_path / "routes.gif") > 10_000
 
 
+def test_retime_solves_again_what_was_timed_before_the_index(tmp_path):
+    plan = build_plan(ARTEFACTS["table1"], out=tmp_path, limit=1, methods=["NSGA-II"], set_names=["N20A2"],
+                      overrides=["n_gen=5"])
+    execute(plan, LocalBackend(1), progress=False)
+    cell = plan.cells[0]
+    entry = plan.cached(cell)[cell.keys[0]]
+    entry.info.pop("speed")
+    entry.seconds = 99.0
+    plan.cache.add(cell.shard, entry, cell.meta)  # as a solve made before the speed index
+    assert todo(plan) == [] and len(todo(plan, retime=True)) == 1
+    assert "1      1      1" in describe(plan, 1, retime=True)  # planned, cached, to run
+    execute(plan, LocalBackend(1), progress=False, retime=True)
+    again = plan.cached(cell)[cell.keys[0]]
+    assert again.info["speed"] > 0 and again.seconds < 99.0 and np.array_equal(again.points, entry.points)
+    assert todo(plan, retime=True) == []
+
+
 def test_replan_artefact_measures_re_plans_against_the_full_budget(tmp_path):
     """The simulator on one N50A3 scenario: the repair, a time-limited and a (short) full NSGA-II, CAMO; its
     section's gap to the limit and the GIF; the keys differ from a fresh plan's on the same instance."""

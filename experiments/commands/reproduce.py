@@ -33,9 +33,10 @@ from experiments.options import check_folder, read_fronts
 __all__ = ["add_arguments", "run", "execute"]
 
 
-def execute(plan: Plan, backend, progress: bool = True) -> float:
-    """Solve what ``plan``'s cache lacks on ``backend``; returns wall seconds."""
-    tasks = todo(plan)
+def execute(plan: Plan, backend, progress: bool = True, retime: bool = False) -> float:
+    """Solve what ``plan``'s cache lacks on ``backend`` (with ``retime`` also its solves made before the speed
+    index); returns wall seconds."""
+    tasks = todo(plan, retime)
     metas = {cell.shard: cell.meta for cell in plan.cells if cell.shard}
     return solve_into(plan.cache, tasks, metas, backend, desc=f"reproduce {plan.artefact.name}", progress=progress)
 
@@ -49,6 +50,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, default=Path("results/paper"))
     parser.add_argument("--dry-run", action="store_true", help="print the plan and the time estimate, solve nothing")
     parser.add_argument("--cached-only", action="store_true", help="write the tables from the cache, solve nothing")
+    parser.add_argument("--retime", action="store_true",
+                        help="solve again the cached solves made before the speed index (same seeds; their entries "
+                             "replaced), so that every row's seconds normalise to the reference machine")
     parser.add_argument("--methods", nargs="+", default=None, help="method labels (default: the artefact's)")
     parser.add_argument("--sets", nargs="+", default=None, help="instance sets (default: the artefact's)")
     parser.add_argument("--set", nargs="*", default=[], metavar="[SOLVER.]FIELD=VALUE", help="config overrides")
@@ -65,9 +69,11 @@ def run(args: argparse.Namespace) -> int:
     reference = _read_reference(args.fronts) if args.fronts else None
     plans = [build_plan(ARTEFACTS[name], out=args.out, limit=args.limit, methods=args.methods, set_names=args.sets,
                         overrides=args.set, tsplib_dir=args.tsplib_dir) for name in names]
+    if args.retime and args.cached_only:
+        raise ValueError("--retime solves again; --cached-only solves nothing: give one of them")
     if args.dry_run:
         for plan in plans:
-            print(describe(plan, args.workers or usable_cores()) + "\n")
+            print(describe(plan, args.workers or usable_cores(), args.retime) + "\n")
         return 0
     backend = None if args.cached_only else make_backend(args.backend, args.workers, args.address)
     if backend is not None:
@@ -75,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
         signal.signal(signal.SIGTERM, _stop)  # a kill ends the run the same way as Ctrl-C: workers stopped
     try:
         for plan in plans:
-            wall = 0.0 if backend is None else execute(plan, backend)
+            wall = 0.0 if backend is None else execute(plan, backend, retime=args.retime)
             written = write_artefact(plan, reference=reference, wall_s=wall)
             source = "from the cache" if backend is None else f"{wall:.0f} s"
             print(f"{plan.artefact.name}: {source}; wrote " + ", ".join(str(p) for p in written))

@@ -99,8 +99,14 @@ def _rate(plan: Plan, cell: Cell, rates: dict) -> float:
     return rates[cell.shard]
 
 
-def todo(plan: Plan) -> list[tuple[Task, float]]:
-    """The tasks not in the cache yet, with their estimated seconds."""
+def _untimed(entry) -> bool:
+    """A cached solve made before the speed index (its seconds cannot be normalised)."""
+    return normalised_seconds(entry.seconds, entry.info) is None
+
+
+def todo(plan: Plan, retime: bool = False) -> list[tuple[Task, float]]:
+    """The tasks not in the cache yet, with their estimated seconds; with ``retime`` also the cached solves
+    made before the speed index (solved again: same seeds, and their entries replaced)."""
     rates: dict = {}
     out = []
     for cell in plan.cells:
@@ -109,7 +115,7 @@ def todo(plan: Plan) -> list[tuple[Task, float]]:
         done = plan.cached(cell)
         rate = _rate(plan, cell, rates)
         for seed, (inst, key) in enumerate(zip(cell.instances, cell.keys)):
-            if key not in done:
+            if key not in done or (retime and _untimed(done[key])):
                 task = Task(key, cell.shard, cell.method.solver, cell.solver_overrides, inst, seed,
                             keep_routes=plan.artefact.name in ("routes", "replan"),
                             situation=cell.situations[seed] if cell.situations is not None else None)
@@ -117,8 +123,9 @@ def todo(plan: Plan) -> list[tuple[Task, float]]:
     return out
 
 
-def describe(plan: Plan, workers: int) -> str:
-    """The ``--dry-run`` text: per cell the instances planned, cached and to run, and the estimate."""
+def describe(plan: Plan, workers: int, retime: bool = False) -> str:
+    """The ``--dry-run`` text: per cell the instances planned, cached and to run (with ``retime``, the
+    cached ones made before the speed index among them), and the estimate."""
     rates: dict = {}
     lines = [f"{plan.artefact.name}: {plan.artefact.title}",
              f"{'method':<22} {'set':<14} {'planned':>7} {'cached':>6} {'to run':>6} {'est. s':>9}  note"]
@@ -128,10 +135,11 @@ def describe(plan: Plan, workers: int) -> str:
             lines.append(f"{cell.method.label:<22} {cell.set_name:<14} {'':>7} {'':>6} {'':>6} {'':>9}  {cell.status}")
             continue
         done = plan.cached(cell)
-        left = sum(1 for k in cell.keys if k not in done)
+        left = sum(1 for k in cell.keys if k not in done or (retime and _untimed(done[k])))
         est = left * _rate(plan, cell, rates)
         total += est
-        lines.append(f"{cell.method.label:<22} {cell.set_name:<14} {len(cell.keys):>7} {len(cell.keys) - left:>6} {left:>6} {est:>9.0f}")
+        cached = sum(1 for k in cell.keys if k in done)
+        lines.append(f"{cell.method.label:<22} {cell.set_name:<14} {len(cell.keys):>7} {cached:>6} {left:>6} {est:>9.0f}")
     lines.append(f"estimated remaining: {total:.0f} s of one core, about {total / max(1, workers) / 60:.1f} min with {workers} worker(s)")
     return "\n".join(lines)
 

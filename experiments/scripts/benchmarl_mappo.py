@@ -65,21 +65,20 @@ class MomtspTask(TaskClass):
     def group_map(self, env):
         return env.group_map
 
-    def observation_spec(self, env):
+    def _only(self, env, key: str):
+        """The env's observation spec with nothing but ``key`` in each group."""
         spec = env.observation_spec.clone()
         for group in self.group_map(env):
-            for key in list(spec[group].keys()):
-                if key != "observation":
-                    del spec[group][key]
+            for name in list(spec[group].keys()):
+                if name != key:
+                    del spec[group][name]
         return spec
 
+    def observation_spec(self, env):
+        return self._only(env, "observation")
+
     def action_mask_spec(self, env):
-        spec = env.observation_spec.clone()
-        for group in self.group_map(env):
-            for key in list(spec[group].keys()):
-                if key != "action_mask":
-                    del spec[group][key]
-        return spec
+        return self._only(env, "action_mask")
 
     def info_spec(self, env):
         return None

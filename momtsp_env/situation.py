@@ -112,17 +112,7 @@ class Situation:
                 targets remain.
         """
         n, a = instance.n, instance.n_agents
-        if isinstance(executed, (str, bytes)) or len(executed) != a:
-            raise ValueError(f"executed must hold one list of visited targets per robot ({a}), got {len(executed)}")
-        seen: dict[int, int] = {}
-        prefixes = []
-        for k, route in enumerate(executed):
-            ids = tuple(_node_id(v, f"executed[{k}] entry {i}", n) for i, v in enumerate(route))
-            for v in ids:
-                if v in seen:
-                    raise ValueError(f"target {v} is visited twice: by robot {seen[v]} and robot {k}")
-                seen[v] = k
-            prefixes.append(ids)
+        prefixes, seen = _stop_lists(executed, "executed", "visited targets", "visited twice: by", a, n)
         failed_set = set()
         for k in failed:
             if isinstance(k, bool) or not isinstance(k, numbers.Integral) or not 0 <= int(k) < a:
@@ -176,7 +166,7 @@ class Situation:
         out[list(failed_set)] = True
         if out.all() and len(seen) < n:
             raise ValueError(f"every robot has failed and {n - len(seen)} targets remain unvisited: nothing can visit them")
-        return cls._make(instance, tuple(prefixes), node, point, done, out, added_ids, _planned(planned, seen, a, n))
+        return cls._make(instance, prefixes, node, point, done, out, added_ids, _planned(planned, seen, a, n))
 
     @classmethod
     def _make(cls, instance, executed, node, point, travelled, failed, added, planned) -> Situation:
@@ -282,24 +272,29 @@ class Situation:
                 "remaining": self.remaining.tolist(), "added": list(self.added)}
 
 
-def _planned(planned, visited: dict[int, int], a: int, n: int) -> tuple[tuple[int, ...], ...] | None:
-    """``planned`` checked: one list per robot of unvisited targets, none planned twice."""
-    if planned is None:
-        return None
-    if len(planned) != a:
-        raise ValueError(f"planned must hold one list of stops per robot ({a}), got {len(planned)}")
+def _stop_lists(lists, what: str, noun: str, verb: str, a: int, n: int,
+                taken: dict[int, int] | None = None) -> tuple[tuple[tuple[int, ...], ...], dict[int, int]]:
+    """``lists`` checked: one list of target ids per robot, no target twice (``verb`` words the error), none
+    in ``taken`` (target -> the robot that visited it); returns the lists as tuples and target -> robot."""
+    if isinstance(lists, (str, bytes)) or len(lists) != a:
+        raise ValueError(f"{what} must hold one list of {noun} per robot ({a}), got {len(lists)}")
     owner: dict[int, int] = {}
     out = []
-    for k, stops in enumerate(planned):
-        ids = tuple(_node_id(v, f"planned[{k}] entry {i}", n) for i, v in enumerate(stops))
+    for k, stops in enumerate(lists):
+        ids = tuple(_node_id(v, f"{what}[{k}] entry {i}", n) for i, v in enumerate(stops))
         for v in ids:
-            if v in visited:
-                raise ValueError(f"planned[{k}] holds target {v}, which robot {visited[v]} has visited")
+            if taken is not None and v in taken:
+                raise ValueError(f"{what}[{k}] holds target {v}, which robot {taken[v]} has visited")
             if v in owner:
-                raise ValueError(f"target {v} is planned twice: for robot {owner[v]} and robot {k}")
+                raise ValueError(f"target {v} is {verb} robot {owner[v]} and robot {k}")
             owner[v] = k
         out.append(ids)
-    return tuple(out)
+    return tuple(out), owner
+
+
+def _planned(planned, visited: dict[int, int], a: int, n: int) -> tuple[tuple[int, ...], ...] | None:
+    """``planned`` checked: one list per robot of unvisited targets, none planned twice."""
+    return None if planned is None else _stop_lists(planned, "planned", "stops", "planned twice: for", a, n, visited)[0]
 
 
 def _path_length(instance: Instance, prefix: tuple[int, ...], node: int, point: np.ndarray) -> float:

@@ -25,8 +25,10 @@ every robot is at the depot with the same offset.
 
 PyVRP works in integers: distances are scaled so that the instance's longest distance becomes
 ``resolution`` units and rounded (a fixed factor overflowed PyVRP's arithmetic on instances in
-large units, where it then never returned); every returned solution is re-scored through
-:func:`momtsp_env.replay`. ``time_limit`` bounds the whole sweep's wall time. PyVRP is an optional extra
+large units, where it then never returned); the problem's data (distances as one matrix) is built once
+and only its vehicle types change per bound. Every returned solution is re-scored through
+:func:`momtsp_env.replay`. ``time_limit`` bounds the whole sweep's wall time: each PyVRP solve gets at
+most what is left of it, and no solve or split starts after it. PyVRP is an optional extra
 (``pip install momtsp[reference]``).
 """
 
@@ -70,7 +72,8 @@ class ReferenceConfig:
     """integer units of the instance's longest distance in PyVRP's arithmetic (distances are scaled
     by ``resolution / max distance`` and rounded)"""
     time_limit: float | None = None
-    """wall-clock limit of the whole sweep in seconds (no further PyVRP solve starts after it)"""
+    """wall-clock limit of the whole sweep in seconds (each PyVRP solve is cut to what is left; the first
+    always runs, and the one local search of step 4 finishes)"""
     progress: bool = True
     """show a tqdm progress bar"""
 
@@ -100,7 +103,11 @@ class _VRP:
         for r, (start, offset) in enumerate(zip(problem.starts.tolist(), problem.offsets.tolist())):
             self.types.setdefault((start, offset), []).append(r)
 
-    def _model(self, vehicles: int | None, eps: float | None):
+        self.data = self._base_data()
+
+    def _base_data(self):
+        """The problem's PyVRP data, built once (its vehicle types are replaced per bound): the depot,
+        the targets, a depot per robot away from it, and the scaled distances as one matrix."""
         m, n = self.pyvrp.Model(), self.problem.n
         locs = [m.add_location(float(x), float(y)) for x, y in self.problem.coords]
         depots = {0: m.add_depot(locs[0])}
@@ -108,15 +115,20 @@ class _VRP:
             m.add_client(loc)
         for row in range(n + 1, len(locs)):
             depots[row] = m.add_depot(locs[row])
-        for i, a in enumerate(locs):
-            for j, b in enumerate(locs):
-                if i != j:
-                    m.add_edge(a, b, int(self.dist[i, j]))
+        self.depot_of = {row: index for index, row in enumerate(depots)}  # augmented row -> PyVRP depot index
+        m.add_vehicle_type()
+        data = m.data()
+        # location i is row i of the augmented matrix: the distances in one array, not n^2 add_edge calls
+        return data.replace(distance_matrices=[self.dist], duration_matrices=[np.zeros_like(self.dist)])
+
+    def _data(self, vehicles: int | None, eps: float | None):
+        """The data with this bound's vehicle types: per start, its robots (or ``vehicles``) and ``eps``."""
+        types = []
         for (start, offset), agents in self.types.items():
             kwargs = {} if eps is None else {"max_distance": int(np.floor((eps - offset) * self.scale))}
-            m.add_vehicle_type(num_available=vehicles or len(agents), start_depot=depots[start], end_depot=depots[0],
-                               **kwargs)
-        return m
+            types.append(self.pyvrp.VehicleType(num_available=vehicles or len(agents), start_depot=self.depot_of[start],
+                                                end_depot=0, **kwargs))
+        return self.data.replace(vehicle_types=types)
 
     def feasible_bound(self, eps: float) -> bool:
         """Can every robot at least drive home within ``eps`` (and the failed ones' longest fit)?"""
@@ -128,10 +140,10 @@ class _VRP:
         """Routes (residual format, ``n_agents`` lists) of the best feasible solution, or ``None``."""
         if eps is not None and not self.feasible_bound(eps):
             return None
-        model = self._model(vehicles, eps)
+        data = self._data(vehicles, eps)
         with warnings.catch_warnings():  # PyVRP warns when a bound is infeasible: expected in bisection
             warnings.simplefilter("ignore")
-            res = model.solve(stop=self.stop.MaxRuntime(seconds), seed=seed, display=False, collect_stats=False)
+            res = self.pyvrp.solve(data, self.stop.MaxRuntime(seconds), seed=seed, display=False, collect_stats=False)
         best = res.best
         if not best.is_feasible():
             return None
@@ -244,7 +256,7 @@ class ReferenceSolver(Solver):
         free = sweep.solve(None, seed)  # unconstrained min-sum
         top = sweep.makespan(free)
         giant = None
-        if problem.symmetric:
+        if problem.symmetric and not sweep.out_of_time():
             tsp = sweep.solve(None, seed + 1, vehicles=1)  # strong giant tour
             giant = [v for r in tsp for v in r]
         hi = sweep.bisect(_lowest_bound(problem), top, seed + 2)
@@ -264,15 +276,20 @@ class _Sweep:
         self.solutions: list[list[list[int]]] = []
 
     def out_of_time(self) -> bool:
-        return self.deadline is not None and time.perf_counter() >= self.deadline
+        return self.seconds_left() <= 0
 
     def makespan(self, routes) -> float:
         return float(self.problem.objectives(routes)[1])
 
+    def seconds_left(self) -> float:
+        return np.inf if self.deadline is None else self.deadline - time.perf_counter()
+
     def solve(self, eps: float | None, seed: int, vehicles: int | None = None):
-        """One PyVRP solve under makespan bound ``eps``; a feasible result joins the solutions (but
-        the single-vehicle giant tour)."""
-        found = self.vrp.solve(eps, self.cfg.time_per_solve, seed, vehicles=vehicles)
+        """One PyVRP solve under makespan bound ``eps``, for ``time_per_solve`` seconds or what is left
+        of the limit (at least 10 ms: the first solve always runs); a feasible result joins the
+        solutions (but the single-vehicle giant tour)."""
+        seconds = max(0.01, min(self.cfg.time_per_solve, self.seconds_left()))
+        found = self.vrp.solve(eps, seconds, seed, vehicles=vehicles)
         self.bar.update(1)
         if found is not None and vehicles is None:
             self.solutions.append(found)
@@ -321,6 +338,8 @@ class _Sweep:
         inst, offset = p.instance, float(p.offsets[0])
         nbr = neighbor_lists(inst.dist, 10)
         for k, eps in enumerate(np.linspace(hi, top, self.cfg.n_polish)):
+            if self.out_of_time():
+                break
             routes = split_tour(inst, giant, float(eps) - offset)
             if routes is not None:
                 self.solutions.append(_reoptimise(inst, routes, nbr, seed + k))

@@ -55,3 +55,17 @@ def test_reference_without_pyvrp_says_how_to_install(monkeypatch):
     monkeypatch.setattr(builtins, "__import__", no_pyvrp)
     with pytest.raises(ImportError, match=r"needs PyVRP: pip install 'momtsp\[reference\]'"):
         get_solver("reference", progress=False).solve(uniform(5, 2, seed=0), seed=0)
+
+
+def test_reference_keeps_its_time_limit():
+    """Each PyVRP solve gets at most what is left of ``time_limit`` (the first two solves alone would
+    take 2 x time_per_solve = 4 s), and the sweep still returns a feasible front."""
+    pytest.importorskip("pyvrp")
+    inst = uniform(150, 4, seed=3)
+    solver = get_solver("reference", time_limit=1.0, progress=False)
+    solver.prepare()
+    result = solver.solve(inst, seed=0)
+    assert result.info["seconds"] < 2.0
+    assert len(result.points) >= 1
+    for routes, point in zip(result.routes, result.points):
+        assert np.array_equal(replay(inst, routes), point)

@@ -154,9 +154,10 @@ class raw_env(RenderMixin, AECEnv, EzPickle):
         self.instance = instance
         self.game = MomtspGame(instance, self.turn_rule, situation)
         self.agents = self.possible_agents[:]
-        zero = np.zeros(2, dtype=np.float32)
-        self.rewards = {a: zero.copy() for a in self.agents}
-        self._cumulative_rewards = {a: zero.copy() for a in self.agents}
+        self.rewards = dict(zip(self.agents, np.zeros((self.n_agents, 2), dtype=np.float32)))
+        # every agent's sum is a row of one block, so a step adds the team reward to all of them at once
+        self._cum_block = np.zeros((self.n_agents, 2), dtype=np.float32)
+        self._cumulative_rewards = dict(zip(self.agents, self._cum_block))
         self._reported = None
         self.terminations = {a: False for a in self.agents}
         self.truncations = {a: False for a in self.agents}
@@ -189,8 +190,9 @@ class raw_env(RenderMixin, AECEnv, EzPickle):
         self._cum = value
 
     def _accumulate_rewards(self) -> None:
-        for agent, reward in self.rewards.items():
-            self._cum[agent] += reward
+        # every agent is in play until the episode ends (all terminate at once, the dead steps come
+        # after), so one add to the block equals PettingZoo's loop over self.rewards
+        self._cum_block += self.rewards[self.possible_agents[0]]
 
     def observe(self, agent: str):
         obs = self._obs.copy()
@@ -202,10 +204,12 @@ class raw_env(RenderMixin, AECEnv, EzPickle):
         """Every agent's info, with the same keys from reset on: ``objectives``, ``illegal_action`` (the
         last step's action of this agent was illegal and ignored, under ``"stay"``), and the mask under
         ``mask_location="info"``."""
-        objectives = self._objectives.astype(np.float32)
+        objectives = _rows(self._objectives, len(self.agents))
+        if self._format.mask_location != "info":  # no (n_agents, n+1) masks per step
+            return {name: {"objectives": row, "illegal_action": name == illegal} for name, row in zip(self.agents, objectives)}
         masks = self.game.masks()
-        return {name: {"objectives": objectives.copy(), "illegal_action": name == illegal,
-                       **self._format.info(masks[self._index[name]])} for name in self.agents}
+        return {name: {"objectives": row, "illegal_action": name == illegal, **self._format.info(masks[self._index[name]])}
+                for name, row in zip(self.agents, objectives)}
 
     def current_objectives(self) -> np.ndarray:
         """(total, longest) distance travelled so far, ``(2,)`` float64; ``(f1, f2)`` at the end."""
@@ -240,7 +244,7 @@ class raw_env(RenderMixin, AECEnv, EzPickle):
                 raise
             act = None  # "stay": the agent stays where it is, and it is the turn rule's next agent's turn
         read = self._reported if self._reported in self._cum else agent
-        self._cum[read] = np.zeros(2, dtype=np.float32)
+        self._cum[read][...] = 0.0  # its row of the block, in place
         self._reported = None
         game = self.game
         if act is not None:
@@ -250,8 +254,7 @@ class raw_env(RenderMixin, AECEnv, EzPickle):
             self._update_obs(moved, act)
         else:
             reward = np.zeros(2, dtype=np.float32)
-        for name in self.agents:
-            self.rewards[name] = reward.copy()
+        self.rewards = dict(zip(self.agents, _rows(reward, len(self.agents))))
         self.infos = self._infos(illegal=agent if act is None else None)
         self._steps += 1
         if game.done:
@@ -280,6 +283,14 @@ class raw_env(RenderMixin, AECEnv, EzPickle):
     def _clear_rewards(self) -> None:
         for name in self.rewards:
             self.rewards[name] = np.zeros(2, dtype=np.float32)
+
+
+def _rows(vector: np.ndarray, count: int) -> np.ndarray:
+    """``(count, 2)`` float32 copies of ``vector``: one row per agent, each its own (no aliasing between
+    agents), made in one allocation."""
+    out = np.empty((count, 2), dtype=np.float32)
+    out[:] = vector
+    return out
 
 
 def env(**kwargs: Any) -> AECEnv:

@@ -2,7 +2,8 @@
 
 A dataset of ``num`` instances with ``n`` nodes is
 ``numpy.random.default_rng(seed).random((num, n + 1, 2))`` (row 0 of each instance is the depot,
-uniform like the nodes). The standard sets, 100 instances each:
+uniform like the nodes). The standard sets, 100 instances each but the two large ones (their HV
+reference points: :func:`momtsp_env.hv.extended_reference_point`):
 
 | name | n | agents | seed |
 |---|---|---|---|
@@ -14,6 +15,8 @@ uniform like the nodes). The standard sets, 100 instances each:
 | N150A6 | 150 | 6 | 2029 |
 | N200A4 | 200 | 4 | 2030 |
 | N200A6 | 200 | 6 | 2031 |
+| N500A10 | 500 | 10 | 2032 | (20 instances; beyond the paper)
+| N1000A20 | 1000 | 20 | 2033 | (20 instances; beyond the paper)
 
 N20A2 is then exactly the instance set of ``shared/data/reference/N20A2_public.npz`` (whose exact
 fronts are known), and the first instances of N50A3 and N100A4 are the calibration instances
@@ -57,6 +60,8 @@ STANDARD_DATASETS: dict[str, DatasetSpec] = {
     "N150A6": DatasetSpec(150, 6, 2029),
     "N200A4": DatasetSpec(200, 4, 2030),
     "N200A6": DatasetSpec(200, 6, 2031),
+    "N500A10": DatasetSpec(500, 10, 2032, size=20),
+    "N1000A20": DatasetSpec(1000, 20, 2033, size=20),
 }
 
 

@@ -21,6 +21,8 @@ import numpy as np
 
 __all__ = [
     "REFERENCE_POINTS",
+    "PAPER_CONFIGS",
+    "extended_reference_point",
     "non_dominated",
     "pareto_front",
     "hypervolume",
@@ -40,7 +42,28 @@ REFERENCE_POINTS: dict[str, tuple[float, float]] = {
     "N150A6": (49.0, 29.0),
     "N200A4": (57.0, 41.0),
     "N200A6": (62.0, 37.0),
+    # beyond the paper (issue 27): extended_reference_point(n, n_agents), the rule fitted to the eight above
+    "N500A10": (162.0, 79.0),
+    "N1000A20": (374.0, 131.0),
 }
+#: the configurations whose reference points the paper gives (the fit of :func:`extended_reference_point`)
+PAPER_CONFIGS = ("N20A2", "N50A3", "N100A4", "N100A6", "N150A4", "N150A6", "N200A4", "N200A6")
+
+
+def extended_reference_point(n: int, n_agents: int) -> tuple[float, float]:
+    """The reference point of a configuration the paper does not give: per objective the power law
+    ``c * n**b * n_agents**d`` fitted by least squares in log space to the paper's eight points
+    (:data:`PAPER_CONFIGS`; the fit is within 20 % of each of them), rounded up to an integer as the
+    paper's are. The exponents come out as n^0.78 A^0.43 for f1 and n^0.89 A^-0.15 for f2. The objectives
+    of good fronts grow about as sqrt(n) (f1) and sqrt(n) / A (f2), more slowly than these points, so the
+    normalized HV of every reasonable front comes closer to 1 as n grows and gaps in HV shrink with it:
+    compare gaps within one configuration, not across sizes."""
+    configs = np.array([[float(name[1:].split("A")[0]), float(name.split("A")[1])] for name in PAPER_CONFIGS])
+    design = np.column_stack([np.ones(len(configs)), np.log(configs)])
+    target = np.log(np.array([REFERENCE_POINTS[name] for name in PAPER_CONFIGS]))
+    coef = np.linalg.lstsq(design, target, rcond=None)[0]  # (3, 2): log c, b, d per objective
+    point = np.exp(np.array([1.0, np.log(n), np.log(n_agents)]) @ coef)
+    return tuple(float(v) for v in np.ceil(point))
 
 
 def _as_points(points: object, dims: int | None = None) -> np.ndarray:

@@ -253,3 +253,19 @@ def test_infos_carry_the_objectives_from_reset_to_the_end():
             env.step(None)
             continue
         env.step(int(np.flatnonzero(obs["action_mask"])[0]))
+
+
+def test_each_agent_owns_its_reward_and_info_arrays():
+    """Rewards, reward sums and infos are one array per agent: writing one agent's leaves the others'."""
+    env = raw_env(n_nodes=6, n_agents=3)
+    env.reset(seed=2)
+    env.step(int(np.flatnonzero(env.game.action_mask(0))[1]))
+    before = {a: (env.rewards[a].copy(), env._cumulative_rewards[a].copy(), env.infos[a]["objectives"].copy()) for a in env.agents}
+    assert np.any(before["agent_1"][0] != 0)
+    env.rewards["agent_0"][:] = 99.0
+    env._cumulative_rewards["agent_0"][:] = 99.0
+    env.infos["agent_0"]["objectives"][:] = 99.0
+    for a in ("agent_1", "agent_2"):
+        assert np.array_equal(env.rewards[a], before[a][0])
+        assert np.array_equal(env._cumulative_rewards[a], before[a][1])
+        assert np.array_equal(env.infos[a]["objectives"], before[a][2])

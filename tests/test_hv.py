@@ -4,7 +4,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from pymoo.indicators.hv import HV
 
-from momtsp_env import REFERENCE_POINTS, gap, hypervolume, mean_normalized_hv, non_dominated, normalized_hv, pareto_front
+from momtsp_env import PAPER_CONFIGS, REFERENCE_POINTS, extended_reference_point, gap, hypervolume, mean_normalized_hv, non_dominated, normalized_hv, pareto_front
 
 
 def brute_nondominated(points):
@@ -133,3 +133,19 @@ def test_the_reversed_tour_of_nsga2_is_no_longer_kept():
     front = np.array([[4.5258, 2.347780770877999], [4.4714, 2.3477807708779994], [5.0, 2.0]])
     assert non_dominated(front).tolist() == [1, 2]  # (4.5258, ...) ties the makespan of a shorter plan
     assert non_dominated(front, rtol=0).tolist() == [1, 0, 2]  # the exact rule kept it
+
+
+def test_reference_points_beyond_the_paper_follow_its_fitted_rule():
+    """Every standard set has a point; those the paper does not give are the rule's, which stays
+    within 20 % of each of the paper's own and grows with n."""
+    from momtsp_env.datasets import STANDARD_DATASETS
+
+    assert set(REFERENCE_POINTS) == set(STANDARD_DATASETS)
+    for name, spec in STANDARD_DATASETS.items():
+        rule = extended_reference_point(spec.n, spec.n_agents)
+        if name in PAPER_CONFIGS:
+            assert all(abs(r / p - 1) <= 0.2 for r, p in zip(rule, REFERENCE_POINTS[name])), name
+        else:
+            assert REFERENCE_POINTS[name] == rule, name
+    sizes = [extended_reference_point(n, 4) for n in (20, 100, 500, 1000)]
+    assert all(a[0] < b[0] and a[1] < b[1] for a, b in zip(sizes, sizes[1:]))

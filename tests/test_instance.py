@@ -72,6 +72,11 @@ def test_standard_datasets_sizes_and_prefixes():
         dataset("N20A9")
     with pytest.raises(ValueError, match="num must be in 1..100"):
         dataset("N20A2", num=0)
+    large = dataset("N1000A20")
+    assert len(large) == 20 and large[19].coords.shape == (1001, 2)
+    assert np.array_equal(large[19].coords, np.random.default_rng(2033).random((20, 1001, 2))[19])
+    with pytest.raises(ValueError, match="num must be in 1..20 for N500A10"):
+        dataset("N500A10", num=21)
 
 
 def test_n20a2_is_the_public_reference_set(reference_files):

@@ -158,7 +158,8 @@ class CAMOModel(ConditionalEncoder):
         kv = self.node_kv(nodes).view(g, n, 2, heads, d // heads).permute(2, 0, 3, 1, 4)
         queries = nodes @ self.node_query.weight[:, :d].T
         targets = nodes @ self.node_out.weight
-        return Encoding(nodes, nodes.mean(dim=1), kv[0], kv[1], queries, targets)
+        # keys and values contiguous: every decoding step attends over them (a strided view costs 2x per step)
+        return Encoding(nodes, nodes.mean(dim=1), kv[0].contiguous(), kv[1].contiguous(), queries, targets)
 
     def draws_per_step(self, n_agents: int) -> int:
         """Uniforms a sampled decoding step draws: one for the agent, one for the node."""

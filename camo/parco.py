@@ -120,7 +120,8 @@ class MOPARCOModel(ConditionalEncoder):
         g, n, d = nodes.shape
         heads = self.cfg.n_heads
         kv = self.pointer_kv(nodes).view(g, n, 2, heads, d // heads).permute(2, 0, 3, 1, 4)
-        return ParcoEncoding(nodes, kv[0], kv[1], nodes @ self.pointer_out.weight)
+        # keys and values contiguous: every decoding step attends over them (a strided view costs 2x per step)
+        return ParcoEncoding(nodes, kv[0].contiguous(), kv[1].contiguous(), nodes @ self.pointer_out.weight)
 
     def forward(self, coords: Tensor, preference: Tensor) -> ParcoEncoding:
         return self.encode(coords, preference)

@@ -17,6 +17,7 @@ import numpy as np
 from momtsp_env import Instance, Residual, uniform_preferences
 from solvers.base import Callback, ParetoSet, Solver, pareto_set
 
+from .anytime import anytime_decode
 from .checkpoint import load_model
 from .inference import KEEP_MODES, decode_instances, decode_situation
 
@@ -36,7 +37,7 @@ class CAMOSolverConfig:
     :mod:`camo.inference`)."""
 
     RANGES: ClassVar[dict] = {"n_preferences": (1, None), "starts": (0, None), "max_rollouts": (1, None),
-                              "threads": (0, None), "keep": KEEP_MODES}
+                              "threads": (0, None), "keep": KEEP_MODES, "time_limit": (1e-6, None)}
     POLICY: ClassVar[str] = "camo"
     """the model a checkpoint must hold (:data:`camo.checkpoint.POLICIES`)"""
 
@@ -60,11 +61,17 @@ class CAMOSolverConfig:
     threads: int = 0
     """torch CPU threads (0 = torch's default)."""
     progress: bool = False
+    time_limit: float | None = None
+    """wall-clock seconds per solve: decode as many preferences (coarse to fine) and starts (1, 8, then
+    ``starts``) as fit (:mod:`camo.anytime`); None = all ``n_preferences`` with ``starts`` each."""
 
     def __post_init__(self) -> None:
         from solvers.config import check_config
 
         check_config(self)
+        if self.time_limit is not None and self.keep != "best":
+            raise ValueError(f"time_limit keeps each preference's best solution over its rounds: keep must be "
+                             f"'best', got {self.keep!r}")
         if self.device.startswith("cuda") and not torch.cuda.is_available():
             raise ValueError(f"device {self.device!r}: this torch build sees no CUDA device "
                              f"(torch.cuda.is_available() is False); use device='cpu'")
@@ -117,24 +124,36 @@ class CAMOSolver(Solver):
 
     def solve_residual(self, problem: Residual, *, seed: int = 0, callback: Callback | None = None):
         """A fresh plan: :meth:`solve_many`'s decoding; a re-plan: the decoder starts from the situation
-        (:func:`camo.inference.decode_situation`, no retraining)."""
+        (:func:`camo.inference.decode_situation`, no retraining). With ``time_limit``: what fits in it
+        (:func:`camo.anytime.anytime_decode`)."""
+        cfg = self.config
         start = time.perf_counter()
-        if problem.situation.is_start:
-            routes = self._decode_group([problem.instance])[0]
-        else:
-            cfg = self.config
-            self._prepare_threads()
-            situation = problem.situation
-            self._check_unit_square(np.vstack([situation.instance.coords, situation.point]), situation.instance.name)
-            left = problem.n
-            whole = decode_situation(
-                _model(cfg.checkpoint, cfg.device, cfg.POLICY), situation, uniform_preferences(cfg.n_preferences),
-                starts=left if cfg.starts == 0 else min(cfg.starts, left), augment=cfg.augment, keep=cfg.keep,
-                max_rollouts=cfg.max_rollouts, device=cfg.device, bf16=cfg.bf16)
-            routes = [problem.residual_routes(r) for r in whole]
+        self._prepare_threads()
         left = problem.n
-        return routes, {"seconds": time.perf_counter() - start, "augment": self.config.augment,
-                        "starts": left if self.config.starts == 0 else min(self.config.starts, left)}
+        starts = left if cfg.starts == 0 else min(cfg.starts, left)
+        prefs = uniform_preferences(cfg.n_preferences)
+        stats: dict = {"starts": starts}
+        if cfg.time_limit is None:
+            routes = self._decode_prefs(problem, prefs, starts)
+        else:
+            routes, more = anytime_decode(lambda p, k: self._decode_prefs(problem, p, k), prefs, starts, cfg.time_limit,
+                                          problem.objectives)
+            stats.update(more)
+        return routes, {"seconds": time.perf_counter() - start, "augment": cfg.augment, **stats}
+
+    def _decode_prefs(self, problem: Residual, prefs: np.ndarray, starts: int) -> list[list[list[int]]]:
+        """The kept route sets of ``problem`` (residual ids) under ``prefs: (P, 2)`` with ``starts`` each."""
+        cfg = self.config
+        model = _model(cfg.checkpoint, cfg.device, cfg.POLICY)
+        options = {"augment": cfg.augment, "keep": cfg.keep, "max_rollouts": cfg.max_rollouts, "device": cfg.device,
+                   "bf16": cfg.bf16}
+        if problem.situation.is_start:
+            self._check_unit_square(problem.instance.coords, problem.instance.name)
+            return decode_instances(model, [problem.instance], prefs, starts=starts, **options)[0]
+        situation = problem.situation
+        self._check_unit_square(np.vstack([situation.instance.coords, situation.point]), situation.instance.name)
+        whole = decode_situation(model, situation, prefs, starts=starts, **options)
+        return [problem.residual_routes(r) for r in whole]
 
     def decode(self, instance: Instance) -> list[list[list[int]]]:
         """The kept route sets of one instance (with ``keep="best"``: one per preference, in order)."""
@@ -167,7 +186,10 @@ class CAMOSolver(Solver):
             )
 
     def solve_many(self, instances: Sequence[Instance]) -> list[ParetoSet]:
-        """Solve instances together (batched across instances that share n and n_agents)."""
+        """Solve instances together (batched across instances that share n and n_agents); under a
+        ``time_limit`` one at a time (the limit is per solve)."""
+        if self.config.time_limit is not None:
+            return [self.solve(inst) for inst in instances]
         groups: dict[tuple[int, int], list[int]] = {}
         for i, inst in enumerate(instances):
             groups.setdefault((inst.n, inst.n_agents), []).append(i)

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from momtsp_env import Instance, Residual, Situation, non_dominated, pick, replay_many, residual_of, route_lengths
+from momtsp_env import Instance, Residual, Situation, clearly_dominated, non_dominated, pick, replay_many, residual_of, route_lengths
 
 __all__ = ["ParetoSet", "Solver", "Callback", "pareto_set", "prepare_once", "tiny_instance"]
 
@@ -134,6 +134,9 @@ class Solver(abc.ABC):
             solutions, info = [[[] for _ in range(residual.n_agents)]], {"seconds": 0.0}
         else:
             solutions, info = self.solve_residual(residual, seed=seed, callback=callback)
+            if len(solutions) > 1:  # replay (O(n) env steps each) only what can be on the front
+                fast = np.array([residual.objectives(routes) for routes in solutions])
+                solutions = [solutions[i] for i in np.flatnonzero(~clearly_dominated(fast))]
         return pareto_set(instance, [residual.full_routes(routes) for routes in solutions], info, situation)
 
     @abc.abstractmethod

@@ -104,12 +104,21 @@ def neighbor_lists(dist: np.ndarray, k: int) -> np.ndarray:
     the node part ``dist: (n+1, n+1)`` of the distances."""
     n = dist.shape[0] - 1
     k = max(1, min(k, n - 1)) if n > 1 else 1
+    if n == 1:
+        return np.ones((2, 1), dtype=np.int64)
     d = dist[:, 1:].copy()
     d[np.arange(1, n + 1), np.arange(n)] = np.inf  # not oneself
-    order = np.argsort(d, axis=1, kind="stable")[:, :k] + 1
-    if n == 1:
-        order[:] = 1
-    return np.ascontiguousarray(order, dtype=np.int64)
+    # O(n^2): each row's k-th smallest distance by partition, then only the entries up to it sorted by
+    # (distance, node) -- a stable full sort's first k, ties included, without its O(n^2 log n)
+    kth = np.partition(d, k - 1, axis=1)[:, k - 1]
+    rows, cols = np.nonzero(d <= kth[:, None])
+    order = np.lexsort((cols, d[rows, cols], rows))
+    rows, cols = rows[order], cols[order]
+    rank = np.arange(len(rows)) - np.searchsorted(rows, rows, side="left")
+    out = np.empty((n + 1, k), dtype=np.int64)
+    first = rank < k
+    out[rows[first], rank[first]] = cols[first] + 1
+    return out
 
 
 # -- deltas: new lengths of the touched routes ---------------------------------------------------

@@ -149,3 +149,17 @@ def test_reference_points_beyond_the_paper_follow_its_fitted_rule():
             assert REFERENCE_POINTS[name] == rule, name
     sizes = [extended_reference_point(n, 4) for n in (20, 100, 500, 1000)]
     assert all(a[0] < b[0] and a[1] < b[1] for a, b in zip(sizes, sizes[1:]))
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.tuples(st.integers(0, 6), st.integers(0, 6)), min_size=0, max_size=25))
+def test_clearly_dominated_is_the_brute_force_rule(raw):
+    from momtsp_env import clearly_dominated
+
+    pts = np.array(raw, dtype=float).reshape(-1, 2)
+    margin = 1e-7
+    want = [any(np.all(q < p * (1 - margin)) for q in pts) for p in pts]
+    assert clearly_dominated(pts, margin).tolist() == want
+    # never a point of the exact front
+    if len(pts):
+        assert not clearly_dominated(pts)[non_dominated(pts)].any()

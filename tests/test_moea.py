@@ -100,3 +100,29 @@ def test_kernels_compile_before_the_progress_bar_with_a_notice(monkeypatch, caps
     assert "compiling" not in capsys.readouterr().err  # once per process
     get_solver("nsga2", n_gen=3, pop_size=10, progress=False).solve(inst, seed=0)
     assert moea._WARMED == {"nsga2 (array)"}
+
+
+def test_the_replay_prefilter_keeps_the_front_of_all_solutions():
+    """Solver.solve replays only the solutions no other clearly beats; the front equals the one of
+    replaying every solution (fresh and from a situation)."""
+    from momtsp_env import Situation
+    from solvers.base import Solver, pareto_set
+
+    inst = uniform(12, 3, seed=5)
+    rng = np.random.default_rng(0)
+
+    class Random(Solver):
+        def solve_residual(self, problem, *, seed, callback=None):
+            out = []
+            for _ in range(60):
+                perm = rng.permutation(np.arange(1, problem.n + 1))
+                cuts = np.sort(rng.choice(np.arange(problem.n + 1), problem.n_agents - 1))
+                out.append([r.tolist() for r in np.split(perm, cuts)])
+            self.last = [problem.full_routes(r) for r in out]
+            return out, {}
+
+    solver = Random(None)
+    for situation in (None, Situation.of(inst, [[1, 2], [3], []])):
+        got = solver.solve(inst, situation=situation)
+        want = pareto_set(inst, solver.last, {}, situation)
+        assert np.array_equal(got.points, want.points) and got.routes == want.routes

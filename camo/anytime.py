@@ -4,9 +4,9 @@ The preferences are taken coarse to fine (both ends of the front, then midpoints
 decoded, the front is covered evenly), first with one free greedy rollout each (K = 1), then, while
 time is left, again with 8 POMO starts and then with the configured K; a preference keeps its best
 solution over the rounds by its Tchebycheff value (CAMO's own rule, ideal point 0). Work goes in
-chunks of preferences that double in size; a chunk starts only if its predicted time (the seconds
-per rollout of the last chunk, times its rollouts) fits in what is left. The first chunk (one
-preference, one rollout) always runs, so a limit shorter than one rollout is overrun by that rollout.
+chunks of preferences that double in size, cut to what is predicted to fit in the time left (the
+seconds per rollout of the last chunk, times its rollouts). The first chunk (one preference, one
+rollout) always runs, so a limit shorter than one rollout is overrun by that rollout.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-__all__ = ["coarse_to_fine", "anytime_decode"]
+__all__ = ["coarse_to_fine", "anytime_decode", "Budget"]
 
 Routes = list[list[int]]
 
@@ -41,9 +41,35 @@ def coarse_to_fine(count: int) -> list[int]:
     return order + [i for i in range(count) if i not in seen]
 
 
+class Budget:
+    """Work in chunks up to a ``deadline`` (``time.perf_counter()`` seconds), predicting each chunk's
+    seconds from the seconds per unit of the last one run; before any has run, one unit fits."""
+
+    def __init__(self, deadline: float) -> None:
+        self.deadline, self.rate = deadline, None
+
+    def units_left(self) -> int:
+        """How many units fit before the deadline (1 before the first chunk: a result is never empty)."""
+        if self.rate is None:
+            return 1
+        return int(max(0.0, self.deadline - time.perf_counter()) / max(self.rate, 1e-12))
+
+    def run(self, work: Callable[[], object], units: int):
+        """``work()``, timed: its seconds per unit predict the next chunk."""
+        tic = time.perf_counter()
+        out = work()
+        self.rate = (time.perf_counter() - tic) / units
+        return out
+
+
 def anytime_decode(decode: Callable[[np.ndarray, int], list[Routes]], preferences: np.ndarray, starts: int,
-                   limit: float, objectives: Callable[[Routes], np.ndarray]) -> tuple[list[Routes], dict]:
-    """Route sets of the preferences decoded within ``limit`` seconds (in preference order), and stats.
+                   limit: float, objectives: Callable[[Routes], np.ndarray],
+                   extra: Callable[[list[int], list[Routes]], list[Routes]] | None = None
+                   ) -> tuple[list[int], list[Routes], list[Routes], dict]:
+    """The preferences decoded within ``limit`` seconds (indices, ascending), their route sets, the
+    route sets ``extra`` made, and stats.
+
+    Chunks double in size (1, 2, 4, ... preferences) but never beyond what is predicted to fit.
 
     Args:
         decode: ``decode(prefs: (p, 2), k) -> p route sets`` (one per preference, its best over k starts).
@@ -51,33 +77,38 @@ def anytime_decode(decode: Callable[[np.ndarray, int], list[Routes]], preference
         starts: the largest K (the config's, already capped at the targets left).
         limit: wall-clock seconds.
         objectives: ``(f1, f2)`` of a route set (to compare a preference's solutions over rounds).
+        extra: optional ``extra(indices, route sets) -> more route sets``, run on each chunk's decoded
+            solutions inside the same budget (CAMO-LS: the local search).
     """
     begin = time.perf_counter()
-    order = coarse_to_fine(len(preferences))
+    budget = Budget(begin + limit)
     best: dict[int, tuple[float, Routes]] = {}
-    rounds = sorted({1, min(8, starts), starts})
-    rate = None  # seconds per rollout, from the last chunk
+    more: list[Routes] = []
     done_rounds: list[int] = []
-    stopped = False
-    for k in rounds:
+
+    def chunk_work(chunk: list[int], k: int) -> None:
+        found = decode(preferences[chunk], k)
+        for index, routes in zip(chunk, found):
+            value = float(np.max(preferences[index] * objectives(routes)))
+            if index not in best or value < best[index][0]:
+                best[index] = (value, routes)
+        if extra is not None:
+            more.extend(extra(chunk, found))
+
+    order = coarse_to_fine(len(preferences))
+    for k in sorted({1, min(8, starts), starts}):
         pos, size = 0, 1
         while pos < len(order):
-            chunk = order[pos:pos + size]
-            if rate is not None and time.perf_counter() - begin + rate * len(chunk) * k > limit:
-                stopped = True
+            take = min(size, budget.units_left() // k)
+            if take == 0 and budget.rate is not None:
                 break
-            tic = time.perf_counter()
-            found = decode(preferences[chunk], k)
-            rate = (time.perf_counter() - tic) / (len(chunk) * k)
-            for index, routes in zip(chunk, found):
-                value = float(np.max(preferences[index] * objectives(routes)))
-                if index not in best or value < best[index][0]:
-                    best[index] = (value, routes)
+            chunk = order[pos:pos + max(take, 1)]
+            budget.run(lambda: chunk_work(chunk, k), len(chunk) * k)
             pos, size = pos + len(chunk), 2 * size
-        if stopped:
+        if pos < len(order):
             break
         done_rounds.append(k)
     kept = sorted(best)
     stats = {"preferences_decoded": len(kept), "starts_rounds_done": ",".join(map(str, done_rounds)) or "none",
              "time_limit_overrun": max(0.0, time.perf_counter() - begin - limit)}
-    return [best[i][1] for i in kept], stats
+    return kept, [best[i][1] for i in kept], more, stats

@@ -5,7 +5,8 @@ MTSP local search (:func:`solvers.local_search.improve`, the same numba kernels)
 in ``ls_scalarizations`` of that preference, with the ideal point CAMO is trained with (z* = 0) and
 unscaled objectives, as CAMO's own reward. The solver returns the decoded and the improved route
 sets; :func:`solvers.base.pareto_set` replays them and keeps the non-dominated ones, as for every
-solver. The network and the local search are timed together.
+solver. The network and the local search are timed together. Under ``time_limit`` preferences are
+decoded and searched a chunk at a time, coarse to fine, as many as fit (:mod:`camo.anytime`).
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from solvers.base import Callback, Solver, prepare_once, tiny_instance
 from solvers.encoding import decode, encode
 from solvers.local_search import SCALARIZATIONS, improve
 
+from .anytime import anytime_decode
 from .solver import CAMOSolver, CAMOSolverConfig
 
 __all__ = ["CAMOLSConfig", "CAMOIALSConfig", "CAMOLSSolver"]
@@ -76,14 +78,33 @@ class CAMOLSSolver(Solver):
     def solve_residual(self, problem: Residual, *, seed: int = 0, callback: Callback | None = None):
         cfg = self.config
         start = time.perf_counter()
-        base, _ = CAMOSolver(cfg).solve_residual(problem)  # one route set per preference, preference order
+        camo = CAMOSolver(cfg)
+        camo.prepare()
         prefs = uniform_preferences(cfg.n_preferences)
-        X = np.stack([encode(routes, problem.n) for routes in base])
+        starts = problem.n if cfg.starts == 0 else min(cfg.starts, problem.n)
         rng = np.random.default_rng(seed)
-        improved = [
-            improve(X, None, prefs, seeds=rng.integers(0, 2**31 - 1, size=len(X)), scalarization=kind,
-                    max_steps=cfg.ls_steps, neighbors=cfg.ls_neighbors, residual=problem)
-            for kind in cfg.ls_scalarizations
-        ]
-        solutions = list(base) + [decode(x, problem.n, problem.n_agents) for Y in improved for x in Y]
-        return solutions, {"seconds": time.perf_counter() - start, "augment": cfg.augment}
+        kinds = cfg.ls_scalarizations
+        if cfg.time_limit is None:
+            base = camo.decode_problem(problem, prefs, starts)
+            X = np.stack([encode(routes, problem.n) for routes in base])
+            seeds = {kind: rng.integers(0, 2**31 - 1, size=len(X)) for kind in kinds}
+            improved = [decode(x, problem.n, problem.n_agents)
+                        for kind in kinds for x in self._search(problem, X, prefs, seeds[kind], kind)]
+            return list(base) + improved, {"seconds": time.perf_counter() - start, "augment": cfg.augment}
+        # under a limit: chunks of preferences decoded and searched at once, as many as fit
+        seed_of = {kind: rng.integers(0, 2**31 - 1, size=len(prefs)) for kind in kinds}
+
+        def search(chunk: list[int], found):
+            X = np.stack([encode(routes, problem.n) for routes in found])
+            return [decode(x, problem.n, problem.n_agents)
+                    for kind in kinds for x in self._search(problem, X, prefs[chunk], seed_of[kind][chunk], kind)]
+
+        _, base, improved, stats = anytime_decode(lambda p, k: camo.decode_problem(problem, p, k), prefs, starts,
+                                                  cfg.time_limit, problem.objectives, extra=search)
+        return list(base) + improved, {"seconds": time.perf_counter() - start, "augment": cfg.augment, **stats}
+
+    def _search(self, problem: Residual, X: np.ndarray, weights: np.ndarray, seeds: np.ndarray, kind: str) -> np.ndarray:
+        """The local search on the encodings ``X`` under each row's preference, on scalarisation ``kind``."""
+        cfg = self.config
+        return improve(X, None, weights, seeds=seeds, scalarization=kind, max_steps=cfg.ls_steps,
+                       neighbors=cfg.ls_neighbors, residual=problem)

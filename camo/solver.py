@@ -134,14 +134,14 @@ class CAMOSolver(Solver):
         prefs = uniform_preferences(cfg.n_preferences)
         stats: dict = {"starts": starts}
         if cfg.time_limit is None:
-            routes = self._decode_prefs(problem, prefs, starts)
+            routes = self.decode_problem(problem, prefs, starts)
         else:
-            routes, more = anytime_decode(lambda p, k: self._decode_prefs(problem, p, k), prefs, starts, cfg.time_limit,
-                                          problem.objectives)
+            _, routes, _, more = anytime_decode(lambda p, k: self.decode_problem(problem, p, k), prefs, starts,
+                                             cfg.time_limit, problem.objectives)
             stats.update(more)
         return routes, {"seconds": time.perf_counter() - start, "augment": cfg.augment, **stats}
 
-    def _decode_prefs(self, problem: Residual, prefs: np.ndarray, starts: int) -> list[list[list[int]]]:
+    def decode_problem(self, problem: Residual, prefs: np.ndarray, starts: int) -> list[list[list[int]]]:
         """The kept route sets of ``problem`` (residual ids) under ``prefs: (P, 2)`` with ``starts`` each."""
         cfg = self.config
         model = _model(cfg.checkpoint, cfg.device, cfg.POLICY)

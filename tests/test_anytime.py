@@ -37,7 +37,7 @@ def test_everything_fits_a_long_limit_and_the_best_round_is_kept():
     calls = []
     decode, objectives = _fake(1e-5, calls)
     prefs = uniform_preferences(11)
-    routes, stats = anytime_decode(decode, prefs, 20, 60.0, objectives)
+    _, routes, _, stats = anytime_decode(decode, prefs, 20, 60.0, objectives)
     assert stats["preferences_decoded"] == 11 and stats["starts_rounds_done"] == "1,8,20"
     assert [r[0][1] for r in routes] == [20] * 11  # K = 20 solutions are the best of each preference
     assert [r[0][0] for r in routes] == [int(round(p[0] * 100)) for p in prefs]  # in preference order
@@ -49,12 +49,12 @@ def test_a_short_limit_stops_before_a_chunk_that_would_not_fit():
     calls = []
     decode, objectives = _fake(0.02, calls)  # 20 ms per rollout
     begin = time.perf_counter()
-    routes, stats = anytime_decode(decode, uniform_preferences(101), 50, 0.1, objectives)
+    _, routes, _, stats = anytime_decode(decode, uniform_preferences(101), 50, 0.1, objectives)
     spent = time.perf_counter() - begin
     assert spent < 0.1 + 0.02  # no chunk started that was predicted to overrun
     assert 1 <= stats["preferences_decoded"] < 101 and stats["starts_rounds_done"] == "none"
     # a limit shorter than one rollout: the first rollout still runs (a front is never empty)
-    routes, stats = anytime_decode(decode, uniform_preferences(101), 50, 1e-4, objectives)
+    _, routes, _, stats = anytime_decode(decode, uniform_preferences(101), 50, 1e-4, objectives)
     assert len(routes) == 1 and stats["time_limit_overrun"] > 0
 
 
@@ -73,3 +73,17 @@ def test_camo_time_limit_decodes_what_fits_and_checks_its_config():
         get_solver("camo", time_limit=1.0, keep="union")
     with pytest.raises(ValueError, match="time_limit must be in"):
         get_solver("camo", time_limit=0.0)
+
+
+def test_camo_ls_time_limit_searches_what_it_decoded():
+    from momtsp_env import normalized_hv
+
+    inst = uniform(20, 2, seed=4)
+    ref = (7.0, 6.0)
+    quick = get_solver("camo-ls", time_limit=1e-4, threads=1).solve(inst)
+    assert quick.info["preferences_decoded"] == 1 and len(quick.points) >= 1
+    full = get_solver("camo-ls", time_limit=600.0, threads=1).solve(inst)
+    camo = get_solver("camo", time_limit=600.0, starts=1, threads=1).solve(inst)
+    assert full.info["preferences_decoded"] == 101
+    # its decoded solutions are CAMO's (K = 1), and the local search only adds: at least CAMO's HV
+    assert normalized_hv(full.points, ref) >= normalized_hv(camo.points, ref) - 1e-12

@@ -40,6 +40,8 @@ class CAMOSolverConfig:
                               "threads": (0, None), "keep": KEEP_MODES, "time_limit": (1e-6, None)}
     POLICY: ClassVar[str] = "camo"
     """the model a checkpoint must hold (:data:`camo.checkpoint.POLICIES`)"""
+    LATER_FIELDS: ClassVar[dict] = {"time_limit": None}
+    """fields added after results were cached, at the value that decodes as before (left out of cache keys there)"""
 
     checkpoint: str = str(DEFAULT_CHECKPOINT)
     """path of a CAMO checkpoint (default: the shipped one)."""

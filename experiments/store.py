@@ -59,8 +59,21 @@ def config_fingerprint(solver: str, config: dict, checkpoint_sha256: str | None)
     checkpoint counts by its sha256, not its path: the same file in another clone is the same solve)."""
     if checkpoint_sha256 is not None:
         config = {k: v for k, v in config.items() if k != "checkpoint"}
+    config = without_later_fields(solver, config)
     text = json.dumps({"solver": solver, "config": config, "checkpoint": checkpoint_sha256}, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()
+
+
+def without_later_fields(solver: str, config: dict) -> dict:
+    """``config`` without the fields its class added after results were cached (``LATER_FIELDS``) where they
+    hold the value that computes as before they existed: older cache entries stay the same solves."""
+    from solvers import solver_config
+
+    try:
+        later = getattr(type(solver_config(solver)), "LATER_FIELDS", {})
+    except ValueError:  # not a registered solver (refused where the plan is built)
+        return config
+    return {k: v for k, v in config.items() if not (k in later and v == later[k])}
 
 
 def task_key(config_fp: str, instance: Instance, seed: int, situation: Situation | None = None) -> str:

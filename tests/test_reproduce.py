@@ -543,3 +543,47 @@ def test_every_solve_records_a_speed_index_and_the_tables_normalise_by_it(tmp_pa
         plan.cache.add(cell.shard, e, cell.meta)
     assert _seconds(plan, cell.shard) == pytest.approx([e.seconds * e.info["speed"] / index for e in slow.values()])
     assert np.mean(_seconds(plan, cell.shard)) == pytest.approx(want / index)
+
+
+def test_scaling_artefact_fits_exponents_records_memory_and_finds_the_crossing(tmp_path):
+    methods = ["NSGA-II", "CAMO", "NSGA-II @ 1 s", "CAMO-LS @ 1 s"]
+    plan = build_plan(ARTEFACTS["scaling"], out=tmp_path, limit=1, methods=methods, set_names=["N20A2", "N50A3", "N100A4"],
+                      overrides=["n_gen=30", "n_preferences=5", "starts=1"])
+    execute(plan, LocalBackend(1), progress=False)
+    files = {p.name for p in write_artefact(plan)}
+    assert {"scaling.md", "scaling.csv", "scaling_time.png", "scaling_hv.png"} <= files
+    md = (tmp_path / "scaling.md").read_text()
+    row = next(line for line in md.splitlines() if line.startswith("| NSGA-II | ") and "ref" in line)
+    cells = [c.strip() for c in row.split("|")[1:-1]]
+    assert cells[4] == "ref" and -1.0 < float(cells[5]) < 4.0 and cells[7] == "1"  # an exponent beside the expected one
+    memory = md.split("## Peak memory per solve (MiB)")[1].split("##")[0]
+    peaks = [float(c) for c in next(line for line in memory.splitlines() if line.startswith("| CAMO |")).split("|")[2:-1]]
+    assert len(peaks) == 3 and all(100 < p < 8192 for p in peaks)
+    assert "## Where a neural or hybrid method is ahead of NSGA-II at equal time" in md
+    assert ("The smallest n (then limit) measured" in md) != ("None: at no size measured" in md)
+
+
+def test_scaling_crossing_takes_the_smallest_n_then_limit_within_the_limit():
+    from experiments.harness.scaling import crossing, fit_exponent
+
+    at = {("N50A3", "NSGA-II", 1.0): (0.40, 1.0), ("N50A3", "CAMO", 1.0): (0.41, 1.5),  # over 1.1 x its limit
+          ("N200A4", "NSGA-II", 10.0): (0.70, 10.0), ("N200A4", "CAMO-LS", 10.0): (0.71, 9.0),
+          ("N100A4", "NSGA-II", 60.0): (0.60, 60.0), ("N100A4", "MO-PARCO", 60.0): (0.61, 30.0)}
+    found = crossing(at, ["N200A4", "N50A3", "N100A4"])
+    assert [(s, t, f) for s, t, f, _, _ in found] == [("N100A4", 60.0, "MO-PARCO"), ("N200A4", 10.0, "CAMO-LS")]
+    assert fit_exponent([10, 100, 1000], [1.0, 100.0, 10000.0]) == pytest.approx(2.0)
+    assert fit_exponent([10, 100], [1.0, 2.0]) is None
+
+
+def test_a_field_added_later_keeps_older_cache_keys_at_its_neutral_value():
+    from experiments.store import asdict_config, config_fingerprint
+    from solvers import solver_config
+
+    config = asdict_config(solver_config("camo"))
+    before = {k: v for k, v in config.items() if k != "time_limit"}  # a config cached before time_limit existed
+    assert config_fingerprint("camo", config, "sha") == config_fingerprint("camo", before, "sha")
+    limited = asdict_config(solver_config("camo", time_limit=5.0))
+    assert config_fingerprint("camo", limited, "sha") != config_fingerprint("camo", config, "sha")
+    nsga = asdict_config(solver_config("nsga2"))  # no LATER_FIELDS: every field counts, None included
+    assert config_fingerprint("nsga2", nsga, None) != config_fingerprint(
+        "nsga2", {k: v for k, v in nsga.items() if k != "time_limit"}, None)

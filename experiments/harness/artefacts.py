@@ -16,6 +16,7 @@ from momtsp_env import TABLE_III
 from experiments.harness.scenarios import SCENARIO_SETS
 
 __all__ = ["Method", "Artefact", "ARTEFACTS", "CHECKPOINTS", "TIME_LIMITS", "REPLAN_LIMITS", "REPLAN_METHODS", "LEARNING_RUNS",
+           "SCALING_SETS", "SCALING_LIMITS", "SCALING_METHODS", "SCALING_COUNTS", "NEURAL_FAMILIES",
            "LEARNING_ABLATIONS", "LEARNING_STARTS", "LearningRun", "Phase", "phase_snapshots", "learning_artefact"]
 
 _ROOT = Path(__file__).resolve().parents[2]
@@ -168,6 +169,34 @@ REPLAN_METHODS = (
               note="K = n at N100A4 takes about a minute per re-plan: N50A3 only"))
 )
 
+#: the scaling artefact (issue 27): sizes from the paper's to 1,000 targets, and the wall-clock limits per instance
+SCALING_SETS = ("N20A2", "N50A3", "N100A4", "N200A4", "N500A10", "N1000A20")
+SCALING_LIMITS = (1.0, 10.0, 60.0)
+_SCALING_DEFAULTS = MOEAS + (Method("CAMO", "camo"), Method("MO-PARCO", "mo-parco"), Method("CAMO-LS", "camo-ls"),
+                             REFERENCE, EXACT)
+#: the methods under each limit; the MOEAs without a generation cap (they run until the limit), the others
+#: stop early where everything they would do fits (CAMO: all preferences at K = n; CAMO-LS: all at K = 1)
+_TIMED = (("NSGA-II", "nsga2", {"n_gen": 10**9}), ("MOGLS", "mogls", {"n_iter": 10**9}), ("CAMO", "camo", {}),
+          ("MO-PARCO", "mo-parco", {}), ("CAMO-LS", "camo-ls", {}), ("reference (PyVRP)", "reference", {}))
+SCALING_METHODS = (
+    _SCALING_DEFAULTS
+    + tuple(Method(f"{label} @ {t:g} s", solver, {**extra, "time_limit": t}
+                   | ({"time_per_solve": t / 20} if solver == "reference" else {}))
+            for label, solver, extra in _TIMED for t in SCALING_LIMITS)
+    + (Method("NSGA-II x10", "nsga2", {"n_gen": 40000},
+              note="10x the default generations: the longest run, for the best-known front"),)
+)
+#: the families whose crossing with NSGA-II the scaling artefact looks for (neural and hybrid)
+NEURAL_FAMILIES = ("CAMO", "MO-PARCO", "CAMO-LS")
+#: instances per (method, set): 3 per set (5 for the cheap defaults up to n = 200, most already in the cache
+#: from Tables I and II); CAMO and MO-PARCO at their default K = n decode n rollouts per preference, about
+#: 1.7 h per instance at n = 1,000 on one core: 1 instance at n >= 500
+SCALING_COUNTS = {m.label: 3 for m in SCALING_METHODS}
+SCALING_COUNTS.update({m.label: {"N20A2": 5, "N50A3": 5, "N100A4": 5, "N200A4": 5, "N500A10": 3, "N1000A20": 3}
+                       for m in MOEAS + (Method("CAMO-LS", "camo-ls"),)})
+SCALING_COUNTS.update({label: {"N20A2": 5, "N50A3": 5, "N100A4": 5, "N200A4": 5, "N500A10": 1, "N1000A20": 1}
+                       for label in ("CAMO", "MO-PARCO")})
+
 
 @dataclass(frozen=True)
 class Phase:
@@ -276,6 +305,8 @@ ARTEFACTS: dict[str, Artefact] = {
                         ANYTIME_METHODS, {m.label: 10 for m in ANYTIME_METHODS}, ""),
     "replan": Artefact("replan", "Re-planning after events: a robot fails or targets appear (beyond the paper)",
                        SCENARIO_SETS, REPLAN_METHODS, {}, ""),
+    "scaling": Artefact("scaling", "Scaling to 1,000 targets: time, memory and HV under equal wall-clock limits (beyond the paper)",
+                        SCALING_SETS, SCALING_METHODS, SCALING_COUNTS, ""),
 }
 #: ``--methods`` extends table3 with these (by label)
 TABLE3_EXTRA = {m.label: m for m in TABLE_METHODS}

@@ -233,7 +233,7 @@ def _write(path: Path, text: str) -> Path:
 
 def write_artefact(plan, *, reference: dict | None = None, wall_s: float = 0.0) -> list[Path]:
     """Write the artefact's files into the plan's output folder; returns their paths."""
-    from experiments.harness import figures, learning, replanning
+    from experiments.harness import figures, learning, replanning, scaling
 
     out = plan.cache.root.parent
     name = plan.artefact.name
@@ -259,6 +259,10 @@ def write_artefact(plan, *, reference: dict | None = None, wall_s: float = 0.0) 
         markdown += section
     if name == "replan":
         files, section = replanning.write_replan(plan, rows, out)
+        extra += files
+        markdown += section
+    if name == "scaling":
+        files, section = scaling.write_scaling(plan, rows, out)
         extra += files
         markdown += section
     return [

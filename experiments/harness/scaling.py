@@ -1,0 +1,222 @@
+"""The scaling artefact's own sections and figures (``momtsp reproduce scaling``): each method's seconds
+and peak memory at its default budget against n with fitted exponents, HV under equal wall-clock
+limits, and the smallest (n, limit) at which a neural or hybrid method is ahead of NSGA-II.
+
+Seconds: where every solve of a method's default-budget row (on every size) was timed with a speed
+index, the seconds on the reference machine of :mod:`experiments.speed` (solves made in different
+sessions then compare); otherwise the raw seconds, and the table says so.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+from momtsp_env import STANDARD_DATASETS
+
+from experiments.harness.artefacts import NEURAL_FAMILIES, SCALING_LIMITS
+from experiments.harness.figures import _figure
+from experiments.harness.scores import Row, best_gap, best_known
+from experiments.speed import normalised_seconds
+from momtsp_env.plotting import save_figure
+
+__all__ = ["EXPECTED_EXPONENTS", "fit_exponent", "write_scaling", "crossing"]
+
+#: what each solver's seconds at its default budget must grow as with n (agents grow with n too: 2 .. 20)
+EXPECTED_EXPONENTS = {
+    "nsga2": ("1", "fixed generations of O(pop n) variation and local search; sorting independent of n"),
+    "nsga3": ("1", "as NSGA-II"),
+    "moead": ("1", "as NSGA-II"),
+    "mogls": ("1", "fixed iterations of O(n) crossover and 30-move local search"),
+    "camo": ("3", "K = n starts x (n + A) steps x attention over n nodes"),
+    "mo-parco": ("3", "as CAMO (parallel moves: fewer steps where agents share the work)"),
+    "camo-ls": ("2", "one rollout per preference: (n + A) steps x n nodes; the local search to a local optimum"),
+    "reference": ("0-2", "fixed PyVRP seconds per bound; the tour split is O(n^2) per bound"),
+    "exact": ("exp", "Held-Karp subsets: refused above 20 targets"),
+}
+
+
+def _family(label: str) -> str:
+    return label.split(" @ ")[0]
+
+
+def _limit(label: str) -> float | None:
+    return float(label.split(" @ ")[1].split()[0]) if " @ " in label else None
+
+
+def _size(set_name: str) -> int:
+    return STANDARD_DATASETS[set_name].n
+
+
+def fit_exponent(sizes: list[int], seconds: list[float]) -> float | None:
+    """The slope of log(seconds) against log(n) (least squares), None with fewer than 3 sizes."""
+    if len(sizes) < 3:
+        return None
+    return float(np.polyfit(np.log(sizes), np.log(np.maximum(seconds, 1e-9)), 1)[0])
+
+
+def _row_seconds(row: Row, normalised: bool) -> float:
+    if normalised:
+        return float(np.mean([normalised_seconds(e.seconds, e.info) for e in row.entries]))
+    return float(row.seconds.mean())
+
+
+def _peak(row: Row) -> float | None:
+    peaks = [e.info["peak_rss_mib"] for e in row.entries if "peak_rss_mib" in e.info]
+    return max(peaks) if peaks else None
+
+
+def _exact_refusal() -> str:
+    """What the exact solver says to the largest instance (it refuses before any work)."""
+    from momtsp_env import dataset
+    from solvers import get_solver
+
+    try:
+        get_solver("exact").solve(dataset("N1000A20", num=1)[0])
+    except ValueError as exc:
+        return f"refused (`{exc}`)"
+    return "solved (not refused)"
+
+
+def crossing(at: dict[tuple[str, str, float], tuple[float, float]], sets: list[str]) -> list[tuple[str, float, str, float, float]]:
+    """Every (set, limit, family, its HV, NSGA-II's HV) where a neural or hybrid family's HV under a limit
+    is above NSGA-II's under the same limit, with its own seconds within 1.1 x the limit; sorted by n, then
+    limit. ``at``: (set, family, limit) -> (mean HV, mean seconds)."""
+    out = []
+    for s in sorted(sets, key=_size):
+        for limit in SCALING_LIMITS:
+            base = at.get((s, "NSGA-II", limit))
+            if base is None:
+                continue
+            for family in NEURAL_FAMILIES:
+                own = at.get((s, family, limit))
+                if own and own[1] <= 1.1 * limit and own[0] > base[0]:
+                    out.append((s, limit, family, own[0], base[0]))
+    return out
+
+
+def write_scaling(plan, rows: list[Row], out: Path) -> tuple[list[Path], str]:
+    """The scaling sections (markdown) and ``scaling_time.png`` (seconds against n, log-log) and
+    ``scaling_hv.png`` (HV against seconds, one panel per n)."""
+    sets = [s for s in plan.artefact.sets if any(r.set_name == s and r.n for r in rows)]
+    solver_of = {c.method.label: c.method.solver for c in plan.cells}
+    measured = [r for r in rows if not r.status and r.n]
+    defaults = [r for r in measured if _limit(r.label) is None]
+    by_label: dict[str, dict[str, Row]] = defaultdict(dict)
+    for r in defaults:
+        by_label[r.label][r.set_name] = r
+    lines = ["", "## Default budgets: seconds per instance against n", "",
+             "Mean seconds per instance, one core; `ref`: every solve of the row timed with a speed index, so the "
+             "seconds are the reference machine's (comparable across sessions); `raw`: some were not, so the raw seconds "
+             "(the CPU column of the tables above says where). Exponent: the least-squares slope of log seconds against "
+             "log n over the sizes measured (and over n >= 200 where three of them were).", "",
+             "| method | " + " | ".join(f"n={_size(s)}" for s in sets) + " | seconds | exponent | n >= 200 | expected | why |",
+             "|---|" + "---|" * len(sets) + "---|---|---|---|---|"]
+    curves = {}
+    for label, cells in by_label.items():
+        normalised = all(normalised_seconds(e.seconds, e.info) is not None for r in cells.values() for e in r.entries)
+        pts = sorted((_size(s), _row_seconds(r, normalised)) for s, r in cells.items())
+        curves[label] = pts
+        slope = fit_exponent([p[0] for p in pts], [p[1] for p in pts])
+        large = [p for p in pts if p[0] >= 200]
+        slope_large = fit_exponent([p[0] for p in large], [p[1] for p in large])
+        expected, why = EXPECTED_EXPONENTS.get(solver_of[label], ("", ""))
+        cellv = {_size(s): f"{_row_seconds(r, normalised):.3g} ({r.n})" for s, r in cells.items()}
+        lines.append(f"| {label} | " + " | ".join(cellv.get(_size(s), "") for s in sets)
+                     + f" | {'ref' if normalised else 'raw'} | {'' if slope is None else f'{slope:.2f}'} | "
+                     f"{'' if slope_large is None else f'{slope_large:.2f}'} | {expected} | {why} |")
+    lines += ["", "(instances measured in brackets)", "", f"exact beyond N20A2: {_exact_refusal()}", "",
+              "## Peak memory per solve (MiB)", "",
+              "The largest resident memory of the process over the row's solves (the process's whole footprint: "
+              "interpreter, libraries, a loaded model, and the solve's own arrays; `experiments/memory.py`). Blank: "
+              "solved before peaks were recorded.", "",
+              "| method | " + " | ".join(f"n={_size(s)}" for s in sets) + " |", "|---|" + "---|" * len(sets)]
+    for label, cells in by_label.items():
+        peaks = {s: _peak(r) for s, r in cells.items()}
+        lines.append(f"| {label} | " + " | ".join("" if peaks.get(s) is None else f"{peaks[s]:.0f}" for s in sets) + " |")
+    bests = {s: best_known(plan.cache, s) for s in sets}
+    at: dict[tuple[str, str, float], tuple[float, float]] = {}
+    for r in measured:
+        limit = _limit(r.label)
+        if limit is not None:
+            at[(r.set_name, _family(r.label), limit)] = (float(r.hv.mean()), float(r.seconds.mean()))
+    families = list(dict.fromkeys(_family(r.label) for r in measured if _limit(r.label) is not None))
+    lines += ["", "## HV under equal wall-clock limits per instance", "",
+              "Mean normalized HV (reference points: `momtsp_env.REFERENCE_POINTS`), mean seconds per instance in "
+              "brackets (a method whose whole work fits sooner stops sooner; a first chunk longer than the limit "
+              "overruns it), Gap % to the best-known front (the union of every cached front of the instance, "
+              "NSGA-II x10 among them).", ""]
+    for s in sets:
+        lines += [f"### {s}", "", "| method | " + " | ".join(f"{t:g} s" for t in SCALING_LIMITS) + " |",
+                  "|---|" + "---|" * len(SCALING_LIMITS)]
+        for family in families:
+            parts = []
+            for t in SCALING_LIMITS:
+                row = next((r for r in measured if r.set_name == s and r.label == f"{family} @ {t:g} s"), None)
+                if row is None:
+                    parts.append("")
+                    continue
+                g = best_gap(row, bests[s])
+                parts.append(f"{row.hv.mean():.4f} ({row.seconds.mean():.1f} s, {'' if g is None else f'{g:.2f} %'}, n={row.n})")
+            lines.append(f"| {family} | " + " | ".join(parts) + " |")
+        lines.append("")
+    ahead = crossing(at, sets)
+    lines += ["## Where a neural or hybrid method is ahead of NSGA-II at equal time", ""]
+    if ahead:
+        s, t, family, hv, base = ahead[0]
+        lines += [f"The smallest n (then limit) measured: **{s} at {t:g} s: {family} {hv:.4f} against NSGA-II {base:.4f}**.",
+                  "", "Every (set, limit) where one is ahead:", "", "| set | limit | method | HV | NSGA-II HV |",
+                  "|---|---|---|---|---|"]
+        lines += [f"| {a} | {b:g} s | {c} | {d:.4f} | {e:.4f} |" for a, b, c, d, e in ahead]
+    else:
+        biggest = max(sets, key=_size) if sets else "none"
+        lines.append(f"None: at no size measured (up to {biggest}) and no limit is a neural or hybrid method's HV above "
+                     f"NSGA-II's under the same limit (within 1.1 x the limit).")
+    files = [_time_figure(curves, out / "scaling_time.png"), _hv_figure(measured, sets, out / "scaling_hv.png")]
+    return files, "\n".join(lines) + "\n"
+
+
+def _time_figure(curves: dict[str, list[tuple[int, float]]], path: Path) -> Path:
+    fig = _figure(6.0, 4.5)
+    ax = fig.add_subplot(1, 1, 1)
+    for i, (label, pts) in enumerate(sorted(curves.items())):
+        ax.plot([p[0] for p in pts], [p[1] for p in pts], "os^Dv<>p"[i % 8] + "-", ms=4, label=label, color=f"C{i % 10}")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("targets n")
+    ax.set_ylabel("seconds per instance at the default budget (one core)")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7)
+    return save_figure(fig, path)
+
+
+def _hv_figure(measured: list[Row], sets: list[str], path: Path) -> Path:
+    fig = _figure(4.0 * max(1, len(sets)), 4.2)
+    names = sorted({_family(r.label) for r in measured})
+    style = {f: (f"C{i % 10}", "os^Dv<>p"[i % 8]) for i, f in enumerate(names)}
+    for k, s in enumerate(sets):
+        ax = fig.add_subplot(1, len(sets), k + 1)
+        for family in names:
+            rows = sorted((r for r in measured if r.set_name == s and _family(r.label) == family),
+                          key=lambda r: r.seconds.mean())
+            timed = [r for r in rows if _limit(r.label) is not None]
+            color, marker = style[family]
+            if timed:
+                ax.plot([r.seconds.mean() for r in timed], [r.hv.mean() for r in timed], marker + "-", ms=4,
+                        color=color, label=family)
+            for r in rows:
+                if _limit(r.label) is None:  # the default budget (and x10): an open marker
+                    ax.plot([r.seconds.mean()], [r.hv.mean()], marker, ms=7, mfc="none", color=color,
+                            label=None if timed else family)
+        for t in SCALING_LIMITS:
+            ax.axvline(t, color="0.8", lw=0.6, zorder=0)
+        ax.set_xscale("log")
+        ax.set_xlabel("seconds per instance (one core)")
+        if k == 0:
+            ax.set_ylabel("mean normalized HV")
+        ax.set_title(s, fontsize=9)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=6)
+    return save_figure(fig, path)

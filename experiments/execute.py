@@ -40,6 +40,8 @@ class Task:
     seed: int
     keep_routes: bool = False
     situation: Situation | None = None
+    progress: bool = False
+    """show the solver's own progress bar (one solve at a time in this process: ``momtsp solve``)"""
 
 
 @dataclass
@@ -57,7 +59,7 @@ def run_task(task: Task) -> Done:
     """Solve ``task`` (in whatever process runs it)."""
     from solvers import get_solver
 
-    solver = get_solver(task.solver, **{**task.overrides, "progress": False})  # display only: never a bar in a worker
+    solver = get_solver(task.solver, **{**task.overrides, "progress": task.progress})  # display only
     solver.prepare()  # kernels compiled, models loaded: the clock measures solving
     reset = reset_peak()
     start = time.perf_counter()

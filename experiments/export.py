@@ -1,5 +1,6 @@
-"""Export a front for a fleet: ``front.csv``, ``routes.json``, ``front.png`` and, with a preference,
-``pick.json`` (what a dispatcher runs), all in the instance file's units.
+"""Export a front for a fleet: ``front.csv``, ``routes.json``, ``front.png``, ``front.html`` (the
+interactive explorer, :mod:`experiments.explorer`) and, with a preference, ``pick.json`` (what a
+dispatcher runs), all in the instance file's units.
 
     from experiments.export import export_front
     site = momtsp_env.load_site("examples/warehouse.csv", n_agents=3)
@@ -14,25 +15,32 @@ import json
 import os
 from pathlib import Path
 
-from momtsp_env import Instance, Site, Situation
+from momtsp_env import Instance, Site, Situation, reference_point
 from momtsp_env.atomic import atomic_write
 from momtsp_env.plotting import plot_front, plot_replan, plot_routes
 from solvers import ParetoSet
+
+from experiments.explorer import explorer_html
 
 __all__ = ["export_front"]
 
 
 def export_front(front: ParetoSet, site: Site, directory: str | os.PathLike, preference=None,
-                 situation: Situation | None = None) -> list[Path]:
+                 situation: Situation | None = None, ref: tuple[float, float] | None = None) -> list[Path]:
     """Write the export files of ``front`` (solved on ``site.instance``, from ``situation`` for a
     re-plan: whole routes, executed stops first) into ``directory``: every file is made in memory
-    first, so a failure writes none of them; each is then written atomically."""
+    first, so a failure writes none of them; each is then written atomically. ``ref``: the HV
+    reference point the page shows, in the file's units (default: the paper's rule on this front)."""
     out = Path(directory)
     if out.exists() and not out.is_dir():
         raise ValueError(f"--export {out} is a file; give a folder")
+    if len(front) == 0:
+        raise ValueError("cannot export an empty front: the solver returned no solution to show")
+    ref = tuple(ref) if ref is not None else reference_point(site.to_user(front.points))
     files = {"front.csv": front.to_csv(site.scale).encode(),
              "routes.json": front.to_json(site.instance, site.names, site.scale, situation).encode(),
-             "front.png": _figure_png(front, site, situation)}
+             "front.png": _figure_png(front, site, situation),
+             "front.html": explorer_html(front, site, ref, preference, situation)}
     if preference is not None:
         index = front.pick(preference)
         routes = json.loads(files["routes.json"])["solutions"][index]

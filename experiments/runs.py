@@ -131,7 +131,9 @@ def solve_instances(
             _check_replaceable(path, meta, instances, keys)
         cache = Cache(store)
         held = cache.load(shard)
-        tasks = [(Task(key, shard, method, overrides, inst, seed + i, keep_routes=True), 1.0)
+        # one worker solves in this process: the solver's own bar shows under the instances' bar
+        bar = progress and workers == 1
+        tasks = [(Task(key, shard, method, overrides, inst, seed + i, keep_routes=True, progress=bar), 1.0)
                  for i, (inst, key) in enumerate(zip(instances, keys))
                  if key not in held or "routes" not in held[key].info]  # one made without routes is made again
         solve_into(cache, tasks, {shard: shard_meta}, LocalBackend(workers), desc=method, unit="instances",

@@ -7,7 +7,7 @@ one hypervolume module. Pure numpy; knows nothing of solvers.
 
 from .aec import env, raw_env
 from .datasets import STANDARD_DATASETS, dataset, generate_dataset, load_dataset, open_npz, save_dataset
-from .hv import (PAPER_CONFIGS, REFERENCE_POINTS, extended_reference_point, gap, hypervolume, mean_normalized_hv, non_dominated, normalized_hv, pareto_front,
+from .hv import (PAPER_CONFIGS, REFERENCE_POINTS, clearly_dominated, extended_reference_point, gap, hypervolume, mean_normalized_hv, non_dominated, normalized_hv, pareto_front,
                  reference_point)
 from .instance import Instance, uniform
 from .objectives import evaluate, route_lengths
@@ -56,6 +56,7 @@ __all__ = [
     "REFERENCE_POINTS",
     "PAPER_CONFIGS",
     "extended_reference_point",
+    "clearly_dominated",
     "hypervolume",
     "normalized_hv",
     "mean_normalized_hv",

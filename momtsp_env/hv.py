@@ -23,6 +23,7 @@ __all__ = [
     "REFERENCE_POINTS",
     "PAPER_CONFIGS",
     "extended_reference_point",
+    "clearly_dominated",
     "non_dominated",
     "pareto_front",
     "hypervolume",
@@ -155,6 +156,25 @@ def _run_minima(values: np.ndarray, starts: np.ndarray) -> np.ndarray:
     at_min = np.flatnonzero(values == np.minimum.reduceat(values, starts)[run])
     _, first = np.unique(run[at_min], return_index=True)
     return at_min[first]
+
+
+def clearly_dominated(points: object, margin: float = 1e-7) -> np.ndarray:
+    """``(k,)`` bool: the points of ``points: (k, 2)`` (non-negative) that another point beats by more than
+    ``margin`` (relative) in both objectives. Objectives summed in another order differ by far less than
+    ``margin``, so such a point is dominated however it is re-scored: a cheap pre-filter before an exact
+    one (O(k log k))."""
+    pts = _as_points(points, 2)
+    if pts.shape[1] != 2:
+        raise ValueError(f"clearly_dominated takes 2 objectives, got {pts.shape[1]}")
+    if len(pts) < 2:
+        return np.zeros(len(pts), dtype=bool)
+    order = np.argsort(pts[:, 0], kind="stable")
+    f1, f2 = pts[order, 0], pts[order, 1]
+    lowest = np.minimum.accumulate(np.concatenate(([np.inf], f2)))  # lowest[p]: min f2 of the first p points
+    better_f1 = np.searchsorted(f1, f1 * (1 - margin), side="left")  # the points with clearly smaller f1
+    out = np.zeros(len(pts), dtype=bool)
+    out[order] = lowest[better_f1] < f2 * (1 - margin)
+    return out
 
 
 def pareto_front(points: object) -> np.ndarray:

@@ -57,6 +57,13 @@ class Site:
         if self.origin is None:
             object.__setattr__(self, "origin", np.asarray(self.coords, dtype=np.float64).min(axis=0))
 
+    @classmethod
+    def of_instance(cls, instance: Instance) -> Site:
+        """An instance as a site of its own units: names ``depot``, ``1`` .. ``n``, scale 1, origin 0."""
+        names = ("depot", *(str(i) for i in range(1, instance.n + 1)))
+        return cls(instance, names, np.asarray(instance.coords, dtype=np.float64), 1.0, instance.name or "instance",
+                   np.zeros(2))
+
     def to_user(self, values) -> np.ndarray:
         """Objective values (or lengths) of the normalised instance in the file's units."""
         return np.asarray(values, dtype=np.float64) * self.scale

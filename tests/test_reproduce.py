@@ -277,7 +277,7 @@ def test_routes_artefact_writes_png_gif_and_routes(tmp_path):
     plan = build_plan(ARTEFACTS["routes"], out=tmp_path, overrides=["n_preferences=5", "starts=1"])
     execute(plan, LocalBackend(1), progress=False)
     files = write_artefact(plan)
-    assert {p.name for p in files} == {"routes.png", "routes.gif", "routes.json"}
+    assert {p.name for p in files} == {"routes.png", "routes.gif", "routes.json", "routes.html"}
     data = json.loads((tmp_path / "routes.json").read_text())
     picked = data["picked"]
     assert picked["1,0"]["objectives"][0] <= picked["0,1"]["objectives"][0]

@@ -57,6 +57,7 @@ def run(args: argparse.Namespace) -> int:
         state = "FAILED" if row["failed"] else "in service"
         print(f"  robot {k}: {state}, visited {len(row['executed'])}, at {where}, travelled {site.to_user(row['travelled']):.4g}")
     print(f"  targets left: {situation.remaining.size} (added: {', '.join(names[v] for v in situation.added) or 'none'})")
+    solver.prepare()  # kernels compiled, a model loaded: the limit and the seconds count the re-plan only
     start = time.perf_counter()
     front = solver.solve(site.instance, seed=args.seed, situation=situation)
     seconds = time.perf_counter() - start

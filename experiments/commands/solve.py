@@ -101,7 +101,7 @@ def _solve_site(args: argparse.Namespace) -> int:
         from experiments.export import export_front
 
         front = ParetoSet(routes=result.routes[0], points=result.fronts[0])
-        written = export_front(front, site, args.export, preference)
+        written = export_front(front, site, args.export, preference, ref=ref)
         print("exported " + ", ".join(str(p) for p in written))
         if preference is not None:
             print(f"preference {preference.round(4).tolist()} picks solution {front.pick(preference)}")

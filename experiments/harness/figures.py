@@ -12,10 +12,12 @@ from pathlib import Path
 
 import numpy as np
 
-from momtsp_env import evaluate, normalized_hv, pick, routes_from_giant_tour
+from momtsp_env import REFERENCE_POINTS, Site, evaluate, normalized_hv, pick, routes_from_giant_tour
 from momtsp_env.atomic import atomic_write
 from momtsp_env.plotting import plot_routes, save_figure
+from solvers import ParetoSet
 
+from experiments.explorer import explorer_html
 from experiments.harness.artefacts import TIME_LIMITS
 from experiments.provenance import portable_config
 
@@ -254,7 +256,14 @@ def write_routes(plan, rows, out: Path) -> list[Path]:
             "config": {**cell.meta, "config": portable_config(cell.meta["config"])}, "front": entry.points.tolist(),
             "picked": {f"{lam[0]:g},{lam[1]:g}": {"routes": routes[i], "objectives": entry.points[i].tolist()}
                        for lam, i in picks.items()}}
-    return [png, gif, _write(out / "routes.json", json.dumps(data, indent=1, default=str))]
+    page = _write_bytes(out / "routes.html", explorer_html(ParetoSet(routes=routes, points=entry.points), Site.of_instance(inst),
+                                                          REFERENCE_POINTS.get("N50A3"), (0.5, 0.5)))
+    return [png, gif, _write(out / "routes.json", json.dumps(data, indent=1, default=str)), page]
+
+
+def _write_bytes(path: Path, data: bytes) -> Path:
+    atomic_write(path, lambda f: f.write(data))
+    return path
 
 
 # -- anytime -------------------------------------------------------------------------------------

@@ -14,7 +14,7 @@ One core (BLAS/OpenMP/torch threads pinned to 1); instances ``generate_dataset(n
 - ``non-dominated sort``: :func:`momtsp_env.non_dominated` of 10,000 points;
 - ``replay``: :func:`momtsp_env.replay_many` per solution (every reported point is replayed);
 - ``CAMO decode``: :func:`camo.inference.decode_instances` of 8 preferences, K = 1, per rollout;
-- ``export``: :func:`experiments.export.export_front` of a 20-solution front (CSV, JSON, PNG).
+- ``export``: :func:`experiments.export.export_front` of a 20-solution front (CSV, JSON, PNG, HTML).
 
 Writes a markdown table (seconds per size, the fitted exponent of time in n, the exponent the algorithm
 needs) and, at the largest size, each component's five most expensive functions (cProfile, own time).
@@ -39,7 +39,8 @@ from pathlib import Path
 
 import numpy as np
 
-from momtsp_env import Instance, generate_dataset, non_dominated, replay_many, uniform_preferences
+from momtsp_env import Instance, Site, generate_dataset, non_dominated, replay_many, uniform_preferences
+from solvers.base import pareto_set
 
 #: what each component's time may grow as with n (agents = n / 50), and why
 EXPECTED = {
@@ -100,14 +101,12 @@ def components(inst: Instance) -> dict[str, Callable[[], object] | tuple[Callabl
 
     def export() -> None:
         from experiments.export import export_front
-        from momtsp_env import Site
-        from solvers.base import pareto_set
 
-        front = pareto_set(inst, sols)
-        site = Site(inst, tuple(["depot"] + [f"t{i}" for i in range(1, inst.n + 1)]), inst.coords, 1.0, "generated")
         with tempfile.TemporaryDirectory() as folder:
             export_front(front, site, folder)
 
+    front = pareto_set(inst, sols)  # replayed once, outside the timed export
+    site = Site.of_instance(inst)
     out["export"] = export
     return out
 

@@ -100,14 +100,14 @@ def decode_situation(model: CAMOModel, situation: Situation, preferences: np.nda
     instance, visited targets and robots' positions as visited rows); returns the kept route sets as
     every robot's whole route (executed stops first). ``starts``: K, 0 = the number of targets left
     (POMO starts force the first move of the first robot in service); ``options``: ``augment``,
-    ``keep``, ``max_rollouts``, ``device``, ``bf16`` as :func:`decode_instances`."""
+    ``keep``, ``max_rollouts``, ``device``, ``bf16``, ``on_chunk`` as :func:`decode_instances`."""
     left = int(situation.remaining.size)
     if left == 0:
         raise ValueError("the situation has no target left to decode")
     k = left if starts == 0 else int(starts)
     if not 1 <= k <= left:
         raise ValueError(f"starts must be in 0..{left} (0 = the {left} targets left), got {starts}")
-    settings = {"augment": False, "keep": "best", "max_rollouts": 2048, "device": "cpu", "bf16": False}
+    settings = {"augment": False, "keep": "best", "max_rollouts": 2048, "device": "cpu", "bf16": False, "on_chunk": None}
     unknown = sorted(set(options) - set(settings))
     if unknown:
         raise TypeError(f"decode_situation got unknown options {unknown}; valid are {sorted(settings)}")
@@ -115,7 +115,8 @@ def decode_situation(model: CAMOModel, situation: Situation, preferences: np.nda
     dtype = next(model.parameters()).dtype
     coords, dist, start = start_of(situation, dtype, settings["device"])
     kept = _decode(model, coords[None], dist[None], situation.instance.n_agents, preferences, k, settings["augment"],
-                   settings["keep"], settings["max_rollouts"], settings["device"], settings["bf16"], None, start)[0]
+                   settings["keep"], settings["max_rollouts"], settings["device"], settings["bf16"], settings["on_chunk"],
+                   start)[0]
     return [[list(done) + route for done, route in zip(situation.executed, routes)] for routes in kept]
 
 

@@ -10,9 +10,9 @@ from typing import ClassVar
 from functools import lru_cache
 from pathlib import Path
 
-import torch
-
 import numpy as np
+import torch
+from tqdm.auto import tqdm
 
 from momtsp_env import Instance, Residual, uniform_preferences
 from solvers.base import Callback, ParetoSet, Solver, pareto_set
@@ -63,6 +63,7 @@ class CAMOSolverConfig:
     threads: int = 0
     """torch CPU threads (0 = torch's default)."""
     progress: bool = False
+    """a tqdm bar over the (preference x augmentation) rows decoded"""
     time_limit: float | None = None
     """wall-clock seconds per solve: decode as many preferences (coarse to fine) and starts (1, 8, then
     ``starts``) as fit (:mod:`camo.anytime`); None = all ``n_preferences`` with ``starts`` each."""
@@ -135,20 +136,25 @@ class CAMOSolver(Solver):
         starts = left if cfg.starts == 0 else min(cfg.starts, left)
         prefs = uniform_preferences(cfg.n_preferences)
         stats: dict = {"starts": starts}
-        if cfg.time_limit is None:
-            routes = self.decode_problem(problem, prefs, starts)
-        else:
-            _, routes, _, more = anytime_decode(lambda p, k: self.decode_problem(problem, p, k), prefs, starts,
-                                             cfg.time_limit, problem.objectives)
-            stats.update(more)
+        views = 8 if cfg.augment else 1
+        rounds = len({1, min(8, starts), starts}) if cfg.time_limit is not None else 1
+        with tqdm(total=rounds * len(prefs) * views, desc=f"{self.name} {problem.instance.name}".strip(), unit="row",
+                  disable=not cfg.progress, leave=False) as bar:
+            if cfg.time_limit is None:
+                routes = self.decode_problem(problem, prefs, starts, bar.update)
+            else:
+                _, routes, _, more = anytime_decode(lambda p, k: self.decode_problem(problem, p, k, bar.update), prefs,
+                                                    starts, cfg.time_limit, problem.objectives)
+                stats.update(more)
         return routes, {"seconds": time.perf_counter() - start, "augment": cfg.augment, **stats}
 
-    def decode_problem(self, problem: Residual, prefs: np.ndarray, starts: int) -> list[list[list[int]]]:
-        """The kept route sets of ``problem`` (residual ids) under ``prefs: (P, 2)`` with ``starts`` each."""
+    def decode_problem(self, problem: Residual, prefs: np.ndarray, starts: int, on_chunk=None) -> list[list[list[int]]]:
+        """The kept route sets of ``problem`` (residual ids) under ``prefs: (P, 2)`` with ``starts`` each;
+        ``on_chunk(rows)`` after each decoded chunk (a progress bar)."""
         cfg = self.config
         model = _model(cfg.checkpoint, cfg.device, cfg.POLICY)
         options = {"augment": cfg.augment, "keep": cfg.keep, "max_rollouts": cfg.max_rollouts, "device": cfg.device,
-                   "bf16": cfg.bf16}
+                   "bf16": cfg.bf16, "on_chunk": on_chunk}
         if problem.situation.is_start:
             self._check_unit_square(problem.instance.coords, problem.instance.name)
             return decode_instances(model, [problem.instance], prefs, starts=starts, **options)[0]

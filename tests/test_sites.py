@@ -77,7 +77,7 @@ def test_export_round_trip_replays_to_the_exported_objectives(tmp_path):
     site = load_site(EXAMPLE, 3)
     front = get_solver("nsga2", n_gen=60, pop_size=40, progress=False).solve(site.instance, seed=0)
     files = export_front(front, site, tmp_path / "plan", preference=(0.5, 0.5))
-    assert {p.name for p in files} == {"front.csv", "routes.json", "front.png", "pick.json"}
+    assert {p.name for p in files} == {"front.csv", "routes.json", "front.png", "front.html", "pick.json"}
     with open(tmp_path / "plan" / "front.csv") as f:
         rows = list(csv.DictReader(f))
     plan = json.loads((tmp_path / "plan" / "routes.json").read_text())

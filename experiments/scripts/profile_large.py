@@ -54,6 +54,14 @@ EXPECTED = {
 }
 
 
+def _site(inst: Instance) -> Site:
+    """``Site.of_instance(inst)``, built by hand where an older checkout (the profile's "before") lacks it."""
+    if hasattr(Site, "of_instance"):
+        return Site.of_instance(inst)
+    names = ("depot", *(str(i) for i in range(1, inst.n + 1)))
+    return Site(inst, names, inst.coords, 1.0, inst.name or "instance", np.zeros(2))
+
+
 def _random_solutions(inst: Instance, count: int, seed: int) -> list[list[list[int]]]:
     rng = np.random.default_rng(seed)
     out = []
@@ -106,7 +114,7 @@ def components(inst: Instance) -> dict[str, Callable[[], object] | tuple[Callabl
             export_front(front, site, folder)
 
     front = pareto_set(inst, sols)  # replayed once, outside the timed export
-    site = Site.of_instance(inst)
+    site = _site(inst)
     out["export"] = export
     return out
 

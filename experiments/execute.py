@@ -20,7 +20,7 @@ from tqdm.auto import tqdm
 
 from momtsp_env import Instance, Situation, giant_tour
 
-from experiments.memory import peak_rss_mib, reset_peak
+from experiments.memory import peak_rss_mib, reset_peak, rss_mib
 from experiments.provenance import git_commit, solve_record
 from experiments.store import Cache, Entry
 
@@ -61,13 +61,15 @@ def run_task(task: Task) -> Done:
 
     solver = get_solver(task.solver, **{**task.overrides, "progress": task.progress})  # display only
     solver.prepare()  # kernels compiled, models loaded: the clock measures solving
-    reset = reset_peak()
+    reset, before = reset_peak(), rss_mib()
     start = time.perf_counter()
     front = solver.solve(task.instance, seed=task.seed, situation=task.situation)
     seconds = time.perf_counter() - start
     info = {k: v for k, v in front.info.items() if isinstance(v, (int, float, str, bool))}
     info.update(solve_record())
     info.update(peak_rss_mib=round(peak_rss_mib(), 1), peak_reset=reset)
+    if before is not None:
+        info["start_rss_mib"] = round(before, 1)  # resident when the solve began: the peak less this is its own
     if task.keep_routes:
         info["routes"] = [giant_tour(r).tolist() for r in front.routes]
     return Done(task.key, task.shard, task.instance.name, task.seed, seconds, np.asarray(front.points), info)

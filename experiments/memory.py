@@ -13,7 +13,7 @@ import resource
 import sys
 from pathlib import Path
 
-__all__ = ["reset_peak", "peak_rss_mib"]
+__all__ = ["reset_peak", "peak_rss_mib", "rss_mib"]
 
 _CLEAR_REFS = Path("/proc/self/clear_refs")
 _STATUS = Path("/proc/self/status")
@@ -28,13 +28,27 @@ def reset_peak() -> bool:
         return False
 
 
-def peak_rss_mib() -> float:
-    """This process's peak resident memory in MiB since the last :func:`reset_peak` (or its start)."""
+def _status_mib(field: str) -> float | None:
     try:
         for line in _STATUS.read_text().splitlines():
-            if line.startswith("VmHWM:"):
+            if line.startswith(field + ":"):
                 return int(line.split()[1]) / 1024.0  # kB
     except OSError:
         pass
+    return None
+
+
+def rss_mib() -> float | None:
+    """This process's resident memory now in MiB (None where ``/proc`` is missing). A process keeps the
+    pages an earlier solve freed, so the peak of a solve minus this, read just before it, is what the solve
+    itself added."""
+    return _status_mib("VmRSS")
+
+
+def peak_rss_mib() -> float:
+    """This process's peak resident memory in MiB since the last :func:`reset_peak` (or its start)."""
+    peak = _status_mib("VmHWM")
+    if peak is not None:
+        return peak
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss  # kB on Linux, bytes on macOS
     return peak / (1024.0 * 1024.0) if sys.platform == "darwin" else peak / 1024.0

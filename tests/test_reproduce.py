@@ -557,8 +557,10 @@ def test_scaling_artefact_fits_exponents_records_memory_and_finds_the_crossing(t
     cells = [c.strip() for c in row.split("|")[1:-1]]
     assert cells[4] == "ref" and -1.0 < float(cells[5]) < 4.0 and cells[7] == "1"  # an exponent beside the expected one
     memory = md.split("## Peak memory per solve (MiB)")[1].split("##")[0]
-    peaks = [float(c) for c in next(line for line in memory.splitlines() if line.startswith("| CAMO |")).split("|")[2:-1]]
-    assert len(peaks) == 3 and all(100 < p < 8192 for p in peaks)
+    cells = next(line for line in memory.splitlines() if line.startswith("| CAMO |")).split("|")[2:-1]
+    peaks = [float(c.split("(")[0]) for c in cells]
+    own = [float(c.split("(+")[1].rstrip(") ")) for c in cells]
+    assert len(peaks) == 3 and all(100 < p < 8192 for p in peaks) and all(0 <= o < p for o, p in zip(own, peaks))
     assert "## Where a neural or hybrid method is ahead of NSGA-II at equal time" in md
     assert ("The smallest n (then limit) measured" in md) != ("None: at no size measured" in md)
 

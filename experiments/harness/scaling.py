@@ -63,9 +63,14 @@ def _row_seconds(row: Row, normalised: bool) -> float:
     return float(row.seconds.mean())
 
 
-def _peak(row: Row) -> float | None:
+def _peak(row: Row) -> str:
+    """The row's largest process peak (MiB) and, where recorded, the most a solve added to what was
+    resident when it began (``+``)."""
     peaks = [e.info["peak_rss_mib"] for e in row.entries if "peak_rss_mib" in e.info]
-    return max(peaks) if peaks else None
+    if not peaks:
+        return ""
+    own = [e.info["peak_rss_mib"] - e.info["start_rss_mib"] for e in row.entries if "start_rss_mib" in e.info]
+    return f"{max(peaks):.0f}" + (f" (+{max(own):.0f})" if own else "")
 
 
 def _exact_refusal() -> str:
@@ -130,12 +135,13 @@ def write_scaling(plan, rows: list[Row], out: Path) -> tuple[list[Path], str]:
     lines += ["", "(instances measured in brackets)", "", f"exact beyond N20A2: {_exact_refusal()}", "",
               "## Peak memory per solve (MiB)", "",
               "The largest resident memory of the process over the row's solves (the process's whole footprint: "
-              "interpreter, libraries, a loaded model, and the solve's own arrays; `experiments/memory.py`). Blank: "
-              "solved before peaks were recorded.", "",
+              "interpreter, libraries, loaded models, pages earlier solves in the same worker freed but kept, and the "
+              "solve's own arrays; `experiments/memory.py`), and in brackets the most one solve added to what was "
+              "resident when it began (its own need). Blank: solved before peaks were recorded.", "",
               "| method | " + " | ".join(f"n={_size(s)}" for s in sets) + " |", "|---|" + "---|" * len(sets)]
     for label, cells in by_label.items():
         peaks = {s: _peak(r) for s, r in cells.items()}
-        lines.append(f"| {label} | " + " | ".join("" if peaks.get(s) is None else f"{peaks[s]:.0f}" for s in sets) + " |")
+        lines.append(f"| {label} | " + " | ".join(peaks.get(s, "") for s in sets) + " |")
     bests = {s: best_known(plan.cache, s) for s in sets}
     at: dict[tuple[str, str, float], tuple[float, float]] = {}
     for r in measured:

@@ -16,7 +16,7 @@ from momtsp_env import TABLE_III
 from experiments.harness.scenarios import SCENARIO_SETS
 
 __all__ = ["Method", "Artefact", "ARTEFACTS", "CHECKPOINTS", "TIME_LIMITS", "REPLAN_LIMITS", "REPLAN_METHODS", "LEARNING_RUNS",
-           "SCALING_SETS", "SCALING_LIMITS", "SCALING_METHODS", "SCALING_COUNTS", "NEURAL_FAMILIES",
+           "SCALING_SETS", "SCALING_LIMITS", "SCALING_METHODS", "SCALING_COUNTS", "SCALING_NOT_PLANNED", "NEURAL_FAMILIES",
            "LEARNING_ABLATIONS", "LEARNING_STARTS", "LearningRun", "Phase", "phase_snapshots", "learning_artefact"]
 
 _ROOT = Path(__file__).resolve().parents[2]
@@ -186,16 +186,23 @@ SCALING_METHODS = (
     + (Method("NSGA-II x10", "nsga2", {"n_gen": 40000},
               note="10x the default generations: the longest run, for the best-known front"),)
 )
+#: what the scaling artefact leaves out on purpose, and why (printed under its tables)
+SCALING_NOT_PLANNED = ("MO-PARCO at its default budget (K = n) on N500A10 and N1000A20: every agent queries the "
+                       "nodes at every step, 20 x CAMO's attention at N1000A20; one chunk of 2 preferences x 1,000 "
+                       "starts ran 18 min on one core without finishing (session 12): about a day per instance. Its "
+                       "rows under the time limits run.")
 #: the families whose crossing with NSGA-II the scaling artefact looks for (neural and hybrid)
 NEURAL_FAMILIES = ("CAMO", "MO-PARCO", "CAMO-LS")
 #: instances per (method, set): 3 per set (5 for the cheap defaults up to n = 200, most already in the cache
-#: from Tables I and II); CAMO and MO-PARCO at their default K = n decode n rollouts per preference, about
-#: 1.7 h per instance at n = 1,000 on one core: 1 instance at n >= 500
+#: from Tables I and II); CAMO at its default K = n decodes n rollouts per preference, about 1.7 h per
+#: instance at n = 1,000 on one core: 1 instance at n >= 500; MO-PARCO's default moves every agent's query
+#: at each step (20 x CAMO's attention at N1000A20): one chunk of 2 preferences x 1,000 starts ran 18 min
+#: without finishing (session 12), about a day per instance: not planned at n >= 500
 SCALING_COUNTS = {m.label: 3 for m in SCALING_METHODS}
 SCALING_COUNTS.update({m.label: {"N20A2": 5, "N50A3": 5, "N100A4": 5, "N200A4": 5, "N500A10": 3, "N1000A20": 3}
                        for m in MOEAS + (Method("CAMO-LS", "camo-ls"),)})
-SCALING_COUNTS.update({label: {"N20A2": 5, "N50A3": 5, "N100A4": 5, "N200A4": 5, "N500A10": 1, "N1000A20": 1}
-                       for label in ("CAMO", "MO-PARCO")})
+SCALING_COUNTS.update({"CAMO": {"N20A2": 5, "N50A3": 5, "N100A4": 5, "N200A4": 5, "N500A10": 1, "N1000A20": 1},
+                       "MO-PARCO": {"N20A2": 5, "N50A3": 5, "N100A4": 5, "N200A4": 5, "N500A10": 0, "N1000A20": 0}})
 
 
 @dataclass(frozen=True)

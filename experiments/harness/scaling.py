@@ -16,7 +16,7 @@ import numpy as np
 
 from momtsp_env import STANDARD_DATASETS
 
-from experiments.harness.artefacts import NEURAL_FAMILIES, SCALING_LIMITS
+from experiments.harness.artefacts import NEURAL_FAMILIES, SCALING_LIMITS, SCALING_NOT_PLANNED
 from experiments.harness.figures import _figure
 from experiments.harness.scores import Row, best_gap, best_known
 from experiments.speed import normalised_seconds
@@ -133,6 +133,7 @@ def write_scaling(plan, rows: list[Row], out: Path) -> tuple[list[Path], str]:
                      + f" | {'ref' if normalised else 'raw'} | {'' if slope is None else f'{slope:.2f}'} | "
                      f"{'' if slope_large is None else f'{slope_large:.2f}'} | {expected} | {why} |")
     lines += ["", "(instances measured in brackets)", "", f"exact beyond N20A2: {_exact_refusal()}", "",
+              f"Not planned: {SCALING_NOT_PLANNED}", "",
               "## Peak memory per solve (MiB)", "",
               "The largest resident memory of the process over the row's solves (the process's whole footprint: "
               "interpreter, libraries, loaded models, pages earlier solves in the same worker freed but kept, and the "

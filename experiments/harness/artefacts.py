@@ -233,10 +233,11 @@ _RUNS = _ROOT / "runs"
 #: and machines); their ``snapshots/`` (and a phase's final ``weights.pt``) are the checkpoints measured on the test sets
 LEARNING_RUNS = {
     "REINFORCE": LearningRun("camo", (Phase(_RUNS / "camo-rl-cont"),)),
-    "self-improvement + REINFORCE": LearningRun("camo", (Phase(_RUNS / "camo-si-rl"),)),
+    "self-improvement + REINFORCE": LearningRun("camo", (Phase(_RUNS / "camo-si-rl"), Phase(_RUNS / "camo-si-rl-2"))),
     "MO-PARCO, REINFORCE": LearningRun("mo-parco", (Phase(_RUNS / "mo-parco", after=10),)),
     "MO-PARCO, self-improvement + REINFORCE": LearningRun("mo-parco", (Phase(_RUNS / "parco-si-rl"),
-                                                                        Phase(_RUNS / "parco-si-rl-2"))),
+                                                                        Phase(_RUNS / "parco-si-rl-2"),
+                                                                        Phase(_RUNS / "parco-si-rl-3"))),
 }
 #: the self-improvement ablations drawn beside them (thin lines; runs/README.md says what each changed)
 LEARNING_ABLATIONS = {

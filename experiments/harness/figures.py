@@ -289,6 +289,17 @@ def ahead(hv_nsga: float, hv_hybrid: float, hybrid_seconds: float, limit: float)
     return "yes" if hv_hybrid > hv_nsga else "no"
 
 
+def hv_time_axes(ax, title: str, first: bool) -> None:
+    """The look of an HV-against-seconds panel (log time axis; the HV label on the ``first`` panel only)."""
+    ax.set_xscale("log")
+    ax.set_xlabel("seconds per instance (one core)")
+    if first:
+        ax.set_ylabel("mean normalized HV")
+    ax.set_title(title, fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=6)
+
+
 def write_anytime(plan, rows, out: Path) -> tuple[list[Path], str]:
     """HV against mean seconds per instance, per family of methods, on each set of the plan (log time
     axis); returns the PNG and a markdown section: the time at which NSGA-II passes CAMO-IA, and NSGA-II
@@ -313,13 +324,7 @@ def write_anytime(plan, rows, out: Path) -> tuple[list[Path], str]:
             color, marker = style[family]
             ax.plot([p[0] for p in pts], [p[1] for p in pts], marker + ("-" if len(pts) > 1 else ""), ms=4,
                     color=color, label=family)
-        ax.set_xscale("log")
-        ax.set_xlabel("seconds per instance (one core)")
-        if k == 0:
-            ax.set_ylabel("mean normalized HV")
-        ax.set_title(s, fontsize=9)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=6)
+        hv_time_axes(ax, s, k == 0)
         nsga, ia = families.get((s, "NSGA-II")), families.get((s, "CAMO-IA"))
         if nsga and ia:
             curve = [(p[0], p[1]) for p in nsga]

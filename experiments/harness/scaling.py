@@ -17,7 +17,7 @@ import numpy as np
 from momtsp_env import STANDARD_DATASETS
 
 from experiments.harness.artefacts import NEURAL_FAMILIES, SCALING_LIMITS, SCALING_NOT_PLANNED
-from experiments.harness.figures import _figure
+from experiments.harness.figures import _figure, hv_time_axes
 from experiments.harness.scores import Row, best_gap, best_known
 from experiments.speed import normalised_seconds
 from momtsp_env.plotting import save_figure
@@ -219,11 +219,5 @@ def _hv_figure(measured: list[Row], sets: list[str], path: Path) -> Path:
                             label=None if timed else family)
         for t in SCALING_LIMITS:
             ax.axvline(t, color="0.8", lw=0.6, zorder=0)
-        ax.set_xscale("log")
-        ax.set_xlabel("seconds per instance (one core)")
-        if k == 0:
-            ax.set_ylabel("mean normalized HV")
-        ax.set_title(s, fontsize=9)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=6)
+        hv_time_axes(ax, s, k == 0)
     return save_figure(fig, path)

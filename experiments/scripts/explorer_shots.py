@@ -50,9 +50,9 @@ def most_isolated(points, exclude: int | None = None) -> int:
 
 def browser_missing() -> str | None:
     """Why no page can be opened here (None when Playwright and a browser are both found)."""
-    try:
-        import playwright.sync_api  # noqa: F401
-    except ImportError:
+    import importlib.util
+
+    if importlib.util.find_spec("playwright") is None:
         return "Playwright is not installed (pip install playwright)"
     if find_browser() is None:
         return "no Chromium found (apt install chromium, or set MOMTSP_CHROMIUM to a Chrome binary)"

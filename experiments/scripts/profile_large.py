@@ -170,7 +170,7 @@ def main(argv: list[str] | None = None) -> None:
             if n == args.sizes[-1]:
                 profiles[name] = top_functions(fn)
     logn = np.log(args.sizes)
-    lines = [f"| component | " + " | ".join(f"n={n}" for n in args.sizes) + " | exponent | expected | why |",
+    lines = ["| component | " + " | ".join(f"n={n}" for n in args.sizes) + " | exponent | expected | why |",
              "|---|" + "---|" * len(args.sizes) + "---|---|---|"]
     for name, values in seconds.items():
         slope = np.polyfit(logn, np.log(np.maximum(values, 1e-9)), 1)[0]

@@ -4,7 +4,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from momtsp_env import Instance, evaluate, route_lengths
+from momtsp_env import Instance, evaluate
 from solvers import local_search as ls
 from solvers.encoding import canonical_hashes, decode, encode, n_var, population_objectives
 

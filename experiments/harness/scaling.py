@@ -12,6 +12,7 @@ from __future__ import annotations
 from collections import defaultdict
 from pathlib import Path
 
+import matplotlib.ticker
 import numpy as np
 
 from momtsp_env import STANDARD_DATASETS
@@ -104,7 +105,8 @@ def crossing(at: dict[tuple[str, str, float], tuple[float, float]], sets: list[s
 
 def write_scaling(plan, rows: list[Row], out: Path) -> tuple[list[Path], str]:
     """The scaling sections (markdown) and ``scaling_time.png`` (seconds against n, log-log) and
-    ``scaling_hv.png`` (HV against seconds, one panel per n)."""
+    ``scaling_hv.png`` (HV against seconds, one panel per n; the default budgets' markers are the means
+    over the instances the limits measured, so that every point of a panel averages the same ones)."""
     sets = [s for s in plan.artefact.sets if any(r.set_name == s and r.n for r in rows)]
     solver_of = {c.method.label: c.method.solver for c in plan.cells}
     measured = [r for r in rows if not r.status and r.n]
@@ -192,6 +194,9 @@ def _time_figure(curves: dict[str, list[tuple[int, float]]], path: Path) -> Path
         ax.plot([p[0] for p in pts], [p[1] for p in pts], "os^Dv<>p"[i % 8] + "-", ms=4, label=label, color=f"C{i % 10}")
     ax.set_xscale("log")
     ax.set_yscale("log")
+    sizes = sorted({p[0] for pts in curves.values() for p in pts})
+    ax.set_xticks(sizes, [str(n) for n in sizes])
+    ax.xaxis.set_minor_locator(matplotlib.ticker.NullLocator())
     ax.set_xlabel("targets n")
     ax.set_ylabel("seconds per instance at the default budget (one core)")
     ax.grid(alpha=0.3, which="both")
@@ -210,13 +215,16 @@ def _hv_figure(measured: list[Row], sets: list[str], path: Path) -> Path:
                           key=lambda r: r.seconds.mean())
             timed = [r for r in rows if _limit(r.label) is not None]
             color, marker = style[family]
+            common = {name for r in measured if r.set_name == s and _limit(r.label) is not None for name in r.names}
             if timed:
                 ax.plot([r.seconds.mean() for r in timed], [r.hv.mean() for r in timed], marker + "-", ms=4,
                         color=color, label=family)
             for r in rows:
-                if _limit(r.label) is None:  # the default budget (and x10): an open marker
-                    ax.plot([r.seconds.mean()], [r.hv.mean()], marker, ms=7, mfc="none", color=color,
-                            label=None if timed else family)
+                if _limit(r.label) is None:  # the default budget (and x10): an open marker, on the limits' instances
+                    keep = [i for i, name in enumerate(r.names) if not common or name in common]
+                    if keep:
+                        ax.plot([r.seconds[keep].mean()], [r.hv[keep].mean()], marker, ms=7, mfc="none", color=color,
+                                label=None if timed else family)
         for t in SCALING_LIMITS:
             ax.axvline(t, color="0.8", lw=0.6, zorder=0)
         hv_time_axes(ax, s, k == 0)

@@ -16,7 +16,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-__all__ = ["coarse_to_fine", "anytime_decode", "Budget"]
+__all__ = ["coarse_to_fine", "start_rounds", "anytime_decode", "Budget"]
 
 Routes = list[list[int]]
 
@@ -39,6 +39,11 @@ def coarse_to_fine(count: int) -> list[int]:
                 nxt.append((m, b))
         intervals = nxt
     return order + [i for i in range(count) if i not in seen]
+
+
+def start_rounds(starts: int) -> list[int]:
+    """The rounds' K: one free rollout, then 8 starts, then ``starts`` (each once, ascending)."""
+    return sorted({1, min(8, starts), starts})
 
 
 class Budget:
@@ -96,7 +101,7 @@ def anytime_decode(decode: Callable[[np.ndarray, int], list[Routes]], preference
             more.extend(extra(chunk, found))
 
     order = coarse_to_fine(len(preferences))
-    for k in sorted({1, min(8, starts), starts}):
+    for k in start_rounds(starts):
         pos, size = 0, 1
         while pos < len(order):
             take = min(size, budget.units_left() // k)

@@ -16,7 +16,6 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
-from tqdm.auto import tqdm
 
 from momtsp_env import Residual, uniform_preferences
 from solvers.base import Callback, Solver, prepare_once, tiny_instance
@@ -86,10 +85,7 @@ class CAMOLSSolver(Solver):
         rng = np.random.default_rng(seed)
         kinds = cfg.ls_scalarizations
         if cfg.time_limit is None:
-            views = 8 if cfg.augment else 1
-            with tqdm(total=len(prefs) * views, desc=f"{self.name} decoding", unit="row", disable=not cfg.progress,
-                      leave=False) as bar:
-                base = camo.decode_problem(problem, prefs, starts, bar.update)
+            base, _ = camo.solve_residual(problem)  # one route set per preference, in order (with CAMO's bar)
             X = np.stack([encode(routes, problem.n) for routes in base])
             seeds = {kind: rng.integers(0, 2**31 - 1, size=len(X)) for kind in kinds}
             improved = [decode(x, problem.n, problem.n_agents)

@@ -17,7 +17,7 @@ from tqdm.auto import tqdm
 from momtsp_env import Instance, Residual, uniform_preferences
 from solvers.base import Callback, ParetoSet, Solver, pareto_set
 
-from .anytime import anytime_decode
+from .anytime import anytime_decode, start_rounds
 from .checkpoint import load_model
 from .inference import KEEP_MODES, decode_instances, decode_situation
 
@@ -137,7 +137,7 @@ class CAMOSolver(Solver):
         prefs = uniform_preferences(cfg.n_preferences)
         stats: dict = {"starts": starts}
         views = 8 if cfg.augment else 1
-        rounds = len({1, min(8, starts), starts}) if cfg.time_limit is not None else 1
+        rounds = len(start_rounds(starts)) if cfg.time_limit is not None else 1
         with tqdm(total=rounds * len(prefs) * views, desc=f"{self.name} {problem.instance.name}".strip(), unit="row",
                   disable=not cfg.progress, leave=False) as bar:
             if cfg.time_limit is None:
@@ -153,8 +153,7 @@ class CAMOSolver(Solver):
         ``on_chunk(rows)`` after each decoded chunk (a progress bar)."""
         cfg = self.config
         model = _model(cfg.checkpoint, cfg.device, cfg.POLICY)
-        options = {"augment": cfg.augment, "keep": cfg.keep, "max_rollouts": cfg.max_rollouts, "device": cfg.device,
-                   "bf16": cfg.bf16, "on_chunk": on_chunk}
+        options = self._decode_options(on_chunk)
         if problem.situation.is_start:
             self._check_unit_square(problem.instance.coords, problem.instance.name)
             return decode_instances(model, [problem.instance], prefs, starts=starts, **options)[0]
@@ -175,10 +174,14 @@ class CAMOSolver(Solver):
             self._check_unit_square(inst.coords, inst.name)
         n = instances[0].n
         starts = n if cfg.starts == 0 else min(cfg.starts, n)
-        return decode_instances(
-            _model(cfg.checkpoint, cfg.device, cfg.POLICY), instances, uniform_preferences(cfg.n_preferences), starts=starts,
-            augment=cfg.augment, keep=cfg.keep, max_rollouts=cfg.max_rollouts, device=cfg.device, bf16=cfg.bf16,
-        )
+        return decode_instances(_model(cfg.checkpoint, cfg.device, cfg.POLICY), instances,
+                                uniform_preferences(cfg.n_preferences), starts=starts, **self._decode_options())
+
+    def _decode_options(self, on_chunk=None) -> dict:
+        """The config's decoding options of :func:`camo.inference.decode_instances` / ``decode_situation``."""
+        cfg = self.config
+        return {"augment": cfg.augment, "keep": cfg.keep, "max_rollouts": cfg.max_rollouts, "device": cfg.device,
+                "bf16": cfg.bf16, "on_chunk": on_chunk}
 
     def _prepare_threads(self) -> None:
         if self.config.threads:

@@ -50,9 +50,8 @@ def _duplicates(site: Site) -> list[str]:
 
 def page_data(front: ParetoSet, site: Site, ref: tuple[float, float] | None = None, preference=None,
               situation: Situation | None = None) -> dict:
-    """What the page shows, in the file's units (JSON-able)."""
-    if len(front) == 0:
-        raise ValueError("cannot export an empty front: the solver returned no solution to show")
+    """What the page shows, in the file's units (JSON-able); ``front`` holds at least one solution
+    (:func:`experiments.export.export_front` refuses an empty one)."""
     solutions = json.loads(front.to_json(site.instance, site.names, site.scale, situation))["solutions"]
     for sol, routes in zip(solutions, front.routes):
         for agent, route in zip(sol["agents"], routes):
@@ -61,7 +60,7 @@ def page_data(front: ParetoSet, site: Site, ref: tuple[float, float] | None = No
     picks = [front.pick((1 - s / SLIDER_STEPS, s / SLIDER_STEPS)) for s in range(SLIDER_STEPS + 1)]
     weights = normalize_preference(preference) if preference is not None else np.array([0.5, 0.5])
     start = int(round(weights[1] / weights.sum() * SLIDER_STEPS))
-    data = {
+    return {
         "title": site.instance.name or Path(site.source).stem,
         "source": site.source,
         "names": list(site.names),
@@ -73,13 +72,8 @@ def page_data(front: ParetoSet, site: Site, ref: tuple[float, float] | None = No
         "slider": start,
         "selected": front.pick(preference) if preference is not None else picks[start],
         "duplicates": _duplicates(site),
-        "robots_at": None,
-        "added": [],
+        "robots_at": None if situation is None else (situation.point * site.scale + site.origin).tolist(),
     }
-    if situation is not None:
-        data["robots_at"] = (situation.point * site.scale + site.origin).tolist()
-        data["added"] = [site.names[v] for v in situation.added if v < len(site.names)]
-    return data
 
 
 def explorer_html(front: ParetoSet, site: Site, ref: tuple[float, float] | None = None, preference=None,

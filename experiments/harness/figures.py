@@ -24,8 +24,9 @@ from experiments.provenance import portable_config
 __all__ = ["write_table3", "table4_cards", "ablation_chart", "write_routes", "write_anytime", "first_crossing", "ahead"]
 
 
-def _write(path: Path, text: str) -> Path:
-    atomic_write(path, lambda f: f.write(text.encode()))
+def _write(path: Path, text: str | bytes) -> Path:
+    data = text.encode() if isinstance(text, str) else text
+    atomic_write(path, lambda f: f.write(data))
     return path
 
 
@@ -256,14 +257,10 @@ def write_routes(plan, rows, out: Path) -> list[Path]:
             "config": {**cell.meta, "config": portable_config(cell.meta["config"])}, "front": entry.points.tolist(),
             "picked": {f"{lam[0]:g},{lam[1]:g}": {"routes": routes[i], "objectives": entry.points[i].tolist()}
                        for lam, i in picks.items()}}
-    page = _write_bytes(out / "routes.html", explorer_html(ParetoSet(routes=routes, points=entry.points), Site.of_instance(inst),
-                                                          REFERENCE_POINTS.get("N50A3"), (0.5, 0.5)))
+    front = ParetoSet(routes=routes, points=entry.points)
+    page = _write(out / "routes.html", explorer_html(front, Site.of_instance(inst), REFERENCE_POINTS["N50A3"], (0.5, 0.5)))
     return [png, gif, _write(out / "routes.json", json.dumps(data, indent=1, default=str)), page]
 
-
-def _write_bytes(path: Path, data: bytes) -> Path:
-    atomic_write(path, lambda f: f.write(data))
-    return path
 
 
 # -- anytime -------------------------------------------------------------------------------------

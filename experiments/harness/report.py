@@ -249,20 +249,13 @@ def write_artefact(plan, *, reference: dict | None = None, wall_s: float = 0.0) 
         markdown += figures.table4_cards(plan)
     if name == "ablation":
         extra.append(figures.ablation_chart(table, out / "ablation.png"))
-    if name == "anytime":
-        files, section = figures.write_anytime(plan, rows, out)
-        extra += files
-        markdown += section
-    if name == "learning":
-        files, section = learning.write_learning(plan, table, out)
-        extra += files
-        markdown += section
-    if name == "replan":
-        files, section = replanning.write_replan(plan, rows, out)
-        extra += files
-        markdown += section
-    if name == "scaling":
-        files, section = scaling.write_scaling(plan, rows, out)
+    # the artefacts with sections and figures of their own: (files, markdown section)
+    sections = {"anytime": lambda: figures.write_anytime(plan, rows, out),
+                "learning": lambda: learning.write_learning(plan, table, out),
+                "replan": lambda: replanning.write_replan(plan, rows, out),
+                "scaling": lambda: scaling.write_scaling(plan, rows, out)}
+    if name in sections:
+        files, section = sections[name]()
         extra += files
         markdown += section
     return [

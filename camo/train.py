@@ -185,7 +185,8 @@ class _Run:
         self.base_wall, self.last_save = counters["wall_s"], self.started
         self.base_cpu = counters.get("cpu_s", 0.0)  # this process's CPU seconds (and label workers'), all sessions
         bar = tqdm(total=cfg.epochs * self.steps_per_epoch, initial=counters["epoch"] * self.steps_per_epoch
-                   + counters["step"], disable=not progress or self.rank != 0, unit="step", desc="camo train")
+                   + counters["step"], disable=not progress or self.rank != 0, unit="step",
+                   desc=f"{policy_name(self.model_cfg)} train")
         try:
             while counters["epoch"] < cfg.epochs:
                 epoch = counters["epoch"]

@@ -556,6 +556,9 @@ def test_scaling_artefact_fits_exponents_records_memory_and_finds_the_crossing(t
     row = next(line for line in md.splitlines() if line.startswith("| NSGA-II | ") and "ref" in line)
     cells = [c.strip() for c in row.split("|")[1:-1]]
     assert cells[4] == "ref" and -1.0 < float(cells[5]) < 4.0 and cells[7] == "1"  # an exponent beside the expected one
+    assert cells[8] == ("yes" if float(cells[5]) <= 1.1 else f"no ({float(cells[5]):.2f} > 1)")
+    best = md.split("## The best method within 60 s per instance")[1].split("##")[0]
+    assert [line.split("|")[1].strip() for line in best.splitlines() if line.startswith("| N")] == ["N20A2", "N50A3", "N100A4"]
     memory = md.split("## Peak memory per solve (MiB)")[1].split("##")[0]
     cells = next(line for line in memory.splitlines() if line.startswith("| CAMO |")).split("|")[2:-1]
     peaks = [float(c.split("(")[0]) for c in cells]
@@ -575,6 +578,26 @@ def test_scaling_crossing_takes_the_smallest_n_then_limit_within_the_limit():
     assert [(s, t, f) for s, t, f, _, _ in found] == [("N100A4", 60.0, "MO-PARCO"), ("N200A4", 10.0, "CAMO-LS")]
     assert fit_exponent([10, 100, 1000], [1.0, 100.0, 10000.0]) == pytest.approx(2.0)
     assert fit_exponent([10, 100], [1.0, 2.0]) is None
+
+
+def test_scaling_verdicts_compare_exponents_and_pick_the_best_row_within_the_limit():
+    from experiments.harness.scaling import best_within, within_expected
+    from experiments.harness.scores import Row
+
+    assert within_expected([0.9, 1.08], "1") == "yes"
+    assert within_expected([0.9, 1.3], "1") == "no (1.30 > 1)"
+    assert within_expected([1.9, None], "0-2") == "yes" and within_expected([None], "3") == ""
+    assert within_expected([5.0], "exp") == ""
+
+    from experiments.store import Entry
+
+    def row(label: str, hv: float, seconds: float, set_name: str = "N50A3") -> Row:
+        entry = Entry(key=label, instance="x", seed=0, seconds=seconds, points=np.ones((1, 2)))
+        return Row(label=label, set_name=set_name, status=None, entries=[entry], hv=np.array([hv]))
+
+    rows = [row("A", 0.40, 50.0), row("B", 0.45, 70.0), row("C", 0.42, 65.0), row("D", 0.9, 1.0, "N20A2")]
+    assert best_within(rows, "N50A3", 60.0).label == "C"  # B is over 1.1 x 60 s; D another set
+    assert best_within(rows, "N100A4", 60.0) is None
 
 
 def test_a_field_added_later_keeps_older_cache_keys_at_its_neutral_value():

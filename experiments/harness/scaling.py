@@ -23,7 +23,7 @@ from experiments.harness.scores import Row, best_gap, best_known
 from experiments.speed import normalised_seconds
 from momtsp_env.plotting import save_figure
 
-__all__ = ["EXPECTED_EXPONENTS", "fit_exponent", "write_scaling", "crossing"]
+__all__ = ["EXPECTED_EXPONENTS", "fit_exponent", "write_scaling", "crossing", "within_expected", "best_within"]
 
 #: what each solver's seconds at its default budget must grow as with n (agents grow with n too: 2 .. 20)
 EXPECTED_EXPONENTS = {
@@ -37,6 +37,26 @@ EXPECTED_EXPONENTS = {
     "reference": ("0-2", "fixed PyVRP seconds per bound; the tour split is O(n^2) per bound"),
     "exact": ("exp", "Held-Karp subsets: refused above 20 targets"),
 }
+
+
+def within_expected(slopes: list[float | None], expected: str, slack: float = 0.1) -> str:
+    """'yes' where every fitted slope is at most the expected exponent's upper end plus ``slack`` (noise of
+    a few sizes), 'no' where one is above, '' where nothing is fitted or nothing numeric is expected."""
+    fitted = [x for x in slopes if x is not None]
+    try:
+        upper = float(expected.split("-")[-1])
+    except ValueError:
+        return ""
+    if not fitted:
+        return ""
+    return "yes" if max(fitted) <= upper + slack else f"no ({max(fitted):.2f} > {upper:g})"
+
+
+def best_within(measured: list[Row], set_name: str, limit: float) -> Row | None:
+    """The measured row of ``set_name`` with the highest mean HV among those whose mean seconds per instance
+    are within 1.1 x ``limit`` (limit rows and default budgets alike)."""
+    fits = [r for r in measured if r.set_name == set_name and float(r.seconds.mean()) <= 1.1 * limit]
+    return max(fits, key=lambda r: float(r.hv.mean()), default=None)
 
 
 def _family(label: str) -> str:
@@ -119,8 +139,9 @@ def write_scaling(plan, rows: list[Row], out: Path) -> tuple[list[Path], str]:
              "seconds are the reference machine's (comparable across sessions); `raw`: some were not, so the raw seconds "
              "(the CPU column of the tables above says where). Exponent: the least-squares slope of log seconds against "
              "log n over the sizes measured (and over n >= 200 where three of them were).", "",
-             "| method | " + " | ".join(f"n={_size(s)}" for s in sets) + " | seconds | exponent | n >= 200 | expected | why |",
-             "|---|" + "---|" * len(sets) + "---|---|---|---|---|"]
+             "| method | " + " | ".join(f"n={_size(s)}" for s in sets)
+             + " | seconds | exponent | n >= 200 | expected | within | why |",
+             "|---|" + "---|" * len(sets) + "---|---|---|---|---|---|"]
     curves = {}
     for label, cells in by_label.items():
         normalised = all(normalised_seconds(e.seconds, e.info) is not None for r in cells.values() for e in r.entries)
@@ -133,8 +154,9 @@ def write_scaling(plan, rows: list[Row], out: Path) -> tuple[list[Path], str]:
         cellv = {_size(s): f"{_row_seconds(r, normalised):.3g} ({r.n})" for s, r in cells.items()}
         lines.append(f"| {label} | " + " | ".join(cellv.get(_size(s), "") for s in sets)
                      + f" | {'ref' if normalised else 'raw'} | {'' if slope is None else f'{slope:.2f}'} | "
-                     f"{'' if slope_large is None else f'{slope_large:.2f}'} | {expected} | {why} |")
-    lines += ["", "(instances measured in brackets)", "", f"exact beyond N20A2: {_exact_refusal()}", "",
+                     f"{'' if slope_large is None else f'{slope_large:.2f}'} | {expected} | "
+                     f"{within_expected([slope, slope_large], expected)} | {why} |")
+    lines += ["", "(instances measured in brackets; within: every fitted exponent at most the expected one + 0.1)", "", f"exact beyond N20A2: {_exact_refusal()}", "",
               f"Not planned: {SCALING_NOT_PLANNED}", "",
               "## Peak memory per solve (MiB)", "",
               "The largest resident memory of the process over the row's solves (the process's whole footprint: "
@@ -171,6 +193,19 @@ def write_scaling(plan, rows: list[Row], out: Path) -> tuple[list[Path], str]:
                 parts.append(f"{row.hv.mean():.4f} ({row.seconds.mean():.1f} s, {'' if g is None else f'{g:.2f} %'}, n={row.n})")
             lines.append(f"| {family} | " + " | ".join(parts) + " |")
         lines.append("")
+    tenfold = {s: next((r.n for r in measured if r.set_name == s and r.label == "NSGA-II x10"), 0) for s in sets}
+    lines += ["## The best method within 60 s per instance", "",
+              "Per size, the row with the highest mean HV among those taking at most 66 s per instance (limit rows and "
+              "default budgets), its Gap to the best-known front and how many instances of the set the 10x-budget "
+              "NSGA-II run (40,000 generations) adds to that front. Aim (#27): within 1 % at N1000A20.", "",
+              "| set | method | HV | s/inst | Gap best % | NSGA-II x10 instances |", "|---|---|---|---|---|---|"]
+    for s in sets:
+        row = best_within(measured, s, 60.0)
+        if row is not None:
+            g = best_gap(row, bests[s])
+            lines.append(f"| {s} | {row.label} | {row.hv.mean():.4f} | {row.seconds.mean():.1f} | "
+                         f"{'' if g is None else f'{g:.2f}'} | {tenfold[s]} |")
+    lines.append("")
     ahead = crossing(at, sets)
     lines += ["## Where a neural or hybrid method is ahead of NSGA-II at equal time", ""]
     if ahead:

@@ -436,15 +436,25 @@ def test_a_run_in_phases_is_one_curve_and_its_snapshots_count_all_epochs(tmp_pat
                       (second, ["0,100,30,27,0.22,0.42,0.52", "1,200,60,54,0.23,0.43,0.53", "2,300,90,81,0.24,0.44,0.54"])):
         (run / "snapshots").mkdir(parents=True)
         (run / "log.csv").write_text(header + "\n".join(rows) + "\n")
-    (first / "weights.pt").write_bytes(b"")  # the first phase's final weights
-    (second / "snapshots" / "e0002.pt").write_bytes(b"")
+    from camo.checkpoint import save_checkpoint
+    from camo.config import CAMOConfig
+
+    def weights(path, epoch: int, step: int = 0) -> None:  # exported weights know how far their run was
+        save_checkpoint(path, {"model_config": CAMOConfig().to_dict(), "model": {}, "progress": {"epoch": epoch, "step": step}})
+
+    weights(first / "weights.pt", 2)  # the first phase's final weights
+    weights(second / "weights.pt", 2)  # exported after two epochs; the run then went on and logged a third
+    (second / "snapshots" / "e0003.pt").write_bytes(b"")
     run = LearningRun("camo", (Phase(first), Phase(second, after=0)))  # the second's epoch 0 is dropped
     (curve,) = learning_curves({"x": run}).values()
     assert [(p["epoch"], p["instances"], p["cpu_h"] * 3600) for p in curve[1:]] == [
         (1, 100, 9), (2, 200, 18), (3, 300, pytest.approx(45)), (4, 400, pytest.approx(72))]
     assert curve[-1]["val_hv"] == pytest.approx((0.24 + 0.44 + 0.54) / 3)
-    # the second phase's e0002 is the weights after its rows 0 and 1: the curve's epoch 3
-    assert phase_snapshots(run) == [(2, first / "weights.pt"), (3, second / "snapshots" / "e0002.pt")]
+    # the second phase's weights.pt is the weights after its rows 0 and 1 (the curve's epoch 3), e0003 after row 2
+    assert phase_snapshots(run) == [(2, first / "weights.pt"), (3, second / "weights.pt"),
+                                    (4, second / "snapshots" / "e0003.pt")]
+    weights(second / "weights.pt", 2, step=25)  # exported mid-epoch: no epoch to place it at
+    assert phase_snapshots(run) == [(2, first / "weights.pt"), (4, second / "snapshots" / "e0003.pt")]
 
 
 def test_a_checkpoint_counts_by_its_contents_not_its_path(tmp_path):

@@ -257,18 +257,31 @@ LEARNING_STARTS = {"camo": (_RUNS / "camo-main-n100" / "log.csv", 21, "start (ca
 
 def phase_snapshots(run: LearningRun) -> list[tuple[int, Path]]:
     """``(epoch counted over all phases, checkpoint)`` of every snapshot of ``run`` found now, and each
-    phase's final ``weights.pt`` at its last logged epoch."""
+    phase's ``weights.pt`` at the epoch its own progress records (a run stopped and resumed logs epochs past
+    the ``weights.pt`` exported earlier; weights exported mid-epoch are left out)."""
     out, offset = [], 0
     for phase in run.phases:
         epochs = _logged_epochs(phase)
         skipped = phase.after + 1  # epochs before the curve's start (a snapshot there is the start or older)
         found = {offset + int(snap.stem[1:]) - skipped: snap for snap in (phase.folder / "snapshots").glob("e[0-9]*.pt")
                  if int(snap.stem[1:]) > skipped}
-        if epochs and (phase.folder / "weights.pt").is_file():
-            found.setdefault(offset + epochs, phase.folder / "weights.pt")
+        done = _weights_epoch(phase.folder / "weights.pt")
+        if done is not None and done > skipped:
+            found.setdefault(offset + done - skipped, phase.folder / "weights.pt")
         out += sorted(found.items())
         offset += epochs
     return out
+
+
+def _weights_epoch(path: Path) -> int | None:
+    """The epochs a run had finished when ``path`` (its exported weights) was written; None where the file
+    is missing or was exported mid-epoch."""
+    if not path.is_file():
+        return None
+    from camo.checkpoint import read_checkpoint
+
+    progress = read_checkpoint(path).get("progress", {})
+    return int(progress["epoch"]) if "epoch" in progress and not progress.get("step", 0) else None
 
 
 def _logged_epochs(phase: Phase) -> int:

@@ -223,8 +223,8 @@ def write_scaling(plan, rows: list[Row], out: Path) -> tuple[list[Path], str]:
 
 
 def _time_figure(curves: dict[str, list[tuple[int, float]]], path: Path) -> Path:
-    fig = _figure(6.0, 4.5)
-    ax = fig.add_subplot(1, 1, 1)
+    fig = _figure(7.6, 4.5)
+    ax = fig.add_axes((0.1, 0.12, 0.62, 0.84))
     for i, (label, pts) in enumerate(sorted(curves.items())):
         ax.plot([p[0] for p in pts], [p[1] for p in pts], "os^Dv<>p"[i % 8] + "-", ms=4, label=label, color=f"C{i % 10}")
     ax.set_xscale("log")
@@ -235,7 +235,7 @@ def _time_figure(curves: dict[str, list[tuple[int, float]]], path: Path) -> Path
     ax.set_xlabel("targets n")
     ax.set_ylabel("seconds per instance at the default budget (one core)")
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0)  # beside, never on the data
     return save_figure(fig, path)
 
 

@@ -574,6 +574,9 @@ def test_scaling_artefact_fits_exponents_records_memory_and_finds_the_crossing(t
     peaks = [float(c.split("(")[0]) for c in cells]
     own = [float(c.split("(+")[1].rstrip(") ")) for c in cells]
     assert len(peaks) == 3 and all(100 < p < 8192 for p in peaks) and all(0 <= o < p for o, p in zip(own, peaks))
+    limits = memory.split("Under the wall-clock limits")[1]
+    cells = next(line for line in limits.splitlines() if line.startswith("| CAMO-LS |")).split("|")[2:-1]
+    assert len(cells) == 3 and all(100 < float(c.split("(")[0]) < 8192 for c in cells)
     assert "## Where a neural or hybrid method is ahead of NSGA-II at equal time" in md
     assert ("The smallest n (then limit) measured" in md) != ("None: at no size measured" in md)
 
@@ -583,9 +586,12 @@ def test_scaling_crossing_takes_the_smallest_n_then_limit_within_the_limit():
 
     at = {("N50A3", "NSGA-II", 1.0): (0.40, 1.0), ("N50A3", "CAMO", 1.0): (0.41, 1.5),  # over 1.1 x its limit
           ("N200A4", "NSGA-II", 10.0): (0.70, 10.0), ("N200A4", "CAMO-LS", 10.0): (0.71, 9.0),
-          ("N100A4", "NSGA-II", 60.0): (0.60, 60.0), ("N100A4", "MO-PARCO", 60.0): (0.61, 30.0)}
-    found = crossing(at, ["N200A4", "N50A3", "N100A4"])
-    assert [(s, t, f) for s, t, f, _, _ in found] == [("N100A4", 60.0, "MO-PARCO"), ("N200A4", 10.0, "CAMO-LS")]
+          ("N100A4", "NSGA-II", 60.0): (0.60, 60.0), ("N100A4", "MO-PARCO", 60.0): (0.61, 30.0),
+          ("N1000A20", "NSGA-II", 1.0): (0.20, 1.4), ("N1000A20", "CAMO", 1.0): (0.70, 1.3),  # both overran: CAMO less
+          ("N1000A20", "CAMO-LS", 1.0): (0.75, 1.5)}  # longer than both 1.1 s and NSGA-II's 1.4 s
+    found = crossing(at, ["N200A4", "N50A3", "N1000A20", "N100A4"])
+    assert [(s, t, f) for s, t, f, _, _ in found] == [("N100A4", 60.0, "MO-PARCO"), ("N200A4", 10.0, "CAMO-LS"),
+                                                      ("N1000A20", 1.0, "CAMO")]
     assert fit_exponent([10, 100, 1000], [1.0, 100.0, 10000.0]) == pytest.approx(2.0)
     assert fit_exponent([10, 100], [1.0, 2.0]) is None
 

@@ -286,15 +286,17 @@ def ahead(hv_nsga: float, hv_hybrid: float, hybrid_seconds: float, limit: float)
     return "yes" if hv_hybrid > hv_nsga else "no"
 
 
-def hv_time_axes(ax, title: str, first: bool) -> None:
-    """The look of an HV-against-seconds panel (log time axis; the HV label on the ``first`` panel only)."""
+def hv_time_axes(ax, title: str, first: bool, legend: bool = True) -> None:
+    """The look of an HV-against-seconds panel (log time axis; the HV label on the ``first`` panel only; its
+    own legend unless ``legend`` is False)."""
     ax.set_xscale("log")
     ax.set_xlabel("seconds per instance (one core)")
     if first:
         ax.set_ylabel("mean normalized HV")
     ax.set_title(title, fontsize=9)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=6)
+    if legend:
+        ax.legend(fontsize=6)
 
 
 def write_anytime(plan, rows, out: Path) -> tuple[list[Path], str]:

@@ -108,8 +108,9 @@ def _exact_refusal() -> str:
 
 def crossing(at: dict[tuple[str, str, float], tuple[float, float]], sets: list[str]) -> list[tuple[str, float, str, float, float]]:
     """Every (set, limit, family, its HV, NSGA-II's HV) where a neural or hybrid family's HV under a limit
-    is above NSGA-II's under the same limit, with its own seconds within 1.1 x the limit; sorted by n, then
-    limit. ``at``: (set, family, limit) -> (mean HV, mean seconds)."""
+    is above NSGA-II's under the same limit, with its own seconds within 1.1 x the limit or within NSGA-II's
+    own seconds there (where one generation overruns the limit, taking no longer than NSGA-II is equal
+    time); sorted by n, then limit. ``at``: (set, family, limit) -> (mean HV, mean seconds)."""
     out = []
     for s in sorted(sets, key=_size):
         for limit in SCALING_LIMITS:
@@ -118,7 +119,7 @@ def crossing(at: dict[tuple[str, str, float], tuple[float, float]], sets: list[s
                 continue
             for family in NEURAL_FAMILIES:
                 own = at.get((s, family, limit))
-                if own and own[1] <= 1.1 * limit and own[0] > base[0]:
+                if own and own[1] <= max(1.1 * limit, base[1]) and own[0] > base[0]:
                     out.append((s, limit, family, own[0], base[0]))
     return out
 
@@ -167,6 +168,17 @@ def write_scaling(plan, rows: list[Row], out: Path) -> tuple[list[Path], str]:
     for label, cells in by_label.items():
         peaks = {s: _peak(r) for s, r in cells.items()}
         lines.append(f"| {label} | " + " | ".join(peaks.get(s, "") for s in sets) + " |")
+    limited = defaultdict(dict)
+    for r in measured:
+        if _limit(r.label) is not None and _peak(r):
+            limited[_family(r.label)].setdefault(r.set_name, []).append(r)
+    lines += ["", "Under the wall-clock limits (the largest over the 1 / 10 / 60 s rows; MO-PARCO has no default-budget "
+              "row at n >= 500):", "", "| method | " + " | ".join(f"n={_size(s)}" for s in sets) + " |",
+              "|---|" + "---|" * len(sets)]
+    for family, cells in limited.items():
+        worst = {s: max(rs, key=lambda r: max(e.info["peak_rss_mib"] for e in r.entries if "peak_rss_mib" in e.info))
+                 for s, rs in cells.items()}
+        lines.append(f"| {family} | " + " | ".join(_peak(worst[s]) if s in worst else "" for s in sets) + " |")
     bests = {s: best_known(plan.cache, s) for s in sets}
     at: dict[tuple[str, str, float], tuple[float, float]] = {}
     for r in measured:
@@ -217,7 +229,7 @@ def write_scaling(plan, rows: list[Row], out: Path) -> tuple[list[Path], str]:
     else:
         biggest = max(sets, key=_size) if sets else "none"
         lines.append(f"None: at no size measured (up to {biggest}) and no limit is a neural or hybrid method's HV above "
-                     f"NSGA-II's under the same limit (within 1.1 x the limit).")
+                     f"NSGA-II's under the same limit (within 1.1 x the limit or NSGA-II's own seconds).")
     files = [_time_figure(curves, out / "scaling_time.png"), _hv_figure(measured, sets, out / "scaling_hv.png")]
     return files, "\n".join(lines) + "\n"
 
@@ -262,5 +274,12 @@ def _hv_figure(measured: list[Row], sets: list[str], path: Path) -> Path:
                                 label=None if timed else family)
         for t in SCALING_LIMITS:
             ax.axvline(t, color="0.8", lw=0.6, zorder=0)
-        hv_time_axes(ax, s, k == 0)
+        hv_time_axes(ax, s, k == 0, legend=False)
+    handles = {}
+    for ax in fig.axes:  # one legend for all panels, beside the last, never on the data
+        for handle, label in zip(*ax.get_legend_handles_labels()):
+            handles.setdefault(label, handle)
+    if handles:
+        fig.axes[-1].legend(handles.values(), handles.keys(), fontsize=7, loc="upper left", bbox_to_anchor=(1.03, 1.0),
+                            borderaxespad=0)
     return save_figure(fig, path)

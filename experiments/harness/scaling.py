@@ -157,7 +157,8 @@ def write_scaling(plan, rows: list[Row], out: Path) -> tuple[list[Path], str]:
                      + f" | {'ref' if normalised else 'raw'} | {'' if slope is None else f'{slope:.2f}'} | "
                      f"{'' if slope_large is None else f'{slope_large:.2f}'} | {expected} | "
                      f"{within_expected([slope, slope_large], expected)} | {why} |")
-    lines += ["", "(instances measured in brackets; within: every fitted exponent at most the expected one + 0.1)", "", f"exact beyond N20A2: {_exact_refusal()}", "",
+    lines += ["", "(instances measured in brackets; within: every fitted exponent at most the expected one + 0.1)", "",
+              f"exact beyond N20A2: {_exact_refusal()}", "",
               f"Not planned: {SCALING_NOT_PLANNED}", "",
               "## Peak memory per solve (MiB)", "",
               "The largest resident memory of the process over the row's solves (the process's whole footprint: "
@@ -168,10 +169,10 @@ def write_scaling(plan, rows: list[Row], out: Path) -> tuple[list[Path], str]:
     for label, cells in by_label.items():
         peaks = {s: _peak(r) for s, r in cells.items()}
         lines.append(f"| {label} | " + " | ".join(peaks.get(s, "") for s in sets) + " |")
-    limited = defaultdict(dict)
+    limited: dict[str, dict[str, list[Row]]] = defaultdict(lambda: defaultdict(list))
     for r in measured:
         if _limit(r.label) is not None and _peak(r):
-            limited[_family(r.label)].setdefault(r.set_name, []).append(r)
+            limited[_family(r.label)][r.set_name].append(r)
     lines += ["", "Under the wall-clock limits (the largest over the 1 / 10 / 60 s rows; MO-PARCO has no default-budget "
               "row at n >= 500):", "", "| method | " + " | ".join(f"n={_size(s)}" for s in sets) + " |",
               "|---|" + "---|" * len(sets)]

@@ -84,13 +84,13 @@ def _row_seconds(row: Row, normalised: bool) -> float:
     return float(row.seconds.mean())
 
 
-def _peak(row: Row) -> str:
-    """The row's largest process peak (MiB) and, where recorded, the most a solve added to what was
-    resident when it began (``+``)."""
-    peaks = [e.info["peak_rss_mib"] for e in row.entries if "peak_rss_mib" in e.info]
+def _peak(entries: list) -> str:
+    """The largest process peak (MiB) over ``entries`` (cached solves) and, where recorded, the most a solve
+    added to what was resident when it began (``+``)."""
+    peaks = [e.info["peak_rss_mib"] for e in entries if "peak_rss_mib" in e.info]
     if not peaks:
         return ""
-    own = [e.info["peak_rss_mib"] - e.info["start_rss_mib"] for e in row.entries if "start_rss_mib" in e.info]
+    own = [e.info["peak_rss_mib"] - e.info["start_rss_mib"] for e in entries if "start_rss_mib" in e.info]
     return f"{max(peaks):.0f}" + (f" (+{max(own):.0f})" if own else "")
 
 
@@ -167,19 +167,17 @@ def write_scaling(plan, rows: list[Row], out: Path) -> tuple[list[Path], str]:
               "resident when it began (its own need). Blank: solved before peaks were recorded.", "",
               "| method | " + " | ".join(f"n={_size(s)}" for s in sets) + " |", "|---|" + "---|" * len(sets)]
     for label, cells in by_label.items():
-        peaks = {s: _peak(r) for s, r in cells.items()}
+        peaks = {s: _peak(r.entries) for s, r in cells.items()}
         lines.append(f"| {label} | " + " | ".join(peaks.get(s, "") for s in sets) + " |")
-    limited: dict[str, dict[str, list[Row]]] = defaultdict(lambda: defaultdict(list))
+    limited: dict[str, dict[str, list]] = defaultdict(lambda: defaultdict(list))  # family -> set -> its limit solves
     for r in measured:
-        if _limit(r.label) is not None and _peak(r):
-            limited[_family(r.label)][r.set_name].append(r)
+        if _limit(r.label) is not None and _peak(r.entries):
+            limited[_family(r.label)][r.set_name] += r.entries
     lines += ["", "Under the wall-clock limits (the largest over the 1 / 10 / 60 s rows; MO-PARCO has no default-budget "
               "row at n >= 500):", "", "| method | " + " | ".join(f"n={_size(s)}" for s in sets) + " |",
               "|---|" + "---|" * len(sets)]
     for family, cells in limited.items():
-        worst = {s: max(rs, key=lambda r: max(e.info["peak_rss_mib"] for e in r.entries if "peak_rss_mib" in e.info))
-                 for s, rs in cells.items()}
-        lines.append(f"| {family} | " + " | ".join(_peak(worst[s]) if s in worst else "" for s in sets) + " |")
+        lines.append(f"| {family} | " + " | ".join(_peak(cells[s]) if s in cells else "" for s in sets) + " |")
     bests = {s: best_known(plan.cache, s) for s in sets}
     at: dict[tuple[str, str, float], tuple[float, float]] = {}
     for r in measured:

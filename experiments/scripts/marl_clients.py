@@ -80,7 +80,8 @@ def _torchrl(row: dict) -> None:
     with torch.no_grad():
         data = env.rollout(200, policy=policy, break_when_any_done=True)
     g = _g(base.unwrapped)
-    row["rollout"] = all(abs(float(data["next", a, "reward"].sum()) + g) < 1e-5 * max(1, g) for a in base.possible_agents)
+    aec = all(abs(float(data["next", a, "reward"].sum()) + g) < 1e-5 * max(1, g) for a in base.possible_agents)
+    row["rollout"] = f"AEC {aec}, parallel with MaskedCategorical {_torchrl_parallel()}"
     # one REINFORCE step of the tiny policy on the collected episode (every agent's actions)
     loss = 0.0
     for agent in base.possible_agents:
@@ -101,7 +102,29 @@ def _torchrl(row: dict) -> None:
         row["vector reward"] = "yes"
     except Exception as exc:  # noqa: BLE001
         row["vector reward"] = f"no ({type(exc).__name__}: {str(exc)[:60]})"
-    row["glue"] = 'env(..., mask_location="info") -> TchebycheffReward -> PettingZooWrapper(use_mask=True)'
+    row["glue"] = ('env(..., mask_location="info") -> TchebycheffReward -> PettingZooWrapper(use_mask=True); '
+                   'parallel: parallel_env(..., mask_location="info") -> ParallelTchebycheffReward -> the same')
+
+
+def _torchrl_parallel() -> bool:
+    """A rollout of the parallel env with TorchRL's MaskedCategorical: its return is -g(f1, f2)."""
+    import torch
+    from torchrl.envs.libs.pettingzoo import PettingZooWrapper
+    from torchrl.modules import MaskedCategorical
+
+    base = momtsp_env.parallel_env(n_nodes=N, n_agents=A, mask_location="info")
+    env = PettingZooWrapper(ParallelTchebycheffReward(base), use_mask=True, seed=3)
+    torch.manual_seed(0)
+
+    def policy(td):
+        mask = td["agent", "action_mask"]
+        td["agent", "action"] = MaskedCategorical(logits=torch.zeros(mask.shape), mask=mask).sample()
+        return td
+
+    with torch.no_grad():
+        data = env.rollout(200, policy=policy, break_when_any_done=True)
+    returns = data["next", "agent", "reward"].sum(0).reshape(-1).numpy()
+    return bool(base.unwrapped.game.done and np.allclose(returns, -_g(base.unwrapped), rtol=1e-5))
 
 
 def _rllib(row: dict) -> None:
@@ -127,32 +150,37 @@ def _rllib(row: dict) -> None:
     row["vector reward"] = "no (RLlib sums scalar rewards per agent)"
     row["training step"] = _rllib_ppo_step()
     row["glue"] = ('parallel_env(observation_key="observations") -> ParallelTchebycheffReward(split=True) -> '
-                   'ParallelPettingZooEnv; PPO: mask_location="info", illegal_action="stay"')
+                   'ParallelPettingZooEnv; PPO: RLModuleSpec(module_class=ActionMaskingTorchRLModule)')
 
 
 def _rllib_ppo_step() -> str:
-    """One PPO iteration on the flat-observation parallel env (RLlib's default encoders take no Dict)."""
+    """One PPO iteration on the README's env, unchanged, with RLlib's own ActionMaskingTorchRLModule."""
     import ray
     from ray.rllib.algorithms.ppo import PPOConfig
+    from ray.rllib.core.rl_module.rl_module import RLModuleSpec
     from ray.rllib.env.wrappers.pettingzoo_env import ParallelPettingZooEnv
+    from ray.rllib.examples.rl_modules.classes.action_masking_rlm import ActionMaskingTorchRLModule
     from ray.tune.registry import register_env
 
     def make(_config):
         return ParallelPettingZooEnv(ParallelTchebycheffReward(momtsp_env.parallel_env(
-            n_nodes=N, n_agents=A, mask_location="info", illegal_action="stay"), split=True))
+            n_nodes=N, n_agents=A, observation_key="observations"), split=True))
 
     register_env("momtsp_v0", make)
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, _node_ip_address="127.0.0.1", ignore_reinit_error=True)
     try:
         config = (PPOConfig().environment("momtsp_v0").env_runners(num_env_runners=0)
                   .multi_agent(policies={"shared"}, policy_mapping_fn=lambda agent_id, *a, **k: "shared")
-                  .training(train_batch_size_per_learner=128, minibatch_size=64, num_epochs=1))
+                  .rl_module(rl_module_spec=RLModuleSpec(module_class=ActionMaskingTorchRLModule))
+                  .training(train_batch_size_per_learner=128, minibatch_size=64, num_epochs=1)
+                  .debugging(seed=0))
         algo = config.build_algo()
         start = time.perf_counter()
-        algo.train()
+        runners = algo.train()["env_runners"]
         algo.stop()
-        return (f"yes: PPO, 1 iteration in {time.perf_counter() - start:.0f} s (flat obs, illegal actions stay: "
-                f"no masking in RLlib's default module)")
+        return (f"yes: PPO with RLlib's ActionMaskingTorchRLModule, 1 iteration in {time.perf_counter() - start:.0f} s: "
+                f"{runners['num_env_steps_sampled']} steps, {runners['num_episodes']} episodes (masked: at most "
+                f"n + A = {N + A} steps each)")
     finally:
         ray.shutdown()
 

@@ -455,6 +455,13 @@ def test_a_run_in_phases_is_one_curve_and_its_snapshots_count_all_epochs(tmp_pat
                                     (4, second / "snapshots" / "e0003.pt")]
     weights(second / "weights.pt", 2, step=25)  # exported mid-epoch: no epoch to place it at
     assert phase_snapshots(run) == [(2, first / "weights.pt"), (4, second / "snapshots" / "e0003.pt")]
+    # a next phase started from the first's snapshot after its row 0: its row 1 and weights.pt leave the curve
+    (first / "snapshots" / "e0001.pt").write_bytes(b"")
+    run = LearningRun("camo", (Phase(first, until=0), Phase(second)))
+    (curve,) = learning_curves({"x": run}).values()
+    assert [(p["epoch"], p["instances"], p["cpu_h"] * 3600) for p in curve[1:]] == [
+        (1, 100, 9), (2, 200, pytest.approx(36)), (3, 300, pytest.approx(63)), (4, 400, pytest.approx(90))]
+    assert phase_snapshots(run) == [(1, first / "snapshots" / "e0001.pt"), (4, second / "snapshots" / "e0003.pt")]
 
 
 def test_a_checkpoint_counts_by_its_contents_not_its_path(tmp_path):

@@ -208,10 +208,17 @@ SCALING_COUNTS.update({"CAMO": {"N20A2": 5, "N50A3": 5, "N100A4": 5, "N200A4": 5
 @dataclass(frozen=True)
 class Phase:
     """One ``momtsp train`` run folder of a learning curve; ``after``: its log rows up to that epoch are
-    dropped (the weights after it are the curve's start), -1 keeps them all."""
+    dropped (the weights after it are the curve's start), -1 keeps them all; ``until``: its rows after that
+    epoch are dropped, and its checkpoints of later epochs (the next phase started from the weights after
+    row ``until``, its snapshot ``e{until + 1}``), None keeps them all."""
 
     folder: Path
     after: int = -1
+    until: int | None = None
+
+    def keeps(self, epoch: int) -> bool:
+        """Whether the log row of ``epoch`` (0-based) is on the curve."""
+        return self.after < epoch and (self.until is None or epoch <= self.until)
 
 
 @dataclass(frozen=True)
@@ -237,7 +244,8 @@ LEARNING_RUNS = {
     "MO-PARCO, REINFORCE": LearningRun("mo-parco", (Phase(_RUNS / "mo-parco", after=10),)),
     "MO-PARCO, self-improvement + REINFORCE": LearningRun("mo-parco", (Phase(_RUNS / "parco-si-rl"),
                                                                         Phase(_RUNS / "parco-si-rl-2"),
-                                                                        Phase(_RUNS / "parco-si-rl-3"))),
+                                                                        Phase(_RUNS / "parco-si-rl-3", until=15),
+                                                                        Phase(_RUNS / "parco-si-rl-4"))),
 }
 #: the self-improvement ablations drawn beside them (thin lines; runs/README.md says what each changed)
 LEARNING_ABLATIONS = {
@@ -248,6 +256,7 @@ LEARNING_ABLATIONS = {
     "SI, least-travelled turns": _RUNS / "camo-si-fixed-turns",
     "SI, canonical routes and turns": _RUNS / "camo-si-canonical",
     "SI, the model's own turns": _RUNS / "camo-si-model-turns",
+    "SI + REINFORCE, learning rate 3e-5": _RUNS / "camo-si-rl-lr",
 }
 #: where each solver's curves start: (log, row, label, checkpoint key or None for the shipped default) -- the
 #: model is the weights after that row of its own run's log
@@ -264,9 +273,9 @@ def phase_snapshots(run: LearningRun) -> list[tuple[int, Path]]:
         epochs = _logged_epochs(phase)
         skipped = phase.after + 1  # epochs before the curve's start (a snapshot there is the start or older)
         found = {offset + int(snap.stem[1:]) - skipped: snap for snap in (phase.folder / "snapshots").glob("e[0-9]*.pt")
-                 if int(snap.stem[1:]) > skipped}
+                 if phase.keeps(int(snap.stem[1:]) - 1)}
         done = _weights_epoch(phase.folder / "weights.pt")
-        if done is not None and done > skipped:
+        if done is not None and phase.keeps(done - 1):
             found.setdefault(offset + done - skipped, phase.folder / "weights.pt")
         out += sorted(found.items())
         offset += epochs
@@ -285,12 +294,12 @@ def _weights_epoch(path: Path) -> int | None:
 
 
 def _logged_epochs(phase: Phase) -> int:
-    """How many epochs of ``phase``'s log count (its rows after ``phase.after``)."""
+    """How many epochs of ``phase``'s log count (the rows it keeps)."""
     log = phase.folder / "log.csv"
     if not log.is_file():
         return 0
     with open(log) as f:
-        return sum(1 for line in list(f)[1:] if line.strip() and int(line.split(",")[0]) > phase.after)
+        return sum(1 for line in list(f)[1:] if line.strip() and phase.keeps(int(line.split(",")[0])))
 
 
 def learning_artefact(runs: dict | None = None) -> Artefact:

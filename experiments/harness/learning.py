@@ -54,7 +54,7 @@ def _curve(run: LearningRun) -> list[dict]:
         before = next((_counters(r) for r in rows if int(r["epoch"]) == phase.after), None)
         offset = dict(points[-1])
         for r in rows:
-            if int(r["epoch"]) <= phase.after:
+            if not phase.keeps(int(r["epoch"])):
                 continue
             now = _counters(r)
             point = {"epoch": offset["epoch"] + int(r["epoch"]) - phase.after,

@@ -245,7 +245,8 @@ LEARNING_RUNS = {
     "MO-PARCO, self-improvement + REINFORCE": LearningRun("mo-parco", (Phase(_RUNS / "parco-si-rl"),
                                                                         Phase(_RUNS / "parco-si-rl-2"),
                                                                         Phase(_RUNS / "parco-si-rl-3", until=15),
-                                                                        Phase(_RUNS / "parco-si-rl-4"))),
+                                                                        Phase(_RUNS / "parco-si-rl-4"),
+                                                                        Phase(_RUNS / "parco-si-rl-5"))),
 }
 #: the self-improvement ablations drawn beside them (thin lines; runs/README.md says what each changed)
 LEARNING_ABLATIONS = {

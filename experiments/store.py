@@ -156,9 +156,9 @@ class Cache:
         try:
             with np.load(path, allow_pickle=False) as data:
                 meta = json.loads(str(data["meta"]))
-                off = data["offsets"]
+                off, points = data["offsets"], data["points"]  # each data[...] reads the array again
                 return {
-                    str(k): Entry(str(k), str(name), int(seed), float(sec), data["points"][off[i] : off[i + 1]].copy(),
+                    str(k): Entry(str(k), str(name), int(seed), float(sec), points[off[i] : off[i + 1]].copy(),
                                   meta["info"][i])
                     for i, (k, name, seed, sec) in enumerate(zip(data["keys"], data["instances"], data["seeds"], data["seconds"]))
                 }

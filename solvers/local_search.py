@@ -624,7 +624,8 @@ def improve(
     else:
         dist, n, n_agents = np.ascontiguousarray(residual.dist), residual.n, residual.n_agents
         origin = residual_origin(residual)
-    W = np.ascontiguousarray(np.broadcast_to(weights, (len(X), 2)), dtype=np.float64)
+    # a writable copy: a read-only W (broadcast_to's view) would be another numba signature, compiled again
+    W = np.array(np.broadcast_to(weights, (len(X), 2)), dtype=np.float64)
     z = np.zeros(2) if ideal is None else np.asarray(ideal, dtype=np.float64)
     s = np.ones(2) if scale is None else np.asarray(scale, dtype=np.float64)
     nbr = neighbor_lists(dist[:n + 1, :n + 1], neighbors)

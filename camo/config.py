@@ -45,6 +45,10 @@ class CAMOConfig:
     conditional_attention: bool = True
     """FiLM of the node embeddings by the preference before the MHA; False = plain self-attention over
     {preference} + nodes with no FiLM (ablation)."""
+    final_norm: bool = False
+    """an instance norm (over {preference} + nodes, as in the layers) after the last CA layer. The layers
+    normalise their inputs (pre-norm), so without it the final embeddings' scale grows freely and the
+    tanh-clipped scores saturate; False is the architecture of the models shipped before #39."""
 
     def __post_init__(self) -> None:
         for name in ("embed_dim", "n_heads", "ff_hidden", "n_layers"):
@@ -91,6 +95,9 @@ class TrainConfig:
     """Adam's learning rate."""
     weight_decay: float = 1e-6
     """Adam's weight decay."""
+    grad_clip: float = 0.0
+    """clip the gradient's global L2 norm to this before every optimiser step (RL4CO's trainer clips at
+    1.0); 0 = no clipping (the loop of the models shipped before #39)."""
     n_min: int = 20
     """smallest node count (n ~ U{n_min..n_max} per step)."""
     n_max: int = 100
@@ -157,6 +164,8 @@ class TrainConfig:
         for name in ("labels_per_epoch", "label_rounds", "label_samples", "label_ls_neighbors"):
             if getattr(self, name) < 1:
                 raise ValueError(f"TrainConfig.{name} must be >= 1, got {getattr(self, name)}")
+        if not self.grad_clip >= 0:
+            raise ValueError(f"TrainConfig.grad_clip must be >= 0 (0 = no clipping), got {self.grad_clip!r}")
         if self.snapshot_every < 0:
             raise ValueError(f"TrainConfig.snapshot_every must be >= 0, got {self.snapshot_every}")
         if self.label_ls_steps < 0 or not self.rl_weight >= 0:

@@ -117,6 +117,7 @@ class ConditionalEncoder(nn.Module):
         self.node_embed = nn.Linear(2, d)
         self.pref_embed = nn.Linear(2, d)
         self.layers = nn.ModuleList(ConditionalAttentionLayer(cfg) for _ in range(cfg.n_layers))
+        self.final_norm = TokenNorm(d) if cfg.final_norm else None
 
     def embed(self, coords: Tensor, preference: Tensor) -> Tensor:
         """Node embeddings ``(G, N, d)`` of ``coords: (G, N, 2)`` (depot row 0) under ``preference: (G, 2)``."""
@@ -124,6 +125,8 @@ class ConditionalEncoder(nn.Module):
         x = torch.cat([self.pref_embed(preference)[:, None], h], dim=1)  # (G, 1+N, d)
         for layer in self.layers:
             x = layer(x)
+        if self.final_norm is not None:
+            x = self.final_norm(x)
         return x[:, 1:]
 
 

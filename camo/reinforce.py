@@ -29,7 +29,8 @@ import torch.distributed as dist
 from .config import TrainConfig
 from .tchebycheff import tchebycheff
 
-__all__ = ["BACKWARD_RANGE", "Batch", "sample_batch", "seeded_generator", "reinforce_backward", "train_step", "world"]
+__all__ = ["BACKWARD_RANGE", "Batch", "sample_batch", "seeded_generator", "reinforce_backward", "train_step",
+           "optimizer_step", "world"]
 
 #: profiler range around backward and the optimizer step (the bench reports its share)
 BACKWARD_RANGE = "camo.backward_and_step"
@@ -136,6 +137,14 @@ def train_step(
     """One REINFORCE step (:func:`reinforce_backward`, then the optimiser); returns ``(loss, mean reward)``."""
     optimizer.zero_grad(set_to_none=True)
     result = reinforce_backward(model, core, cfg, epoch, step, device)
-    with torch.profiler.record_function(BACKWARD_RANGE):
-        optimizer.step()
+    optimizer_step(core, optimizer, cfg)
     return result
+
+
+def optimizer_step(core: torch.nn.Module, optimizer: torch.optim.Optimizer, cfg: TrainConfig) -> None:
+    """The optimiser's step on the accumulated gradients, their global norm clipped to ``cfg.grad_clip`` first
+    (when it is > 0); every training loop steps through here."""
+    with torch.profiler.record_function(BACKWARD_RANGE):
+        if cfg.grad_clip > 0:
+            torch.nn.utils.clip_grad_norm_(core.parameters(), cfg.grad_clip)
+        optimizer.step()

@@ -31,7 +31,7 @@ from solvers.encoding import decode
 from .checkpoint import save_checkpoint
 from .config import TrainConfig
 from .pseudo_labels import LABEL_STREAM, ChunkJob, LabelStore, label_chunk, make_chunk
-from .reinforce import BACKWARD_RANGE, reinforce_backward, seeded_generator, world
+from .reinforce import BACKWARD_RANGE, optimizer_step, reinforce_backward, seeded_generator, world
 from .teacher import check_route_set, pad_actions
 from .tchebycheff import tchebycheff
 
@@ -117,8 +117,7 @@ def self_improve_step(model: torch.nn.Module, core: torch.nn.Module, optimizer: 
             loss.backward()
     if cfg.rl_weight > 0:
         reinforce_backward(model, core, cfg, epoch, step, device, weight=cfg.rl_weight)
-    with torch.profiler.record_function(BACKWARD_RANGE):
-        optimizer.step()
+    optimizer_step(core, optimizer, cfg)
     lam_all = torch.as_tensor(data["preference"], dtype=torch.float64)
     model_g = tchebycheff(torch.as_tensor(data["model_obj"]), lam_all)
     label_g = tchebycheff(torch.as_tensor(data["label_obj"]), lam_all)

@@ -243,8 +243,8 @@ class _Run:
                "label_gain" if self.store is not None else "reward": counters["reward_sum"] / self.steps_per_epoch}
         if self.store is not None:  # of wall_s so far: the time spent labelling, and the rest (steps, validation)
             spent = self.store.seconds(epoch)
-            row.update(labelled=(epoch + 1) * label_chunks(cfg) * cfg.batch_size, label_s=round(counters["label_s"], 1),
-                       step_s=round(counters["wall_s"] - counters["label_s"], 1),
+            row.update(labelled=(epoch + 1) * label_chunks(cfg) * cfg.batch_size, label_s=round(counters["label_s"], 3),
+                       step_s=round(counters["wall_s"] - counters["label_s"], 3),
                        label_cpu_s=round(spent["sample_s"], 2), label_ls_cpu_s=round(spent["ls_s"], 2))
         if self.sets:
             row.update({f"val_hv_{name}": value for name, value in validate(self.model, self.sets, cfg, self.dev).items()})

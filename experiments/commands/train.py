@@ -43,7 +43,8 @@ def _stage(text: str) -> Stage:
 
 
 #: model config fields given as flags (MOPARCOConfig adds comm_layers); the rest keep the paper's values
-_MODEL_FIELDS = ("embed_dim", "n_heads", "ff_hidden", "n_layers", "gated_aggregation", "conditional_attention")
+_MODEL_FIELDS = ("embed_dim", "n_heads", "ff_hidden", "n_layers", "gated_aggregation", "conditional_attention",
+                 "final_norm")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -1,0 +1,172 @@
+"""CAMO's training loop held against RL4CO's POMO on one task (#39): a 21-city TSP, i.e. 20 uniform
+targets and the depot with one agent (f1 = f2, the preference does not matter).
+
+Subcommands (run from the repository root, each resumes where it stopped):
+
+- ``testset``: the 100 held-out instances (seed 9100) with their optimal tours from the project's
+  exact solver (one agent: Held-Karp), ``results/camo/calibration/testset.npz``.
+- ``rl4co --seed S``: trains RL4CO's POMO in its own venv (``--python``, default ``.venv-rl4co``;
+  :mod:`experiments.scripts.rl4co_pomo`) and writes its curve, ``rl4co-pomo-s{S}.csv``.
+- ``camo --run DIR --label L``: the curve of a ``momtsp train`` run on the same task (its
+  ``snapshots/`` and ``log.csv``; the command is in ``results/camo/calibration.md``), ``L.csv``.
+- the report, ``results/camo/calibration.{md,csv,png}`` from every curve present, is
+  ``python -m experiments.scripts.calibration_report``.
+
+Every curve row: training instances, the training process's CPU seconds (one thread, evaluations
+left out) and the mean gap (%) of greedy decoding to the optimum on the test set. RL4CO decodes its
+own way, K = 21 starts (every node first, no augmentation); CAMO its paper's way, K = n = 20 starts
+(the depot first, agent 0's first target forced to each target), and, as ``rotated_gap_pct``, POMO's
+way: each of the 21 nodes made the depot once, one free greedy rollout from each, best of 21.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from momtsp_env.atomic import atomic_write
+
+OUT = Path("results/camo/calibration")
+TESTSET_SEED, TEST_INSTANCES, N_TARGETS = 9100, 100, 20
+EVAL_EPOCHS = (1, 2, 3, 5, 10, 20, 30)
+FIELDS = ("label", "seed", "epoch", "instances", "cpu_s", "gap_pct", "rotated_gap_pct")
+
+
+def make_testset(path: Path = OUT / "testset.npz") -> Path:
+    """The test instances ``coords: (I, 21, 2)`` (depot row 0) and their optimal tour lengths ``opt: (I,)``."""
+    from momtsp_env import Instance
+    from solvers.exact import exact_front
+
+    if path.is_file():
+        return path
+    rng = np.random.default_rng(TESTSET_SEED)
+    coords = rng.random((TEST_INSTANCES, N_TARGETS + 1, 2))
+    opt = np.array([exact_front(Instance(c, 1))[0][0, 0] for c in coords])
+    atomic_write(path, lambda f: np.savez(f, coords=coords, opt=opt))
+    return path
+
+
+def load_testset() -> tuple[np.ndarray, np.ndarray]:
+    data = np.load(make_testset())
+    return data["coords"], data["opt"]
+
+
+def write_rows(path: Path, rows: list[dict]) -> None:
+    """``rows`` as csv (the columns of :data:`FIELDS`), written whole or not at all."""
+    text = io.StringIO()
+    writer = csv.DictWriter(text, fieldnames=FIELDS, extrasaction="ignore")
+    writer.writeheader()
+    writer.writerows(rows)
+    atomic_write(path, lambda f: f.write(text.getvalue().encode()))
+
+
+def read_rows(path: Path) -> list[dict]:
+    if not path.is_file():
+        return []
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def run_rl4co(seed: int, epochs: int, python: str, scratch: Path) -> Path:
+    """Train RL4CO's POMO (resuming its checkpoint in ``scratch``), writing its curve row by row."""
+    path = OUT / f"rl4co-pomo-s{seed}.csv"
+    label = "RL4CO POMO"
+    rows = {int(r["epoch"]): r for r in read_rows(path)}
+    cmd = [python, "-m", "experiments.scripts.rl4co_pomo", "--dir", str(scratch / f"rl4co-pomo-s{seed}"),
+           "--testset", str(make_testset()), "--seed", str(seed), "--epochs", str(epochs),
+           "--eval-epochs", ",".join(map(str, EVAL_EPOCHS))]
+    _, opt = load_testset()
+    with subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True, env={**os.environ, "OMP_NUM_THREADS": "1"}) as proc:
+        for line in proc.stdout:
+            if not line.startswith("{"):
+                continue
+            row = json.loads(line)
+            rows[row["epoch"]] = {"label": label, "seed": seed, **row}
+            write_rows(path, [rows[e] for e in sorted(rows)])
+            print(f"{label} seed {seed}: epoch {row['epoch']}, {row['instances']} instances, {row['cpu_s']} CPU s"
+                  + (f", gap {row['gap_pct']:.2f} %" if "gap_pct" in row else ""), flush=True)
+    if proc.returncode:
+        raise SystemExit(f"RL4CO's run stopped with exit code {proc.returncode}; rerun the same command to resume it")
+    return path
+
+
+def camo_lengths(model, coords: np.ndarray, rotated: bool) -> np.ndarray:
+    """Greedy tour lengths ``(I,)`` of one-agent CAMO on ``coords: (I, N, 2)``: K = n starts from the depot,
+    or (``rotated``) the best of one free rollout from each node made the depot."""
+    import torch
+
+    x = torch.as_tensor(coords, dtype=torch.float32)
+    i, n_nodes, _ = x.shape
+    if rotated:  # row r of instance i: node r moved to row 0, the rest in order
+        order = torch.stack([torch.cat([torch.tensor([r]), torch.tensor([j for j in range(n_nodes) if j != r])])
+                             for r in range(n_nodes)])
+        x = x[:, order].reshape(i * n_nodes, n_nodes, 2)
+    dist = (x[:, :, None] - x[:, None]).norm(dim=-1)
+    pref = torch.full((len(x), 2), 0.5)
+    with torch.no_grad():
+        enc = model.encode(x, pref)
+        first = None if rotated else torch.arange(1, n_nodes)[None].expand(len(x), n_nodes - 1)
+        out = model.rollout(enc, x, dist, torch.arange(len(x)), 1, first)
+    length = out.objectives[..., 0].double()  # (rows, K): one agent, f1 = f2 = the tour's length
+    best = length.min(dim=1).values
+    return (best.view(i, n_nodes).min(dim=1).values if rotated else best).numpy()
+
+
+def run_camo(run: Path, label: str, seed: int) -> Path:
+    """The curve of the CAMO run in ``run``: its snapshots at :data:`EVAL_EPOCHS` on the test set."""
+    import torch
+
+    from camo.checkpoint import load_model
+
+    torch.set_num_threads(1)
+    path = OUT / f"{label}.csv"
+    coords, opt = load_testset()
+    rows = {int(r["epoch"]): r for r in read_rows(path)}
+    log = {int(r["epoch"]) + 1: r for r in read_rows(run / "log.csv")}  # log row e = after e + 1 epochs
+    for epoch in EVAL_EPOCHS:
+        snap = run / "snapshots" / f"e{epoch:04d}.pt"
+        if epoch in rows or not snap.is_file() or epoch not in log:
+            continue
+        model = load_model(snap).eval()
+        gap = float(np.mean(camo_lengths(model, coords, rotated=False) / opt - 1) * 100)
+        rotated = float(np.mean(camo_lengths(model, coords, rotated=True) / opt - 1) * 100)
+        rows[epoch] = {"label": label, "seed": seed, "epoch": epoch, "instances": log[epoch]["instances"],
+                       "cpu_s": log[epoch]["cpu_s"], "gap_pct": gap, "rotated_gap_pct": rotated}
+        write_rows(path, [rows[e] for e in sorted(rows)])
+        print(f"{label}: epoch {epoch}, gap {gap:.2f} %, rotated {rotated:.2f} %", flush=True)
+    return path
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="cmd", required=True)
+    sub.add_parser("testset")
+    p = sub.add_parser("rl4co")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--epochs", type=int, default=30, help="epochs of 10,048 instances")
+    p.add_argument("--python", default=".venv-rl4co/bin/python", help="the python of RL4CO's venv")
+    p.add_argument("--scratch", type=Path, default=Path("scratch/calibration"), help="its Lightning checkpoints")
+    p = sub.add_parser("camo")
+    p.add_argument("--run", type=Path, required=True)
+    p.add_argument("--label", required=True)
+    p.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args(argv)
+    if args.cmd == "testset":
+        print(make_testset())
+    elif args.cmd == "rl4co":
+        print(run_rl4co(args.seed, args.epochs, args.python, args.scratch))
+    else:
+        print(run_camo(args.run, args.label, args.seed))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,97 @@
+"""RL4CO's POMO on the calibration TSP, run inside RL4CO's own venv (it imports nothing of this project).
+
+Trains ``POMO(TSPEnv(num_loc=21), batch_size=64)`` with RL4CO's documented defaults (Adam 1e-4, shared
+K-start baseline, K = 21 starts, its trainer's gradient clipping at 1.0) under ``RL4COTrainer`` on the
+CPU, one epoch = ``--instances-per-epoch`` fresh instances of RL4CO's own generator (seeded). After
+every epoch it prints one JSON line ``{"epoch", "instances", "cpu_s"[, "gap_pct", "lengths"]}`` on
+stdout: ``cpu_s`` is this process's CPU time spent training (the evaluations' time left out), and
+at the ``--eval-epochs`` the greedy multi-start tour lengths (K = 21, no augmentation) of the test
+set's instances. The driver (:mod:`experiments.scripts.calibrate_rl4co`) reads those lines and writes
+the curve. A Lightning checkpoint after every epoch (``--dir/last.ckpt``) lets a killed run resume.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+
+import numpy as np
+import torch
+
+
+def _evaluate(model, env, coords: np.ndarray) -> np.ndarray:
+    """Greedy multi-start tour lengths ``(I,)`` of ``coords: (I, 21, 2)`` (best of the 21 starts)."""
+    from tensordict import TensorDict
+    from rl4co.utils.ops import unbatchify
+
+    model.policy.eval()
+    with torch.inference_mode():
+        td = env.reset(TensorDict({"locs": torch.as_tensor(coords, dtype=torch.float32)}, batch_size=[len(coords)]))
+        starts = env.get_num_starts(td)
+        out = model.policy(td, env, phase="test", decode_type="multistart_greedy", num_starts=starts)
+        reward = unbatchify(out["reward"], starts)  # (I, K)
+    model.policy.train()
+    return -reward.max(dim=1).values.double().numpy()
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--dir", required=True, help="where the Lightning checkpoints go (resumed from last.ckpt)")
+    parser.add_argument("--testset", required=True, help="npz with coords (I, 21, 2) and opt (I,)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--epochs", type=int, default=30)
+    parser.add_argument("--instances-per-epoch", type=int, default=10_048)
+    parser.add_argument("--eval-epochs", default="1,2,3,5,10,20,30")
+    args = parser.parse_args(argv)
+    torch.set_num_threads(1)
+    import lightning.pytorch as pl
+    from rl4co.envs import TSPEnv
+    from rl4co.models import POMO
+    from rl4co.utils import RL4COTrainer
+
+    test = np.load(args.testset)
+    coords, opt = test["coords"], test["opt"]
+    eval_epochs = {int(e) for e in args.eval_epochs.split(",") if e.strip()}
+    pl.seed_everything(args.seed, workers=True, verbose=False)
+    env = TSPEnv(generator_params={"num_loc": coords.shape[1]})
+    model = POMO(env, batch_size=64, train_data_size=args.instances_per_epoch, val_data_size=64)
+
+    class Curve(pl.Callback):
+        """Prints an epoch's row; keeps the training CPU seconds (without evaluations) across resumes."""
+
+        def __init__(self) -> None:
+            self.cpu_before, self.eval_cpu, self.started = 0.0, 0.0, time.process_time()
+
+        def state_dict(self) -> dict:
+            return {"cpu_s": self.cpu_s()}
+
+        def load_state_dict(self, state: dict) -> None:
+            self.cpu_before, self.eval_cpu, self.started = state["cpu_s"], 0.0, time.process_time()
+
+        def cpu_s(self) -> float:
+            return self.cpu_before + time.process_time() - self.started - self.eval_cpu
+
+        def on_train_epoch_end(self, trainer, pl_module) -> None:
+            epoch = trainer.current_epoch + 1
+            row = {"epoch": epoch, "instances": epoch * args.instances_per_epoch, "cpu_s": round(self.cpu_s(), 1)}
+            if epoch in eval_epochs:
+                t0 = time.process_time()
+                lengths = _evaluate(pl_module, env, coords)
+                self.eval_cpu += time.process_time() - t0
+                row.update(gap_pct=float(np.mean(lengths / opt - 1) * 100), lengths=lengths.round(6).tolist())
+            print(json.dumps(row), flush=True)
+
+    os.makedirs(args.dir, exist_ok=True)
+    ckpt = pl.callbacks.ModelCheckpoint(dirpath=args.dir, save_last=True, save_top_k=0, every_n_epochs=1)
+    trainer = RL4COTrainer(max_epochs=args.epochs, accelerator="cpu", devices=1, callbacks=[Curve(), ckpt],
+                           logger=False, limit_val_batches=0, enable_progress_bar=False, precision="32-true")
+    last = os.path.join(args.dir, "last.ckpt")
+    trainer.fit(model, ckpt_path=last if os.path.isfile(last) else None)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,90 @@
+"""#39's loop options (final norm, gradient clipping) and the calibration's one-agent decoding."""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+
+import numpy as np
+import pytest
+import torch
+
+from camo.checkpoint import load_model, model_config, save_checkpoint
+from camo.config import CAMOConfig, TrainConfig
+from camo.model import CAMOModel
+from camo.reinforce import optimizer_step
+from experiments.scripts.calibrate_rl4co import camo_lengths
+
+TINY = CAMOConfig(embed_dim=16, n_heads=2, ff_hidden=32, n_layers=2)
+
+
+def _tour_length(coords: np.ndarray, order) -> float:
+    tour = [0, *order, 0]
+    return float(sum(np.linalg.norm(coords[a] - coords[b]) for a, b in zip(tour, tour[1:])))
+
+
+def test_final_norm_normalises_the_embeddings_over_the_tokens():
+    torch.manual_seed(0)
+    coords, pref = torch.rand(3, 11, 2) * 50, torch.full((3, 2), 0.5)
+    plain = CAMOModel(TINY).embed(coords, pref)
+    normed = CAMOModel(dataclasses.replace(TINY, final_norm=True)).embed(coords, pref)
+    # with the norm the node embeddings sit near zero mean and unit scale per feature; without, they do not
+    assert normed.std(dim=1).mean().item() == pytest.approx(1.0, abs=0.1)
+    assert abs(plain.std(dim=1).mean().item() - 1.0) > 0.2
+    assert normed.mean(dim=1).abs().max().item() < 0.5
+
+
+def test_final_norm_travels_with_the_checkpoint_and_old_ones_load_without_it(tmp_path):
+    cfg = dataclasses.replace(TINY, final_norm=True)
+    model = CAMOModel(cfg)
+    save_checkpoint(tmp_path / "m.pt", {"model_config": cfg.to_dict(), "model": model.state_dict()})
+    loaded = load_model(tmp_path / "m.pt")
+    assert loaded.cfg.final_norm and loaded.final_norm is not None
+    old = {k: v for k, v in TINY.to_dict().items() if k != "final_norm"}  # a config written before #39
+    assert model_config({"model_config": old}).final_norm is False
+
+
+class _Recorder:
+    """Stands in for the optimiser: records the gradients' global norm when stepped."""
+
+    def __init__(self, params) -> None:
+        self.params, self.norms = list(params), []
+
+    def step(self) -> None:
+        self.norms.append(float(torch.linalg.vector_norm(torch.stack([p.grad.norm() for p in self.params]))))
+
+
+@pytest.mark.parametrize("clip", [0.0, 1e-3])
+def test_gradients_are_clipped_to_grad_clip_before_the_step(clip):
+    model = CAMOModel(TINY)
+    enc = model.embed(torch.rand(2, 6, 2), torch.full((2, 2), 0.5))
+    (enc.square().sum() * 100).backward()
+    raw = float(torch.linalg.vector_norm(torch.stack([p.grad.norm() for p in model.parameters() if p.grad is not None])))
+    for p in model.parameters():
+        if p.grad is None:
+            p.grad = torch.zeros_like(p)
+    recorder = _Recorder(model.parameters())
+    optimizer_step(model, recorder, dataclasses.replace(TrainConfig(), grad_clip=clip))
+    assert raw > 1e-2
+    assert recorder.norms[0] == pytest.approx(clip if clip else raw, rel=1e-4)
+
+
+def test_grad_clip_must_not_be_negative():
+    with pytest.raises(ValueError, match="grad_clip must be >= 0"):
+        TrainConfig(grad_clip=-1.0)
+
+
+def test_one_agent_lengths_are_tour_lengths_never_below_the_optimum():
+    torch.manual_seed(1)
+    model = CAMOModel(dataclasses.replace(TINY, final_norm=True)).eval()
+    coords = np.random.default_rng(0).random((3, 7, 2))
+    for rotated in (False, True):
+        lengths = camo_lengths(model, coords, rotated=rotated)
+        for c, length in zip(coords, lengths):
+            best = min(_tour_length(c, p) for p in itertools.permutations(range(1, 7)))
+            assert best - 1e-5 <= length <= 2 * np.sqrt(2) * 7
+    # two targets: every tour has the same length, so the decoded one must be it, whichever node is the depot
+    tiny = np.random.default_rng(2).random((4, 3, 2))
+    for rotated in (False, True):
+        np.testing.assert_allclose(camo_lengths(model, tiny, rotated=rotated), [_tour_length(c, (1, 2)) for c in tiny],
+                                   rtol=1e-5)

@@ -7,12 +7,14 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
-__all__ = ["CAMOConfig", "TrainConfig", "Stage", "VALIDATION", "MODES", "check_fields"]
+__all__ = ["CAMOConfig", "TrainConfig", "Stage", "VALIDATION", "MODES", "FIRST_RULES", "check_fields"]
 
 #: every validation set: (name, n, n_agents, seed); seeds apart from every standard test set
 VALIDATION = (("N20A2", 20, 2, 7001), ("N50A3", 50, 3, 7002), ("N100A4", 100, 4, 7003))
 #: training modes of :class:`TrainConfig`
 MODES = ("reinforce", "self-improve")
+#: start protocols of :class:`TrainConfig` (``first``)
+FIRST_RULES = ("depot", "rotate")
 #: the sets a run validates on when its stored config predates ``TrainConfig.val_sets``
 _LEGACY_VAL_SETS = ("N20A2", "N50A3")
 
@@ -108,6 +110,10 @@ class TrainConfig:
     """most agents (A ~ U{agents_min..agents_max} per step)."""
     starts: int = 0
     """K, POMO rollouts per instance; 0 = n (the paper)."""
+    first: str = "depot"
+    """the start protocol: "depot" (the paper's: every rollout leaves the depot, agent 0's first target
+    forced to K different targets); "rotate" (the calibration's control against POMO, one agent only:
+    each of the n + 1 nodes made the depot once, one free rollout from each, the baseline their mean)."""
     schedule: tuple[Stage, ...] = ()
     """optional curriculum overriding (n_min, n_max, starts) from a stage's epoch on."""
     max_rollouts: int = 2048
@@ -159,6 +165,12 @@ class TrainConfig:
                 f"TrainConfig ranges must be non-empty: n {self.n_min}..{self.n_max}, "
                 f"agents {self.agents_min}..{self.agents_max}"
             )
+        if self.first not in FIRST_RULES:
+            raise ValueError(f"TrainConfig.first must be one of {FIRST_RULES}, got {self.first!r}")
+        if self.first == "rotate" and (self.agents_max != 1 or self.mode != "reinforce"):
+            raise ValueError("TrainConfig.first='rotate' is the one-agent REINFORCE control (any node can be the "
+                             f"depot only when no agent is told apart): need agents 1..1 and mode 'reinforce', got "
+                             f"agents {self.agents_min}..{self.agents_max}, mode {self.mode!r}")
         if self.mode not in MODES:
             raise ValueError(f"TrainConfig.mode must be one of {MODES}, got {self.mode!r}")
         for name in ("labels_per_epoch", "label_rounds", "label_samples", "label_ls_neighbors"):

@@ -6,7 +6,9 @@ and one preference ``lam ~ U[0, 1]^2`` for the whole batch (normalised to sum 1 
 model and the reward); ``batch_size`` uniform instances; ``K`` sampled rollouts per instance, agent
 0's first node forced to K different nodes (all n when ``starts = 0``). Reward ``R = -g_tc`` with
 ``g_tc = max_j lam_j f_j`` (ideal point z* = 0): maximising R minimises the Tchebycheff value. The
-baseline is the mean R of an instance's K rollouts; loss ``-mean((R - R_b) * log p)``.
+baseline is the mean R of an instance's K rollouts; loss ``-mean((R - R_b) * log p)``. With
+``first="rotate"`` (one agent, the calibration's control against POMO) the K = n + 1 rollouts of an
+instance are one free rollout from each node made the depot (:func:`depot_rotations`).
 Memory: a batch of more than ``max_rollouts`` rollouts is decoded and back-propagated in chunks of
 instances whose gradients add up to the whole batch's, and since every sampled action is drawn from
 its own uniform (inverse CDF), the chunking does not change what is sampled.
@@ -29,7 +31,7 @@ import torch.distributed as dist
 from .config import TrainConfig
 from .tchebycheff import tchebycheff
 
-__all__ = ["BACKWARD_RANGE", "Batch", "sample_batch", "seeded_generator", "reinforce_backward", "train_step",
+__all__ = ["BACKWARD_RANGE", "Batch", "depot_rotations", "sample_batch", "seeded_generator", "reinforce_backward", "train_step",
            "optimizer_step", "world"]
 
 #: profiler range around backward and the optimizer step (the bench reports its share)
@@ -56,9 +58,21 @@ class Batch:
     coords: torch.Tensor  # (b, n+1, 2)
     dists: torch.Tensor  # (b, n+1, n+1)
     preference: torch.Tensor  # (2,), sums to 1
-    first: torch.Tensor  # (b, K) forced first nodes of agent 0
+    first: torch.Tensor | None  # (b, K) forced first nodes of agent 0; None: first="rotate" (K = n + 1 depots)
     uniforms: torch.Tensor  # (b, K, n + A, draws per step)
     n_agents: int
+
+
+def depot_rotations(coords: torch.Tensor, dists: torch.Tensor | None = None):
+    """Each node made the depot once: ``coords: (b, N, 2)`` -> ``(b, N, N, 2)`` (row r: node r first, the
+    others in their order), and ``dists: (b, N, N)`` -> ``(b, N, N, N)`` likewise (None: not given)."""
+    n_nodes = coords.shape[1]
+    idx = torch.arange(n_nodes, device=coords.device)
+    order = torch.stack([torch.cat([idx[r:r + 1], idx[:r], idx[r + 1:]]) for r in range(n_nodes)])  # (N, N)
+    rotated = coords[:, order]
+    if dists is None:
+        return rotated, None
+    return rotated, dists[:, order[:, :, None], order[:, None, :]]
 
 
 def sample_batch(cfg: TrainConfig, epoch: int, step: int, draws_per_step, device: torch.device) -> Batch:
@@ -74,14 +88,35 @@ def sample_batch(cfg: TrainConfig, epoch: int, step: int, draws_per_step, device
     b = max(1, cfg.batch_size // size)
     coords = torch.rand(b, n + 1, 2, generator=own)
     k = n if starts == 0 or starts >= n else starts
-    if k == n:
+    if cfg.first == "rotate":
+        k, first = n + 1, None
+    elif k == n:
         first = torch.arange(1, n + 1)[None].expand(b, n)
     else:
         first = torch.rand(b, n, generator=own).argsort(dim=1)[:, :k] + 1
     uniforms = torch.rand(b, k, n + n_agents, draws_per_step(n_agents), generator=own)  # every sampled action's draw
     dists = (coords[:, :, None] - coords[:, None]).norm(dim=-1)
-    coords, dists, first, lam, uniforms = (t.to(device) for t in (coords, dists, first, lam, uniforms))
-    return Batch(coords, dists, lam, first, uniforms, n_agents)
+    coords, dists, lam, uniforms = (t.to(device) for t in (coords, dists, lam, uniforms))
+    return Batch(coords, dists, lam, None if first is None else first.to(device), uniforms, n_agents)
+
+
+def _rollouts(model, core, batch: Batch, rows: slice, device: torch.device):
+    """``(objectives (size, K, 2), log_prob (size, K))`` of the batch's instances ``rows``, sampled."""
+    size = rows.stop - rows.start
+    lam = batch.preference
+    if batch.first is not None:
+        enc = model(batch.coords[rows], lam.expand(size, 2))
+        out = core.rollout(enc, batch.coords[rows], batch.dists[rows], torch.arange(size, device=device),
+                           batch.n_agents, batch.first[rows], uniforms=batch.uniforms[rows])
+        return out.objectives, out.log_prob
+    coords, dists = depot_rotations(batch.coords[rows], batch.dists[rows])  # (size, K = N, N, 2), (size, K, N, N)
+    k, n_nodes = coords.shape[1], coords.shape[2]
+    coords, dists = coords.reshape(size * k, n_nodes, 2), dists.reshape(size * k, n_nodes, n_nodes)
+    enc = model(coords, lam.expand(size * k, 2))
+    uniforms = batch.uniforms[rows].reshape(size * k, 1, *batch.uniforms.shape[2:])
+    out = core.rollout(enc, coords, dists, torch.arange(size * k, device=device), batch.n_agents, None,
+                       uniforms=uniforms)
+    return out.objectives.view(size, k, -1), out.log_prob.view(size, k)
 
 
 def reinforce_backward(
@@ -99,25 +134,21 @@ def reinforce_backward(
     ``model`` is ``core`` or its DistributedDataParallel wrapper (whose forward is ``encode``).
     """
     batch = sample_batch(cfg, epoch, step, core.draws_per_step, device)
-    coords, dists, lam, first, uniforms, n_agents = (batch.coords, batch.dists, batch.preference, batch.first,
-                                                     batch.uniforms, batch.n_agents)
-    b, k = first.shape
+    lam = batch.preference
+    b, k = batch.uniforms.shape[:2]
     amp = cfg.amp and device.type == "cuda"
     chunk = max(1, cfg.max_rollouts // k)  # instances per backward pass
     loss_sum = reward_sum = 0.0
     for lo in range(0, b, chunk):
         rows = slice(lo, min(b, lo + chunk))
-        size = rows.stop - lo
         last = rows.stop == b
         sync = contextlib.nullcontext() if last or not hasattr(model, "no_sync") else model.no_sync()
         with sync:
             with torch.autocast(device.type, dtype=torch.bfloat16, enabled=amp):
-                enc = model(coords[rows], lam.expand(size, 2))
-                out = core.rollout(enc, coords[rows], dists[rows], torch.arange(size, device=device), n_agents,
-                                   first[rows], uniforms=uniforms[rows])
-            reward = -tchebycheff(out.objectives.float(), lam)  # (size, K), z* = 0
+                objectives, log_prob = _rollouts(model, core, batch, rows, device)
+            reward = -tchebycheff(objectives.float(), lam)  # (size, K), z* = 0
             advantage = reward - reward.mean(dim=1, keepdim=True)
-            loss = -(advantage.detach() * out.log_prob.float()).sum() / (b * k)  # this chunk's share of the mean
+            loss = -(advantage.detach() * log_prob.float()).sum() / (b * k)  # this chunk's share of the mean
             with torch.profiler.record_function(BACKWARD_RANGE):
                 (weight * loss).backward()
         loss_sum += float(loss.detach())

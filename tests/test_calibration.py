@@ -12,7 +12,7 @@ import torch
 from camo.checkpoint import load_model, model_config, save_checkpoint
 from camo.config import CAMOConfig, TrainConfig
 from camo.model import CAMOModel
-from camo.reinforce import optimizer_step
+from camo.reinforce import depot_rotations, optimizer_step, reinforce_backward
 from experiments.scripts.calibrate_rl4co import camo_lengths
 
 TINY = CAMOConfig(embed_dim=16, n_heads=2, ff_hidden=32, n_layers=2)
@@ -88,3 +88,41 @@ def test_one_agent_lengths_are_tour_lengths_never_below_the_optimum():
     for rotated in (False, True):
         np.testing.assert_allclose(camo_lengths(model, tiny, rotated=rotated), [_tour_length(c, (1, 2)) for c in tiny],
                                    rtol=1e-5)
+
+
+def test_depot_rotations_put_each_node_first_and_keep_the_distances():
+    coords = torch.rand(2, 5, 2)
+    dists = torch.cdist(coords, coords)
+    rot, rot_d = depot_rotations(coords, dists)
+    assert rot.shape == (2, 5, 5, 2) and rot_d.shape == (2, 5, 5, 5)
+    for r in range(5):
+        assert torch.equal(rot[:, r, 0], coords[:, r])
+        rest = [j for j in range(5) if j != r]
+        assert torch.equal(rot[:, r, 1:], coords[:, rest])
+        torch.testing.assert_close(rot_d[:, r], torch.cdist(rot[:, r], rot[:, r]))
+
+
+def test_rotate_is_the_one_agent_reinforce_control_only():
+    with pytest.raises(ValueError, match="one-agent REINFORCE control"):
+        TrainConfig(first="rotate", agents_min=1, agents_max=2)
+    with pytest.raises(ValueError, match="first must be one of"):
+        TrainConfig(first="random")
+
+
+def test_a_rotate_step_trains_on_n_plus_one_free_rollouts_per_instance(monkeypatch):
+    cfg = TrainConfig(first="rotate", agents_min=1, agents_max=1, n_min=5, n_max=5, batch_size=3, max_rollouts=7)
+    model = CAMOModel(TINY)
+    seen = []
+    real = model.rollout
+
+    def spy(enc, coords, dist, rows, n_agents, first, **kw):
+        seen.append((coords.shape, first, kw["uniforms"].shape))
+        return real(enc, coords, dist, rows, n_agents, first, **kw)
+
+    monkeypatch.setattr(model, "rollout", spy)
+    loss, reward = reinforce_backward(model, model, cfg, 0, 0, torch.device("cpu"))
+    assert np.isfinite(loss) and reward < 0
+    # max_rollouts 7 over K = 6 rollouts: one instance (its 6 depots) per chunk, 3 chunks
+    assert [s[0] for s in seen] == [(6, 6, 2)] * 3 and all(s[1] is None for s in seen)
+    assert all(s[2][:2] == (6, 1) for s in seen)
+    assert any(p.grad is not None and p.grad.abs().sum() > 0 for p in model.parameters())

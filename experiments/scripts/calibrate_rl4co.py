@@ -103,12 +103,12 @@ def camo_lengths(model, coords: np.ndarray, rotated: bool) -> np.ndarray:
     or (``rotated``) the best of one free rollout from each node made the depot."""
     import torch
 
+    from camo.reinforce import depot_rotations
+
     x = torch.as_tensor(coords, dtype=torch.float32)
     i, n_nodes, _ = x.shape
-    if rotated:  # row r of instance i: node r moved to row 0, the rest in order
-        order = torch.stack([torch.cat([torch.tensor([r]), torch.tensor([j for j in range(n_nodes) if j != r])])
-                             for r in range(n_nodes)])
-        x = x[:, order].reshape(i * n_nodes, n_nodes, 2)
+    if rotated:  # row r of instance i: node r made the depot
+        x = depot_rotations(x)[0].reshape(i * n_nodes, n_nodes, 2)
     dist = (x[:, :, None] - x[:, None]).norm(dim=-1)
     pref = torch.full((len(x), 2), 0.5)
     with torch.no_grad():

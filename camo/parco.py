@@ -41,7 +41,6 @@ from torch import Tensor, nn
 
 from .config import CAMOConfig
 from .decoding import Rollout, check_decoding_inputs, forced_choice, log_prob_of, select_actions
-from .gather import take_rows
 from .model import Aggregate, ConditionalEncoder, FeedForward
 from .state import ParallelMTSPState, Start
 from .teacher import parallel_actions
@@ -126,32 +125,60 @@ class MOPARCOModel(ConditionalEncoder):
     def forward(self, coords: Tensor, preference: Tensor) -> ParcoEncoding:
         return self.encode(coords, preference)
 
+    #: compute the per-agent context and the communication layers only for rollouts in which some agent
+    #: has a choice (done rollouts and forced moves get any query: their one legal node is taken whatever
+    #: it scores, with log-probability 0 and no gradient); False computes every rollout (the benchmark's before)
+    skip_forced_rows: bool = True
+
     def logits(self, enc: ParcoEncoding, position: Tensor, length: Tensor, remaining: Tensor, allowed: Tensor) -> Tensor:
         """Clipped scores ``(B, K, A, N)`` of every agent's next node, ``-inf`` where not ``allowed``.
 
         ``position, length: (B, K, A)``; ``remaining: (B, K)`` unvisited share in [0, 1];
-        ``allowed: (B, K, A, N)`` bool (every row has at least one allowed entry).
+        ``allowed: (B, K, A, N)`` bool (every row has at least one allowed entry). Where every agent of a
+        rollout has a single allowed node, its scores are finite there and otherwise arbitrary
+        (:attr:`skip_forced_rows`).
         """
         b, k, a = position.shape
         d = enc.nodes.shape[-1]
-        here = take_rows(enc.nodes, position.reshape(b, k * a)).view(b, k, a, d)
-        depot = enc.nodes[:, 0][:, None, None].expand(b, k, a, d)
-        mean = length.mean(dim=-1, keepdim=True)
-        feats = torch.stack([length, length - mean, length.max(dim=-1, keepdim=True).values.expand_as(length),
-                             remaining[..., None].expand_as(length)], dim=-1)
-        angle = torch.arange(a, device=length.device, dtype=length.dtype)[:, None] * _FREQUENCIES.to(length)
-        code = torch.cat([angle.sin(), angle.cos()], dim=-1).expand(b, k, a, -1)
-        feats = torch.cat([feats, code], dim=-1)
-        x = self.context(torch.cat([here, depot, feats], dim=-1)).view(b * k, a, d)
-        for layer in self.comm:
-            x = layer(x)
+        rows = None
+        if self.skip_forced_rows:
+            choosing = (allowed.sum(-1) > 1).any(-1).reshape(-1)  # (B*K,) rollouts in which some agent chooses
+            if not bool(choosing.all()):
+                rows = choosing.nonzero().squeeze(1)
+        x = self._agent_queries(enc, position, length, remaining, rows)  # (B*K or R, A, d)
+        if rows is not None:
+            x = torch.zeros(b * k, a, d, dtype=x.dtype, device=x.device).index_copy(0, rows, x)
         heads = self.cfg.n_heads
-        q = self.pointer_q(x).view(b, k * a, heads, d // heads).transpose(1, 2)  # (B, heads, K*A, dk)
+        q = x.view(b, k * a, heads, d // heads).transpose(1, 2)  # (B, heads, K*A, dk)
         mask = allowed.reshape(b, 1, k * a, -1)
         glimpse = F.scaled_dot_product_attention(q, enc.keys, enc.values, attn_mask=mask)
         glimpse = glimpse.transpose(1, 2).reshape(b, k * a, d)
         score = torch.bmm(glimpse, enc.targets.transpose(1, 2)).view(b, k, a, -1) / math.sqrt(d)
         return (self.cfg.clip * torch.tanh(score)).masked_fill(~allowed, float("-inf"))
+
+    def _agent_queries(self, enc: ParcoEncoding, position: Tensor, length: Tensor, remaining: Tensor,
+                       rows: Tensor | None) -> Tensor:
+        """The pointer's queries ``(R, A, d)`` (context, communication, ``W_q``) of the rollouts ``rows`` of
+        the flattened ``(B*K,)`` (None: all of them)."""
+        b, k, a = position.shape
+        d = enc.nodes.shape[-1]
+        inst = torch.arange(b, device=position.device).repeat_interleave(k)  # (B*K,) the row's instance
+        position, length, remaining = position.reshape(b * k, a), length.reshape(b * k, a), remaining.reshape(b * k)
+        if rows is not None:
+            inst, position, length, remaining = inst[rows], position[rows], length[rows], remaining[rows]
+        n_nodes = enc.nodes.shape[1]
+        flat = enc.nodes.reshape(b * n_nodes, d)
+        here = flat.index_select(0, (position + (inst * n_nodes)[:, None]).reshape(-1)).view(-1, a, d)  # (R, A, d)
+        depot = flat.index_select(0, inst * n_nodes)[:, None].expand_as(here)
+        mean = length.mean(dim=-1, keepdim=True)
+        feats = torch.stack([length, length - mean, length.max(dim=-1, keepdim=True).values.expand_as(length),
+                             remaining[:, None].expand_as(length)], dim=-1)
+        angle = torch.arange(a, device=length.device, dtype=length.dtype)[:, None] * _FREQUENCIES.to(length)
+        code = torch.cat([angle.sin(), angle.cos()], dim=-1).expand(len(length), a, -1)
+        x = self.context(torch.cat([here, depot, feats, code], dim=-1))
+        for layer in self.comm:
+            x = layer(x)
+        return self.pointer_q(x)
 
     def rollout(self, enc: ParcoEncoding, coords: Tensor, dist: Tensor, row_instance: Tensor, n_agents: int,
                 first_nodes: Tensor | None, *, uniforms: Tensor | None = None, forced: Tensor | None = None,

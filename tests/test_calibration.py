@@ -126,3 +126,20 @@ def test_a_rotate_step_trains_on_n_plus_one_free_rollouts_per_instance(monkeypat
     assert [s[0] for s in seen] == [(6, 6, 2)] * 3 and all(s[1] is None for s in seen)
     assert all(s[2][:2] == (6, 1) for s in seen)
     assert any(p.grad is not None and p.grad.abs().sum() > 0 for p in model.parameters())
+
+
+def test_the_report_tables_each_curve_at_the_milestones(tmp_path):
+    from experiments.scripts.calibrate_rl4co import write_rows
+    from experiments.scripts.calibration_report import write_report
+
+    folder = tmp_path / "calibration"
+    write_rows(folder / "a.csv", [{"label": "POMO", "seed": 0, "epoch": e, "instances": e * 10048, "cpu_s": 80.0 * e,
+                                   "gap_pct": 2.0 / e} for e in (1, 3, 10)])
+    write_rows(folder / "b.csv", [{"label": "CAMO", "seed": 1, "epoch": 1, "instances": 10048, "cpu_s": 200.0,
+                                   "gap_pct": 5.0, "rotated_gap_pct": 4.0}])
+    md = write_report(folder).read_text()
+    assert "| POMO | 0 | own | 2.00 % (80 s) | 0.67 % (240 s) | 0.20 % (800 s) | - |" in md
+    assert "| CAMO | 1 | own | 5.00 % (200 s) | - | - | - |" in md
+    assert "| CAMO | 1 | every node the depot | 4.00 % (200 s) | - | - | - |" in md
+    assert (tmp_path / "calibration.png").stat().st_size > 10_000
+    assert (tmp_path / "calibration.csv").read_text().count("\n") == 5

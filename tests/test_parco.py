@@ -164,3 +164,46 @@ def test_train_cli_takes_the_policy_of_init_from(tmp_path, capsys):
     with pytest.raises(SystemExit):
         main(["train", "--out", str(tmp_path / "bad"), *common, "--policy", "camo"])
     assert "holds a mo-parco model; --policy camo does not fit it" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("sample", [False, True], ids=["greedy", "sampled"])
+def test_skipping_forced_rollouts_changes_no_action_log_probability_or_gradient(monkeypatch, sample):
+    """Rollouts whose agents each have one legal node skip the context and communication layers;
+    the routes, log-probabilities and gradients must be those of computing every rollout."""
+    insts = [uniform(12, 3, seed=s) for s in range(3)]
+    coords, dist = _batch(insts)
+    first = torch.stack([torch.randperm(12, generator=torch.Generator().manual_seed(s))[:5] + 1 for s in range(3)])
+    uniforms = torch.rand(3, 5, 12 + 3, 3, generator=torch.Generator().manual_seed(9)) if sample else None
+    results = []
+    for skip in (False, True):
+        monkeypatch.setattr(MOPARCOModel, "skip_forced_rows", skip)
+        model = _model().train()
+        enc = model.encode(coords, torch.tensor([[0.3, 0.7]]).expand(3, 2))
+        out = model.rollout(enc, coords, dist, torch.arange(3), 3, first, uniforms=uniforms)
+        out.log_prob.sum().backward()
+        results.append((out, {n: p.grad.clone() for n, p in model.named_parameters() if p.grad is not None}))
+    (a, ga), (b, gb) = results
+    assert torch.equal(a.agents, b.agents) and torch.equal(a.nodes, b.nodes)
+    torch.testing.assert_close(a.log_prob, b.log_prob, rtol=1e-5, atol=1e-6)
+    assert ga.keys() == gb.keys()
+    for name in ga:
+        torch.testing.assert_close(ga[name], gb[name], rtol=1e-4, atol=1e-6, msg=name)
+
+
+def test_rollouts_finish_at_different_steps_so_some_are_skipped(monkeypatch):
+    """The skip has work to do: in a batch some rollouts are done while others still decode."""
+    calls = []
+    real = MOPARCOModel._agent_queries
+
+    def spy(self, enc, position, length, remaining, rows):
+        calls.append(None if rows is None else len(rows))
+        return real(self, enc, position, length, remaining, rows)
+
+    monkeypatch.setattr(MOPARCOModel, "_agent_queries", spy)
+    insts = [uniform(15, 4, seed=s) for s in range(2)]
+    coords, dist = _batch(insts)
+    model = _model()
+    with torch.no_grad():
+        enc = model.encode(coords, torch.full((2, 2), 0.5))
+        model.rollout(enc, coords, dist, torch.arange(2), 4, torch.arange(1, 16)[None].expand(2, 15))
+    assert any(c is not None and c < 30 for c in calls)

@@ -2,6 +2,7 @@
 
     python -m experiments.scripts.bench_camo [--checkpoint camo/checkpoints/camo.pt] [--threads 2]
         [--configs N20A2 N50A3 N100A4] [--starts 1 8 n] [--instances 100] [--no-ia] [--train]
+        [--parco-rows N200A6 ...]
 
 Inference: greedy decoding of the first ``--instances`` standard instances (batched across them),
 for each K in ``--starts`` (``n`` = all nodes), without and with the 8-fold augmentation (IA). When
@@ -50,6 +51,32 @@ def bench_inference(model, configs, starts_list, count, ia_modes) -> None:
                 print(f"{config:<8} {'yes' if augment else 'no':<3} {k:>4} {count:>9} {seconds:>10.1f} {per100:>13.1f}{mark} {hv:>8.4f}", flush=True)
 
 
+def bench_parco_rows(checkpoint: str, configs, count: int, preferences: int, repeats: int) -> None:
+    """MO-PARCO at K = n with and without :attr:`MOPARCOModel.skip_forced_rows`, interleaved in one run,
+    best of ``repeats`` each in CPU seconds of this process; the routes must be identical."""
+    from camo.checkpoint import load_model
+    from camo.inference import decode_instances
+    from camo.parco import MOPARCOModel
+
+    model = load_model(checkpoint)
+    prefs = uniform_preferences(preferences)
+    print(f"\nMO-PARCO checkpoint: {checkpoint}")
+    print(f"{'config':<8} {'instances x prefs':>17} {'CPU s all rows':>15} {'CPU s skipping':>15} {'ratio':>6} routes")
+    for config in configs:
+        instances = dataset(config, num=count)
+        best, routes = {False: float("inf"), True: float("inf")}, {}
+        for _ in range(repeats):
+            for skip in (False, True):
+                MOPARCOModel.skip_forced_rows = skip
+                start = time.process_time()
+                routes[skip] = decode_instances(model, instances, prefs, starts=0)
+                best[skip] = min(best[skip], time.process_time() - start)
+        MOPARCOModel.skip_forced_rows = True
+        same = "identical" if routes[False] == routes[True] else "DIFFER"
+        print(f"{config:<8} {f'{count} x {preferences}':>17} {best[False]:>15.1f} {best[True]:>15.1f} "
+              f"{best[False] / best[True]:>6.2f} {same}", flush=True)
+
+
 def bench_training(steps: int) -> None:
     from camo.model import CAMOModel
     from camo.train import TrainConfig, train_step
@@ -96,6 +123,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--no-ia", action="store_true", help="skip the augmented (CAMO-IA) runs")
     parser.add_argument("--train", action="store_true", help="also time training steps")
     parser.add_argument("--train-steps", type=int, default=5)
+    parser.add_argument("--parco-rows", nargs="*", default=[], metavar="CONFIG",
+                        help="time MO-PARCO (mo-parco.pt, K = n, --instances x 11 preferences, best of 2) with and "
+                             "without skipping forced rollouts on these sets")
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
     print(f"torch threads: {args.threads}; checkpoint: {args.checkpoint}")
@@ -104,6 +134,10 @@ def main(argv: list[str] | None = None) -> None:
         bench_inference(model, args.configs, args.starts, args.instances, [False] if args.no_ia else [False, True])
     if args.train:
         bench_training(args.train_steps)
+    if args.parco_rows:
+        from camo.solver import MOPARCO_CHECKPOINT
+
+        bench_parco_rows(str(MOPARCO_CHECKPOINT), args.parco_rows, args.instances, 11, 2)
     print(f"peak memory: {_peak_mib():.0f} MiB")
 
 

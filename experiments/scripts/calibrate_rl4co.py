@@ -7,8 +7,8 @@ Subcommands (run from the repository root, each resumes where it stopped):
   exact solver (one agent: Held-Karp), ``results/camo/calibration/testset.npz``.
 - ``rl4co --seed S``: trains RL4CO's POMO in its own venv (``--python``, default ``.venv-rl4co``;
   :mod:`experiments.scripts.rl4co_pomo`) and writes its curve, ``rl4co-pomo-s{S}.csv``.
-- ``camo --run DIR --label L``: the curve of a ``momtsp train`` run on the same task (its
-  ``snapshots/`` and ``log.csv``; the command is in ``results/camo/calibration.md``), ``L.csv``.
+- ``camo --run DIR --label L --name F``: the curve of a ``momtsp train`` run on the same task (its
+  ``snapshots/`` and ``log.csv``; the commands are in ``results/camo/calibration.md``), ``F.csv``.
 - the report, ``results/camo/calibration.{md,csv,png}`` from every curve present, is
   ``python -m experiments.scripts.calibration_report``.
 
@@ -120,14 +120,14 @@ def camo_lengths(model, coords: np.ndarray, rotated: bool) -> np.ndarray:
     return (best.view(i, n_nodes).min(dim=1).values if rotated else best).numpy()
 
 
-def run_camo(run: Path, label: str, seed: int) -> Path:
+def run_camo(run: Path, label: str, name: str, seed: int) -> Path:
     """The curve of the CAMO run in ``run``: its snapshots at :data:`EVAL_EPOCHS` on the test set."""
     import torch
 
     from camo.checkpoint import load_model
 
     torch.set_num_threads(1)
-    path = OUT / f"{label}.csv"
+    path = OUT / f"{name}.csv"
     coords, opt = load_testset()
     rows = {int(r["epoch"]): r for r in read_rows(path)}
     log = {int(r["epoch"]) + 1: r for r in read_rows(run / "log.csv")}  # log row e = after e + 1 epochs
@@ -156,7 +156,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--scratch", type=Path, default=Path("scratch/calibration"), help="its Lightning checkpoints")
     p = sub.add_parser("camo")
     p.add_argument("--run", type=Path, required=True)
-    p.add_argument("--label", required=True)
+    p.add_argument("--label", required=True, help="the loop's name in the table and the plot")
+    p.add_argument("--name", required=True, help="the curve's file, results/camo/calibration/NAME.csv")
     p.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
     if args.cmd == "testset":
@@ -164,7 +165,7 @@ def main(argv: list[str] | None = None) -> int:
     elif args.cmd == "rl4co":
         print(run_rl4co(args.seed, args.epochs, args.python, args.scratch))
     else:
-        print(run_camo(args.run, args.label, args.seed))
+        print(run_camo(args.run, args.label, args.name, args.seed))
     return 0
 
 

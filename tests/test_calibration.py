@@ -143,3 +143,22 @@ def test_the_report_tables_each_curve_at_the_milestones(tmp_path):
     assert "| CAMO | 1 | every node the depot | 4.00 % (200 s) | - | - | - |" in md
     assert (tmp_path / "calibration.png").stat().st_size > 10_000
     assert (tmp_path / "calibration.csv").read_text().count("\n") == 5
+
+
+def test_the_rl4co_driver_writes_each_epoch_as_it_comes_and_says_how_to_resume(tmp_path, monkeypatch):
+    """RL4CO runs in its own venv; the driver reads its JSON lines (a stand-in worker here)."""
+    import experiments.scripts.calibrate_rl4co as cal
+
+    monkeypatch.setattr(cal, "OUT", tmp_path)
+    worker = tmp_path / "fake-python"
+    worker.write_text('#!/bin/sh\necho "Lightning says hello"\n'
+                      'echo \'{"epoch": 1, "instances": 10048, "cpu_s": 80.5, "gap_pct": 1.6, "lengths": [3.9]}\'\n'
+                      'echo \'{"epoch": 2, "instances": 20096, "cpu_s": 161.0}\'\nexit "${FAIL:-0}"\n')
+    worker.chmod(0o755)
+    path = cal.run_rl4co(7, 2, str(worker), tmp_path / "scratch")
+    rows = cal.read_rows(path)
+    assert [(r["epoch"], r["cpu_s"], r["gap_pct"]) for r in rows] == [("1", "80.5", "1.6"), ("2", "161.0", "")]
+    assert all(r["label"] == "RL4CO POMO" and r["seed"] == "7" for r in rows)
+    monkeypatch.setenv("FAIL", "3")
+    with pytest.raises(SystemExit, match="exit code 3; rerun the same command to resume"):
+        cal.run_rl4co(7, 2, str(worker), tmp_path / "scratch")

@@ -18,6 +18,19 @@ from .calibrate_rl4co import FIELDS, OUT, read_rows
 MILESTONES = {1: "10 k", 3: "30 k", 10: "100 k", 30: "300 k"}
 
 
+#: the commands behind the curves (the CAMO runs' folders are scratch, not kept: their logs' rows are in the csv)
+HOW = """- RL4CO POMO, seed S (RL4CO 0.7.0 in `.venv-rl4co`: `python3 -m venv .venv-rl4co && .venv-rl4co/bin/pip install
+  torch==2.13.0 rl4co==0.7.0`): `python -m experiments.scripts.calibrate_rl4co rl4co --seed S --epochs E`
+  (`POMO(TSPEnv(num_loc=21), batch_size=64)`, Adam 1e-4, K = 21, RL4COTrainer's gradient clipping 1.0; float32,
+  as CAMO's loop: the trainer's default 16-mixed falls back to bf16-mixed on a CPU, and this CPU has no bfloat16
+  instructions; epochs of 10,048 instances, no validation runs).
+- CAMO, seed S: `momtsp train --out DIR --agents-min 1 --agents-max 1 --n-min 20 --n-max 20
+  --instances-per-epoch 10048 --val-instances 0 --snapshot-every 1 --threads 1 --seed S --epochs E` (the loop
+  before #39), plus `--final-norm --grad-clip 1.0` (the fixed loop), plus `--first rotate` (the control, trained
+  POMO's way); then `python -m experiments.scripts.calibrate_rl4co camo --run DIR --label LABEL --name NAME --seed S`.
+"""
+
+
 def curves(folder: Path) -> dict[tuple[str, int], list[dict]]:
     """``(label, seed) -> rows`` of every curve in ``folder``, epochs ascending."""
     found: dict[tuple[str, int], list[dict]] = defaultdict(list)
@@ -93,7 +106,7 @@ def write_report(folder: Path = OUT) -> Path:
         "budget. `own` protocol: RL4CO K = 21 starts (every node first); CAMO K = 20 (depot first, the first target\n"
         "forced to each target). `every node the depot`: CAMO decoded POMO's way (each node made the depot once,\n"
         "one free greedy rollout each, best of 21).\n\n"
-        f"{table(found)}\n\n![curves](calibration.png)\n"
+        f"{table(found)}\n\n![curves](calibration.png)\n\n## How each curve was made (one thread each)\n\n{HOW}"
     )
     atomic_write(md, lambda f: f.write(body.encode()))
     return md

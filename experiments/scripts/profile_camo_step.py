@@ -1,6 +1,7 @@
 """One REINFORCE step of CAMO profiled against its FLOP count (#39, item 4), with the CPU levers tried.
 
     python -m experiments.scripts.profile_camo_step [--n 50] [--agents 3] [--instances 16] [--repeats 3]
+        [--inference N100A4]
 
 The step: ``--instances`` instances of ``n`` targets and ``--agents`` agents, K = n POMO rollouts each,
 forward and backward (the paper's architecture, float32, one thread). Its FLOPs come from
@@ -8,10 +9,13 @@ forward and backward (the paper's architecture, float32, one thread). Its FLOPs 
 is those FLOPs at the matrix-product throughput this thread reaches on the model's own feed-forward
 shape. Then each lever, in the same run, on the same batch: bfloat16 autocast on the CPU,
 ``torch.compile`` of the per-step decoder functions. For each: seconds per step (best of
-``--repeats``), training instances per hour, and the gradient's relative L2 distance to float32
+``--repeats``, in this process's CPU seconds, so that a job on the other core or a shared one
+does not count), training instances per hour, and the gradient's relative L2 distance to float32
 eager (a lever that changes the gradient beyond float tolerance changes what is learned). The
 decoder's keys and values are cached per encoding and attention is PyTorch's fused
-``scaled_dot_product_attention`` in every variant. Writes ``results/camo/step_profile.md``.
+``scaled_dot_product_attention`` in every variant. ``--inference SET`` times the same levers on CAMO's
+greedy K = n decoding (2 instances x 11 preferences) and compares the routes. Writes
+``results/camo/step_profile.md``.
 """
 
 from __future__ import annotations
@@ -37,20 +41,20 @@ def _step(model, cfg, autocast: bool) -> float:
     from camo.reinforce import reinforce_backward
 
     model.zero_grad(set_to_none=True)
-    start = time.perf_counter()
+    start = time.process_time()
     ctx = torch.autocast("cpu", dtype=torch.bfloat16) if autocast else contextlib.nullcontext()
     with ctx:
         reinforce_backward(model, model, cfg, 0, 0, torch.device("cpu"))
-    return time.perf_counter() - start
+    return time.process_time() - start
 
 
 def _matmul_gflops(rows: int, d: int, hidden: int, repeats: int = 20) -> float:
     a, w = torch.randn(rows, d), torch.randn(d, hidden)
     a @ w
-    start = time.perf_counter()
+    start = time.process_time()
     for _ in range(repeats):
         a @ w
-    return 2 * rows * d * hidden * repeats / (time.perf_counter() - start) / 1e9
+    return 2 * rows * d * hidden * repeats / (time.process_time() - start) / 1e9
 
 
 def _step_flops(model, cfg) -> float:
@@ -94,9 +98,9 @@ def profile(n: int, agents: int, instances: int, repeats: int) -> str:
                                   ("bfloat16 autocast", fresh, True),
                                   ("torch.compile of the decoder's per-step functions", lambda: _compiled(fresh()), False)):
         model = make()
-        start = time.perf_counter()
+        start = time.process_time()
         _step(model, cfg, autocast)  # warm-up (and compilation)
-        warm = time.perf_counter() - start
+        warm = time.process_time() - start
         seconds = min(_step(model, cfg, autocast) for _ in range(repeats))
         grad = _gradient(model)
         dist = float((grad - base).norm() / base.norm())
@@ -116,7 +120,7 @@ def profile(n: int, agents: int, instances: int, repeats: int) -> str:
         f"- the step at that throughput (the stated limit): **{limit:.2f} s**; float32 eager takes {eager:.2f} s, "
         f"{eager / limit:.1f}x the limit",
         "",
-        "| variant | s / step (best of %d) | first step s | training instances / h | speed-up | gradient rel. L2 to float32 |"
+        "| variant | CPU s / step (best of %d) | first step CPU s | training instances / h | speed-up | gradient rel. L2 to float32 |"
         % repeats,
         "|---|---|---|---|---|---|",
     ]
@@ -126,15 +130,51 @@ def profile(n: int, agents: int, instances: int, repeats: int) -> str:
     return "\n".join(lines) + "\n"
 
 
+def profile_inference(config: str, count: int, preferences: int, repeats: int) -> str:
+    """CAMO's greedy K = n decoding of ``count`` instances of ``config`` x ``preferences``: eager float32, the
+    bf16 flag and the compiled decoder, CPU seconds per instance (best of ``repeats``), routes compared."""
+    from camo.checkpoint import load_model
+    from camo.inference import decode_instances
+    from camo.solver import DEFAULT_CHECKPOINT
+    from momtsp_env import dataset, uniform_preferences
+
+    instances, prefs = dataset(config, num=count), uniform_preferences(preferences)
+    rows, eager_routes = [], None
+    for label, compiled, bf16 in (("float32, eager (as shipped)", False, False), ("bfloat16 (bf16=True)", False, True),
+                                  ("torch.compile of the decoder's per-step functions", True, False)):
+        model = load_model(DEFAULT_CHECKPOINT)
+        if compiled:
+            _compiled(model)
+        start = time.process_time()
+        decode_instances(model, instances[:1], prefs[:2], bf16=bf16)  # warm-up (and compilation)
+        warm = time.process_time() - start
+        best = float("inf")
+        for _ in range(repeats):
+            start = time.process_time()
+            routes = decode_instances(model, instances, prefs, bf16=bf16)
+            best = min(best, time.process_time() - start)
+        eager_routes = routes if eager_routes is None else eager_routes
+        rows.append((label, best / count, warm, "identical" if routes == eager_routes else "differ"))
+    lines = ["", f"## Inference: CAMO (camo.pt), {config}, K = n, {count} instances x {preferences} preferences", "",
+             "| variant | CPU s / instance (best of %d) | warm-up CPU s | speed-up | routes against eager |" % repeats,
+             "|---|---|---|---|---|"]
+    for label, per, warm, same in rows:
+        lines.append(f"| {label} | {per:.2f} | {warm:.1f} | {rows[0][1] / per:.2f}x | {same} |")
+    return "\n".join(lines) + "\n"
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, default=50)
     parser.add_argument("--agents", type=int, default=3)
     parser.add_argument("--instances", type=int, default=16)
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--inference", default="N100A4", help="the set of the inference timing ('' = none)")
     parser.add_argument("--out", type=Path, default=OUT)
     args = parser.parse_args(argv)
     text = profile(args.n, args.agents, args.instances, args.repeats)
+    if args.inference:
+        text += profile_inference(args.inference, 2, 11, args.repeats)
     atomic_write(args.out, lambda f: f.write(text.encode()))
     print(text)
     return 0

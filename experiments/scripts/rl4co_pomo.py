@@ -2,7 +2,8 @@
 
 Trains ``POMO(TSPEnv(num_loc=21), batch_size=64)`` with RL4CO's documented defaults (Adam 1e-4, shared
 K-start baseline, K = 21 starts, its trainer's gradient clipping at 1.0) under ``RL4COTrainer`` on the
-CPU, one epoch = ``--instances-per-epoch`` fresh instances of RL4CO's own generator (seeded). After
+CPU in float32 (the trainer's default "16-mixed" falls back to bf16-mixed on a CPU, emulated on one
+without bfloat16 instructions; CAMO's loop trains in float32 too), one epoch = ``--instances-per-epoch`` fresh instances of RL4CO's own generator (seeded). After
 every epoch it prints one JSON line ``{"epoch", "instances", "cpu_s"[, "gap_pct", "lengths"]}`` on
 stdout: ``cpu_s`` is this process's CPU time spent training (the evaluations' time left out), and
 at the ``--eval-epochs`` the greedy multi-start tour lengths (K = 21, no augmentation) of the test

@@ -26,7 +26,7 @@ __all__ = ["DEFAULT_CHECKPOINT", "MOPARCO_CHECKPOINT", "CAMOSolverConfig", "CAMO
 
 #: the best shipped checkpoint (see camo/checkpoints/MODEL_CARD.md)
 DEFAULT_CHECKPOINT = Path(__file__).parent / "checkpoints" / "camo.pt"
-#: the shipped MO-PARCO checkpoint (see camo/checkpoints/MO-PARCO_CARD.md)
+#: the shipped MO-PARCO checkpoint (see camo/checkpoints/mo-parco.md)
 MOPARCO_CHECKPOINT = Path(__file__).parent / "checkpoints" / "mo-parco.pt"
 
 

@@ -66,19 +66,28 @@ def plot(found: dict[tuple[str, int], list[dict]], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), sharey=True)
+    from matplotlib.ticker import FuncFormatter
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.6), sharey=True)
+    labels = list(dict.fromkeys(label for label, _ in found))
     for (label, seed), rows in found.items():
-        rows = [r for r in rows if r.get("gap_pct")]
-        for ax, x in zip(axes, ("instances", "cpu_s")):
-            ax.plot([float(r[x]) for r in rows], [float(r["gap_pct"]) for r in rows], marker="o",
-                    label=f"{label}, seed {seed}")
+        color = f"C{labels.index(label)}"
+        for column, style, what in (("gap_pct", "-", "own protocol"), ("rotated_gap_pct", "--", "every node the depot")):
+            kept = [r for r in rows if r.get(column)]
+            if not kept:
+                continue
+            for ax, x in zip(axes, ("instances", "cpu_s")):
+                ax.plot([float(r[x]) for r in kept], [float(r[column]) for r in kept], style, color=color,
+                        marker="os"[seed % 2], label=f"{label}, seed {seed}, {what}")
     for ax, xlabel in zip(axes, ("training instances", "training CPU seconds (one thread)")):
         ax.set_xscale("log")
         ax.set_yscale("log")
+        ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        ax.yaxis.set_minor_formatter(FuncFormatter(lambda v, _: f"{v:g}" if f"{v:g}".lstrip("0.")[:1] in ("2", "3", "5") else ""))
         ax.set_xlabel(xlabel)
         ax.grid(True, which="both", alpha=0.3)
     axes[0].set_ylabel("greedy gap to the optimum (%), 100 TSP instances")
-    axes[0].legend(fontsize=8)
+    axes[0].legend(fontsize=7)
     fig.suptitle("21-city TSP (one agent): CAMO's loop beside RL4CO's POMO")
     fig.tight_layout()
     atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=120))

@@ -32,7 +32,7 @@ from .gather import take_rows
 from .rollout import Encoding, first_node_scores, rollout
 from .teacher import sample_order_actions
 
-__all__ = ["ConditionalEncoder", "CAMOModel", "Encoding"]
+__all__ = ["ConditionalEncoder", "CAMOModel", "Encoding", "compile_decoder"]
 
 
 class TokenNorm(nn.Module):
@@ -228,3 +228,19 @@ class CAMOModel(ConditionalEncoder):
         score = torch.bmm(glimpse, enc.targets.transpose(1, 2)) / math.sqrt(d)
         score = self.cfg.clip * torch.tanh(score)
         return score.masked_fill(~allowed, float("-inf"))
+
+
+#: the decoder functions CAMO's decoding loop calls once per step (the encoder runs once per batch)
+STEP_FUNCTIONS = ("agent_logits", "node_logits", "agent_keys")
+
+
+def compile_decoder(model: CAMOModel) -> CAMOModel:
+    """``model`` with its per-step decoder functions compiled by ``torch.compile`` (dynamic shapes: the
+    node and rollout counts change between batches). On this project's CPU: 1.11x per training step and
+    1.07x in inference, gradients within 1e-6 (relative L2) of eager and the same routes
+    (``results/camo/step_profile.md``); the first steps pay the compilation (tens of seconds)."""
+    if not isinstance(model, CAMOModel):
+        raise ValueError(f"compile_decoder compiles CAMO's sequential decoder; got a {type(model).__name__}")
+    for name in STEP_FUNCTIONS:
+        setattr(model, name, torch.compile(getattr(model, name), dynamic=True))
+    return model

@@ -32,6 +32,7 @@ from momtsp_env.atomic import atomic_write
 
 from .checkpoint import CheckpointError, build_model, load_model, load_weights, model_config, policy_name, read_checkpoint, save_checkpoint
 from .config import VALIDATION, CAMOConfig, Stage, TrainConfig
+from .model import compile_decoder as compile_model
 from .reinforce import BACKWARD_RANGE, train_step, world
 from .self_improve import LabelMap, ensure_labels, label_chunks, self_improve_step, store_for
 from .validation import score, validate, validation_sets
@@ -120,6 +121,7 @@ def train(
     progress: bool = True,
     wall_overrides: dict | None = None,
     label_map: LabelMap | None = None,
+    compile_decoder: bool = False,
 ) -> Path:
     """Train into ``out_dir``; returns the path of ``last.pt`` (see the module doc for the files).
 
@@ -135,8 +137,13 @@ def train(
         label_map: ``mode="self-improve"``: where the labels are computed (a pool's or Ray's map of
             :func:`camo.pseudo_labels.label_chunk`; default: in this process). Labels go to
             ``out_dir/labels``.
+        compile_decoder: compile CAMO's per-step decoder functions (:func:`camo.model.compile_decoder`;
+            the same gradients to float tolerance, so a run resumed with a different choice continues
+            to float tolerance, not bit for bit).
     """
     run = _Run(Path(out_dir), cfg, model_cfg, resume, init_from, device, wall_overrides)
+    if compile_decoder:
+        compile_model(run.model)
     return run.train(progress, label_map)
 
 

@@ -66,6 +66,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "default: --init-from's, else camo")
     parser.add_argument("--device", default=None, help="cpu, cuda, cuda:1 ... (default: cuda if available)")
     parser.add_argument("--threads", type=int, default=None, help="torch CPU threads")
+    parser.add_argument("--compile", action="store_true",
+                        help="compile CAMO's per-step decoder functions (torch.compile: 1.11x per step on this "
+                             "project's CPU, the same gradients to float tolerance; results/camo/step_profile.md)")
     parser.set_defaults(train_fields=add_dataclass_arguments(parser, TrainConfig, choices={"mode": MODES},
                                                              title="training (TrainConfig; defaults: the paper's)"))
     model = add_dataclass_arguments(parser, MOPARCOConfig, exclude=("clip",),
@@ -125,11 +128,12 @@ def run(args: argparse.Namespace) -> int:
         if args.resume:
             if model_fields or args.policy is not None:
                 raise ValueError(f"--resume continues the stored model config; drop {sorted(model_fields) or ['--policy']}")
-            path = train(args.out, resume=True, device=args.device, wall_overrides=train_fields, label_map=label_map)
+            path = train(args.out, resume=True, device=args.device, wall_overrides=train_fields, label_map=label_map,
+                         compile_decoder=args.compile)
         else:
             path = train(
                 args.out, TrainConfig(**train_fields), _model_config(args, config_cls, model_fields),
-                init_from=args.init_from, device=args.device, label_map=label_map,
+                init_from=args.init_from, device=args.device, label_map=label_map, compile_decoder=args.compile,
             )
     finally:
         if world > 1:

@@ -27,6 +27,7 @@ from pathlib import Path
 
 import torch
 
+from camo.model import compile_decoder
 from momtsp_env.atomic import atomic_write
 
 OUT = Path("results/camo/step_profile.md")
@@ -66,13 +67,6 @@ def _step_flops(model, cfg) -> float:
     return counter.get_total_flops()
 
 
-def _compiled(model):
-    """The model with its per-step decoder functions compiled (the encoder runs once per batch)."""
-    for name in ("agent_logits", "node_logits", "agent_keys"):
-        setattr(model, name, torch.compile(getattr(model, name), dynamic=True))
-    return model
-
-
 def profile(n: int, agents: int, instances: int, repeats: int) -> str:
     from camo.config import TrainConfig
     from camo.model import CAMOModel
@@ -96,7 +90,7 @@ def profile(n: int, agents: int, instances: int, repeats: int) -> str:
     rows = []
     for label, make, autocast in (("float32, eager (the loop as shipped)", fresh, False),
                                   ("bfloat16 autocast", fresh, True),
-                                  ("torch.compile of the decoder's per-step functions", lambda: _compiled(fresh()), False)):
+                                  ("torch.compile of the decoder's per-step functions", lambda: compile_decoder(fresh()), False)):
         model = make()
         start = time.process_time()
         _step(model, cfg, autocast)  # warm-up (and compilation)
@@ -144,7 +138,7 @@ def profile_inference(config: str, count: int, preferences: int, repeats: int) -
                                   ("torch.compile of the decoder's per-step functions", True, False)):
         model = load_model(DEFAULT_CHECKPOINT)
         if compiled:
-            _compiled(model)
+            compile_decoder(model)
         start = time.process_time()
         decode_instances(model, instances[:1], prefs[:2], bf16=bf16)  # warm-up (and compilation)
         warm = time.process_time() - start

@@ -114,6 +114,9 @@ class TrainConfig:
     """the start protocol: "depot" (the paper's: every rollout leaves the depot, agent 0's first target
     forced to K different targets); "rotate" (the calibration's control against POMO, one agent only:
     each of the n + 1 nodes made the depot once, one free rollout from each, the baseline their mean)."""
+    preference: tuple[float, float] | None = None
+    """REINFORCE: one fixed preference (w_total, w_makespan) for every step, normalised to sum 1 (the
+    calibration's makespan task: (0, 1)); None = a preference lam ~ U[0, 1]^2 per step (the paper)."""
     schedule: tuple[Stage, ...] = ()
     """optional curriculum overriding (n_min, n_max, starts) from a stage's epoch on."""
     max_rollouts: int = 2048
@@ -171,6 +174,13 @@ class TrainConfig:
             raise ValueError("TrainConfig.first='rotate' is the one-agent REINFORCE control (any node can be the "
                              f"depot only when no agent is told apart): need agents 1..1 and mode 'reinforce', got "
                              f"agents {self.agents_min}..{self.agents_max}, mode {self.mode!r}")
+        if self.preference is not None:
+            from momtsp_env import normalize_preference
+
+            object.__setattr__(self, "preference", tuple(float(v) for v in normalize_preference(self.preference)))
+            if self.mode != "reinforce":
+                raise ValueError(f"TrainConfig.preference fixes REINFORCE's preference; mode {self.mode!r} takes "
+                                 "its labels' preferences")
         if self.mode not in MODES:
             raise ValueError(f"TrainConfig.mode must be one of {MODES}, got {self.mode!r}")
         for name in ("labels_per_epoch", "label_rounds", "label_samples", "label_ls_neighbors"):
@@ -206,4 +216,6 @@ class TrainConfig:
         data = check_fields(cls, data)
         data["schedule"] = tuple(Stage(**s) for s in data.get("schedule", ()))
         data["val_sets"] = tuple(data.get("val_sets", _LEGACY_VAL_SETS))
+        if data.get("preference") is not None:
+            data["preference"] = tuple(data["preference"])
         return cls(**data)

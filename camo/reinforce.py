@@ -2,7 +2,7 @@
 Tchebycheff reward, the shared K-start baseline and the loss, back-propagated in memory-bounded chunks.
 
 Per step: one node count ``n ~ U{n_min..n_max}``, one agent count ``A ~ U{agents_min..agents_max}``
-and one preference ``lam ~ U[0, 1]^2`` for the whole batch (normalised to sum 1 before it reaches the
+and one preference ``lam ~ U[0, 1]^2`` (or the config's fixed ``preference``) for the whole batch (normalised to sum 1 before it reaches the
 model and the reward); ``batch_size`` uniform instances; ``K`` sampled rollouts per instance, agent
 0's first node forced to K different nodes (all n when ``starts = 0``). Reward ``R = -g_tc`` with
 ``g_tc = max_j lam_j f_j`` (ideal point z* = 0): maximising R minimises the Tchebycheff value. The
@@ -82,8 +82,10 @@ def sample_batch(cfg: TrainConfig, epoch: int, step: int, draws_per_step, device
     shared = seeded_generator(cfg.seed, epoch, step)
     n = int(torch.randint(n_min, n_max + 1, (1,), generator=shared))
     n_agents = int(torch.randint(cfg.agents_min, cfg.agents_max + 1, (1,), generator=shared))
-    lam = torch.rand(2, generator=shared)
+    lam = torch.rand(2, generator=shared)  # drawn even when fixed, so that the streams after it stay the same
     lam = lam / lam.sum() if lam.sum() > 0 else torch.full((2,), 0.5)
+    if cfg.preference is not None:
+        lam = torch.tensor(cfg.preference, dtype=lam.dtype)
     own = seeded_generator(cfg.seed, epoch, step, rank)
     b = max(1, cfg.batch_size // size)
     coords = torch.rand(b, n + 1, 2, generator=own)

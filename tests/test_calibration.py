@@ -13,7 +13,7 @@ from camo.checkpoint import load_model, model_config, save_checkpoint
 from camo.config import CAMOConfig, TrainConfig
 from camo.model import CAMOModel
 from camo.reinforce import depot_rotations, optimizer_step, reinforce_backward
-from experiments.scripts.calibrate_rl4co import camo_lengths
+from experiments.scripts.calibrate_rl4co import camo_costs
 
 TINY = CAMOConfig(embed_dim=16, n_heads=2, ff_hidden=32, n_layers=2)
 
@@ -79,14 +79,14 @@ def test_one_agent_lengths_are_tour_lengths_never_below_the_optimum():
     model = CAMOModel(dataclasses.replace(TINY, final_norm=True)).eval()
     coords = np.random.default_rng(0).random((3, 7, 2))
     for rotated in (False, True):
-        lengths = camo_lengths(model, coords, rotated=rotated)
+        lengths = camo_costs(model, coords, rotated=rotated)
         for c, length in zip(coords, lengths):
             best = min(_tour_length(c, p) for p in itertools.permutations(range(1, 7)))
             assert best - 1e-5 <= length <= 2 * np.sqrt(2) * 7
     # two targets: every tour has the same length, so the decoded one must be it, whichever node is the depot
     tiny = np.random.default_rng(2).random((4, 3, 2))
     for rotated in (False, True):
-        np.testing.assert_allclose(camo_lengths(model, tiny, rotated=rotated), [_tour_length(c, (1, 2)) for c in tiny],
+        np.testing.assert_allclose(camo_costs(model, tiny, rotated=rotated), [_tour_length(c, (1, 2)) for c in tiny],
                                    rtol=1e-5)
 
 
@@ -149,6 +149,9 @@ def test_the_rl4co_driver_writes_each_epoch_as_it_comes_and_says_how_to_resume(t
     """RL4CO runs in its own venv; the driver reads its JSON lines (a stand-in worker here)."""
     import experiments.scripts.calibrate_rl4co as cal
 
+    import shutil
+
+    shutil.copy(cal.testset_path("tsp"), tmp_path)  # the committed test set (making it takes the exact solver 100 s)
     monkeypatch.setattr(cal, "OUT", tmp_path)
     worker = tmp_path / "fake-python"
     worker.write_text('#!/bin/sh\necho "Lightning says hello"\n'
@@ -186,3 +189,34 @@ def test_the_compiled_decoder_decodes_as_eager():
     torch.testing.assert_close(outs[0].objectives, outs[1].objectives)
     with pytest.raises(ValueError, match="compiles CAMO's sequential decoder; got a MOPARCOModel"):
         compile_decoder(MOPARCOModel(MOPARCOConfig(**TINY.to_dict())))
+
+
+def test_a_fixed_preference_is_every_steps_and_leaves_the_instances_as_they_were():
+    from camo.reinforce import sample_batch
+
+    free, fixed = TrainConfig(), TrainConfig(preference=(0, 3))
+    assert fixed.preference == (0.0, 1.0)
+    for step in range(3):
+        a = sample_batch(free, 0, step, lambda n: 2, torch.device("cpu"))
+        b = sample_batch(fixed, 0, step, lambda n: 2, torch.device("cpu"))
+        assert torch.equal(b.preference, torch.tensor([0.0, 1.0])) and not torch.equal(a.preference, b.preference)
+        assert torch.equal(a.coords, b.coords) and torch.equal(a.uniforms, b.uniforms)
+    assert TrainConfig.from_dict(fixed.to_dict()) == fixed
+    with pytest.raises(ValueError, match="non-negative"):
+        TrainConfig(preference=(-1, 1))
+    with pytest.raises(ValueError, match="fixes REINFORCE's preference"):
+        TrainConfig(preference=(0, 1), mode="self-improve")
+
+
+def test_the_makespan_task_costs_are_never_below_the_exact_makespan():
+    from momtsp_env import Instance
+    from solvers.exact import exact_front
+
+    torch.manual_seed(2)
+    model = CAMOModel(TINY).eval()
+    coords = np.random.default_rng(5).random((3, 8, 2))
+    costs = camo_costs(model, coords, False, "mtsp2")
+    for c, cost in zip(coords, costs):
+        assert exact_front(Instance(c, 2))[0][:, 1].min() - 1e-5 <= cost < np.inf
+    with pytest.raises(ValueError, match="one agent only"):
+        camo_costs(model, coords, True, "mtsp2")

@@ -66,6 +66,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "default: --init-from's, else camo")
     parser.add_argument("--device", default=None, help="cpu, cuda, cuda:1 ... (default: cuda if available)")
     parser.add_argument("--threads", type=int, default=None, help="torch CPU threads")
+    parser.add_argument("--preference", default=None, metavar="W1,W2",
+                        help="REINFORCE with one fixed preference (w_total, w_makespan) for every step, e.g. 0,1 "
+                             "for the makespan alone (default: a random preference per step, the paper)")
     parser.add_argument("--compile", action="store_true",
                         help="compile CAMO's per-step decoder functions (torch.compile: 1.11x per step on this "
                              "project's CPU, the same gradients to float tolerance; results/camo/step_profile.md)")
@@ -74,6 +77,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     model = add_dataclass_arguments(parser, MOPARCOConfig, exclude=("clip",),
                                     title="model (CAMOConfig; comm_layers: MO-PARCO only; defaults: the paper's)")
     parser.set_defaults(model_fields=[f for f in model if f in _MODEL_FIELDS or f == "comm_layers"])
+
+
+def _numbers(text: str, flag: str) -> tuple[float, ...]:
+    try:
+        return tuple(float(v) for v in text.split(","))
+    except ValueError as exc:
+        raise ValueError(f"{flag} takes numbers separated by commas, got {text!r}") from exc
 
 
 def _policy(args: argparse.Namespace) -> str:
@@ -107,6 +117,8 @@ def run(args: argparse.Namespace) -> int:
     train_fields = dataclass_overrides(args, args.train_fields)
     if args.stage:
         train_fields["schedule"] = tuple(args.stage)
+    if args.preference:
+        train_fields["preference"] = _numbers(args.preference, "--preference")
     if args.val_sets:
         train_fields["val_sets"] = tuple(s.strip() for s in args.val_sets.split(",") if s.strip())
     model_fields = dataclass_overrides(args, args.model_fields)

@@ -1,6 +1,6 @@
-"""The calibration report (#39): every curve of ``results/camo/calibration/*.csv`` as one table
-(gap at the milestone budgets, with CPU seconds), one long csv and one plot, gap against training
-instances and against CPU seconds. ``python -m experiments.scripts.calibration_report``."""
+"""The calibration report (#39): every curve of ``results/camo/calibration/*.csv``, per task one table
+(gap at the milestone budgets, with CPU seconds) and one plot (gap against training instances and
+against CPU seconds), and one long csv. ``python -m experiments.scripts.calibration_report``."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from pathlib import Path
 
 from momtsp_env.atomic import atomic_write
 
-from .calibrate_rl4co import FIELDS, OUT, read_rows
+from .calibrate_rl4co import FIELDS, OUT, TASKS, read_rows
 
 #: the budgets the table reports (training instances, rounded: 10 k = 10,048 = one epoch)
 MILESTONES = {1: "10 k", 3: "30 k", 10: "100 k", 30: "300 k"}
@@ -28,16 +28,23 @@ HOW = """- RL4CO POMO, seed S (RL4CO 0.7.0 in `.venv-rl4co`: `python3 -m venv .v
   --instances-per-epoch 10048 --val-instances 0 --snapshot-every 1 --threads 1 --seed S --epochs E` (the loop
   before #39), plus `--final-norm --grad-clip 1.0` (the fixed loop), plus `--first rotate` (the control, trained
   POMO's way); then `python -m experiments.scripts.calibrate_rl4co camo --run DIR --label LABEL --name NAME --seed S`.
+- mtsp2 (two agents, the makespan alone): RL4CO's `AttentionModel(MTSPEnv(num_loc=21, 2 agents, cost_type="minmax"),
+  batch_size=64)` with its defaults (`... rl4co --task mtsp2 --seed S --epochs E`; RL4CO 0.7.0's POMO fails on
+  this env: its multi-start indexes past the 20 targets); CAMO with `--agents-min 2 --agents-max 2 --preference 0,1`
+  and the rest as above, decoded at preference (0, 1) (`... camo --task mtsp2 ...`).
 """
 
 
-def curves(folder: Path) -> dict[tuple[str, int], list[dict]]:
-    """``(label, seed) -> rows`` of every curve in ``folder``, epochs ascending."""
-    found: dict[tuple[str, int], list[dict]] = defaultdict(list)
+def curves(folder: Path) -> dict[str, dict[tuple[str, int], list[dict]]]:
+    """``task -> (label, seed) -> rows`` of every curve in ``folder``, epochs ascending (a row without a
+    task is a tsp row: the first curves predate the column)."""
+    found: dict[str, dict[tuple[str, int], list[dict]]] = defaultdict(lambda: defaultdict(list))
     for path in sorted(folder.glob("*.csv")):
         for row in read_rows(path):
-            found[(row["label"], int(row["seed"]))].append(row)
-    return {key: sorted(rows, key=lambda r: int(r["epoch"])) for key, rows in found.items()}
+            row["task"] = row.get("task") or "tsp"
+            found[row["task"]][(row["label"], int(row["seed"]))].append(row)
+    return {task: {key: sorted(rows, key=lambda r: int(r["epoch"])) for key, rows in by_key.items()}
+            for task, by_key in sorted(found.items(), key=lambda kv: list(TASKS).index(kv[0]))}
 
 
 def _cell(row: dict | None, column: str) -> str:
@@ -60,7 +67,7 @@ def table(found: dict[tuple[str, int], list[dict]]) -> str:
     return "\n".join(lines)
 
 
-def plot(found: dict[tuple[str, int], list[dict]], path: Path) -> None:
+def plot(found: dict[tuple[str, int], list[dict]], path: Path, title: str) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -86,36 +93,47 @@ def plot(found: dict[tuple[str, int], list[dict]], path: Path) -> None:
         ax.yaxis.set_minor_formatter(FuncFormatter(lambda v, _: f"{v:g}" if f"{v:g}".lstrip("0.")[:1] in ("2", "3", "5") else ""))
         ax.set_xlabel(xlabel)
         ax.grid(True, which="both", alpha=0.3)
-    axes[0].set_ylabel("greedy gap to the optimum (%), 100 TSP instances")
+    axes[0].set_ylabel("greedy gap to the optimum (%), 100 test instances")
     axes[0].legend(fontsize=7)
-    fig.suptitle("21-city TSP (one agent): CAMO's loop beside RL4CO's POMO")
+    fig.suptitle(title)
     fig.tight_layout()
     atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=120))
     plt.close(fig)
 
 
+#: per task: the plot's file and title, and the table's heading
+TITLES = {"tsp": ("calibration.png", "20 targets and the depot, one agent (TSP): CAMO's loop beside RL4CO's POMO"),
+          "mtsp2": ("calibration-mtsp2.png", "20 targets, two agents, the makespan alone: CAMO's loop beside RL4CO's AM")}
+
+
 def write_report(folder: Path = OUT) -> Path:
-    """``calibration.md``, ``.csv`` and ``.png`` beside ``folder``; returns the md's path."""
+    """``calibration.md``, ``.csv`` and a png per task beside ``folder``; returns the md's path."""
     found = curves(folder)
     base = folder.parent / "calibration"
     text = io.StringIO()
     writer = csv.DictWriter(text, fieldnames=FIELDS, extrasaction="ignore")
     writer.writeheader()
-    for rows in found.values():
-        writer.writerows(rows)
+    for by_key in found.values():
+        for rows in by_key.values():
+            writer.writerows(rows)
     atomic_write(base.with_suffix(".csv"), lambda f: f.write(text.getvalue().encode()))
-    plot(found, base.with_suffix(".png"))
+    sections = []
+    for task, by_key in found.items():
+        png, title = TITLES[task]
+        plot(by_key, folder.parent / png, title)
+        sections.append(f"## {title}\n\n{table(by_key)}\n\n![curves]({png})\n")
     md = base.with_suffix(".md")
     body = (
-        "# CAMO's loop held against RL4CO's POMO (#39)\n\n"
+        "# CAMO's loop held against RL4CO (#39)\n\n"
         "Written by `python -m experiments.scripts.calibration_report` from the curves in `results/camo/calibration/`\n"
-        "(`python -m experiments.scripts.calibrate_rl4co --help` says how each is made). Task: 20 uniform targets and\n"
-        "the depot, one agent; test: 100 instances (seed 9100), optima from the project's exact solver. Each cell:\n"
-        "mean gap of greedy decoding to the optimum, and the training process's CPU seconds (one thread) at that\n"
-        "budget. `own` protocol: RL4CO K = 21 starts (every node first); CAMO K = 20 (depot first, the first target\n"
-        "forced to each target). `every node the depot`: CAMO decoded POMO's way (each node made the depot once,\n"
-        "one free greedy rollout each, best of 21).\n\n"
-        f"{table(found)}\n\n![curves](calibration.png)\n\n## How each curve was made (one thread each)\n\n{HOW}"
+        "(`python -m experiments.scripts.calibrate_rl4co --help` says how each is made). Test: 100 instances of 20\n"
+        "uniform targets and the depot (seed 9100), optima from the project's exact solver (one agent: the tour; two:\n"
+        "the least makespan of the exact front). Each cell: mean gap of greedy decoding to the optimum, and the training\n"
+        "process's CPU seconds (one thread) at that budget. `own` protocol: RL4CO's POMO K = 21 starts (every node\n"
+        "first), its AM one greedy rollout; CAMO K = 20 (depot first, the first target forced to each target).\n"
+        "`every node the depot` (one agent): CAMO decoded POMO's way (each node made the depot once, one free greedy\n"
+        "rollout each, best of 21).\n\n"
+        + "\n".join(sections) + f"\n## How each curve was made (one thread each)\n\n{HOW}"
     )
     atomic_write(md, lambda f: f.write(body.encode()))
     return md

@@ -1,13 +1,17 @@
-"""RL4CO's POMO on the calibration TSP, run inside RL4CO's own venv (it imports nothing of this project).
+"""RL4CO on the calibration tasks, run inside RL4CO's own venv (it imports nothing of this project).
 
-Trains ``POMO(TSPEnv(num_loc=21), batch_size=64)`` with RL4CO's documented defaults (Adam 1e-4, shared
-K-start baseline, K = 21 starts, its trainer's gradient clipping at 1.0) under ``RL4COTrainer`` on the
+``--task tsp``: ``POMO(TSPEnv(num_loc=21), batch_size=64)`` with RL4CO's documented defaults (Adam 1e-4,
+shared K-start baseline, K = 21 starts). ``--task mtsp2``: two agents on the makespan alone,
+``MTSPEnv(num_loc=21, 2 agents, cost_type="minmax")``; POMO does not run on it (RL4CO 0.7.0's
+multi-start indexes past its 20 targets), so RL4CO's Attention Model with its defaults trains it
+(``AttentionModel(env, batch_size=64)``: rollout baseline, Adam 1e-4) and decodes greedily. Both under
+its trainer's gradient clipping at 1.0, ``RL4COTrainer`` on the
 CPU in float32 (the trainer's default "16-mixed" falls back to bf16-mixed on a CPU, emulated on one
 without bfloat16 instructions; CAMO's loop trains in float32 too), one epoch = ``--instances-per-epoch`` fresh instances of RL4CO's own generator (seeded). After
 every epoch it prints one JSON line ``{"epoch", "instances", "cpu_s"[, "gap_pct", "lengths"]}`` on
 stdout: ``cpu_s`` is this process's CPU time spent training (the evaluations' time left out), and
-at the ``--eval-epochs`` the greedy multi-start tour lengths (K = 21, no augmentation) of the test
-set's instances. The driver (:mod:`experiments.scripts.calibrate_rl4co`) reads those lines and writes
+at the ``--eval-epochs`` the greedy costs of the test set's instances (tsp: the tour length, best of
+K = 21 starts, no augmentation; mtsp2: the makespan of one greedy rollout). The driver (:mod:`experiments.scripts.calibrate_rl4co`) reads those lines and writes
 the curve. A Lightning checkpoint after every epoch (``--dir/last.ckpt``) lets a killed run resume.
 """
 
@@ -23,25 +27,33 @@ import numpy as np
 import torch
 
 
-def _evaluate(model, env, coords: np.ndarray) -> np.ndarray:
-    """Greedy multi-start tour lengths ``(I,)`` of ``coords: (I, 21, 2)`` (best of the 21 starts)."""
+def _evaluate(model, env, coords: np.ndarray, task: str) -> np.ndarray:
+    """Greedy costs ``(I,)`` of ``coords: (I, 21, 2)`` (depot row 0): tsp the best of the 21 starts' tour
+    lengths, mtsp2 one rollout's makespan."""
     from tensordict import TensorDict
     from rl4co.utils.ops import unbatchify
 
     model.policy.eval()
+    data = {"locs": torch.as_tensor(coords, dtype=torch.float32)}
+    if task == "mtsp2":
+        data["num_agents"] = torch.full((len(coords),), 2)
     with torch.inference_mode():
-        td = env.reset(TensorDict({"locs": torch.as_tensor(coords, dtype=torch.float32)}, batch_size=[len(coords)]))
-        starts = env.get_num_starts(td)
-        out = model.policy(td, env, phase="test", decode_type="multistart_greedy", num_starts=starts)
-        reward = unbatchify(out["reward"], starts)  # (I, K)
+        td = env.reset(TensorDict(data, batch_size=[len(coords)]))
+        if task == "tsp":
+            starts = env.get_num_starts(td)
+            out = model.policy(td, env, phase="test", decode_type="multistart_greedy", num_starts=starts)
+            reward = unbatchify(out["reward"], starts).max(dim=1).values  # (I,)
+        else:
+            reward = model.policy(td, env, phase="test", decode_type="greedy")["reward"]
     model.policy.train()
-    return -reward.max(dim=1).values.double().numpy()
+    return -reward.double().numpy()
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--dir", required=True, help="where the Lightning checkpoints go (resumed from last.ckpt)")
-    parser.add_argument("--testset", required=True, help="npz with coords (I, 21, 2) and opt (I,)")
+    parser.add_argument("--testset", required=True, help="npz with coords (I, 21, 2) and opt (I,), the optimal costs")
+    parser.add_argument("--task", default="tsp", choices=["tsp", "mtsp2"])
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--epochs", type=int, default=30)
     parser.add_argument("--instances-per-epoch", type=int, default=10_048)
@@ -49,16 +61,22 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     import lightning.pytorch as pl
-    from rl4co.envs import TSPEnv
-    from rl4co.models import POMO
+    from rl4co.envs import MTSPEnv, TSPEnv
+    from rl4co.models import POMO, AttentionModel
     from rl4co.utils import RL4COTrainer
 
     test = np.load(args.testset)
     coords, opt = test["coords"], test["opt"]
     eval_epochs = {int(e) for e in args.eval_epochs.split(",") if e.strip()}
     pl.seed_everything(args.seed, workers=True, verbose=False)
-    env = TSPEnv(generator_params={"num_loc": coords.shape[1]})
-    model = POMO(env, batch_size=64, train_data_size=args.instances_per_epoch, val_data_size=64)
+    sizes = {"batch_size": 64, "train_data_size": args.instances_per_epoch, "val_data_size": 64}
+    if args.task == "tsp":
+        env = TSPEnv(generator_params={"num_loc": coords.shape[1]})
+        model = POMO(env, **sizes)
+    else:
+        env = MTSPEnv(generator_params={"num_loc": coords.shape[1], "min_num_agents": 2, "max_num_agents": 2},
+                      cost_type="minmax")
+        model = AttentionModel(env, **sizes)
 
     class Curve(pl.Callback):
         """Prints an epoch's row; keeps the training CPU seconds (without evaluations) across resumes."""
@@ -80,7 +98,7 @@ def main(argv: list[str] | None = None) -> int:
             row = {"epoch": epoch, "instances": epoch * args.instances_per_epoch, "cpu_s": round(self.cpu_s(), 1)}
             if epoch in eval_epochs:
                 t0 = time.process_time()
-                lengths = _evaluate(pl_module, env, coords)
+                lengths = _evaluate(pl_module, env, coords, args.task)
                 self.eval_cpu += time.process_time() - t0
                 row.update(gap_pct=float(np.mean(lengths / opt - 1) * 100), lengths=lengths.round(6).tolist())
             print(json.dumps(row), flush=True)

@@ -2,8 +2,8 @@
 Tchebycheff reward, the shared K-start baseline and the loss, back-propagated in memory-bounded chunks.
 
 Per step: one node count ``n ~ U{n_min..n_max}``, one agent count ``A ~ U{agents_min..agents_max}``
-and one preference ``lam ~ U[0, 1]^2`` (or the config's fixed ``preference``) for the whole batch (normalised to sum 1 before it reaches the
-model and the reward); ``batch_size`` uniform instances; ``K`` sampled rollouts per instance, agent
+and one preference ``lam ~ U[0, 1]^2`` (or the config's fixed ``preference``) for the whole batch
+(normalised to sum 1 before it reaches the model and the reward); ``batch_size`` uniform instances; ``K`` sampled rollouts per instance, agent
 0's first node forced to K different nodes (all n when ``starts = 0``). Reward ``R = -g_tc`` with
 ``g_tc = max_j lam_j f_j`` (ideal point z* = 0): maximising R minimises the Tchebycheff value. The
 baseline is the mean R of an instance's K rollouts; loss ``-mean((R - R_b) * log p)``. With
@@ -31,8 +31,8 @@ import torch.distributed as dist
 from .config import TrainConfig
 from .tchebycheff import tchebycheff
 
-__all__ = ["BACKWARD_RANGE", "Batch", "depot_rotations", "sample_batch", "seeded_generator", "reinforce_backward", "train_step",
-           "optimizer_step", "world"]
+__all__ = ["BACKWARD_RANGE", "Batch", "depot_rotations", "sample_batch", "seeded_generator", "reinforce_backward",
+           "train_step", "optimizer_step", "world"]
 
 #: profiler range around backward and the optimizer step (the bench reports its share)
 BACKWARD_RANGE = "camo.backward_and_step"

@@ -1,18 +1,21 @@
 """RL4CO on the calibration tasks, run inside RL4CO's own venv (it imports nothing of this project).
 
-``--task tsp``: ``POMO(TSPEnv(num_loc=21), batch_size=64)`` with RL4CO's documented defaults (Adam 1e-4,
-shared K-start baseline, K = 21 starts). ``--task mtsp2``: two agents on the makespan alone,
+``--task tsp``: ``POMO(TSPEnv(num_loc=21), batch_size=64)`` with RL4CO's documented defaults (Adam
+1e-4, shared K-start baseline, K = 21 starts). ``--task mtsp2``: two agents on the makespan alone,
 ``MTSPEnv(num_loc=21, 2 agents, cost_type="minmax")``; POMO does not run on it (RL4CO 0.7.0's
 multi-start indexes past its 20 targets), so RL4CO's Attention Model with its defaults trains it
-(``AttentionModel(env, batch_size=64)``: rollout baseline, Adam 1e-4) and decodes greedily. Both under
-its trainer's gradient clipping at 1.0, ``RL4COTrainer`` on the
-CPU in float32 (the trainer's default "16-mixed" falls back to bf16-mixed on a CPU, emulated on one
-without bfloat16 instructions; CAMO's loop trains in float32 too), one epoch = ``--instances-per-epoch`` fresh instances of RL4CO's own generator (seeded). After
-every epoch it prints one JSON line ``{"epoch", "instances", "cpu_s"[, "gap_pct", "lengths"]}`` on
-stdout: ``cpu_s`` is this process's CPU time spent training (the evaluations' time left out), and
-at the ``--eval-epochs`` the greedy costs of the test set's instances (tsp: the tour length, best of
-K = 21 starts, no augmentation; mtsp2: the makespan of one greedy rollout). The driver (:mod:`experiments.scripts.calibrate_rl4co`) reads those lines and writes
-the curve. A Lightning checkpoint after every epoch (``--dir/last.ckpt``) lets a killed run resume.
+(``AttentionModel(env, batch_size=64)``: rollout baseline, Adam 1e-4) and decodes greedily.
+
+Both train under ``RL4COTrainer`` (its gradient clipping at 1.0) on the CPU in float32: the trainer's
+default "16-mixed" falls back to bf16-mixed on a CPU, emulated on one without bfloat16 instructions,
+and CAMO's loop trains in float32 too. One epoch = ``--instances-per-epoch`` fresh instances of
+RL4CO's own generator (seeded). After every epoch it prints one JSON line ``{"epoch", "instances",
+"cpu_s"[, "gap_pct", "lengths"]}`` on stdout: ``cpu_s`` is this process's CPU time spent training
+(the evaluations' time left out), and at the ``--eval-epochs`` the greedy costs of the test set's
+instances (tsp: the tour length, best of K = 21 starts, no augmentation; mtsp2: the makespan of one
+greedy rollout). The driver (:mod:`experiments.scripts.calibrate_rl4co`) reads those lines and
+writes the curve. A Lightning checkpoint after every epoch (``--dir/last.ckpt``) lets a killed run
+resume.
 """
 
 from __future__ import annotations

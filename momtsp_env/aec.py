@@ -27,7 +27,12 @@ action and the rule. ``"stay"`` (for clients that sample without masks, such as 
 modules): the agent stays where it is, the team reward of the step is 0, ``infos[agent]
 ["illegal_action"]`` is True, and the turn rule picks the next agent. ``max_steps``: the episode is
 truncated (``truncations``) after this many steps; by default ``4 (n + A)`` under ``"stay"``, none
-under ``"raise"`` (:func:`momtsp_env.reset.step_limit`).
+under ``"raise"`` (:func:`momtsp_env.reset.step_limit`). A truncated episode is charged for the plan
+it left unfinished: the truncating step's reward adds ``F_t - B``, where ``B`` is an upper bound on
+the ``(f1, f2)`` of every plan that completes it (:meth:`momtsp_env.game.MomtspGame.completion_bound`;
+``infos[agent]["completion_bound"]`` on that step), so each agent's episode sum is ``-B`` and no
+truncated play (doing nothing included) scores better than a legal play that finishes from the same
+state. :meth:`raw_env.charged_objectives` is ``B`` then, the objectives travelled before.
 
 ## Reward
 A team reward: after every step each agent receives ``-(F_t - F_{t-1})`` where ``F_t`` is
@@ -215,6 +220,11 @@ class raw_env(RenderMixin, AECEnv, EzPickle):
         """(total, longest) distance travelled so far, ``(2,)`` float64; ``(f1, f2)`` at the end."""
         return self._objectives.copy()
 
+    def charged_objectives(self) -> np.ndarray:
+        """``(2,)`` float64, minus what the rewards sum to so far: :meth:`current_objectives`, or after a
+        truncation its completion bound (:meth:`momtsp_env.game.MomtspGame.completion_bound`)."""
+        return self.game.charged()
+
     def select_agent(self, agent: str) -> None:
         """Make ``agent`` the next to act (overriding the turn rule for this step).
 
@@ -254,16 +264,20 @@ class raw_env(RenderMixin, AECEnv, EzPickle):
             self._update_obs(moved, act)
         else:
             reward = np.zeros(2, dtype=np.float32)
+        self._steps += 1
+        cut = not game.done and self.max_steps is not None and self._steps >= self.max_steps
+        if cut:  # the rest of the plan is charged at its bound: stopping early never beats finishing
+            reward = reward + (self._objectives - game.truncate()).astype(np.float32)
         self.rewards = dict(zip(self.agents, _rows(reward, len(self.agents))))
         self.infos = self._infos(illegal=agent if act is None else None)
-        self._steps += 1
         if game.done:
             for name in self.agents:
                 self.terminations[name] = True
         else:
-            if self.max_steps is not None and self._steps >= self.max_steps:
+            if cut:
                 for name in self.agents:
                     self.truncations[name] = True
+                    self.infos[name]["completion_bound"] = game.bound.astype(np.float32)
             self.agent_selection = self.possible_agents[game.next_agent(index)]
         self._accumulate_rewards()
         if self.render_mode == "human":

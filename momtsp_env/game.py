@@ -62,6 +62,7 @@ class MomtspGame:
             self._start_from(situation)
         self.remaining = n - int(self.visited.sum())
         self.active = a - int(self.finished.sum())
+        self.bound: np.ndarray | None = None  # the completion bound charged at a truncation (:meth:`truncate`)
         # node part of every unfinished agent's mask: 1 for unvisited nodes
         self._open = (~self.visited).astype(np.int8)
         self._open[0] = 0
@@ -86,6 +87,32 @@ class MomtspGame:
     def objectives(self) -> np.ndarray:
         """``(total, max)`` of the lengths travelled so far; ``(f1, f2)`` once :attr:`done`."""
         return objectives_from_lengths(self.lengths)
+
+    def completion_bound(self) -> np.ndarray:
+        """``(2,)`` float64: an upper bound on the ``(f1, f2)`` of every plan that completes the play from here.
+
+        Every move still to come (a visit per remaining target, a return per unfinished agent) is at most
+        ``D``, the longest entry of :attr:`dist` (from any row an agent can stand on to any node), so
+        ``f1 <= travelled + (remaining + unfinished) D``, and every unfinished agent's final length is at most
+        its length + ``(remaining + 1) D`` (a finished agent's is its length). Once :attr:`done`, the objectives.
+        """
+        if self.done:
+            return self.objectives()
+        far = float(self.dist.max())
+        total = float(self.lengths.sum()) + (self.remaining + self.active) * far
+        final = np.where(self.finished, self.lengths, self.lengths + (self.remaining + 1) * far)
+        return np.array([total, float(final.max())])
+
+    def truncate(self) -> np.ndarray:
+        """End the play unfinished: :attr:`bound` becomes :meth:`completion_bound` (what a truncated episode
+        is charged, so that stopping early never beats finishing); returns it."""
+        self.bound = self.completion_bound()
+        return self.bound
+
+    def charged(self) -> np.ndarray:
+        """``(2,)``: what the envs' rewards have charged so far, negated: the objectives travelled, or after
+        :meth:`truncate` the completion bound."""
+        return self.objectives() if self.bound is None else self.bound.copy()
 
     def action_mask(self, agent: int) -> np.ndarray:
         """Legal actions of ``agent`` as ``(n+1,)`` int8 (all zeros for a finished agent)."""

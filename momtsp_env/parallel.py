@@ -39,6 +39,9 @@ Same instance, feasibility rules, vector team reward and observation layout as t
   says so (for harnesses that sample without masks, such as PettingZoo's parallel seed test).
 - ``max_steps``: the episode is truncated (PettingZoo ``truncations``) after this many steps; by
   default ``4 (n + A)`` under ``"stay"``, none under ``"raise"`` (:func:`momtsp_env.reset.step_limit`).
+  The truncating step charges the unfinished plan at an upper bound of every completion (as the AEC
+  env: ``infos[agent]["completion_bound"]``, :meth:`parallel_raw_env.charged_objectives`), so no
+  truncated play scores better than a legal play that finishes from the same state.
 
 Rewards: after every step each agent receives ``-(F_t - F_{t-1})`` with ``F_t`` the (total, longest)
 distance travelled so far, so each agent's episode sum is ``-(f1, f2)`` and ``replay`` of the final
@@ -156,14 +159,19 @@ class parallel_raw_env(RenderMixin, ParallelEnv, EzPickle):
         game.apply_joint(moves)
         previous, self._objectives = self._objectives, game.objectives()
         reward = (previous - self._objectives).astype(np.float32)
-        rewards = {name: reward.copy() for name in self.agents}
         done = game.done
         self._steps += 1
         cut = not done and self.max_steps is not None and self._steps >= self.max_steps
+        if cut:  # the rest of the plan is charged at its bound: stopping early never beats finishing
+            reward = reward + (self._objectives - game.truncate()).astype(np.float32)
+        rewards = {name: reward.copy() for name in self.agents}
         terminations = {name: done for name in self.agents}
         truncations = {name: cut for name in self.agents}
         observations = self._observations()
         infos = self._infos(moves, illegal)
+        if cut:
+            for info in infos.values():
+                info["completion_bound"] = game.bound.astype(np.float32)
         if done or cut:
             self.agents = []
         if self.render_mode == "human":
@@ -212,6 +220,11 @@ class parallel_raw_env(RenderMixin, ParallelEnv, EzPickle):
     def current_objectives(self) -> np.ndarray:
         """(total, longest) distance travelled so far, ``(2,)`` float64; ``(f1, f2)`` at the end."""
         return self._objectives.copy()
+
+    def charged_objectives(self) -> np.ndarray:
+        """``(2,)`` float64, minus what the rewards sum to so far: :meth:`current_objectives`, or after a
+        truncation its completion bound (:meth:`momtsp_env.game.MomtspGame.completion_bound`)."""
+        return self.game.charged()
 
 
 def parallel_env(**kwargs: Any) -> parallel_raw_env:

@@ -3,7 +3,9 @@
 With a scalarisation ``g`` (to be minimised) and ``F_t`` the (total, longest) distance travelled
 after step ``t``, each step's reward is ``g(F_{t-1}) - g(F_t)``, the same for every agent. The
 episode sum is ``g(0) - g(f1, f2)``: ``-g`` of the final solution when ``g(0) = 0`` (weighted sum,
-or Tchebycheff with the ideal point at the origin, the default).
+or Tchebycheff with the ideal point at the origin, the default). A truncated episode's last step
+charges the env's completion bound ``B`` instead of ``F_t`` (the env's ``charged_objectives()``), so its
+sum is ``-g(B)``, below that of any finished play from the same state (``g`` is monotone).
 
 ``weights=None`` uses each episode's preference (``env.unwrapped.preference``, part of the
 observation), for preference-conditioned training. Given weights are also passed to ``reset`` as
@@ -52,7 +54,7 @@ class _Scalarized:
     def _g(self) -> float:
         base = self.env.unwrapped
         preference = base.preference if self.weights is None else self.weights
-        return float(self.scalarize(base.current_objectives(), preference))
+        return float(self.scalarize(base.charged_objectives(), preference))
 
     def _reset_options(self, options: dict[str, Any] | None) -> dict[str, Any]:
         options = dict(options or {})

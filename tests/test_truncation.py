@@ -1,0 +1,136 @@
+"""A truncated episode is charged for the plan it left unfinished (#41 item 1): doing nothing under
+``illegal_action="stay"`` must never beat a legal play, in both envs and through the scalar wrappers."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import momtsp_env
+from momtsp_env.game import MomtspGame
+from momtsp_env.wrappers import ParallelTchebycheffReward, TchebycheffReward
+
+
+def _random_parallel_play(env, rng) -> tuple[np.ndarray, float | None]:
+    """Random legal joint actions to the end; returns the vector return of agent_0 (and the scalar one for a
+    wrapped env)."""
+    base = env.unwrapped
+    total, scalar = np.zeros(2), 0.0
+    while env.agents:
+        masks = base._masks()
+        actions = {a: int(rng.choice(np.flatnonzero(masks[base._index[a]]))) for a in env.agents}
+        _, rewards, *_ = env.step(actions)
+        value = rewards["agent_0"]
+        if np.ndim(value):
+            total += value
+        else:
+            scalar += value
+    return total, scalar
+
+
+def _nothing_parallel(env) -> tuple[np.ndarray, float, dict]:
+    total, scalar, info = np.zeros(2), 0.0, {}
+    while env.agents:
+        _, rewards, _, trunc, infos = env.step({a: env.unwrapped.n_nodes + 1 for a in env.agents})  # out of range
+        value = rewards["agent_0"]
+        if np.ndim(value):
+            total += value
+        else:
+            scalar += value
+        info = infos["agent_0"]
+    assert all(trunc.values())
+    return total, scalar, info
+
+
+@pytest.mark.parametrize("seed", [0, 3, 7])
+def test_doing_nothing_in_the_parallel_env_never_beats_a_legal_play(seed):
+    rng = np.random.default_rng(seed)
+    env = momtsp_env.parallel_env(n_nodes=10, n_agents=3, illegal_action="stay")
+    env.reset(seed=seed)
+    nothing, _, info = _nothing_parallel(env)
+    np.testing.assert_allclose(nothing, -info["completion_bound"], rtol=1e-5)
+    np.testing.assert_allclose(env.unwrapped.charged_objectives(), info["completion_bound"], rtol=1e-6)
+    for _ in range(30):
+        env.reset(seed=seed)
+        legal, _ = _random_parallel_play(env, rng)
+        assert (legal >= nothing).all(), (legal, nothing)  # every objective: a legal play is never worse
+    wrapped = ParallelTchebycheffReward(momtsp_env.parallel_env(n_nodes=10, n_agents=3, illegal_action="stay"),
+                                        weights=(0.5, 0.5))
+    wrapped.reset(seed=seed)
+    _, scalar_nothing, _ = _nothing_parallel(wrapped)
+    for _ in range(30):
+        wrapped.reset(seed=seed)
+        _, scalar = _random_parallel_play(wrapped, rng)
+        assert scalar > scalar_nothing
+    assert scalar_nothing < 0  # the issue's probe returned 0.0
+
+
+def _aec_play(env, rng, legal: bool) -> tuple[np.ndarray, float, dict]:
+    base = env.unwrapped
+    vector, scalar, info = np.zeros(2), 0.0, {}
+    for agent in env.agent_iter():
+        _, reward, terminated, truncated, info = env.last()
+        if agent == "agent_0":
+            if np.ndim(reward):
+                vector += reward
+            else:
+                scalar += reward
+        if terminated or truncated:
+            env.step(None)
+            continue
+        if legal:
+            env.step(int(rng.choice(np.flatnonzero(base.game.action_mask(base._index[agent])))))
+        else:
+            env.step(base.n_nodes + 1)
+    return vector, scalar, info
+
+
+@pytest.mark.parametrize("seed", [1, 4])
+def test_doing_nothing_in_the_aec_env_never_beats_a_legal_play(seed):
+    rng = np.random.default_rng(seed)
+    env = momtsp_env.env(n_nodes=8, n_agents=2, illegal_action="stay")
+    env.reset(seed=seed)
+    nothing, _, info = _aec_play(env, rng, legal=False)
+    np.testing.assert_allclose(nothing, -info["completion_bound"], rtol=1e-5)
+    for _ in range(20):
+        env.reset(seed=seed)
+        legal, _, _ = _aec_play(env, rng, legal=True)
+        assert (legal >= nothing).all()
+    wrapped = TchebycheffReward(momtsp_env.env(n_nodes=8, n_agents=2, illegal_action="stay"), weights=(0.3, 0.7))
+    wrapped.reset(seed=seed)
+    _, scalar_nothing, _ = _aec_play(wrapped, rng, legal=False)
+    for _ in range(20):
+        wrapped.reset(seed=seed)
+        _, scalar, _ = _aec_play(wrapped, rng, legal=True)
+        assert scalar > scalar_nothing
+
+
+def _random_moves(game: MomtspGame, rng, count: int) -> list[tuple[int, int]]:
+    """Up to ``count`` random legal moves applied to ``game``; returns them."""
+    moves = []
+    while len(moves) < count and not game.done:
+        agent = int(rng.choice(np.flatnonzero(~game.finished)))
+        legal = np.flatnonzero(game.action_mask(agent))
+        if legal.size:
+            action = int(rng.choice(legal))
+            game.apply(agent, action)
+            moves.append((agent, action))
+    return moves
+
+
+def test_the_completion_bound_dominates_every_completion_from_any_state():
+    rng = np.random.default_rng(0)
+    for trial in range(40):
+        n, a = int(rng.integers(1, 9)), int(rng.integers(1, 4))
+        inst = momtsp_env.uniform(n, a, seed=trial)
+        game = MomtspGame(inst)
+        prefix = _random_moves(game, rng, int(rng.integers(0, n + a)))
+        bound = game.completion_bound()
+        for _ in range(10):  # random legal completions of that state
+            again = MomtspGame(inst)
+            for agent, action in prefix:
+                again.apply(agent, action)
+            _random_moves(again, rng, 10 * (n + a))
+            assert again.done and (again.objectives() <= bound + 1e-9).all(), (again.objectives(), bound)
+        if game.done:
+            np.testing.assert_array_equal(bound, game.objectives())

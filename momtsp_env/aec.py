@@ -6,6 +6,7 @@
 | Action space | ``Discrete(n+1)``: 0 = return to the depot and finish, ``i`` = go to node ``i`` |
 | Observation space | ``Dict(observation=Box(float32, (3(n+1) + 5A + 2,)), action_mask=Box(int8, (n+1,)))`` |
 | Reward space | ``Box(-inf, 0, (2,), float32)``: ``-(delta total length, delta makespan)`` |
+| State space | ``Box(float32, (3(n+1) + 4A + 2,))``: ``state()``, the observation without the ``self`` one-hot |
 | Import | ``momtsp_env.env(n_nodes=20, n_agents=2)`` |
 
 ## Observation
@@ -134,6 +135,7 @@ class raw_env(RenderMixin, AECEnv, EzPickle):
         self.action_spaces = {a: act_space for a in self.possible_agents}
         rew_space = gymnasium.spaces.Box(-np.inf, 0.0, (2,), np.float32)
         self.reward_spaces = {a: rew_space for a in self.possible_agents}
+        self.state_space = self._format.state_space()
         self.np_random, _ = seeding.np_random(None)
         self.game: MomtspGame | None = None
         self.instance: Instance | None = None
@@ -198,6 +200,12 @@ class raw_env(RenderMixin, AECEnv, EzPickle):
         # every agent is in play until the episode ends (all terminate at once, the dead steps come
         # after), so one add to the block equals PettingZoo's loop over self.rewards
         self._cum_block += self.rewards[self.possible_agents[0]]
+
+    def state(self) -> np.ndarray:
+        """The global state (:attr:`state_space`): the observation without any agent's ``self`` one-hot."""
+        if self.game is None:
+            raise ValueError("state() before reset()")
+        return self._format.state(self._obs)
 
     def observe(self, agent: str):
         obs = self._obs.copy()

@@ -6,6 +6,7 @@
 | Action space | ``Discrete(n+1)``: 0 = return to the depot and finish, ``i`` = go to node ``i`` |
 | Observation space | as the AEC env: ``Dict(observation=Box(float32), action_mask=Box(int8, (n+1,)))`` |
 | Reward space | ``Box(-inf, 0, (2,), float32)``: ``-(delta total length, delta makespan)`` |
+| State space | as the AEC env: ``state()``, the observation without the ``self`` one-hot (centralised critics) |
 | Import | ``momtsp_env.parallel_env(n_nodes=20, n_agents=2)`` |
 
 Same instance, feasibility rules, vector team reward and observation layout as the AEC env
@@ -51,7 +52,6 @@ so far (float32), the final ``(f1, f2)`` at termination.
 
 from __future__ import annotations
 
-import functools
 from typing import Any
 
 import gymnasium
@@ -96,6 +96,9 @@ class parallel_raw_env(RenderMixin, ParallelEnv, EzPickle):
         self._obs_space = self._format.space()
         self._act_space = gymnasium.spaces.Discrete(self.n_nodes + 1)
         self._rew_space = gymnasium.spaces.Box(-np.inf, 0.0, (2,), np.float32)
+        self.observation_spaces = {a: self._obs_space for a in self.possible_agents}
+        self.action_spaces = {a: self._act_space for a in self.possible_agents}
+        self.state_space = self._format.state_space()
         self.np_random, _ = seeding.np_random(None)
         self.game: MomtspGame | None = None
         self.instance: Instance | None = None
@@ -103,13 +106,17 @@ class parallel_raw_env(RenderMixin, ParallelEnv, EzPickle):
         self._priority: np.ndarray | None = None
         self._figure = None
 
-    @functools.lru_cache(maxsize=None)  # noqa: B019 - one space object per agent, as PettingZoo asks
     def observation_space(self, agent: str) -> gymnasium.spaces.Space:
-        return self._obs_space
+        return self.observation_spaces[agent]
 
-    @functools.lru_cache(maxsize=None)  # noqa: B019
     def action_space(self, agent: str) -> gymnasium.spaces.Space:
-        return self._act_space
+        return self.action_spaces[agent]
+
+    def state(self) -> np.ndarray:
+        """The global state (:attr:`state_space`): the observation without any agent's ``self`` one-hot."""
+        if self.game is None:
+            raise ValueError("state() before reset()")
+        return self._format.state(self._vector())
 
     def reward_space(self, agent: str) -> gymnasium.spaces.Space:
         """``Box((2,), float32)``: negated increments of (total length, makespan)."""
@@ -178,15 +185,20 @@ class parallel_raw_env(RenderMixin, ParallelEnv, EzPickle):
             self.render()
         return observations, rewards, terminations, truncations, infos
 
-    def _observations(self) -> dict[str, dict[str, np.ndarray]]:
-        lay, game, inst = self._layout, self.game, self.instance
+    def _vector(self) -> np.ndarray:
+        """The observation vector every agent shares (its ``self`` block zero)."""
+        lay, game = self._layout, self.game
         obs = np.zeros(lay["preference"].stop, dtype=np.float32)
-        obs[lay["coords"]] = inst.coords.ravel()
+        obs[lay["coords"]] = self.instance.coords.ravel()
         obs[lay["visited"]] = game.visited
         obs[lay["position"]] = game.coords[game.position].ravel()
         obs[lay["length"]] = game.lengths
         obs[lay["finished"]] = game.finished
         obs[lay["preference"]] = self.preference
+        return obs
+
+    def _observations(self) -> dict[str, dict[str, np.ndarray]]:
+        lay, obs = self._layout, self._vector()
         out, masks = {}, self._masks()
         for name in self.agents:
             index = self._index[name]

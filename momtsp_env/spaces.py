@@ -75,6 +75,20 @@ class ObservationFormat:
         high[self.layout["length"]] = (self.n_nodes + 1) * np.sqrt(2.0)
         return gymnasium.spaces.Box(np.zeros(size, dtype=np.float32), high, (size,), np.float32)
 
+    def state_space(self) -> gymnasium.spaces.Box:
+        """The global state's Box (:meth:`state`): the observation vector's space without the ``self`` block."""
+        vector, keep = self.vector_space(), self._state_index()
+        return gymnasium.spaces.Box(vector.low[keep], vector.high[keep], (keep.size,), np.float32)
+
+    def state(self, vector: np.ndarray) -> np.ndarray:
+        """The global state of an observation ``vector`` (any agent's): every field but the ``self`` one-hot,
+        for centralised critics (MAPPO's), float32 ``(3(n+1) + 4A + 2,)``."""
+        return vector[self._state_index()]
+
+    def _state_index(self) -> np.ndarray:
+        own = self.layout["self"]
+        return np.r_[0:own.start, own.stop:self.layout["preference"].stop]
+
     def space(self) -> gymnasium.spaces.Space:
         vector = self.vector_space()
         if self.mask_location == "info":

@@ -134,3 +134,25 @@ def test_the_completion_bound_dominates_every_completion_from_any_state():
             assert again.done and (again.objectives() <= bound + 1e-9).all(), (again.objectives(), bound)
         if game.done:
             np.testing.assert_array_equal(bound, game.objectives())
+
+
+@pytest.mark.parametrize("make", [momtsp_env.env, momtsp_env.parallel_env], ids=["aec", "parallel"])
+@pytest.mark.parametrize("bounded", [False, True])
+def test_both_envs_have_space_dicts_and_a_global_state_without_the_self_one_hot(make, bounded):
+    env = make(n_nodes=6, n_agents=3, bounded=bounded)
+    base = env.unwrapped
+    with pytest.raises(ValueError, match="state\\(\\) before reset\\(\\)"):
+        base.state()
+    env.reset(seed=2)
+    assert set(base.observation_spaces) == set(base.action_spaces) == set(base.possible_agents)
+    assert all(base.observation_spaces[a] is base.observation_space(a) for a in base.possible_agents)
+    state = base.state()
+    assert state.shape == base.state_space.shape == (3 * 7 + 4 * 3 + 2,) and state.dtype == np.float32
+    assert base.state_space.contains(state)
+    lay = base._layout
+    for agent in base.possible_agents:
+        obs = env.observe(agent) if make is momtsp_env.env else base._observations()[agent]
+        vector = obs["observation"]
+        own = vector[lay["self"]]
+        assert own.sum() == 1 and own[base._index[agent]] == 1  # the observation carries its one-hot, the state none
+        np.testing.assert_array_equal(np.delete(vector, np.arange(lay["self"].start, lay["self"].stop)), state)

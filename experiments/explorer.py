@@ -62,7 +62,7 @@ def page_data(front: ParetoSet, site: Site, ref: tuple[float, float] | None = No
     start = int(round(weights[1] / weights.sum() * SLIDER_STEPS))
     return {
         "title": site.instance.name or Path(site.source).stem,
-        "source": site.source,
+        "source": Path(site.source).name,  # the file's name only: a page travels, its author's folders need not
         "names": list(site.names),
         "coords": site.coords.tolist(),
         "n_agents": site.instance.n_agents,
@@ -76,10 +76,19 @@ def page_data(front: ParetoSet, site: Site, ref: tuple[float, float] | None = No
     }
 
 
+def script_json(data: dict) -> str:
+    """``data`` as JSON that is safe inside a ``<script>`` element: ``<``, ``>`` and ``&`` become ``\\u003c``,
+    ``\\u003e``, ``\\u0026`` (they can only stand inside JSON strings, where the escapes read back the same), so
+    no id can close the element or open an HTML comment (``<!--<script>`` would run the data script to the end
+    of the document); ``json.dumps`` already writes U+2028/U+2029 as escapes."""
+    text = json.dumps(data)
+    return text.replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")
+
+
 def explorer_html(front: ParetoSet, site: Site, ref: tuple[float, float] | None = None, preference=None,
                   situation: Situation | None = None) -> bytes:
     """The page's bytes (UTF-8): the template with Plotly.js and :func:`page_data` inlined."""
-    data = json.dumps(page_data(front, site, ref, preference, situation)).replace("</", "<\\/")
+    data = script_json(page_data(front, site, ref, preference, situation))
     page = _TEMPLATE.read_text(encoding="utf-8")
     page = page.replace("{{TITLE}}", html.escape(site.instance.name or "front"))
     # plain replace, not str.format: the bundle is full of braces; the data goes in last

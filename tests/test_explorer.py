@@ -99,3 +99,32 @@ def test_one_point_and_a_re_plan_draw_readable_pages(small, tmp_path):
     assert state["errors"] == []
     parts = {(d["agent"], d["part"]) for d in state["drawn"]}
     assert (busy, "new") in parts
+
+
+HOSTILE = ("<!--<script>", "</script>", "\"quote' and `tick`", "line\u2028separator", "&amp;<b>", "x" * 10_000)
+
+
+def _hostile_site(small):
+    site, _ = small
+    names = ("dock<!--", *HOSTILE, *(f"t{i}" for i in range(len(site.names) - 1 - len(HOSTILE))))
+    return Site(site.instance, names, site.coords, site.scale, "/home/someone/private/folders/site.csv", site.origin)
+
+
+def test_hostile_ids_cannot_break_out_of_the_data_script(small):
+    site, front = _hostile_site(small), small[1]
+    page = explorer_html(front, site).decode()
+    line = page[page.index("const DATA = ") + len("const DATA = "):]
+    embedded = line[: line.index(";\n")]
+    assert "<" not in embedded and ">" not in embedded and "&" not in embedded  # no comment, no closing tag
+    data = json.loads(embedded)
+    assert data == json.loads(json.dumps(page_data(front, site)))  # the escapes read back as the ids
+    assert set(HOSTILE) <= set(data["names"]) and data["source"] == "site.csv"  # the file's name, not its folders
+
+
+@needs_browser
+def test_hostile_ids_draw_a_working_page(small, tmp_path):
+    site, front = _hostile_site(small), small[1]
+    export_front(front, site, tmp_path / "hostile")
+    state = open_and_click(tmp_path / "hostile" / "front.html", 0)
+    assert state["errors"] == [] and state["error"] == ""
+    assert state["points"] == len(front) and state["selected"] == "0"

@@ -219,6 +219,8 @@ def test_ray_backend_gives_the_local_results(tmp_path):
     (["table1", "--set", "nsga2.n_gens=3"], "nsga2 has no config field 'n_gens'"),
     (["table1", "--set", "n_gens=50"], "--set n_gens: no method of table1 has a config field 'n_gens'"),
     (["table1", "--set", "nsga9.n_gen=5"], "--set nsga9.n_gen: there is no solver 'nsga9'"),
+    (["table1", "--set", "n_gen=abc"], "--set n_gen='abc' is refused for MOEA/D: moead.n_gen must be int"),
+    (["table1", "--set", "nsga2.pop_size=-3"], "--set pop_size=-3 is refused for NSGA-II"),
     (["table1", "--backend", "ray", "--address", "127.0.0.1:1"], "cannot reach the Ray cluster"),
 ])
 def test_bad_input_is_refused_before_solving(tmp_path, args, message):

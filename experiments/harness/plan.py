@@ -110,6 +110,9 @@ def build_plan(
             if cell.status is None:
                 cell.solver_overrides = _solver_overrides(method, sets)
                 config, cell.status = _config(method.solver, cell.solver_overrides)
+                if cell.status is not None and _config(method.solver, method.overrides_with_files())[1] is None:
+                    given = ", ".join(f"{name}={value!r}" for _, name, value in sets)
+                    raise ValueError(f"--set {given} is refused for {method.label}: {cell.status.split(': ', 1)[-1]}")
                 if cell.status is None and count == 0:
                     continue
                 if cell.status is None:

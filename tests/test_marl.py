@@ -172,7 +172,8 @@ def test_rllib_rollouts_return_the_scalarised_objectives():
 
 def test_rllib_ppo_trains_on_the_readmes_env_with_its_action_masking_module():
     """The README's RLlib path: PPO with RLlib's own ActionMaskingTorchRLModule on the parallel env
-    unchanged (masked, so no illegal action and every episode ends within n + A steps)."""
+    unchanged (masked, so no illegal action and every episode ends within n + A steps), two envs per
+    runner, each built by the factory (a shared env object failed with 'action 4 is illegal')."""
     pytest.importorskip("ray.rllib", reason='RLlib is in the [marl] extra: pip install -e ".[marl]"')
     import ray
     from ray.rllib.algorithms.ppo import PPOConfig
@@ -185,7 +186,7 @@ def test_rllib_ppo_trains_on_the_readmes_env_with_its_action_masking_module():
         momtsp_env.parallel_env(n_nodes=8, n_agents=2, observation_key="observations"), split=True)))
     ray.init(num_cpus=1, include_dashboard=False, log_to_driver=False, _node_ip_address="127.0.0.1")
     try:
-        config = (PPOConfig().environment("momtsp_readme").env_runners(num_env_runners=0)
+        config = (PPOConfig().environment("momtsp_readme").env_runners(num_env_runners=0, num_envs_per_env_runner=2)
                   .training(train_batch_size_per_learner=128, minibatch_size=64, num_epochs=1)
                   .multi_agent(policies={"shared"}, policy_mapping_fn=lambda agent, *args, **kwargs: "shared")
                   .rl_module(rl_module_spec=RLModuleSpec(module_class=ActionMaskingTorchRLModule,

@@ -28,13 +28,13 @@ import numpy as np
 
 from momtsp_env import REFERENCE_POINTS, Instance, giant_tour, normalized_hv, open_npz, routes_from_giant_tour
 from momtsp_env.atomic import atomic_write
-from solvers import get_solver
+from solvers import get_solver, solver_config
 
 from experiments.execute import LocalBackend, Task, solve_into
-from experiments.store import Cache, Entry, asdict_config, solve_keys
+from experiments.store import Cache, Entry, asdict_config, checkpoint_sha256, solve_keys
 from experiments.provenance import environment, solve_record
 
-__all__ = ["RunResult", "DEFAULT_STORE", "standard_reference_point", "solve_instances", "load_run"]
+__all__ = ["RunResult", "DEFAULT_STORE", "standard_reference_point", "solve_instances", "load_run", "run_settings"]
 
 #: the store of ``momtsp solve`` when neither --store nor --out is given (scratch: git-ignored)
 DEFAULT_STORE = "momtsp_runs/cache"
@@ -122,9 +122,7 @@ def solve_instances(
     overrides = dict(overrides or {})
     config = asdict_config(get_solver(method, **overrides).config)
     shard, keys, shard_meta = solve_keys(method, config, label, instances, first_seed=seed)
-    meta = {"method": method, "seed": seed, "config": config, "ref": list(ref) if ref else None}
-    if config.get("checkpoint"):
-        meta["checkpoint_sha256"] = shard_meta["checkpoint_sha256"]
+    meta = run_settings(method, seed, overrides, ref)
     path = Path(out) if out else None
     with _exclusive(path):
         if path is not None and path.exists():
@@ -143,6 +141,17 @@ def solve_instances(
         if path is not None:
             _save(path, result)
         return result
+
+
+def run_settings(method: str, seed: int, overrides: dict | None, ref: tuple[float, float] | None) -> dict:
+    """What a run file's ``meta`` records of a run's settings (method, first seed, full config, reference
+    point, the checkpoint's contents); a run file holds one such set (the default file names carry their
+    digest)."""
+    config = asdict_config(solver_config(method, **dict(overrides or {})))
+    meta = {"method": method, "seed": seed, "config": config, "ref": list(ref) if ref else None}
+    if config.get("checkpoint"):  # new weights at the same path are other settings
+        meta["checkpoint_sha256"] = checkpoint_sha256(config)
+    return meta
 
 
 def _result(instances: list[Instance], entries: list[Entry], keys: list[str], ref, meta: dict) -> RunResult:

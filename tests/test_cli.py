@@ -93,3 +93,20 @@ def test_solve_and_reproduce_share_one_store(tmp_path, capsys):
     assert main(args + ["--out", str(tmp_path / "b.npz")]) == 0  # now taken from the store: nothing solved
     a, b = load_run(tmp_path / "a.npz"), load_run(tmp_path / "b.npz")
     assert a.seconds[0] == b.seconds[0] == held[made.key].seconds and np.array_equal(a.fronts[0], made.points)
+
+
+def test_a_rerun_with_other_settings_gets_its_own_default_run_file(tmp_path, monkeypatch, capsys):
+    """Changing a setting and running again is the most common thing a user does: the default run file is
+    one per settings; only an explicit --out holding other settings is refused."""
+    monkeypatch.chdir(tmp_path)
+    base = ["solve", "--method", "nsga2", "--dataset", "N20A2", "--limit", "1", "--set", "pop_size=20"]
+    assert main(base + ["n_gen=3"]) == 0
+    assert main(base + ["n_gen=4"]) == 0
+    assert main(base + ["n_gen=3"]) == 0  # the first settings again: their file, reused
+    files = sorted((tmp_path / "momtsp_runs").glob("nsga2_N20A2_*.npz"))
+    assert len(files) == 2 and sorted(load_run(f).meta["config"]["n_gen"] for f in files) == [3, 4]
+    assert main(base + ["n_gen=3", "--seed", "1"]) == 0  # another seed: another file
+    assert len(list((tmp_path / "momtsp_runs").glob("nsga2_N20A2_*.npz"))) == 3
+    with pytest.raises(SystemExit):
+        main(base + ["n_gen=4", "--out", str(files[0] if load_run(files[0]).meta["config"]["n_gen"] == 3 else files[1])])
+    assert "holds a run with other settings" in capsys.readouterr().err

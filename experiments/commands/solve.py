@@ -12,14 +12,17 @@ largest objective value, rounded up, unless ``--ref-point`` gives one in the fil
 ``--export DIR`` writes it for a fleet (:func:`experiments.export.export_front`). Every solve goes into the store
 ``--store`` (default: ``cache/`` beside the run file, so ``momtsp_runs/cache``; the format of
 ``momtsp reproduce``'s cache, which it may name), so a run that was cut off resumes and a solve the store holds is not made again; the fronts
-go to the run file ``--out`` (default ``momtsp_runs/<method>_<dataset>_<contents>.npz``, a scratch
-folder); a second run on the same file is refused while the first one writes it.
+go to the run file ``--out`` (default ``momtsp_runs/<method>_<dataset>_<contents>_<settings>.npz``, a
+scratch folder: one file per instances and settings, so a rerun with another ``--set`` just runs); a
+second run on the same file is refused while the first one writes it, and an explicit ``--out`` that
+holds a run of other settings is refused.
 """
 
 from __future__ import annotations
 
 import argparse
 import hashlib
+import json
 from pathlib import Path
 
 import numpy as np
@@ -29,18 +32,21 @@ from solvers import ParetoSet, available_solvers
 
 from experiments.store import instance_fingerprint
 from experiments.options import check_folder, method_overrides, parse_preference, read_fronts, resolve_instances
-from experiments.runs import DEFAULT_STORE, solve_instances, standard_reference_point
+from experiments.runs import DEFAULT_STORE, run_settings, solve_instances, standard_reference_point
 
 
 #: where ``momtsp solve`` writes when no --out is given (scratch: git-ignored; kept results live in results/)
 DEFAULT_OUT = "momtsp_runs"
 
 
-def _default_out(method: str, label: str, instances) -> Path:
-    """``momtsp_runs/<method>_<label>_<contents>.npz``: named by the instances' contents too, so that a
-    site whose points or agents changed gets a run file of its own instead of the old front."""
-    digest = hashlib.sha256("".join(instance_fingerprint(inst) for inst in instances).encode()).hexdigest()[:10]
-    return Path(DEFAULT_OUT) / f"{method}_{label}_{digest}.npz"
+def _default_out(method: str, label: str, instances, settings: dict) -> Path:
+    """``momtsp_runs/<method>_<label>_<contents>_<settings>.npz``: named by the instances' contents and the
+    run's settings (:func:`experiments.runs.run_settings`) too, so that a site whose points or agents
+    changed, or a rerun with another ``--set``, seed or reference point, gets a run file of its own
+    (its solves still come from the store) instead of being refused."""
+    contents = hashlib.sha256("".join(instance_fingerprint(inst) for inst in instances).encode()).hexdigest()[:10]
+    config = hashlib.sha256(json.dumps(settings, sort_keys=True, default=str).encode()).hexdigest()[:8]
+    return Path(DEFAULT_OUT) / f"{method}_{label}_{contents}_{config}.npz"
 
 
 def _store(args: argparse.Namespace, out: Path) -> Path:
@@ -65,7 +71,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--fronts", type=Path, default=None, help=".npz with the per-instance hv_norm of known fronts (Gap)")
     parser.add_argument("--tsplib-dir", default=None, help="folder holding TSPLIB .tsp files")
     parser.add_argument("--workers", type=int, default=1, help="instances solved in parallel processes")
-    parser.add_argument("--out", type=Path, default=None, help="run file (default momtsp_runs/<method>_<dataset>_<contents>.npz)")
+    parser.add_argument("--out", type=Path, default=None, help="run file (default momtsp_runs/<method>_<dataset>_<contents>_<settings>.npz)")
     parser.add_argument("--store", type=Path, default=None,
                         help=f"the solve store, the format of momtsp reproduce's (default: cache/ beside the run file, "
                              f"{DEFAULT_STORE}; e.g. results/paper/cache)")
@@ -81,9 +87,11 @@ def _solve_site(args: argparse.Namespace) -> int:
     preference = parse_preference(args.preference)
     if args.export is not None:
         check_folder(args.export, "--export")
-    out = args.out or _default_out(args.method, site.instance.name, [site.instance])
+    overrides = method_overrides(args.set, args.method)
+    out = args.out or _default_out(args.method, site.instance.name, [site.instance],
+                                   run_settings(args.method, args.seed, overrides, None))
     result = solve_instances(args.method, [site.instance], label=site.instance.name, seed=args.seed,
-                             overrides=method_overrides(args.set, args.method), store=_store(args, out), out=out)
+                             overrides=overrides, store=_store(args, out), out=out)
     points = site.to_user(result.fronts[0])
     if args.ref_point is not None:
         ref = tuple(args.ref_point)
@@ -118,9 +126,10 @@ def run(args: argparse.Namespace) -> int:
     instances, label = resolve_instances(args.dataset, args.limit, args.tsplib_dir)
     ref = tuple(args.ref_point) if args.ref_point else standard_reference_point(label, instances)
     best = read_fronts(args.fronts, len(instances)) if args.fronts is not None else None
-    out = args.out or _default_out(args.method, label, instances)
+    overrides = method_overrides(args.set, args.method)
+    out = args.out or _default_out(args.method, label, instances, run_settings(args.method, args.seed, overrides, ref))
     result = solve_instances(
-        args.method, instances, label=label, seed=args.seed, overrides=method_overrides(args.set, args.method), ref=ref,
+        args.method, instances, label=label, seed=args.seed, overrides=overrides, ref=ref,
         store=_store(args, out), out=out, workers=args.workers,
     )
     print(f"{'instance':<16} {'points':>6} {'min f1':>8} {'min f2':>8} {'HV':>8} {'Gap %':>8} {'time s':>8}")

@@ -138,9 +138,9 @@ def test_the_report_tables_each_curve_at_the_milestones(tmp_path):
     write_rows(folder / "b.csv", [{"label": "CAMO", "seed": 1, "epoch": 1, "instances": 10048, "cpu_s": 200.0,
                                    "gap_pct": 5.0, "rotated_gap_pct": 4.0}])
     md = write_report(folder).read_text()
-    assert "| POMO | 0 | own | 2.00 % (80 s) | 0.67 % (240 s) | 0.20 % (800 s) | - |" in md
-    assert "| CAMO | 1 | own | 5.00 % (200 s) | - | - | - |" in md
-    assert "| CAMO | 1 | every node the depot | 4.00 % (200 s) | - | - | - |" in md
+    assert "| POMO | 0 | own | 2.00 % (80 s) | 0.67 % (240 s) | 0.20 % (800 s) | - | - |" in md
+    assert "| CAMO | 1 | own | 5.00 % (200 s) | - | - | - | - |" in md
+    assert "| CAMO | 1 | every node the depot | 4.00 % (200 s) | - | - | - | - |" in md
     assert (tmp_path / "calibration.png").stat().st_size > 10_000
     assert (tmp_path / "calibration.csv").read_text().count("\n") == 5
 

@@ -41,7 +41,7 @@ from momtsp_env.atomic import atomic_write
 
 OUT = Path("results/camo/calibration")
 TESTSET_SEED, TEST_INSTANCES, N_TARGETS = 9100, 100, 20
-EVAL_EPOCHS = (1, 2, 3, 5, 10, 20, 30)
+EVAL_EPOCHS = (1, 2, 3, 5, 10, 20, 25, 30)
 FIELDS = ("task", "label", "seed", "epoch", "instances", "cpu_s", "gap_pct", "rotated_gap_pct")
 #: task -> (agents, objective column of (f1, f2) that is the cost, RL4CO's model, its curve's file stem)
 TASKS = {"tsp": (1, 0, "POMO", "rl4co-pomo"), "mtsp2": (2, 1, "AM", "rl4co-am-mtsp2")}

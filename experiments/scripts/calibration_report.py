@@ -15,7 +15,7 @@ from momtsp_env.atomic import atomic_write
 from .calibrate_rl4co import FIELDS, OUT, TASKS, read_rows
 
 #: the budgets the table reports (training instances, rounded: 10 k = 10,048 = one epoch)
-MILESTONES = {1: "10 k", 3: "30 k", 10: "100 k", 30: "300 k"}
+MILESTONES = {1: "10 k", 3: "30 k", 10: "100 k", 20: "200 k", 30: "300 k"}
 
 
 #: the commands behind the curves (the CAMO runs' folders are scratch, not kept: their logs' rows are in the csv)

@@ -167,26 +167,16 @@ def test_the_rl4co_driver_writes_each_epoch_as_it_comes_and_says_how_to_resume(t
         cal.run_rl4co(7, 2, str(worker), tmp_path / "scratch")
 
 
-def test_the_compiled_decoder_decodes_as_eager():
-    """Greedy decoding only (compiling the backward too costs the suite a minute; the gradients' distance,
-    6.6e-7, is measured by experiments/scripts/profile_camo_step.py)."""
-    from camo.model import compile_decoder
+def test_compile_decoder_wraps_the_per_step_functions_and_refuses_mo_parco():
+    """Compiling itself is measured, not tested here (it costs the suite 20 CPU s): the profile's run compares
+    the compiled decoder's routes and gradients with eager's (results/camo/step_profile.md)."""
+    from camo.model import STEP_FUNCTIONS, compile_decoder
     from camo.parco import MOPARCOConfig, MOPARCOModel
 
-    coords = torch.rand(2, 9, 2)
-    dist = torch.cdist(coords, coords)
-    first = torch.arange(1, 9)[None].expand(2, 8)
-    outs = []
-    for compiled in (False, True):
-        torch.manual_seed(0)
-        model = CAMOModel(TINY).eval()
-        if compiled:
-            compile_decoder(model)
-        with torch.no_grad():
-            outs.append(model.rollout(model.encode(coords, torch.full((2, 2), 0.5)), coords, dist, torch.arange(2), 2,
-                                      first))
-    assert torch.equal(outs[0].nodes, outs[1].nodes) and torch.equal(outs[0].agents, outs[1].agents)
-    torch.testing.assert_close(outs[0].objectives, outs[1].objectives)
+    plain, model = CAMOModel(TINY), compile_decoder(CAMOModel(TINY))
+    for name in STEP_FUNCTIONS:  # torch.compile's wrappers keep the function they compile
+        assert hasattr(getattr(model, name), "_torchdynamo_orig_callable"), name
+        assert not hasattr(getattr(plain, name), "_torchdynamo_orig_callable"), name
     with pytest.raises(ValueError, match="compiles CAMO's sequential decoder; got a MOPARCOModel"):
         compile_decoder(MOPARCOModel(MOPARCOConfig(**TINY.to_dict())))
 

@@ -28,7 +28,7 @@ import numpy as np
 
 from momtsp_env import REFERENCE_POINTS, Instance, giant_tour, normalized_hv, open_npz, routes_from_giant_tour
 from momtsp_env.atomic import atomic_write
-from solvers import get_solver, solver_config
+from solvers import solver_config
 
 from experiments.execute import LocalBackend, Task, solve_into
 from experiments.store import Cache, Entry, asdict_config, checkpoint_sha256, solve_keys
@@ -120,9 +120,9 @@ def solve_instances(
     """Solve every instance of the set ``label`` (seed ``seed + i`` for instance ``i``) into the store
     ``store`` (solves it holds are reused), score each front, write the run file ``out``."""
     overrides = dict(overrides or {})
-    config = asdict_config(get_solver(method, **overrides).config)
-    shard, keys, shard_meta = solve_keys(method, config, label, instances, first_seed=seed)
     meta = run_settings(method, seed, overrides, ref)
+    config = meta["config"]
+    shard, keys, shard_meta = solve_keys(method, config, label, instances, first_seed=seed)
     path = Path(out) if out else None
     with _exclusive(path):
         if path is not None and path.exists():

@@ -1,25 +1,45 @@
-"""The ``momtsp`` command line: ``momtsp demo``, ``solve``, ``replan``, ``train`` and ``reproduce``."""
+"""The ``momtsp`` command line: ``momtsp demo``, ``solve``, ``replan``, ``train`` and ``reproduce``.
+
+Each command's module is imported only when that command runs (``momtsp --help`` imports none of them,
+``momtsp solve --method nsga2`` no torch)."""
 
 from __future__ import annotations
 
 import argparse
 import sys
+from importlib import import_module
 
-from experiments.commands import demo, replan, reproduce, solve, train
+__all__ = ["COMMANDS", "main"]
+
+#: command -> (its module in experiments.commands, its line in ``momtsp --help``)
+COMMANDS = {
+    "demo": ("demo", "solve a built-in N20A2 instance, print its front, write a PNG"),
+    "solve": ("solve", "run one method on a dataset or TSPLIB instance"),
+    "replan": ("replan", "re-plan a site's plan after events (a robot fails, targets appear)"),
+    "train": ("train", "train the CAMO neural solver (resumable; torchrun for DDP)"),
+    "reproduce": ("reproduce", "regenerate a table or figure of the paper (resumable)"),
+}
+
+
+def _parser(command: str | None) -> argparse.ArgumentParser:
+    """The parser, with the arguments of ``command`` alone (the others are listed, not imported)."""
+    parser = argparse.ArgumentParser(prog="momtsp", description="Multi-objective multiple TSP tools")
+    sub = parser.add_subparsers(dest="command", required=True)
+    for name, (module, text) in COMMANDS.items():
+        sub_parser = sub.add_parser(name, help=text)
+        if name == command:
+            import_module(f"experiments.commands.{module}").add_arguments(sub_parser)
+    return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="momtsp", description="Multi-objective multiple TSP tools")
-    sub = parser.add_subparsers(dest="command", required=True)
-    demo.add_arguments(sub.add_parser("demo", help="solve a built-in N20A2 instance, print its front, write a PNG"))
-    solve.add_arguments(sub.add_parser("solve", help="run one method on a dataset or TSPLIB instance"))
-    replan.add_arguments(sub.add_parser("replan", help="re-plan a site's plan after events (a robot fails, targets appear)"))
-    train.add_arguments(sub.add_parser("train", help="train the CAMO neural solver (resumable; torchrun for DDP)"))
-    reproduce.add_arguments(sub.add_parser("reproduce", help="regenerate a table or figure of the paper (resumable)"))
+    argv = sys.argv[1:] if argv is None else list(argv)
+    command = next((a for a in argv if not a.startswith("-")), None)  # momtsp has no options of its own but --help
+    parser = _parser(command if command in COMMANDS else None)
     args = parser.parse_args(argv)
-    commands = {"demo": demo.run, "solve": solve.run, "replan": replan.run, "train": train.run, "reproduce": reproduce.run}
+    run = import_module(f"experiments.commands.{COMMANDS[args.command][0]}").run
     try:
-        return commands[args.command](args)
+        return run(args)
     except (ValueError, FileNotFoundError, FileExistsError) as exc:
         parser.exit(2, f"momtsp {args.command}: error: {exc}\n")
 

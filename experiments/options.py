@@ -25,7 +25,10 @@ from momtsp_env import normalize_preference
 
 __all__ = ["field_docs", "add_dataclass_arguments", "dataclass_overrides", "parse_set", "method_overrides",
            "parse_preference", "check_folder", "read_fronts",
-           "ROBOT_INSTANCE", "resolve_instances"]
+           "ROBOT_INSTANCE", "resolve_instances", "TSPLIB_ENV"]
+
+#: the environment variable naming the TSPLIB folder when --tsplib-dir is not given (Table III)
+TSPLIB_ENV = "MOMTSP_TSPLIB_DIR"
 
 #: the routes figure's scenario: the paper's robots had 50 targets and 3 agents (its coordinates
 #: are not published: a fixed uniform instance stands in)

@@ -13,6 +13,7 @@ import os
 import platform
 import socket
 import subprocess
+import sys
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -39,13 +40,20 @@ def cpu_model() -> str:
 
 
 def gpu_model() -> str:
-    """The first CUDA device's name, or ``"none"``."""
-    try:
-        import torch
-
-        return torch.cuda.get_device_name(0) if torch.cuda.is_available() else "none"
-    except Exception:  # noqa: BLE001 - no torch or no driver: no GPU to report
-        return "none"
+    """The first CUDA device's name, or ``"none"``: torch's where the process has imported torch (a neural
+    solve), else the NVIDIA driver's (``/proc/driver/nvidia/gpus``), so that a solve without torch does not
+    import it (seconds of start-up) just to say so."""
+    if "torch" in sys.modules:
+        torch = sys.modules["torch"]
+        try:
+            return torch.cuda.get_device_name(0) if torch.cuda.is_available() else "none"
+        except Exception:  # noqa: BLE001 - a driver torch cannot use: no GPU to report
+            return "none"
+    for info in sorted(Path("/proc/driver/nvidia/gpus").glob("*/information")):
+        for line in info.read_text(errors="replace").splitlines():
+            if line.startswith("Model:"):
+                return line.split(":", 1)[1].strip()
+    return "none"
 
 
 #: the project's root (the folder of the checkout, or of the installed packages)

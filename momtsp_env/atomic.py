@@ -13,7 +13,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import IO
 
-__all__ = ["atomic_write"]
+__all__ = ["atomic_write", "atomic_write_text", "atomic_save"]
 
 
 def atomic_write(path: str | os.PathLike, write: Callable[[IO[bytes]], object]) -> Path:
@@ -37,6 +37,28 @@ def atomic_write(path: str | os.PathLike, write: Callable[[IO[bytes]], object]) 
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
+        raise
+    return target
+
+
+def atomic_write_text(path: str | os.PathLike, text: str | bytes) -> Path:
+    """Write ``text`` (UTF-8 when a str) to ``path`` atomically; returns the path."""
+    data = text.encode() if isinstance(text, str) else text
+    return atomic_write(path, lambda f: f.write(data))
+
+
+def atomic_save(path: str | os.PathLike, save: Callable[[Path], object]) -> Path:
+    """Call ``save(tmp)`` on a temporary path beside ``path`` with the same suffix (for writers that take a
+    file name and choose the format by its suffix, as matplotlib's animation writers do), then rename it
+    to ``path``; returns the path."""
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    tmp = target.with_name(f".{target.stem}.{os.getpid()}.tmp{target.suffix}")
+    try:
+        save(tmp)
+        os.replace(tmp, target)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
         raise
     return target
 

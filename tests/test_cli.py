@@ -75,11 +75,11 @@ def test_a_run_file_is_tied_to_the_checkpoint_contents(tmp_path, capsys):
 def test_solve_and_reproduce_share_one_store(tmp_path, capsys):
     from experiments.commands.reproduce import execute
     from experiments.execute import LocalBackend
-    from experiments.harness.artefacts import ARTEFACTS
+    from experiments.artefacts import get_artefact
     from experiments.harness.plan import build_plan
     from experiments.store import Cache
 
-    plan = build_plan(ARTEFACTS["table1"], out=tmp_path, limit=1, methods=["NSGA-II"], set_names=["N20A2"],
+    plan = build_plan(get_artefact("table1"), out=tmp_path, limit=1, methods=["NSGA-II"], set_names=["N20A2"],
                       overrides=["n_gen=5", "pop_size=20"])
     execute(plan, LocalBackend(1), progress=False)
     (made,) = Cache(tmp_path / "cache").load(plan.cells[0].shard).values()
@@ -110,3 +110,48 @@ def test_a_rerun_with_other_settings_gets_its_own_default_run_file(tmp_path, mon
     with pytest.raises(SystemExit):
         main(base + ["n_gen=4", "--out", str(files[0] if load_run(files[0]).meta["config"]["n_gen"] == 3 else files[1])])
     assert "holds a run with other settings" in capsys.readouterr().err
+
+
+def _imports_after(code: str) -> set[str]:
+    """The modules a fresh interpreter holds after ``code`` (run from the repository root)."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    probe = code + "\nimport sys, json\nprint(json.dumps(sorted(sys.modules)))"
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True,
+                         cwd=Path(__file__).resolve().parent.parent)
+    return set(json.loads(out.stdout.strip().splitlines()[-1]))
+
+
+_HELP = "from experiments.cli import main\ntry:\n    main({argv!r})\nexcept SystemExit:\n    pass"
+
+
+def test_help_imports_no_command_no_artefact_and_no_torch():
+    top = _imports_after(_HELP.format(argv=["--help"]))
+    assert not [m for m in top if m.startswith(("experiments.commands.", "experiments.artefacts"))]
+    assert "torch" not in top
+    solve = _imports_after(_HELP.format(argv=["solve", "--help"]))
+    assert "experiments.commands.solve" in solve and "experiments.commands.train" not in solve
+    assert "torch" not in solve
+    reproduce = _imports_after(_HELP.format(argv=["reproduce", "--help"]))
+    assert "experiments.artefacts" in reproduce
+    assert not [m for m in reproduce if m.startswith("experiments.artefacts.")]  # the registry, no artefact module
+    assert not {"torch", "numba", "experiments.harness.plan"} & reproduce
+
+
+def test_an_nsga2_solve_imports_no_torch(tmp_path):
+    argv = ["solve", "--method", "nsga2", "--dataset", "N20A2", "--limit", "1", "--set", "n_gen=3", "--workers", "1",
+            "--out", str(tmp_path / "run.json"), "--store", str(tmp_path / "store")]
+    modules = _imports_after(f"from experiments.cli import main\nmain({argv!r})")
+    assert "solvers.moea" in modules and "torch" not in modules
+    assert load_run(tmp_path / "run.json")  # it solved
+
+
+def test_the_registry_names_each_artefact_by_its_module():
+    from experiments.artefacts import NAMES, get_artefact
+
+    for name in NAMES:
+        assert get_artefact(name).name == name
+    with pytest.raises(ValueError, match="no artefact 'table9'"):
+        get_artefact("table9")

@@ -216,3 +216,21 @@ def test_a_save_killed_midway_leaves_no_temporary_file_for_ever(tmp_path):
     other.write_bytes(b"")
     atomic_write(target, lambda f: f.write(b"ok"))
     assert target.read_bytes() == b"ok" and list(tmp_path.glob(".last.pt.*.tmp")) == [other]
+
+
+def test_a_failed_save_by_file_name_leaves_the_old_file_and_no_temporary(tmp_path):
+    from momtsp_env.atomic import atomic_save
+
+    target = tmp_path / "routes.gif"
+    target.write_bytes(b"old")
+
+    def broken(tmp):
+        assert tmp.suffix == ".gif" and tmp.parent == tmp_path  # the writer picks its format by the suffix
+        tmp.write_bytes(b"half")
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        atomic_save(target, broken)
+    assert target.read_bytes() == b"old" and sorted(p.name for p in tmp_path.iterdir()) == ["routes.gif"]
+    atomic_save(target, lambda tmp: tmp.write_bytes(b"new"))
+    assert target.read_bytes() == b"new" and sorted(p.name for p in tmp_path.iterdir()) == ["routes.gif"]

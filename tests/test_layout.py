@@ -1,7 +1,7 @@
 """The layout's rules, read from the sources: no import circles between the project's modules, and
 no upward imports (momtsp_env < solvers < camo < experiments: the core knows no solver, the solvers
 know no experiment; inside experiments, the engine (store, execute, runs, options, provenance,
-export) < harness < commands < cli and scripts). ``python tests/test_layout.py`` prints the graph."""
+export) < harness < artefacts < commands < cli and scripts). ``python tests/test_layout.py`` prints the graph."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 LAYERS = ("momtsp_env", "solvers", "camo", "experiments")
 #: the layers inside experiments, bottom first (a module not in a subpackage is the engine)
-EXPERIMENT_LAYERS = ("engine", "harness", "commands", "top")
+EXPERIMENT_LAYERS = ("engine", "harness", "artefacts", "commands", "top")
 TOP = {"experiments.cli", "experiments.scripts"}
 
 
@@ -91,7 +91,7 @@ def _experiment_layer(module: str) -> int:
     parts = module.split(".")
     if ".".join(parts[:2]) in TOP:
         return EXPERIMENT_LAYERS.index("top")
-    if len(parts) > 2 and parts[1] in EXPERIMENT_LAYERS:
+    if len(parts) > 1 and parts[1] in EXPERIMENT_LAYERS:
         return EXPERIMENT_LAYERS.index(parts[1])
     return EXPERIMENT_LAYERS.index("engine")
 

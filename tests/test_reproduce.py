@@ -12,10 +12,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from experiments.harness.artefacts import ARTEFACTS
+from experiments.artefacts import get_artefact
 from experiments.execute import LocalBackend
 from experiments.store import Cache
-from experiments.harness.figures import ahead, first_crossing
+from experiments.artefacts.anytime import ahead, first_crossing
 from experiments.commands.reproduce import execute
 from experiments.harness.estimate import describe, todo
 from experiments.harness.plan import build_plan
@@ -51,9 +51,9 @@ def test_paper_numbers_are_transcribed():
 
 
 def test_plan_marks_what_cannot_run_and_estimates(tmp_path):
-    plan = build_plan(ARTEFACTS["table1"], out=tmp_path, limit=2)
+    plan = build_plan(get_artefact("table1"), out=tmp_path, limit=2)
     status = {(c.method.label, c.set_name): c.status for c in plan.cells}
-    from experiments.harness.artefacts import Artefact, Method
+    from experiments.harness.spec import Artefact, Method
 
     fake = Artefact("x", "x", ("N20A2",), (Method("nope", "no-such-solver"),))
     assert "not registered" in build_plan(fake, out=tmp_path).cells[0].status
@@ -62,7 +62,7 @@ def test_plan_marks_what_cannot_run_and_estimates(tmp_path):
         assert "missing checkpoint" in (status[("MO-PARCO", "N20A2")] or "")
     text = describe(plan, 2)
     assert "estimated remaining" in text and "MO-PARCO" in text
-    ablation = build_plan(ARTEFACTS["ablation"], out=tmp_path)
+    ablation = build_plan(get_artefact("ablation"), out=tmp_path)
     for cell in ablation.cells:
         if cell.status:
             assert "missing camo/checkpoints/variants/" in cell.status and "momtsp train" in cell.status or "README" in cell.status
@@ -71,12 +71,12 @@ def test_plan_marks_what_cannot_run_and_estimates(tmp_path):
 def test_estimate_of_a_time_limited_run_is_capped_by_its_limit(tmp_path):
     """A run under ``time_limit`` is estimated at about its limit, not at the full budget's measured rate;
     one whose warm start takes longer than the limit at about the warm start's time."""
-    from experiments.harness.artefacts import Artefact, Method
+    from experiments.harness.spec import Artefact, Method
 
-    plan = build_plan(ARTEFACTS["table1"], out=tmp_path, limit=1, methods=["NSGA-II"], set_names=["N20A2"],
+    plan = build_plan(get_artefact("table1"), out=tmp_path, limit=1, methods=["NSGA-II"], set_names=["N20A2"],
                       overrides=["n_gen=400"])
     execute(plan, LocalBackend(1), progress=False)
-    full = todo(build_plan(ARTEFACTS["table1"], out=tmp_path, limit=2, methods=["NSGA-II"], set_names=["N20A2"],
+    full = todo(build_plan(get_artefact("table1"), out=tmp_path, limit=2, methods=["NSGA-II"], set_names=["N20A2"],
                            overrides=["n_gen=400"]))[0][1]
     limited = Artefact("x", "x", ("N20A2",), (Method("fast", "nsga2", {"time_limit": 0.01}),
                                              Method("warm", "nsga2", {"time_limit": 0.01, "init": "exact"})))
@@ -93,7 +93,7 @@ def test_estimate_scales_a_config_measured_on_other_sets_by_its_power_law_in_n(t
     (n squared: 6.25 s), not at the built-in or another config's rate."""
     from experiments.store import Entry
 
-    plan = build_plan(ARTEFACTS["table1"], out=tmp_path, limit=1, methods=["NSGA-II"], overrides=["n_gen=5"])
+    plan = build_plan(get_artefact("table1"), out=tmp_path, limit=1, methods=["NSGA-II"], overrides=["n_gen=5"])
     cells = {cell.set_name: cell for cell in plan.cells}
     for set_name, seconds in (("N20A2", 1.0), ("N100A4", 25.0)):
         cell = cells[set_name]
@@ -108,7 +108,7 @@ def test_tables_name_the_cpu_each_row_was_timed_on(tmp_path):
     its seconds per CPU; the CSV and JSON carry the counts by model."""
     from experiments.store import Entry
 
-    plan = build_plan(ARTEFACTS["table1"], out=tmp_path, limit=3, methods=["NSGA-II"], set_names=["N20A2"])
+    plan = build_plan(get_artefact("table1"), out=tmp_path, limit=3, methods=["NSGA-II"], set_names=["N20A2"])
     cell, = plan.cells
     for i, (cpu, seconds) in enumerate((("Alpha CPU", 1.0), ("Beta CPU", 3.0), ("Beta CPU", 5.0))):
         entry = Entry(cell.keys[i], cell.instances[i].name, i, seconds, np.array([[5.0, 3.0]]), {"cpu": cpu})
@@ -129,7 +129,7 @@ def test_estimate_prefers_timings_of_this_cpu(tmp_path):
     from experiments.provenance import cpu_model
     from experiments.store import Entry
 
-    plan = build_plan(ARTEFACTS["table1"], out=tmp_path, limit=4, methods=["NSGA-II"], set_names=["N20A2"], overrides=["n_gen=5"])
+    plan = build_plan(get_artefact("table1"), out=tmp_path, limit=4, methods=["NSGA-II"], set_names=["N20A2"], overrides=["n_gen=5"])
     cell, = plan.cells
     for i, (cpu, seconds) in enumerate((("Other CPU", 10.0), ("Other CPU", 20.0))):
         plan.cache.add(cell.shard, Entry(cell.keys[i], cell.instances[i].name, i, seconds, np.zeros((1, 2)), {"cpu": cpu}), cell.meta)
@@ -139,7 +139,7 @@ def test_estimate_prefers_timings_of_this_cpu(tmp_path):
 
 
 def test_cached_entries_are_not_solved_again(tmp_path):
-    plan = build_plan(ARTEFACTS["table1"], out=tmp_path, limit=2, methods=["NSGA-II", "exact"], overrides=["n_gen=15"])
+    plan = build_plan(get_artefact("table1"), out=tmp_path, limit=2, methods=["NSGA-II", "exact"], overrides=["n_gen=15"])
     assert len(todo(plan)) == 2 * 3 + 2  # NSGA-II on three sets, exact on N20A2 only
     execute(plan, LocalBackend(1), progress=False)
     assert todo(plan) == []
@@ -200,9 +200,9 @@ def test_ray_backend_gives_the_local_results(tmp_path):
     from experiments.execute import RayBackend
 
     args = dict(limit=1, methods=["NSGA-II", "exact"], overrides=["n_gen=15", "pop_size=20"])
-    local = build_plan(ARTEFACTS["table1"], out=tmp_path / "local", **args)
+    local = build_plan(get_artefact("table1"), out=tmp_path / "local", **args)
     execute(local, LocalBackend(2), progress=False)
-    remote = build_plan(ARTEFACTS["table1"], out=tmp_path / "ray", **args)
+    remote = build_plan(get_artefact("table1"), out=tmp_path / "ray", **args)
     backend = RayBackend(None, 2)
     try:
         execute(remote, backend, progress=False)
@@ -258,7 +258,7 @@ def test_first_crossing_interpolates():
 
 def test_anytime_artefact_compares_the_hybrid_with_nsga2_at_each_limit(tmp_path):
     methods = ["NSGA-II @ 0.5 s", "NSGA-II from CAMO-LS @ 0.5 s", "NSGA-II", "CAMO-IA"]
-    plan = build_plan(ARTEFACTS["anytime"], out=tmp_path, limit=1, methods=methods, set_names=["N20A2"],
+    plan = build_plan(get_artefact("anytime"), out=tmp_path, limit=1, methods=methods, set_names=["N20A2"],
                       overrides=["n_gen=20", "n_preferences=5", "starts=1"])
     execute(plan, LocalBackend(1), progress=False)
     files = write_artefact(plan)
@@ -276,7 +276,7 @@ def test_anytime_artefact_compares_the_hybrid_with_nsga2_at_each_limit(tmp_path)
 
 
 def test_routes_artefact_writes_png_gif_and_routes(tmp_path):
-    plan = build_plan(ARTEFACTS["routes"], out=tmp_path, overrides=["n_preferences=5", "starts=1"])
+    plan = build_plan(get_artefact("routes"), out=tmp_path, overrides=["n_preferences=5", "starts=1"])
     execute(plan, LocalBackend(1), progress=False)
     files = write_artefact(plan)
     assert {p.name for p in files} == {"routes.png", "routes.gif", "routes.json", "routes.html"}
@@ -288,7 +288,7 @@ def test_routes_artefact_writes_png_gif_and_routes(tmp_path):
 
 
 def test_retime_solves_again_what_was_timed_before_the_index(tmp_path):
-    plan = build_plan(ARTEFACTS["table1"], out=tmp_path, limit=1, methods=["NSGA-II"], set_names=["N20A2"],
+    plan = build_plan(get_artefact("table1"), out=tmp_path, limit=1, methods=["NSGA-II"], set_names=["N20A2"],
                       overrides=["n_gen=5"])
     execute(plan, LocalBackend(1), progress=False)
     cell = plan.cells[0]
@@ -308,7 +308,7 @@ def test_replan_artefact_measures_re_plans_against_the_full_budget(tmp_path):
     """The simulator on one N50A3 scenario: the repair, a time-limited and a (short) full NSGA-II, CAMO; its
     section's gap to the limit and the GIF; the keys differ from a fresh plan's on the same instance."""
     methods = ["naive repair", "NSGA-II @ 0.1 s", "NSGA-II", "CAMO K=1"]
-    plan = build_plan(ARTEFACTS["replan"], out=tmp_path, limit=1, methods=methods,
+    plan = build_plan(get_artefact("replan"), out=tmp_path, limit=1, methods=methods,
                       set_names=["N50A3 fail@25%", "N50A3 start"], overrides=["n_gen=30", "n_preferences=5"])
     cells = {(c.method.label, c.set_name): c for c in plan.cells}
     assert ("naive repair", "N50A3 start") not in cells  # nothing to repair on a fresh plan
@@ -368,8 +368,8 @@ def test_terminated_driver_takes_its_workers_with_it(tmp_path):
 
 def test_sets_and_cached_only(tmp_path):
     with pytest.raises(ValueError, match=r"table1 has no instance set\(s\) \['N21'\]"):
-        build_plan(ARTEFACTS["table1"], out=tmp_path, set_names=["N21"])
-    plan = build_plan(ARTEFACTS["table1"], out=tmp_path, limit=1, methods=["NSGA-II"], set_names=["N50A3"],
+        build_plan(get_artefact("table1"), out=tmp_path, set_names=["N21"])
+    plan = build_plan(get_artefact("table1"), out=tmp_path, limit=1, methods=["NSGA-II"], set_names=["N50A3"],
                       overrides=["n_gen=10"])
     assert [c.set_name for c in plan.cells] == ["N50A3"]
     execute(plan, LocalBackend(1), progress=False)
@@ -387,9 +387,9 @@ def test_learning_artefact_plots_both_runs_and_the_gaps_of_their_snapshots(tmp_p
     from camo.checkpoint import save_checkpoint
     from camo.config import CAMOConfig
     from camo.model import CAMOModel
-    from experiments.harness.artefacts import learning_artefact
+    from experiments.artefacts.learning import learning_artefact
     from experiments.execute import run_task
-    from experiments.harness.learning import write_learning
+    from experiments.artefacts.learning import write_learning
     from experiments.harness.report import table_rows
     from experiments.harness.scores import collect
 
@@ -429,8 +429,8 @@ def test_learning_artefact_plots_both_runs_and_the_gaps_of_their_snapshots(tmp_p
 
 
 def test_a_run_in_phases_is_one_curve_and_its_snapshots_count_all_epochs(tmp_path):
-    from experiments.harness.artefacts import LearningRun, Phase, phase_snapshots
-    from experiments.harness.learning import learning_curves
+    from experiments.artefacts.learning import LearningRun, Phase, phase_snapshots
+    from experiments.artefacts.learning import learning_curves
 
     header = "epoch,instances,wall_s,cpu_s,val_hv_N20A2,val_hv_N50A3,val_hv_N100A4\n"
     first, second = tmp_path / "a", tmp_path / "b"
@@ -471,7 +471,7 @@ def test_a_checkpoint_counts_by_its_contents_not_its_path(tmp_path):
     same shard and keys; other weights at the same path do not."""
     import shutil
 
-    from experiments.harness.artefacts import Artefact, Method
+    from experiments.harness.spec import Artefact, Method
     from experiments.scripts.rekey_cache import rekey
     from experiments.store import Entry, ShardName
 
@@ -515,7 +515,7 @@ def test_a_damaged_shard_is_an_error_naming_it_in_every_mode(tmp_path, damage, c
 
     args = ["reproduce", "table1", "--limit", "1", "--methods", "NSGA-II", "--sets", "N20A2", "--set", "n_gen=3",
             "--workers", "1", "--out", str(tmp_path)]
-    plan = build_plan(ARTEFACTS["table1"], out=tmp_path, limit=1, methods=["NSGA-II"], set_names=["N20A2"],
+    plan = build_plan(get_artefact("table1"), out=tmp_path, limit=1, methods=["NSGA-II"], set_names=["N20A2"],
                       overrides=["n_gen=3"])
     cell = plan.cells[0]
     plan.cache.add(cell.shard, Entry(cell.keys[0], "N20A2#0", 0, 1.0, np.ones((3, 2)), {}), cell.meta)
@@ -546,7 +546,7 @@ def test_every_solve_records_a_speed_index_and_the_tables_normalise_by_it(tmp_pa
     index = speed_index()
     assert 0.05 < index < 50 and speed_index() == index  # measured once per process
     assert REFERENCE_SECONDS > 0
-    plan = build_plan(ARTEFACTS["table1"], out=tmp_path, limit=2, methods=["NSGA-II"], set_names=["N20A2"],
+    plan = build_plan(get_artefact("table1"), out=tmp_path, limit=2, methods=["NSGA-II"], set_names=["N20A2"],
                       overrides=["n_gen=3", "pop_size=10"])
     execute(plan, LocalBackend(1), progress=False)
     cell = plan.cells[0]
@@ -566,7 +566,7 @@ def test_every_solve_records_a_speed_index_and_the_tables_normalise_by_it(tmp_pa
 
 def test_scaling_artefact_fits_exponents_records_memory_and_finds_the_crossing(tmp_path):
     methods = ["NSGA-II", "CAMO", "NSGA-II @ 1 s", "CAMO-LS @ 1 s"]
-    plan = build_plan(ARTEFACTS["scaling"], out=tmp_path, limit=1, methods=methods, set_names=["N20A2", "N50A3", "N100A4"],
+    plan = build_plan(get_artefact("scaling"), out=tmp_path, limit=1, methods=methods, set_names=["N20A2", "N50A3", "N100A4"],
                       overrides=["n_gen=30", "n_preferences=5", "starts=1"])
     execute(plan, LocalBackend(1), progress=False)
     files = {p.name for p in write_artefact(plan)}
@@ -591,7 +591,7 @@ def test_scaling_artefact_fits_exponents_records_memory_and_finds_the_crossing(t
 
 
 def test_scaling_crossing_takes_the_smallest_n_then_limit_within_the_limit():
-    from experiments.harness.scaling import crossing, fit_exponent
+    from experiments.artefacts.scaling import crossing, fit_exponent
 
     at = {("N50A3", "NSGA-II", 1.0): (0.40, 1.0), ("N50A3", "CAMO", 1.0): (0.41, 1.5),  # over 1.1 x its limit
           ("N200A4", "NSGA-II", 10.0): (0.70, 10.0), ("N200A4", "CAMO-LS", 10.0): (0.71, 9.0),
@@ -606,7 +606,7 @@ def test_scaling_crossing_takes_the_smallest_n_then_limit_within_the_limit():
 
 
 def test_scaling_verdicts_compare_exponents_and_pick_the_best_row_within_the_limit():
-    from experiments.harness.scaling import best_within, within_expected
+    from experiments.artefacts.scaling import best_within, within_expected
     from experiments.harness.scores import Row
 
     assert within_expected([0.9, 1.08], "1") == "yes"

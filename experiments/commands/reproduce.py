@@ -6,7 +6,7 @@ beyond it) by one command, resumable, on local workers or a Ray cluster.
                             [--sets NAME ...] [--set FIELD=VALUE ...] [--tsplib-dir DIR] [--fronts FILE]
 
 ARTEFACT is one of table1 table2 table3 table4 ablation routes learning anytime replan scaling, or all. The plan is every
-(method, instance set, instance) of the artefact (:mod:`experiments.harness.artefacts`); what the cache in
+(method, instance set, instance) of the artefact (its module in :mod:`experiments.artefacts`); what the cache in
 ``OUT/cache`` already holds is not solved again, so a run that was killed resumes where it stopped
 and a rerun gives the same tables; ``--cached-only`` writes the tables from what the cache holds (each
 row says how many instances it measured) without solving. ``--dry-run`` prints the plan, what is cached, and the remaining
@@ -24,25 +24,25 @@ from pathlib import Path
 
 from momtsp_env import STANDARD_DATASETS
 
-from experiments.execute import make_backend, solve_into, usable_cores
-from experiments.harness.artefacts import ARTEFACTS
-from experiments.harness.estimate import describe, todo
-from experiments.harness.plan import TSPLIB_ENV, Plan, build_plan
-from experiments.options import check_folder, read_fronts
+from experiments.artefacts import NAMES, get_artefact
+from experiments.options import TSPLIB_ENV, check_folder, read_fronts
 
 __all__ = ["add_arguments", "run", "execute"]
 
 
-def execute(plan: Plan, backend, progress: bool = True, retime: bool = False) -> float:
+def execute(plan, backend, progress: bool = True, retime: bool = False) -> float:
     """Solve what ``plan``'s cache lacks on ``backend`` (with ``retime`` also its solves made before the speed
     index); returns wall seconds."""
+    from experiments.execute import solve_into
+    from experiments.harness.estimate import todo
+
     tasks = todo(plan, retime)
     metas = {cell.shard: cell.meta for cell in plan.cells if cell.shard}
     return solve_into(plan.cache, tasks, metas, backend, desc=f"reproduce {plan.artefact.name}", progress=progress)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("artefact", choices=[*ARTEFACTS, "all"])
+    parser.add_argument("artefact", choices=[*NAMES, "all"])
     parser.add_argument("--limit", type=int, default=None, help="at most K instances per (method, set)")
     parser.add_argument("--workers", type=int, default=None, help="parallel solves (default: the machine's cores)")
     parser.add_argument("--backend", default="local", choices=["local", "ray"])
@@ -62,12 +62,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    # the solving machinery is imported here, not for --help
+    from experiments.execute import make_backend, usable_cores
+    from experiments.harness.estimate import describe
+    from experiments.harness.plan import build_plan
     from experiments.harness.report import write_artefact
 
     check_folder(args.out, "--out")
-    names = list(ARTEFACTS) if args.artefact == "all" else [args.artefact]
+    names = list(NAMES) if args.artefact == "all" else [args.artefact]
     reference = _read_reference(args.fronts) if args.fronts else None
-    plans = [build_plan(ARTEFACTS[name], out=args.out, limit=args.limit, methods=args.methods, set_names=args.sets,
+    plans = [build_plan(get_artefact(name), out=args.out, limit=args.limit, methods=args.methods, set_names=args.sets,
                         overrides=args.set, tsplib_dir=args.tsplib_dir) for name in names]
     if args.retime and args.cached_only:
         raise ValueError("--retime solves again; --cached-only solves nothing: give one of them")

@@ -117,7 +117,7 @@ def todo(plan: Plan, retime: bool = False) -> list[tuple[Task, float]]:
         for seed, (inst, key) in enumerate(zip(cell.instances, cell.keys)):
             if key not in done or (retime and _untimed(done[key])):
                 task = Task(key, cell.shard, cell.method.solver, cell.solver_overrides, inst, seed,
-                            keep_routes=plan.artefact.name in ("routes", "replan"),
+                            keep_routes=plan.artefact.keep_routes,
                             situation=cell.situations[seed] if cell.situations is not None else None)
                 out.append((task, rate))
     return out

@@ -12,15 +12,12 @@ from pathlib import Path
 from momtsp_env import Instance, Situation
 from solvers import available_solvers, solver_config
 
-from experiments.harness.artefacts import CHECKPOINTS, TABLE3_EXTRA, Artefact, Method
+from experiments.harness.spec import CHECKPOINTS, Artefact, Method
 from experiments.harness.scenarios import SCENARIO_SETS, scenario_situations
-from experiments.options import parse_set, resolve_instances
+from experiments.options import TSPLIB_ENV, parse_set, resolve_instances
 from experiments.store import Cache, Entry, asdict_config, solve_keys
 
-__all__ = ["Cell", "Plan", "build_plan", "TSPLIB_ENV"]
-
-#: the environment variable naming the TSPLIB folder when --tsplib-dir is not given (Table III)
-TSPLIB_ENV = "MOMTSP_TSPLIB_DIR"
+__all__ = ["Cell", "Plan", "build_plan"]
 
 @dataclass
 class Cell:
@@ -50,12 +47,10 @@ class Plan:
 
 
 def _methods(artefact: Artefact, labels: list[str] | None) -> tuple[Method, ...]:
-    """The artefact's methods, or those named by ``--methods`` (table3 takes any table method)."""
+    """The artefact's methods, or those named by ``--methods`` (its own and its ``extra_methods``)."""
     if not labels:
         return artefact.methods
-    pool = {m.label: m for m in artefact.methods}
-    if artefact.name == "table3":
-        pool = {**TABLE3_EXTRA, **pool}
+    pool = {**{m.label: m for m in artefact.extra_methods}, **{m.label: m for m in artefact.methods}}
     unknown = [label for label in labels if label not in pool]
     if unknown:
         raise ValueError(f"{artefact.name} has no method(s) {unknown}; valid are {sorted(pool)}")
@@ -94,8 +89,8 @@ def build_plan(
     sets = parse_set(list(overrides))
     registered = set(available_solvers())
     _check_set_fields(sets, chosen, registered, artefact.name)
-    if artefact.name == "table3":
-        tsplib_dir = _tsplib_folder(tsplib_dir)
+    if artefact.needs_tsplib:
+        tsplib_dir = _tsplib_folder(tsplib_dir, artefact.name)
     cells = []
     instances: dict[tuple[str, int], list[Instance]] = {}  # one list per (set, count), shared by the cells
     situations: dict[tuple[str, int], list[Situation]] = {}
@@ -128,13 +123,13 @@ def build_plan(
     return Plan(artefact, cells, Cache(out / "cache"))
 
 
-def _tsplib_folder(tsplib_dir: str | Path | None) -> Path:
+def _tsplib_folder(tsplib_dir: str | Path | None, name: str) -> Path:
     given = tsplib_dir or os.environ.get(TSPLIB_ENV)
     if not given:
-        raise FileNotFoundError(f"table3 needs the TSPLIB files: pass --tsplib-dir DIR or set {TSPLIB_ENV} (README 'TSPLIB')")
+        raise FileNotFoundError(f"{name} needs the TSPLIB files: pass --tsplib-dir DIR or set {TSPLIB_ENV} (README 'TSPLIB')")
     folder = Path(given)
     if not folder.is_dir():
-        raise FileNotFoundError(f"table3 needs the TSPLIB files: {folder} is not a folder (pass --tsplib-dir; README 'TSPLIB')")
+        raise FileNotFoundError(f"{name} needs the TSPLIB files: {folder} is not a folder (pass --tsplib-dir; README 'TSPLIB')")
     return folder
 
 

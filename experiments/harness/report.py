@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from momtsp_env import gap
-from momtsp_env.atomic import atomic_write
+from momtsp_env.atomic import atomic_write_text
 
 from experiments.provenance import cpu_legend, cpu_letters, entry_cpu, environment, portable_config
 from experiments.speed import normalised_seconds
@@ -67,7 +67,7 @@ def table_rows(plan, rows: list[Row], reference: dict | None) -> list[dict]:
     """Aggregated dicts (one per row) with ours and the paper's numbers."""
     paper = paper_numbers()
     art = plan.artefact.name
-    base_label = "CAMO" if art == "ablation" else "CAMO-IA"
+    base_label = plan.artefact.baseline
     by_set: dict[str, dict[str, Row]] = defaultdict(dict)
     for row in rows:
         by_set[row.set_name][row.label] = row
@@ -107,7 +107,7 @@ def table_rows(plan, rows: list[Row], reference: dict | None) -> list[dict]:
 
 def _markdown_tables(plan, table: list[dict], wall_s: float) -> str:
     art = plan.artefact
-    base = "camo" if art.name == "ablation" else "camo-ia"
+    base = art.baseline.lower()
     lines = [f"# {art.title}", "",
              f"Produced by `momtsp reproduce {art.name}`; cache in `{plan.cache.root}`. Our numbers: this project's "
              f"solvers on this project's instance sets; the paper's: its own instances on an A100 GPU + EPYC 7742 CPU. "
@@ -117,7 +117,7 @@ def _markdown_tables(plan, table: list[dict], wall_s: float) -> str:
              f"CPU of the cpu column (its letters are named below the tables; each instance's CPU is in "
              f"`{art.name}.json`); s/inst ref = the same seconds on the reference machine of `experiments/speed.py` (each "
              f"solve's seconds times the speed index its worker measured; blank for solves made before the index, "
-             f"the count in brackets where only some have one); n = instances measured / planned (the planned counts, `experiments/harness/artefacts.py`, keep "
+             f"the count in brackets where only some have one); n = instances measured / planned (the planned counts, each artefact's module in `experiments/artefacts/`, keep "
              f"each method's row within about an hour of one core of this machine: 100 per set for the cheap methods, "
              f"fewer for the others).", ""]
     letter = cpu_letters(m for d in table for m in d.get("cpu", {}))
@@ -165,7 +165,7 @@ def _tex(plan, table: list[dict]) -> str:
     """booktabs table in the paper's layout: methods x (HV, Gap, Time) per set; the paper's rows below."""
     art = plan.artefact
     sets = [s for s in art.sets if any(d["set"] == s for d in table)]
-    base = "camo" if art.name == "ablation" else "camo-ia"
+    base = art.baseline.lower()
     labels = list(dict.fromkeys(d["method"] for d in table))
     cell = {(d["method"], d["set"]): d for d in table}
     cols = "l " + " ".join("ccc" for _ in sets)
@@ -226,42 +226,24 @@ def _json(plan, rows: list[Row], table: list[dict], wall_s: float) -> str:
     return json.dumps(data, indent=1, default=str)
 
 
-def _write(path: Path, text: str) -> Path:
-    atomic_write(path, lambda f: f.write(text.encode()))
-    return path
-
-
 def write_artefact(plan, *, reference: dict | None = None, wall_s: float = 0.0) -> list[Path]:
-    """Write the artefact's files into the plan's output folder; returns their paths."""
-    from experiments.harness import figures, learning, replanning, scaling
-
+    """Write the artefact's files into the plan's output folder (its own ``write``, else the standard
+    md/csv/tex/json tables and what its ``section`` adds); returns their paths."""
+    art = plan.artefact
     out = plan.cache.root.parent
-    name = plan.artefact.name
     rows = collect(plan)
-    if name == "table3":
-        return figures.write_table3(plan, rows, out)
-    if name == "routes":
-        return figures.write_routes(plan, rows, out)
+    if art.write is not None:
+        return art.write(plan, rows, out)
     table = table_rows(plan, rows, reference)
     markdown = _markdown_tables(plan, table, wall_s)
     extra: list[Path] = []
-    if name == "table4":
-        markdown += figures.table4_cards(plan)
-    if name == "ablation":
-        extra.append(figures.ablation_chart(table, out / "ablation.png"))
-    # the artefacts with sections and figures of their own: (files, markdown section)
-    sections = {"anytime": lambda: figures.write_anytime(plan, rows, out),
-                "learning": lambda: learning.write_learning(plan, table, out),
-                "replan": lambda: replanning.write_replan(plan, rows, out),
-                "scaling": lambda: scaling.write_scaling(plan, rows, out)}
-    if name in sections:
-        files, section = sections[name]()
-        extra += files
+    if art.section is not None:
+        extra, section = art.section(plan, rows, table, out)
         markdown += section
     return [
-        _write(out / f"{name}.md", markdown),
-        _write(out / f"{name}.csv", _csv(table)),
-        _write(out / f"{name}.tex", _tex(plan, table)),
-        _write(out / f"{name}.json", _json(plan, rows, table, wall_s)),
+        atomic_write_text(out / f"{art.name}.md", markdown),
+        atomic_write_text(out / f"{art.name}.csv", _csv(table)),
+        atomic_write_text(out / f"{art.name}.tex", _tex(plan, table)),
+        atomic_write_text(out / f"{art.name}.json", _json(plan, rows, table, wall_s)),
         *extra,
     ]

@@ -1,6 +1,6 @@
 """The scores of ``momtsp reproduce``: the rows of an artefact from its cache (per-instance HV with
 the paper's reference points), the best-known fronts, the two Gaps, and the paper's own numbers.
-The tables (:mod:`experiments.harness.report`) and the figures (:mod:`experiments.harness.figures`) both read them.
+The tables (:mod:`experiments.harness.report`) and the figures (the artefacts' own writers, :mod:`experiments.artefacts`) both read them.
 """
 
 from __future__ import annotations

@@ -20,7 +20,7 @@ import numpy as np
 from momtsp_env import gap
 from momtsp_env.atomic import atomic_write
 
-from experiments.harness.artefacts import Artefact, Method
+from experiments.harness.spec import Artefact, Method
 from experiments.execute import LocalBackend
 from experiments.options import read_fronts
 from experiments.harness.scores import collect

@@ -1,4 +1,5 @@
-"""The event simulator's writer (``momtsp reproduce replan``): per size a table of every method's HV,
+"""Re-planning after events (beyond the paper; ``momtsp reproduce replan``): a robot fails or targets appear
+mid-plan, and every method re-plans the rest under wall-clock limits. Written: per size a table of every method's HV,
 its gap to the full-budget re-plan and its seconds per re-plan on each scenario, the aim's check, the
 neural models on situations against fresh starts, and an animated GIF of one scenario.
 
@@ -14,13 +15,30 @@ from pathlib import Path
 import numpy as np
 
 from momtsp_env import dataset, pick, routes_from_giant_tour
+from momtsp_env.atomic import atomic_save
 from momtsp_env.events import position_at
 
-from experiments.harness.artefacts import MOEAS
-from experiments.harness.scenarios import KINDS, SIZES, scenario_events
+from experiments.artefacts.methods import MOEAS
+from experiments.harness.scenarios import KINDS, SCENARIO_SETS, SIZES, scenario_events
 from experiments.harness.scores import Row
+from experiments.harness.spec import Artefact, Method
 
-__all__ = ["write_replan", "FULL_BUDGET"]
+__all__ = ["ARTEFACT", "REPLAN_LIMITS", "write_replan", "FULL_BUDGET"]
+
+#: the wall-clock limits per re-plan (seconds)
+REPLAN_LIMITS = (0.1, 0.5, 2.0)
+_EVENT_SETS = tuple(s for s in SCENARIO_SETS if not s.endswith(" start"))
+METHODS = (
+    (Method("naive repair", "repair", sets=_EVENT_SETS, note="cheapest insertion of the orphaned and new targets"),)
+    + tuple(Method(f"{m.label} @ {t:g} s", m.solver, {"time_limit": t}) for m in MOEAS for t in REPLAN_LIMITS)
+    + tuple(Method(m.label, m.solver, note="full budget: the limit") for m in MOEAS)
+    + tuple(Method(f"reference (PyVRP) @ {t:g} s", "reference", {"time_limit": t, "time_per_solve": t / 20})
+            for t in REPLAN_LIMITS[1:])
+    + (Method("CAMO K=1", "camo", {"starts": 1}), Method("CAMO", "camo"), Method("CAMO-LS", "camo-ls"),
+       Method("MO-PARCO K=1", "mo-parco", {"starts": 1}),
+       Method("MO-PARCO", "mo-parco", sets=tuple(s for s in SCENARIO_SETS if s.startswith("N50A3")),
+              note="K = n at N100A4 takes about a minute per re-plan: N50A3 only"))
+)
 
 #: the rows whose best HV per instance is the limit
 FULL_BUDGET = tuple(m.label for m in MOEAS)
@@ -193,14 +211,10 @@ def _gif(plan, rows: list[Row], out: Path) -> Path | None:
         ax.set_aspect("equal")
 
     anim = animation.FuncAnimation(fig, draw, frames=len(times))
-    path = out / "replan.gif"
-    tmp = path.with_suffix(".tmp.gif")
-    anim.save(tmp, writer=animation.PillowWriter(fps=8))
-    tmp.replace(path)
-    return path
+    return atomic_save(out / "replan.gif", lambda tmp: anim.save(tmp, writer=animation.PillowWriter(fps=8)))
 
 
-def write_replan(plan, rows: list[Row], out: Path) -> tuple[list[Path], str]:
+def write_replan(plan, rows: list[Row], table, out: Path) -> tuple[list[Path], str]:
     """The simulator's markdown sections and GIF (see the module doc)."""
     section, summary = _section(plan, rows)
     text = section + _aim(summary) + _neural(summary)
@@ -209,3 +223,7 @@ def write_replan(plan, rows: list[Row], out: Path) -> tuple[list[Path], str]:
         text += f"\n![one scenario]({gif.name})\n\n`{gif.name}`: {GIF_SCENARIO[0]} #{GIF_SCENARIO[1]}, the robots driving " \
                 f"the plan, the event, and {GIF_METHOD}'s re-plan (its pick at lambda = {GIF_PREFERENCE}) driven to the end.\n"
     return ([gif] if gif is not None else []), text
+
+
+ARTEFACT = Artefact("replan", "Re-planning after events: a robot fails or targets appear (beyond the paper)",
+                    SCENARIO_SETS, METHODS, {}, "", keep_routes=True, section=write_replan)

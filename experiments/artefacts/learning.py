@@ -1,13 +1,14 @@
-"""The learning-curve artefact's writer: validation HV against training instances and CPU hours, read
-from the runs' logs (phases joined end to end), and the Gap to best-known of their snapshots on the
-test sets (measured by ``momtsp reproduce learning``). What is measured: :func:`experiments.harness.
-artefacts.learning_artefact`."""
+"""Learning curves (beyond the paper; ``momtsp reproduce learning``): the training runs behind the shipped
+models (:data:`LEARNING_RUNS`, each a chain of run folders), every snapshot of them measured on the test
+sets (:func:`learning_artefact`), and the writer: validation HV against training instances and CPU hours,
+read from the runs' logs (phases joined end to end), and the Gap to best-known of the snapshots."""
 
 from __future__ import annotations
 
 import csv
 import io
 from collections import defaultdict
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -16,15 +17,128 @@ from momtsp_env import REFERENCE_POINTS, normalized_hv
 from momtsp_env.atomic import atomic_write
 from momtsp_env.plotting import save_figure
 
-from experiments.harness.artefacts import (LEARNING_ABLATIONS, LEARNING_RUNS, LEARNING_STARTS, TABLE1_COUNTS,
-                                           LearningRun)
+from experiments.artefacts.methods import TABLE1_COUNTS
 from experiments.harness.scores import best_known, paper_numbers
+from experiments.harness.spec import Artefact, Method
 
-__all__ = ["learning_curves", "write_learning", "PAPER_BUDGET"]
+__all__ = ["ARTEFACT", "LEARNING_RUNS", "LEARNING_ABLATIONS", "LEARNING_STARTS", "LearningRun", "Phase", "phase_snapshots",
+           "learning_artefact", "learning_curves", "write_learning", "PAPER_BUDGET"]
 
 #: the paper's training budget (sec. V-A): 400 epochs x 100,000 instances in about 70 h on an A100
 PAPER_BUDGET = {"instances": 40_000_000, "hours": 70.0}
 _VAL = ("N20A2", "N50A3", "N100A4")
+
+
+@dataclass(frozen=True)
+class Phase:
+    """One ``momtsp train`` run folder of a learning curve; ``after``: its log rows up to that epoch are
+    dropped (the weights after it are the curve's start), -1 keeps them all; ``until``: its rows after that
+    epoch are dropped, and its checkpoints of later epochs (the next phase started from the weights after
+    row ``until``, its snapshot ``e{until + 1}``), None keeps them all."""
+
+    folder: Path
+    after: int = -1
+    until: int | None = None
+
+    def keeps(self, epoch: int) -> bool:
+        """Whether the log row of ``epoch`` (0-based) is on the curve."""
+        return self.after < epoch and (self.until is None or epoch <= self.until)
+
+
+@dataclass(frozen=True)
+class LearningRun:
+    """A learning curve: ``solver`` (``camo`` or ``mo-parco``) trained in ``phases``, each from the weights
+    the one before ended with (a new phase starts a fresh Adam: ``momtsp train --init-from``)."""
+
+    solver: str
+    phases: tuple[Phase, ...]
+
+    @classmethod
+    def of(cls, spec: LearningRun | Path | str) -> LearningRun:
+        """``spec`` itself, or one CAMO run folder."""
+        return spec if isinstance(spec, LearningRun) else cls("camo", (Phase(Path(spec)),))
+
+
+_RUNS = Path(__file__).resolve().parents[2] / "runs"
+#: the learning curves' runs, each from its shipped model, one thread each (runs/README.md has their commands
+#: and machines); their ``snapshots/`` (and a phase's final ``weights.pt``) are the checkpoints measured on the test sets
+LEARNING_RUNS = {
+    "REINFORCE": LearningRun("camo", (Phase(_RUNS / "camo-rl-cont"),)),
+    "self-improvement + REINFORCE": LearningRun("camo", (Phase(_RUNS / "camo-si-rl"), Phase(_RUNS / "camo-si-rl-2"))),
+    "MO-PARCO, REINFORCE": LearningRun("mo-parco", (Phase(_RUNS / "mo-parco", after=10),)),
+    "MO-PARCO, self-improvement + REINFORCE": LearningRun("mo-parco", (Phase(_RUNS / "parco-si-rl"),
+                                                                        Phase(_RUNS / "parco-si-rl-2"),
+                                                                        Phase(_RUNS / "parco-si-rl-3", until=15),
+                                                                        Phase(_RUNS / "parco-si-rl-4"),
+                                                                        Phase(_RUNS / "parco-si-rl-5"))),
+}
+#: the self-improvement ablations drawn beside them (thin lines; runs/README.md says what each changed)
+LEARNING_ABLATIONS = {
+    "SI, cross-entropy only, the sample's order": _RUNS / "camo-si-sample-order",
+    "SI, labels = own best samples (no local search)": _RUNS / "camo-si-nols",
+    "SI, 20 local-search moves": _RUNS / "camo-si-ls20",
+    "SI, least-travelled turns, start not imitated": _RUNS / "camo-si-turns-nostart",
+    "SI, least-travelled turns": _RUNS / "camo-si-fixed-turns",
+    "SI, canonical routes and turns": _RUNS / "camo-si-canonical",
+    "SI, the model's own turns": _RUNS / "camo-si-model-turns",
+    "SI + REINFORCE, learning rate 3e-5": _RUNS / "camo-si-rl-lr",
+}
+#: where each solver's curves start: (log, row, label, checkpoint key or None for the shipped default) -- the
+#: model is the weights after that row of its own run's log
+LEARNING_STARTS = {"camo": (_RUNS / "camo-main-n100" / "log.csv", 21, "start (camo.pt)", None),
+                   "mo-parco": (_RUNS / "mo-parco" / "log.csv", 10, "start (mo-parco REINFORCE)", "mo-parco-reinforce")}
+
+
+def phase_snapshots(run: LearningRun) -> list[tuple[int, Path]]:
+    """``(epoch counted over all phases, checkpoint)`` of every snapshot of ``run`` found now, and each
+    phase's ``weights.pt`` at the epoch its own progress records (a run stopped and resumed logs epochs past
+    the ``weights.pt`` exported earlier; weights exported mid-epoch are left out)."""
+    out, offset = [], 0
+    for phase in run.phases:
+        epochs = _logged_epochs(phase)
+        skipped = phase.after + 1  # epochs before the curve's start (a snapshot there is the start or older)
+        found = {offset + int(snap.stem[1:]) - skipped: snap for snap in (phase.folder / "snapshots").glob("e[0-9]*.pt")
+                 if phase.keeps(int(snap.stem[1:]) - 1)}
+        done = _weights_epoch(phase.folder / "weights.pt")
+        if done is not None and phase.keeps(done - 1):
+            found.setdefault(offset + done - skipped, phase.folder / "weights.pt")
+        out += sorted(found.items())
+        offset += epochs
+    return out
+
+
+def _weights_epoch(path: Path) -> int | None:
+    """The epochs a run had finished when ``path`` (its exported weights) was written; None where the file
+    is missing or was exported mid-epoch."""
+    if not path.is_file():
+        return None
+    from camo.checkpoint import read_checkpoint
+
+    progress = read_checkpoint(path).get("progress", {})
+    return int(progress["epoch"]) if "epoch" in progress and not progress.get("step", 0) else None
+
+
+def _logged_epochs(phase: Phase) -> int:
+    """How many epochs of ``phase``'s log count (the rows it keeps)."""
+    log = phase.folder / "log.csv"
+    if not log.is_file():
+        return 0
+    with open(log) as f:
+        return sum(1 for line in list(f)[1:] if line.strip() and phase.keeps(int(line.split(",")[0])))
+
+
+def learning_artefact(runs: dict | None = None) -> Artefact:
+    """The learning-curve artefact: each solver's start model and every snapshot of ``runs`` (default
+    :data:`LEARNING_RUNS`; a plain folder is a CAMO run) found now, greedy (K = n) each, on 20 instances per
+    Table I set."""
+    runs = {label: LearningRun.of(spec) for label, spec in (LEARNING_RUNS if runs is None else runs).items()}
+    methods = [Method(LEARNING_STARTS[solver][2], solver, needs=(LEARNING_STARTS[solver][3],) if LEARNING_STARTS[solver][3] else ())
+               for solver in dict.fromkeys(r.solver for r in runs.values())]
+    for label, run in runs.items():
+        for epoch, snap in phase_snapshots(run):
+            methods.append(Method(f"{label} e{epoch:04d}", run.solver, {"checkpoint": str(snap)}))
+    return Artefact("learning", "Learning curves: REINFORCE against self-improvement (beyond the paper)",
+                    ("N20A2", "N50A3", "N100A4"), tuple(methods), {m.label: 20 for m in methods}, "", section=_section)
 
 
 def _read_log(path: Path) -> list[dict]:
@@ -67,7 +181,7 @@ def _curve(run: LearningRun) -> list[dict]:
 
 
 def learning_curves(runs: dict | None = None) -> dict[str, list[dict]]:
-    """Per run label of ``runs`` (default :data:`~experiments.harness.artefacts.LEARNING_RUNS`; a plain
+    """Per run label of ``runs`` (default :data:`LEARNING_RUNS`; a plain
     folder is a CAMO run): its start point and every logged epoch, each with ``instances``, ``labelled``,
     ``cpu_h``, ``wall_h`` and ``val_hv`` (mean over the validation sets)."""
     return {label: _curve(LearningRun.of(spec)) for label, spec in (LEARNING_RUNS if runs is None else runs).items()}
@@ -217,3 +331,10 @@ def write_learning(plan, table: list[dict], out: Path, runs: dict | None = None,
     text = _csv({**curves, **extra}, gaps)
     atomic_write(curves_csv, lambda f: f.write(text.encode()))
     return [png, curves_csv], _markdown({**curves, **extra}, gaps, paper_gap)
+
+
+def _section(plan, rows, table, out: Path) -> tuple[list[Path], str]:
+    return write_learning(plan, table, out)
+
+
+ARTEFACT = learning_artefact()

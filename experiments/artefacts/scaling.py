@@ -1,4 +1,4 @@
-"""The scaling artefact's own sections and figures (``momtsp reproduce scaling``): each method's seconds
+"""Scaling to 1,000 targets (beyond the paper; ``momtsp reproduce scaling``). Written: each method's seconds
 and peak memory at its default budget against n with fitted exponents, HV under equal wall-clock
 limits, and the smallest (n, limit) at which a neural or hybrid method is ahead of NSGA-II.
 
@@ -17,13 +17,50 @@ import numpy as np
 
 from momtsp_env import STANDARD_DATASETS
 
-from experiments.harness.artefacts import NEURAL_FAMILIES, SCALING_LIMITS, SCALING_NOT_PLANNED
-from experiments.harness.figures import _figure, hv_time_axes
-from experiments.harness.scores import Row, best_gap, best_known
-from experiments.speed import normalised_seconds
 from momtsp_env.plotting import save_figure
 
-__all__ = ["EXPECTED_EXPONENTS", "fit_exponent", "write_scaling", "crossing", "within_expected", "best_within"]
+from experiments.artefacts.methods import EXACT, MOEAS, REFERENCE
+from experiments.harness.plots import figure, hv_time_axes
+from experiments.harness.scores import Row, best_gap, best_known
+from experiments.harness.spec import Artefact, Method
+from experiments.speed import normalised_seconds
+
+__all__ = ["ARTEFACT", "EXPECTED_EXPONENTS", "fit_exponent", "write_scaling", "crossing", "within_expected", "best_within"]
+
+#: sizes from the paper's to 1,000 targets (issue 27), and the wall-clock limits per instance
+SCALING_SETS = ("N20A2", "N50A3", "N100A4", "N200A4", "N500A10", "N1000A20")
+SCALING_LIMITS = (1.0, 10.0, 60.0)
+_SCALING_DEFAULTS = MOEAS + (Method("CAMO", "camo"), Method("MO-PARCO", "mo-parco"), Method("CAMO-LS", "camo-ls"),
+                             REFERENCE, EXACT)
+#: the methods under each limit; the MOEAs without a generation cap (they run until the limit), the others
+#: stop early where everything they would do fits (CAMO: all preferences at K = n; CAMO-LS: all at K = 1)
+_TIMED = (("NSGA-II", "nsga2", {"n_gen": 10**9}), ("MOGLS", "mogls", {"n_iter": 10**9}), ("CAMO", "camo", {}),
+          ("MO-PARCO", "mo-parco", {}), ("CAMO-LS", "camo-ls", {}), ("reference (PyVRP)", "reference", {}))
+SCALING_METHODS = (
+    _SCALING_DEFAULTS
+    + tuple(Method(f"{label} @ {t:g} s", solver, {**extra, "time_limit": t}
+                   | ({"time_per_solve": t / 20} if solver == "reference" else {}))
+            for label, solver, extra in _TIMED for t in SCALING_LIMITS)
+    + (Method("NSGA-II x10", "nsga2", {"n_gen": 40000},
+              note="10x the default generations: the longest run, for the best-known front"),)
+)
+#: what the scaling artefact leaves out on purpose, and why (printed under its tables)
+SCALING_NOT_PLANNED = ("MO-PARCO at its default budget (K = n) on N500A10 and N1000A20: every agent queries the "
+                       "nodes at every step, 20 x CAMO's attention at N1000A20; one chunk of 2 preferences x 1,000 "
+                       "starts ran 18 min on one core without finishing (session 12): about a day per instance. Its "
+                       "rows under the time limits run.")
+#: the families whose crossing with NSGA-II the scaling artefact looks for (neural and hybrid)
+NEURAL_FAMILIES = ("CAMO", "MO-PARCO", "CAMO-LS")
+#: instances per (method, set): 3 per set (5 for the cheap defaults up to n = 200, most already in the cache
+#: from Tables I and II); CAMO at its default K = n decodes n rollouts per preference, about 1.7 h per
+#: instance at n = 1,000 on one core: 1 instance at n >= 500; MO-PARCO's default moves every agent's query
+#: at each step (20 x CAMO's attention at N1000A20): one chunk of 2 preferences x 1,000 starts ran 18 min
+#: without finishing (session 12), about a day per instance: not planned at n >= 500
+SCALING_COUNTS = {m.label: 3 for m in SCALING_METHODS}
+SCALING_COUNTS.update({m.label: {"N20A2": 5, "N50A3": 5, "N100A4": 5, "N200A4": 5, "N500A10": 3, "N1000A20": 3}
+                       for m in MOEAS + (Method("CAMO-LS", "camo-ls"),)})
+SCALING_COUNTS.update({"CAMO": {"N20A2": 5, "N50A3": 5, "N100A4": 5, "N200A4": 5, "N500A10": 1, "N1000A20": 1},
+                       "MO-PARCO": {"N20A2": 5, "N50A3": 5, "N100A4": 5, "N200A4": 5, "N500A10": 0, "N1000A20": 0}})
 
 #: what each solver's seconds at its default budget must grow as with n (agents grow with n too: 2 .. 20)
 EXPECTED_EXPONENTS = {
@@ -124,7 +161,7 @@ def crossing(at: dict[tuple[str, str, float], tuple[float, float]], sets: list[s
     return out
 
 
-def write_scaling(plan, rows: list[Row], out: Path) -> tuple[list[Path], str]:
+def write_scaling(plan, rows: list[Row], table, out: Path) -> tuple[list[Path], str]:
     """The scaling sections (markdown) and ``scaling_time.png`` (seconds against n, log-log) and
     ``scaling_hv.png`` (HV against seconds, one panel per n; the default budgets' markers are the means
     over the instances the limits measured, so that every point of a panel averages the same ones)."""
@@ -229,12 +266,12 @@ def write_scaling(plan, rows: list[Row], out: Path) -> tuple[list[Path], str]:
         biggest = max(sets, key=_size) if sets else "none"
         lines.append(f"None: at no size measured (up to {biggest}) and no limit is a neural or hybrid method's HV above "
                      f"NSGA-II's under the same limit (within 1.1 x the limit or NSGA-II's own seconds).")
-    files = [_time_figure(curves, out / "scaling_time.png"), _hv_figure(measured, sets, out / "scaling_hv.png")]
+    files = [_timefigure(curves, out / "scaling_time.png"), _hvfigure(measured, sets, out / "scaling_hv.png")]
     return files, "\n".join(lines) + "\n"
 
 
-def _time_figure(curves: dict[str, list[tuple[int, float]]], path: Path) -> Path:
-    fig = _figure(7.6, 4.5)
+def _timefigure(curves: dict[str, list[tuple[int, float]]], path: Path) -> Path:
+    fig = figure(7.6, 4.5)
     ax = fig.add_axes((0.1, 0.12, 0.62, 0.84))
     for i, (label, pts) in enumerate(sorted(curves.items())):
         ax.plot([p[0] for p in pts], [p[1] for p in pts], "os^Dv<>p"[i % 8] + "-", ms=4, label=label, color=f"C{i % 10}")
@@ -250,8 +287,8 @@ def _time_figure(curves: dict[str, list[tuple[int, float]]], path: Path) -> Path
     return save_figure(fig, path)
 
 
-def _hv_figure(measured: list[Row], sets: list[str], path: Path) -> Path:
-    fig = _figure(4.0 * max(1, len(sets)), 4.2)
+def _hvfigure(measured: list[Row], sets: list[str], path: Path) -> Path:
+    fig = figure(4.0 * max(1, len(sets)), 4.2)
     names = sorted({_family(r.label) for r in measured})
     style = {f: (f"C{i % 10}", "os^Dv<>p"[i % 8]) for i, f in enumerate(names)}
     for k, s in enumerate(sets):
@@ -282,3 +319,7 @@ def _hv_figure(measured: list[Row], sets: list[str], path: Path) -> Path:
         fig.axes[-1].legend(handles.values(), handles.keys(), fontsize=7, loc="upper left", bbox_to_anchor=(1.03, 1.0),
                             borderaxespad=0)
     return save_figure(fig, path)
+
+
+ARTEFACT = Artefact("scaling", "Scaling to 1,000 targets: time, memory and HV under equal wall-clock limits (beyond the paper)",
+                    SCALING_SETS, SCALING_METHODS, SCALING_COUNTS, "", section=write_scaling)

@@ -1,0 +1,55 @@
+"""The table rows several artefacts share: the four MOEAs (with and without local search), the neural
+solvers, the hybrids, and the exact and reference solvers, with Table I's and Table II's instance counts."""
+
+from __future__ import annotations
+
+from experiments.harness.spec import Method
+
+__all__ = ["MOEAS", "NO_LS", "NEURAL", "HYBRIDS", "EXACT", "REFERENCE", "TABLE_METHODS", "TABLE1_COUNTS", "TABLE2_COUNTS"]
+
+MOEAS = (
+    Method("MOEA/D", "moead", paper="moead"),
+    Method("MOGLS", "mogls", paper="mogls"),
+    Method("NSGA-II", "nsga2", paper="nsga2"),
+    Method("NSGA-III", "nsga3", paper="nsga3"),
+)
+NO_LS = tuple(
+    Method(f"{m.label} (no LS)", m.solver, {"ls_prob": 0.0}, note="the paper's regime: no local search")
+    for m in MOEAS if m.solver != "mogls"
+)
+NEURAL = (
+    Method("MO-PARCO", "mo-parco", paper="mo-parco",
+           note="self-improvement + REINFORCE from the REINFORCE model (camo/checkpoints/mo-parco.md)"),
+    Method("MO-PARCO (REINFORCE)", "mo-parco", needs=("mo-parco-reinforce",),
+           note="the REINFORCE model shipped before self-improvement"),
+    Method("CAMO", "camo", paper="camo"),
+    Method("CAMO-IA", "camo-ia", paper="camo-ia"),
+    Method("CAMO-IA (best view)", "camo-ia", {"keep": "best_view"},
+           note="the paper's reading of IA: the one augmentation whose front has the best HV"),
+)
+HYBRIDS = (
+    Method("CAMO-LS", "camo-ls", note="beyond the paper: CAMO + the MOEAs' local search"),
+    Method("CAMO-IA-LS", "camo-ia-ls", note="beyond the paper: CAMO-IA + local search"),
+)
+EXACT = Method("exact", "exact", sets=("N20A2",), note="Held-Karp + partitions")
+REFERENCE = Method("reference (PyVRP)", "reference", note="epsilon-constraint sweep with PyVRP")
+
+#: the rows of Tables I and II
+TABLE_METHODS = MOEAS + NEURAL + (EXACT, REFERENCE) + HYBRIDS + NO_LS
+
+#: instances per (method, set): each method's row of an artefact within about an hour of one core of this
+#: machine, 100 per set where that allows (the tables print the count measured; per-instance seconds:
+#: results/moea/bench.txt, results/camo/bench.txt, results/reference/table.md, the cache's own timings)
+_MOEA_LABELS = [m.label for m in MOEAS + NO_LS]
+TABLE1_COUNTS = {label: {"N20A2": 100, "N50A3": 20, "N100A4": 20} for label in _MOEA_LABELS}
+TABLE1_COUNTS.update({
+    "reference (PyVRP)": 10,
+    "CAMO-IA": {"N20A2": 100, "N50A3": 20, "N100A4": 20},
+    "CAMO-IA (best view)": {"N20A2": 100, "N50A3": 20, "N100A4": 0},
+    "CAMO-IA-LS": {"N20A2": 100, "N50A3": 20, "N100A4": 20},
+    "MO-PARCO": {"N20A2": 100, "N50A3": 20, "N100A4": 20},
+    "MO-PARCO (REINFORCE)": {"N20A2": 100, "N50A3": 20, "N100A4": 20},
+})
+TABLE2_COUNTS = {m.label: 10 for m in TABLE_METHODS}
+TABLE2_COUNTS.update({"CAMO": 20, "MO-PARCO": 5, "MO-PARCO (REINFORCE)": 5, "CAMO-LS": 20, "reference (PyVRP)": 3, "CAMO-IA": 3,
+                      "CAMO-IA-LS": 3, "CAMO-IA (best view)": 0})

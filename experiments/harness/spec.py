@@ -1,0 +1,96 @@
+"""What an artefact of ``momtsp reproduce`` is: its rows (:class:`Method`) and the artefact itself
+(:class:`Artefact`), which carries its methods, instance sets, instance counts, baseline, needs and
+writer. The artefacts themselves are modules of :mod:`experiments.artefacts`, one each.
+
+A :class:`Method` is one row of a table: a registered solver, config overrides, and the files it
+needs (checkpoints). An :class:`Artefact` gives the default number of instances per (method, set):
+100 where the method's cost fits this 2-core machine, fewer where it does not (the table prints the
+count it measured). ``--limit`` caps every count.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+__all__ = ["Method", "Artefact", "CHECKPOINTS", "Writer", "Section"]
+
+_ROOT = Path(__file__).resolve().parents[2]
+_CKPT = _ROOT / "camo" / "checkpoints"
+
+#: the checkpoints the artefacts use beyond the shipped model, and how each is made
+CHECKPOINTS = {
+    "camo-sampled": (_CKPT / "variants" / "camo-sampled.pt",
+                     "the full CAMO trained from scratch on the variants' schedule: see camo/checkpoints/variants/README.md"),
+    "camo-wo-ga": (_CKPT / "variants" / "camo-wo-ga.pt",
+                   "momtsp train ... --no-gated-aggregation (the variants' schedule: camo/checkpoints/variants/README.md)"),
+    "camo-wo-ca": (_CKPT / "variants" / "camo-wo-ca.pt",
+                   "momtsp train ... --no-conditional-attention (the variants' schedule: camo/checkpoints/variants/README.md)"),
+    "camo-n100a4": (_CKPT / "variants" / "camo-n100a4.pt",
+                    "momtsp train ... --n-min 100 --n-max 100 --agents-min 4 --agents-max 4 (camo/checkpoints/variants/README.md)"),
+    "mo-parco-reinforce": (_CKPT / "variants" / "mo-parco-reinforce.pt",
+                           "MO-PARCO trained by REINFORCE (runs/mo-parco; its card mo-parco-reinforce.md beside it)"),
+}
+
+
+@dataclass(frozen=True)
+class Method:
+    """A table row: ``solver`` (registry name) with ``overrides``; ``paper`` names its row in
+    ``paper_numbers.csv``; ``needs`` are checkpoint keys of :data:`CHECKPOINTS`; ``sets`` limits the
+    instance sets it runs on (None = all of the artefact's)."""
+
+    label: str
+    solver: str
+    overrides: dict = field(default_factory=dict)
+    paper: str | None = None
+    needs: tuple[str, ...] = ()
+    sets: tuple[str, ...] | None = None
+    note: str = ""
+
+    def __hash__(self) -> int:
+        return hash(self.label)
+
+    def overrides_with_files(self) -> dict:
+        """``overrides`` plus the checkpoint path of what it needs."""
+        out = dict(self.overrides)
+        for key in self.needs:
+            out["checkpoint"] = str(CHECKPOINTS[key][0])
+        return out
+
+
+#: an artefact's own writer, instead of the standard tables: ``write(plan, rows, out) -> files written``
+Writer = Callable[..., list[Path]]
+#: what an artefact adds to the standard tables: ``section(plan, rows, table, out) -> (files, markdown)``
+Section = Callable[..., tuple[list[Path], str]]
+
+
+@dataclass(frozen=True)
+class Artefact:
+    """One table or figure of the paper (or beyond it), with what it needs and how it is written."""
+
+    name: str
+    title: str
+    sets: tuple[str, ...]
+    methods: tuple[Method, ...]
+    counts: dict = field(default_factory=dict)
+    """instances per method label (an int for every set, or {set: int}); default 100"""
+    origin: str = ""
+    baseline: str = "CAMO-IA"
+    """the row the paper's Gap column is taken to (the paper's: CAMO-IA; the ablation's: CAMO)"""
+    extra_methods: tuple[Method, ...] = ()
+    """rows ``--methods`` may add beyond :attr:`methods`"""
+    needs_tsplib: bool = False
+    """its sets are TSPLIB instances (``--tsplib-dir`` or ``MOMTSP_TSPLIB_DIR``)"""
+    keep_routes: bool = False
+    """its cache entries keep every solution's routes (its writer draws them)"""
+    write: Writer | None = None
+    """its own writer in place of the standard md/csv/tex/json tables; None: the standard tables"""
+    section: Section | None = None
+    """files and a markdown section added to the standard tables; None: nothing added"""
+
+    def count(self, method: Method, set_name: str) -> int:
+        value = self.counts.get(method.label, 100)
+        if isinstance(value, dict):
+            value = value.get(set_name, 100)
+        return value

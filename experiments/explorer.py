@@ -25,6 +25,8 @@ import numpy as np
 from momtsp_env import Site, Situation, normalize_preference
 from solvers import ParetoSet
 
+from experiments.plan_files import routes_document
+
 __all__ = ["explorer_html", "page_data", "SLIDER_STEPS"]
 
 #: slider positions: preference (1 - s / SLIDER_STEPS, s / SLIDER_STEPS) for s = 0 .. SLIDER_STEPS
@@ -52,7 +54,7 @@ def page_data(front: ParetoSet, site: Site, ref: tuple[float, float] | None = No
               situation: Situation | None = None) -> dict:
     """What the page shows, in the file's units (JSON-able); ``front`` holds at least one solution
     (:func:`experiments.export.export_front` refuses an empty one)."""
-    solutions = json.loads(front.to_json(site.instance, site.names, site.scale, situation))["solutions"]
+    solutions = routes_document(front, site.instance, site.names, site.scale, situation)["solutions"]
     for sol, routes in zip(solutions, front.routes):
         for agent, route in zip(sol["agents"], routes):
             failed = bool(agent.get("failed", False))

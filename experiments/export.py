@@ -21,6 +21,7 @@ from momtsp_env.plotting import plot_front, plot_replan, plot_routes
 from solvers import ParetoSet
 
 from experiments.explorer import explorer_html
+from experiments.plan_files import pick_document, routes_document
 
 __all__ = ["export_front"]
 
@@ -37,14 +38,13 @@ def export_front(front: ParetoSet, site: Site, directory: str | os.PathLike, pre
     if len(front) == 0:
         raise ValueError("cannot export an empty front: the solver returned no solution to show")
     ref = tuple(ref) if ref is not None else reference_point(site.to_user(front.points))
+    routes = routes_document(front, site.instance, site.names, site.scale, situation)
     files = {"front.csv": front.to_csv(site.scale).encode(),
-             "routes.json": front.to_json(site.instance, site.names, site.scale, situation).encode(),
+             "routes.json": json.dumps(routes, indent=1).encode(),
              "front.png": _figure_png(front, site, situation),
              "front.html": explorer_html(front, site, ref, preference, situation)}
     if preference is not None:
-        index = front.pick(preference)
-        routes = json.loads(files["routes.json"])["solutions"][index]
-        files["pick.json"] = json.dumps({"preference": list(map(float, preference)), **routes}, indent=1).encode()
+        files["pick.json"] = json.dumps(pick_document(routes, front.pick(preference), preference), indent=1).encode()
     return [atomic_write(out / name, lambda f, data=data: f.write(data)) for name, data in files.items()]
 
 

@@ -27,7 +27,7 @@ from .objectives import route_lengths
 from .routes import Routes, check_routes
 from .situation import Situation
 
-__all__ = ["Failure", "NewTargets", "drive", "situation_after", "plan_end", "position_at"]
+__all__ = ["Failure", "NewTargets", "check_events", "drive", "situation_after", "plan_end", "position_at"]
 
 
 @dataclass(frozen=True)
@@ -87,36 +87,33 @@ def _time(value: object, what: str) -> float:
     return float(value)
 
 
-def situation_after(instance: Instance, routes: Routes, events: Sequence[Failure | NewTargets],
-                    at: float | None = None) -> Situation:
-    """The situation to re-plan after ``events`` (see the module doc), at time ``at`` (default: the last
-    event's time).
+def check_events(instance: Instance, routes: Routes, events: Sequence[Failure | NewTargets], scale: float = 1.0,
+                 units: str = "") -> tuple[list[float], dict[int, float], list[np.ndarray]]:
+    """``(times, {failed robot: its failure time}, new targets' coordinates)`` of ``events`` on the plan
+    ``routes``, every event checked: ``routes`` are checked routes of ``instance``.
+
+    Its messages give times times ``scale`` followed by ``units`` (a caller reading a file in other units
+    says so: ``scale=site.scale, units=" in file units"``).
 
     Raises:
         ValueError: naming the event, for an unknown robot, a robot failing twice, a time that is
             negative or after the plan has ended, or new targets that are not finite ``(k, 2)``.
     """
-    checked = [list(map(int, r)) for r in check_routes(routes, instance.n, instance.n_agents)]
-    end = plan_end(instance, checked)
+    end = plan_end(instance, routes)
     times = [_time(e.at, f"event {i} time") for i, e in enumerate(events)]
-    for i, t in enumerate(times):
-        if t > end:
-            raise ValueError(f"event {i} at time {t:.6g} is after the plan has ended (its makespan is {end:.6g})")
-    now = _time(at, "the re-planning time") if at is not None else (max(times) if times else 0.0)
-    if now > end:
-        raise ValueError(f"the re-planning time {now:.6g} is after the plan has ended (its makespan is {end:.6g})")
-    if times and now < max(times):
-        raise ValueError(f"the re-planning time {now:.6g} is before the last event ({max(times):.6g})")
     failed_at: dict[int, float] = {}
     added: list[np.ndarray] = []
-    for i, event in enumerate(events):
+    for i, (event, t) in enumerate(zip(events, times)):
+        if t > end:
+            raise ValueError(f"event {i} at time {t * scale:.6g}{units} is after the plan has ended "
+                             f"(its makespan is {end * scale:.6g})")
         if isinstance(event, Failure):
             robot = event.robot
             if isinstance(robot, bool) or not isinstance(robot, numbers.Integral) or not 0 <= robot < instance.n_agents:
                 raise ValueError(f"event {i}: robot {robot!r} is unknown; robots are 0..{instance.n_agents - 1}")
             if int(robot) in failed_at:
-                raise ValueError(f"event {i}: robot {robot} fails twice (first at time {failed_at[int(robot)]:.6g})")
-            failed_at[int(robot)] = times[i]
+                raise ValueError(f"event {i}: robot {robot} fails twice (first at time {failed_at[int(robot)] * scale:.6g}{units})")
+            failed_at[int(robot)] = t
         elif isinstance(event, NewTargets):
             xy = np.asarray(event.coords, dtype=np.float64)
             if xy.ndim != 2 or xy.shape[1] != 2 or len(xy) == 0:
@@ -127,6 +124,26 @@ def situation_after(instance: Instance, routes: Routes, events: Sequence[Failure
             added.append(xy)
         else:
             raise ValueError(f"event {i} must be a Failure or NewTargets, got {type(event).__name__}")
+    return times, failed_at, added
+
+
+def situation_after(instance: Instance, routes: Routes, events: Sequence[Failure | NewTargets],
+                    at: float | None = None) -> Situation:
+    """The situation to re-plan after ``events`` (see the module doc), at time ``at`` (default: the last
+    event's time).
+
+    Raises:
+        ValueError: naming the event (:func:`check_events`), or for a re-planning time that is negative,
+            after the plan has ended or before the last event.
+    """
+    checked = [list(map(int, r)) for r in check_routes(routes, instance.n, instance.n_agents)]
+    times, failed_at, added = check_events(instance, checked, events)
+    end = plan_end(instance, checked)
+    now = _time(at, "the re-planning time") if at is not None else (max(times) if times else 0.0)
+    if now > end:
+        raise ValueError(f"the re-planning time {now:.6g} is after the plan has ended (its makespan is {end:.6g})")
+    if times and now < max(times):
+        raise ValueError(f"the re-planning time {now:.6g} is before the last event ({max(times):.6g})")
     executed, at_list, travelled, planned = [], [], [], []
     for k, route in enumerate(checked):
         reached, node, point, done = position_at(instance, route, failed_at.get(k, now))

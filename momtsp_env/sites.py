@@ -30,7 +30,7 @@ import numpy as np
 from .instance import Instance, check_count
 from .tsplib import load_tsplib, scale_to_unit_square
 
-__all__ = ["Site", "load_site"]
+__all__ = ["Site", "load_site", "read_json"]
 
 
 @dataclass(frozen=True)
@@ -155,11 +155,21 @@ def _read_csv(path: Path) -> tuple[np.ndarray, list[str]]:
     return np.asarray(coords), names
 
 
-def _read_json(path: Path) -> tuple[np.ndarray, list[str]]:
+def read_json(path: str | os.PathLike, what: str = "JSON") -> object:
+    """The document of the JSON file ``path`` (UTF-8, a byte-order mark allowed; ``what`` names the file's
+    role in the errors), else an error naming the file and the line or byte: ``FileNotFoundError`` where
+    there is no file, ``ValueError`` for text that is not UTF-8 or not JSON."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"no {what} file at {path}")
     try:
-        doc = json.loads(_text(path))
+        return json.loads(_text(path))
     except json.JSONDecodeError as exc:
         raise _bad(path, f"line {exc.lineno}", f"is not valid JSON ({exc.msg})") from None
+
+
+def _read_json(path: Path) -> tuple[np.ndarray, list[str]]:
+    doc = read_json(path, "site")
     if not isinstance(doc, dict):
         raise _bad(path, "", 'must be an object {"depot": [x, y], "targets": [[x, y], ...], "names": [...]}')
     if "depot" not in doc:

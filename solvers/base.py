@@ -13,13 +13,12 @@ from __future__ import annotations
 
 import abc
 import dataclasses
-import json
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from momtsp_env import Instance, Residual, Situation, clearly_dominated, non_dominated, pick, replay_many, residual_of, route_lengths
+from momtsp_env import Instance, Residual, Situation, clearly_dominated, non_dominated, pick, replay_many, residual_of
 
 __all__ = ["ParetoSet", "Solver", "Callback", "pareto_set", "prepare_once", "tiny_instance"]
 
@@ -57,34 +56,6 @@ class ParetoSet:
         :class:`momtsp_env.Site`'s ``scale`` gives the file's units)."""
         lines = ["solution,f1,f2"] + [f"{i},{f1 * scale:.10g},{f2 * scale:.10g}" for i, (f1, f2) in enumerate(self.points)]
         return "\n".join(lines) + "\n"
-
-    def to_json(self, instance: Instance, names: Sequence[str] | None = None, scale: float = 1.0,
-                situation: Situation | None = None) -> str:
-        """Every solution's routes as JSON: per solution f1, f2 and per agent the ordered stops (names,
-        depot at both ends) and the length, all distances times ``scale``. From a ``situation`` (a
-        re-plan) each agent also says how many of its stops were already ``executed`` and whether it
-        ``failed`` (a failed robot's stops end where it stopped), and lengths count what was travelled."""
-        names = list(names) if names is not None else ["depot"] + [str(i) for i in range(1, instance.n + 1)]
-        if len(names) != instance.n + 1:
-            raise ValueError(f"names must give the depot and every node ({instance.n + 1}), got {len(names)}")
-        if situation is None:
-            lengths = [route_lengths(instance.dist, routes) for routes in self.routes]
-        else:
-            lengths = [situation.lengths(situation.suffixes(routes)) for routes in self.routes]
-
-        def agent(a: int, route, length: float) -> dict:
-            failed = situation is not None and bool(situation.failed[a])
-            stops = [names[0], *(names[v] for v in route)] + ([] if failed or not route else [names[0]])
-            entry = {"agent": a, "stops": stops, "length": float(length * scale)}
-            if situation is not None:
-                entry.update(executed=len(situation.executed[a]), failed=failed)
-            return entry
-
-        solutions = [{
-            "solution": i, "f1": float(self.points[i][0] * scale), "f2": float(self.points[i][1] * scale),
-            "agents": [agent(a, route, lengths[i][a]) for a, route in enumerate(routes)],
-        } for i, routes in enumerate(self.routes)]
-        return json.dumps({"instance": instance.name, "n_agents": instance.n_agents, "solutions": solutions}, indent=1)
 
 
 def pareto_set(instance: Instance, solutions: Sequence[Sequence[Sequence[int]]], info: dict | None = None,

@@ -60,10 +60,10 @@ def test_replan_after_a_failure_and_new_targets(plan, capsys):
 
 
 @pytest.mark.parametrize("doc, message", [
-    ({"events": [{"time": 1.0, "fail": 5}]}, "event 0: robot 5 is unknown; the plan's robots are 0..1"),
+    ({"events": [{"time": 1.0, "fail": 5}]}, "event 0: robot 5 is unknown; robots are 0..1"),
     ({"events": [{"time": 1.0, "fail": 1}, {"time": 2.0, "fail": 1}]},
      "event 1: robot 1 fails twice \\(first at time 1 in file units\\)"),
-    ({"events": [{"fraction": 1.5, "fail": 0}]}, "event 0: at time .* it is after the plan has ended"),
+    ({"events": [{"fraction": 1.5, "fail": 0}]}, "event 0 at time .* in file units is after the plan has ended"),
     ('{"events": [{"time": 1.0, "add": [{"id": "N1", "x": NaN, "y": 3}]}]}', "target 'N1': \"x\" must be a finite number, got nan"),
     ({"events": [{"time": 1.0, "add": [{"id": "T3", "x": 1, "y": 3}]}]}, "new target 0: the id 'T3' is already used"),
     ({"events": [{"time": 1.0, "add": [{"id": "N1", "x": 1, "y": 3}, {"id": "N1", "x": 2, "y": 3}]}]},

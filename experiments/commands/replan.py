@@ -5,7 +5,7 @@
         --events examples/warehouse_events.json --method nsga2 --export replan/ --preference 0.5,0.5
 
 The plan is ``pick.json`` or ``routes.json`` with ``--solution I``; the events file's format is in
-:mod:`experiments.replan`. Prints the situation (where each robot is, what is left) and the new front
+:mod:`experiments.plan_files`. Prints the situation (where each robot is, what is left) and the new front
 in the file's units, counting what was already travelled; ``--export DIR`` writes ``front.csv``,
 ``routes.json`` (each robot's whole route: its ``executed`` stops first) and, with ``--preference``,
 ``pick.json``, with the same export as ``momtsp solve``. Every input is checked before any solving.
@@ -20,8 +20,9 @@ from pathlib import Path
 from momtsp_env import load_site
 from solvers import available_solvers, get_solver
 
-from experiments.options import check_folder, method_overrides, parse_preference
-from experiments.replan import read_events, read_plan, situation_of
+from experiments.options import method_overrides
+from experiments.plan_files import read_events, read_plan, situation_of
+from experiments.site_session import export_and_report, export_options, print_front
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -29,7 +30,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--agents", type=int, required=True, help="robots of the plan")
     parser.add_argument("--plan", type=Path, required=True, help="the executed plan: pick.json, or routes.json with --solution")
     parser.add_argument("--solution", type=int, default=None, help="with a routes.json: the index of the executed solution")
-    parser.add_argument("--events", type=Path, required=True, help="JSON events file (see experiments/replan.py)")
+    parser.add_argument("--events", type=Path, required=True, help="JSON events file (see experiments/plan_files.py)")
     parser.add_argument("--method", default="nsga2", choices=available_solvers(), help="the re-planning method (default nsga2)")
     parser.add_argument("--set", nargs="*", default=[], metavar="FIELD=VALUE", help="config overrides, e.g. time_limit=0.5")
     parser.add_argument("--seed", type=int, default=0)
@@ -38,16 +39,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.preference is not None and args.export is None:
-        raise ValueError("--preference is used with --export")
-    preference = parse_preference(args.preference)
+    preference = export_options(args.export, args.preference)
     site = load_site(args.instance, args.agents)
     routes = read_plan(args.plan, site, args.solution)
     events, extended = read_events(args.events, site, routes)
     situation = situation_of(site, routes, events, args.events)  # on the plan's site: the events add the targets
     site = extended
-    if args.export is not None:
-        check_folder(args.export, "--export")
     solver = get_solver(args.method, **method_overrides(args.set, args.method))
     names = site.names
     print(f"{site.source}: {len(routes)} robots; re-planning after {len(events)} events; units of the file")
@@ -61,16 +58,7 @@ def run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     front = solver.solve(site.instance, seed=args.seed, situation=situation)
     seconds = time.perf_counter() - start
-    points = site.to_user(front.points)
-    print(f"{'solution':>8} {'f1 total':>12} {'f2 makespan':>12}")
-    for i, (f1, f2) in enumerate(points):
-        print(f"{i:>8} {f1:>12.4f} {f2:>12.4f}")
+    print_front(site.to_user(front.points))
     print(f"{args.method}: {len(front)} plans in {seconds:.2f} s (whole plans: what was travelled counts)")
-    if args.export is not None:
-        from experiments.export import export_front
-
-        written = export_front(front, site, args.export, preference, situation)
-        print("exported " + ", ".join(str(p) for p in written))
-        if preference is not None:
-            print(f"preference {preference.round(4).tolist()} picks solution {front.pick(preference)}")
+    export_and_report(front, site, args.export, preference, situation)
     return 0

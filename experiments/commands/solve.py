@@ -31,8 +31,9 @@ from momtsp_env import gap, load_site, normalized_hv, reference_point
 from solvers import ParetoSet, available_solvers
 
 from experiments.store import instance_fingerprint
-from experiments.options import check_folder, method_overrides, parse_preference, read_fronts, resolve_instances
+from experiments.options import method_overrides, read_fronts, resolve_instances
 from experiments.runs import DEFAULT_STORE, run_settings, solve_instances, standard_reference_point
+from experiments.site_session import export_and_report, export_options, print_front
 
 
 #: where ``momtsp solve`` writes when no --out is given (scratch: git-ignored; kept results live in results/)
@@ -81,12 +82,8 @@ def _solve_site(args: argparse.Namespace) -> int:
     """``--instance``: one user site, reported in the file's units, optionally exported."""
     if args.agents is None:
         raise ValueError("--instance needs --agents K (the number of robots)")
-    if args.preference is not None and args.export is None:
-        raise ValueError("--preference is used with --export")
+    preference = export_options(args.export, args.preference)
     site = load_site(args.instance, args.agents)
-    preference = parse_preference(args.preference)
-    if args.export is not None:
-        check_folder(args.export, "--export")
     overrides = method_overrides(args.set, args.method)
     out = args.out or _default_out(args.method, site.instance.name, [site.instance],
                                    run_settings(args.method, args.seed, overrides, None))
@@ -100,19 +97,11 @@ def _solve_site(args: argparse.Namespace) -> int:
         ref = reference_point(points)
         how = "the paper's rule: 1.1 x the largest objective value, rounded up"
     print(f"{site.source}: {site.instance.n} targets, {args.agents} agents; units of the file")
-    print(f"{'solution':>8} {'f1 total':>12} {'f2 makespan':>12}")
-    for i, (f1, f2) in enumerate(points):
-        print(f"{i:>8} {f1:>12.4f} {f2:>12.4f}")
+    print_front(points)
     print(f"HV {normalized_hv(points, ref):.4f} (normalized) with reference point {ref} ({how}); "
           f"time {result.seconds[0]:.2f} s; fronts in {out}")
-    if args.export is not None:
-        from experiments.export import export_front
-
-        front = ParetoSet(routes=result.routes[0], points=result.fronts[0])
-        written = export_front(front, site, args.export, preference, ref=ref)
-        print("exported " + ", ".join(str(p) for p in written))
-        if preference is not None:
-            print(f"preference {preference.round(4).tolist()} picks solution {front.pick(preference)}")
+    front = ParetoSet(routes=result.routes[0], points=result.fronts[0])
+    export_and_report(front, site, args.export, preference, ref=ref)
     return 0
 
 

@@ -1,4 +1,6 @@
-"""``momtsp replan``'s engine: a site, the plan ``momtsp solve --export`` wrote, and what happened since.
+"""A fleet's plan files, each format's writer beside its reader: ``routes.json`` (every solution of a front)
+and ``pick.json`` (the one a dispatcher runs), written by ``momtsp solve --export`` and read back by
+``momtsp replan``, and the events file ``momtsp replan`` reads (what happened since).
 
 The plan is ``routes.json`` (with the solution's index) or ``pick.json`` of the same site. The events
 file is JSON, times in the site file's units of distance (robots drive at unit speed), or as a
@@ -18,28 +20,53 @@ the rule.
 
 from __future__ import annotations
 
-import json
 import math
 import os
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
-from momtsp_env import Failure, NewTargets, Site, Situation, check_routes, situation_after
-from momtsp_env.events import plan_end
+from momtsp_env import Failure, Instance, NewTargets, Site, Situation, check_routes, route_lengths, situation_after
+from momtsp_env.events import check_events, plan_end
+from momtsp_env.sites import read_json
+from solvers import ParetoSet
 
-__all__ = ["read_plan", "read_events", "situation_of"]
+__all__ = ["routes_document", "pick_document", "read_plan", "read_events", "situation_of"]
 
 
-def _load_json(path: Path, what: str):
-    if not Path(path).is_file():
-        raise FileNotFoundError(f"no {what} file at {path}")
-    try:
-        return json.loads(Path(path).read_text(encoding="utf-8-sig"))
-    except json.JSONDecodeError as exc:
-        raise ValueError(f"{path}, line {exc.lineno}: is not valid JSON ({exc.msg})") from None
-    except UnicodeDecodeError as exc:
-        raise ValueError(f"{path}, byte {exc.start}: is not UTF-8 text") from None
+def routes_document(front: ParetoSet, instance: Instance, names: Sequence[str] | None = None, scale: float = 1.0,
+                    situation: Situation | None = None) -> dict:
+    """``routes.json``: every solution of ``front`` (solved on ``instance``) with its f1, f2 and per agent
+    the ordered stops (names, depot at both ends) and the length, all distances times ``scale``. From a
+    ``situation`` (a re-plan) each agent also says how many of its stops were already ``executed`` and
+    whether it ``failed`` (a failed robot's stops end where it stopped), and lengths count what was travelled."""
+    names = list(names) if names is not None else ["depot"] + [str(i) for i in range(1, instance.n + 1)]
+    if len(names) != instance.n + 1:
+        raise ValueError(f"names must give the depot and every node ({instance.n + 1}), got {len(names)}")
+    if situation is None:
+        lengths = [route_lengths(instance.dist, routes) for routes in front.routes]
+    else:
+        lengths = [situation.lengths(situation.suffixes(routes)) for routes in front.routes]
+
+    def agent(a: int, route, length: float) -> dict:
+        failed = situation is not None and bool(situation.failed[a])
+        stops = [names[0], *(names[v] for v in route)] + ([] if failed or not route else [names[0]])
+        entry = {"agent": a, "stops": stops, "length": float(length * scale)}
+        if situation is not None:
+            entry.update(executed=len(situation.executed[a]), failed=failed)
+        return entry
+
+    solutions = [{
+        "solution": i, "f1": float(front.points[i][0] * scale), "f2": float(front.points[i][1] * scale),
+        "agents": [agent(a, route, lengths[i][a]) for a, route in enumerate(routes)],
+    } for i, routes in enumerate(front.routes)]
+    return {"instance": instance.name, "n_agents": instance.n_agents, "solutions": solutions}
+
+
+def pick_document(routes: dict, index: int, preference) -> dict:
+    """``pick.json``: solution ``index`` of the ``routes.json`` document ``routes`` and the preference that picked it."""
+    return {"preference": list(map(float, preference)), **routes["solutions"][index]}
 
 
 def read_plan(path: str | os.PathLike, site: Site, solution: int | None = None) -> list[list[int]]:
@@ -52,7 +79,7 @@ def read_plan(path: str | os.PathLike, site: Site, solution: int | None = None) 
             or visited twice).
     """
     path = Path(path)
-    doc = _load_json(path, "plan")
+    doc = read_json(path, "plan")
     if isinstance(doc, dict) and "solutions" in doc:
         solutions = doc["solutions"]
         if not isinstance(solutions, list) or not solutions:
@@ -99,17 +126,17 @@ def read_events(path: str | os.PathLike, site: Site, routes: list[list[int]]) ->
     Raises:
         ValueError: naming the file and event: no time, a time that is not a finite number >= 0,
             neither ``fail`` nor ``add``, a new target without an id or with an id in use, a
-            coordinate that is not a finite number, an event after the plan has ended, an unknown
-            robot, a robot that fails twice.
+            coordinate that is not a finite number; and what :func:`momtsp_env.events.check_events`
+            refuses (an event after the plan has ended, an unknown robot, a robot that fails twice),
+            its times in the file's units.
     """
     path = Path(path)
-    doc = _load_json(path, "events")
+    doc = read_json(path, "events")
     events = doc.get("events") if isinstance(doc, dict) else None
     if not isinstance(events, list) or not events:
         raise ValueError(f"{path}: an events file is {{\"events\": [{{\"time\": T, \"fail\": k}}, ...]}} with at least one event")
     end = plan_end(site.instance, routes)
     out, names, points = [], [], []
-    failed: dict[int, float] = {}
     for i, event in enumerate(events):
         where = f"{path}, event {i}"
         if not isinstance(event, dict):
@@ -121,43 +148,40 @@ def read_events(path: str | os.PathLike, site: Site, routes: list[list[int]]) ->
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
             raise ValueError(f"{where}: \"{key}\" must be a finite number >= 0, got {value!r}")
         at = value / site.scale if key == "time" else value * end
-        if at > end:
-            raise ValueError(f"{where}: at time {at * site.scale:.6g} (file units) it is after the plan has ended "
-                             f"(its makespan is {end * site.scale:.6g})")
         if ("fail" in event) == ("add" in event):
             raise ValueError(f"{where}: give exactly one of \"fail\" (a robot index) and \"add\" (new targets)")
         if "fail" in event:
-            robot = event["fail"]
-            a = site.instance.n_agents
-            if isinstance(robot, bool) or not isinstance(robot, int) or not 0 <= robot < a:
-                raise ValueError(f"{where}: robot {robot!r} is unknown; the plan's robots are 0..{a - 1}")
-            if robot in failed:
-                raise ValueError(f"{where}: robot {robot} fails twice (first at time {failed[robot]:.6g} in file units)")
-            failed[robot] = at * site.scale
-            out.append(Failure(at, robot))
+            out.append(Failure(at, event["fail"]))
             continue
-        added = event["add"]
-        if not isinstance(added, list) or not added:
-            raise ValueError(f"{where}: \"add\" must be a non-empty list of {{\"id\": ..., \"x\": ..., \"y\": ...}}")
-        xy = []
-        for j, target in enumerate(added):
-            if not isinstance(target, dict) or "id" not in target:
-                raise ValueError(f"{where}, target {j}: needs an \"id\", \"x\" and \"y\"")
-            coords = []
-            for axis in ("x", "y"):
-                v = target.get(axis)
-                if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                    raise ValueError(f"{where}, target {target['id']!r}: \"{axis}\" must be a finite number, got {v!r}")
-                coords.append(float(v))
-            names.append(str(target["id"]))
-            xy.append(coords)
-            points.append(coords)
+        xy = [_target(where, j, target) for j, target in enumerate(_targets(where, event["add"]))]
+        names += [str(target["id"]) for target in event["add"]]
+        points += xy
         out.append(NewTargets(at, site.to_solver(np.asarray(xy))))
     try:
+        check_events(site.instance, routes, out, site.scale, " in file units")
         extended = site.with_targets(names, np.asarray(points).reshape(-1, 2)) if names else site
     except ValueError as exc:
-        raise ValueError(f"{path}: {exc}") from None
+        raise ValueError(f"{path}, {exc}" if str(exc).startswith("event ") else f"{path}: {exc}") from None
     return out, extended
+
+
+def _targets(where: str, added: object) -> list:
+    if not isinstance(added, list) or not added:
+        raise ValueError(f"{where}: \"add\" must be a non-empty list of {{\"id\": ..., \"x\": ..., \"y\": ...}}")
+    return added
+
+
+def _target(where: str, j: int, target: object) -> list[float]:
+    """The ``[x, y]`` (file units) of new target ``j`` of an event."""
+    if not isinstance(target, dict) or "id" not in target:
+        raise ValueError(f"{where}, target {j}: needs an \"id\", \"x\" and \"y\"")
+    coords = []
+    for axis in ("x", "y"):
+        v = target.get(axis)
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise ValueError(f"{where}, target {target['id']!r}: \"{axis}\" must be a finite number, got {v!r}")
+        coords.append(float(v))
+    return coords
 
 
 def situation_of(site: Site, routes: list[list[int]], events: list, path: str | os.PathLike = "events") -> Situation:

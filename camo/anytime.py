@@ -16,6 +16,8 @@ from collections.abc import Callable
 
 import numpy as np
 
+from solvers.stop import Stop, StopClock
+
 __all__ = ["coarse_to_fine", "start_rounds", "anytime_decode", "Budget"]
 
 Routes = list[list[int]]
@@ -47,17 +49,17 @@ def start_rounds(starts: int) -> list[int]:
 
 
 class Budget:
-    """Work in chunks up to a ``deadline`` (``time.perf_counter()`` seconds), predicting each chunk's
-    seconds from the seconds per unit of the last one run; before any has run, one unit fits."""
+    """Work in chunks within the seconds of a run's ``clock`` (:class:`solvers.stop.StopClock`), predicting
+    each chunk's seconds from the seconds per unit of the last one run; before any has run, one unit fits."""
 
-    def __init__(self, deadline: float) -> None:
-        self.deadline, self.rate = deadline, None
+    def __init__(self, clock: StopClock) -> None:
+        self.clock, self.rate = clock, None
 
     def units_left(self) -> int:
-        """How many units fit before the deadline (1 before the first chunk: a result is never empty)."""
+        """How many units fit in the seconds left (1 before the first chunk: a result is never empty)."""
         if self.rate is None:
             return 1
-        return int(max(0.0, self.deadline - time.perf_counter()) / max(self.rate, 1e-12))
+        return int(max(0.0, self.clock.seconds_left()) / max(self.rate, 1e-12))
 
     def run(self, work: Callable[[], object], units: int):
         """``work()``, timed: its seconds per unit predict the next chunk."""
@@ -85,8 +87,8 @@ def anytime_decode(decode: Callable[[np.ndarray, int], list[Routes]], preference
         extra: optional ``extra(indices, route sets) -> more route sets``, run on each chunk's decoded
             solutions inside the same budget (CAMO-LS: the local search).
     """
-    begin = time.perf_counter()
-    budget = Budget(begin + limit)
+    clock = Stop(seconds=limit).start()
+    budget = Budget(clock)
     best: dict[int, tuple[float, Routes]] = {}
     more: list[Routes] = []
     done_rounds: list[int] = []
@@ -115,5 +117,5 @@ def anytime_decode(decode: Callable[[np.ndarray, int], list[Routes]], preference
         done_rounds.append(k)
     kept = sorted(best)
     stats = {"preferences_decoded": len(kept), "starts_rounds_done": ",".join(map(str, done_rounds)) or "none",
-             "time_limit_overrun": max(0.0, time.perf_counter() - begin - limit)}
+             "time_limit_overrun": clock.overrun()}
     return kept, [best[i][1] for i in kept], more, stats

@@ -200,12 +200,31 @@ class _ArrayGA:
         return self.X, self.F
 
 
-class ArrayNSGA2(_ArrayGA):
-    """NSGA-II (Deb et al. 2002): offspring by tournaments on rank and crowding, rank-and-crowding survival."""
+class _GenerationalGA(_ArrayGA):
+    """The one generational loop of the array algorithms (pymoo's ``GeneticAlgorithm``): the initial
+    population survives once; each generation mates ``pop_size`` offspring from pairs that ``_select``
+    draws, and ``_survive`` keeps ``pop_size`` of parents and offspring. The two parts are the algorithm's."""
 
     def initialize(self) -> None:
         super().initialize()
         self._survive(self.X, self.F)
+
+    def _generation(self) -> None:
+        off = mate_arrays(self.problem, self.X, self._select, self.crossover, self.mutation, self.pop_size, self.random_state)
+        if len(off):
+            self._survive(np.concatenate([self.X, off]), np.concatenate([self.F, self.problem.objectives(off)]))
+
+    def _survive(self, X: np.ndarray, F: np.ndarray) -> None:
+        """Set the population ``X, F`` to the survivors of the candidates ``X, F``."""
+        raise NotImplementedError
+
+    def _select(self, k: int) -> np.ndarray:
+        """``k`` pairs of parent indices into the population, ``(k, 2)``."""
+        raise NotImplementedError
+
+
+class ArrayNSGA2(_GenerationalGA):
+    """NSGA-II (Deb et al. 2002): offspring by tournaments on rank and crowding, rank-and-crowding survival."""
 
     def _survive(self, X: np.ndarray, F: np.ndarray) -> None:
         keep, self.rank, self.crowding = rank_and_crowding(F, self.pop_size, self.random_state)
@@ -216,23 +235,14 @@ class ArrayNSGA2(_ArrayGA):
         winners = dominance_crowding_winners(self.F, self.crowding, P, self.random_state)
         return winners.reshape(k, 2)
 
-    def _generation(self) -> None:
-        off = mate_arrays(self.problem, self.X, self._select, self.crossover, self.mutation, self.pop_size, self.random_state)
-        if len(off):
-            self._survive(np.concatenate([self.X, off]), np.concatenate([self.F, self.problem.objectives(off)]))
 
-
-class ArrayNSGA3(_ArrayGA):
+class ArrayNSGA3(_GenerationalGA):
     """NSGA-III (Deb and Jain 2014): random tournaments, reference-direction survival."""
 
     def __init__(self, problem, crossover, mutation, ref_dirs: np.ndarray, seed: int, initial=None) -> None:
         self.ref_dirs = ref_dirs
         self.norm = HyperplaneNormalization(ref_dirs.shape[1])
         super().__init__(problem, crossover, mutation, len(ref_dirs), seed, initial)
-
-    def initialize(self) -> None:
-        super().initialize()
-        self._survive(self.X, self.F)
 
     def _survive(self, X: np.ndarray, F: np.ndarray) -> None:
         """pymoo's ``ReferenceDirectionSurvival._do`` on arrays; sets ``X, F`` and the optimum ``opt``."""
@@ -266,11 +276,6 @@ class ArrayNSGA3(_ArrayGA):
     def _select(self, k: int) -> np.ndarray:
         P = tournament(self.random_state, len(self.X), k)
         return random_winners(P, self.random_state).reshape(k, 2)
-
-    def _generation(self) -> None:
-        off = mate_arrays(self.problem, self.X, self._select, self.crossover, self.mutation, self.pop_size, self.random_state)
-        if len(off):
-            self._survive(np.concatenate([self.X, off]), np.concatenate([self.F, self.problem.objectives(off)]))
 
     def front(self) -> np.ndarray:
         return np.concatenate([self.opt_F, self.F])

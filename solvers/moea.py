@@ -27,11 +27,12 @@ from pymoo.operators.selection.tournament import TournamentSelection
 from pymoo.util.ref_dirs import get_reference_directions
 from tqdm.auto import tqdm
 
-from momtsp_env import Instance, Residual, non_dominated
+from momtsp_env import Residual, non_dominated
 
 from .array_moea import ArrayMOEAD, ArrayNSGA2, ArrayNSGA3
-from .base import Callback, Solver
+from .base import Callback, Solver, prepare_once, tiny_instance
 from .encoding import decode, encode
+from .stop import Stop, stop_of, with_stop
 from .operators import (
     ArrayMating,
     CanonicalDuplicateElimination,
@@ -49,6 +50,8 @@ __all__ = ["MOEAConfig", "NSGA2Config", "NSGA3Config", "MOEADConfig", "NSGA2Solv
 class MOEAConfig:
     """Fields shared by the pymoo-based MOEAs."""
 
+    GENERATIONS: ClassVar[str] = "n_gen"
+    """the field that caps the generations (:func:`solvers.stop.stop_of`)"""
     RANGES: ClassVar[dict] = {
         "n_gen": (1, None), "time_limit": (1e-6, None), "crossover_prob": (0.0, 1.0), "inversion_prob": (0.0, 1.0),
         "ls_prob": (0.0, 1.0), "ls_steps": (0, None), "ls_neighbors": (1, None),
@@ -176,59 +179,51 @@ class PymooStepper:
         return X, self.front()
 
 
-#: solvers (by name) whose kernels this process has warmed up
-_WARMED: set[str] = set()
 #: say what is happening when a warm-up takes longer than this (seconds)
 WARM_NOTICE_S = 1.0
 
 
 def warm_up(name: str, solver_cls, cfg) -> None:
     """Solve a tiny instance once per process with ``cfg`` (2 generations, no bar) before a solver's
-    progress bar starts: its numba kernels compile there, not inside the bar's first step (whose time
-    estimate would read hours). The first run after an install compiles for about a minute (numba caches
-    the result on disk; later runs load it in about a second); a notice says so when it takes longer
-    than :data:`WARM_NOTICE_S`."""
-    if name in _WARMED:
-        return
-    tiny = Instance(np.random.default_rng(0).random((8, 2)), 2, name="warm-up")
-    steps = {"n_iter": 2} if hasattr(cfg, "n_iter") else {"n_gen": 2}
-    quiet = dataclasses.replace(cfg, progress=False, time_limit=None, init=None, **steps)
-    start = time.perf_counter()
-    notice = threading.Timer(WARM_NOTICE_S, lambda: print(
-        f"{name}: compiling the numba kernels (once per install, about a minute; cached after that) ...",
-        file=sys.stderr, flush=True))
-    notice.start()
-    try:
-        solver_cls(quiet).solve(tiny, seed=0)
-    finally:
-        notice.cancel()
-    if time.perf_counter() - start > WARM_NOTICE_S:
-        print(f"{name}: kernels ready in {time.perf_counter() - start:.0f} s", file=sys.stderr, flush=True)
-    _WARMED.add(name)
+    progress bar starts (:func:`solvers.base.prepare_once`): its numba kernels compile there, not inside the
+    bar's first step (whose time estimate would read hours). The first run after an install compiles for
+    about a minute (numba caches the result on disk; later runs load it in about a second); a notice says
+    so when it takes longer than :data:`WARM_NOTICE_S`."""
+    quiet = dataclasses.replace(with_stop(cfg, Stop(generations=2)), progress=False, init=None)
+
+    def work() -> None:
+        start = time.perf_counter()
+        notice = threading.Timer(WARM_NOTICE_S, lambda: print(
+            f"{name}: compiling the numba kernels (once per install, about a minute; cached after that) ...",
+            file=sys.stderr, flush=True))
+        notice.start()
+        try:
+            solver_cls(quiet).solve(tiny_instance(), seed=0)
+        finally:
+            notice.cancel()
+        if time.perf_counter() - start > WARM_NOTICE_S:
+            print(f"{name}: kernels ready in {time.perf_counter() - start:.0f} s", file=sys.stderr, flush=True)
+
+    prepare_once(name, work)
 
 
 def run_generations(
     stepper,
     *,
-    n_gen: int,
-    time_limit: float | None,
+    stop: Stop,
     progress: bool,
     callback: Callback | None,
     desc: str,
 ) -> tuple[np.ndarray, dict]:
     """Run ``stepper`` (``initialize()``, ``step() -> generations done``, ``front()``, ``candidates()``)
-    for ``n_gen`` generations or until the generation that crosses ``time_limit`` seconds; return the
-    encodings of the final non-dominated candidates (by the search's own fitness: only those are
-    replayed) and stats (``generations``, ``seconds``)."""
-    if n_gen < 1:
-        raise ValueError(f"n_gen must be >= 1, got {n_gen}")
-    if time_limit is not None and time_limit <= 0:
-        raise ValueError(f"time_limit must be positive seconds or None, got {time_limit}")
-    start = time.perf_counter()
+    until ``stop`` (its generations, or the generation that crosses its seconds; the clock starts before
+    ``initialize``, so a warm start counts); return the encodings of the final non-dominated candidates
+    (by the search's own fitness: only those are replayed) and stats (``generations``, ``seconds``)."""
+    clock = stop.start()
     stepper.initialize()
     done = 0
-    with tqdm(total=n_gen, desc=desc, disable=not progress, leave=False) as bar:
-        while done < n_gen:
+    with tqdm(total=stop.generations, desc=desc, disable=not progress, leave=False) as bar:
+        while clock.more(done):
             generation = stepper.step()
             if generation is None:
                 break
@@ -237,10 +232,10 @@ def run_generations(
             if callback is not None:
                 F = stepper.front()
                 callback(done, F[non_dominated(F)])
-            if time_limit is not None and time.perf_counter() - start > time_limit:
+            if clock.out_of_time():
                 break
     X, F = stepper.candidates()
-    return X[non_dominated(F)], {"generations": done, "seconds": time.perf_counter() - start}
+    return X[non_dominated(F)], {"generations": done, "seconds": clock.elapsed()}
 
 
 def _ref_dirs(count: int) -> np.ndarray:
@@ -279,10 +274,8 @@ class _MOEASolver(Solver):
             stepper = PymooStepper(lambda X0: self._algorithm(mtsp, X0, seed), mtsp, cfg.n_gen, seed, initial)
         else:
             stepper = self._array_algorithm(mtsp, seed, initial)
-        X, info = run_generations(
-            stepper, n_gen=cfg.n_gen, time_limit=cfg.time_limit, progress=cfg.progress, callback=callback,
-            desc=f"{self.name} {problem.instance.name}".strip(),
-        )
+        X, info = run_generations(stepper, stop=stop_of(cfg), progress=cfg.progress, callback=callback,
+                                  desc=f"{self.name} {problem.instance.name}".strip())
         return [decode(x, problem.n, problem.n_agents) for x in X], info
 
 

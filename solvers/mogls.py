@@ -27,6 +27,7 @@ from .encoding import decode
 from .local_search import SCALARIZATIONS, TCHEBYCHEFF, WEIGHTED_SUM
 from .array_moea import first_unique
 from .moea import PymooStepper, run_generations, warm_start, warm_up
+from .stop import stop_of
 from .operators import MTSPProblem, OrderCrossover, random_weights
 
 __all__ = ["MOGLSConfig", "MOGLS", "MOGLSSolver"]
@@ -36,6 +37,8 @@ __all__ = ["MOGLSConfig", "MOGLS", "MOGLSSolver"]
 class MOGLSConfig:
     """MOGLS with the paper's population of 140, 10,000 iterations and 30 local-search steps."""
 
+    GENERATIONS: ClassVar[str] = "n_iter"
+    """the field that caps the iterations (:func:`solvers.stop.stop_of`)"""
     RANGES: ClassVar[dict] = {
         "pop_size": (2, None), "n_iter": (1, None), "ls_steps": (0, None), "elite_size": (2, None),
         "ls_neighbors": (1, None), "scalarization": ("weighted_sum", "tchebycheff", "mixed"),
@@ -159,8 +162,7 @@ class MOGLSSolver(Solver):
         mtsp = MTSPProblem(problem)
         initial = (lambda: warm_start(problem, cfg.init, seed, self.name)) if cfg.init is not None else None
         X, info = run_generations(
-            PymooStepper(lambda X0: MOGLS(cfg, X0), mtsp, cfg.n_iter, seed, initial), n_gen=cfg.n_iter,
-            time_limit=cfg.time_limit,
+            PymooStepper(lambda X0: MOGLS(cfg, X0), mtsp, cfg.n_iter, seed, initial), stop=stop_of(cfg),
             progress=cfg.progress, callback=callback, desc=f"mogls {problem.instance.name}".strip(),
         )
         return [decode(x, problem.n, problem.n_agents) for x in X], info

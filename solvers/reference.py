@@ -35,7 +35,6 @@ most what is left of it, and no solve or split starts after it. PyVRP is an opti
 from __future__ import annotations
 
 import dataclasses
-import time
 import warnings
 from dataclasses import dataclass
 from typing import ClassVar
@@ -47,6 +46,7 @@ from tqdm.auto import tqdm
 from momtsp_env import Instance, Residual
 
 from .base import Callback, Solver, prepare_once, tiny_instance
+from .stop import StopClock, stop_of
 from .encoding import decode, encode
 from .local_search import WEIGHTED_SUM, fresh_origin, improve, local_search, neighbor_lists
 
@@ -247,12 +247,11 @@ class ReferenceSolver(Solver):
 
     def solve_residual(self, problem: Residual, *, seed: int, callback: Callback | None = None):
         cfg = self.config
-        start = time.perf_counter()
+        clock = stop_of(cfg).start()
         vrp = _VRP(problem, cfg.resolution)
-        deadline = None if cfg.time_limit is None else start + cfg.time_limit
         total = 2 + cfg.bisection_steps + cfg.n_eps
         bar = tqdm(total=total, desc=f"reference {problem.instance.name}".strip(), disable=not cfg.progress, leave=False)
-        sweep = _Sweep(problem, vrp, cfg, deadline, bar)
+        sweep = _Sweep(problem, vrp, cfg, clock, bar)
         free = sweep.solve(None, seed)  # unconstrained min-sum
         top = sweep.makespan(free)
         giant = None
@@ -265,14 +264,14 @@ class ReferenceSolver(Solver):
         hi = sweep.polish(hi, top, giant, seed)
         if callback is not None:
             callback(1, np.array([problem.objectives(r) for r in sweep.solutions]))
-        return sweep.solutions, {"seconds": time.perf_counter() - start, "eps_min": hi, "eps_max": top}
+        return sweep.solutions, {"seconds": clock.elapsed(), "eps_min": hi, "eps_max": top}
 
 
 class _Sweep:
     """The epsilon-constraint sweep of one instance: every solution found, in the order found."""
 
-    def __init__(self, problem: Residual, vrp: _VRP, cfg, deadline: float | None, bar) -> None:
-        self.problem, self.vrp, self.cfg, self.deadline, self.bar = problem, vrp, cfg, deadline, bar
+    def __init__(self, problem: Residual, vrp: _VRP, cfg, clock: StopClock, bar) -> None:
+        self.problem, self.vrp, self.cfg, self.clock, self.bar = problem, vrp, cfg, clock, bar
         self.solutions: list[list[list[int]]] = []
 
     def out_of_time(self) -> bool:
@@ -282,7 +281,7 @@ class _Sweep:
         return float(self.problem.objectives(routes)[1])
 
     def seconds_left(self) -> float:
-        return np.inf if self.deadline is None else self.deadline - time.perf_counter()
+        return self.clock.seconds_left()
 
     def solve(self, eps: float | None, seed: int, vehicles: int | None = None):
         """One PyVRP solve under makespan bound ``eps``, for ``time_per_solve`` seconds or what is left

@@ -86,9 +86,10 @@ def test_single_agent_and_many_agents():
 
 
 def test_kernels_compile_before_the_progress_bar_with_a_notice(monkeypatch, capsys):
+    import solvers.base as base
     import solvers.moea as moea
 
-    monkeypatch.setattr(moea, "_WARMED", set())
+    monkeypatch.setattr(base, "_PREPARED", set())
     monkeypatch.setattr(moea, "WARM_NOTICE_S", 0.0)  # as slow as a first run after an install
     inst = uniform(6, 2, seed=1, name="tiny")
     solver = get_solver("nsga2", n_gen=3, pop_size=10, progress=True)
@@ -99,7 +100,7 @@ def test_kernels_compile_before_the_progress_bar_with_a_notice(monkeypatch, caps
     solver.solve(inst, seed=0)
     assert "compiling" not in capsys.readouterr().err  # once per process
     get_solver("nsga2", n_gen=3, pop_size=10, progress=False).solve(inst, seed=0)
-    assert moea._WARMED == {"nsga2 (array)"}
+    assert base._PREPARED == {"nsga2 (array)"}
 
 
 def test_the_replay_prefilter_keeps_the_front_of_all_solutions():
@@ -126,3 +127,41 @@ def test_the_replay_prefilter_keeps_the_front_of_all_solutions():
         got = solver.solve(inst, situation=situation)
         want = pareto_set(inst, solver.last, {}, situation)
         assert np.array_equal(got.points, want.points) and got.routes == want.routes
+
+
+def test_one_stopping_object_for_every_config_and_loop():
+    from solvers.moea import run_generations
+    from solvers.stop import Stop, stop_of, with_stop
+
+    assert stop_of(solver_config("nsga2", n_gen=7, time_limit=2.0)) == Stop(7, 2.0)
+    assert stop_of(solver_config("mogls", n_iter=9)) == Stop(9, None)
+    assert stop_of(solver_config("reference", time_limit=3.0)) == Stop(None, 3.0)
+    assert with_stop(solver_config("mogls"), Stop(2)).n_iter == 2 and with_stop(solver_config("nsga3"), Stop(3, 1.0)).n_gen == 3
+    with pytest.raises(ValueError, match="has no generations field to take 5"):
+        with_stop(solver_config("reference"), Stop(5))
+    for bad, message in (({"generations": 0}, "generations must be an int >= 1 or None, got 0"),
+                         ({"generations": 2.0}, "got 2.0"), ({"seconds": -1.0}, "seconds must be a positive finite"),
+                         ({"seconds": float("inf")}, "got inf")):
+        with pytest.raises(ValueError, match=message):
+            Stop(**bad)
+
+    class Counter:  # a search whose generations cost 10 ms each
+        def initialize(self):
+            self.done = 0
+
+        def step(self):
+            time.sleep(0.01)
+            self.done += 1
+            return self.done
+
+        def front(self):
+            return np.ones((1, 2))
+
+        def candidates(self):
+            return np.zeros((1, 3), dtype=np.int64), np.ones((1, 2))
+
+    args = dict(progress=False, callback=None, desc="")
+    assert run_generations(Counter(), stop=Stop(generations=5), **args)[1]["generations"] == 5
+    timed = run_generations(Counter(), stop=Stop(generations=10**6, seconds=0.05), **args)[1]
+    assert 3 <= timed["generations"] <= 7 and 0.05 <= timed["seconds"] < 0.1
+    assert run_generations(Counter(), stop=Stop(seconds=1e-9), **args)[1]["generations"] == 1  # the first always runs

@@ -7,6 +7,7 @@ from collections import defaultdict
 from pathlib import Path
 
 from momtsp_env.plotting import save_figure
+from solvers.stop import within_limit
 
 from experiments.harness.plots import figure, hv_time_axes
 from experiments.harness.spec import Artefact, Method
@@ -42,7 +43,7 @@ def first_crossing(curve: list[tuple[float, float]], level: float) -> float | No
 def ahead(hv_nsga: float, hv_hybrid: float, hybrid_seconds: float, limit: float) -> str:
     """The anytime table's verdict: "over its limit" where the hybrid ran past ``limit`` by more than 10 %
     (its warm start alone is longer), "tie" within 5e-5 HV, else "yes" / "no" (is the hybrid ahead)."""
-    if hybrid_seconds > 1.1 * limit:
+    if not within_limit(hybrid_seconds, limit):
         return "over its limit"
     if abs(hv_hybrid - hv_nsga) < 5e-5:
         return "tie"

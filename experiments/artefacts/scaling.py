@@ -18,6 +18,7 @@ import numpy as np
 from momtsp_env import STANDARD_DATASETS
 
 from momtsp_env.plotting import save_figure
+from solvers.stop import NO_GENERATION_CAP, within_limit
 
 from experiments.artefacts.methods import EXACT, MOEAS, REFERENCE
 from experiments.harness.plots import figure, hv_time_axes
@@ -34,7 +35,7 @@ _SCALING_DEFAULTS = MOEAS + (Method("CAMO", "camo"), Method("MO-PARCO", "mo-parc
                              REFERENCE, EXACT)
 #: the methods under each limit; the MOEAs without a generation cap (they run until the limit), the others
 #: stop early where everything they would do fits (CAMO: all preferences at K = n; CAMO-LS: all at K = 1)
-_TIMED = (("NSGA-II", "nsga2", {"n_gen": 10**9}), ("MOGLS", "mogls", {"n_iter": 10**9}), ("CAMO", "camo", {}),
+_TIMED = (("NSGA-II", "nsga2", {"n_gen": NO_GENERATION_CAP}), ("MOGLS", "mogls", {"n_iter": NO_GENERATION_CAP}), ("CAMO", "camo", {}),
           ("MO-PARCO", "mo-parco", {}), ("CAMO-LS", "camo-ls", {}), ("reference (PyVRP)", "reference", {}))
 SCALING_METHODS = (
     _SCALING_DEFAULTS
@@ -92,7 +93,7 @@ def within_expected(slopes: list[float | None], expected: str, slack: float = 0.
 def best_within(measured: list[Row], set_name: str, limit: float) -> Row | None:
     """The measured row of ``set_name`` with the highest mean HV among those whose mean seconds per instance
     are within 1.1 x ``limit`` (limit rows and default budgets alike)."""
-    fits = [r for r in measured if r.set_name == set_name and float(r.seconds.mean()) <= 1.1 * limit]
+    fits = [r for r in measured if r.set_name == set_name and within_limit(float(r.seconds.mean()), limit)]
     return max(fits, key=lambda r: float(r.hv.mean()), default=None)
 
 
@@ -156,7 +157,7 @@ def crossing(at: dict[tuple[str, str, float], tuple[float, float]], sets: list[s
                 continue
             for family in NEURAL_FAMILIES:
                 own = at.get((s, family, limit))
-                if own and own[1] <= max(1.1 * limit, base[1]) and own[0] > base[0]:
+                if own and (within_limit(own[1], limit) or own[1] <= base[1]) and own[0] > base[0]:
                     out.append((s, limit, family, own[0], base[0]))
     return out
 

@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from momtsp_env import STANDARD_DATASETS
+from solvers.stop import LIMIT_SLACK
 
 from experiments.execute import Task
 from experiments.harness.plan import Cell, Plan
@@ -94,7 +95,7 @@ def _rate(plan: Plan, cell: Cell, rates: dict) -> float:
             limit, init = cell.meta["config"].get("time_limit"), cell.meta["config"].get("init")
             if limit is not None:
                 warm = _solver_rate(plan, init, cell.set_name, n) if init else 0.0
-                rate = min(rate, 1.1 * max(limit, warm))
+                rate = min(rate, LIMIT_SLACK * max(limit, warm))
             rates[cell.shard] = rate
     return rates[cell.shard]
 

@@ -1,0 +1,94 @@
+"""When a search stops: one object read by every loop that can be cut short (the MOEAs' generation loop,
+MOGLS, the reference sweep, CAMO under a wall-clock limit), as PyVRP's ``stop`` criteria are.
+
+A :class:`Stop` says at most how many generations (iterations, sweeps) and at most how many wall-clock
+seconds; :meth:`Stop.start` gives the :class:`StopClock` of one run. A loop checks the clock after each
+unit of work, so the first unit always runs and a run ends after the unit that crosses the limit.
+The solver configs keep their own fields (``n_gen`` or ``n_iter``, ``time_limit``: the cache keys of the
+committed results are made of them) and each builds its :class:`Stop` in one place (``config.stop``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass, field
+
+__all__ = ["Stop", "StopClock", "NO_GENERATION_CAP", "LIMIT_SLACK", "within_limit", "stop_of", "with_stop"]
+
+#: a generation count no run reaches: the value of ``n_gen`` / ``n_iter`` that leaves ``time_limit`` alone
+#: to stop a run (the scaling artefact's timed rows; their cache keys hold this number)
+NO_GENERATION_CAP = 10**9
+#: a run stops after the unit of work that crosses its limit, so its seconds may pass the limit by that unit:
+#: the tables count a run as within a limit up to this factor of it ("equal time")
+LIMIT_SLACK = 1.1
+
+
+def within_limit(seconds: float, limit: float) -> bool:
+    """Whether a run of ``seconds`` counts as within the wall-clock ``limit`` (:data:`LIMIT_SLACK`)."""
+    return seconds <= LIMIT_SLACK * limit
+
+
+@dataclass(frozen=True)
+class Stop:
+    """At most ``generations`` units of work (None: no cap) and at most ``seconds`` of wall time (None: no
+    limit); with neither, the loop runs to its own end (the reference sweep's steps, CAMO's preferences)."""
+
+    generations: int | None = None
+    seconds: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.generations is not None and (isinstance(self.generations, bool) or not isinstance(self.generations, int)
+                                             or self.generations < 1):
+            raise ValueError(f"generations must be an int >= 1 or None, got {self.generations!r}")
+        if self.seconds is not None and not (isinstance(self.seconds, (int, float)) and not isinstance(self.seconds, bool)
+                                             and math.isfinite(self.seconds) and self.seconds > 0):
+            raise ValueError(f"seconds must be a positive finite number or None, got {self.seconds!r}")
+
+    def start(self) -> StopClock:
+        """The clock of a run starting now."""
+        return StopClock(self)
+
+
+@dataclass
+class StopClock:
+    """One run's clock under its :class:`Stop` (started when made)."""
+
+    stop: Stop
+    begin: float = field(default_factory=time.perf_counter)
+
+    def elapsed(self) -> float:
+        """Seconds since the run started."""
+        return time.perf_counter() - self.begin
+
+    def seconds_left(self) -> float:
+        """Seconds left of the limit (``inf`` without one; negative past it)."""
+        return math.inf if self.stop.seconds is None else self.stop.seconds - self.elapsed()
+
+    def out_of_time(self) -> bool:
+        return self.seconds_left() <= 0
+
+    def more(self, generations: int) -> bool:
+        """Whether a run that has done ``generations`` units of work may start another: the cap only (the
+        time is checked after each unit, so the first always runs)."""
+        return self.stop.generations is None or generations < self.stop.generations
+
+    def overrun(self) -> float:
+        """Seconds past the limit (0 within it or without one)."""
+        return 0.0 if self.stop.seconds is None else max(0.0, self.elapsed() - self.stop.seconds)
+
+
+def stop_of(config) -> Stop:
+    """The :class:`Stop` of a solver config: its generations field (named by its class's ``GENERATIONS``,
+    e.g. ``"n_gen"``, ``"n_iter"``; none for a class without one) and its ``time_limit``."""
+    field_name = getattr(type(config), "GENERATIONS", None)
+    return Stop(getattr(config, field_name) if field_name else None, config.time_limit)
+
+
+def with_stop(config, stop: Stop):
+    """``config`` with its stopping fields set from ``stop`` (the other fields unchanged)."""
+    field_name = getattr(type(config), "GENERATIONS", None)
+    if field_name is None and stop.generations is not None:
+        raise ValueError(f"{type(config).__name__} has no generations field to take {stop.generations}")
+    return dataclasses.replace(config, time_limit=stop.seconds, **({field_name: stop.generations} if field_name else {}))

@@ -22,7 +22,7 @@ from momtsp_env import Instance, Situation, giant_tour
 
 from experiments.memory import peak_rss_mib, reset_peak, rss_mib
 from experiments.provenance import git_commit, solve_record
-from experiments.store import Cache, Entry
+from experiments.store import Store, Entry
 
 __all__ = ["Task", "Done", "run_task", "solve_into", "LocalBackend", "RayBackend", "make_backend", "usable_cores"]
 
@@ -194,7 +194,7 @@ def make_backend(name: str, workers: int | None, address: str | None):
     raise ValueError(f"unknown backend {name!r}; valid are ['local', 'ray']")
 
 
-def solve_into(store: Cache, tasks: list[tuple[Task, float]], metas: dict[str, dict], backend, *, desc: str,
+def solve_into(store: Store, tasks: list[tuple[Task, float]], metas: dict[str, dict], backend, *, desc: str,
                unit: str = "est. s", progress: bool = True) -> float:
     """Solve ``tasks`` (each with its estimated seconds) on ``backend`` and add each result to ``store``
     as it arrives (``metas``: each shard's metadata, stored with it); returns wall seconds. The bar

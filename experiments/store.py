@@ -32,7 +32,7 @@ import numpy as np
 from momtsp_env import Instance, Situation
 from momtsp_env.atomic import atomic_write
 
-__all__ = ["Entry", "Cache", "ShardName", "task_key", "instance_fingerprint", "config_fingerprint", "asdict_config", "checkpoint_sha256",
+__all__ = ["Entry", "Store", "ShardName", "task_key", "instance_fingerprint", "config_fingerprint", "asdict_config", "checkpoint_sha256",
            "solve_keys", "shard_safe", "situation_fingerprint"]
 
 
@@ -129,7 +129,7 @@ def _damaged(path: Path, exc: Exception) -> ValueError:
                       f"its entries")
 
 
-class Cache:
+class Store:
     """A folder of shards; ``shard`` names one (method config, instance set)."""
 
     def __init__(self, root: str | os.PathLike) -> None:

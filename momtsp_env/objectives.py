@@ -23,6 +23,8 @@ module by a test:
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from .instance import Instance
@@ -31,16 +33,18 @@ from .routes import Routes, check_routes
 __all__ = ["route_lengths", "objectives_from_lengths", "evaluate"]
 
 
-def route_lengths(dist: np.ndarray, routes: Routes) -> np.ndarray:
-    """Length of each closed tour, ``(n_agents,)`` float64, from ``dist: (n+1, n+1)``.
+def route_lengths(dist: np.ndarray, routes: Routes, starts: Sequence[int] | None = None) -> np.ndarray:
+    """Length of each tour, ``(n_agents,)`` float64, from ``dist: (n+1, n+1)``: closed at the depot, or
+    from ``starts[k]`` (a robot part-way: a residual problem's start nodes) through the route to the depot.
 
     No feasibility check: use :func:`evaluate` for untrusted routes.
     """
     lengths = np.zeros(len(routes), dtype=np.float64)
     for agent, route in enumerate(routes):
-        if len(route) == 0:
+        start = 0 if starts is None else int(starts[agent])
+        if len(route) == 0 and start == 0:
             continue
-        path = np.concatenate(([0], np.asarray(route, dtype=np.int64), [0]))
+        path = np.concatenate(([start], np.asarray(route, dtype=np.int64), [0]))
         lengths[agent] = np.cumsum(dist[path[:-1], path[1:]])[-1]
     return lengths
 

@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from .instance import Instance, check_count
+from .objectives import route_lengths
 from .tsplib import load_tsplib, scale_to_unit_square
 
 __all__ = ["Site", "load_site", "read_json"]
@@ -96,8 +97,7 @@ class Site:
 
     def user_lengths(self, routes) -> list[float]:
         """Each route's length in the file's units (depot at both ends)."""
-        d = self.instance.dist
-        return [float(sum(d[a, b] for a, b in zip([0, *r], [*r, 0])) * self.scale) if r else 0.0 for r in routes]
+        return (route_lengths(self.instance.dist, routes) * self.scale).tolist()
 
 
 def _bad(path: Path, where: str, rule: str) -> ValueError:

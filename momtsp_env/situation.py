@@ -37,7 +37,7 @@ from functools import cached_property
 import numpy as np
 
 from .instance import Instance, euclidean_matrix
-from .objectives import objectives_from_lengths
+from .objectives import objectives_from_lengths, route_lengths
 
 __all__ = ["Situation", "Residual", "residual_of"]
 
@@ -408,11 +408,7 @@ class Residual:
 
     def lengths(self, routes: Sequence[Sequence[int]]) -> np.ndarray:
         """``(A',)`` each agent's whole length for residual ``routes`` (offset + start -> route -> depot)."""
-        out = self.offsets.copy()
-        for r, route in enumerate(routes):
-            path = [int(self.starts[r]), *(int(v) for v in route), 0]
-            out[r] += float(np.cumsum(self.dist[path[:-1], path[1:]])[-1])
-        return out
+        return self.offsets + route_lengths(self.dist, routes, self.starts)
 
     def objectives(self, routes: Sequence[Sequence[int]]) -> np.ndarray:
         """``(f1, f2)`` of residual ``routes`` with the failed robots' part (internal fitness; reported

@@ -58,4 +58,6 @@ def solver_config(name: str, **overrides):
 def get_solver(name: str, **overrides) -> Solver:
     """A solver by registry name, its config's paper defaults replaced by ``overrides``."""
     solver_cls, _ = _lookup(name)
-    return solver_cls(solver_config(name, **overrides))
+    solver = solver_cls(solver_config(name, **overrides))
+    solver.name = name  # one class serves several names (camo, camo-ia, mo-parco, ...): its bars say which
+    return solver

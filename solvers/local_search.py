@@ -37,6 +37,7 @@ from .encoding import decode_into, encode_into
 
 __all__ = [
     "improve",
+    "search_rows",
     "WEIGHTED_SUM",
     "TCHEBYCHEFF",
     "SCALARIZATIONS",
@@ -592,6 +593,19 @@ def residual_origin(residual) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             np.ascontiguousarray(residual.base, dtype=np.float64))
 
 
+def search_rows(X: np.ndarray, dist: np.ndarray, nbr: np.ndarray, n: int, n_agents: int, W: np.ndarray,
+                ideal: np.ndarray, scale: np.ndarray, kind: int, max_steps: int, seeds: np.ndarray, origin) -> np.ndarray:
+    """:func:`local_search_population` on every row of ``X: (m, n+A-1)``, its arguments brought to the one
+    dtype and layout the kernel is compiled for (every caller comes through here: another layout, a
+    read-only ``W`` say, would compile a second numba signature, about 40 s); ``W: (m, 2)`` or ``(2,)``
+    (broadcast); ``origin``: ``(starts, offsets, base)``."""
+    return local_search_population(
+        np.ascontiguousarray(X, dtype=np.int64), np.ascontiguousarray(dist, dtype=np.float64), nbr, int(n), int(n_agents),
+        np.array(np.broadcast_to(W, (len(X), 2)), dtype=np.float64),  # a writable copy
+        np.asarray(ideal, dtype=np.float64), np.asarray(scale, dtype=np.float64), int(kind), int(max_steps),
+        np.asarray(seeds, dtype=np.int64), *origin)
+
+
 def improve(
     X: np.ndarray,
     dist: np.ndarray,
@@ -624,10 +638,7 @@ def improve(
     else:
         dist, n, n_agents = np.ascontiguousarray(residual.dist), residual.n, residual.n_agents
         origin = residual_origin(residual)
-    # a writable copy: a read-only W (broadcast_to's view) would be another numba signature, compiled again
-    W = np.array(np.broadcast_to(weights, (len(X), 2)), dtype=np.float64)
-    z = np.zeros(2) if ideal is None else np.asarray(ideal, dtype=np.float64)
-    s = np.ones(2) if scale is None else np.asarray(scale, dtype=np.float64)
+    z = np.zeros(2) if ideal is None else ideal
+    s = np.ones(2) if scale is None else scale
     nbr = neighbor_lists(dist[:n + 1, :n + 1], neighbors)
-    return local_search_population(X, dist, nbr, n, n_agents, W, z, s, SCALARIZATIONS[scalarization], int(max_steps),
-                                   np.asarray(seeds, dtype=np.int64), *origin)
+    return search_rows(X, dist, nbr, n, n_agents, weights, z, s, SCALARIZATIONS[scalarization], max_steps, seeds, origin)

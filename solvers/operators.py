@@ -19,7 +19,7 @@ from pymoo.core.problem import Problem
 from momtsp_env import Instance, Residual, residual_of
 
 from .encoding import canonical_hashes, n_var, population_objectives
-from .local_search import SCALARIZATIONS, local_search_population, neighbor_lists, residual_origin
+from .local_search import SCALARIZATIONS, neighbor_lists, residual_origin, search_rows
 
 __all__ = [
     "MTSPProblem",
@@ -78,12 +78,10 @@ class MTSPProblem(Problem):
 
     def local_search(self, X: np.ndarray, W: np.ndarray, ideal: np.ndarray, scale: np.ndarray, kind: int,
                      max_steps: int, seeds: np.ndarray, neighbors: int) -> np.ndarray:
-        """The MTSP local search (:func:`solvers.local_search.local_search_population`) on every row of
+        """The MTSP local search (:func:`solvers.local_search.search_rows`) on every row of
         ``X: (m, n_var)`` with weights ``W: (m, 2)``; returns the improved rows."""
-        return local_search_population(np.ascontiguousarray(X, dtype=np.int64), self.dist, self.neighbors(neighbors),
-                                       self.n, self.n_agents, np.ascontiguousarray(W, dtype=np.float64),
-                                       np.asarray(ideal, dtype=np.float64), np.asarray(scale, dtype=np.float64), kind,
-                                       int(max_steps), np.asarray(seeds, dtype=np.int64), *self.origin)
+        return search_rows(X, self.dist, self.neighbors(neighbors), self.n, self.n_agents, W, ideal, scale, kind,
+                           max_steps, seeds, self.origin)
 
     def _evaluate(self, X, out, *args, **kwargs):
         out["F"] = self.objectives(X)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from experiments.cli import main
-from experiments.runs import load_run
+from experiments.run_files import load_run
 from momtsp_env import dataset, evaluate, replay
 from solvers.greedy import greedy_routes
 
@@ -73,22 +73,22 @@ def test_a_run_file_is_tied_to_the_checkpoint_contents(tmp_path, capsys):
 
 
 def test_solve_and_reproduce_share_one_store(tmp_path, capsys):
-    from experiments.commands.reproduce import execute
+    from experiments.commands.reproduce import solve_plan
     from experiments.execute import LocalBackend
     from experiments.artefacts import get_artefact
     from experiments.harness.plan import build_plan
-    from experiments.store import Cache
+    from experiments.store import Store
 
     plan = build_plan(get_artefact("table1"), out=tmp_path, limit=1, methods=["NSGA-II"], set_names=["N20A2"],
                       overrides=["n_gen=5", "pop_size=20"])
-    execute(plan, LocalBackend(1), progress=False)
-    (made,) = Cache(tmp_path / "cache").load(plan.cells[0].shard).values()
+    solve_plan(plan, LocalBackend(1), progress=False)
+    (made,) = Store(tmp_path / "cache").load(plan.cells[0].shard).values()
     assert "routes" not in made.info  # reproduce keeps no routes
     args = ["solve", "--method", "nsga2", "--dataset", "N20A2", "--limit", "1", "--set", "n_gen=5", "pop_size=20",
             "--store", str(tmp_path / "cache")]
     assert main(args + ["--out", str(tmp_path / "a.npz")]) == 0  # the same key: solved again for its routes
-    (entry,) = Cache(tmp_path / "cache").shards()
-    held = Cache(tmp_path / "cache").load(str(entry))
+    (entry,) = Store(tmp_path / "cache").shards()
+    held = Store(tmp_path / "cache").load(str(entry))
     assert list(held) == [made.key] and np.array_equal(held[made.key].points, made.points) and held[made.key].info["routes"]
     assert main(args + ["--out", str(tmp_path / "b.npz")]) == 0  # now taken from the store: nothing solved
     a, b = load_run(tmp_path / "a.npz"), load_run(tmp_path / "b.npz")

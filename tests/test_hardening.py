@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import momtsp_env
-from experiments.runs import solve_instances
+from experiments.run_files import solve_instances
 from momtsp_env import Instance, uniform
 from solvers import get_solver
 

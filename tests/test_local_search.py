@@ -159,3 +159,18 @@ def test_neighbor_lists():
     nbr = ls.neighbor_lists(inst.dist, 2)
     assert nbr.shape == (5, 2)
     assert nbr[1].tolist() == [2, 3] and nbr[4].tolist() == [3, 2]
+
+
+def test_every_caller_reaches_the_kernel_with_one_signature():
+    """The MOEAs' mutation, MOGLS and ``improve`` (a read-only broadcast weight included) compile the local
+    search once: a second numba signature costs about 40 s."""
+    from solvers import get_solver
+    from solvers.local_search import improve, local_search_population
+    from momtsp_env import uniform
+
+    inst = uniform(15, 2, seed=1)
+    get_solver("nsga2", n_gen=3, progress=False).solve(inst, seed=0)
+    get_solver("mogls", n_iter=30, progress=False).solve(inst, seed=0)
+    X = np.random.default_rng(0).permutation(16)[None]
+    improve(X, inst.dist, np.broadcast_to(np.array([0.5, 0.5]), (1, 2)), seeds=np.array([0]))
+    assert len(local_search_population.signatures) == 1

@@ -165,3 +165,8 @@ def test_one_stopping_object_for_every_config_and_loop():
     timed = run_generations(Counter(), stop=Stop(generations=10**6, seconds=0.05), **args)[1]
     assert 3 <= timed["generations"] <= 7 and 0.05 <= timed["seconds"] < 0.1
     assert run_generations(Counter(), stop=Stop(seconds=1e-9), **args)[1]["generations"] == 1  # the first always runs
+
+
+def test_a_solver_is_named_by_its_registry_name():
+    for name in ("camo", "camo-ia", "mo-parco", "camo-ls", "camo-ia-ls", "nsga2"):
+        assert get_solver(name).name == name  # one class serves several names; its progress bars say which

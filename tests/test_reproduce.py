@@ -14,9 +14,9 @@ import pytest
 
 from experiments.artefacts import get_artefact
 from experiments.execute import LocalBackend
-from experiments.store import Cache
+from experiments.store import Store
 from experiments.artefacts.anytime import ahead, first_crossing
-from experiments.commands.reproduce import execute
+from experiments.commands.reproduce import solve_plan
 from experiments.harness.estimate import describe, todo
 from experiments.harness.plan import build_plan
 from experiments.harness.report import write_artefact
@@ -36,7 +36,7 @@ def _hv_columns(path: Path) -> list[tuple]:
 
 
 def _entries(out: Path) -> dict:
-    cache = Cache(out / "cache")
+    cache = Store(out / "cache")
     return {k: e.points for p in cache.root.glob("*.npz") for k, e in cache.load(p.stem).items()}
 
 
@@ -75,7 +75,7 @@ def test_estimate_of_a_time_limited_run_is_capped_by_its_limit(tmp_path):
 
     plan = build_plan(get_artefact("table1"), out=tmp_path, limit=1, methods=["NSGA-II"], set_names=["N20A2"],
                       overrides=["n_gen=400"])
-    execute(plan, LocalBackend(1), progress=False)
+    solve_plan(plan, LocalBackend(1), progress=False)
     full = todo(build_plan(get_artefact("table1"), out=tmp_path, limit=2, methods=["NSGA-II"], set_names=["N20A2"],
                            overrides=["n_gen=400"]))[0][1]
     limited = Artefact("x", "x", ("N20A2",), (Method("fast", "nsga2", {"time_limit": 0.01}),
@@ -141,7 +141,7 @@ def test_estimate_prefers_timings_of_this_cpu(tmp_path):
 def test_cached_entries_are_not_solved_again(tmp_path):
     plan = build_plan(get_artefact("table1"), out=tmp_path, limit=2, methods=["NSGA-II", "exact"], overrides=["n_gen=15"])
     assert len(todo(plan)) == 2 * 3 + 2  # NSGA-II on three sets, exact on N20A2 only
-    execute(plan, LocalBackend(1), progress=False)
+    solve_plan(plan, LocalBackend(1), progress=False)
     assert todo(plan) == []
     files = write_artefact(plan)
     assert {p.suffix for p in files} == {".md", ".csv", ".tex", ".json"}
@@ -201,11 +201,11 @@ def test_ray_backend_gives_the_local_results(tmp_path):
 
     args = dict(limit=1, methods=["NSGA-II", "exact"], overrides=["n_gen=15", "pop_size=20"])
     local = build_plan(get_artefact("table1"), out=tmp_path / "local", **args)
-    execute(local, LocalBackend(2), progress=False)
+    solve_plan(local, LocalBackend(2), progress=False)
     remote = build_plan(get_artefact("table1"), out=tmp_path / "ray", **args)
     backend = RayBackend(None, 2)
     try:
-        execute(remote, backend, progress=False)
+        solve_plan(remote, backend, progress=False)
     finally:
         backend.close()
     a, b = _entries(tmp_path / "local"), _entries(tmp_path / "ray")
@@ -260,7 +260,7 @@ def test_anytime_artefact_compares_the_hybrid_with_nsga2_at_each_limit(tmp_path)
     methods = ["NSGA-II @ 0.5 s", "NSGA-II from CAMO-LS @ 0.5 s", "NSGA-II", "CAMO-IA"]
     plan = build_plan(get_artefact("anytime"), out=tmp_path, limit=1, methods=methods, set_names=["N20A2"],
                       overrides=["n_gen=20", "n_preferences=5", "starts=1"])
-    execute(plan, LocalBackend(1), progress=False)
+    solve_plan(plan, LocalBackend(1), progress=False)
     files = write_artefact(plan)
     assert {p.name for p in files} == {"anytime.md", "anytime.csv", "anytime.tex", "anytime.json", "anytime.png"}
     md = (tmp_path / "anytime.md").read_text()
@@ -277,7 +277,7 @@ def test_anytime_artefact_compares_the_hybrid_with_nsga2_at_each_limit(tmp_path)
 
 def test_routes_artefact_writes_png_gif_and_routes(tmp_path):
     plan = build_plan(get_artefact("routes"), out=tmp_path, overrides=["n_preferences=5", "starts=1"])
-    execute(plan, LocalBackend(1), progress=False)
+    solve_plan(plan, LocalBackend(1), progress=False)
     files = write_artefact(plan)
     assert {p.name for p in files} == {"routes.png", "routes.gif", "routes.json", "routes.html"}
     data = json.loads((tmp_path / "routes.json").read_text())
@@ -290,7 +290,7 @@ def test_routes_artefact_writes_png_gif_and_routes(tmp_path):
 def test_retime_solves_again_what_was_timed_before_the_index(tmp_path):
     plan = build_plan(get_artefact("table1"), out=tmp_path, limit=1, methods=["NSGA-II"], set_names=["N20A2"],
                       overrides=["n_gen=5"])
-    execute(plan, LocalBackend(1), progress=False)
+    solve_plan(plan, LocalBackend(1), progress=False)
     cell = plan.cells[0]
     entry = plan.cached(cell)[cell.keys[0]]
     entry.info.pop("speed")
@@ -298,7 +298,7 @@ def test_retime_solves_again_what_was_timed_before_the_index(tmp_path):
     plan.cache.add(cell.shard, entry, cell.meta)  # as a solve made before the speed index
     assert todo(plan) == [] and len(todo(plan, retime=True)) == 1
     assert "1      1      1" in describe(plan, 1, retime=True)  # planned, cached, to run
-    execute(plan, LocalBackend(1), progress=False, retime=True)
+    solve_plan(plan, LocalBackend(1), progress=False, retime=True)
     again = plan.cached(cell)[cell.keys[0]]
     assert again.info["speed"] > 0 and again.seconds < 99.0 and np.array_equal(again.points, entry.points)
     assert todo(plan, retime=True) == []
@@ -314,7 +314,7 @@ def test_replan_artefact_measures_re_plans_against_the_full_budget(tmp_path):
     assert ("naive repair", "N50A3 start") not in cells  # nothing to repair on a fresh plan
     fail = cells[("NSGA-II", "N50A3 fail@25%")]
     assert fail.situations[0].failed.sum() == 1 and fail.keys != cells[("NSGA-II", "N50A3 start")].keys
-    execute(plan, LocalBackend(1), progress=False)
+    solve_plan(plan, LocalBackend(1), progress=False)
     files = {p.name for p in write_artefact(plan)}
     assert {"replan.md", "replan.csv", "replan.json", "replan.gif"} <= files
     md = (tmp_path / "replan.md").read_text()
@@ -372,7 +372,7 @@ def test_sets_and_cached_only(tmp_path):
     plan = build_plan(get_artefact("table1"), out=tmp_path, limit=1, methods=["NSGA-II"], set_names=["N50A3"],
                       overrides=["n_gen=10"])
     assert [c.set_name for c in plan.cells] == ["N50A3"]
-    execute(plan, LocalBackend(1), progress=False)
+    solve_plan(plan, LocalBackend(1), progress=False)
     proc = subprocess.run([sys.executable, "-m", "experiments.cli", "reproduce", "table1", "--out", str(tmp_path),
                            "--cached-only", "--methods", "NSGA-II", "--set", "n_gen=10", "--limit", "1"],
                           cwd=ROOT, capture_output=True, text=True, timeout=120)
@@ -412,7 +412,7 @@ def test_learning_artefact_plots_both_runs_and_the_gaps_of_their_snapshots(tmp_p
         def run(self, tasks):
             return map(run_task, tasks)
 
-    execute(plan, InProcess(), progress=False)
+    solve_plan(plan, InProcess(), progress=False)
     table = table_rows(plan, collect(plan), None)
     files, section = write_learning(plan, table, tmp_path / "out", runs, ablations={})
     assert [f.name for f in files] == ["learning.png", "learning_curves.csv"] and files[0].stat().st_size > 10_000
@@ -490,7 +490,7 @@ def test_a_checkpoint_counts_by_its_contents_not_its_path(tmp_path):
     changed.write_bytes(ckpt.read_bytes() + b"\0")
     assert cell(changed).shard != here.shard
     # a shard keyed the old way (another name, other keys) gets this cell's name and keys
-    cache = Cache(tmp_path / "out" / "cache")
+    cache = Store(tmp_path / "out" / "cache")
     old = str(ShardName("camo", "N20A2", "0123456789ab"))
     for seed in range(2):
         cache.add(old, Entry(f"old{seed}", f"N20A2#{seed}", seed, 1.0, np.ones((1, 2)) * seed, {}), here.meta)
@@ -548,7 +548,7 @@ def test_every_solve_records_a_speed_index_and_the_tables_normalise_by_it(tmp_pa
     assert REFERENCE_SECONDS > 0
     plan = build_plan(get_artefact("table1"), out=tmp_path, limit=2, methods=["NSGA-II"], set_names=["N20A2"],
                       overrides=["n_gen=3", "pop_size=10"])
-    execute(plan, LocalBackend(1), progress=False)
+    solve_plan(plan, LocalBackend(1), progress=False)
     cell = plan.cells[0]
     entries = plan.cache.load(cell.shard)
     assert all(e.info["speed"] == round(index, 4) for e in entries.values())
@@ -568,7 +568,7 @@ def test_scaling_artefact_fits_exponents_records_memory_and_finds_the_crossing(t
     methods = ["NSGA-II", "CAMO", "NSGA-II @ 1 s", "CAMO-LS @ 1 s"]
     plan = build_plan(get_artefact("scaling"), out=tmp_path, limit=1, methods=methods, set_names=["N20A2", "N50A3", "N100A4"],
                       overrides=["n_gen=30", "n_preferences=5", "starts=1"])
-    execute(plan, LocalBackend(1), progress=False)
+    solve_plan(plan, LocalBackend(1), progress=False)
     files = {p.name for p in write_artefact(plan)}
     assert {"scaling.md", "scaling.csv", "scaling_time.png", "scaling_hv.png"} <= files
     md = (tmp_path / "scaling.md").read_text()

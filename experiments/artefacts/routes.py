@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from momtsp_env import REFERENCE_POINTS, Site, evaluate, pick, routes_from_giant_tour
+from momtsp_env import REFERENCE_POINTS, Site, evaluate, pick, route_lengths, routes_from_giant_tour
 from momtsp_env.atomic import atomic_save, atomic_write_text
 from momtsp_env.events import position_at
 from momtsp_env.plotting import plot_routes, save_figure
@@ -43,7 +43,7 @@ def write_routes(plan, rows, out: Path) -> list[Path]:
         ax.set_title(f"lambda = [{lam[0]:g}, {lam[1]:g}]: total {f1:.3f}, makespan {f2:.3f}", fontsize=9)
     png = save_figure(fig, out / "routes.png")
     # the animation: both solutions side by side, one frame per 1/40 of the longer makespan
-    lengths = {lam: [float(inst.dist[[0, *r], [*r, 0]].sum()) if r else 0.0 for r in routes[i]] for lam, i in picks.items()}
+    lengths = {lam: route_lengths(inst.dist, routes[i]).tolist() for lam, i in picks.items()}
     horizon = max(max(v) for v in lengths.values())
     frames = 60
     fig = figure(10, 4.8)

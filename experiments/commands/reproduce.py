@@ -27,10 +27,10 @@ from momtsp_env import STANDARD_DATASETS
 from experiments.artefacts import NAMES, get_artefact
 from experiments.options import TSPLIB_ENV, check_folder, read_fronts
 
-__all__ = ["add_arguments", "run", "execute"]
+__all__ = ["add_arguments", "run", "solve_plan"]
 
 
-def execute(plan, backend, progress: bool = True, retime: bool = False) -> float:
+def solve_plan(plan, backend, progress: bool = True, retime: bool = False) -> float:
     """Solve what ``plan``'s cache lacks on ``backend`` (with ``retime`` also its solves made before the speed
     index); returns wall seconds."""
     from experiments.execute import solve_into
@@ -85,7 +85,7 @@ def run(args: argparse.Namespace) -> int:
         signal.signal(signal.SIGTERM, _stop)  # a kill ends the run the same way as Ctrl-C: workers stopped
     try:
         for plan in plans:
-            wall = 0.0 if backend is None else execute(plan, backend, retime=args.retime)
+            wall = 0.0 if backend is None else solve_plan(plan, backend, retime=args.retime)
             written = write_artefact(plan, reference=reference, wall_s=wall)
             source = "from the cache" if backend is None else f"{wall:.0f} s"
             print(f"{plan.artefact.name}: {source}; wrote " + ", ".join(str(p) for p in written))

@@ -32,7 +32,7 @@ from solvers import ParetoSet, available_solvers
 
 from experiments.store import instance_fingerprint
 from experiments.options import method_overrides, read_fronts, resolve_instances
-from experiments.runs import DEFAULT_STORE, run_settings, solve_instances, standard_reference_point
+from experiments.run_files import DEFAULT_STORE, run_settings, solve_instances, standard_reference_point
 from experiments.site_session import export_and_report, export_options, print_front
 
 
@@ -42,7 +42,7 @@ DEFAULT_OUT = "momtsp_runs"
 
 def _default_out(method: str, label: str, instances, settings: dict) -> Path:
     """``momtsp_runs/<method>_<label>_<contents>_<settings>.npz``: named by the instances' contents and the
-    run's settings (:func:`experiments.runs.run_settings`) too, so that a site whose points or agents
+    run's settings (:func:`experiments.run_files.run_settings`) too, so that a site whose points or agents
     changed, or a rerun with another ``--set``, seed or reference point, gets a run file of its own
     (its solves still come from the store) instead of being refused."""
     contents = hashlib.sha256("".join(instance_fingerprint(inst) for inst in instances).encode()).hexdigest()[:10]

@@ -15,7 +15,7 @@ from solvers import available_solvers, solver_config
 from experiments.harness.spec import CHECKPOINTS, Artefact, Method
 from experiments.harness.scenarios import SCENARIO_SETS, scenario_situations
 from experiments.options import TSPLIB_ENV, parse_set, resolve_instances
-from experiments.store import Cache, Entry, asdict_config, solve_keys
+from experiments.store import Store, Entry, asdict_config, solve_keys
 
 __all__ = ["Cell", "Plan", "build_plan"]
 
@@ -40,7 +40,7 @@ class Cell:
 class Plan:
     artefact: Artefact
     cells: list[Cell]
-    cache: Cache
+    cache: Store
 
     def cached(self, cell: Cell) -> dict[str, Entry]:
         return self.cache.load(cell.shard) if cell.shard else {}
@@ -120,7 +120,7 @@ def build_plan(
             cells.append(cell)
     if not cells:
         raise ValueError(f"{artefact.name}: no method selected")
-    return Plan(artefact, cells, Cache(out / "cache"))
+    return Plan(artefact, cells, Store(out / "cache"))
 
 
 def _tsplib_folder(tsplib_dir: str | Path | None, name: str) -> Path:

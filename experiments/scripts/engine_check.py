@@ -20,7 +20,7 @@ from scipy.stats import wilcoxon
 
 from momtsp_env import REFERENCE_POINTS, dataset
 
-from experiments.runs import solve_instances
+from experiments.run_files import solve_instances
 
 
 def paired_summary(a: np.ndarray, b: np.ndarray, seed: int = 0) -> tuple[float, float, float, float]:

@@ -24,7 +24,7 @@ from experiments.harness.spec import Artefact, Method
 from experiments.execute import LocalBackend
 from experiments.options import read_fronts
 from experiments.harness.scores import collect
-from experiments.commands.reproduce import execute
+from experiments.commands.reproduce import solve_plan
 from experiments.harness.plan import build_plan
 
 
@@ -48,7 +48,7 @@ def main(argv: list[str] | None = None) -> None:
     for cell in plan.cells:
         if cell.status:
             raise ValueError(f"{cell.method.label}: {cell.status}")
-    execute(plan, LocalBackend(args.workers))
+    solve_plan(plan, LocalBackend(args.workers))
     exact = None
     if args.fronts is not None:
         exact = read_fronts(args.fronts)

@@ -19,7 +19,7 @@ import numpy as np
 from momtsp_env import REFERENCE_POINTS, dataset, gap
 from momtsp_env.atomic import atomic_write
 
-from experiments.runs import solve_instances
+from experiments.run_files import solve_instances
 
 
 def main(argv: list[str] | None = None) -> None:

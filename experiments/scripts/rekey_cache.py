@@ -16,10 +16,10 @@ import dataclasses
 from pathlib import Path
 
 from experiments.options import resolve_instances
-from experiments.store import Cache, ShardName, config_fingerprint, solve_keys, task_key
+from experiments.store import Store, ShardName, config_fingerprint, solve_keys, task_key
 
 
-def rekey(cache: Cache, tsplib_dir: str | None = None, dry_run: bool = False) -> list[tuple[str, str]]:
+def rekey(cache: Store, tsplib_dir: str | None = None, dry_run: bool = False) -> list[tuple[str, str]]:
     """``(old, new)`` shard names of every shard rekeyed (or, with ``dry_run``, to be rekeyed)."""
     moved = []
     sets: dict[str, dict] = {}
@@ -49,7 +49,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--tsplib-dir", default=None, help="TSPLIB .tsp folder, for shards of TSPLIB instances")
     parser.add_argument("--dry-run", action="store_true", help="list the shards to rekey, change nothing")
     args = parser.parse_args(argv)
-    moved = rekey(Cache(args.cache), args.tsplib_dir, args.dry_run)
+    moved = rekey(Store(args.cache), args.tsplib_dir, args.dry_run)
     for old, new in moved:
         print(f"{old} -> {ShardName.parse(new).config}")
     print(f"{len(moved)} shard(s) {'to rekey' if args.dry_run else 'rekeyed'}")

@@ -1,7 +1,7 @@
 """Solve a list of instances with one method: the engine behind ``momtsp solve`` and the table scripts.
 
 Every solve goes through the one store and pool of ``momtsp reproduce``: tasks run on
-:class:`experiments.execute.LocalBackend`, each result is added to a :class:`experiments.store.Cache`
+:class:`experiments.execute.LocalBackend`, each result is added to a :class:`experiments.store.Store`
 as it arrives (keyed by solver config, instance contents and seed), so an interrupted run resumes
 where it stopped and a solve already in the store (also one ``momtsp reproduce`` made, given the
 same cache folder) is not made again. The run's fronts, with their routes, are then written to one
@@ -31,7 +31,7 @@ from momtsp_env.atomic import atomic_write
 from solvers import solver_config
 
 from experiments.execute import LocalBackend, Task, solve_into
-from experiments.store import Cache, Entry, asdict_config, checkpoint_sha256, solve_keys
+from experiments.store import Store, Entry, asdict_config, checkpoint_sha256, solve_keys
 from experiments.provenance import environment, solve_record
 
 __all__ = ["RunResult", "DEFAULT_STORE", "standard_reference_point", "solve_instances", "load_run", "run_settings"]
@@ -127,7 +127,7 @@ def solve_instances(
     with _exclusive(path):
         if path is not None and path.exists():
             _check_replaceable(path, meta, instances, keys)
-        cache = Cache(store)
+        cache = Store(store)
         held = cache.load(shard)
         # one worker solves in this process: the solver's own bar shows under the instances' bar
         bar = progress and workers == 1

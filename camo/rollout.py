@@ -90,6 +90,13 @@ class _Caches:
             self.keys.view(-1, d).index_copy_(0, flat, key.reshape(-1, d))
 
 
+def _choice(scores: Tensor, mask: Tensor, t: int, which: int, uniforms: Tensor | None, forced: Tensor | None) -> Tensor:
+    """``(B, K)`` the agent (``which`` 0) or node (1) of free step ``t``: forced, sampled with ``uniforms``, or greedy."""
+    if forced is not None:
+        return forced_choice(forced[..., which], t, mask)
+    return select_actions(scores, uniforms[:, :, t, which] if uniforms is not None else None)
+
+
 def rollout(
     model: CollaborativePolicy,
     enc: Encoding,
@@ -135,18 +142,12 @@ def rollout(
         nodes.append(first_nodes)
     t = 0
     while not bool(state.done.all()):
-        agent_scores = model.agent_logits(enc, caches.pool, caches.keys, state.agent_mask())
-        if forced is not None:
-            agent = forced_choice(forced[..., 0], t, state.agent_mask())
-        else:
-            agent = select_actions(agent_scores, uniforms[:, :, t, 0] if sample else None)
-        here = state.agent_position(agent)
+        agent_mask = state.agent_mask()
+        agent_scores = model.agent_logits(enc, caches.pool, caches.keys, agent_mask)
+        agent = _choice(agent_scores, agent_mask, t, 0, uniforms, forced)
         node_mask = state.node_mask(agent)
-        node_scores = model.node_logits(enc, here, state.agent_length(agent), node_mask)
-        if forced is not None:
-            node = forced_choice(forced[..., 1], t, node_mask)
-        else:
-            node = select_actions(node_scores, uniforms[:, :, t, 1] if sample else None)
+        node_scores = model.node_logits(enc, state.agent_position(agent), state.agent_length(agent), node_mask)
+        node = _choice(node_scores, node_mask, t, 1, uniforms, forced)
         t += 1
         if sample or forced is not None or torch.is_grad_enabled():
             log_prob = log_prob + log_prob_of(agent_scores, agent) + log_prob_of(node_scores, node)

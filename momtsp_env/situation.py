@@ -113,55 +113,12 @@ class Situation:
         """
         n, a = instance.n, instance.n_agents
         prefixes, seen = _stop_lists(executed, "executed", "visited targets", "visited twice: by", a, n)
-        failed_set = set()
-        for k in failed:
-            if isinstance(k, bool) or not isinstance(k, numbers.Integral) or not 0 <= int(k) < a:
-                raise ValueError(f"failed robot {k!r} is unknown: robots are 0..{a - 1}")
-            if int(k) in failed_set:
-                raise ValueError(f"robot {k} fails twice")
-            failed_set.add(int(k))
+        failed_set = _failed_robots(failed, a)
         added_ids = tuple(_node_id(v, "added target", n) for v in added)
         if len(set(added_ids)) != len(added_ids):
             raise ValueError(f"added targets repeat an id: {list(added_ids)}")
-        node = np.full(a, -1, dtype=np.int64)
-        point = np.zeros((a, 2))
-        euclidean = None
-        for k in range(a):
-            where = (prefixes[k][-1] if prefixes[k] else 0) if at is None else at[k]
-            if isinstance(where, numbers.Integral) and not isinstance(where, bool):
-                if int(where) != 0 and (not prefixes[k] or int(where) != prefixes[k][-1]):
-                    last = prefixes[k][-1] if prefixes[k] else None
-                    raise ValueError(f"robot {k} is at node {where}, but a robot stands on the depot or on the last "
-                                     f"target it visited ({last}); give a point (x, y) for a robot between stops")
-                node[k] = int(where)
-                point[k] = instance.coords[node[k]]
-                continue
-            try:
-                xy = np.array(where, dtype=np.float64).reshape(2)
-            except (TypeError, ValueError):
-                raise ValueError(f"robot {k}'s position must be a node id or a point (x, y), got {where!r:.60}") from None
-            if not np.isfinite(xy).all():
-                raise ValueError(f"robot {k}'s position must be finite, got {xy.tolist()}")
-            if euclidean is None:
-                euclidean = bool(np.array_equal(instance.dist, euclidean_matrix(instance.coords)))
-            if not euclidean:
-                raise ValueError(f"robot {k} is between stops at {xy.tolist()}, but this instance's distances are not "
-                                 "the Euclidean ones of its coordinates (e.g. TSPLIB's rounded ones): place it on a node")
-            point[k] = xy
-        if travelled is None:
-            done = np.array([_path_length(instance, prefixes[k], node[k], point[k]) for k in range(a)])
-        else:
-            try:
-                done = np.array(travelled, dtype=np.float64).reshape(a)
-            except (TypeError, ValueError):
-                raise ValueError(f"travelled must hold one distance per robot ({a}), got {travelled!r:.60}") from None
-            for k in range(a):
-                if not np.isfinite(done[k]) or done[k] < 0:
-                    raise ValueError(f"robot {k}'s travelled distance must be finite and >= 0, got {done[k]}")
-                least = _path_length(instance, prefixes[k], node[k], point[k])
-                if done[k] < least - _TOL * max(1.0, least):
-                    raise ValueError(f"robot {k} has travelled {done[k]:.6g}, but its executed stops and position "
-                                     f"already take {least:.6g}")
+        node, point = _positions(instance, prefixes, at)
+        done = _travelled(instance, prefixes, node, point, travelled)
         out = np.zeros(a, dtype=bool)
         out[list(failed_set)] = True
         if out.all() and len(seen) < n:
@@ -295,6 +252,72 @@ def _stop_lists(lists, what: str, noun: str, verb: str, a: int, n: int,
 def _planned(planned, visited: dict[int, int], a: int, n: int) -> tuple[tuple[int, ...], ...] | None:
     """``planned`` checked: one list per robot of unvisited targets, none planned twice."""
     return None if planned is None else _stop_lists(planned, "planned", "stops", "planned twice: for", a, n, visited)[0]
+
+
+def _failed_robots(failed: Sequence[int], a: int) -> set[int]:
+    """The failed robots' indices, each checked (known, once)."""
+    out: set[int] = set()
+    for k in failed:
+        if isinstance(k, bool) or not isinstance(k, numbers.Integral) or not 0 <= int(k) < a:
+            raise ValueError(f"failed robot {k!r} is unknown: robots are 0..{a - 1}")
+        if int(k) in out:
+            raise ValueError(f"robot {k} fails twice")
+        out.add(int(k))
+    return out
+
+
+def _positions(instance: Instance, prefixes: Sequence[tuple[int, ...]], at: Sequence[object] | None
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """``(node (A,), point (A, 2))`` of each robot: the node it stands on (-1 between stops) and where it is
+    (see :meth:`Situation.of`'s ``at``), each checked."""
+    a = instance.n_agents
+    node = np.full(a, -1, dtype=np.int64)
+    point = np.zeros((a, 2))
+    euclidean = None
+    for k in range(a):
+        where = (prefixes[k][-1] if prefixes[k] else 0) if at is None else at[k]
+        if isinstance(where, numbers.Integral) and not isinstance(where, bool):
+            if int(where) != 0 and (not prefixes[k] or int(where) != prefixes[k][-1]):
+                last = prefixes[k][-1] if prefixes[k] else None
+                raise ValueError(f"robot {k} is at node {where}, but a robot stands on the depot or on the last "
+                                 f"target it visited ({last}); give a point (x, y) for a robot between stops")
+            node[k] = int(where)
+            point[k] = instance.coords[node[k]]
+            continue
+        try:
+            xy = np.array(where, dtype=np.float64).reshape(2)
+        except (TypeError, ValueError):
+            raise ValueError(f"robot {k}'s position must be a node id or a point (x, y), got {where!r:.60}") from None
+        if not np.isfinite(xy).all():
+            raise ValueError(f"robot {k}'s position must be finite, got {xy.tolist()}")
+        if euclidean is None:
+            euclidean = bool(np.array_equal(instance.dist, euclidean_matrix(instance.coords)))
+        if not euclidean:
+            raise ValueError(f"robot {k} is between stops at {xy.tolist()}, but this instance's distances are not "
+                             "the Euclidean ones of its coordinates (e.g. TSPLIB's rounded ones): place it on a node")
+        point[k] = xy
+    return node, point
+
+
+def _travelled(instance: Instance, prefixes: Sequence[tuple[int, ...]], node: np.ndarray, point: np.ndarray,
+               travelled: Sequence[float] | None) -> np.ndarray:
+    """``(A,)`` each robot's distance driven: given (checked against its executed stops and position) or
+    the length of depot -> executed stops -> its position."""
+    a = instance.n_agents
+    if travelled is None:
+        return np.array([_path_length(instance, prefixes[k], node[k], point[k]) for k in range(a)])
+    try:
+        done = np.array(travelled, dtype=np.float64).reshape(a)
+    except (TypeError, ValueError):
+        raise ValueError(f"travelled must hold one distance per robot ({a}), got {travelled!r:.60}") from None
+    for k in range(a):
+        if not np.isfinite(done[k]) or done[k] < 0:
+            raise ValueError(f"robot {k}'s travelled distance must be finite and >= 0, got {done[k]}")
+        least = _path_length(instance, prefixes[k], node[k], point[k])
+        if done[k] < least - _TOL * max(1.0, least):
+            raise ValueError(f"robot {k} has travelled {done[k]:.6g}, but its executed stops and position "
+                             f"already take {least:.6g}")
+    return done
 
 
 def _path_length(instance: Instance, prefix: tuple[int, ...], node: int, point: np.ndarray) -> float:

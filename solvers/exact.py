@@ -110,9 +110,8 @@ def _partitions_front(cost, n, a, labelled, base):
     (``label[0] = 0``, ``label[i] <= max(label[:i]) + 1``, labels < a); labelled: every ``label`` in
     ``0..a-1`` per node. Visited in lexicographic order; equal points keep the first.
     """
-    cap = 64
-    pts = np.empty((cap, 2))
-    blocks = np.zeros((cap, a), dtype=np.int64)
+    pts = np.empty((64, 2))
+    blocks = np.zeros((64, a), dtype=np.int64)
     count = 0
     label = np.zeros(n, dtype=np.int64)
     top = np.zeros(n, dtype=np.int64)  # top[i] = max(label[:i+1])
@@ -128,43 +127,55 @@ def _partitions_front(cost, n, a, labelled, base):
             f1 += c
             if c > f2:
                 f2 = c
-        dominated = False
-        for p in range(count):
-            if pts[p, 0] <= f1 and pts[p, 1] <= f2:
-                dominated = True
-                break
-        if not dominated:
-            keep = 0
-            for p in range(count):
-                if not (f1 <= pts[p, 0] and f2 <= pts[p, 1]):
-                    pts[keep] = pts[p]
-                    blocks[keep] = blocks[p]
-                    keep += 1
-            count = keep
-            if count == cap:
-                cap *= 2
-                grown_pts = np.empty((cap, 2))
-                grown_blocks = np.zeros((cap, a), dtype=np.int64)
-                grown_pts[:count] = pts[:count]
-                grown_blocks[:count] = blocks[:count]
-                pts, blocks = grown_pts, grown_blocks
-            pts[count, 0] = f1
-            pts[count, 1] = f2
-            blocks[count] = masks
-            count += 1
-        # next label string: bump the rightmost label that can grow, zero the rest
-        first = 0 if labelled else 1
-        i = n - 1
-        while i >= first and label[i] >= (a - 1 if labelled else min(top[i - 1] + 1, a - 1)):
-            i -= 1
-        if i < first:
+        pts, blocks, count = _archive_add(pts, blocks, count, f1, f2, masks)
+        if not _next_label(label, top, n, a, labelled):
             break
-        label[i] += 1
-        top[i] = label[i] if i == 0 else max(top[i - 1], label[i])
-        for j in range(i + 1, n):
-            label[j] = 0
-            top[j] = top[j - 1]
     return pts[:count], blocks[:count]
+
+
+@nb.njit(cache=True)
+def _archive_add(pts, blocks, count, f1, f2, masks):
+    """``(pts, blocks, count)`` with the point ``(f1, f2)`` of the partition ``masks`` added to the
+    non-dominated archive of its first ``count`` rows (unless a row weakly dominates it; the rows it
+    dominates dropped; the arrays doubled when full)."""
+    for p in range(count):
+        if pts[p, 0] <= f1 and pts[p, 1] <= f2:
+            return pts, blocks, count
+    keep = 0
+    for p in range(count):
+        if not (f1 <= pts[p, 0] and f2 <= pts[p, 1]):
+            pts[keep] = pts[p]
+            blocks[keep] = blocks[p]
+            keep += 1
+    count = keep
+    if count == len(pts):
+        grown_pts = np.empty((2 * len(pts), 2))
+        grown_blocks = np.zeros((2 * len(pts), blocks.shape[1]), dtype=np.int64)
+        grown_pts[:count] = pts[:count]
+        grown_blocks[:count] = blocks[:count]
+        pts, blocks = grown_pts, grown_blocks
+    pts[count, 0] = f1
+    pts[count, 1] = f2
+    blocks[count] = masks
+    return pts, blocks, count + 1
+
+
+@nb.njit(cache=True)
+def _next_label(label, top, n, a, labelled):
+    """Advance ``label`` (and ``top[i] = max(label[:i+1])``) to the next label string in lexicographic order:
+    bump the rightmost label that can grow, zero the rest; False when ``label`` was the last."""
+    first = 0 if labelled else 1
+    i = n - 1
+    while i >= first and label[i] >= (a - 1 if labelled else min(top[i - 1] + 1, a - 1)):
+        i -= 1
+    if i < first:
+        return False
+    label[i] += 1
+    top[i] = label[i] if i == 0 else max(top[i - 1], label[i])
+    for j in range(i + 1, n):
+        label[j] = 0
+        top[j] = top[j - 1]
+    return True
 
 
 def partition_count(n: int, n_agents: int, labelled: bool = False) -> int:

@@ -10,6 +10,7 @@ NSGA-III at their default budgets) on it; a method's gap to it is the mean over 
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -149,68 +150,98 @@ def _along(path: np.ndarray, d: float) -> np.ndarray:
     return path[i] + frac * (path[i + 1] - path[i])
 
 
-def _gif(plan, rows: list[Row], out: Path) -> Path | None:
-    """Robots driving the plan, the event, and the re-plan of :data:`GIF_METHOD` (its pick at
-    :data:`GIF_PREFERENCE`) driven to the end; ``None`` when that solve is not cached."""
+@dataclass
+class _Scene:
+    """What the GIF draws: the scenario before the event (``original``, ``old`` plan) and after it
+    (``situation``, the re-plan's ``new_paths`` from where each robot stood), and the frames' ``times``."""
+
+    set_name: str
+    index: int
+    kind: str
+    original: object
+    old: list
+    situation: object
+    new_paths: list
+    t_event: float
+    times: list
+
+
+_BEFORE_FRAMES, _EVENT_FRAMES = 36, 8  # frames driving the plan, then frames holding the event
+
+
+def _scene(plan, rows: list[Row]) -> _Scene | None:
+    """The GIF's scene: :data:`GIF_SCENARIO` re-planned by :data:`GIF_METHOD` (its pick at
+    :data:`GIF_PREFERENCE`); ``None`` when that solve is not cached."""
     set_name, index = GIF_SCENARIO
     row = next((r for r in rows if r.label == GIF_METHOD and r.set_name == set_name and r.n > index), None)
     cell = next((c for c in plan.cells if c.method.label == GIF_METHOD and c.set_name == set_name), None)
     if row is None or cell is None or "routes" not in row.entries[index].info:
         return None
-    import matplotlib.animation as animation
-    from matplotlib.figure import Figure
-
     size, kind = set_name.split(" ")
     situation = cell.situations[index]
     original = dataset(size)[index]
     old, events = scenario_events(original, index, kind)
     t_event = max(e.at for e in events)
     entry = row.entries[index]
-    chosen = pick(entry.points, GIF_PREFERENCE)
-    routes = routes_from_giant_tour(entry.info["routes"][chosen], situation.instance.n_agents)
+    routes = routes_from_giant_tour(entry.info["routes"][pick(entry.points, GIF_PREFERENCE)], situation.instance.n_agents)
     suffixes = situation.suffixes(routes)
     xy = situation.instance.coords
     new_paths = [np.vstack([situation.point[k][None], xy[[*suffixes[k], 0]]]) for k in range(len(routes))]
     new_end = max(float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()) for p in new_paths)
-    times = list(np.linspace(0, t_event, 36)) + [t_event] * 8 + list(t_event + np.linspace(0, new_end, 40)[1:])
-    colors = [f"C{k}" for k in range(len(routes))]
+    times = (list(np.linspace(0, t_event, _BEFORE_FRAMES)) + [t_event] * _EVENT_FRAMES
+             + list(t_event + np.linspace(0, new_end, 40)[1:]))
+    return _Scene(set_name, index, kind, original, old, situation, new_paths, t_event, times)
+
+
+def _draw(ax, scene: _Scene, frame: int) -> None:
+    """Frame ``frame`` of the GIF on ``ax``: the robots driving the plan, then the executed part dotted and
+    the re-plan driven from where each robot stood (a failed robot's cross where it stopped)."""
+    t, situation, original = scene.times[frame], scene.situation, scene.original
+    xy = situation.instance.coords
+    ax.clear()
+    after = frame >= _BEFORE_FRAMES
+    shown = xy if after else original.coords
+    ax.scatter(shown[1:, 0], shown[1:, 1], s=10, c="0.45", zorder=3)
+    if after and situation.added:
+        ax.scatter(xy[list(situation.added), 0], xy[list(situation.added), 1], s=80, marker="*", c="gold",
+                   edgecolors="black", lw=0.5, zorder=4)
+    ax.scatter(xy[0, 0], xy[0, 1], s=80, marker="s", c="black", zorder=4)
+    for k in range(len(scene.new_paths)):
+        color = f"C{k}"
+        if not after:
+            path = original.coords[[0, *scene.old[k], 0]]
+            ax.plot(path[:, 0], path[:, 1], "-", color=color, lw=1.0, alpha=0.5)
+            ax.scatter(*position_at(original, scene.old[k], t)[2], s=60, color=color, zorder=5)
+            continue
+        done = np.vstack([xy[[0, *situation.executed[k]]], situation.point[k][None]])
+        ax.plot(done[:, 0], done[:, 1], ":", color=color, lw=1.0, alpha=0.6)
+        if situation.failed[k]:
+            ax.scatter(*situation.point[k], s=110, marker="X", c="red", zorder=6)
+            continue
+        ax.plot(scene.new_paths[k][:, 0], scene.new_paths[k][:, 1], "-", color=color, lw=1.6)
+        ax.scatter(*_along(scene.new_paths[k], t - scene.t_event), s=60, color=color, zorder=5)
+    what = {"fail": f"robot {int(np.flatnonzero(situation.failed)[0]) if situation.failed.any() else '?'} fails",
+            "add": f"{len(situation.added)} targets appear"}[KINDS[scene.kind][0]]
+    stage = "executing the plan" if not after else (f"t = {scene.t_event:.2f}: {what}; re-planned by {GIF_METHOD}"
+                                                    if frame < _BEFORE_FRAMES + _EVENT_FRAMES else "the re-planned routes")
+    ax.set_title(f"{scene.set_name} #{scene.index}, t = {t:.2f}: {stage}", fontsize=8)
+    ax.set_xlim(-0.05, 1.05)
+    ax.set_ylim(-0.05, 1.05)
+    ax.set_aspect("equal")
+
+
+def _gif(plan, rows: list[Row], out: Path) -> Path | None:
+    """Robots driving the plan, the event, and the re-plan driven to the end (:func:`_scene`, :func:`_draw`);
+    ``None`` when that solve is not cached."""
+    scene = _scene(plan, rows)
+    if scene is None:
+        return None
+    import matplotlib.animation as animation
+    from matplotlib.figure import Figure
+
     fig = Figure(figsize=(5.2, 5.2), dpi=80)
     ax = fig.add_subplot(1, 1, 1)
-
-    def draw(frame: int) -> None:
-        t = times[frame]
-        ax.clear()
-        after = frame >= 36
-        shown = xy if after else original.coords
-        ax.scatter(shown[1:, 0], shown[1:, 1], s=10, c="0.45", zorder=3)
-        if after and situation.added:
-            ax.scatter(xy[list(situation.added), 0], xy[list(situation.added), 1], s=80, marker="*", c="gold",
-                       edgecolors="black", lw=0.5, zorder=4)
-        ax.scatter(xy[0, 0], xy[0, 1], s=80, marker="s", c="black", zorder=4)
-        for k in range(len(routes)):
-            if not after:
-                path = original.coords[[0, *old[k], 0]]
-                ax.plot(path[:, 0], path[:, 1], "-", color=colors[k], lw=1.0, alpha=0.5)
-                where = position_at(original, old[k], t)[2]
-                ax.scatter(*where, s=60, color=colors[k], zorder=5)
-                continue
-            done = np.vstack([xy[[0, *situation.executed[k]]], situation.point[k][None]])
-            ax.plot(done[:, 0], done[:, 1], ":", color=colors[k], lw=1.0, alpha=0.6)
-            if situation.failed[k]:
-                ax.scatter(*situation.point[k], s=110, marker="X", c="red", zorder=6)
-                continue
-            ax.plot(new_paths[k][:, 0], new_paths[k][:, 1], "-", color=colors[k], lw=1.6)
-            ax.scatter(*_along(new_paths[k], t - t_event), s=60, color=colors[k], zorder=5)
-        what = {"fail": f"robot {int(np.flatnonzero(situation.failed)[0]) if situation.failed.any() else '?'} fails",
-                "add": f"{len(situation.added)} targets appear"}[KINDS[kind][0]]
-        stage = "executing the plan" if not after else (f"t = {t_event:.2f}: {what}; re-planned by {GIF_METHOD}"
-                                                        if frame < 44 else "the re-planned routes")
-        ax.set_title(f"{set_name} #{index}, t = {t:.2f}: {stage}", fontsize=8)
-        ax.set_xlim(-0.05, 1.05)
-        ax.set_ylim(-0.05, 1.05)
-        ax.set_aspect("equal")
-
-    anim = animation.FuncAnimation(fig, draw, frames=len(times))
+    anim = animation.FuncAnimation(fig, lambda frame: _draw(ax, scene, frame), frames=len(scene.times))
     return atomic_save(out / "replan.gif", lambda tmp: anim.save(tmp, writer=animation.PillowWriter(fps=8)))
 
 

@@ -169,10 +169,26 @@ def write_scaling(plan, rows: list[Row], table, out: Path) -> tuple[list[Path], 
     sets = [s for s in plan.artefact.sets if any(r.set_name == s and r.n for r in rows)]
     solver_of = {c.method.label: c.method.solver for c in plan.cells}
     measured = [r for r in rows if not r.status and r.n]
-    defaults = [r for r in measured if _limit(r.label) is None]
-    by_label: dict[str, dict[str, Row]] = defaultdict(dict)
-    for r in defaults:
-        by_label[r.label][r.set_name] = r
+    by_label: dict[str, dict[str, Row]] = defaultdict(dict)  # the default budgets' rows
+    for r in measured:
+        if _limit(r.label) is None:
+            by_label[r.label][r.set_name] = r
+    at: dict[tuple[str, str, float], tuple[float, float]] = {}  # (set, family, limit) -> (mean HV, mean seconds)
+    for r in measured:
+        limit = _limit(r.label)
+        if limit is not None:
+            at[(r.set_name, _family(r.label), limit)] = (float(r.hv.mean()), float(r.seconds.mean()))
+    bests = {s: best_known(plan.cache, s) for s in sets}
+    seconds, curves = _seconds_section(sets, by_label, solver_of)
+    text = (seconds + _memory_section(sets, by_label, measured) + _hv_section(sets, measured, bests)
+            + _best_section(sets, measured, bests) + _ahead_section(sets, at))
+    files = [_time_figure(curves, out / "scaling_time.png"), _hv_figure(measured, sets, out / "scaling_hv.png")]
+    return files, "\n".join(text) + "\n"
+
+
+def _seconds_section(sets: list[str], by_label: dict[str, dict[str, Row]], solver_of: dict[str, str]
+                     ) -> tuple[list[str], dict[str, list[tuple[int, float]]]]:
+    """The default budgets' seconds against n with fitted exponents (markdown lines), and each row's curve."""
     lines = ["", "## Default budgets: seconds per instance against n", "",
              "Mean seconds per instance, one core; `ref`: every solve of the row timed with a speed index, so the "
              "seconds are the reference machine's (comparable across sessions); `raw`: some were not, so the raw seconds "
@@ -197,13 +213,18 @@ def write_scaling(plan, rows: list[Row], table, out: Path) -> tuple[list[Path], 
                      f"{within_expected([slope, slope_large], expected)} | {why} |")
     lines += ["", "(instances measured in brackets; within: every fitted exponent at most the expected one + 0.1)", "",
               f"exact beyond N20A2: {_exact_refusal()}", "",
-              f"Not planned: {SCALING_NOT_PLANNED}", "",
-              "## Peak memory per solve (MiB)", "",
-              "The largest resident memory of the process over the row's solves (the process's whole footprint: "
-              "interpreter, libraries, loaded models, pages earlier solves in the same worker freed but kept, and the "
-              "solve's own arrays; `experiments/memory.py`), and in brackets the most one solve added to what was "
-              "resident when it began (its own need). Blank: solved before peaks were recorded.", "",
-              "| method | " + " | ".join(f"n={_size(s)}" for s in sets) + " |", "|---|" + "---|" * len(sets)]
+              f"Not planned: {SCALING_NOT_PLANNED}", ""]
+    return lines, curves
+
+
+def _memory_section(sets: list[str], by_label: dict[str, dict[str, Row]], measured: list[Row]) -> list[str]:
+    """Peak memory per solve at the default budgets and under the limits (markdown lines)."""
+    lines = ["## Peak memory per solve (MiB)", "",
+             "The largest resident memory of the process over the row's solves (the process's whole footprint: "
+             "interpreter, libraries, loaded models, pages earlier solves in the same worker freed but kept, and the "
+             "solve's own arrays; `experiments/memory.py`), and in brackets the most one solve added to what was "
+             "resident when it began (its own need). Blank: solved before peaks were recorded.", "",
+             "| method | " + " | ".join(f"n={_size(s)}" for s in sets) + " |", "|---|" + "---|" * len(sets)]
     for label, cells in by_label.items():
         peaks = {s: _peak(r.entries) for s, r in cells.items()}
         lines.append(f"| {label} | " + " | ".join(peaks.get(s, "") for s in sets) + " |")
@@ -216,18 +237,17 @@ def write_scaling(plan, rows: list[Row], table, out: Path) -> tuple[list[Path], 
               "|---|" + "---|" * len(sets)]
     for family, cells in limited.items():
         lines.append(f"| {family} | " + " | ".join(_peak(cells[s]) if s in cells else "" for s in sets) + " |")
-    bests = {s: best_known(plan.cache, s) for s in sets}
-    at: dict[tuple[str, str, float], tuple[float, float]] = {}
-    for r in measured:
-        limit = _limit(r.label)
-        if limit is not None:
-            at[(r.set_name, _family(r.label), limit)] = (float(r.hv.mean()), float(r.seconds.mean()))
+    return lines
+
+
+def _hv_section(sets: list[str], measured: list[Row], bests: dict) -> list[str]:
+    """HV under each wall-clock limit, per size (markdown lines)."""
     families = list(dict.fromkeys(_family(r.label) for r in measured if _limit(r.label) is not None))
-    lines += ["", "## HV under equal wall-clock limits per instance", "",
-              "Mean normalized HV (reference points: `momtsp_env.REFERENCE_POINTS`), mean seconds per instance in "
-              "brackets (a method whose whole work fits sooner stops sooner; a first chunk longer than the limit "
-              "overruns it), Gap % to the best-known front (the union of every cached front of the instance, "
-              "NSGA-II x10 among them).", ""]
+    lines = ["", "## HV under equal wall-clock limits per instance", "",
+             "Mean normalized HV (reference points: `momtsp_env.REFERENCE_POINTS`), mean seconds per instance in "
+             "brackets (a method whose whole work fits sooner stops sooner; a first chunk longer than the limit "
+             "overruns it), Gap % to the best-known front (the union of every cached front of the instance, "
+             "NSGA-II x10 among them).", ""]
     for s in sets:
         lines += [f"### {s}", "", "| method | " + " | ".join(f"{t:g} s" for t in SCALING_LIMITS) + " |",
                   "|---|" + "---|" * len(SCALING_LIMITS)]
@@ -242,12 +262,17 @@ def write_scaling(plan, rows: list[Row], table, out: Path) -> tuple[list[Path], 
                 parts.append(f"{row.hv.mean():.4f} ({row.seconds.mean():.1f} s, {'' if g is None else f'{g:.2f} %'}, n={row.n})")
             lines.append(f"| {family} | " + " | ".join(parts) + " |")
         lines.append("")
+    return lines
+
+
+def _best_section(sets: list[str], measured: list[Row], bests: dict) -> list[str]:
+    """The best row within 60 s per instance, per size (markdown lines)."""
     tenfold = {s: next((r.n for r in measured if r.set_name == s and r.label == "NSGA-II x10"), 0) for s in sets}
-    lines += ["## The best method within 60 s per instance", "",
-              "Per size, the row with the highest mean HV among those taking at most 66 s per instance (limit rows and "
-              "default budgets), its Gap to the best-known front and how many instances of the set the 10x-budget "
-              "NSGA-II run (40,000 generations) adds to that front. Aim (#27): within 1 % at N1000A20.", "",
-              "| set | method | HV | s/inst | Gap best % | NSGA-II x10 instances |", "|---|---|---|---|---|---|"]
+    lines = ["## The best method within 60 s per instance", "",
+             "Per size, the row with the highest mean HV among those taking at most 66 s per instance (limit rows and "
+             "default budgets), its Gap to the best-known front and how many instances of the set the 10x-budget "
+             "NSGA-II run (40,000 generations) adds to that front. Aim (#27): within 1 % at N1000A20.", "",
+             "| set | method | HV | s/inst | Gap best % | NSGA-II x10 instances |", "|---|---|---|---|---|---|"]
     for s in sets:
         row = best_within(measured, s, 60.0)
         if row is not None:
@@ -255,8 +280,13 @@ def write_scaling(plan, rows: list[Row], table, out: Path) -> tuple[list[Path], 
             lines.append(f"| {s} | {row.label} | {row.hv.mean():.4f} | {row.seconds.mean():.1f} | "
                          f"{'' if g is None else f'{g:.2f}'} | {tenfold[s]} |")
     lines.append("")
+    return lines
+
+
+def _ahead_section(sets: list[str], at: dict[tuple[str, str, float], tuple[float, float]]) -> list[str]:
+    """Where a neural or hybrid method is ahead of NSGA-II at equal time (markdown lines)."""
     ahead = crossing(at, sets)
-    lines += ["## Where a neural or hybrid method is ahead of NSGA-II at equal time", ""]
+    lines = ["## Where a neural or hybrid method is ahead of NSGA-II at equal time", ""]
     if ahead:
         s, t, family, hv, base = ahead[0]
         lines += [f"The smallest n (then limit) measured: **{s} at {t:g} s: {family} {hv:.4f} against NSGA-II {base:.4f}**.",
@@ -267,11 +297,10 @@ def write_scaling(plan, rows: list[Row], table, out: Path) -> tuple[list[Path], 
         biggest = max(sets, key=_size) if sets else "none"
         lines.append(f"None: at no size measured (up to {biggest}) and no limit is a neural or hybrid method's HV above "
                      f"NSGA-II's under the same limit (within 1.1 x the limit or NSGA-II's own seconds).")
-    files = [_timefigure(curves, out / "scaling_time.png"), _hvfigure(measured, sets, out / "scaling_hv.png")]
-    return files, "\n".join(lines) + "\n"
+    return lines
 
 
-def _timefigure(curves: dict[str, list[tuple[int, float]]], path: Path) -> Path:
+def _time_figure(curves: dict[str, list[tuple[int, float]]], path: Path) -> Path:
     fig = figure(7.6, 4.5)
     ax = fig.add_axes((0.1, 0.12, 0.62, 0.84))
     for i, (label, pts) in enumerate(sorted(curves.items())):
@@ -288,7 +317,7 @@ def _timefigure(curves: dict[str, list[tuple[int, float]]], path: Path) -> Path:
     return save_figure(fig, path)
 
 
-def _hvfigure(measured: list[Row], sets: list[str], path: Path) -> Path:
+def _hv_figure(measured: list[Row], sets: list[str], path: Path) -> Path:
     fig = figure(4.0 * max(1, len(sets)), 4.2)
     names = sorted({_family(r.label) for r in measured})
     style = {f: (f"C{i % 10}", "os^Dv<>p"[i % 8]) for i, f in enumerate(names)}

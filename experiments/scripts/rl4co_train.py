@@ -52,7 +52,7 @@ def _evaluate(model, env, coords: np.ndarray, task: str) -> np.ndarray:
     return -reward.double().numpy()
 
 
-def main(argv: list[str] | None = None) -> int:
+def _arguments(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--dir", required=True, help="where the Lightning checkpoints go (resumed from last.ckpt)")
     parser.add_argument("--testset", required=True, help="npz with coords (I, 21, 2) and opt (I,), the optimal costs")
@@ -61,25 +61,34 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--epochs", type=int, default=30)
     parser.add_argument("--instances-per-epoch", type=int, default=10_048)
     parser.add_argument("--eval-epochs", default="1,2,3,5,10,20,30")
-    args = parser.parse_args(argv)
-    torch.set_num_threads(1)
-    import lightning.pytorch as pl
+    return parser.parse_args(argv)
+
+
+def _model(task: str, num_loc: int, instances_per_epoch: int):
+    """``(env, model)``: POMO on ``TSPEnv`` (task tsp), the Attention Model on ``MTSPEnv`` with two agents and
+    the makespan (task mtsp2: RL4CO 0.7.0's POMO fails there), RL4CO's defaults but the batch sizes."""
     from rl4co.envs import MTSPEnv, TSPEnv
     from rl4co.models import POMO, AttentionModel
+
+    sizes = {"batch_size": 64, "train_data_size": instances_per_epoch, "val_data_size": 64}
+    if task == "tsp":
+        env = TSPEnv(generator_params={"num_loc": num_loc})
+        return env, POMO(env, **sizes)
+    env = MTSPEnv(generator_params={"num_loc": num_loc, "min_num_agents": 2, "max_num_agents": 2}, cost_type="minmax")
+    return env, AttentionModel(env, **sizes)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _arguments(argv)
+    torch.set_num_threads(1)
+    import lightning.pytorch as pl
     from rl4co.utils import RL4COTrainer
 
     test = np.load(args.testset)
     coords, opt = test["coords"], test["opt"]
     eval_epochs = {int(e) for e in args.eval_epochs.split(",") if e.strip()}
     pl.seed_everything(args.seed, workers=True, verbose=False)
-    sizes = {"batch_size": 64, "train_data_size": args.instances_per_epoch, "val_data_size": 64}
-    if args.task == "tsp":
-        env = TSPEnv(generator_params={"num_loc": coords.shape[1]})
-        model = POMO(env, **sizes)
-    else:
-        env = MTSPEnv(generator_params={"num_loc": coords.shape[1], "min_num_agents": 2, "max_num_agents": 2},
-                      cost_type="minmax")
-        model = AttentionModel(env, **sizes)
+    env, model = _model(args.task, coords.shape[1], args.instances_per_epoch)
 
     class Curve(pl.Callback):
         """Prints an epoch's row; keeps the training CPU seconds (without evaluations) across resumes."""

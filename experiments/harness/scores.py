@@ -120,6 +120,9 @@ def common_gap(row: Row, base: Row | None) -> float | None:
 
 
 def best_gap(row: Row, best: dict[str, np.ndarray]) -> float | None:
+    """The Gap of ``row`` to the best-known fronts ``best`` (by instance name), on a standard set only: a
+    scenario set's instances carry their base set's names, whose best-known fronts solve the fresh problem,
+    not the re-plan (so scenario rows get no Gap best, though :func:`collect` scores their HV)."""
     if not row.n or row.set_name not in REFERENCE_POINTS:
         return None
     ref = REFERENCE_POINTS[row.set_name]

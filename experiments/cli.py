@@ -40,7 +40,7 @@ def main(argv: list[str] | None = None) -> int:
     run = import_module(f"experiments.commands.{COMMANDS[args.command][0]}").run
     try:
         return run(args)
-    except (ValueError, FileNotFoundError, FileExistsError) as exc:
+    except (ValueError, OSError) as exc:  # OSError: a place that cannot be read or written, named in its message
         parser.exit(2, f"momtsp {args.command}: error: {exc}\n")
 
 

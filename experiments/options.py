@@ -14,7 +14,9 @@ import ast
 import dataclasses
 import inspect
 import json
+import os
 import re
+import tempfile
 import textwrap
 from functools import lru_cache
 from pathlib import Path
@@ -120,13 +122,21 @@ def parse_preference(text: str | None):
     return normalize_preference(values)
 
 
-def check_folder(path: Path, flag: str) -> Path:
+def check_folder(path: str | os.PathLike, flag: str) -> Path:
     """Refuse ``path`` as an output folder before anything runs: it, or the first of its parents that
-    exists, must be a folder (``--export afile/sub`` would fail only after solving)."""
+    exists, must be a folder that this process can write in (a probe file is made there and removed), so
+    that ``--export afile/sub`` or a read-only or full place fails before the work, not after it."""
+    path = Path(path)
     for where in (path, *path.parents):
         if where.exists():
             if not where.is_dir():
                 raise ValueError(f"{flag} {path}: {where} is a file, not a folder")
+            try:
+                fd, probe = tempfile.mkstemp(prefix=".momtsp-probe.", dir=where)
+                os.close(fd)
+                os.unlink(probe)
+            except OSError as exc:
+                raise ValueError(f"{flag} {path}: cannot write in {where} ({exc.strerror or exc})") from None
             return path
     return path
 

@@ -20,6 +20,7 @@ the rule.
 
 from __future__ import annotations
 
+import hashlib
 import math
 import os
 from collections.abc import Sequence
@@ -32,7 +33,45 @@ from momtsp_env.events import check_events, plan_end
 from momtsp_env.sites import read_json
 from solvers import ParetoSet
 
-__all__ = ["routes_document", "pick_document", "read_plan", "read_events", "situation_of"]
+__all__ = ["routes_document", "pick_document", "read_plan", "read_events", "situation_of", "MANIFEST", "UNFINISHED",
+           "manifest_document", "exported_names", "check_exported"]
+
+#: the export's manifest, written last: every file it wrote with its sha256
+MANIFEST = "export.json"
+#: the marker an export writes first and removes last: a folder holding it is a half-written export
+UNFINISHED = ".export-unfinished"
+
+
+def manifest_document(files: dict[str, bytes]) -> dict:
+    """The manifest of an export of ``files`` (name -> contents)."""
+    return {"format": "momtsp export", "files": {name: hashlib.sha256(data).hexdigest() for name, data in files.items()}}
+
+
+def exported_names(folder: Path) -> set[str]:
+    """The files exports wrote into ``folder``: its manifest's, and those an unfinished export (its marker
+    lists them) was writing; empty for a folder no export wrote."""
+    names: set[str] = set()
+    for path, what in ((folder / MANIFEST, "manifest"), (folder / UNFINISHED, "unfinished export's marker")):
+        doc = read_json(path, what) if path.is_file() else {}
+        files = doc.get("files") if isinstance(doc, dict) else None
+        names |= set(files) if isinstance(files, (dict, list)) else set()
+    return names
+
+
+def check_exported(path: Path) -> None:
+    """Refuse a plan file of an export that was not finished (killed while writing), or one that differs from
+    what its folder's export wrote (a file of another export beside it); a plan file outside an export folder
+    (no manifest there) passes."""
+    folder = path.parent
+    if (folder / UNFINISHED).exists():
+        raise ValueError(f"{path}: the export into {folder} did not finish (it holds {UNFINISHED}: killed while "
+                         f"writing?); export the plan again")
+    if not (folder / MANIFEST).is_file():
+        return
+    listed = read_json(folder / MANIFEST, "manifest").get("files", {})
+    if path.name not in listed or hashlib.sha256(path.read_bytes()).hexdigest() != listed[path.name]:
+        raise ValueError(f"{path}: is not the file the export in {folder} wrote (its {MANIFEST} lists another); "
+                         f"a file of another export? export the plan again")
 
 
 def routes_document(front: ParetoSet, instance: Instance, names: Sequence[str] | None = None, scale: float = 1.0,
@@ -80,6 +119,7 @@ def read_plan(path: str | os.PathLike, site: Site, solution: int | None = None) 
     """
     path = Path(path)
     doc = read_json(path, "plan")
+    check_exported(path)
     if isinstance(doc, dict) and "solutions" in doc:
         solutions = doc["solutions"]
         if not isinstance(solutions, list) or not solutions:

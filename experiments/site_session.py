@@ -11,19 +11,22 @@ import numpy as np
 from momtsp_env import Site, Situation
 from solvers import ParetoSet
 
-from experiments.options import check_folder, parse_preference
+from experiments.options import parse_preference
 
 __all__ = ["export_options", "print_front", "export_and_report"]
 
 
-def export_options(export: Path | None, preference: str | None) -> np.ndarray | None:
+def export_options(export: Path | None, preference: str | None, force: bool = False) -> np.ndarray | None:
     """The parsed ``--preference`` (None without one), after checking that it comes with ``--export`` and
-    that ``--export`` can be a folder: before anything is solved."""
+    that ``--export`` can be an export folder (:func:`experiments.export.check_export_folder`, ``force``
+    its ``--force``): before anything is solved."""
+    from experiments.export import check_export_folder
+
     if preference is not None and export is None:
         raise ValueError("--preference is used with --export")
     parsed = parse_preference(preference)
     if export is not None:
-        check_folder(export, "--export")
+        check_export_folder(export, force)
     return parsed
 
 

@@ -106,3 +106,91 @@ def test_a_plan_that_does_not_match_the_site(plan, capsys):
     with pytest.raises(SystemExit):
         _replan(root, site, events, plan="plan/routes.json")
     assert "say which one was executed (--solution I)" in capsys.readouterr().err
+
+
+def _solve_export(root, site, folder, *extra):
+    return main(["solve", "--method", "exact", "--instance", str(site), "--agents", "2", "--export", str(folder),
+                 "--out", str(root / "run.npz"), *extra])
+
+
+def test_an_export_killed_midway_is_refused_and_the_next_one_is_whole(plan, monkeypatch, capsys):
+    import experiments.export as export
+
+    root, site = plan
+    folder = root / "killed"
+    assert _solve_export(root, site, folder, "--preference", "0.5,0.5") == 0
+    assert json.loads((folder / "export.json").read_text())["files"].keys() >= {"front.csv", "routes.json", "pick.json"}
+    calls = []
+    real = export.atomic_write
+
+    def dies_on_the_third(path, write):
+        calls.append(path.name)
+        if len(calls) == 3:  # the marker, front.csv, then killed while writing routes.json
+            raise KeyboardInterrupt
+        return real(path, write)
+
+    monkeypatch.setattr(export, "atomic_write", dies_on_the_third)
+    with pytest.raises(KeyboardInterrupt):
+        _solve_export(root, site, folder)  # no --preference this time
+    monkeypatch.undo()
+    assert (folder / ".export-unfinished").exists() and not (folder / "export.json").exists()
+    assert not (folder / "pick.json").exists()  # the earlier export's pick is not left beside the new front.csv
+    events = _events(root, {"events": [{"fraction": 0.4, "fail": 0}]}, "killed_events.json")
+    with pytest.raises(SystemExit) as stop:
+        _replan(root, site, events, "--solution", "0", plan="killed/routes.json")
+    assert stop.value.code == 2 and "did not finish" in capsys.readouterr().err
+    assert _solve_export(root, site, folder, "--preference", "0.5,0.5") == 0  # exporting again mends it
+    assert not (folder / ".export-unfinished").exists()
+    assert _replan(root, site, events, plan="killed/pick.json") == 0
+    # a plan file that is not the one its folder's export wrote is refused too
+    routes = folder / "routes.json"
+    routes.write_text(routes.read_text().replace('"solution": 0', '"solution":  0'))
+    with pytest.raises(SystemExit):
+        _replan(root, site, events, "--solution", "0", plan="killed/routes.json")
+    assert "is not the file the export" in capsys.readouterr().err
+
+
+def test_an_export_into_a_folder_of_the_users_files_needs_force(plan, capsys):
+    root, site = plan
+    folder = root / "mine"
+    folder.mkdir()
+    (folder / "front.csv").write_text("my own numbers\n")
+    (folder / "notes.txt").write_text("keep me\n")
+    with pytest.raises(SystemExit) as stop:
+        _solve_export(root, site, folder)
+    assert stop.value.code == 2
+    err = capsys.readouterr().err
+    assert "holds files no momtsp export wrote there (front.csv, notes.txt)" in err and "--force" in err
+    assert (folder / "front.csv").read_text() == "my own numbers\n"
+    assert _solve_export(root, site, folder, "--force") == 0
+    assert (folder / "front.csv").read_text() != "my own numbers\n" and (folder / "notes.txt").read_text() == "keep me\n"
+    with pytest.raises(SystemExit):  # the export's own files are ours now; the notes are still the user's
+        _solve_export(root, site, folder)
+    assert "(notes.txt)" in capsys.readouterr().err
+
+
+@pytest.mark.skipif(not __import__("os").path.isdir("/sys/kernel"), reason="needs Linux's /sys (not writable, even by root)")
+@pytest.mark.parametrize("argv, flag", [
+    (["solve", "--method", "exact", "--dataset", "N20A2", "--limit", "1", "--out", "/sys/kernel/momtsp/run.npz"], "--out"),
+    (["solve", "--method", "exact", "--dataset", "N20A2", "--limit", "1", "--store", "/sys/kernel/momtsp"], "--store"),
+    (["train", "--out", "/sys/kernel/momtsp", "--epochs", "1"], "--out"),
+])
+def test_an_unwritable_output_is_refused_before_the_work(tmp_path, capsys, argv, flag):
+    if "--out" not in argv:
+        argv = argv + ["--out", str(tmp_path / "run.npz")]
+    with pytest.raises(SystemExit) as stop:
+        main(argv)
+    assert stop.value.code == 2
+    assert re.search(rf"{flag} /sys/kernel/momtsp\S*: cannot write in /sys/kernel", capsys.readouterr().err)
+
+
+@pytest.mark.skipif(not __import__("os").path.isdir("/sys/kernel"), reason="needs Linux's /sys (not writable, even by root)")
+def test_an_unwritable_export_is_refused_before_solving(plan, capsys):
+    root, site = plan
+    with pytest.raises(SystemExit):
+        _solve_export(root, site, "/sys/kernel/momtsp")
+    assert "--export /sys/kernel/momtsp: cannot write in /sys/kernel" in capsys.readouterr().err
+    events = _events(root, {"events": [{"fraction": 0.4, "fail": 0}]}, "ro_events.json")
+    with pytest.raises(SystemExit):
+        _replan(root, site, events, "--export", "/sys/kernel/momtsp")
+    assert "--export /sys/kernel/momtsp: cannot write in /sys/kernel" in capsys.readouterr().err

@@ -36,10 +36,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--export", type=Path, default=None, help="folder for front.csv, routes.json, front.png (and pick.json)")
     parser.add_argument("--preference", default=None, metavar="W1,W2", help="with --export: also write pick.json")
+    parser.add_argument("--force", action="store_true",
+                        help="with --export: write into a folder that holds files no momtsp export wrote (the export's "
+                             "own file names are overwritten, the others left alone)")
 
 
 def run(args: argparse.Namespace) -> int:
-    preference = export_options(args.export, args.preference)
+    preference = export_options(args.export, args.preference, args.force)
     site = load_site(args.instance, args.agents)
     routes = read_plan(args.plan, site, args.solution)
     events, extended = read_events(args.events, site, routes)

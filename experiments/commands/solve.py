@@ -31,7 +31,7 @@ from momtsp_env import gap, load_site, normalized_hv, reference_point
 from solvers import ParetoSet, available_solvers
 
 from experiments.store import instance_fingerprint
-from experiments.options import method_overrides, read_fronts, resolve_instances
+from experiments.options import check_folder, method_overrides, read_fronts, resolve_instances
 from experiments.run_files import DEFAULT_STORE, run_settings, solve_instances, standard_reference_point
 from experiments.site_session import export_and_report, export_options, print_front
 
@@ -51,8 +51,10 @@ def _default_out(method: str, label: str, instances, settings: dict) -> Path:
 
 
 def _store(args: argparse.Namespace, out: Path) -> Path:
-    """``--store``, else ``cache/`` in the run file's folder."""
-    return args.store if args.store is not None else out.parent / "cache"
+    """``--store``, else ``cache/`` in the run file's folder; the run file's folder and the store checked
+    writable before anything is solved."""
+    check_folder(out.parent, "--out")
+    return check_folder(args.store if args.store is not None else out.parent / "cache", "--store")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -64,6 +66,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--export", type=Path, default=None, help="with --instance: folder for front.csv, routes.json, front.png")
     parser.add_argument("--preference", default=None, metavar="W1,W2",
                         help="with --export: also write pick.json, the solution this Tchebycheff preference picks")
+    parser.add_argument("--force", action="store_true",
+                        help="with --export: write into a folder that holds files no momtsp export wrote (the export's "
+                             "own file names are overwritten, the others left alone)")
     parser.add_argument("--limit", type=int, default=None, help="first LIMIT instances only")
     parser.add_argument("--seed", type=int, default=0, help="seed of instance 0 (instance i gets seed + i)")
     parser.add_argument("--set", nargs="*", default=[], metavar="FIELD=VALUE", help="config overrides, e.g. n_gen=500")
@@ -82,7 +87,7 @@ def _solve_site(args: argparse.Namespace) -> int:
     """``--instance``: one user site, reported in the file's units, optionally exported."""
     if args.agents is None:
         raise ValueError("--instance needs --agents K (the number of robots)")
-    preference = export_options(args.export, args.preference)
+    preference = export_options(args.export, args.preference, args.force)
     site = load_site(args.instance, args.agents)
     overrides = method_overrides(args.set, args.method)
     out = args.out or _default_out(args.method, site.instance.name, [site.instance],

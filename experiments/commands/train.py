@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import os
+from pathlib import Path
 
 import torch
 
@@ -29,7 +30,7 @@ from camo.config import MODES, CAMOConfig
 from camo.parco import MOPARCOConfig
 from camo.train import Stage, TrainConfig, train
 
-from experiments.options import add_dataclass_arguments, dataclass_overrides
+from experiments.options import add_dataclass_arguments, check_folder, dataclass_overrides
 
 
 def _stage(text: str) -> Stage:
@@ -112,6 +113,7 @@ def run(args: argparse.Namespace) -> int:
     if args.resume and args.init_from is not None:
         raise ValueError(f"--resume continues the run in {args.out} from its own last.pt; --init-from {args.init_from} "
                          f"starts a new run from other weights: give one of them (a new phase: another --out)")
+    check_folder(args.out, "--out")
     if args.threads is not None:
         torch.set_num_threads(args.threads)
     train_fields = dataclass_overrides(args, args.train_fields)
@@ -137,16 +139,13 @@ def run(args: argparse.Namespace) -> int:
 
         label_map = make_backend(args.label_backend, args.label_workers, args.address).map
     try:
-        if args.resume:
-            if model_fields or args.policy is not None:
-                raise ValueError(f"--resume continues the stored model config; drop {sorted(model_fields) or ['--policy']}")
-            path = train(args.out, resume=True, device=args.device, wall_overrides=train_fields, label_map=label_map,
-                         compile_decoder=args.compile)
-        else:
-            path = train(
-                args.out, TrainConfig(**train_fields), _model_config(args, config_cls, model_fields),
-                init_from=args.init_from, device=args.device, label_map=label_map, compile_decoder=args.compile,
-            )
+        path = _train(args, train_fields, model_fields, config_cls, label_map)
+    except OSError as exc:  # a full disk, a folder gone: say what is saved and how to go on
+        saved = Path(args.out) / "last.pt"
+        how = (f"the last checkpoint saved is {saved} (checkpoints are written whole or not at all): free the space "
+               f"or fix the folder, then add --resume to the same command" if saved.is_file() else
+               f"no checkpoint was saved in {args.out}: free the space or fix the folder, then run the same command again")
+        raise ValueError(f"{exc}; {how}") from None
     finally:
         if world > 1:
             import torch.distributed as dist
@@ -154,3 +153,14 @@ def run(args: argparse.Namespace) -> int:
             dist.destroy_process_group()
     print(f"checkpoint: {path}")
     return 0
+
+
+def _train(args: argparse.Namespace, train_fields: dict, model_fields: dict, config_cls, label_map) -> Path:
+    """Start or resume the run of ``args``; returns its checkpoint."""
+    if args.resume:
+        if model_fields or args.policy is not None:
+            raise ValueError(f"--resume continues the stored model config; drop {sorted(model_fields) or ['--policy']}")
+        return train(args.out, resume=True, device=args.device, wall_overrides=train_fields, label_map=label_map,
+                     compile_decoder=args.compile)
+    return train(args.out, TrainConfig(**train_fields), _model_config(args, config_cls, model_fields),
+                 init_from=args.init_from, device=args.device, label_map=label_map, compile_decoder=args.compile)

@@ -155,3 +155,17 @@ def test_the_registry_names_each_artefact_by_its_module():
         assert get_artefact(name).name == name
     with pytest.raises(ValueError, match="no artefact 'table9'"):
         get_artefact("table9")
+
+
+def test_reproduce_reads_the_store_it_is_given_and_says_when_it_finds_none(tmp_path, capsys):
+    args = ["table1", "--methods", "NSGA-II", "--sets", "N20A2", "--limit", "1", "--set", "n_gen=3", "--workers", "1"]
+    assert main(["reproduce", *args, "--out", str(tmp_path / "a")]) == 0
+    capsys.readouterr()
+    # elsewhere, without the store: every row 'not run', said, and a failing exit
+    assert main(["reproduce", *args, "--cached-only", "--out", str(tmp_path / "b")]) == 1
+    err = capsys.readouterr().err
+    assert "table1 NSGA-II on N20A2" in err and "found no cached solve at all" in err
+    # elsewhere with --store: the same table as where it was solved
+    assert main(["reproduce", *args, "--cached-only", "--out", str(tmp_path / "b"), "--store", str(tmp_path / "a" / "cache")]) == 0
+    row = lambda folder: [line for line in (folder / "table1.md").read_text().splitlines() if line.startswith("| NSGA-II |")]
+    assert row(tmp_path / "b") == row(tmp_path / "a") and "not run" not in row(tmp_path / "b")[0]

@@ -47,7 +47,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--workers", type=int, default=None, help="parallel solves (default: the machine's cores)")
     parser.add_argument("--backend", default="local", choices=["local", "ray"])
     parser.add_argument("--address", default=None, help="Ray cluster address (ray start --head prints it)")
-    parser.add_argument("--out", type=Path, default=Path("results/paper"))
+    parser.add_argument("--out", type=Path, default=Path("results/paper"),
+                        help="folder the artefact's files are written to (default results/paper)")
+    parser.add_argument("--store", type=Path, default=None,
+                        help="the solve store read and written (default: OUT/cache; the format of momtsp solve's --store)")
     parser.add_argument("--dry-run", action="store_true", help="print the plan and the time estimate, solve nothing")
     parser.add_argument("--cached-only", action="store_true", help="write the tables from the cache, solve nothing")
     parser.add_argument("--retime", action="store_true",
@@ -69,10 +72,12 @@ def run(args: argparse.Namespace) -> int:
     from experiments.harness.report import write_artefact
 
     check_folder(args.out, "--out")
+    if args.store is not None and not args.cached_only and not args.dry_run:
+        check_folder(args.store, "--store")
     names = list(NAMES) if args.artefact == "all" else [args.artefact]
     reference = _read_reference(args.fronts) if args.fronts else None
-    plans = [build_plan(get_artefact(name), out=args.out, limit=args.limit, methods=args.methods, set_names=args.sets,
-                        overrides=args.set, tsplib_dir=args.tsplib_dir) for name in names]
+    plans = [build_plan(get_artefact(name), out=args.out, store=args.store, limit=args.limit, methods=args.methods,
+                        set_names=args.sets, overrides=args.set, tsplib_dir=args.tsplib_dir) for name in names]
     if args.retime and args.cached_only:
         raise ValueError("--retime solves again; --cached-only solves nothing: give one of them")
     if args.dry_run:
@@ -89,6 +94,8 @@ def run(args: argparse.Namespace) -> int:
             written = write_artefact(plan, reference=reference, wall_s=wall)
             source = "from the cache" if backend is None else f"{wall:.0f} s"
             print(f"{plan.artefact.name}: {source}; wrote " + ", ".join(str(p) for p in written))
+        if backend is None:
+            return _report_cached(plans)
     except KeyboardInterrupt as stop:
         signum = stop.args[0] if stop.args and isinstance(stop.args[0], int) else signal.SIGINT
         print(f"\nreproduce stopped by {signal.Signals(signum).name}: every finished solve is in "
@@ -97,6 +104,27 @@ def run(args: argparse.Namespace) -> int:
     finally:
         if hasattr(backend, "close"):
             backend.close()
+    return 0
+
+
+def _report_cached(plans: list) -> int:
+    """``--cached-only``: name the rows that found no cached solve; 1 when no row found any (a wrong
+    ``--store`` or ``--out``, say), else 0."""
+    empty, found = [], 0
+    for plan in plans:
+        for cell in plan.cells:
+            if cell.status is None:
+                held = sum(1 for key in cell.keys if key in plan.cached(cell))
+                found += held
+                if not held:
+                    empty.append(f"{plan.artefact.name} {cell.method.label} on {cell.set_name}")
+    if empty:
+        print(f"{len(empty)} rows found no cached solve in {plans[0].cache.root} (written as 'not run'): "
+              + "; ".join(empty[:10]) + (f"; and {len(empty) - 10} more" if len(empty) > 10 else ""), file=sys.stderr)
+    if not found:
+        print(f"--cached-only found no cached solve at all in {plans[0].cache.root}: is --store (or --out) the "
+              f"folder the solves went to?", file=sys.stderr)
+        return 1
     return 0
 
 

@@ -41,6 +41,8 @@ class Plan:
     artefact: Artefact
     cells: list[Cell]
     cache: Store
+    out: Path
+    """the folder the artefact's files are written to"""
 
     def cached(self, cell: Cell) -> dict[str, Entry]:
         return self.cache.load(cell.shard) if cell.shard else {}
@@ -72,14 +74,15 @@ def build_plan(
     artefact: Artefact,
     *,
     out: Path,
+    store: Path | None = None,
     limit: int | None = None,
     methods: list[str] | None = None,
     set_names: list[str] | None = None,
     overrides: list[str] = (),
     tsplib_dir: str | Path | None = None,
 ) -> Plan:
-    """Every cell of ``artefact`` (only ``set_names`` of its sets if given); checks every input before
-    anything is solved."""
+    """Every cell of ``artefact`` (only ``set_names`` of its sets if given), its files to go into ``out`` and
+    its solves into the store ``store`` (default ``out/cache``); checks every input before anything is solved."""
     if limit is not None and limit < 1:
         raise ValueError(f"--limit must be >= 1, got {limit}")
     unknown_sets = sorted(set(set_names or ()) - set(artefact.sets))
@@ -120,7 +123,7 @@ def build_plan(
             cells.append(cell)
     if not cells:
         raise ValueError(f"{artefact.name}: no method selected")
-    return Plan(artefact, cells, Store(out / "cache"))
+    return Plan(artefact, cells, Store(Path(store) if store is not None else Path(out) / "cache"), Path(out))
 
 
 def _tsplib_folder(tsplib_dir: str | Path | None, name: str) -> Path:

@@ -230,7 +230,7 @@ def write_artefact(plan, *, reference: dict | None = None, wall_s: float = 0.0) 
     """Write the artefact's files into the plan's output folder (its own ``write``, else the standard
     md/csv/tex/json tables and what its ``section`` adds); returns their paths."""
     art = plan.artefact
-    out = plan.cache.root.parent
+    out = plan.out
     rows = collect(plan)
     if art.write is not None:
         return art.write(plan, rows, out)

@@ -156,7 +156,21 @@ def read_plan(path: str | os.PathLike, site: Site, solution: int | None = None) 
         check_routes(routes, site.instance.n, a)
     except ValueError as exc:
         raise ValueError(f"{path}: the plan does not match the site {site.source}: {exc}") from None
+    _check_lengths(path, site, agents, routes)
     return routes
+
+
+def _check_lengths(path: Path, site: Site, agents: list, routes: list[list[int]]) -> None:
+    """Refuse a plan whose agents' recorded lengths are not their routes' lengths on ``site`` (a plan of
+    another site with the same ids); a re-plan's agents (their lengths count what was travelled) pass."""
+    lengths = site.user_lengths(routes)
+    for k, entry in enumerate(agents):
+        given = entry.get("length")
+        if "executed" in entry or isinstance(given, bool) or not isinstance(given, (int, float)):
+            continue
+        if not math.isclose(given, lengths[k], rel_tol=1e-6, abs_tol=1e-9 * max(1.0, site.scale)):
+            raise ValueError(f"{path}, agent {k}: its length {given:.6g} is not its stops' length on the site "
+                             f"{site.source} ({lengths[k]:.6g}): a plan of another site?")
 
 
 def read_events(path: str | os.PathLike, site: Site, routes: list[list[int]]) -> tuple[list, Site]:

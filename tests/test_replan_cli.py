@@ -194,3 +194,16 @@ def test_an_unwritable_export_is_refused_before_solving(plan, capsys):
     with pytest.raises(SystemExit):
         _replan(root, site, events, "--export", "/sys/kernel/momtsp")
     assert "--export /sys/kernel/momtsp: cannot write in /sys/kernel" in capsys.readouterr().err
+
+
+def test_a_plan_of_another_site_with_the_same_ids_is_refused(plan, capsys):
+    root, site = plan
+    other = root / "other_site.csv"
+    other.write_text(SITE.replace("T7,30,10", "T7,35,18").replace("T2,20,5", "T2,24,3"))  # same ids, other places
+    events = _events(root, {"events": [{"fraction": 0.4, "fail": 0}]}, "other_events.json")
+    with pytest.raises(SystemExit) as stop:
+        main(["replan", "--instance", str(other), "--agents", "2", "--plan", str(root / "plan" / "pick.json"),
+              "--events", str(events), "--method", "exact"])
+    assert stop.value.code == 2
+    assert re.search(r"pick\.json, agent \d: its length .* is not its stops' length on the site .*other_site\.csv",
+                     capsys.readouterr().err)

@@ -30,7 +30,7 @@ import numpy as np
 
 from momtsp_env import Failure, Instance, NewTargets, Site, Situation, check_routes, route_lengths, situation_after
 from momtsp_env.events import check_events, plan_end
-from momtsp_env.sites import read_json
+from momtsp_env.sites import read_id, read_json, read_number
 from solvers import ParetoSet
 
 __all__ = ["routes_document", "pick_document", "read_plan", "read_events", "situation_of", "MANIFEST", "UNFINISHED",
@@ -198,17 +198,19 @@ def read_events(path: str | os.PathLike, site: Site, routes: list[list[int]]) ->
         if ("time" in event) == ("fraction" in event):
             raise ValueError(f"{where}: give exactly one of \"time\" (file units) and \"fraction\" (of the makespan)")
         key = "time" if "time" in event else "fraction"
-        value = event[key]
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
-            raise ValueError(f"{where}: \"{key}\" must be a finite number >= 0, got {value!r}")
+        value = read_number(path, f"event {i}", event[key], f'"{key}"')
+        if value < 0:
+            raise ValueError(f"{where}: \"{key}\" must be a finite number >= 0, got {event[key]!r}")
         at = value / site.scale if key == "time" else value * end
         if ("fail" in event) == ("add" in event):
             raise ValueError(f"{where}: give exactly one of \"fail\" (a robot index) and \"add\" (new targets)")
         if "fail" in event:
             out.append(Failure(at, event["fail"]))
             continue
-        xy = [_target(where, j, target) for j, target in enumerate(_targets(where, event["add"]))]
-        names += [str(target["id"]) for target in event["add"]]
+        added = _targets(where, event["add"])
+        names += [read_id(path, f"event {i}, target {j}", target.get("id") if isinstance(target, dict) else None)
+                  for j, target in enumerate(added)]
+        xy = [_target(path, i, j, target) for j, target in enumerate(added)]
         points += xy
         out.append(NewTargets(at, site.to_solver(np.asarray(xy))))
     try:
@@ -225,17 +227,10 @@ def _targets(where: str, added: object) -> list:
     return added
 
 
-def _target(where: str, j: int, target: object) -> list[float]:
-    """The ``[x, y]`` (file units) of new target ``j`` of an event."""
-    if not isinstance(target, dict) or "id" not in target:
-        raise ValueError(f"{where}, target {j}: needs an \"id\", \"x\" and \"y\"")
-    coords = []
-    for axis in ("x", "y"):
-        v = target.get(axis)
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise ValueError(f"{where}, target {target['id']!r}: \"{axis}\" must be a finite number, got {v!r}")
-        coords.append(float(v))
-    return coords
+def _target(path: Path, i: int, j: int, target: dict) -> list[float]:
+    """The ``[x, y]`` (file units) of new target ``j`` of event ``i`` (its id already read)."""
+    where = f"event {i}, target {read_id(path, f'event {i}, target {j}', target['id'])!r}"
+    return [read_number(path, where, target.get(axis), f'"{axis}"') for axis in ("x", "y")]
 
 
 def situation_of(site: Site, routes: list[list[int]], events: list, path: str | os.PathLike = "events") -> Situation:

@@ -31,7 +31,7 @@ from .instance import Instance, check_count
 from .objectives import route_lengths
 from .tsplib import load_tsplib, scale_to_unit_square
 
-__all__ = ["Site", "load_site", "read_json"]
+__all__ = ["Site", "load_site", "read_json", "read_number", "read_id"]
 
 
 @dataclass(frozen=True)
@@ -104,7 +104,22 @@ def _bad(path: Path, where: str, rule: str) -> ValueError:
     return ValueError(f"{path}{', ' + where if where else ''}: {rule}")
 
 
-def _number(path: Path, where: str, text: object, what: str) -> float:
+def read_id(path: Path, where: str, value: object) -> str:
+    """A point's id in an input file (a site, an events file): a non-empty string, or a whole number (written
+    as a string); else an error naming the file, the place and the rule. The one rule of every input file."""
+    if isinstance(value, bool) or not isinstance(value, (str, int)):
+        raise _bad(path, where, f"an id must be a non-empty string or a whole number, got {value!r:.60}")
+    text = str(value).strip()
+    if not text:
+        raise _bad(path, where, "an id must not be empty")
+    return text
+
+
+def read_number(path: Path, where: str, text: object, what: str) -> float:
+    """A finite number of an input file (a cell's text or a JSON value), else an error naming the file, the
+    place and the rule (a huge integer, ``NaN`` or ``inf`` included). The one rule of every input file."""
+    if isinstance(text, bool):
+        raise _bad(path, where, f"{what} must be a number, got {text!r}")
     try:
         value = float(text)
     except (TypeError, ValueError):
@@ -144,14 +159,12 @@ def _read_csv(path: Path) -> tuple[np.ndarray, list[str]]:
     for line, row in data:
         if len(row) < len(cols):
             raise _bad(path, f"line {line}", f"has {len(row)} cells, the header has {len(cols)}")
-        coords.append([_number(path, f"line {line}", row[ix], "x"), _number(path, f"line {line}", row[iy], "y")])
+        coords.append([read_number(path, f"line {line}", row[ix], "x"), read_number(path, f"line {line}", row[iy], "y")])
         names.append(row[iid].strip() if iid is not None else "")
     if iid is None:
         names = ["depot"] + [str(i) for i in range(1, len(data))]
     else:
-        for (line, _), name in zip(data, names):
-            if not name:
-                raise _bad(path, f"line {line}", "the id cell is empty")
+        names = [read_id(path, f"line {line}", name) for (line, _), name in zip(data, names)]
     return np.asarray(coords), names
 
 
@@ -181,7 +194,7 @@ def _read_json(path: Path) -> tuple[np.ndarray, list[str]]:
     def point(value, where):
         if not isinstance(value, (list, tuple)) or len(value) != 2:
             raise _bad(path, where, f"must be [x, y], got {value!r}")
-        return [_number(path, where, value[0], "x"), _number(path, where, value[1], "y")]
+        return [read_number(path, where, value[0], "x"), read_number(path, where, value[1], "y")]
 
     coords = [point(doc["depot"], '"depot"')] + [point(t, f'"targets"[{i}]') for i, t in enumerate(targets)]
     names = doc.get("names")
@@ -189,7 +202,8 @@ def _read_json(path: Path) -> tuple[np.ndarray, list[str]]:
         names = [str(i) for i in range(1, len(targets) + 1)]
     elif not isinstance(names, list) or len(names) != len(targets):
         raise _bad(path, '"names"', f"must give one name per target ({len(targets)}), got {names!r:.80}")
-    names = [str(doc.get("depot_name", "depot"))] + [str(n) for n in names]
+    names = ([read_id(path, '"depot_name"', doc.get("depot_name", "depot"))]
+             + [read_id(path, f'"names"[{i}]', v) for i, v in enumerate(names)])
     return np.asarray(coords), names
 
 

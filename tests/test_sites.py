@@ -59,6 +59,11 @@ def test_csv_without_ids_json_and_tsplib(tmp_path):
     ("k.json", '{"depot": [0, 0], "targets": [[1, 1]], "names": ["a", "b"]}', '"names": must give one name per target'),
     ("l.json", '{"depot": [0, 0], ', "line 1: is not valid JSON"),
     ("m.txt", "x,y\n0,0\n1,1\n", "instance files are .csv, .json or .tsp"),
+    ("n.json", '{"depot": [0, 0], "targets": [[1, 1]], "names": [null]}', '"names"[0]: an id must be a non-empty string or a whole number, got None'),
+    ("o.json", '{"depot": [0, 0], "targets": [[1, 1]], "names": [""]}', '"names"[0]: an id must not be empty'),
+    ("p.json", '{"depot": [0, 0], "targets": [[1, 1]], "names": [{"a": 1}]}', "an id must be a non-empty string or a whole number"),
+    ("q.csv", "id,x,y\nd,0,0\n ,1,1\n", "line 3: an id must not be empty"),
+    ("r.json", '{"depot": [0, 0], "targets": [[1, true]]}', '"targets"[0]: y must be a number, got True'),
 ])
 def test_bad_files_name_the_file_the_line_and_the_rule(tmp_path, name, text, message):
     path = _write(tmp_path, name, text)

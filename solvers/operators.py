@@ -7,6 +7,9 @@ own permutation operators loop over individuals in Python, which dominated the r
 
 from __future__ import annotations
 
+import functools
+import math
+
 import numba as nb
 import numpy as np
 from pymoo.core.crossover import Crossover
@@ -71,6 +74,11 @@ class MTSPProblem(Problem):
     def objectives(self, X: np.ndarray) -> np.ndarray:
         """(total length, makespan) of every row of ``X: (m, n_var)``, ``(m, 2)``: the search's fitness."""
         return population_objectives(np.ascontiguousarray(X, dtype=np.int64), self.dist, self.n, *self.origin)
+
+    @property
+    def distinct_solutions(self) -> float:
+        """How many different solutions :meth:`hashes` tells apart (:func:`distinct_solutions`)."""
+        return distinct_solutions(self.n, self.n_agents, self.symmetric)
 
     def hashes(self, X: np.ndarray) -> np.ndarray:
         """``(m,)`` keys equal for encodings of the same solution (:func:`canonical_hashes`)."""
@@ -193,6 +201,29 @@ class InversionLocalSearch(Mutation):
         return Y
 
 
+@functools.lru_cache(maxsize=256)
+def distinct_solutions(n: int, n_agents: int, symmetric: bool, cap: int = 10**6) -> float:
+    """How many solutions of ``n`` targets and ``n_agents`` robots :func:`solvers.encoding.canonical_hashes`
+    tells apart, or ``inf`` above ``cap``. ``symmetric``: routes unordered, a route and its reverse the same,
+    idle robots not counted: the set partitions of the targets into at most ``n_agents`` blocks, a block of
+    ``m >= 2`` in ``m! / 2`` orders; else (robots from their own positions) ordered lists per robot:
+    ``(n + A - 1)! / (A - 1)!``."""
+    if not symmetric:
+        count = math.perm(n + n_agents - 1, n)
+        return float(count) if count <= cap else math.inf
+    orders = [1, 1] + [math.factorial(m) // 2 for m in range(2, n + 1)]  # a block's orders, modulo reversal
+    ways = [[0] * (n_agents + 1) for _ in range(n + 1)]  # ways[i][k]: the first i targets in k blocks
+    ways[0][0] = 1
+    for i in range(1, n + 1):
+        for k in range(1, min(i, n_agents) + 1):
+            # the block holding target i has m targets: m - 1 others chosen from the i - 1 before it
+            ways[i][k] = sum(math.comb(i - 1, m - 1) * orders[m] * ways[i - m][k - 1] for m in range(1, i - k + 2))
+        if sum(ways[i]) > cap * math.factorial(n - i + 1):  # grows at least this fast: no need to finish
+            return math.inf
+    count = sum(ways[n][1:])
+    return float(count) if count <= cap else math.inf
+
+
 def mate_arrays(
     problem: MTSPProblem,
     X: np.ndarray,
@@ -211,9 +242,10 @@ def mate_arrays(
     seen = problem.hashes(X)
     out: list[np.ndarray] = []
     count = 0
+    every = problem.distinct_solutions  # a tiny instance has few: stop once every one is seen
     for _ in range(n_max_iterations):
         need = n_offsprings - count
-        if need <= 0:
+        if need <= 0 or (every < math.inf and len(np.unique(seen)) >= every):
             break
         P = np.asarray(select((need + 1) // 2), dtype=np.int64)
         children = crossover.mate(X[P[:, 0]], X[P[:, 1]], random_state)

@@ -170,3 +170,27 @@ def test_one_stopping_object_for_every_config_and_loop():
 def test_a_solver_is_named_by_its_registry_name():
     for name in ("camo", "camo-ia", "mo-parco", "camo-ls", "camo-ia-ls", "nsga2"):
         assert get_solver(name).name == name  # one class serves several names; its progress bars say which
+
+
+def test_a_tiny_instance_is_the_fastest():
+    """The duplicate-free mating stops once every distinct solution is seen (it tried 100 passes per
+    generation: NSGA-II took 7 s at n = 1 against 0.1 s at n = 20); the count it stops at is exact."""
+    import itertools
+
+    from solvers.encoding import canonical_hashes
+    from solvers.operators import distinct_solutions
+
+    for n in range(1, 5):
+        for a in range(1, 4):
+            X = np.array(list(itertools.permutations(range(n + a - 1))), dtype=np.int64)
+            for symmetric in (True, False):
+                assert len(np.unique(canonical_hashes(X, n, symmetric))) == distinct_solutions(n, a, symmetric)
+    for name in ("nsga2", "nsga3"):
+        solver = get_solver(name, n_gen=20, progress=False)
+        solver.prepare()
+        seconds = {}
+        for n in (1, 3, 20):
+            start = time.perf_counter()
+            solver.solve(uniform(n, 2, seed=0), seed=0)
+            seconds[n] = time.perf_counter() - start
+        assert seconds[1] < seconds[20] and seconds[3] < seconds[20], (name, seconds)

@@ -64,6 +64,9 @@ WEIGHTED_SUM = 0
 TCHEBYCHEFF = 1
 SCALARIZATIONS = {"weighted_sum": WEIGHTED_SUM, "tchebycheff": TCHEBYCHEFF}
 _TOL = 1e-10
+#: the tolerance grows with the values compared past |value| = 100 (_TOL / _REL): a move "improves" by more
+#: than float64 rounding of its delta can fake (at coordinates of 1e9 rounding alone made moves cycle)
+_REL = 1e-12
 
 
 # -- state ------------------------------------------------------------------------------------
@@ -275,10 +278,12 @@ def _g(f1, f2, w, z, s, kind):
 @nb.njit(cache=True, inline="always")
 def _better(f1n, f2n, f, gcur, w, z, s, kind):
     gn = _g(f1n, f2n, w, z, s, kind)
-    if gn < gcur - _TOL:
+    tol = max(_TOL, _REL * abs(gcur))
+    if gn < gcur - tol:
         return True
-    if gn <= gcur + _TOL and f1n <= f[0] + _TOL and f2n <= f[1] + _TOL:
-        return f1n < f[0] - _TOL or f2n < f[1] - _TOL
+    t1, t2 = max(_TOL, _REL * abs(f[0])), max(_TOL, _REL * abs(f[1]))
+    if gn <= gcur + tol and f1n <= f[0] + t1 and f2n <= f[1] + t2:
+        return f1n < f[0] - t1 or f2n < f[1] - t2
     return False
 
 

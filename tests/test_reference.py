@@ -69,3 +69,23 @@ def test_reference_keeps_its_time_limit():
     assert len(result.points) >= 1
     for routes, point in zip(result.routes, result.points):
         assert np.array_equal(replay(inst, routes), point)
+
+
+def test_the_time_limit_holds_at_any_scale_of_coordinates():
+    """At coordinates of 1e9 float rounding made the polishing local search's moves look improving, and it
+    cycled up to its 10**6 moves: 7.45 s under time_limit=3 here (48.7 s in the issue), 199 s without one."""
+    pytest.importorskip("pyvrp")
+    from momtsp_env import Instance
+    from solvers.local_search import local_search, neighbor_lists, fresh_origin, WEIGHTED_SUM
+    from solvers.encoding import encode
+
+    inst = Instance(np.random.default_rng(1).random((9, 2)) * 1e9, 2)
+    solver = get_solver("reference", n_eps=3, time_per_solve=0.2, bisection_steps=2, n_polish=10, time_limit=3,
+                        progress=False)
+    solver.prepare()
+    result = solver.solve(inst, seed=0)
+    assert result.info["seconds"] <= 1.1 * 3 + 0.2
+    x = encode([[1, 2, 3, 4], [5, 6, 7, 8]], 8)
+    _, moves = local_search(x, inst.dist, neighbor_lists(inst.dist, 8), 8, 2, np.array([0.01, 0.99]), np.zeros(2),
+                            np.ones(2), WEIGHTED_SUM, 10**6, 0, *fresh_origin(2))
+    assert moves < 100  # a local optimum of 8 targets, not rounding noise

@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from momtsp_env import Instance, Situation
+from momtsp_env import Instance, Situation, non_dominated
 from momtsp_env.atomic import atomic_write
 
 __all__ = ["Entry", "Store", "ShardName", "task_key", "instance_fingerprint", "config_fingerprint", "asdict_config", "checkpoint_sha256",
@@ -96,6 +96,19 @@ class Entry:
     info: dict = field(default_factory=dict)
 
 
+def _front_only(entry: Entry) -> Entry:
+    """``entry`` with only its non-dominated points (ties kept once, :func:`momtsp_env.non_dominated`), in
+    their stored order, and the routes of those (``info["routes"]``): entries stored before every front was
+    filtered held tie-dominated points, which count nothing in the HV."""
+    keep = np.sort(non_dominated(entry.points)) if len(entry.points) else np.zeros(0, dtype=np.int64)
+    if len(keep) == len(entry.points):
+        return entry
+    info = dict(entry.info)
+    if isinstance(info.get("routes"), list) and len(info["routes"]) == len(entry.points):
+        info["routes"] = [info["routes"][i] for i in keep]
+    return dataclasses.replace(entry, points=entry.points[keep], info=info)
+
+
 @dataclass(frozen=True)
 class ShardName:
     """The one shard name format: ``{solver}__{set}__{first 12 hex digits of the config fingerprint}``."""
@@ -158,8 +171,8 @@ class Store:
                 meta = json.loads(str(data["meta"]))
                 off, points = data["offsets"], data["points"]  # each data[...] reads the array again
                 return {
-                    str(k): Entry(str(k), str(name), int(seed), float(sec), points[off[i] : off[i + 1]].copy(),
-                                  meta["info"][i])
+                    str(k): _front_only(Entry(str(k), str(name), int(seed), float(sec), points[off[i] : off[i + 1]].copy(),
+                                              meta["info"][i]))
                     for i, (k, name, seed, sec) in enumerate(zip(data["keys"], data["instances"], data["seeds"], data["seconds"]))
                 }
         except _DAMAGED as exc:

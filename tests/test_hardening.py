@@ -234,3 +234,19 @@ def test_a_failed_save_by_file_name_leaves_the_old_file_and_no_temporary(tmp_pat
     assert target.read_bytes() == b"old" and sorted(p.name for p in tmp_path.iterdir()) == ["routes.gif"]
     atomic_save(target, lambda tmp: tmp.write_bytes(b"new"))
     assert target.read_bytes() == b"new" and sorted(p.name for p in tmp_path.iterdir()) == ["routes.gif"]
+
+
+def test_a_stored_front_with_tie_dominated_points_loads_as_its_front(tmp_path):
+    """Entries stored before every front was filtered held tie-dominated points (1,118 of the committed
+    cache's 88,299): they load without them, their routes with them, the HV unchanged."""
+    from experiments.store import Entry, Store
+    from momtsp_env import hypervolume
+
+    points = np.array([[1.0, 5.0], [2.0, 3.0], [2.0, 3.0], [2.0, 4.0], [3.0, 1.0], [1.0, 5.0 + 1e-12]])
+    routes = [f"r{i}" for i in range(len(points))]
+    store = Store(tmp_path / "cache")
+    store.add("nsga2__N20A2__abcdefabcdef", Entry("k", "N20A2#0", 0, 1.0, points, {"routes": routes, "speed": 1.0}), {})
+    (entry,) = store.load("nsga2__N20A2__abcdefabcdef").values()
+    assert entry.points.tolist() == [[1.0, 5.0], [2.0, 3.0], [3.0, 1.0]] and entry.info["routes"] == ["r0", "r1", "r4"]
+    assert entry.info["speed"] == 1.0
+    assert hypervolume(entry.points, (4.0, 6.0)) == hypervolume(points, (4.0, 6.0))

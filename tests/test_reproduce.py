@@ -637,3 +637,23 @@ def test_a_field_added_later_keeps_older_cache_keys_at_its_neutral_value():
     nsga = asdict_config(solver_config("nsga2"))  # no LATER_FIELDS: every field counts, None included
     assert config_fingerprint("nsga2", nsga, None) != config_fingerprint(
         "nsga2", {k: v for k, v in nsga.items() if k != "time_limit"}, None)
+
+
+def test_an_unmeasured_snapshot_is_estimated_from_the_other_snapshots_of_its_model(tmp_path, monkeypatch):
+    """The learning artefact's unmeasured snapshots took the mean of every MO-PARCO config on the set, time-
+    limited rows among them; the estimate now takes the configs that differ in the checkpoint alone."""
+    from types import SimpleNamespace
+
+    from experiments.harness import estimate
+    from experiments.store import Entry
+
+    monkeypatch.setattr(estimate, "speed_index", lambda: 1.0)
+    store = Store(tmp_path / "cache")
+    base = {"starts": 0, "time_limit": None, "checkpoint": "a.pt"}
+    one = np.ones((1, 2))
+    store.add("mo-parco__N100A4__aaaaaaaaaaaa", Entry("k1", "N100A4#0", 0, 60.0, one, {"speed": 1.0}), {"config": base})
+    store.add("mo-parco__N100A4__bbbbbbbbbbbb", Entry("k2", "N100A4#0", 0, 1.0, one, {"speed": 1.0}),
+              {"config": {**base, "time_limit": 1.0}})
+    plan = SimpleNamespace(cache=store)
+    assert estimate._solver_rate(plan, "mo-parco", "N100A4", 100, {**base, "checkpoint": "b.pt"}) == 60.0
+    assert estimate._solver_rate(plan, "mo-parco", "N100A4", 100, {**base, "starts": 1}) == 30.5  # none alike: all

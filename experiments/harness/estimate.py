@@ -51,11 +51,20 @@ def _seconds(plan: Plan, shard: str) -> list[float]:
     return here or [e.seconds for e in entries]
 
 
-def _solver_rate(plan: Plan, solver: str, set_name: str, n: int) -> float:
-    """Mean seconds per instance of every cached solve of ``solver`` on ``set_name`` (any config), else
-    the built-in rate at ``n`` nodes."""
-    measured = [t for s in plan.cache.shards(solver, set_name) for t in _seconds(plan, str(s))]
+def _solver_rate(plan: Plan, solver: str, set_name: str, n: int, config: dict | None = None) -> float:
+    """Mean seconds per instance of the cached solves of ``solver`` on ``set_name``: of the configs that
+    differ from ``config`` in the checkpoint alone where the cache has any (another snapshot of the same
+    model, decoded the same way), else of every config; else the built-in rate at ``n`` nodes."""
+    shards = plan.cache.shards(solver, set_name)
+    if config is not None:
+        alike = [s for s in shards if _but_checkpoint(plan.cache.meta(str(s)).get("config", {})) == _but_checkpoint(config)]
+        shards = alike or shards
+    measured = [t for s in shards for t in _seconds(plan, str(s))]
     return sum(measured) / len(measured) if measured else builtin_rate(solver, n)
+
+
+def _but_checkpoint(config: dict) -> dict:
+    return {k: v for k, v in config.items() if k != "checkpoint"}
 
 
 def _scaled_rate(plan: Plan, cell: Cell, n: int) -> float | None:
@@ -91,7 +100,7 @@ def _rate(plan: Plan, cell: Cell, rates: dict) -> float:
             n = cell.instances[0].n if cell.instances else 100
             rate = _scaled_rate(plan, cell, n)
             if rate is None:
-                rate = _solver_rate(plan, cell.method.solver, cell.set_name, n)
+                rate = _solver_rate(plan, cell.method.solver, cell.set_name, n, cell.meta["config"])
             limit, init = cell.meta["config"].get("time_limit"), cell.meta["config"].get("init")
             if limit is not None:
                 warm = _solver_rate(plan, init, cell.set_name, n) if init else 0.0

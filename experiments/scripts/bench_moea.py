@@ -28,12 +28,13 @@ import time
 from momtsp_env import REFERENCE_POINTS, dataset, normalized_hv
 from solvers import get_solver, solver_config
 
-BUDGET_FIELD = {"nsga2": "n_gen", "nsga3": "n_gen", "moead": "n_gen", "mogls": "n_iter"}
+#: each method's generations field (its config's GENERATIONS, :func:`solvers.stop.stop_of`)
+BUDGET_FIELD = {m: type(solver_config(m)).GENERATIONS for m in ("nsga2", "nsga3", "moead", "mogls")}
 ENGINE_METHODS = ("nsga2", "nsga3", "moead")
 
 #: profiled parts: name -> [(module, attribute)] whose calls are timed
 PARTS = {
-    "local search": [("solvers.operators", "local_search_population")],  # every MOEA's calls go through MTSPProblem
+    "local search": [("solvers.operators", "search_rows")],  # every MOEA's calls go through MTSPProblem
     "variation kernels": [("solvers.operators", "order_crossover"), ("solvers.operators", "inversion"),
                           ("solvers.operators", "canonical_hashes"), ("solvers.operators", "population_objectives")],
     "survival / replacement": [("solvers.array_moea", "rank_and_crowding"), ("solvers.array_moea.ArrayNSGA3", "_survive"),

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from momtsp_env import REFERENCE_POINTS, Instance, giant_tour, normalized_hv, open_npz, routes_from_giant_tour
+from momtsp_env import Instance, standard_reference_point, giant_tour, normalized_hv, open_npz, routes_from_giant_tour
 from momtsp_env.atomic import atomic_write
 from solvers import solver_config
 
@@ -34,7 +34,7 @@ from experiments.execute import LocalBackend, Task, solve_into
 from experiments.store import Store, Entry, asdict_config, checkpoint_sha256, solve_keys
 from experiments.provenance import environment, solve_record
 
-__all__ = ["RunResult", "DEFAULT_STORE", "standard_reference_point", "solve_instances", "load_run", "run_settings"]
+__all__ = ["RunResult", "DEFAULT_STORE", "run_reference_point", "solve_instances", "load_run", "run_settings"]
 
 #: the store of ``momtsp solve`` when neither --store nor --out is given (scratch: git-ignored)
 DEFAULT_STORE = "momtsp_runs/cache"
@@ -54,10 +54,10 @@ class RunResult:
     keys: list[str] = field(default_factory=list)
 
 
-def standard_reference_point(label: str, instances: list[Instance]) -> tuple[float, float] | None:
-    """The paper's reference point for a standard configuration (``N20A2``...), else ``None``."""
-    key = f"N{instances[0].n}A{instances[0].n_agents}"
-    return REFERENCE_POINTS.get(label.split("_")[0], REFERENCE_POINTS.get(key))
+def run_reference_point(label: str, instances: list[Instance]) -> tuple[float, float] | None:
+    """The paper's reference point of a run: of the standard configuration its label names
+    (:func:`momtsp_env.standard_reference_point`), else of its instances' shape (``N{n}A{agents}``), else None."""
+    return standard_reference_point(label) or standard_reference_point(f"N{instances[0].n}A{instances[0].n_agents}")
 
 
 def _save(path: Path, result: RunResult) -> None:

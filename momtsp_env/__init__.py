@@ -8,7 +8,7 @@ one hypervolume module. Pure numpy; knows nothing of solvers.
 from .aec import env, raw_env
 from .datasets import STANDARD_DATASETS, dataset, generate_dataset, load_dataset, open_npz, save_dataset
 from .hv import (PAPER_CONFIGS, REFERENCE_POINTS, clearly_dominated, extended_reference_point, gap, hypervolume, mean_normalized_hv, non_dominated, normalized_hv, pareto_front,
-                 reference_point)
+                 reference_point, standard_reference_point)
 from .instance import Instance, uniform
 from .objectives import evaluate, route_lengths
 from .parallel import parallel_env, parallel_raw_env
@@ -64,6 +64,7 @@ __all__ = [
     "pareto_front",
     "gap",
     "reference_point",
+    "standard_reference_point",
     "TABLE_III",
     "load_tsplib",
     "tsplib_instance",

@@ -13,6 +13,8 @@ Documented results for edge cases:
 
 from __future__ import annotations
 
+import re
+
 from collections.abc import Iterable
 
 import moocore
@@ -31,6 +33,7 @@ __all__ = [
     "mean_normalized_hv",
     "gap",
     "reference_point",
+    "standard_reference_point",
 ]
 
 #: The paper's HV reference points per configuration (f1 total length, f2 makespan).
@@ -207,6 +210,14 @@ def mean_normalized_hv(fronts: Iterable[object], ref: object) -> float:
     if not values:
         raise ValueError("mean_normalized_hv needs at least one front")
     return float(np.mean(values))
+
+
+def standard_reference_point(name: str) -> tuple[float, float] | None:
+    """The reference point of :data:`REFERENCE_POINTS` for the standard configuration a name starts with
+    (``"N50A3"``, ``"N50A3 fail@25%"``, ``"N20A2_custom"``, ``"N100A4#7"``), else None. The one look-up of a
+    set's or a run's reference point by its name."""
+    match = re.match(r"N\d+A\d+", name)
+    return REFERENCE_POINTS.get(match.group(0)) if match else None
 
 
 def reference_point(points: object, *, round_up: bool = True) -> tuple[float, float]:

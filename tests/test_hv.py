@@ -163,3 +163,12 @@ def test_clearly_dominated_is_the_brute_force_rule(raw):
     # never a point of the exact front
     if len(pts):
         assert not clearly_dominated(pts)[non_dominated(pts)].any()
+
+
+def test_one_look_up_of_a_reference_point_by_name():
+    from momtsp_env import REFERENCE_POINTS, standard_reference_point
+
+    for name in ("N50A3", "N50A3 fail@25%", "N50A3_mine", "N50A3#7"):
+        assert standard_reference_point(name) == REFERENCE_POINTS["N50A3"]
+    for name in ("berlin52-A4", "robot", "N21A2", "n50a3"):
+        assert standard_reference_point(name) is None

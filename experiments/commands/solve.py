@@ -32,7 +32,7 @@ from solvers import ParetoSet, available_solvers
 
 from experiments.store import instance_fingerprint
 from experiments.options import check_folder, method_overrides, read_fronts, resolve_instances
-from experiments.run_files import DEFAULT_STORE, run_settings, solve_instances, standard_reference_point
+from experiments.run_files import DEFAULT_STORE, run_settings, solve_instances, run_reference_point
 from experiments.site_session import export_and_report, export_options, print_front
 
 
@@ -118,7 +118,7 @@ def run(args: argparse.Namespace) -> int:
     if args.agents is not None or args.export is not None:
         raise ValueError("--agents and --export go with --instance")
     instances, label = resolve_instances(args.dataset, args.limit, args.tsplib_dir)
-    ref = tuple(args.ref_point) if args.ref_point else standard_reference_point(label, instances)
+    ref = tuple(args.ref_point) if args.ref_point else run_reference_point(label, instances)
     best = read_fronts(args.fronts, len(instances)) if args.fronts is not None else None
     overrides = method_overrides(args.set, args.method)
     out = args.out or _default_out(args.method, label, instances, run_settings(args.method, args.seed, overrides, ref))

@@ -13,9 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from momtsp_env import REFERENCE_POINTS, gap, non_dominated, normalized_hv, reference_point
+from momtsp_env import REFERENCE_POINTS, gap, non_dominated, normalized_hv, reference_point, standard_reference_point
 
-from experiments.harness.scenarios import base_set
 from experiments.store import Entry
 
 __all__ = ["Row", "Printed", "paper_numbers", "collect", "best_known", "tsplib_reference_point", "common_gap", "best_gap"]
@@ -100,7 +99,7 @@ def collect(plan) -> list[Row]:
             done = plan.cached(cell)
             row.entries = [done[k] for k in cell.keys if k in done]
             row.names = [e.instance for e in row.entries]
-            ref = REFERENCE_POINTS.get(base_set(cell.set_name))
+            ref = standard_reference_point(cell.set_name)  # a scenario set's: its base set's
             if ref is not None:
                 row.hv = np.array([normalized_hv(e.points, ref) for e in row.entries])
         rows.append(row)

@@ -54,7 +54,7 @@ def page_data(front: ParetoSet, site: Site, ref: tuple[float, float] | None = No
               situation: Situation | None = None) -> dict:
     """What the page shows, in the file's units (JSON-able); ``front`` holds at least one solution
     (:func:`experiments.export.export_front` refuses an empty one)."""
-    solutions = routes_document(front, site.instance, site.names, site.scale, situation)["solutions"]
+    solutions = routes_document(front, site, situation)["solutions"]
     for sol, routes in zip(solutions, front.routes):
         for agent, route in zip(sol["agents"], routes):
             failed = bool(agent.get("failed", False))

@@ -42,7 +42,7 @@ def export_front(front: ParetoSet, site: Site, directory: str | os.PathLike, pre
     if len(front) == 0:
         raise ValueError("cannot export an empty front: the solver returned no solution to show")
     ref = tuple(ref) if ref is not None else reference_point(site.to_user(front.points))
-    routes = routes_document(front, site.instance, site.names, site.scale, situation)
+    routes = routes_document(front, site, situation)
     files = {"front.csv": front.to_csv(site.scale).encode(),
              "routes.json": json.dumps(routes, indent=1).encode(),
              "front.png": _figure_png(front, site, situation),

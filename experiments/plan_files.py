@@ -23,13 +23,12 @@ from __future__ import annotations
 import hashlib
 import math
 import os
-from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
-from momtsp_env import Failure, Instance, NewTargets, Site, Situation, check_routes, route_lengths, situation_after
-from momtsp_env.events import check_events, plan_end
+from momtsp_env import Failure, NewTargets, Site, Situation, check_routes, route_lengths, situation_after
+from momtsp_env.events import check_events, plan_end, situation_end
 from momtsp_env.sites import read_id, read_json, read_number
 from solvers import ParetoSet
 
@@ -74,13 +73,14 @@ def check_exported(path: Path) -> None:
                          f"a file of another export? export the plan again")
 
 
-def routes_document(front: ParetoSet, instance: Instance, names: Sequence[str] | None = None, scale: float = 1.0,
-                    situation: Situation | None = None) -> dict:
-    """``routes.json``: every solution of ``front`` (solved on ``instance``) with its f1, f2 and per agent
-    the ordered stops (names, depot at both ends) and the length, all distances times ``scale``. From a
+def routes_document(front: ParetoSet, site: Site, situation: Situation | None = None) -> dict:
+    """``routes.json``: every solution of ``front`` (solved on ``site.instance``) with its f1, f2 and per agent
+    the ordered stops (``site``'s names, depot at both ends) and the length, in the file's units. From a
     ``situation`` (a re-plan) each agent also says how many of its stops were already ``executed`` and
-    whether it ``failed`` (a failed robot's stops end where it stopped), and lengths count what was travelled."""
-    names = list(names) if names is not None else ["depot"] + [str(i) for i in range(1, instance.n + 1)]
+    whether it ``failed`` (a failed robot's stops end where it stopped), lengths count what was travelled,
+    and ``"situation"`` says when it was re-planned, where each robot stood and which targets were added:
+    what :func:`read_situation` needs to re-plan it again."""
+    instance, names, scale = site.instance, list(site.names), site.scale
     if len(names) != instance.n + 1:
         raise ValueError(f"names must give the depot and every node ({instance.n + 1}), got {len(names)}")
     if situation is None:
@@ -100,26 +100,70 @@ def routes_document(front: ParetoSet, instance: Instance, names: Sequence[str] |
         "solution": i, "f1": float(front.points[i][0] * scale), "f2": float(front.points[i][1] * scale),
         "agents": [agent(a, route, lengths[i][a]) for a, route in enumerate(routes)],
     } for i, routes in enumerate(front.routes)]
-    return {"instance": instance.name, "n_agents": instance.n_agents, "solutions": solutions}
+    doc = {"instance": instance.name, "n_agents": instance.n_agents, "solutions": solutions}
+    if situation is not None:
+        doc["situation"] = _situation_block(site, situation)
+    return doc
+
+
+def _situation_block(site: Site, situation: Situation) -> dict:
+    """When a re-plan was made, where each robot stood and what it had driven, and the added targets, in
+    the file's units."""
+    file_xy = situation.point * site.scale + site.origin
+    robots = [{"agent": k, "at": site.names[int(node)] if node >= 0 else file_xy[k].tolist(),
+               "travelled": float(situation.travelled[k] * site.scale)} for k, node in enumerate(situation.node)]
+    return {"time": None if situation.time is None else float(situation.time * site.scale), "robots": robots,
+            "added": [{"id": site.names[v], "x": float(site.coords[v][0]), "y": float(site.coords[v][1])}
+                      for v in situation.added]}
 
 
 def pick_document(routes: dict, index: int, preference) -> dict:
-    """``pick.json``: solution ``index`` of the ``routes.json`` document ``routes`` and the preference that picked it."""
-    return {"preference": list(map(float, preference)), **routes["solutions"][index]}
+    """``pick.json``: solution ``index`` of the ``routes.json`` document ``routes`` and the preference that
+    picked it (and a re-plan's situation)."""
+    extra = {"situation": routes["situation"]} if "situation" in routes else {}
+    return {"preference": list(map(float, preference)), **routes["solutions"][index], **extra}
 
 
-def read_plan(path: str | os.PathLike, site: Site, solution: int | None = None) -> list[list[int]]:
-    """The routes (node ids of ``site``) of the plan in ``path``: a ``pick.json``, or a ``routes.json``
-    and the index of its ``solution`` (needed when it holds several).
+def read_plan(path: str | os.PathLike, site: Site, solution: int | None = None
+              ) -> tuple[Site, list[list[int]], Situation | None]:
+    """The plan in ``path`` (a ``pick.json``, or a ``routes.json`` and the index of its ``solution``, needed
+    when it holds several): ``(site, routes, situation)``. ``routes`` are node ids of the returned site. A
+    plan ``momtsp solve --export`` wrote: ``site`` itself, the routes from the depot, no situation. A
+    re-plan ``momtsp replan --export`` wrote (its ``"situation"``): the site with the targets it added, the
+    whole routes (executed stops first; a failed robot's end where it stopped), and the situation it was
+    re-planned in (its time, where each robot stood): the next events are driven on from there.
 
     Raises:
         ValueError: naming the file and entry when the plan does not match the site (another agent
             count, an unknown stop, a route that does not start and end at the depot, a target missed
-            or visited twice).
+            or visited twice, lengths that are not the site's).
     """
     path = Path(path)
     doc = read_json(path, "plan")
     check_exported(path)
+    doc = _solution(path, doc, solution)
+    agents = doc.get("agents") if isinstance(doc, dict) else None
+    if not isinstance(agents, list):
+        raise ValueError(f"{path}: a plan has \"agents\": [{{\"agent\": k, \"stops\": [...]}}, ...] (momtsp solve --export)")
+    a = site.instance.n_agents
+    if len(agents) != a:
+        raise ValueError(f"{path}: the plan has {len(agents)} agents but the site is solved with {a} (--agents)")
+    block = doc.get("situation")
+    if block is not None:
+        site = _with_added(path, site, block)
+    routes = [_route(path, site, k, entry, block is not None) for k, entry in enumerate(agents)]
+    if block is not None:
+        return site, routes, _situation(path, site, agents, routes, block)
+    try:
+        check_routes(routes, site.instance.n, a)
+    except ValueError as exc:
+        raise ValueError(f"{path}: the plan does not match the site {site.source}: {exc}") from None
+    _check_lengths(path, site, agents, routes)
+    return site, routes, None
+
+
+def _solution(path: Path, doc: object, solution: int | None) -> dict:
+    """The one plan of a ``pick.json``, or solution ``solution`` of a ``routes.json`` (with its situation)."""
     if isinstance(doc, dict) and "solutions" in doc:
         solutions = doc["solutions"]
         if not isinstance(solutions, list) or not solutions:
@@ -130,34 +174,76 @@ def read_plan(path: str | os.PathLike, site: Site, solution: int | None = None) 
             solution = 0
         if not 0 <= solution < len(solutions):
             raise ValueError(f"--solution {solution}: {path} holds solutions 0..{len(solutions) - 1}")
-        doc = solutions[solution]
-    elif solution is not None:
+        chosen = solutions[solution]
+        return {**chosen, "situation": doc["situation"]} if isinstance(chosen, dict) and "situation" in doc else chosen
+    if solution is not None:
         raise ValueError(f"--solution goes with a routes.json; {path} holds one plan")
-    agents = doc.get("agents") if isinstance(doc, dict) else None
-    if not isinstance(agents, list):
-        raise ValueError(f"{path}: a plan has \"agents\": [{{\"agent\": k, \"stops\": [...]}}, ...] (momtsp solve --export)")
-    a = site.instance.n_agents
-    if len(agents) != a:
-        raise ValueError(f"{path}: the plan has {len(agents)} agents but the site is solved with {a} (--agents)")
+    return doc
+
+
+def _route(path: Path, site: Site, k: int, entry: object, replanned: bool) -> list[int]:
+    """Agent ``k``'s stops as node ids: from the depot back to it (a re-plan's failed robot: to where it stopped)."""
     index = {name: i for i, name in enumerate(site.names)}
     depot = site.names[0]
-    routes = []
-    for k, entry in enumerate(agents):
-        stops = entry.get("stops") if isinstance(entry, dict) else None
-        if not isinstance(stops, list) or not stops or stops[0] != depot or (len(stops) > 1 and stops[-1] != depot):
-            raise ValueError(f"{path}, agent {k}: \"stops\" must start and end at the depot {depot!r}, got {stops!r:.80}")
-        route = []
-        for name in stops[1:-1]:
-            if str(name) not in index or index[str(name)] == 0:
-                raise ValueError(f"{path}, agent {k}: stop {name!r} is not a target of the site {site.source}")
-            route.append(index[str(name)])
-        routes.append(route)
+    stops = entry.get("stops") if isinstance(entry, dict) else None
+    failed = replanned and entry.get("failed") is True
+    closed = isinstance(stops, list) and len(stops) > 0 and stops[0] == depot and (len(stops) == 1 or stops[-1] == depot)
+    if not isinstance(stops, list) or not stops or stops[0] != depot or not (closed or failed):
+        raise ValueError(f"{path}, agent {k}: \"stops\" must start and end at the depot {depot!r}, got {stops!r:.80}")
+    inner = stops[1:] if failed else stops[1:-1]
+    route = []
+    for name in inner:
+        if str(name) not in index or index[str(name)] == 0:
+            raise ValueError(f"{path}, agent {k}: stop {name!r} is not a target of the site {site.source}")
+        route.append(index[str(name)])
+    return route
+
+
+def _with_added(path: Path, site: Site, block: object) -> Site:
+    """``site`` with the targets a re-plan's ``"situation"`` added (ids and file coordinates)."""
+    added = block.get("added", []) if isinstance(block, dict) else None
+    if not isinstance(added, list):
+        raise ValueError(f"{path}: \"situation\" must be an object with \"time\", \"robots\" and \"added\"")
+    names = [read_id(path, f"situation, added target {j}", t.get("id") if isinstance(t, dict) else None)
+             for j, t in enumerate(added)]
+    xy = [[read_number(path, f"situation, added target {names[j]!r}", t.get(axis), f'"{axis}"') for axis in ("x", "y")]
+          for j, t in enumerate(added)]
     try:
-        check_routes(routes, site.instance.n, a)
+        return site.with_targets(names, np.asarray(xy).reshape(-1, 2)) if names else site
     except ValueError as exc:
-        raise ValueError(f"{path}: the plan does not match the site {site.source}: {exc}") from None
-    _check_lengths(path, site, agents, routes)
-    return routes
+        raise ValueError(f"{path}: {exc}") from None
+
+
+def _situation(path: Path, site: Site, agents: list, routes: list[list[int]], block: dict) -> Situation:
+    """The situation a re-plan file was made in (its ``"situation"``, each agent's ``executed`` and ``failed``)."""
+    robots = block.get("robots")
+    a = site.instance.n_agents
+    if not isinstance(robots, list) or len(robots) != a:
+        raise ValueError(f"{path}: \"situation\" needs \"robots\", one per agent ({a})")
+    index = {name: i for i, name in enumerate(site.names)}
+    executed, at, travelled, failed = [], [], [], []
+    for k, (entry, robot) in enumerate(zip(agents, robots)):
+        done = entry.get("executed")
+        if isinstance(done, bool) or not isinstance(done, int) or not 0 <= done <= len(routes[k]):
+            raise ValueError(f"{path}, agent {k}: \"executed\" must count its stops already visited, got {done!r}")
+        executed.append(routes[k][:done])
+        where = robot.get("at") if isinstance(robot, dict) else None
+        if isinstance(where, str) and where in index:
+            at.append(index[where])
+        elif isinstance(where, list) and len(where) == 2:
+            at.append(site.to_solver(np.array([[read_number(path, f"situation, robot {k}", v, "at") for v in where]]))[0])
+        else:
+            raise ValueError(f"{path}, situation, robot {k}: \"at\" must be a stop's id or [x, y], got {where!r:.60}")
+        travelled.append(read_number(path, f"situation, robot {k}", robot.get("travelled"), '"travelled"') / site.scale)
+        if entry.get("failed") is True:
+            failed.append(k)
+    time = read_number(path, "situation", block.get("time"), '"time"') / site.scale
+    n_before = site.instance.n - len(block.get("added", []))
+    try:
+        return Situation.of(site.instance, executed, at=at, travelled=travelled, failed=failed,
+                            added=list(range(n_before + 1, site.instance.n + 1)), time=time)
+    except ValueError as exc:
+        raise ValueError(f"{path}: the re-plan does not match the site {site.source}: {exc}") from None
 
 
 def _check_lengths(path: Path, site: Site, agents: list, routes: list[list[int]]) -> None:
@@ -173,9 +259,11 @@ def _check_lengths(path: Path, site: Site, agents: list, routes: list[list[int]]
                              f"{site.source} ({lengths[k]:.6g}): a plan of another site?")
 
 
-def read_events(path: str | os.PathLike, site: Site, routes: list[list[int]]) -> tuple[list, Site]:
+def read_events(path: str | os.PathLike, site: Site, routes: list[list[int]], start: Situation | None = None
+                ) -> tuple[list, Site]:
     """The events of ``path`` in the solvers' units (:class:`momtsp_env.Failure`,
-    :class:`momtsp_env.NewTargets`) and the site with the added targets (after the others, in order).
+    :class:`momtsp_env.NewTargets`) and the site with the added targets (after the others, in order);
+    ``start``: the situation a re-plan ``routes`` was made in (:func:`read_plan`), its time the events' earliest.
 
     Raises:
         ValueError: naming the file and event: no time, a time that is not a finite number >= 0,
@@ -189,7 +277,7 @@ def read_events(path: str | os.PathLike, site: Site, routes: list[list[int]]) ->
     events = doc.get("events") if isinstance(doc, dict) else None
     if not isinstance(events, list) or not events:
         raise ValueError(f"{path}: an events file is {{\"events\": [{{\"time\": T, \"fail\": k}}, ...]}} with at least one event")
-    end = plan_end(site.instance, routes)
+    end = plan_end(site.instance, routes) if start is None else situation_end(start, start.suffixes(routes))
     out, names, points = [], [], []
     for i, event in enumerate(events):
         where = f"{path}, event {i}"
@@ -214,7 +302,7 @@ def read_events(path: str | os.PathLike, site: Site, routes: list[list[int]]) ->
         points += xy
         out.append(NewTargets(at, site.to_solver(np.asarray(xy))))
     try:
-        check_events(site.instance, routes, out, site.scale, " in file units")
+        check_events(site.instance, routes, out, site.scale, " in file units", start=start)
         extended = site.with_targets(names, np.asarray(points).reshape(-1, 2)) if names else site
     except ValueError as exc:
         raise ValueError(f"{path}, {exc}" if str(exc).startswith("event ") else f"{path}: {exc}") from None
@@ -233,9 +321,11 @@ def _target(path: Path, i: int, j: int, target: dict) -> list[float]:
     return [read_number(path, where, target.get(axis), f'"{axis}"') for axis in ("x", "y")]
 
 
-def situation_of(site: Site, routes: list[list[int]], events: list, path: str | os.PathLike = "events") -> Situation:
-    """The situation to re-plan (:func:`momtsp_env.situation_after`), errors prefixed with ``path``."""
+def situation_of(site: Site, routes: list[list[int]], events: list, path: str | os.PathLike = "events",
+                 start: Situation | None = None) -> Situation:
+    """The situation to re-plan (:func:`momtsp_env.situation_after`, from ``start`` for a re-plan's plan),
+    errors prefixed with ``path``."""
     try:
-        return situation_after(site.instance, routes, events)
+        return situation_after(site.instance, routes, events, start=start)
     except ValueError as exc:
         raise ValueError(f"{path}: {exc}") from None

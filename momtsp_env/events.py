@@ -27,7 +27,7 @@ from .objectives import route_lengths
 from .routes import Routes, check_routes
 from .situation import Situation
 
-__all__ = ["Failure", "NewTargets", "check_events", "drive", "situation_after", "plan_end", "position_at"]
+__all__ = ["Failure", "NewTargets", "check_events", "drive", "situation_after", "situation_end", "plan_end", "position_at"]
 
 
 @dataclass(frozen=True)
@@ -55,23 +55,38 @@ def position_at(instance: Instance, route: Sequence[int], t: float) -> tuple[lis
     """Where a robot driving ``route`` (closed at the depot) is at time ``t``: ``(targets reached,
     node or -1 between stops, point (2,), travelled)``. A target reached exactly at ``t`` counts as
     visited, and a robot back at the depot stands on node 0."""
-    path = [0, *(int(v) for v in route), 0]
+    return _drive(instance, 0, instance.coords[0], instance.dist[0], route, t)
+
+
+def _drive(instance: Instance, node: int, point: np.ndarray, row: np.ndarray, stops: Sequence[int], d: float
+           ) -> tuple[list[int], int, np.ndarray, float]:
+    """A robot standing on ``node`` (-1: between stops) at ``point`` (2,), ``row`` its distances to every
+    node, driving ``stops`` then home for a distance ``d``: ``(targets reached, node or -1, point, driven)``."""
+    path = [int(v) for v in stops] + [0]
     reached: list[int] = []
     clock = 0.0
-    for a, b in zip(path[:-1], path[1:]):
-        edge = float(instance.dist[a, b])
-        if clock + edge <= t:
+    for j, b in enumerate(path):
+        edge = float(row[b]) if j == 0 else float(instance.dist[path[j - 1], b])
+        if clock + edge <= d:
             clock += edge
             if b:
                 reached.append(b)
             continue
         # between a and b: Euclidean interpolation (drive's instances are Euclidean)
-        frac = (t - clock) / edge if edge > 0 else 0.0
+        a, here = (node, point) if j == 0 else (path[j - 1], instance.coords[path[j - 1]])
+        frac = (d - clock) / edge if edge > 0 else 0.0
         if frac <= 0.0:
-            return reached, a, instance.coords[a].copy(), clock
-        point = instance.coords[a] + frac * (instance.coords[b] - instance.coords[a])
-        return reached, -1, point, float(t)
+            return reached, a, np.array(here, dtype=np.float64), clock
+        return reached, -1, here + frac * (instance.coords[b] - here), float(d)
     return reached, 0, instance.coords[0].copy(), clock
+
+
+def situation_end(start: Situation, suffixes: Sequence[Sequence[int]]) -> float:
+    """The time the last robot in service is back when the robots of ``start`` drive ``suffixes`` (their
+    stops after the executed ones) from where they stand: ``start.time`` plus the longest way left."""
+    left = start.lengths(suffixes) - start.travelled
+    active = left[~start.failed]
+    return float((start.time or 0.0) + (active.max() if active.size else 0.0))
 
 
 def drive(instance: Instance, routes: Routes, t: float) -> Situation:
@@ -88,18 +103,22 @@ def _time(value: object, what: str) -> float:
 
 
 def check_events(instance: Instance, routes: Routes, events: Sequence[Failure | NewTargets], scale: float = 1.0,
-                 units: str = "") -> tuple[list[float], dict[int, float], list[np.ndarray]]:
+                 units: str = "", start: Situation | None = None) -> tuple[list[float], dict[int, float], list[np.ndarray]]:
     """``(times, {failed robot: its failure time}, new targets' coordinates)`` of ``events`` on the plan
-    ``routes``, every event checked: ``routes`` are checked routes of ``instance``.
+    ``routes`` (checked routes of ``instance``; with ``start``, the situation the plan was re-planned in,
+    whole routes from the depot, executed stops first), every event checked.
 
     Its messages give times times ``scale`` followed by ``units`` (a caller reading a file in other units
     says so: ``scale=site.scale, units=" in file units"``).
 
     Raises:
-        ValueError: naming the event, for an unknown robot, a robot failing twice, a time that is
-            negative or after the plan has ended, or new targets that are not finite ``(k, 2)``.
+        ValueError: naming the event, for an unknown robot, a robot failing twice (or failed before the
+            re-plan), a time that is negative, before the re-plan or after the plan has ended, or new
+            targets that are not finite ``(k, 2)``.
     """
-    end = plan_end(instance, routes)
+    start = Situation.start(instance) if start is None else start
+    end = situation_end(start, start.suffixes(routes))
+    begin = start.time or 0.0
     times = [_time(e.at, f"event {i} time") for i, e in enumerate(events)]
     failed_at: dict[int, float] = {}
     added: list[np.ndarray] = []
@@ -107,10 +126,15 @@ def check_events(instance: Instance, routes: Routes, events: Sequence[Failure | 
         if t > end:
             raise ValueError(f"event {i} at time {t * scale:.6g}{units} is after the plan has ended "
                              f"(its makespan is {end * scale:.6g})")
+        if t < begin:
+            raise ValueError(f"event {i} at time {t * scale:.6g}{units} is before the re-plan this plan comes from "
+                             f"(at {begin * scale:.6g})")
         if isinstance(event, Failure):
             robot = event.robot
             if isinstance(robot, bool) or not isinstance(robot, numbers.Integral) or not 0 <= robot < instance.n_agents:
                 raise ValueError(f"event {i}: robot {robot!r} is unknown; robots are 0..{instance.n_agents - 1}")
+            if start.failed[int(robot)]:
+                raise ValueError(f"event {i}: robot {robot} failed before the re-plan this plan comes from")
             if int(robot) in failed_at:
                 raise ValueError(f"event {i}: robot {robot} fails twice (first at time {failed_at[int(robot)] * scale:.6g}{units})")
             failed_at[int(robot)] = t
@@ -128,29 +152,41 @@ def check_events(instance: Instance, routes: Routes, events: Sequence[Failure | 
 
 
 def situation_after(instance: Instance, routes: Routes, events: Sequence[Failure | NewTargets],
-                    at: float | None = None) -> Situation:
+                    at: float | None = None, start: Situation | None = None) -> Situation:
     """The situation to re-plan after ``events`` (see the module doc), at time ``at`` (default: the last
-    event's time).
+    event's time). ``start``: the situation the plan ``routes`` was made in (a re-plan's: whole routes,
+    executed stops first, its ``time`` the clock then; the robots drive on from where they stood, a robot
+    failed then stays where it stopped); default a fresh plan, every robot at the depot at time 0.
 
     Raises:
         ValueError: naming the event (:func:`check_events`), or for a re-planning time that is negative,
             after the plan has ended or before the last event.
     """
-    checked = [list(map(int, r)) for r in check_routes(routes, instance.n, instance.n_agents)]
-    times, failed_at, added = check_events(instance, checked, events)
-    end = plan_end(instance, checked)
-    now = _time(at, "the re-planning time") if at is not None else (max(times) if times else 0.0)
+    checked = [list(map(int, r)) for r in check_routes(routes, instance.n, instance.n_agents)] if start is None \
+        else [list(map(int, r)) for r in routes]
+    start = Situation.start(instance) if start is None else start
+    start.check_instance(instance)
+    suffixes = start.suffixes(checked)
+    times, failed_at, added = check_events(instance, checked, events, start=start)
+    end = situation_end(start, suffixes)
+    begin = start.time or 0.0
+    now = _time(at, "the re-planning time") if at is not None else (max(times) if times else begin)
     if now > end:
         raise ValueError(f"the re-planning time {now:.6g} is after the plan has ended (its makespan is {end:.6g})")
     if times and now < max(times):
         raise ValueError(f"the re-planning time {now:.6g} is before the last event ({max(times):.6g})")
+    rows = start.start_rows()
     executed, at_list, travelled, planned = [], [], [], []
-    for k, route in enumerate(checked):
-        reached, node, point, done = position_at(instance, route, failed_at.get(k, now))
-        executed.append(reached)
+    for k, stops in enumerate(suffixes):
+        if start.failed[k]:  # stopped for good before the re-plan
+            reached, node, point, done = [], int(start.node[k]), start.point[k], 0.0
+        else:
+            reached, node, point, done = _drive(instance, int(start.node[k]), start.point[k], rows[k], stops,
+                                                failed_at.get(k, now) - begin)
+        executed.append([*start.executed[k], *reached])
         at_list.append(node if node >= 0 else point)
-        travelled.append(done)
-        planned.append(route[len(reached):])
+        travelled.append(start.travelled[k] + done)
+        planned.append(stops[len(reached):])
     site = instance
     new_ids: list[int] = []
     if added:
@@ -160,5 +196,6 @@ def situation_after(instance: Instance, routes: Routes, events: Sequence[Failure
         extra = np.concatenate(added)
         site = Instance(np.vstack([instance.coords, extra]), instance.n_agents, name=instance.name)
         new_ids = list(range(instance.n + 1, instance.n + 1 + len(extra)))
-    return Situation.of(site, executed, at=at_list, travelled=travelled, failed=sorted(failed_at), added=new_ids,
-                        planned=planned)
+    failed = sorted(set(failed_at) | {int(k) for k in np.flatnonzero(start.failed)})
+    return Situation.of(site, executed, at=at_list, travelled=travelled, failed=failed,
+                        added=[*start.added, *new_ids], planned=planned, time=now)

@@ -67,6 +67,8 @@ class Situation:
             re-planned, added or not).
         planned: per robot the stops the plan still had for it (None when unknown): what a repair of
             the current plan starts from; a failed robot's planned stops are orphans.
+        time: the clock of the situation (robots drive at unit speed from time 0, when the plan started):
+            :func:`momtsp_env.situation_after` sets it; None when unknown.
 
     Build one with :meth:`start` (the empty start of a fresh plan) or :meth:`of`, which checks every entry.
     """
@@ -79,6 +81,7 @@ class Situation:
     failed: np.ndarray
     added: tuple[int, ...] = ()
     planned: tuple[tuple[int, ...], ...] | None = None
+    time: float | None = None
 
     # -- construction ---------------------------------------------------------------------------
     @classmethod
@@ -86,12 +89,12 @@ class Situation:
         """Every robot at the depot, nothing visited, nothing travelled (a fresh plan)."""
         a = instance.n_agents
         return cls._make(instance, tuple(() for _ in range(a)), np.zeros(a, dtype=np.int64),
-                         np.repeat(instance.coords[:1], a, axis=0), np.zeros(a), np.zeros(a, dtype=bool), (), None)
+                         np.repeat(instance.coords[:1], a, axis=0), np.zeros(a), np.zeros(a, dtype=bool), (), None, 0.0)
 
     @classmethod
     def of(cls, instance: Instance, executed: Sequence[Sequence[int]], at: Sequence[object] | None = None,
            travelled: Sequence[float] | None = None, failed: Sequence[int] = (), added: Sequence[int] = (),
-           planned: Sequence[Sequence[int]] | None = None) -> Situation:
+           planned: Sequence[Sequence[int]] | None = None, time: float | None = None) -> Situation:
         """A checked situation.
 
         Args:
@@ -103,6 +106,7 @@ class Situation:
             failed: indices of the robots out of service.
             added: ids of the targets added since the plan.
             planned: per robot the stops the plan still had for it (unvisited targets, each once).
+            time: the situation's clock (a finite number >= 0, or None).
 
         Raises:
             ValueError: naming the robot or target, for a wrong count, an unknown or repeated target, a
@@ -123,13 +127,17 @@ class Situation:
         out[list(failed_set)] = True
         if out.all() and len(seen) < n:
             raise ValueError(f"every robot has failed and {n - len(seen)} targets remain unvisited: nothing can visit them")
-        return cls._make(instance, prefixes, node, point, done, out, added_ids, _planned(planned, seen, a, n))
+        if time is not None and (isinstance(time, bool) or not isinstance(time, numbers.Real)
+                                 or not np.isfinite(float(time)) or time < 0):
+            raise ValueError(f"the situation's time must be a finite number >= 0, got {time!r}")
+        return cls._make(instance, prefixes, node, point, done, out, added_ids, _planned(planned, seen, a, n),
+                         None if time is None else float(time))
 
     @classmethod
-    def _make(cls, instance, executed, node, point, travelled, failed, added, planned) -> Situation:
+    def _make(cls, instance, executed, node, point, travelled, failed, added, planned, time=None) -> Situation:
         for array in (node, point, travelled, failed):
             array.setflags(write=False)
-        return cls(instance, executed, node, point, travelled, failed, added, planned)
+        return cls(instance, executed, node, point, travelled, failed, added, planned, time)
 
     def check_instance(self, instance: Instance) -> None:
         """Raise ``ValueError`` unless ``instance`` is this situation's (the same object or equal contents)."""
@@ -226,7 +234,7 @@ class Situation:
                             "at": int(self.node[k]) if self.node[k] >= 0 else self.point[k].tolist(),
                             "travelled": float(self.travelled[k]), "failed": bool(self.failed[k])}
                            for k in range(self.instance.n_agents)],
-                "remaining": self.remaining.tolist(), "added": list(self.added)}
+                "remaining": self.remaining.tolist(), "added": list(self.added), "time": self.time}
 
 
 def _stop_lists(lists, what: str, noun: str, verb: str, a: int, n: int,

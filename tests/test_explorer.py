@@ -35,7 +35,7 @@ def test_the_page_is_self_contained_and_its_slider_is_the_pick_rule(small):
     data = page_data(front, site, (8.0, 6.0), (0.3, 0.7))
     assert data["picks"] == [front.pick((1 - s / SLIDER_STEPS, s / SLIDER_STEPS)) for s in range(SLIDER_STEPS + 1)]
     assert data["selected"] == front.pick((0.3, 0.7)) and data["slider"] == 70
-    routes = routes_document(front, site.instance, site.names, site.scale)["solutions"]
+    routes = routes_document(front, site)["solutions"]
     for sol, want, raw in zip(data["solutions"], routes, front.routes):
         assert [a["stops"] for a in sol["agents"]] == [a["stops"] for a in want["agents"]]
         assert [a["ids"][1:-1] for a in sol["agents"] if a["ids"][1:]] == [list(r) for r in raw if r]

@@ -212,3 +212,33 @@ def test_a_plan_of_another_site_with_the_same_ids_is_refused(plan, capsys):
     assert stop.value.code == 2
     assert re.search(r"pick\.json, agent \d: its length .* is not its stops' length on the site .*other_site\.csv",
                      capsys.readouterr().err)
+
+
+def test_a_replan_can_be_replanned_from_its_files_alone(tmp_path, capsys):
+    """Fail, then add, then fail: each re-plan reads the one before it (its site additions, its time, where
+    each robot stood) from its pick.json, and the executed part only grows."""
+    site = tmp_path / "site.csv"
+    site.write_text(SITE)
+    run = ["--agents", "3", "--method", "exact", "--preference", "0.5,0.5"]
+    assert main(["solve", "--instance", str(site), *run, "--export", str(tmp_path / "p0"), "--out", str(tmp_path / "r.npz")]) == 0
+    steps = [{"events": [{"fraction": 0.3, "fail": 0}]},
+             {"events": [{"offset": 1.0, "add": [{"id": "N1", "x": 25, "y": 25}]}]},
+             {"events": [{"offset": 2.0, "fail": 2}]}]
+    for i, doc in enumerate(steps, start=1):
+        before = json.loads((tmp_path / f"p{i - 1}" / "pick.json").read_text())
+        if "offset" in doc["events"][0]:  # after the previous re-plan, on the same clock
+            event = doc["events"][0]
+            event["time"] = before["situation"]["time"] + event.pop("offset")
+        events = _events(tmp_path, doc, f"events{i}.json")
+        assert main(["replan", "--instance", str(site), "--plan", str(tmp_path / f"p{i - 1}" / "pick.json"),
+                     "--events", str(events), *run, "--export", str(tmp_path / f"p{i}")]) == 0, capsys.readouterr().err
+        after = json.loads((tmp_path / f"p{i}" / "pick.json").read_text())
+        for old, new in zip(before["agents"], after["agents"]):
+            done = old["stops"][1:1 + old.get("executed", 0)]
+            assert new["stops"][1:1 + len(done)] == done  # what was driven stays driven
+    final = after
+    assert [a["failed"] for a in final["agents"]] == [True, False, True]
+    stops = [s for a in final["agents"] for s in a["stops"] if s != "dock"]
+    assert sorted(stops) == sorted(["T1", "T2", "T3", "T4", "T5", "T6", "T7", "N1"])
+    assert final["situation"]["time"] > before["situation"]["time"]
+    assert np.isclose(final["f2"], max(a["length"] for a in final["agents"]))

@@ -44,9 +44,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     preference = export_options(args.export, args.preference, args.force)
     site = load_site(args.instance, args.agents)
-    routes = read_plan(args.plan, site, args.solution)
-    events, extended = read_events(args.events, site, routes)
-    situation = situation_of(site, routes, events, args.events)  # on the plan's site: the events add the targets
+    site, routes, start = read_plan(args.plan, site, args.solution)  # a re-plan's plan: its site and situation too
+    events, extended = read_events(args.events, site, routes, start)
+    situation = situation_of(site, routes, events, args.events, start)  # on the plan's site: the events add the targets
     site = extended
     solver = get_solver(args.method, **method_overrides(args.set, args.method))
     names = site.names

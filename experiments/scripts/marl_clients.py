@@ -1,12 +1,12 @@
 """What each MARL client can do with the env: installs, rollout, a training step, vector reward, seeding.
 
-    python -m experiments.scripts.marl_clients [--clients supersuit tianshou torchrl rllib] [--out results/marl_clients.md]
+    python -m experiments.scripts.marl_clients [--clients supersuit tianshou torchrl rllib skrl] [--out results/marl_clients.md]
 
 For each installed client (the ``[marl]`` extra): its version; a rollout with a mask-respecting random
 policy whose per-agent returns must equal the scalarised -g(f1, f2) of the final routes; one training
 step of a tiny learner where the client has one we drive here; whether the client carries the env's
 vector reward unscalarised; and whether two rollouts from the same seed are identical. Writes a
-markdown table.
+markdown table (the rows of clients not run this time are kept from the table already there).
 """
 
 from __future__ import annotations
@@ -204,8 +204,85 @@ def _supersuit(row: dict) -> None:
     row["glue"] = 'env(..., mask_location="info"[, bounded=True for normalize_obs_v0])'
 
 
+def _skrl(row: dict) -> None:
+    import dataclasses
+
+    import torch
+    from skrl.envs.wrappers.torch import wrap_env
+    from skrl.memories.torch import RandomMemory
+    from skrl.models.torch import CategoricalMixin, DeterministicMixin, Model
+    from skrl.multi_agents.torch.ippo import IPPO, IPPO_CFG
+    from skrl.trainers.torch import SequentialTrainer
+
+    def make(**options):
+        return wrap_env(ParallelTchebycheffReward(momtsp_env.parallel_env(n_nodes=N, n_agents=A, mask_location="info",
+                                                                          **options)), wrapper="pettingzoo")
+
+    def rollout(seed):
+        env = make()
+        env._seed = seed  # skrl seeds the first reset from its own config; the same seed for both rollouts
+        rng = np.random.default_rng(seed)
+        _, infos = env.reset()
+        totals, trace = np.zeros(A), []
+        while env.agents:
+            acts = {a: torch.tensor([[int(rng.choice(np.flatnonzero(infos[a]["action_mask"])))]]) for a in env.agents}
+            trace.append({a: int(v) for a, v in acts.items()})
+            _, rew, _, _, infos = env.step(acts)
+            for a, r in rew.items():
+                totals[int(a.split("_")[1])] += float(r)
+        return totals, trace, env._env.unwrapped
+
+    totals, trace, base = rollout(1)
+    row["rollout"] = bool(np.allclose(totals, -_g(base), rtol=1e-6))
+    row["seeding"] = trace == rollout(1)[1]
+    row["vector reward"] = "n/a (its rewards are (num_envs, 1) tensors: scalarise first)"
+
+    class Policy(CategoricalMixin, Model):
+        def __init__(self, obs, act, device):
+            Model.__init__(self, observation_space=obs, action_space=act, device=device)
+            CategoricalMixin.__init__(self)
+            self.net = torch.nn.Sequential(torch.nn.Linear(self.num_observations, 32), torch.nn.Tanh(),
+                                           torch.nn.Linear(32, self.num_actions))
+
+        def compute(self, inputs, role):
+            return self.net(inputs["observations"]), {}
+
+    class Value(DeterministicMixin, Model):
+        def __init__(self, obs, act, device):
+            Model.__init__(self, observation_space=obs, action_space=act, device=device)
+            DeterministicMixin.__init__(self)
+            self.net = torch.nn.Sequential(torch.nn.Linear(self.num_observations, 32), torch.nn.Tanh(), torch.nn.Linear(32, 1))
+
+        def compute(self, inputs, role):
+            return self.net(inputs["observations"]), {}
+
+    env = make(illegal_action="stay")  # skrl's categorical policies do not mask: an illegal move stays (and is charged)
+    agents = env.possible_agents
+    cfg = IPPO_CFG(rollouts=32, mini_batches=2)
+    for f in dataclasses.fields(cfg):  # skrl 2.1 refuses an empty dict as a setting every agent shares
+        if isinstance(getattr(cfg, f.name), dict) and not getattr(cfg, f.name):
+            setattr(cfg, f.name, {a: {} for a in agents})
+    models = {a: {"policy": Policy(env.observation_spaces[a], env.action_spaces[a], env.device),
+                  "value": Value(env.observation_spaces[a], env.action_spaces[a], env.device)} for a in agents}
+    ippo = IPPO(possible_agents=agents, models=models, cfg=cfg, device=env.device,
+                memories={a: RandomMemory(memory_size=32, num_envs=env.num_envs, device=env.device) for a in agents},
+                observation_spaces=env.observation_spaces, state_spaces=env.state_spaces, action_spaces=env.action_spaces)
+    try:
+        SequentialTrainer(cfg={"timesteps": 64, "headless": True, "disable_progressbar": True}, env=env, agents=ippo).train()
+        row["training step"] = "yes: IPPO, 64 steps"
+    except Exception as exc:  # noqa: BLE001 - the client's own failure is the measurement
+        row["training step"] = f"IPPO fails: {type(exc).__name__}: {str(exc)[:100]}"
+        if isinstance(exc, AttributeError) and "any" in str(exc):  # seen with skrl 2.1.0
+            row["training step"] += (" (at an episode's end: skrl's trainer takes num_agents = len(agents), which "
+                                     "PettingZoo empties as agents finish, and then runs its single-agent branch)")
+        traceback.print_exc()
+    row["glue"] = ("parallel_env(..., mask_location=\"info\"[, illegal_action=\"stay\" for its unmasked policies]) -> "
+                   "ParallelTchebycheffReward -> wrap_env(wrapper=\"pettingzoo\"); skrl 2.1's IPPO_CFG needs every "
+                   "empty dict setting given per agent")
+
+
 CLIENTS = {"supersuit": ("SuperSuit", _supersuit), "tianshou": ("tianshou", _tianshou),
-           "torchrl": ("torchrl", _torchrl), "rllib": ("ray", _rllib)}
+           "torchrl": ("torchrl", _torchrl), "rllib": ("ray", _rllib), "skrl": ("skrl", _skrl)}
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -231,12 +308,19 @@ def main(argv: list[str] | None = None) -> None:
         rows.append(row)
         print(row, flush=True)
     cols = ["client", "version", "installs", "rollout", "training step", "vector reward", "seeding", "glue"]
-    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
-    for row in rows:
-        lines.append("| " + " | ".join(str(row.get(c, "")) for c in cols) + " |")
+    kept = _rows(args.out)  # the clients not run this time keep their rows
+    kept.update({row["client"]: "| " + " | ".join(str(row.get(c, "")) for c in cols) + " |" for row in rows})
+    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)] + [kept[c] for c in CLIENTS if c in kept]
     text = "\n".join(lines) + "\n"
     print(text)
     atomic_write(args.out, lambda f: f.write(text.encode()))
+
+
+def _rows(path: Path) -> dict[str, str]:
+    """The table rows of ``path`` by client (none where there is no table yet)."""
+    if not path.is_file():
+        return {}
+    return {line.split("|")[1].strip(): line for line in path.read_text().splitlines()[2:] if line.startswith("| ")}
 
 
 if __name__ == "__main__":

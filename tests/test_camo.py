@@ -441,3 +441,29 @@ def test_a_model_card_shows_reinforce_and_self_improvement_epochs():
     assert card.startswith("# MO-PARCO model card: `m.pt`") and "(CPU time 0.02 h)" in card
     assert "| 0 | 64 | 0.01 |  | 1.0000 | -5.0000 |  |  | 0.2000 |" in card
     assert "| 1 | 128 | 0.02 | 0.02 | 0.9000 |  | 8.50 | 1,600 | 0.2100 |" in card
+
+
+def test_a_training_that_cannot_save_says_what_was_saved_and_how_to_go_on(tmp_path, capsys, monkeypatch):
+    """A full disk while saving: no traceback; the message names the error, the checkpoint kept, the next step."""
+    import camo.train as train_module
+    from experiments.cli import main
+
+    out = str(tmp_path / "run")
+    args = ["train", "--out", out, "--epochs", "1", "--instances-per-epoch", "4", "--batch-size", "4", "--n-min", "5",
+            "--n-max", "5", "--val-instances", "0", "--embed-dim", "16", "--n-heads", "2", "--ff-hidden", "32", "--n-layers", "1"]
+
+    def full(path, previous, data):
+        raise OSError(27, "File too large", str(path))
+
+    monkeypatch.setattr(train_module, "_save_keeping_previous", full)
+    with pytest.raises(SystemExit) as stop:
+        main(args)
+    err = capsys.readouterr().err
+    assert stop.value.code == 2 and "File too large" in err and "no checkpoint was saved" in err and "run the same command again" in err
+    monkeypatch.undo()
+    assert main(args) == 0  # the space freed: the same command
+    monkeypatch.setattr(train_module, "_save_keeping_previous", full)
+    with pytest.raises(SystemExit):
+        main(["train", "--out", out, "--resume", "--epochs", "2"])
+    err = capsys.readouterr().err
+    assert f"the last checkpoint saved is {out}/last.pt" in err and "add --resume" in err

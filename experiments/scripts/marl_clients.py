@@ -204,14 +204,49 @@ def _supersuit(row: dict) -> None:
     row["glue"] = 'env(..., mask_location="info"[, bounded=True for normalize_obs_v0])'
 
 
-def _skrl(row: dict) -> None:
+def _skrl_ippo(env):
+    """skrl's IPPO with a small categorical policy and value net per agent on ``env`` (skrl's wrapper)."""
     import dataclasses
 
     import torch
-    from skrl.envs.wrappers.torch import wrap_env
     from skrl.memories.torch import RandomMemory
     from skrl.models.torch import CategoricalMixin, DeterministicMixin, Model
     from skrl.multi_agents.torch.ippo import IPPO, IPPO_CFG
+
+    class Policy(CategoricalMixin, Model):
+        def __init__(self, obs, act, device):
+            Model.__init__(self, observation_space=obs, action_space=act, device=device)
+            CategoricalMixin.__init__(self)
+            self.net = torch.nn.Sequential(torch.nn.Linear(self.num_observations, 32), torch.nn.Tanh(),
+                                           torch.nn.Linear(32, self.num_actions))
+
+        def compute(self, inputs, role):
+            return self.net(inputs["observations"]), {}
+
+    class Value(DeterministicMixin, Model):
+        def __init__(self, obs, act, device):
+            Model.__init__(self, observation_space=obs, action_space=act, device=device)
+            DeterministicMixin.__init__(self)
+            self.net = torch.nn.Sequential(torch.nn.Linear(self.num_observations, 32), torch.nn.Tanh(), torch.nn.Linear(32, 1))
+
+        def compute(self, inputs, role):
+            return self.net(inputs["observations"]), {}
+
+    agents = env.possible_agents
+    cfg = IPPO_CFG(rollouts=32, mini_batches=2)
+    for f in dataclasses.fields(cfg):  # skrl 2.1 refuses an empty dict as a setting every agent shares
+        if isinstance(getattr(cfg, f.name), dict) and not getattr(cfg, f.name):
+            setattr(cfg, f.name, {a: {} for a in agents})
+    models = {a: {"policy": Policy(env.observation_spaces[a], env.action_spaces[a], env.device),
+                  "value": Value(env.observation_spaces[a], env.action_spaces[a], env.device)} for a in agents}
+    return IPPO(possible_agents=agents, models=models, cfg=cfg, device=env.device,
+                memories={a: RandomMemory(memory_size=32, num_envs=env.num_envs, device=env.device) for a in agents},
+                observation_spaces=env.observation_spaces, state_spaces=env.state_spaces, action_spaces=env.action_spaces)
+
+
+def _skrl(row: dict) -> None:
+    import torch
+    from skrl.envs.wrappers.torch import wrap_env
     from skrl.trainers.torch import SequentialTrainer
 
     def make(**options):
@@ -236,39 +271,10 @@ def _skrl(row: dict) -> None:
     row["rollout"] = bool(np.allclose(totals, -_g(base), rtol=1e-6))
     row["seeding"] = trace == rollout(1)[1]
     row["vector reward"] = "n/a (its rewards are (num_envs, 1) tensors: scalarise first)"
-
-    class Policy(CategoricalMixin, Model):
-        def __init__(self, obs, act, device):
-            Model.__init__(self, observation_space=obs, action_space=act, device=device)
-            CategoricalMixin.__init__(self)
-            self.net = torch.nn.Sequential(torch.nn.Linear(self.num_observations, 32), torch.nn.Tanh(),
-                                           torch.nn.Linear(32, self.num_actions))
-
-        def compute(self, inputs, role):
-            return self.net(inputs["observations"]), {}
-
-    class Value(DeterministicMixin, Model):
-        def __init__(self, obs, act, device):
-            Model.__init__(self, observation_space=obs, action_space=act, device=device)
-            DeterministicMixin.__init__(self)
-            self.net = torch.nn.Sequential(torch.nn.Linear(self.num_observations, 32), torch.nn.Tanh(), torch.nn.Linear(32, 1))
-
-        def compute(self, inputs, role):
-            return self.net(inputs["observations"]), {}
-
     env = make(illegal_action="stay")  # skrl's categorical policies do not mask: an illegal move stays (and is charged)
-    agents = env.possible_agents
-    cfg = IPPO_CFG(rollouts=32, mini_batches=2)
-    for f in dataclasses.fields(cfg):  # skrl 2.1 refuses an empty dict as a setting every agent shares
-        if isinstance(getattr(cfg, f.name), dict) and not getattr(cfg, f.name):
-            setattr(cfg, f.name, {a: {} for a in agents})
-    models = {a: {"policy": Policy(env.observation_spaces[a], env.action_spaces[a], env.device),
-                  "value": Value(env.observation_spaces[a], env.action_spaces[a], env.device)} for a in agents}
-    ippo = IPPO(possible_agents=agents, models=models, cfg=cfg, device=env.device,
-                memories={a: RandomMemory(memory_size=32, num_envs=env.num_envs, device=env.device) for a in agents},
-                observation_spaces=env.observation_spaces, state_spaces=env.state_spaces, action_spaces=env.action_spaces)
     try:
-        SequentialTrainer(cfg={"timesteps": 64, "headless": True, "disable_progressbar": True}, env=env, agents=ippo).train()
+        SequentialTrainer(cfg={"timesteps": 64, "headless": True, "disable_progressbar": True}, env=env,
+                          agents=_skrl_ippo(env)).train()
         row["training step"] = "yes: IPPO, 64 steps"
     except Exception as exc:  # noqa: BLE001 - the client's own failure is the measurement
         row["training step"] = f"IPPO fails: {type(exc).__name__}: {str(exc)[:100]}"

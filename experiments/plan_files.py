@@ -152,12 +152,12 @@ def read_plan(path: str | os.PathLike, site: Site, solution: int | None = None
     if block is not None:
         site = _with_added(path, site, block)
     routes = [_route(path, site, k, entry, block is not None) for k, entry in enumerate(agents)]
-    if block is not None:
-        return site, routes, _situation(path, site, agents, routes, block)
     try:
-        check_routes(routes, site.instance.n, a)
+        check_routes(routes, site.instance.n, a)  # a re-plan's whole routes too: every target once
     except ValueError as exc:
         raise ValueError(f"{path}: the plan does not match the site {site.source}: {exc}") from None
+    if block is not None:
+        return site, routes, _situation(path, site, agents, routes, block)
     _check_lengths(path, site, agents, routes)
     return site, routes, None
 

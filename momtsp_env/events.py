@@ -162,8 +162,7 @@ def situation_after(instance: Instance, routes: Routes, events: Sequence[Failure
         ValueError: naming the event (:func:`check_events`), or for a re-planning time that is negative,
             after the plan has ended or before the last event.
     """
-    checked = [list(map(int, r)) for r in check_routes(routes, instance.n, instance.n_agents)] if start is None \
-        else [list(map(int, r)) for r in routes]
+    checked = [list(map(int, r)) for r in check_routes(routes, instance.n, instance.n_agents)]
     start = Situation.start(instance) if start is None else start
     start.check_instance(instance)
     suffixes = start.suffixes(checked)

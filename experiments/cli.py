@@ -1,4 +1,4 @@
-"""The ``momtsp`` command line: ``momtsp demo``, ``solve``, ``replan``, ``train`` and ``reproduce``.
+"""The ``momtsp`` command line: ``momtsp demo``, ``solve``, ``replan``, ``train``, ``reproduce`` and ``compare``.
 
 Each command's module is imported only when that command runs (``momtsp --help`` imports none of them,
 ``momtsp solve --method nsga2`` no torch)."""
@@ -18,6 +18,7 @@ COMMANDS = {
     "replan": ("replan", "re-plan a site's plan after events (a robot fails, targets appear)"),
     "train": ("train", "train the CAMO neural solver (resumable; torchrun for DDP)"),
     "reproduce": ("reproduce", "regenerate a table or figure of the paper (resumable)"),
+    "compare": ("compare", "compare methods of a store or run files: tests, ranks, CD and EAF plots"),
 }
 
 

@@ -63,9 +63,11 @@ def test_reproduce_dry_run_of_everything():
     if not (SHARED / "data" / "tsplib").is_dir():
         pytest.skip("table3 needs ../shared/data/tsplib")
     out = _run("experiments.cli", "reproduce", "all", "--dry-run", "--tsplib-dir", str(SHARED / "data" / "tsplib"))
-    for name in ("table1", "table2", "table3", "table4", "ablation", "routes", "learning", "anytime", "replan", "scaling"):
+    from experiments.artefacts import NAMES
+
+    for name in NAMES:
         assert f"{name}:" in out
-    assert out.count("estimated remaining") == 10
+    assert out.count("estimated remaining") == len(NAMES) == 11
 
 
 def test_marl_clients(tmp_path):

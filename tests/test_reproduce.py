@@ -271,8 +271,21 @@ def test_anytime_artefact_compares_the_hybrid_with_nsga2_at_each_limit(tmp_path)
     row = next(line for line in md.splitlines() if line.startswith("| N20A2 | 0.5 |"))
     assert f"{hv['NSGA-II @ 0.5 s']:.4f}" in row and f"{hv['NSGA-II from CAMO-LS @ 0.5 s']:.4f}" in row
     verdict = ahead(hv["NSGA-II @ 0.5 s"], hv["NSGA-II from CAMO-LS @ 0.5 s"], secs["NSGA-II from CAMO-LS @ 0.5 s"], 0.5)
-    assert row.endswith(f"| {verdict} |")
+    assert row.endswith(f"| {verdict} | n=1 |")  # one instance: its n and no test
     assert "## When NSGA-II passes CAMO-IA" in md
+
+
+def test_stats_artefact_draws_cd_profiles_and_eaf_from_the_cache(tmp_path):
+    methods = ["NSGA-II", "NSGA-III", "MOEA/D", "CAMO"]
+    plan = build_plan(get_artefact("stats"), out=tmp_path, limit=5, methods=methods, set_names=["N20A2"],
+                      overrides=["n_gen=10", "pop_size=20", "n_preferences=5", "starts=1"])
+    solve_plan(plan, LocalBackend(1), progress=False)
+    files = write_artefact(plan)
+    assert {p.name for p in files} == {"stats.md", "stats_cd_n20a2.png", "stats_profile_n20a2.png",
+                                       "stats_eaf_camo_vs_nsga-ii_n20a2.png"}
+    md = (tmp_path / "stats.md").read_text()
+    assert "Friedman over 4 rows on 5 instances" in md and "| CAMO vs NSGA-II | N20A2 | 5 |" in md
+    assert not todo(plan)  # everything it drew came from the cache
 
 
 def test_routes_artefact_writes_png_gif_and_routes(tmp_path):

@@ -25,6 +25,7 @@ NAMES = (
     "anytime",
     "replan",
     "scaling",
+    "stats",
 )
 
 

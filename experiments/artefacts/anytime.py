@@ -9,6 +9,7 @@ from pathlib import Path
 from momtsp_env.plotting import save_figure
 from solvers.stop import within_limit
 
+from experiments.artefacts.methods import versus_nsga2_at_its_limit
 from experiments.harness.plots import figure, hv_time_axes
 from experiments.harness.spec import Artefact, Method
 
@@ -89,15 +90,20 @@ def write_anytime(plan, rows, table, out: Path) -> tuple[list[Path], str]:
     lines += ["", "## Under the same wall-clock limit: NSGA-II from CAMO-LS vs NSGA-II", "",
               "The limit counts the warm start (CAMO-LS): where CAMO-LS alone takes longer, the hybrid's own",
               "seconds exceed the limit, as the seconds column shows.", "",
-              "| set | limit s | NSGA-II HV | s/inst | from CAMO-LS HV | s/inst | ahead |", "|---|---|---|---|---|---|---|"]
+              "| set | limit s | NSGA-II HV | s/inst | from CAMO-LS HV | s/inst | ahead (means) | paired test |",
+              "|---|---|---|---|---|---|---|---|"]
+    tests = {(d["method"], d["set"]): d for d in table}
     at = {(r.set_name, r.label): (float(r.hv.mean()), float(r.seconds.mean())) for r in rows if not r.status and r.n}
     for s in sets:
         for limit in TIME_LIMITS:
             a, b = at.get((s, f"NSGA-II @ {limit:g} s")), at.get((s, f"NSGA-II from CAMO-LS @ {limit:g} s"))
             if a and b:
-                lines.append(f"| {s} | {limit:g} | {a[0]:.4f} | {a[1]:.2f} | {b[0]:.4f} | {b[1]:.2f} | {ahead(a[0], b[0], b[1], limit)} |")
+                test = tests.get((f"NSGA-II from CAMO-LS @ {limit:g} s", s), {}).get(f"vs NSGA-II @ {limit:g} s", "")
+                lines.append(f"| {s} | {limit:g} | {a[0]:.4f} | {a[1]:.2f} | {b[0]:.4f} | {b[1]:.2f} | "
+                             f"{ahead(a[0], b[0], b[1], limit)} | {test} |")
     return [png], "\n".join(lines) + "\n"
 
 
 ARTEFACT = Artefact("anytime", "HV against wall-clock time (beyond the paper)", ("N20A2", "N50A3", "N100A4"),
-                    METHODS, {m.label: 10 for m in METHODS}, "", section=write_anytime)
+                    METHODS, {m.label: 10 for m in METHODS}, "", baseline="NSGA-II", section=write_anytime,
+                    versus=versus_nsga2_at_its_limit)

@@ -5,7 +5,8 @@ from __future__ import annotations
 
 from experiments.harness.spec import Method
 
-__all__ = ["MOEAS", "NO_LS", "NEURAL", "HYBRIDS", "EXACT", "REFERENCE", "TABLE_METHODS", "TABLE1_COUNTS", "TABLE2_COUNTS"]
+__all__ = ["MOEAS", "NO_LS", "NEURAL", "HYBRIDS", "EXACT", "REFERENCE", "TABLE_METHODS", "TABLE1_COUNTS", "TABLE2_COUNTS",
+           "table_versus", "versus_nsga2_at_its_limit"]
 
 MOEAS = (
     Method("MOEA/D", "moead", paper="moead"),
@@ -53,3 +54,14 @@ TABLE1_COUNTS.update({
 TABLE2_COUNTS = {m.label: 10 for m in TABLE_METHODS}
 TABLE2_COUNTS.update({"CAMO": 20, "MO-PARCO": 5, "MO-PARCO (REINFORCE)": 5, "CAMO-LS": 20, "reference (PyVRP)": 3, "CAMO-IA": 3,
                       "CAMO-IA-LS": 3, "CAMO-IA (best view)": 0})
+
+
+def table_versus(label: str) -> tuple[str, ...]:
+    """What every row of Tables I and II is tested against: CAMO-IA, as the paper compares, and NSGA-II."""
+    return ("CAMO-IA", "NSGA-II")
+
+
+def versus_nsga2_at_its_limit(label: str) -> tuple[str, ...]:
+    """What a row of the anytime and scaling artefacts is tested against: NSGA-II under the same wall-clock limit
+    (``X @ 1 s`` against ``NSGA-II @ 1 s``), a default budget against NSGA-II's."""
+    return (f"NSGA-II @ {label.split(' @ ')[1]}",) if " @ " in label else ("NSGA-II",)

@@ -67,28 +67,34 @@ def _summary(rows: list[Row]) -> dict[tuple[str, str], dict]:
             continue
         gaps = [100.0 * (1.0 - hv / limits[(r.set_name, name)]) for name, hv in zip(r.names, r.hv)
                 if limits.get((r.set_name, name), 0) > 0]
-        out[(r.label, r.set_name)] = {"hv": float(np.mean(r.hv)), "gap": float(np.mean(gaps)) if gaps else None,
+        out[(r.label, r.set_name)] = {"hv": float(np.mean(r.hv)), "std": float(np.std(r.hv, ddof=1)) if r.n > 1 else 0.0,
+                                      "gap": float(np.mean(gaps)) if gaps else None,
                                       "seconds": float(r.seconds.mean()), "n": r.n}
     return out
 
 
-def _cell(d: dict | None) -> str:
+def _cell(d: dict | None, test: str) -> str:
+    """HV ± std, the paired test against the full-budget NSGA-II re-plan, the gap to the limit, the seconds."""
     if d is None:
         return ""
     gap = "" if d["gap"] is None else f" / {d['gap']:+.2f} %"
-    return f"{d['hv']:.4f}{gap} / {d['seconds']:.2f} s"
+    return f"{d['hv']:.4f} ± {d['std']:.4f}{' ' + test if test else ''}{gap} / {d['seconds']:.2f} s"
 
 
-def _section(plan, rows: list[Row]) -> tuple[str, dict]:
+def _section(plan, rows: list[Row], table: list[dict]) -> tuple[str, dict]:
     summary = _summary(rows)
+    tests = {(d["method"], d["set"]): d.get("vs NSGA-II", "") for d in table}
     labels = list(dict.fromkeys(c.method.label for c in plan.cells))
-    lines = ["", "## The simulator: HV / gap to the full-budget re-plan / seconds per re-plan", "",
+    lines = ["", "## The simulator: HV ± std and its test against NSGA-II's full-budget re-plan / gap to the limit / "
+             "seconds per re-plan", "",
              "Each robot team executes one plan (greedy for lambda proportional to (1, A) + local search, "
              "`experiments/harness/scenarios.py`) at unit speed; at 25 % or 50 % of its makespan one robot fails or "
              "10 % new targets appear, and each method re-plans the rest. HV of the whole plans (what was travelled "
              "counts), the paper's reference point of the size; gap = 100 (1 - HV / limit), the limit being the best "
              "full-budget MOEA on that instance; seconds on one core (the method's own wall-clock limit where its "
-             "label has one; the neural ones run to completion). `start` is the fresh plan, for comparison.", ""]
+             "label has one; the neural ones run to completion); the test: the paired Wilcoxon test of HV against the "
+             "full-budget NSGA-II re-plan of the same situations (the statistics' legend is under the title). `start` "
+             "is the fresh plan, for comparison.", ""]
     for size in SIZES:
         sets = [f"{size} {kind}" for kind in KINDS]
         if not any(k[1] in sets for k in summary):
@@ -96,7 +102,7 @@ def _section(plan, rows: list[Row]) -> tuple[str, dict]:
         lines += [f"### {size}", "", "| method | " + " | ".join(k for k in KINDS) + " |",
                   "|---|" + "---|" * len(KINDS)]
         for label in labels:
-            cells = [_cell(summary.get((label, s))) for s in sets]
+            cells = [_cell(summary.get((label, s)), tests.get((label, s), "")) for s in sets]
             if any(cells):
                 lines.append(f"| {label} | " + " | ".join(cells) + " |")
         lines.append("")
@@ -247,7 +253,7 @@ def _gif(plan, rows: list[Row], out: Path) -> Path | None:
 
 def write_replan(plan, rows: list[Row], table, out: Path) -> tuple[list[Path], str]:
     """The simulator's markdown sections and GIF (see the module doc)."""
-    section, summary = _section(plan, rows)
+    section, summary = _section(plan, rows, table)
     text = section + _aim(summary) + _neural(summary)
     gif = _gif(plan, rows, out)
     if gif is not None:
@@ -257,4 +263,4 @@ def write_replan(plan, rows: list[Row], table, out: Path) -> tuple[list[Path], s
 
 
 ARTEFACT = Artefact("replan", "Re-planning after events: a robot fails or targets appear (beyond the paper)",
-                    SCENARIO_SETS, METHODS, {}, "", keep_routes=True, section=write_replan)
+                    SCENARIO_SETS, METHODS, {}, "", baseline="NSGA-II", keep_routes=True, section=write_replan)

@@ -20,7 +20,7 @@ from momtsp_env import STANDARD_DATASETS
 from momtsp_env.plotting import save_figure
 from solvers.stop import NO_GENERATION_CAP, within_limit
 
-from experiments.artefacts.methods import EXACT, MOEAS, REFERENCE
+from experiments.artefacts.methods import EXACT, MOEAS, REFERENCE, versus_nsga2_at_its_limit
 from experiments.harness.plots import figure, hv_time_axes
 from experiments.harness.scores import Row, best_gap, best_known
 from experiments.harness.spec import Artefact, Method
@@ -180,8 +180,9 @@ def write_scaling(plan, rows: list[Row], table, out: Path) -> tuple[list[Path], 
             at[(r.set_name, _family(r.label), limit)] = (float(r.hv.mean()), float(r.seconds.mean()))
     bests = {s: best_known(plan.cache, s) for s in sets}
     seconds, curves = _seconds_section(sets, by_label, solver_of)
-    text = (seconds + _memory_section(sets, by_label, measured) + _hv_section(sets, measured, bests)
-            + _best_section(sets, measured, bests) + _ahead_section(sets, at))
+    tests = {(d["method"], d["set"]): d for d in table}
+    text = (seconds + _memory_section(sets, by_label, measured) + _hv_section(sets, measured, bests, tests)
+            + _best_section(sets, measured, bests) + _ahead_section(sets, at, tests))
     files = [_time_figure(curves, out / "scaling_time.png"), _hv_figure(measured, sets, out / "scaling_hv.png")]
     return files, "\n".join(text) + "\n"
 
@@ -240,14 +241,21 @@ def _memory_section(sets: list[str], by_label: dict[str, dict[str, Row]], measur
     return lines
 
 
-def _hv_section(sets: list[str], measured: list[Row], bests: dict) -> list[str]:
-    """HV under each wall-clock limit, per size (markdown lines)."""
+def _test_cell(tests: dict, label: str, set_name: str) -> str:
+    """The row's paired test against NSGA-II under its limit (``experiments.harness.stats``), as the tables print it."""
+    base = f"NSGA-II @ {label.split(' @ ')[1]}" if " @ " in label else "NSGA-II"
+    return tests.get((label, set_name), {}).get(f"vs {base}", "")
+
+
+def _hv_section(sets: list[str], measured: list[Row], bests: dict, tests: dict) -> list[str]:
+    """HV under each wall-clock limit, per size (markdown lines); ``tests``: the table's dicts by (label, set)."""
     families = list(dict.fromkeys(_family(r.label) for r in measured if _limit(r.label) is not None))
     lines = ["", "## HV under equal wall-clock limits per instance", "",
              "Mean normalized HV (reference points: `momtsp_env.REFERENCE_POINTS`), mean seconds per instance in "
              "brackets (a method whose whole work fits sooner stops sooner; a first chunk longer than the limit "
              "overruns it), Gap % to the best-known front (the union of every cached front of the instance, "
-             "NSGA-II x10 among them).", ""]
+             "NSGA-II x10 among them), and the row's paired test against NSGA-II under the same limit (`n=3` alone: too "
+             "few instances for a test, so no verdict; the statistics' legend is under the title).", ""]
     for s in sets:
         lines += [f"### {s}", "", "| method | " + " | ".join(f"{t:g} s" for t in SCALING_LIMITS) + " |",
                   "|---|" + "---|" * len(SCALING_LIMITS)]
@@ -259,7 +267,10 @@ def _hv_section(sets: list[str], measured: list[Row], bests: dict) -> list[str]:
                     parts.append("")
                     continue
                 g = best_gap(row, bests[s])
-                parts.append(f"{row.hv.mean():.4f} ({row.seconds.mean():.1f} s, {'' if g is None else f'{g:.2f} %'}, n={row.n})")
+                std = f" ± {row.hv.std(ddof=1):.4f}" if row.n > 1 else ""
+                test = "" if family == "NSGA-II" else f", vs NSGA-II: {_test_cell(tests, row.label, s)}"
+                parts.append(f"{row.hv.mean():.4f}{std} ({row.seconds.mean():.1f} s, {'' if g is None else f'{g:.2f} %'}, "
+                             f"n={row.n}{test})")
             lines.append(f"| {family} | " + " | ".join(parts) + " |")
         lines.append("")
     return lines
@@ -283,16 +294,20 @@ def _best_section(sets: list[str], measured: list[Row], bests: dict) -> list[str
     return lines
 
 
-def _ahead_section(sets: list[str], at: dict[tuple[str, str, float], tuple[float, float]]) -> list[str]:
-    """Where a neural or hybrid method is ahead of NSGA-II at equal time (markdown lines)."""
+def _ahead_section(sets: list[str], at: dict[tuple[str, str, float], tuple[float, float]], tests: dict) -> list[str]:
+    """Where a neural or hybrid method's mean HV is ahead of NSGA-II's at equal time, with the paired test that
+    says whether the instances decide it (markdown lines)."""
     ahead = crossing(at, sets)
     lines = ["## Where a neural or hybrid method is ahead of NSGA-II at equal time", ""]
     if ahead:
         s, t, family, hv, base = ahead[0]
-        lines += [f"The smallest n (then limit) measured: **{s} at {t:g} s: {family} {hv:.4f} against NSGA-II {base:.4f}**.",
-                  "", "Every (set, limit) where one is ahead:", "", "| set | limit | method | HV | NSGA-II HV |",
-                  "|---|---|---|---|---|"]
-        lines += [f"| {a} | {b:g} s | {c} | {d:.4f} | {e:.4f} |" for a, b, c, d, e in ahead]
+        first = _test_cell(tests, f"{family} @ {t:g} s", s)
+        lines += [f"The smallest n (then limit) measured where the mean HV is ahead: **{s} at {t:g} s: {family} {hv:.4f} "
+                  f"against NSGA-II {base:.4f}** (paired test: {first}; a `+` decides it, `n=k` alone means too few "
+                  f"instances to decide).", "", "Every (set, limit) where one is ahead in the mean:", "",
+                  "| set | limit | method | HV | NSGA-II HV | paired test |", "|---|---|---|---|---|---|"]
+        lines += [f"| {a} | {b:g} s | {c} | {d:.4f} | {e:.4f} | {_test_cell(tests, f'{c} @ {b:g} s', a)} |"
+                  for a, b, c, d, e in ahead]
     else:
         biggest = max(sets, key=_size) if sets else "none"
         lines.append(f"None: at no size measured (up to {biggest}) and no limit is a neural or hybrid method's HV above "
@@ -352,4 +367,5 @@ def _hv_figure(measured: list[Row], sets: list[str], path: Path) -> Path:
 
 
 ARTEFACT = Artefact("scaling", "Scaling to 1,000 targets: time, memory and HV under equal wall-clock limits (beyond the paper)",
-                    SCALING_SETS, SCALING_METHODS, SCALING_COUNTS, "", section=write_scaling)
+                    SCALING_SETS, SCALING_METHODS, SCALING_COUNTS, "", baseline="NSGA-II", section=write_scaling,
+                    versus=versus_nsga2_at_its_limit)

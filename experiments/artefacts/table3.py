@@ -16,6 +16,7 @@ from momtsp_env.atomic import atomic_write_text
 from experiments.artefacts.methods import TABLE_METHODS
 from experiments.harness.scores import best_known, paper_numbers, tsplib_reference_point
 from experiments.harness.spec import Artefact, Method
+from experiments.harness.stats import mark_all, paired_test, ranking, spread
 from experiments.provenance import cpu_legend, cpu_letters, entry_cpu, environment, portable_config
 
 __all__ = ["ARTEFACT", "write_table3"]
@@ -27,9 +28,10 @@ def write_table3(plan, rows, out: Path) -> list[Path]:
     methods run (the cache's union, the ``reference`` solver's included where it ran) and the paper's."""
     methods = list(dict.fromkeys(r.label for r in rows))
     table = _table3_rows(plan, rows, methods)
-    data = {"artefact": "table3", "environment": environment(), "rows": table,
+    across_lines, across = _across(table, methods)
+    data = {"artefact": "table3", "environment": environment(), "rows": table, "across_instances": across,
             "configs": {c.method.label: {**c.meta, "config": portable_config(c.meta["config"])} for c in plan.cells if c.meta}}
-    return [atomic_write_text(out / "table3.md", _table3_markdown(plan, table, methods)),
+    return [atomic_write_text(out / "table3.md", _table3_markdown(plan, table, methods) + across_lines),
             atomic_write_text(out / "table3.tex", _table3_tex(table, methods)), atomic_write_text(out / "table3.csv", _table3_csv(table, methods)),
             atomic_write_text(out / "table3.json", json.dumps(data, indent=1, default=str))]
 
@@ -92,6 +94,33 @@ def _table3_markdown(plan, table: list[dict], methods: list[str]) -> str:
         lines.append("| " + " | ".join(cells) + " |")
     lines += ["", cpu_legend(letter) + (" The letter after each time names its CPU." if len(letter) > 1 else "")]
     return "\n".join(lines) + "\n"
+
+
+def _across(table: list[dict], methods: list[str], baseline: str = "NSGA-II") -> tuple[str, dict]:
+    """The methods over the instances as paired samples of HV (each instance with its own reference point):
+    mean ± std, the Wilcoxon test against ``baseline`` (Holm over the methods), average ranks and Friedman's test
+    (markdown, and the raw numbers for the json)."""
+    hv = {m: {d["instance"]: d[m]["hv"] for d in table if "hv" in d[m]} for m in methods}
+    hv = {m: v for m, v in hv.items() if v}
+    if baseline not in hv:
+        return "", {}
+    tests = dict(zip([m for m in hv if m != baseline], mark_all(
+        [paired_test(m, baseline, "TSPLIB", hv[m], hv[baseline]) for m in hv if m != baseline])))
+    rank = ranking(hv)
+    lines = ["", f"## Over the {len(table)} instances (paired by instance)", "",
+             f"HV mean ± std over the instances each method solved; the paired Wilcoxon test against {baseline} "
+             f"(Holm over the methods; + / - / ≈ at α = 0.05, `n=k` alone: fewer than 5 pairs); the average rank by HV "
+             f"(1 = best) over the instances all of them solved.", "",
+             f"| method | HV | vs {baseline} | rank |", "|---|---|---|---|"]
+    for m, values in hv.items():
+        test = "baseline" if m == baseline else tests[m].cell()
+        rank_cell = f"{rank.ranks[m]:.2f}" if m in rank.ranks else ""
+        lines.append(f"| {m} | {spread(list(values.values())).cell()} | {test} | {rank_cell} |")
+    if rank.p is not None:
+        lines += ["", f"Friedman over {len(rank.methods)} methods on {rank.n} instances: p = {rank.p:.2g}."]
+    raw = {"baseline": baseline, "hv": {m: vars(spread(list(v.values()))) for m, v in hv.items()},
+           "tests": {m: vars(t) for m, t in tests.items()}, "ranks": rank.ranks, "friedman_p": rank.p}
+    return "\n".join(lines) + "\n", raw
 
 
 def _table3_tex(table: list[dict], methods: list[str]) -> str:

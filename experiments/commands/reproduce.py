@@ -114,7 +114,7 @@ def _report_cached(plans: list) -> int:
     for plan in plans:
         for cell in plan.cells:
             if cell.status is None:
-                held = sum(1 for key in cell.keys if key in plan.cached(cell))
+                held = len(plan.cached(cell).keys() & set(cell.keys))  # the shard read once per row
                 found += held
                 if not held:
                     empty.append(f"{plan.artefact.name} {cell.method.label} on {cell.set_name}")

@@ -16,6 +16,7 @@ import io
 import json
 import math
 from collections import defaultdict
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -25,9 +26,11 @@ from momtsp_env.atomic import atomic_write_text
 
 from experiments.provenance import cpu_legend, cpu_letters, entry_cpu, environment, portable_config
 from experiments.speed import normalised_seconds
-from experiments.harness.scores import Printed, Row, best_gap, best_known, collect, common_gap, paper_numbers
+from experiments.harness.comparison import TableStats, table_stats
+from experiments.harness.scores import Printed, Row, best_known, collect, common_gap, paper_numbers
+from experiments.harness.stats import ALPHA, MIN_PAIRED
 
-__all__ = ["write_artefact", "table_rows"]
+__all__ = ["write_artefact", "table_rows", "plan_stats", "stats_section", "csv_text"]
 
 def _seconds_by_cpu(row: Row) -> dict[str, list[float]]:
     """``row``'s seconds per CPU model they were measured on."""
@@ -63,15 +66,24 @@ def _time(seconds: float | None) -> str:
     return f"{seconds / 3600:.2f}h"
 
 
-def table_rows(plan, rows: list[Row], reference: dict | None) -> list[dict]:
-    """Aggregated dicts (one per row) with ours and the paper's numbers."""
+def plan_stats(plan, rows: list[Row]) -> TableStats:
+    """The statistics of ``plan``'s rows (:mod:`experiments.harness.comparison`): each row tested against what
+    its artefact names, ranked over the rows that solved every instance of the artefact's baseline."""
+    art = plan.artefact
+    bests = {set_name: best_known(plan.cache, set_name) for set_name in dict.fromkeys(r.set_name for r in rows)}
+    return table_stats(rows, bests, art.baselines_of, art.baseline)
+
+
+def table_rows(plan, rows: list[Row], reference: dict | None, stats: TableStats | None = None) -> list[dict]:
+    """Aggregated dicts (one per row) with ours and the paper's numbers, and the statistics of each row
+    (``stats``, computed here when not given)."""
     paper = paper_numbers()
     art = plan.artefact.name
     base_label = plan.artefact.baseline
     by_set: dict[str, dict[str, Row]] = defaultdict(dict)
     for row in rows:
         by_set[row.set_name][row.label] = row
-    bests = {set_name: best_known(plan.cache, set_name) for set_name in by_set}
+    stats = plan_stats(plan, rows) if stats is None else stats
     out = []
     method_of = {c.method.label: c.method for c in plan.cells}
     for row in rows:
@@ -80,7 +92,10 @@ def table_rows(plan, rows: list[Row], reference: dict | None) -> list[dict]:
         if row.n:
             d["hv"] = float(np.mean(row.hv)) if len(row.hv) else None
             d["gap_to_" + base_label.lower()] = common_gap(row, by_set[row.set_name].get(base_label))
-            d["gap_to_best"] = best_gap(row, bests[row.set_name])
+            row_stats = stats.rows.get((row.label, row.set_name))
+            if row_stats is not None:
+                d["gap_to_best"] = row_stats.gap_best.mean if row_stats.gap_best is not None else None
+                d.update(row_stats.fields())
             if reference and row.set_name in reference and len(row.hv):
                 exact = reference[row.set_name]
                 idx = [int(name.split("#")[1]) for name in row.names]
@@ -105,7 +120,70 @@ def table_rows(plan, rows: list[Row], reference: dict | None) -> list[dict]:
     return out
 
 
-def _markdown_tables(plan, table: list[dict], wall_s: float) -> str:
+def _pm(d: dict, key: str, spec: str) -> str:
+    """``mean ± std`` of ``d[key]`` (the mean alone where there is no spread)."""
+    mean, std = d.get(key), d.get(f"{key}_std")
+    if mean is None or not math.isfinite(mean):
+        return ""
+    if std is None or not math.isfinite(std):
+        return format(mean, spec)
+    return f"{format(mean, spec)} ± {format(std, spec)}"
+
+
+def _ci(d: dict, key: str, spec: str) -> str:
+    low, high = d.get(f"{key}_ci_low"), d.get(f"{key}_ci_high")
+    if low is None or not math.isfinite(low):
+        return ""
+    return f"[{format(low, spec)}, {format(high, spec)}]"
+
+
+#: what the statistics tables say under their header
+STATS_LEGEND = (f"Paired on the instances both rows solved; Δ = the median paired difference of HV (row - baseline); "
+                f"p = the two-sided Wilcoxon signed-rank test's, Holm-corrected over every test of this file; "
+                f"+ / - / ≈: the row's HV higher / lower / no difference shown at α = {ALPHA}; `n=k` alone: fewer than "
+                f"{MIN_PAIRED} pairs, no test. CI: 95 % bootstrap interval of the mean (HV) or of the Gap (Gap best). "
+                f"IGD+ and ε+: to the best-known front, objectives divided by the reference point (mean ± std). Rank: the "
+                f"average rank by HV (1 = best) over the ranked rows' common instances.")
+
+
+def stats_section(table: list[dict], stats: TableStats, set_name: str, rank_base: str,
+                  baselines_of: Callable[[str], tuple[str, ...]]) -> list[str]:
+    """The statistics table of one set's rows ``table`` (markdown lines): a column per position in
+    ``baselines_of(label)``, headed by the baseline where every row has the same one there (else each cell
+    names its own)."""
+    measured = [d for d in table if not d["status"] and d["instances"]]
+    per_row = {d["method"]: baselines_of(d["method"]) for d in measured}
+    width = max((len(b) for b in per_row.values()), default=0)
+    heads = []
+    for k in range(width):
+        names = {b[k] for b in per_row.values() if len(b) > k}
+        heads.append(f"vs {next(iter(names))}" if len(names) == 1 else "vs its baseline")
+    lines = [f"Statistics of {set_name} (how they are made: under the title)", "",
+             "| method | HV 95 % CI | Gap best 95 % CI | IGD+ | ε+ | " + " | ".join(heads) + " | rank |",
+             "|---|---|---|---|---|" + "---|" * width + "---|"]
+    for d in measured:
+        row = stats.rows.get((d["method"], set_name))
+        cells = []
+        for k in range(width):
+            bases = per_row[d["method"]]
+            base = bases[k] if len(bases) > k else None
+            text = ("baseline" if base == d["method"] else row.tests[base].cell() if row is not None and base in row.tests
+                    else "")
+            cells.append(f"{base}: {text}" if text and heads[k] == "vs its baseline" and text != "baseline" else text)
+        lines.append(f"| {d['method']} | {_ci(d, 'hv', '.4f')} | {_ci(d, 'gap_to_best', '.3f')} | {_pm(d, 'igd_plus', '.4f')} | "
+                     f"{_pm(d, 'eps_additive', '.4f')} | " + " | ".join(cells) + f" | {_fmt(d.get('rank'), '.2f')} |")
+    rank = stats.rankings.get(set_name)
+    if rank is not None and rank.methods:
+        friedman = ("no Friedman test (fewer than 3 rows or 5 instances)" if rank.p is None
+                    else f"Friedman χ² = {rank.statistic:.1f}, p = {rank.p:.2g}")
+        left = stats.unranked.get(set_name) or []
+        lines += ["", f"Ranks over {len(rank.methods)} rows on the {rank.n} instances all of them solved "
+                  f"(those of {rank_base}): {friedman}."
+                  + (f" Not ranked (they lack some of those instances): {', '.join(left)}." if left else "")]
+    return lines + [""]
+
+
+def _markdown_tables(plan, table: list[dict], wall_s: float, stats: TableStats) -> str:
     art = plan.artefact
     base = art.baseline.lower()
     lines = [f"# {art.title}", "",
@@ -119,7 +197,8 @@ def _markdown_tables(plan, table: list[dict], wall_s: float) -> str:
              f"solve's seconds times the speed index its worker measured; blank for solves made before the index, "
              f"the count in brackets where only some have one); n = instances measured / planned (the planned counts, each artefact's module in `experiments/artefacts/`, keep "
              f"each method's row within about an hour of one core of this machine: 100 per set for the cheap methods, "
-             f"fewer for the others).", ""]
+             f"fewer for the others). HV and Gap best: mean ± standard deviation over the instances measured.", "",
+             f"Statistics: {STATS_LEGEND}", ""]
     letter = cpu_letters(m for d in table for m in d.get("cpu", {}))
 
     def cpu_cell(counts: dict[str, int]) -> str:
@@ -141,11 +220,12 @@ def _markdown_tables(plan, table: list[dict], wall_s: float) -> str:
                 continue
             g = d.get(f"gap_to_{base}")
             lines.append(
-                f"| {d['method']} | {_fmt(d.get('hv'), '.4f', 'not run')} | {_fmt(g, '.2f')} | {_fmt(d.get('gap_to_best'), '.3f')} | "
+                f"| {d['method']} | {_pm(d, 'hv', '.4f') or 'not run'} | {_fmt(g, '.2f')} | {_pm(d, 'gap_to_best', '.3f')} | "
                 f"{_time(d.get('time_total_s'))} | {_fmt(d.get('time_per_instance_s'), '.2f')} | {_ref_cell(d)} | "
                 f"{d['instances']}/{d['planned']} | "
                 f"{cpu_cell(d.get('cpu', {}))} | {_fmt(d.get('paper_hv'), '.3f')} | {_fmt(d.get('paper_gap_pct'), '.2f')} | {_time(d.get('paper_time_s'))} |")
         lines.append("")
+        lines += stats_section(rows, stats, set_name, art.baseline, art.baselines_of)
     if letter:
         lines += [cpu_legend(letter), ""]
     mixed = [d for d in table if "time_per_instance_s_by_cpu" in d]
@@ -159,6 +239,14 @@ def _markdown_tables(plan, table: list[dict], wall_s: float) -> str:
         lines.append("")
     lines.append(f"Wall time of the run that wrote this file: {wall_s:.0f} s (0 when everything came from the cache).")
     return "\n".join(lines) + "\n"
+
+
+def _tex_marker(d: dict, bases: tuple[str, ...]) -> str:
+    """The row's test markers against its baselines as a superscript (``$^{+\\approx}$``), "" where none was made."""
+    marks = ["=" if b == d["method"] else d.get(f"vs {b}: marker") or "" for b in bases]
+    if not any(m in "+-≈" and m for m in marks):
+        return ""
+    return "$^{" + "".join({"+": "+", "-": "-", "≈": r"\approx", "=": r"\cdot"}.get(m, r"\circ") for m in marks) + "}$"
 
 
 def _tex(plan, table: list[dict]) -> str:
@@ -184,7 +272,8 @@ def _tex(plan, table: list[dict]) -> str:
             if d is None or d["status"] or not d["instances"]:
                 parts += ["--", "--", "--"]
             else:
-                parts += [_fmt(d.get("hv"), ".3f", "--"), _fmt(d.get(f"gap_to_{base}"), ".2f", "--") + r"\%", _time(d.get("time_total_s"))]
+                parts += [_fmt(d.get("hv"), ".3f", "--") + _tex_marker(d, art.baselines_of(label)),
+                          _fmt(d.get(f"gap_to_{base}"), ".2f", "--") + r"\%", _time(d.get("time_total_s"))]
         lines.append(esc(label) + " & " + " & ".join(parts) + r" \\")
     paper_rows = [label for label in labels if any("paper_hv" in cell.get((label, s), {}) for s in sets)]
     if paper_rows:
@@ -196,11 +285,15 @@ def _tex(plan, table: list[dict]) -> str:
                 parts += [_fmt(d.get("paper_hv"), ".3f", "--"), _fmt(d.get("paper_gap_pct"), ".2f", "--") + r"\%",
                           _time(d.get("paper_time_s")) or "--"]
             lines.append(esc(label) + " & " + " & ".join(parts) + r" \\")
-    lines += [r"\bottomrule", r"\end{tabular}"]
+    lines += [r"\bottomrule", r"\end{tabular}",
+              "% superscripts: the paired Wilcoxon test of HV against " + " and ".join(dict.fromkeys(
+                  b for label in labels for b in art.baselines_of(label))) + " (Holm over the table, alpha = 0.05): "
+              "+ higher, - lower, \\approx no difference shown, \\cdot the baseline itself, \\circ fewer than 5 pairs (no test)"]
     return "\n".join(lines) + "\n"
 
 
-def _csv(table: list[dict]) -> str:
+def csv_text(table: list[dict]) -> str:
+    """``table`` (dicts) as csv text; a dict value as ``key: value; ...``."""
     keys = list(dict.fromkeys(k for d in table for k in d))
     text = io.StringIO()
     writer = csv.DictWriter(text, fieldnames=keys)
@@ -210,7 +303,15 @@ def _csv(table: list[dict]) -> str:
     return text.getvalue()
 
 
-def _json(plan, rows: list[Row], table: list[dict], wall_s: float) -> str:
+def rankings_json(stats: TableStats) -> dict:
+    """Per set: the ranked rows, their common instances, average ranks, Friedman's statistic and p-value, the
+    Nemenyi p-values (rows x rows) and the rows left out."""
+    return {s: {"methods": r.methods, "instances": r.n, "ranks": r.ranks, "friedman_statistic": r.statistic,
+                "friedman_p": r.p, "nemenyi_p": None if r.nemenyi is None else r.nemenyi.tolist(),
+                "not_ranked": stats.unranked.get(s, [])} for s, r in stats.rankings.items()}
+
+
+def _json(plan, rows: list[Row], table: list[dict], wall_s: float, stats: TableStats) -> str:
     cells = {(c.method.label, c.set_name): c for c in plan.cells}
     per_instance = []
     for row in rows:
@@ -222,7 +323,7 @@ def _json(plan, rows: list[Row], table: list[dict], wall_s: float) -> str:
             item.update({k: e.info[k] for k in ("git_commit", "host", "cpu", "gpu") if k in e.info})
             per_instance.append(item)
     data = {"artefact": plan.artefact.name, "title": plan.artefact.title, "environment": environment(),
-            "wall_s": wall_s, "rows": table, "instances": per_instance}
+            "wall_s": wall_s, "rows": table, "rankings": rankings_json(stats), "instances": per_instance}
     return json.dumps(data, indent=1, default=str)
 
 
@@ -234,16 +335,17 @@ def write_artefact(plan, *, reference: dict | None = None, wall_s: float = 0.0) 
     rows = collect(plan)
     if art.write is not None:
         return art.write(plan, rows, out)
-    table = table_rows(plan, rows, reference)
-    markdown = _markdown_tables(plan, table, wall_s)
+    stats = plan_stats(plan, rows)
+    table = table_rows(plan, rows, reference, stats)
+    markdown = _markdown_tables(plan, table, wall_s, stats)
     extra: list[Path] = []
     if art.section is not None:
         extra, section = art.section(plan, rows, table, out)
         markdown += section
     return [
         atomic_write_text(out / f"{art.name}.md", markdown),
-        atomic_write_text(out / f"{art.name}.csv", _csv(table)),
+        atomic_write_text(out / f"{art.name}.csv", csv_text(table)),
         atomic_write_text(out / f"{art.name}.tex", _tex(plan, table)),
-        atomic_write_text(out / f"{art.name}.json", _json(plan, rows, table, wall_s)),
+        atomic_write_text(out / f"{art.name}.json", _json(plan, rows, table, wall_s, stats)),
         *extra,
     ]

@@ -88,6 +88,13 @@ class Artefact:
     """its own writer in place of the standard md/csv/tex/json tables; None: the standard tables"""
     section: Section | None = None
     """files and a markdown section added to the standard tables; None: nothing added"""
+    versus: Callable[[str], tuple[str, ...]] | None = None
+    """the rows a row (by label) is tested against (paired Wilcoxon on per-instance HV,
+    :mod:`experiments.harness.stats`); None: :attr:`baseline` alone"""
+
+    def baselines_of(self, label: str) -> tuple[str, ...]:
+        """The rows the row ``label`` is tested against."""
+        return self.versus(label) if self.versus is not None else (self.baseline,)
 
     def count(self, method: Method, set_name: str) -> int:
         value = self.counts.get(method.label, 100)

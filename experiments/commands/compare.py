@@ -1,0 +1,243 @@
+"""``momtsp compare``: any methods of a solve store or of run files, on the instances they share, against a
+baseline: mean ± std, bootstrap intervals, IGD+ and ε+, paired Wilcoxon tests with Holm's correction, ranks and
+Friedman's test (:mod:`experiments.harness.stats`), printed and written as md / csv / tex, with a
+critical-difference diagram per set and, with ``--eaf A B``, EAF difference plots.
+
+    momtsp compare --store results/paper/cache --list
+    momtsp compare --store results/paper/cache --sets N100A4 --methods nsga2 nsga3 camo --baseline nsga2
+    momtsp compare --runs momtsp_runs/mine_N20A2.npz momtsp_runs/nsga2_N20A2_*.npz --baseline nsga2 --eaf mine nsga2
+
+A store's method is a shard: its solver, with the config fields that tell it from the other shards of that
+solver (``nsga2 (time_limit=1.0)``; ``--list`` prints them); a run file's method is its solver, or its file name
+where two run files share one. Instances pair by name within a set (the part of the name before ``#``). The HV
+reference point: the paper's for a standard set, else the paper's rule over every compared front of the set;
+the best-known front of an instance: the non-dominated union of the compared fronts (a store's: of every front
+of that instance in the store).
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["add_arguments", "run", "rows_from_store", "rows_from_runs", "compare_rows"]
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--store", type=Path, default=None, help="a solve store (momtsp solve's or reproduce's cache)")
+    parser.add_argument("--runs", type=Path, nargs="+", default=[], help="run files written by momtsp solve")
+    parser.add_argument("--methods", nargs="+", default=None, help="method labels to compare (default: all found)")
+    parser.add_argument("--sets", nargs="+", default=None, help="instance sets (default: every set found)")
+    parser.add_argument("--baseline", default=None, help="the method every other is tested against (default: the first)")
+    parser.add_argument("--eaf", nargs=2, default=None, metavar=("A", "B"),
+                        help="also draw the EAF difference of methods A and B")
+    parser.add_argument("--out", type=Path, default=Path("momtsp_runs/compare"), help="folder for the files")
+    parser.add_argument("--list", action="store_true", help="print the methods and sets found, compare nothing")
+
+
+def _labels(metas: dict[str, dict]) -> dict[str, str]:
+    """Shard -> label: its solver, with the config fields (alphabetical) that differ from the solver's defaults and the
+    checkpoint's sha256 where it is not the default one; the shard's config id where that still repeats."""
+    from solvers import solver_config
+
+    from experiments.store import asdict_config, checkpoint_sha256
+
+    defaults: dict[str, tuple[dict, str | None]] = {}
+    out = {}
+    for shard, meta in metas.items():
+        solver = meta["solver"]
+        if solver not in defaults:
+            try:
+                config = asdict_config(solver_config(solver))
+                defaults[solver] = (config, checkpoint_sha256(config) if Path(config.get("checkpoint") or "").is_file() else None)
+            except ValueError:  # a solver this installation does not register: every field shown
+                defaults[solver] = ({}, None)
+        default, sha = defaults[solver]
+        fields = [f"{k}={v}" for k, v in sorted(meta["config"].items()) if k != "checkpoint" and default.get(k, object()) != v]
+        if meta.get("checkpoint_sha256") and meta["checkpoint_sha256"] != sha:
+            fields.append(f"checkpoint={meta['checkpoint_sha256'][:8]}")
+        out[shard] = f"{solver} ({', '.join(fields)})" if fields else solver
+    within = [(shard.split("__")[1], label) for shard, label in out.items()]  # (set, label): labels repeat across sets
+    repeated = {key for key in within if within.count(key) > 1}
+    return {shard: f"{label} [{shard.split('__')[-1]}]" if (shard.split("__")[1], label) in repeated else label
+            for shard, label in out.items()}
+
+
+def rows_from_store(root: Path, set_names: list[str] | None):
+    """``(rows, best)``: one :class:`~experiments.harness.scores.Row` per shard of the store (HV not yet
+    scored) and per set the best-known fronts (every front of the store)."""
+    from experiments.harness.scores import Row, best_known
+    from experiments.store import Store
+
+    store = Store(root)
+    shards = [s for s in store.shards() if set_names is None or s.set_name in set_names]
+    if not shards:
+        raise ValueError(f"--store {root}: no shard" + (f" of the sets {set_names}" if set_names else "") + " found")
+    metas = {str(s): store.meta(str(s)) for s in shards}
+    labels = _labels(metas)
+    rows = []
+    for s in shards:
+        entries = sorted(store.load(str(s)).values(), key=lambda e: e.instance)
+        rows.append(Row(labels[str(s)], s.set_name, None, entries, names=[e.instance for e in entries], planned=len(entries)))
+    return rows, {name: best_known(store, name) for name in dict.fromkeys(s.set_name for s in shards)}
+
+
+def rows_from_runs(paths: list[Path]):
+    """One :class:`~experiments.harness.scores.Row` per (run file, set) (HV not yet scored)."""
+    from experiments.harness.scores import Row
+    from experiments.run_files import load_run
+    from experiments.store import Entry
+
+    runs = [(p, load_run(p)) for p in paths]
+    solvers = [r.meta.get("method", p.stem) for p, r in runs]
+    rows = []
+    for (path, run), solver in zip(runs, solvers):
+        label = solver if solvers.count(solver) == 1 else path.stem
+        by_set: dict[str, list] = defaultdict(list)
+        for i, name in enumerate(run.names):
+            by_set[name.split("#")[0]].append(Entry(run.keys[i] if run.keys else name, name, i, float(run.seconds[i]),
+                                                    np.asarray(run.fronts[i])))
+        rows += [Row(label, s, None, entries, names=[e.instance for e in entries], planned=len(entries))
+                 for s, entries in by_set.items()]
+    return rows
+
+
+def _union_best(rows) -> dict[str, dict[str, np.ndarray]]:
+    """Per set and instance the non-dominated union of the rows' fronts."""
+    from momtsp_env import non_dominated
+
+    union: dict[str, dict[str, list]] = defaultdict(lambda: defaultdict(list))
+    for r in rows:
+        for e in r.entries:
+            union[r.set_name][e.instance].append(e.points)
+    return {s: {k: (p := np.concatenate(v))[non_dominated(p)] for k, v in names.items()} for s, names in union.items()}
+
+
+def compare_rows(rows, best: dict, baseline: str):
+    """Score ``rows`` (HV with each set's reference point), refuse the methods sharing fewer than 2 instances
+    with ``baseline``, and return ``(rows, table dicts, TableStats)``."""
+    from momtsp_env import normalized_hv, reference_point, standard_reference_point
+
+    from experiments.harness.comparison import table_stats
+
+    labels = list(dict.fromkeys(r.label for r in rows))
+    if baseline not in labels:
+        raise ValueError(f"--baseline {baseline!r} is not among the methods compared: {labels}")
+    for r in rows:
+        ref = standard_reference_point(r.set_name) or reference_point(
+            np.concatenate([e.points for o in rows if o.set_name == r.set_name for e in o.entries]))
+        r.hv = np.array([normalized_hv(e.points, ref) for e in r.entries])
+    base_names = {r.set_name: set(r.names) for r in rows if r.label == baseline}
+    few = sorted({f"{r.label} on {r.set_name} ({len(base_names.get(r.set_name, set()) & set(r.names))})" for r in rows
+                  if r.label != baseline and len(base_names.get(r.set_name, set()) & set(r.names)) < 2})
+    if few:
+        raise ValueError(f"these methods share fewer than 2 instances with the baseline {baseline!r} (shared in brackets): "
+                         + "; ".join(few))
+    stats = table_stats(rows, best, lambda label: (baseline,), baseline)
+    table = []
+    for r in rows:
+        d = {"method": r.label, "set": r.set_name, "status": None, "instances": r.n, "hv": float(np.mean(r.hv)),
+             "time_per_instance_s": float(r.seconds.mean())}
+        row_stats = stats.rows.get((r.label, r.set_name))
+        if row_stats is not None:
+            d["gap_to_best"] = row_stats.gap_best.mean if row_stats.gap_best is not None else None
+            d.update(row_stats.fields())
+        table.append(d)
+    return rows, table, stats
+
+
+def _markdown(table: list[dict], stats, baseline: str) -> str:
+    from experiments.harness.report import STATS_LEGEND, stats_section
+
+    lines = [f"# Comparison against {baseline}", "", f"Statistics: {STATS_LEGEND}", ""]
+    for s in dict.fromkeys(d["set"] for d in table):
+        rows = [d for d in table if d["set"] == s]
+        lines += [f"## {s}", "", "| method | n | HV mean ± std | Gap best % | s/inst |", "|---|---|---|---|---|"]
+        for d in rows:
+            gap = d.get("gap_to_best")
+            gap_cell = "" if gap is None else f"{gap:.3f} ± {d['gap_to_best_std']:.3f}"
+            std = d.get("hv_std")
+            hv_cell = f"{d['hv']:.4f}" + (f" ± {std:.4f}" if std is not None and np.isfinite(std) else "")
+            lines.append(f"| {d['method']} | {d['instances']} | {hv_cell} | {gap_cell} | {d['time_per_instance_s']:.2f} |")
+        lines += [""] + stats_section(rows, stats, s, baseline, lambda label: (baseline,))
+    return "\n".join(lines) + "\n"
+
+
+def _tex(table: list[dict], baseline: str) -> str:
+    """booktabs: method, HV mean ± std, the marker against ``baseline`` with its p-value, rank, per set."""
+    def esc(text: str) -> str:
+        return str(text).replace("%", r"\%").replace("_", r"\_").replace("&", r"\&")
+
+    lines = [r"\begin{tabular}{llcccc}", r"\toprule", r"Set & Method & $n$ & HV$\uparrow$ & vs " + esc(baseline)
+             + r" & Rank \\", r"\midrule"]
+    for d in table:
+        marker, p = d.get(f"vs {baseline}: marker", ""), d.get(f"vs {baseline}: p holm")
+        test = "--" if d["method"] == baseline else (f"{marker} ($p$={p:.2g})" if p is not None else f"$n$={d.get(f'vs {baseline}: n', 0)}")
+        std = d.get("hv_std")
+        hv = f"{d['hv']:.4f}" + (rf" $\pm$ {std:.4f}" if std is not None and np.isfinite(std) else "")
+        rank = d.get("rank")
+        test = test.replace("≈", r"$\approx$")
+        lines.append(f"{esc(d['set'])} & {esc(d['method'])} & {d['instances']} & {hv} & {test} & "
+                     f"{'--' if rank is None else f'{rank:.2f}'} \\\\")
+    return "\n".join(lines + [r"\bottomrule", r"\end{tabular}"]) + "\n"
+
+
+def _pictures(rows, stats, eaf: tuple[str, str] | None, out: Path) -> list[Path]:
+    from momtsp_env import standard_reference_point
+
+    from experiments.harness.stat_plots import cd_diagram, eaf_difference
+
+    files = []
+    for s, rank in stats.rankings.items():
+        if rank.nemenyi is not None:
+            files.append(cd_diagram(rank, out / f"cd_{s}.png", s))
+    if eaf is not None:
+        for s in dict.fromkeys(r.set_name for r in rows):
+            by = {r.label: {e.instance: e.points for e in r.entries} for r in rows if r.set_name == s}
+            if eaf[0] in by and eaf[1] in by:
+                names = [k for k in by[eaf[0]] if k in by[eaf[1]]]
+                ref = standard_reference_point(s) or np.concatenate([by[m][k] for m in eaf for k in names]).max(axis=0)
+                files.append(eaf_difference([by[eaf[0]][k] for k in names], [by[eaf[1]][k] for k in names], ref, eaf,
+                                            out / f"eaf_{s}.png", f"{eaf[0]} vs {eaf[1]}, {s}"))
+    return files
+
+
+def run(args: argparse.Namespace) -> int:
+    from momtsp_env.atomic import atomic_write_text
+
+    from experiments.harness.report import csv_text
+    from experiments.options import check_folder
+
+    if args.store is None and not args.runs:
+        raise ValueError("give --store DIR or --runs FILE ... (or both)")
+    rows, best = rows_from_store(args.store, args.sets) if args.store is not None else ([], {})
+    run_rows = [r for r in rows_from_runs(args.runs) if args.sets is None or r.set_name in args.sets]
+    rows += run_rows
+    if run_rows:
+        best = {**_union_best(run_rows + [r for r in rows if r.set_name in {x.set_name for x in run_rows}]), **best}
+    if args.list:
+        for r in sorted(rows, key=lambda r: (r.set_name, r.label)):
+            print(f"{r.set_name:<12} {r.n:>5} instances  {r.label}")
+        return 0
+    if args.methods is not None:
+        unknown = sorted(set(args.methods) - {r.label for r in rows})
+        if unknown:
+            raise ValueError(f"--methods {unknown} not found; --list prints the methods found")
+        rows = [r for r in rows if r.label in args.methods]
+    eaf = tuple(args.eaf) if args.eaf else None
+    if eaf is not None and any(m not in {r.label for r in rows} for m in eaf):
+        raise ValueError(f"--eaf {list(eaf)}: give two of the compared methods, {sorted({r.label for r in rows})}")
+    if not rows:
+        raise ValueError("nothing to compare: no method found" + (f" on the sets {args.sets}" if args.sets else ""))
+    baseline = args.baseline or rows[0].label
+    rows, table, stats = compare_rows(rows, best, baseline)
+    check_folder(args.out, "--out")
+    markdown = _markdown(table, stats, baseline)
+    print(markdown)
+    files = [atomic_write_text(args.out / "compare.md", markdown), atomic_write_text(args.out / "compare.csv", csv_text(table)),
+             atomic_write_text(args.out / "compare.tex", _tex(table, baseline)), *_pictures(rows, stats, eaf, args.out)]
+    print("wrote " + ", ".join(str(f) for f in files))
+    return 0

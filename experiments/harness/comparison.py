@@ -1,0 +1,120 @@
+"""The statistics of one table's rows (:class:`~experiments.harness.scores.Row`): per row its spread, its
+indicators to the best-known fronts and its paired tests against the baselines it is compared with; per
+instance set the Friedman test and average ranks. Every ``momtsp reproduce`` table, ``momtsp reproduce
+stats`` and ``momtsp compare`` read them (:mod:`experiments.harness.stats` computes them).
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from momtsp_env import REFERENCE_POINTS, normalized_hv
+
+from experiments.harness.scores import Row
+from experiments.harness.stats import Paired, Ranking, Spread, gap_spread, indicators, mark_all, paired_test, ranking, spread
+
+__all__ = ["RowStats", "TableStats", "table_stats", "samples", "ranked_rows"]
+
+
+@dataclass
+class RowStats:
+    """One row's statistics: HV and Gap to the best-known fronts (:class:`Spread`), IGD+ and additive epsilon
+    to them (means and spreads over the row's instances; None on sets without best-known fronts), and its
+    tests against each baseline (Holm-corrected over the table)."""
+
+    hv: Spread
+    gap_best: Spread | None = None
+    igd_plus: Spread | None = None
+    eps_additive: Spread | None = None
+    tests: dict[str, Paired] = field(default_factory=dict)
+    rank: float | None = None
+
+    def fields(self) -> dict:
+        """The raw numbers for the csv and json files."""
+        out = {"hv_std": self.hv.std, "hv_ci_low": self.hv.low, "hv_ci_high": self.hv.high}
+        for name, s in (("gap_to_best", self.gap_best), ("igd_plus", self.igd_plus), ("eps_additive", self.eps_additive)):
+            if s is not None:
+                if name != "gap_to_best":
+                    out[name] = s.mean
+                out.update({f"{name}_std": s.std, f"{name}_ci_low": s.low, f"{name}_ci_high": s.high})
+        for base, t in self.tests.items():
+            out.update({f"vs {base}: n": t.n, f"vs {base}: median diff": t.median_diff, f"vs {base}: p": t.p,
+                        f"vs {base}: p holm": t.p_holm, f"vs {base}: marker": t.marker, f"vs {base}": t.cell()})
+        if self.rank is not None:
+            out["rank"] = self.rank
+        return out
+
+
+@dataclass
+class TableStats:
+    """Per (label, set) its :class:`RowStats`; per set the :class:`Ranking` of its ranked rows and the rows
+    left out of it (they lack instances of the ranks' base row)."""
+
+    rows: dict[tuple[str, str], RowStats]
+    rankings: dict[str, Ranking]
+    unranked: dict[str, list[str]]
+
+
+def samples(rows: list[Row]) -> dict[str, dict[str, float]]:
+    """``{label: {instance name: HV}}`` of measured ``rows`` (one set's)."""
+    return {r.label: dict(zip(r.names, r.hv.tolist())) for r in rows if not r.status and r.n and len(r.hv)}
+
+
+def ranked_rows(rows: list[Row], base_label: str | None) -> tuple[list[Row], list[Row]]:
+    """Of one set's measured ``rows``, those that solved every instance of ``base_label``'s row (all of
+    them where it has none), and the others."""
+    measured = [r for r in rows if not r.status and r.n and len(r.hv)]
+    base = next((r for r in measured if r.label == base_label), None)
+    if base is None:
+        return measured, []
+    need = set(base.names)
+    keep = [r for r in measured if need <= set(r.names)]
+    return keep, [r for r in measured if r not in keep]
+
+
+def _indicator_spreads(row: Row, best: dict[str, np.ndarray]) -> tuple[Spread, Spread, Spread] | None:
+    """Gap, IGD+ and epsilon of ``row`` to the best-known fronts, on a standard set only (a scenario set's
+    instances carry their base set's names, whose best-known fronts solve the fresh problem, not the re-plan)."""
+    if row.set_name not in REFERENCE_POINTS or not all(name in best for name in row.names):
+        return None
+    ref = REFERENCE_POINTS[row.set_name]
+    best_hv = [normalized_hv(best[name], ref) for name in row.names]
+    ind = np.array([indicators(e.points, best[e.instance], ref) for e in row.entries])
+    return gap_spread(row.hv, best_hv), spread(ind[:, 0]), spread(ind[:, 1])
+
+
+def table_stats(rows: list[Row], bests: dict[str, dict[str, np.ndarray]],
+                versus: Callable[[str], tuple[str, ...]], rank_base: str | None) -> TableStats:
+    """The statistics of one table: ``rows`` (every set's), ``bests`` (set -> instance name -> best-known
+    front, empty where none), ``versus(label)`` the baselines each row is tested against (Holm's correction
+    over every test of the table; a row is not tested against itself); the ranks over the rows that solved
+    every instance of ``rank_base``'s row."""
+    by_set: dict[str, list[Row]] = defaultdict(list)
+    for r in rows:
+        by_set[r.set_name].append(r)
+    out: dict[tuple[str, str], RowStats] = {}
+    tests: list[tuple[tuple[str, str], str, Paired]] = []
+    rankings, unranked = {}, {}
+    for set_name, set_rows in by_set.items():
+        hv = samples(set_rows)
+        for r in set_rows:
+            if r.label not in hv:
+                continue
+            ind = _indicator_spreads(r, bests.get(set_name, {}))
+            stats = RowStats(spread(r.hv), *(ind or (None, None, None)))
+            out[(r.label, set_name)] = stats
+            for base in versus(r.label):
+                if base != r.label and base in hv:
+                    tests.append(((r.label, set_name), base, paired_test(r.label, base, set_name, hv[r.label], hv[base])))
+        keep, left = ranked_rows(set_rows, rank_base)
+        rankings[set_name] = ranking({r.label: hv[r.label] for r in keep})
+        unranked[set_name] = [r.label for r in left]
+        for label, rank in rankings[set_name].ranks.items():
+            out[(label, set_name)].rank = rank
+    for (key, base, _), marked in zip(tests, mark_all([t for _, _, t in tests])):
+        out[key].tests[base] = marked
+    return TableStats(out, rankings, unranked)

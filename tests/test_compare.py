@@ -1,0 +1,64 @@
+"""``momtsp compare``: methods of a store or of run files, on the instances they share, against a baseline."""
+
+from __future__ import annotations
+
+import csv
+
+import pytest
+import scipy.stats
+
+from experiments.cli import main
+from experiments.run_files import load_run
+
+FAST = ["--set", "n_gen=4", "pop_size=16"]
+PLAIN = "nsga2 (n_gen=4, pop_size=16)"
+NO_LS = "nsga2 (ls_prob=0.0, n_gen=4, pop_size=16)"
+
+
+@pytest.fixture(scope="module")
+def solved(tmp_path_factory):
+    """Two nsga2 configs on the first 6 N20A2 instances and a third on one, in one store, with their run files."""
+    root = tmp_path_factory.mktemp("compare")
+    store = root / "store"
+    for name, extra, limit in (("plain", [], 6), ("nols", ["ls_prob=0.0"], 6), ("one", ["ls_prob=0.5"], 1)):
+        argv = ["solve", "--method", "nsga2", "--dataset", "N20A2", "--limit", str(limit), *FAST, *extra,
+                "--store", str(store), "--out", str(root / f"{name}.npz")]
+        assert main(argv) == 0
+    return root
+
+
+def test_compare_a_store_against_a_baseline(solved, capsys):
+    out = solved / "out"
+    argv = ["compare", "--store", str(solved / "store"), "--methods", PLAIN, NO_LS, "--baseline", PLAIN,
+            "--eaf", NO_LS, PLAIN, "--out", str(out)]
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    assert "vs nsga2 (n_gen=4, pop_size=16)" in printed and "baseline" in printed
+    rows = {r["method"]: r for r in csv.DictReader((out / "compare.csv").open())}
+    plain, nols = load_run(solved / "plain.npz"), load_run(solved / "nols.npz")
+    expected = scipy.stats.wilcoxon(nols.hv, plain.hv).pvalue
+    assert float(rows[NO_LS][f"vs {PLAIN}: p"]) == pytest.approx(expected)
+    assert int(rows[NO_LS][f"vs {PLAIN}: n"]) == 6 and rows[NO_LS][f"vs {PLAIN}: marker"] in "+-≈"
+    assert float(rows[PLAIN]["hv"]) == pytest.approx(plain.hv.mean())
+    assert {p.name for p in out.iterdir()} >= {"compare.md", "compare.tex", "eaf_N20A2.png"}
+    assert r"\toprule" in (out / "compare.tex").read_text()
+
+
+def test_compare_refuses_methods_sharing_fewer_than_two_instances(solved, capsys):
+    argv = ["compare", "--store", str(solved / "store"), "--baseline", PLAIN, "--out", str(solved / "out2")]
+    with pytest.raises(SystemExit):
+        main(argv)
+    err = capsys.readouterr().err
+    assert "share fewer than 2 instances" in err and "ls_prob=0.5" in err and "(1)" in err
+
+
+def test_compare_run_files_and_bad_arguments(solved, capsys):
+    runs = [str(solved / "plain.npz"), str(solved / "nols.npz")]
+    assert main(["compare", "--runs", *runs, "--baseline", "plain", "--out", str(solved / "out3")]) == 0
+    assert "vs plain" in capsys.readouterr().out  # two runs of one solver: named by their files
+    for argv, message in ((["compare", "--runs", *runs, "--baseline", "mine"], "--baseline 'mine' is not among"),
+                          (["compare", "--runs", *runs, "--eaf", "plain", "theirs"], "give two of the compared methods"),
+                          (["compare"], "give --store DIR or --runs FILE")):
+        with pytest.raises(SystemExit):
+            main(argv + ["--out", str(solved / "out4")])
+        assert message in capsys.readouterr().err

@@ -1,0 +1,144 @@
+"""The comparison statistics (experiments.harness.stats, .comparison) and their pictures (.stat_plots)."""
+
+from __future__ import annotations
+
+import math
+
+import moocore
+import numpy as np
+import pytest
+import scipy.stats
+from hypothesis import given, settings, strategies as st
+
+from experiments.harness.comparison import table_stats
+from experiments.harness.scores import Row
+from experiments.harness.stat_plots import attainment, critical_difference, profile
+from experiments.harness.stats import (MIN_PAIRED, gap_spread, holm, indicators, mark_all, paired_test, ranking,
+                                       spread)
+from experiments.store import Entry
+
+RNG = np.random.default_rng(7)
+A = RNG.random(12)
+B = A + RNG.normal(0.02, 0.01, 12)
+
+
+def _named(values) -> dict[str, float]:
+    return {f"N20A2#{i}": float(v) for i, v in enumerate(values)}
+
+
+def test_wilcoxon_equals_scipy_on_fixed_data():
+    t = paired_test("a", "b", "N20A2", _named(A), _named(B))
+    assert t.n == 12
+    assert t.p == pytest.approx(scipy.stats.wilcoxon(A, B).pvalue)
+    assert t.median_diff == pytest.approx(float(np.median(A - B)))
+    marked = mark_all([t])[0]
+    assert marked.marker == "-" and marked.p_holm == pytest.approx(t.p)  # a's HV is lower: worse
+
+
+def test_holm_equals_its_definition():
+    p = [0.01, 0.04, 0.03, 0.005]
+    # sorted: 0.005 x 4, 0.01 x 3, 0.03 x 2, 0.04 x 1, each raised to the running maximum
+    assert holm(p) == pytest.approx([0.03, 0.06, 0.06, 0.02])
+
+
+def test_friedman_and_ranks_equal_scipy():
+    c = A - 0.05
+    r = ranking({"a": _named(A), "b": _named(B), "c": _named(c)})
+    expected = scipy.stats.friedmanchisquare(A, B, c)
+    assert r.n == 12 and r.statistic == pytest.approx(expected.statistic) and r.p == pytest.approx(expected.pvalue)
+    assert r.ranks == pytest.approx({"a": 2.0, "b": 1.0, "c": 3.0})  # b is best on every instance
+    assert r.nemenyi.shape == (3, 3)
+
+
+def test_identical_methods_and_ties_give_p_one_and_no_difference():
+    t = mark_all([paired_test("a", "a2", "N20A2", _named(A), _named(A))])[0]
+    assert t.p == 1.0 and t.marker == "≈"
+    same = ranking({"a": _named(A), "b": _named(A), "c": _named(A)})
+    assert same.p == 1.0 and same.ranks == pytest.approx({"a": 2.0, "b": 2.0, "c": 2.0})
+
+
+def test_too_few_pairs_print_their_n_and_no_marker():
+    few = {k: v for k, v in list(_named(A).items())[: MIN_PAIRED - 1]}
+    t = mark_all([paired_test("a", "b", "N20A2", few, _named(B))])[0]
+    assert t.p is None and t.p_holm is None and t.marker == "" and t.cell() == f"n={MIN_PAIRED - 1}"
+    assert ranking({"a": few, "b": _named(B), "c": _named(A)}).p is None
+
+
+def test_a_method_missing_some_instances_is_paired_on_the_rest():
+    part = {k: v for k, v in list(_named(A).items())[:8]}
+    t = paired_test("a", "b", "N20A2", part, _named(B))
+    assert t.n == 8 and t.p == pytest.approx(scipy.stats.wilcoxon(A[:8], B[:8]).pvalue)
+
+
+def test_spread_and_gap_intervals():
+    s = spread(A)
+    assert s.mean == pytest.approx(A.mean()) and s.std == pytest.approx(A.std(ddof=1))
+    assert s.low < s.mean < s.high
+    assert spread(A) == s  # seeded
+    g = gap_spread(A, B)
+    assert g.mean == pytest.approx(100 * (B.mean() - A.mean()) / B.mean())
+    assert g.low < g.mean < g.high
+    one = spread([0.5])
+    assert one.mean == 0.5 and math.isnan(one.std) and one.cell() == "0.5000"
+    assert spread([0.3, 0.3, 0.3]).low == 0.3
+    with pytest.raises(ValueError, match="positive best-known"):
+        gap_spread([0.1], [0.0])
+
+
+def test_indicators_equal_moocore_on_fixed_fronts():
+    front = np.array([[3.5, 5.5], [3.6, 4.1], [4.1, 3.2], [5.5, 1.5]])
+    best = np.array([[1, 6], [2, 5], [3, 4], [4, 3], [5, 2], [6, 1]], dtype=float)
+    igd, eps = indicators(front, best, (1.0, 1.0))
+    assert igd == pytest.approx(moocore.igd_plus(front, ref=best)) and eps == pytest.approx(2.5)
+    scaled = indicators(front * [2.0, 4.0], best * [2.0, 4.0], (2.0, 4.0))  # divided by the reference point first
+    assert scaled == pytest.approx((igd, eps))
+    assert indicators(best, best, (7.0, 6.0)) == pytest.approx((0.0, 0.0))
+
+
+def _brute(front: np.ndarray, best: np.ndarray) -> tuple[float, float]:
+    igd = np.mean([min(np.sqrt(np.sum(np.maximum(a - r, 0) ** 2)) for a in front) for r in best])
+    eps = max(min(max(a - r) for a in front) for r in best)
+    return float(igd), float(eps)
+
+
+fronts = st.lists(st.tuples(st.floats(0.01, 1.0), st.floats(0.01, 1.0)), min_size=1, max_size=6).map(np.array)
+
+
+@settings(max_examples=60, deadline=None)
+@given(fronts, fronts)
+def test_indicators_equal_their_definitions(front, best):
+    assert indicators(front, best, (1.0, 1.0)) == pytest.approx(_brute(front, best), abs=1e-12)
+
+
+def test_eaf_at_level_one_of_one_run_is_its_attained_set():
+    run = np.array([[1.0, 5.0], [2.0, 3.0], [2.5, 3.5], [4.0, 1.0]])  # (2.5, 3.5) is dominated
+    surface = attainment([run], 100.0)
+    assert sorted(map(tuple, surface)) == [(1.0, 5.0), (2.0, 3.0), (4.0, 1.0)]
+
+
+def test_performance_profile_and_critical_difference():
+    hv = {"a": {"i": 0.5, "j": 0.4}, "b": {"i": 0.25, "j": 0.4}}
+    rho = profile(hv, {"i": 0.5, "j": 0.5}, np.array([1.0, 1.5, 2.0]))
+    assert rho["a"].tolist() == [1.0, 1.0, 1.0] and rho["b"].tolist() == [0.5, 0.5, 1.0]
+    # Demšar (2006), Table 5: q_0.05 = 2.343 for 3 classifiers
+    assert critical_difference(3, 10) == pytest.approx(2.343 * math.sqrt(3 * 4 / 60), rel=1e-3)
+
+
+def _row(label: str, hv: np.ndarray, names: list[str] | None = None) -> Row:
+    names = names or [f"N20A2#{i}" for i in range(len(hv))]
+    entries = [Entry(str(i), n, i, 1.0, np.array([[3.0, 2.0]])) for i, n in enumerate(names)]
+    return Row(label, "N20A2", None, entries, np.asarray(hv), names, planned=len(hv))
+
+
+def test_table_stats_tests_each_row_against_its_baselines_with_holm_over_the_table():
+    rows = [_row("base", A), _row("better", B), _row("same", A), _row("part", A[:3], [f"N20A2#{i}" for i in range(3)])]
+    bests = {"N20A2": {f"N20A2#{i}": np.array([[2.0, 1.0]]) for i in range(12)}}
+    stats = table_stats(rows, bests, lambda label: ("base",), "base")
+    better = stats.rows[("better", "N20A2")]
+    raw = [paired_test(r, "base", "N20A2", _named(v), _named(A)).p for r, v in (("better", B), ("same", A))]
+    assert better.tests["base"].p_holm == pytest.approx(holm(raw)[0]) and better.tests["base"].marker == "+"
+    assert stats.rows[("same", "N20A2")].tests["base"].marker == "≈"
+    assert stats.rows[("part", "N20A2")].tests["base"].cell() == "n=3"
+    assert "base" not in stats.rows[("base", "N20A2")].tests  # not tested against itself
+    assert stats.unranked["N20A2"] == ["part"] and stats.rankings["N20A2"].ranks["better"] == 1.0
+    assert better.igd_plus is not None and better.gap_best.mean > 0

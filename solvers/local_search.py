@@ -605,10 +605,17 @@ def search_rows(X: np.ndarray, dist: np.ndarray, nbr: np.ndarray, n: int, n_agen
     read-only ``W`` say, would compile a second numba signature, about 40 s); ``W: (m, 2)`` or ``(2,)``
     (broadcast); ``origin``: ``(starts, offsets, base)``."""
     return local_search_population(
-        np.ascontiguousarray(X, dtype=np.int64), np.ascontiguousarray(dist, dtype=np.float64), nbr, int(n), int(n_agents),
+        _kernel_array(X, np.int64), _kernel_array(dist, np.float64), _kernel_array(nbr, np.int64), int(n), int(n_agents),
         np.array(np.broadcast_to(W, (len(X), 2)), dtype=np.float64),  # a writable copy
-        np.asarray(ideal, dtype=np.float64), np.asarray(scale, dtype=np.float64), int(kind), int(max_steps),
-        np.asarray(seeds, dtype=np.int64), *origin)
+        _kernel_array(ideal, np.float64), _kernel_array(scale, np.float64), int(kind), int(max_steps),
+        _kernel_array(seeds, np.int64), *(_kernel_array(a, a.dtype) for a in origin))
+
+
+def _kernel_array(a, dtype) -> np.ndarray:
+    """``a`` as the kernel takes it: C-contiguous ``dtype``, writable (a read-only array, a torch tensor's
+    buffer say, is another numba type: copied)."""
+    out = np.ascontiguousarray(a, dtype=dtype)
+    return out if out.flags.writeable else out.copy()
 
 
 def improve(

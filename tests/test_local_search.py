@@ -162,7 +162,7 @@ def test_neighbor_lists():
 
 
 def test_every_caller_reaches_the_kernel_with_one_signature():
-    """The MOEAs' mutation, MOGLS and ``improve`` (a read-only broadcast weight included) compile the local
+    """The MOEAs' mutation, MOGLS and ``improve`` (a read-only broadcast weight and read-only distances included) compile the local
     search once: a second numba signature costs about 40 s."""
     from solvers import get_solver
     from solvers.local_search import improve, local_search_population
@@ -173,4 +173,7 @@ def test_every_caller_reaches_the_kernel_with_one_signature():
     get_solver("mogls", n_iter=30, progress=False).solve(inst, seed=0)
     X = np.random.default_rng(0).permutation(16)[None]
     improve(X, inst.dist, np.broadcast_to(np.array([0.5, 0.5]), (1, 2)), seeds=np.array([0]))
-    assert len(local_search_population.signatures) == 1
+    frozen = inst.dist.copy()
+    frozen.flags.writeable = False  # as self-improvement's labels hand it over: read-only
+    improve(X, frozen, np.array([[0.5, 0.5]]), seeds=np.array([0]))
+    assert len(local_search_population.signatures) == 1, local_search_population.signatures

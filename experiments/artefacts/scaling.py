@@ -62,6 +62,13 @@ SCALING_COUNTS.update({m.label: {"N20A2": 5, "N50A3": 5, "N100A4": 5, "N200A4": 
                        for m in MOEAS + (Method("CAMO-LS", "camo-ls"),)})
 SCALING_COUNTS.update({"CAMO": {"N20A2": 5, "N50A3": 5, "N100A4": 5, "N200A4": 5, "N500A10": 1, "N1000A20": 1},
                        "MO-PARCO": {"N20A2": 5, "N50A3": 5, "N100A4": 5, "N200A4": 5, "N500A10": 0, "N1000A20": 0}})
+#: the equal-time verdicts the README states (NSGA-II against CAMO and CAMO-LS) need more than 3 instances: a
+#: two-sided Wilcoxon test cannot reach p < 0.05 below 6 pairs, nor after Holm's correction over the scaling
+#: table below about 11; 12 instances for those three under 1 s on every size, under 10 s from N100A4 on and
+#: under 60 s at N1000A20 (issue 42)
+DECIDED = {1.0: SCALING_SETS, 10.0: ("N100A4", "N200A4", "N500A10", "N1000A20"), 60.0: ("N1000A20",)}
+SCALING_COUNTS.update({f"{family} @ {t:g} s": {s: 12 if s in sets else 3 for s in SCALING_SETS}
+                       for family in ("NSGA-II", "CAMO", "CAMO-LS") for t, sets in DECIDED.items()})
 
 #: what each solver's seconds at its default budget must grow as with n (agents grow with n too: 2 .. 20)
 EXPECTED_EXPONENTS = {

@@ -40,9 +40,14 @@ def table4_cards(plan) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _versus(label: str) -> tuple[str, ...]:
+    """Each row is tested against the model trained on sampled sizes, as the paper compares them."""
+    return ("CAMO",)
+
+
 def _section(plan, rows, table, out: Path) -> tuple[list[Path], str]:
     return [], table4_cards(plan)
 
 
 ARTEFACT = Artefact("table4", "Sampled sizes vs fixed N100A4 training (the paper's Table IV)",
-                    ("N50A3", "N100A4", "N200A4"), METHODS, COUNTS, "Table IV", section=_section)
+                    ("N50A3", "N100A4", "N200A4"), METHODS, COUNTS, "Table IV", section=_section, versus=_versus)

@@ -74,3 +74,16 @@ def test_marl_clients(tmp_path):
     pytest.importorskip("supersuit")
     _run("experiments.scripts.marl_clients", "--clients", "supersuit", "--out", str(tmp_path / "m.md"))
     assert "| supersuit |" in (tmp_path / "m.md").read_text()
+
+
+def test_moea_budget_curves_resume_and_summarise(tmp_path):
+    from experiments.scripts.moea_budget import checkpoints, read_curves
+
+    assert checkpoints(4000) >= {1, 4000} and len(checkpoints(4000)) <= 41
+    argv = ("experiments.scripts.moea_budget", "--methods", "nsga2", "--sets", "N20A2", "--instances", "1",
+            "--scale", "0.05", "--store", str(tmp_path / "none"), "--out", str(tmp_path))
+    assert "nsga2_N20A2_0.csv: done" in _run(*argv)
+    rows = read_curves(tmp_path)
+    assert [r["generation"] for r in rows] == sorted(checkpoints(200)) and min(r["gap_best_pct"] for r in rows) == 0.0
+    assert "done" not in _run(*argv)  # the run's file exists: not made again
+    assert "| nsga2 | N20A2 | 1 |" in (tmp_path / "curves.md").read_text()

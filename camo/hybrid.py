@@ -20,7 +20,7 @@ import numpy as np
 from momtsp_env import Residual, uniform_preferences
 from solvers.base import Callback, Solver, prepare_once, tiny_instance
 from solvers.encoding import decode, encode
-from solvers.local_search import SCALARIZATIONS, improve
+from solvers.local_search import SCALARIZATIONS, improve, neighbor_lists
 
 from .anytime import anytime_decode
 from .solver import CAMOSolver, CAMOSolverConfig
@@ -84,12 +84,13 @@ class CAMOLSSolver(Solver):
         starts = problem.n if cfg.starts == 0 else min(cfg.starts, problem.n)
         rng = np.random.default_rng(seed)
         kinds = cfg.ls_scalarizations
+        nbr = neighbor_lists(problem.dist[:problem.n + 1, :problem.n + 1], cfg.ls_neighbors)  # once per solve
         if cfg.time_limit is None:
             base, _ = camo.solve_residual(problem)  # one route set per preference, in order (with CAMO's bar)
             X = np.stack([encode(routes, problem.n) for routes in base])
             seeds = {kind: rng.integers(0, 2**31 - 1, size=len(X)) for kind in kinds}
             improved = [decode(x, problem.n, problem.n_agents)
-                        for kind in kinds for x in self._search(problem, X, prefs, seeds[kind], kind)]
+                        for kind in kinds for x in self._search(problem, X, prefs, seeds[kind], kind, nbr)]
             return list(base) + improved, {"seconds": time.perf_counter() - start, "augment": cfg.augment}
         # under a limit: chunks of preferences decoded and searched at once, as many as fit
         seed_of = {kind: rng.integers(0, 2**31 - 1, size=len(prefs)) for kind in kinds}
@@ -97,14 +98,15 @@ class CAMOLSSolver(Solver):
         def search(chunk: list[int], found):
             X = np.stack([encode(routes, problem.n) for routes in found])
             return [decode(x, problem.n, problem.n_agents)
-                    for kind in kinds for x in self._search(problem, X, prefs[chunk], seed_of[kind][chunk], kind)]
+                    for kind in kinds for x in self._search(problem, X, prefs[chunk], seed_of[kind][chunk], kind, nbr)]
 
         _, base, improved, stats = anytime_decode(lambda p, k: camo.decode_problem(problem, p, k), prefs, starts,
                                                   cfg.time_limit, problem.objectives, extra=search)
         return list(base) + improved, {"seconds": time.perf_counter() - start, "augment": cfg.augment, **stats}
 
-    def _search(self, problem: Residual, X: np.ndarray, weights: np.ndarray, seeds: np.ndarray, kind: str) -> np.ndarray:
-        """The local search on the encodings ``X`` under each row's preference, on scalarisation ``kind``."""
-        cfg = self.config
-        return improve(X, None, weights, seeds=seeds, scalarization=kind, max_steps=cfg.ls_steps,
-                       neighbors=cfg.ls_neighbors, residual=problem)
+    def _search(self, problem: Residual, X: np.ndarray, weights: np.ndarray, seeds: np.ndarray, kind: str,
+                nbr: np.ndarray) -> np.ndarray:
+        """The local search on the encodings ``X`` under each row's preference, on scalarisation ``kind``
+        (``nbr``: the instance's neighbour table)."""
+        return improve(X, None, weights, seeds=seeds, scalarization=kind, max_steps=self.config.ls_steps,
+                       neighbors=nbr, residual=problem)

@@ -628,7 +628,7 @@ def improve(
     ideal: np.ndarray | None = None,
     scale: np.ndarray | None = None,
     max_steps: int = 30,
-    neighbors: int = 10,
+    neighbors: int | np.ndarray = 10,
     residual=None,
 ) -> np.ndarray:
     """The local search on every row of ``X: (m, n+A-1)`` (delimiter encodings), keyword form.
@@ -636,8 +636,10 @@ def improve(
     ``dist: (n+1, n+1)`` of a fresh plan, or ``residual`` (a :class:`momtsp_env.Residual`: its matrix,
     starts and offsets; ``dist`` is then ignored and may be None); ``weights: (m, 2)`` per row;
     ``scalarization`` "tchebycheff" or "weighted_sum" of ``(f - ideal) / scale`` (default ideal 0,
-    scale 1); at most ``max_steps`` improving moves per row; ``neighbors`` nearest neighbours per node
-    (granular moves); ``seeds: (m,)`` fix the scan orders. Returns the improved encodings ``(m, n+A-1)``.
+    scale 1); at most ``max_steps`` improving moves per row; ``neighbors``: the number of nearest neighbours
+    per node (granular moves), or their table ``(n+1, k)`` from :func:`neighbor_lists` (O(n^2) to make, 11 ms at
+    n = 1,000: a caller searching one instance many times makes it once); ``seeds: (m,)`` fix the scan orders.
+    Returns the improved encodings ``(m, n+A-1)``.
     """
     if scalarization not in SCALARIZATIONS:
         raise ValueError(f"scalarization must be one of {list(SCALARIZATIONS)}, got {scalarization!r}")
@@ -652,5 +654,11 @@ def improve(
         origin = residual_origin(residual)
     z = np.zeros(2) if ideal is None else ideal
     s = np.ones(2) if scale is None else scale
-    nbr = neighbor_lists(dist[:n + 1, :n + 1], neighbors)
+    if isinstance(neighbors, np.ndarray):
+        if neighbors.ndim != 2 or neighbors.shape[0] != n + 1:
+            raise ValueError(f"neighbors must be a (n+1, k) = ({n + 1}, k) table from neighbor_lists, got shape "
+                             f"{neighbors.shape}")
+        nbr = neighbors
+    else:
+        nbr = neighbor_lists(dist[:n + 1, :n + 1], neighbors)
     return search_rows(X, dist, nbr, n, n_agents, weights, z, s, SCALARIZATIONS[scalarization], max_steps, seeds, origin)

@@ -1,6 +1,7 @@
 """The MTSP operators: every delta equals the full recomputation, every move keeps feasibility."""
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -177,3 +178,18 @@ def test_every_caller_reaches_the_kernel_with_one_signature():
     frozen.flags.writeable = False  # as self-improvement's labels hand it over: read-only
     improve(X, frozen, np.array([[0.5, 0.5]]), seeds=np.array([0]))
     assert len(local_search_population.signatures) == 1, local_search_population.signatures
+
+
+def test_a_neighbour_table_made_once_gives_the_same_search_and_a_wrong_one_is_refused():
+    from momtsp_env import uniform
+    from solvers.local_search import improve, neighbor_lists
+
+    inst = uniform(30, 3, seed=4)
+    X = np.random.default_rng(1).permutation(32)[None].repeat(3, axis=0)
+    w = np.array([[0.2, 0.8], [0.5, 0.5], [0.9, 0.1]])
+    seeds = np.array([0, 1, 2])
+    table = neighbor_lists(inst.dist, 6)
+    assert np.array_equal(improve(X, inst.dist, w, seeds=seeds, neighbors=6),
+                          improve(X, inst.dist, w, seeds=seeds, neighbors=table))
+    with pytest.raises(ValueError, match=r"\(n\+1, k\) = \(31, k\)"):
+        improve(X, inst.dist, w, seeds=seeds, neighbors=table[:-1])

@@ -42,14 +42,22 @@ def _slug(text: str) -> str:
     return re.sub(r"[^a-z0-9]+", "-", text.lower()).strip("-")
 
 
-def _limit_ranking(rows: list[Row], limit: float):
-    """The ranking of scaling's rows under ``limit`` over every (set, instance) all of them solved."""
+def _limit_rankings(rows: list[Row], limit: float) -> list:
+    """The rankings of scaling's rows under ``limit`` over the (set, instance) pairs they share: every row's,
+    and, where some rows measured more instances, those rows' alone on their larger common set."""
     pooled: dict[str, dict[str, float]] = {}
     for r in rows:
         if r.label.endswith(f" @ {limit:g} s") and not r.status and r.n:
             family = r.label.split(" @ ")[0]
             pooled.setdefault(family, {}).update({f"{r.set_name}#{name}": hv for name, hv in zip(r.names, r.hv.tolist())})
-    return ranking(pooled)
+    if not pooled:
+        return []
+    out = [ranking(pooled)]
+    most = max(len(v) for v in pooled.values())
+    larger = {m: v for m, v in pooled.items() if len(v) == most}
+    if len(larger) < len(pooled) and len(larger) >= 2:
+        out.append(ranking(larger))
+    return out
 
 
 def _eaf_pair(plan, rows: list[Row], a: str, b: str, set_name: str, out: Path) -> tuple[Path | None, int]:
@@ -72,8 +80,9 @@ def write_stats(plan, rows: list[Row], out: Path) -> list[Path]:
     files: list[Path] = []
     lines = [f"# {plan.artefact.title}", "",
              f"Produced by `momtsp reproduce stats` from the cache in `{plan.cache.root}`. Ranks: by per-instance HV (1 = "
-             f"best, ties averaged) over the rows that solved every instance of CAMO-IA's row (Table I) or every (set, "
-             f"instance) of the limit (scaling); Friedman's test over them, Nemenyi's post-hoc test for the bars of the "
+             f"best, ties averaged) over the rows that solved every instance of CAMO-IA's row (Table I) or over the (set, "
+             f"instance) pairs the rows of a limit share (scaling: every row's, then the rows with the most instances "
+             f"alone, on theirs); Friedman's test over them, Nemenyi's post-hoc test for the bars of the "
              f"CD diagrams (α = 0.05, none drawn below {MIN_PAIRED} instances). Performance profiles: per instance a "
              f"row's cost is the best-known HV over its HV, its ratio that cost over the best row's; the curve is the "
              f"share of instances within τ. EAF differences: the instances of a set as runs, objectives divided by the "
@@ -99,13 +108,13 @@ def write_stats(plan, rows: list[Row], out: Path) -> list[Path]:
     lines += ["## Equal wall-clock limits (scaling)", "",
               "| limit | rows | (set, instance) pairs | Friedman p | average ranks |", "|---|---|---|---|---|"]
     for limit in SCALING_LIMITS:
-        rank = _limit_ranking(rows, limit)
-        if not rank.methods:
-            continue
-        order = ", ".join(f"{m} {r:.2f}" for m, r in sorted(rank.ranks.items(), key=lambda t: t[1]))
-        lines.append(f"| {limit:g} s | {len(rank.methods)} | {rank.n} | {'' if rank.p is None else f'{rank.p:.2g}'} | {order} |")
-        if rank.nemenyi is not None:
-            files.append(cd_diagram(rank, out / f"stats_cd_limit_{limit:g}s.png", f"Scaling at {limit:g} s per instance"))
+        for k, rank in enumerate(_limit_rankings(rows, limit)):
+            order = ", ".join(f"{m} {r:.2f}" for m, r in sorted(rank.ranks.items(), key=lambda t: t[1]))
+            lines.append(f"| {limit:g} s | {len(rank.methods)} | {rank.n} | {'' if rank.p is None else f'{rank.p:.2g}'} | "
+                         f"{order} |")
+            if rank.nemenyi is not None:
+                name = f"stats_cd_limit_{limit:g}s" + ("" if k == 0 else "_most")
+                files.append(cd_diagram(rank, out / f"{name}.png", f"Scaling at {limit:g} s per instance"))
     lines += [""] + [f"![CD {p.stem}]({p.name})" for p in files if p.stem.startswith("stats_cd_limit")] + [""]
     lines += ["## EAF differences", "", "| pair | set | instances | plot |", "|---|---|---|---|"]
     for a, b, sets in EAF_PAIRS:

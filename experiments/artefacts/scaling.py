@@ -309,9 +309,17 @@ def _ahead_section(sets: list[str], at: dict[tuple[str, str, float], tuple[float
     if ahead:
         s, t, family, hv, base = ahead[0]
         first = _test_cell(tests, f"{family} @ {t:g} s", s)
-        lines += [f"The smallest n (then limit) measured where the mean HV is ahead: **{s} at {t:g} s: {family} {hv:.4f} "
-                  f"against NSGA-II {base:.4f}** (paired test: {first}; a `+` decides it, `n=k` alone means too few "
-                  f"instances to decide).", "", "Every (set, limit) where one is ahead in the mean:", "",
+        decided = [a for a in ahead if _test_cell(tests, f"{a[2]} @ {a[1]:g} s", a[0]).startswith("+")]
+        lines += [f"The smallest n (then limit) measured where the mean HV is ahead: {s} at {t:g} s: {family} {hv:.4f} "
+                  f"against NSGA-II {base:.4f} (paired test: {first}; a `+` decides it, `≈` does not, `n=k` alone means "
+                  f"too few instances to test)."]
+        if decided:
+            s, t, family, hv, base = decided[0]
+            lines += ["", f"The smallest where the paired test decides it: **{s} at {t:g} s: {family} {hv:.4f} against "
+                          f"NSGA-II {base:.4f} ({_test_cell(tests, f'{family} @ {t:g} s', s)})**."]
+        else:
+            lines += ["", "At no (n, limit) does the paired test decide it."]
+        lines += ["", "Every (set, limit) where one is ahead in the mean:", "",
                   "| set | limit | method | HV | NSGA-II HV | paired test |", "|---|---|---|---|---|---|"]
         lines += [f"| {a} | {b:g} s | {c} | {d:.4f} | {e:.4f} | {_test_cell(tests, f'{c} @ {b:g} s', a)} |"
                   for a, b, c, d, e in ahead]

@@ -32,7 +32,7 @@ from momtsp_env import Residual, non_dominated
 from .array_moea import ArrayMOEAD, ArrayNSGA2, ArrayNSGA3
 from .base import Callback, Solver, prepare_once, tiny_instance
 from .encoding import decode, encode
-from .stop import Stop, stop_of, with_stop
+from .stop import BUDGETS, NO_GENERATION_CAP, Stop, stop_of, with_stop
 from .operators import (
     ArrayMating,
     CanonicalDuplicateElimination,
@@ -55,13 +55,18 @@ class MOEAConfig:
     RANGES: ClassVar[dict] = {
         "n_gen": (1, None), "time_limit": (1e-6, None), "crossover_prob": (0.0, 1.0), "inversion_prob": (0.0, 1.0),
         "ls_prob": (0.0, 1.0), "ls_steps": (0, None), "ls_neighbors": (1, None),
-        "ls_scalarization": ("weighted_sum", "tchebycheff"), "engine": ("array", "pymoo"),
+        "ls_scalarization": ("weighted_sum", "tchebycheff"), "engine": ("array", "pymoo"), "budget": BUDGETS,
     }
+    LATER_FIELDS: ClassVar[dict] = {"budget": "paper"}
+    """fields added after results were cached, with the value that computes as before (the store's keys)"""
 
     n_gen: int = 4000
     """generations (MOEA/D: sweeps over all subproblems); the paper's 4,000"""
     time_limit: float | None = None
     """wall-clock limit in seconds; the run stops after the generation that crosses it"""
+    budget: str = "paper"
+    """"paper": ``n_gen`` as it is; "scaled": ``n_gen`` up to 100 targets and in proportion to n beyond, or with
+    a ``time_limit`` the limit alone (:data:`solvers.stop.BUDGETS`)"""
     crossover_prob: float = 0.9
     """probability that a mating applies OX (else the parents are copied); Deb et al.'s 0.9"""
     inversion_prob: float = 1.0
@@ -270,11 +275,13 @@ class _MOEASolver(Solver):
             self.prepare()
         mtsp = MTSPProblem(problem)
         initial = (lambda: warm_start(problem, cfg.init, seed, self.name)) if cfg.init is not None else None
+        stop = stop_of(cfg, problem.n)
         if cfg.engine == "pymoo":
-            stepper = PymooStepper(lambda X0: self._algorithm(mtsp, X0, seed), mtsp, cfg.n_gen, seed, initial)
+            stepper = PymooStepper(lambda X0: self._algorithm(mtsp, X0, seed), mtsp, stop.generations or NO_GENERATION_CAP,
+                                   seed, initial)
         else:
             stepper = self._array_algorithm(mtsp, seed, initial)
-        X, info = run_generations(stepper, stop=stop_of(cfg), progress=cfg.progress, callback=callback,
+        X, info = run_generations(stepper, stop=stop, progress=cfg.progress, callback=callback,
                                   desc=f"{self.name} {problem.instance.name}".strip())
         return [decode(x, problem.n, problem.n_agents) for x in X], info
 

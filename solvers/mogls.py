@@ -27,7 +27,7 @@ from .encoding import decode
 from .local_search import SCALARIZATIONS, TCHEBYCHEFF, WEIGHTED_SUM
 from .array_moea import first_unique
 from .moea import PymooStepper, run_generations, warm_start, warm_up
-from .stop import stop_of
+from .stop import BUDGETS, NO_GENERATION_CAP, stop_of
 from .operators import MTSPProblem, OrderCrossover, random_weights
 
 __all__ = ["MOGLSConfig", "MOGLS", "MOGLSSolver"]
@@ -42,8 +42,10 @@ class MOGLSConfig:
     RANGES: ClassVar[dict] = {
         "pop_size": (2, None), "n_iter": (1, None), "ls_steps": (0, None), "elite_size": (2, None),
         "ls_neighbors": (1, None), "scalarization": ("weighted_sum", "tchebycheff", "mixed"),
-        "tchebycheff_share": (0.0, 1.0), "time_limit": (1e-6, None),
+        "tchebycheff_share": (0.0, 1.0), "time_limit": (1e-6, None), "budget": BUDGETS,
     }
+    LATER_FIELDS: ClassVar[dict] = {"budget": "paper"}
+    """fields added after results were cached, with the value that computes as before (the store's keys)"""
 
     pop_size: int = 140
     """size of the initial population and of the current set (the paper's 140)"""
@@ -63,6 +65,9 @@ class MOGLSConfig:
     """with "mixed", the share of iterations on Tchebycheff (chosen by measurement: results/moea/tuning.md)"""
     time_limit: float | None = None
     """wall-clock limit in seconds; the run stops after the iteration that crosses it"""
+    budget: str = "paper"
+    """"paper": ``n_iter`` as it is; "scaled": ``n_iter`` up to 100 targets and in proportion to n beyond, or with
+    a ``time_limit`` the limit alone (:data:`solvers.stop.BUDGETS`)"""
     init: str | None = None
     """warm start: the registry name of a solver whose front opens the initial population (the rest
     random), e.g. "camo"; its solve time counts toward ``time_limit``"""
@@ -161,8 +166,9 @@ class MOGLSSolver(Solver):
             self.prepare()
         mtsp = MTSPProblem(problem)
         initial = (lambda: warm_start(problem, cfg.init, seed, self.name)) if cfg.init is not None else None
+        stop = stop_of(cfg, problem.n)
         X, info = run_generations(
-            PymooStepper(lambda X0: MOGLS(cfg, X0), mtsp, cfg.n_iter, seed, initial), stop=stop_of(cfg),
+            PymooStepper(lambda X0: MOGLS(cfg, X0), mtsp, stop.generations or NO_GENERATION_CAP, seed, initial), stop=stop,
             progress=cfg.progress, callback=callback, desc=f"mogls {problem.instance.name}".strip(),
         )
         return [decode(x, problem.n, problem.n_agents) for x in X], info

@@ -15,7 +15,8 @@ import math
 import time
 from dataclasses import dataclass, field
 
-__all__ = ["Stop", "StopClock", "NO_GENERATION_CAP", "LIMIT_SLACK", "within_limit", "stop_of", "with_stop"]
+__all__ = ["Stop", "StopClock", "NO_GENERATION_CAP", "LIMIT_SLACK", "BUDGETS", "SCALED_FROM", "within_limit", "stop_of",
+           "with_stop"]
 
 #: a generation count no run reaches: the value of ``n_gen`` / ``n_iter`` that leaves ``time_limit`` alone
 #: to stop a run (the scaling artefact's timed rows; their cache keys hold this number)
@@ -23,6 +24,13 @@ NO_GENERATION_CAP = 10**9
 #: a run stops after the unit of work that crosses its limit, so its seconds may pass the limit by that unit:
 #: the tables count a run as within a limit up to this factor of it ("equal time")
 LIMIT_SLACK = 1.1
+#: the budgets an evolutionary config may name (its ``budget`` field): "paper", its generations field as it
+#: is (the paper's fixed counts; a ``time_limit`` caps them); "scaled", that count for up to
+#: :data:`SCALED_FROM` targets and in proportion to n beyond (generations per target held), or with a
+#: ``time_limit`` the limit alone (the time given is used, however few generations n needs)
+BUDGETS = ("paper", "scaled")
+#: the size up to which a "scaled" budget is the paper's count: the paper's largest training size
+SCALED_FROM = 100
 
 
 def within_limit(seconds: float, limit: float) -> bool:
@@ -79,11 +87,19 @@ class StopClock:
         return 0.0 if self.stop.seconds is None else max(0.0, self.elapsed() - self.stop.seconds)
 
 
-def stop_of(config) -> Stop:
-    """The :class:`Stop` of a solver config: its generations field (named by its class's ``GENERATIONS``,
-    e.g. ``"n_gen"``, ``"n_iter"``; none for a class without one) and its ``time_limit``."""
+def stop_of(config, n: int | None = None) -> Stop:
+    """The :class:`Stop` of a solver config on an instance of ``n`` targets: its generations field (named by its
+    class's ``GENERATIONS``, e.g. ``"n_gen"``, ``"n_iter"``; none for a class without one) and its
+    ``time_limit``, under its ``budget`` (:data:`BUDGETS`; "paper" where it has none)."""
     field_name = getattr(type(config), "GENERATIONS", None)
-    return Stop(getattr(config, field_name) if field_name else None, config.time_limit)
+    count = getattr(config, field_name) if field_name else None
+    if getattr(config, "budget", "paper") == "scaled":
+        if config.time_limit is not None:
+            return Stop(None, config.time_limit)
+        if n is None:
+            raise ValueError("a 'scaled' budget grows with the instance: stop_of needs its n")
+        count = math.ceil(count * max(1.0, n / SCALED_FROM))
+    return Stop(count, config.time_limit)
 
 
 def with_stop(config, stop: Stop):

@@ -194,3 +194,28 @@ def test_a_tiny_instance_is_the_fastest():
             solver.solve(uniform(n, 2, seed=0), seed=0)
             seconds[n] = time.perf_counter() - start
         assert seconds[1] < seconds[20] and seconds[3] < seconds[20], (name, seconds)
+
+
+def test_a_scaled_budget_grows_with_n_uses_a_time_limit_and_keeps_the_paper_keys():
+    from experiments.store import asdict_config, config_fingerprint
+    from momtsp_env import uniform
+    from solvers.stop import Stop, stop_of
+
+    scaled = solver_config("nsga2", n_gen=40, budget="scaled")
+    assert stop_of(scaled, 50) == Stop(40, None) and stop_of(scaled, 100) == Stop(40, None)
+    assert stop_of(scaled, 1000) == Stop(400, None) and stop_of(solver_config("mogls", budget="scaled"), 250) == Stop(25000)
+    assert stop_of(solver_config("nsga2", budget="scaled", time_limit=5.0), 1000) == Stop(None, 5.0)  # the limit alone
+    assert stop_of(solver_config("nsga2", n_gen=40, time_limit=5.0), 1000) == Stop(40, 5.0)  # "paper": the count caps
+    with pytest.raises(ValueError, match="needs its n"):
+        stop_of(scaled)
+    with pytest.raises(ValueError, match="budget"):
+        solver_config("nsga2", budget="huge")
+    paper = asdict_config(solver_config("nsga2"))  # the default budget leaves every cached solve's key as it was
+    assert config_fingerprint("nsga2", paper, None) == config_fingerprint(
+        "nsga2", {k: v for k, v in paper.items() if k != "budget"}, None)
+    assert config_fingerprint("nsga2", asdict_config(scaled), None) != config_fingerprint(
+        "nsga2", asdict_config(solver_config("nsga2", n_gen=40)), None)
+    inst = uniform(200, 4, seed=3)
+    for method, field in (("nsga2", "n_gen"), ("mogls", "n_iter")):
+        front = get_solver(method, **{field: 3}, budget="scaled", pop_size=20, progress=False).solve(inst, seed=0)
+        assert front.info["generations"] == 6  # 3 x 200 / 100

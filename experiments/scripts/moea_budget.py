@@ -36,6 +36,8 @@ from experiments.harness.plots import figure
 from experiments.harness.scores import best_known
 from experiments.store import Store
 
+#: the generations (iterations) per target of the summary's second table
+PER_TARGET = (2, 5, 10, 20, 40, 80, 200)
 FIELDS = ("method", "set", "instance", "n", "generation", "generations_per_target", "seconds", "hv", "gap_best_pct")
 
 
@@ -104,6 +106,18 @@ def summary(rows: list[dict]) -> str:
                 run = [r for r in mine if r["instance"] == name and r["generation"] <= m * paper]
                 if run and max(r["generation"] for r in mine if r["instance"] == name) >= m * paper:
                     at.append(max(run, key=lambda r: r["generation"]))
+            cells.append(f"{np.mean([r['gap_best_pct'] for r in at]):.2f} % ({np.mean([r['seconds'] for r in at]):.0f} s)"
+                         if len(at) == len(names) else "")
+        lines.append(f"| {key[0]} | {key[1]} | {len(names)} | " + " | ".join(cells) + " |")
+    lines += ["", "The same per target: mean Gap % at generations (MOGLS: iterations) per target", "",
+              "| method | set | instances | " + " | ".join(f"{g:g}" for g in PER_TARGET) + " |", "|---|---|---|" + "---|" * len(PER_TARGET)]
+    for key in dict.fromkeys((r["method"], r["set"]) for r in rows):
+        mine = [r for r in rows if (r["method"], r["set"]) == key]
+        names = sorted({r["instance"] for r in mine})
+        cells = []
+        for g in PER_TARGET:
+            at = [max((r for r in mine if r["instance"] == k and r["generations_per_target"] <= g), key=lambda r: r["generation"])
+                  for k in names if max(r["generations_per_target"] for r in mine if r["instance"] == k) >= g]
             cells.append(f"{np.mean([r['gap_best_pct'] for r in at]):.2f} % ({np.mean([r['seconds'] for r in at]):.0f} s)"
                          if len(at) == len(names) else "")
         lines.append(f"| {key[0]} | {key[1]} | {len(names)} | " + " | ".join(cells) + " |")

@@ -211,6 +211,10 @@ def distinct_solutions(n: int, n_agents: int, symmetric: bool, cap: int = 10**6)
     if not symmetric:
         count = math.perm(n + n_agents - 1, n)
         return float(count) if count <= cap else math.inf
+    if n >= 2 and math.factorial(min(n, 20)) // 2 > cap:
+        # one route through every target alone has n! / 2 orders, fewer than all: above the cap at once (the
+        # count below is O(n^2 A) big-integer sums, 11 s at N1000A20, paid in the first generation of a process)
+        return math.inf
     orders = [1, 1] + [math.factorial(m) // 2 for m in range(2, n + 1)]  # a block's orders, modulo reversal
     ways = [[0] * (n_agents + 1) for _ in range(n + 1)]  # ways[i][k]: the first i targets in k blocks
     ways[0][0] = 1

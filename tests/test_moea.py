@@ -1,5 +1,6 @@
 """The evolutionary solvers behind the one solver interface (tiny budgets)."""
 
+import math
 import time
 
 import numpy as np
@@ -185,6 +186,11 @@ def test_a_tiny_instance_is_the_fastest():
             X = np.array(list(itertools.permutations(range(n + a - 1))), dtype=np.int64)
             for symmetric in (True, False):
                 assert len(np.unique(canonical_hashes(X, n, symmetric))) == distinct_solutions(n, a, symmetric)
+    # where it is beyond the cap it says so at once: the full count at N1000A20 took 11 s, inside the first generation
+    assert distinct_solutions.__wrapped__(9, 3, True, 10**5) == math.inf  # 9! / 2 = 181,440 orders of one route
+    start = time.perf_counter()
+    assert distinct_solutions.__wrapped__(1000, 20, True) == math.inf
+    assert time.perf_counter() - start < 0.05
     for name in ("nsga2", "nsga3"):
         solver = get_solver(name, n_gen=20, progress=False)
         solver.prepare()

@@ -5,7 +5,7 @@ beyond it) by one command, resumable, on local workers or a Ray cluster.
                             [--out results/paper] [--dry-run] [--cached-only] [--methods LABEL ...]
                             [--sets NAME ...] [--set FIELD=VALUE ...] [--tsplib-dir DIR] [--fronts FILE]
 
-ARTEFACT is one of table1 table2 table3 table4 ablation routes learning anytime replan scaling, or all. The plan is every
+ARTEFACT is one of table1 table2 table3 table4 ablation routes learning anytime replan scaling stats, or all. The plan is every
 (method, instance set, instance) of the artefact (its module in :mod:`experiments.artefacts`); what the cache in
 ``OUT/cache`` already holds is not solved again, so a run that was killed resumes where it stopped
 and a rerun gives the same tables; ``--cached-only`` writes the tables from what the cache holds (each

@@ -155,8 +155,9 @@ class PymooStepper:
     ``make(X0)`` builds the algorithm once the warm start ``initial()`` (if any) is known, so that
     the warm start's time counts as the run's."""
 
-    def __init__(self, make, problem: MTSPProblem, n_gen: int, seed: int, initial=None) -> None:
-        self.make, self.problem, self.n_gen, self.seed, self.initial = make, problem, n_gen, seed, initial
+    def __init__(self, make, problem: MTSPProblem, stop: Stop, seed: int, initial=None) -> None:
+        self.make, self.problem, self.seed, self.initial = make, problem, seed, initial
+        self.n_gen = stop.generations or NO_GENERATION_CAP  # pymoo's own termination; the loop checks the time
 
     def initialize(self) -> None:
         self.algorithm = self.make(self.initial() if self.initial is not None else None)
@@ -277,8 +278,7 @@ class _MOEASolver(Solver):
         initial = (lambda: warm_start(problem, cfg.init, seed, self.name)) if cfg.init is not None else None
         stop = stop_of(cfg, problem.n)
         if cfg.engine == "pymoo":
-            stepper = PymooStepper(lambda X0: self._algorithm(mtsp, X0, seed), mtsp, stop.generations or NO_GENERATION_CAP,
-                                   seed, initial)
+            stepper = PymooStepper(lambda X0: self._algorithm(mtsp, X0, seed), mtsp, stop, seed, initial)
         else:
             stepper = self._array_algorithm(mtsp, seed, initial)
         X, info = run_generations(stepper, stop=stop, progress=cfg.progress, callback=callback,

@@ -27,7 +27,7 @@ from .encoding import decode
 from .local_search import SCALARIZATIONS, TCHEBYCHEFF, WEIGHTED_SUM
 from .array_moea import first_unique
 from .moea import PymooStepper, run_generations, warm_start, warm_up
-from .stop import BUDGETS, NO_GENERATION_CAP, stop_of
+from .stop import BUDGETS, stop_of
 from .operators import MTSPProblem, OrderCrossover, random_weights
 
 __all__ = ["MOGLSConfig", "MOGLS", "MOGLSSolver"]
@@ -168,7 +168,7 @@ class MOGLSSolver(Solver):
         initial = (lambda: warm_start(problem, cfg.init, seed, self.name)) if cfg.init is not None else None
         stop = stop_of(cfg, problem.n)
         X, info = run_generations(
-            PymooStepper(lambda X0: MOGLS(cfg, X0), mtsp, stop.generations or NO_GENERATION_CAP, seed, initial), stop=stop,
+            PymooStepper(lambda X0: MOGLS(cfg, X0), mtsp, stop, seed, initial), stop=stop,
             progress=cfg.progress, callback=callback, desc=f"mogls {problem.instance.name}".strip(),
         )
         return [decode(x, problem.n, problem.n_agents) for x in X], info

@@ -22,7 +22,7 @@ from solvers.stop import NO_GENERATION_CAP, within_limit
 
 from experiments.artefacts.methods import EXACT, MOEAS, REFERENCE, versus_nsga2_at_its_limit
 from experiments.harness.plots import figure, hv_time_axes
-from experiments.harness.scores import Row, best_gap, best_known
+from experiments.harness.scores import Row
 from experiments.harness.spec import Artefact, Method
 from experiments.speed import normalised_seconds
 
@@ -185,11 +185,10 @@ def write_scaling(plan, rows: list[Row], table, out: Path) -> tuple[list[Path], 
         limit = _limit(r.label)
         if limit is not None:
             at[(r.set_name, _family(r.label), limit)] = (float(r.hv.mean()), float(r.seconds.mean()))
-    bests = {s: best_known(plan.cache, s) for s in sets}
     seconds, curves = _seconds_section(sets, by_label, solver_of)
     tests = {(d["method"], d["set"]): d for d in table}
-    text = (seconds + _memory_section(sets, by_label, measured) + _hv_section(sets, measured, bests, tests)
-            + _best_section(sets, measured, bests) + _ahead_section(sets, at, tests))
+    text = (seconds + _memory_section(sets, by_label, measured) + _hv_section(sets, measured, tests)
+            + _best_section(sets, measured, tests) + _ahead_section(sets, at, tests))
     files = [_time_figure(curves, out / "scaling_time.png"), _hv_figure(measured, sets, out / "scaling_hv.png")]
     return files, "\n".join(text) + "\n"
 
@@ -250,11 +249,16 @@ def _memory_section(sets: list[str], by_label: dict[str, dict[str, Row]], measur
 
 def _test_cell(tests: dict, label: str, set_name: str) -> str:
     """The row's paired test against NSGA-II under its limit (``experiments.harness.stats``), as the tables print it."""
-    base = f"NSGA-II @ {label.split(' @ ')[1]}" if " @ " in label else "NSGA-II"
-    return tests.get((label, set_name), {}).get(f"vs {base}", "")
+    return tests.get((label, set_name), {}).get(f"vs {versus_nsga2_at_its_limit(label)[0]}", "")
 
 
-def _hv_section(sets: list[str], measured: list[Row], bests: dict, tests: dict) -> list[str]:
+def _gap_cell(tests: dict, label: str, set_name: str) -> str:
+    """The row's Gap % to the best-known fronts from the table's dicts (blank where it has none)."""
+    g = tests.get((label, set_name), {}).get("gap_to_best")
+    return "" if g is None else f"{g:.2f}"
+
+
+def _hv_section(sets: list[str], measured: list[Row], tests: dict) -> list[str]:
     """HV under each wall-clock limit, per size (markdown lines); ``tests``: the table's dicts by (label, set)."""
     families = list(dict.fromkeys(_family(r.label) for r in measured if _limit(r.label) is not None))
     lines = ["", "## HV under equal wall-clock limits per instance", "",
@@ -273,17 +277,17 @@ def _hv_section(sets: list[str], measured: list[Row], bests: dict, tests: dict) 
                 if row is None:
                     parts.append("")
                     continue
-                g = best_gap(row, bests[s])
+                g = _gap_cell(tests, row.label, s)
                 std = f" ± {row.hv.std(ddof=1):.4f}" if row.n > 1 else ""
                 test = "" if family == "NSGA-II" else f", vs NSGA-II: {_test_cell(tests, row.label, s)}"
-                parts.append(f"{row.hv.mean():.4f}{std} ({row.seconds.mean():.1f} s, {'' if g is None else f'{g:.2f} %'}, "
+                parts.append(f"{row.hv.mean():.4f}{std} ({row.seconds.mean():.1f} s, {g + ' %' if g else ''}, "
                              f"n={row.n}{test})")
             lines.append(f"| {family} | " + " | ".join(parts) + " |")
         lines.append("")
     return lines
 
 
-def _best_section(sets: list[str], measured: list[Row], bests: dict) -> list[str]:
+def _best_section(sets: list[str], measured: list[Row], tests: dict) -> list[str]:
     """The best row within 60 s per instance, per size (markdown lines)."""
     tenfold = {s: next((r.n for r in measured if r.set_name == s and r.label == "NSGA-II x10"), 0) for s in sets}
     lines = ["## The best method within 60 s per instance", "",
@@ -294,9 +298,8 @@ def _best_section(sets: list[str], measured: list[Row], bests: dict) -> list[str
     for s in sets:
         row = best_within(measured, s, 60.0)
         if row is not None:
-            g = best_gap(row, bests[s])
             lines.append(f"| {s} | {row.label} | {row.hv.mean():.4f} | {row.seconds.mean():.1f} | "
-                         f"{'' if g is None else f'{g:.2f}'} | {tenfold[s]} |")
+                         f"{_gap_cell(tests, row.label, s)} | {tenfold[s]} |")
     lines.append("")
     return lines
 

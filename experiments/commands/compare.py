@@ -150,18 +150,15 @@ def compare_rows(rows, best: dict, baseline: str):
 
 
 def _markdown(table: list[dict], stats, baseline: str) -> str:
-    from experiments.harness.report import STATS_LEGEND, stats_section
+    from experiments.harness.report import STATS_LEGEND, pm_cell, stats_section
 
     lines = [f"# Comparison against {baseline}", "", f"Statistics: {STATS_LEGEND}", ""]
     for s in dict.fromkeys(d["set"] for d in table):
         rows = [d for d in table if d["set"] == s]
         lines += [f"## {s}", "", "| method | n | HV mean ± std | Gap best % | s/inst |", "|---|---|---|---|---|"]
         for d in rows:
-            gap = d.get("gap_to_best")
-            gap_cell = "" if gap is None else f"{gap:.3f} ± {d['gap_to_best_std']:.3f}"
-            std = d.get("hv_std")
-            hv_cell = f"{d['hv']:.4f}" + (f" ± {std:.4f}" if std is not None and np.isfinite(std) else "")
-            lines.append(f"| {d['method']} | {d['instances']} | {hv_cell} | {gap_cell} | {d['time_per_instance_s']:.2f} |")
+            lines.append(f"| {d['method']} | {d['instances']} | {pm_cell(d, 'hv', '.4f')} | {pm_cell(d, 'gap_to_best', '.3f')} | "
+                         f"{d['time_per_instance_s']:.2f} |")
         lines += [""] + stats_section(rows, stats, s, baseline, lambda label: (baseline,))
     return "\n".join(lines) + "\n"
 
@@ -216,8 +213,9 @@ def run(args: argparse.Namespace) -> int:
     rows, best = rows_from_store(args.store, args.sets) if args.store is not None else ([], {})
     run_rows = [r for r in rows_from_runs(args.runs) if args.sets is None or r.set_name in args.sets]
     rows += run_rows
-    if run_rows:
-        best = {**_union_best(run_rows + [r for r in rows if r.set_name in {x.set_name for x in run_rows}]), **best}
+    if run_rows:  # a set a run file holds: the union of every compared front of it (a store's sets: the store's)
+        run_sets = {r.set_name for r in run_rows}
+        best = {**_union_best([r for r in rows if r.set_name in run_sets]), **best}
     if args.list:
         for r in sorted(rows, key=lambda r: (r.set_name, r.label)):
             print(f"{r.set_name:<12} {r.n:>5} instances  {r.label}")

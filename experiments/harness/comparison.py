@@ -72,8 +72,8 @@ def ranked_rows(rows: list[Row], base_label: str | None) -> tuple[list[Row], lis
     if base is None:
         return measured, []
     need = set(base.names)
-    keep = [r for r in measured if need <= set(r.names)]
-    return keep, [r for r in measured if r not in keep]
+    covers = [need <= set(r.names) for r in measured]
+    return [r for r, c in zip(measured, covers) if c], [r for r, c in zip(measured, covers) if not c]
 
 
 def _indicator_spreads(row: Row, best: dict[str, np.ndarray]) -> tuple[Spread, Spread, Spread] | None:

@@ -30,7 +30,7 @@ from experiments.harness.comparison import TableStats, table_stats
 from experiments.harness.scores import Printed, Row, best_known, collect, common_gap, paper_numbers
 from experiments.harness.stats import ALPHA, MIN_PAIRED
 
-__all__ = ["write_artefact", "table_rows", "plan_stats", "stats_section", "csv_text"]
+__all__ = ["write_artefact", "table_rows", "plan_stats", "stats_section", "csv_text", "pm_cell"]
 
 def _seconds_by_cpu(row: Row) -> dict[str, list[float]]:
     """``row``'s seconds per CPU model they were measured on."""
@@ -120,7 +120,7 @@ def table_rows(plan, rows: list[Row], reference: dict | None, stats: TableStats 
     return out
 
 
-def _pm(d: dict, key: str, spec: str) -> str:
+def pm_cell(d: dict, key: str, spec: str) -> str:
     """``mean ± std`` of ``d[key]`` (the mean alone where there is no spread)."""
     mean, std = d.get(key), d.get(f"{key}_std")
     if mean is None or not math.isfinite(mean):
@@ -170,8 +170,8 @@ def stats_section(table: list[dict], stats: TableStats, set_name: str, rank_base
             text = ("baseline" if base == d["method"] else row.tests[base].cell() if row is not None and base in row.tests
                     else "")
             cells.append(f"{base}: {text}" if text and heads[k] == "vs its baseline" and text != "baseline" else text)
-        lines.append(f"| {d['method']} | {_ci(d, 'hv', '.4f')} | {_ci(d, 'gap_to_best', '.3f')} | {_pm(d, 'igd_plus', '.4f')} | "
-                     f"{_pm(d, 'eps_additive', '.4f')} | " + " | ".join(cells) + f" | {_fmt(d.get('rank'), '.2f')} |")
+        lines.append(f"| {d['method']} | {_ci(d, 'hv', '.4f')} | {_ci(d, 'gap_to_best', '.3f')} | {pm_cell(d, 'igd_plus', '.4f')} | "
+                     f"{pm_cell(d, 'eps_additive', '.4f')} | " + " | ".join(cells) + f" | {_fmt(d.get('rank'), '.2f')} |")
     rank = stats.rankings.get(set_name)
     if rank is not None and rank.methods:
         friedman = ("no Friedman test (fewer than 3 rows or 5 instances)" if rank.p is None
@@ -220,7 +220,7 @@ def _markdown_tables(plan, table: list[dict], wall_s: float, stats: TableStats) 
                 continue
             g = d.get(f"gap_to_{base}")
             lines.append(
-                f"| {d['method']} | {_pm(d, 'hv', '.4f') or 'not run'} | {_fmt(g, '.2f')} | {_pm(d, 'gap_to_best', '.3f')} | "
+                f"| {d['method']} | {pm_cell(d, 'hv', '.4f') or 'not run'} | {_fmt(g, '.2f')} | {pm_cell(d, 'gap_to_best', '.3f')} | "
                 f"{_time(d.get('time_total_s'))} | {_fmt(d.get('time_per_instance_s'), '.2f')} | {_ref_cell(d)} | "
                 f"{d['instances']}/{d['planned']} | "
                 f"{cpu_cell(d.get('cpu', {}))} | {_fmt(d.get('paper_hv'), '.3f')} | {_fmt(d.get('paper_gap_pct'), '.2f')} | {_time(d.get('paper_time_s'))} |")

@@ -13,11 +13,11 @@ from pathlib import Path
 
 import numpy as np
 
-from momtsp_env import REFERENCE_POINTS, gap, non_dominated, normalized_hv, reference_point, standard_reference_point
+from momtsp_env import gap, non_dominated, normalized_hv, reference_point, standard_reference_point
 
 from experiments.store import Entry
 
-__all__ = ["Row", "Printed", "paper_numbers", "collect", "best_known", "tsplib_reference_point", "common_gap", "best_gap"]
+__all__ = ["Row", "Printed", "paper_numbers", "collect", "best_known", "tsplib_reference_point", "common_gap"]
 
 
 #: the paper's own numbers, transcribed once with their table of origin
@@ -116,14 +116,3 @@ def common_gap(row: Row, base: Row | None) -> float | None:
     if not common:
         return None
     return gap(float(np.mean([own[k] for k in common])), float(np.mean([theirs[k] for k in common])))
-
-
-def best_gap(row: Row, best: dict[str, np.ndarray]) -> float | None:
-    """The Gap of ``row`` to the best-known fronts ``best`` (by instance name), on a standard set only: a
-    scenario set's instances carry their base set's names, whose best-known fronts solve the fresh problem,
-    not the re-plan (so scenario rows get no Gap best, though :func:`collect` scores their HV)."""
-    if not row.n or row.set_name not in REFERENCE_POINTS:
-        return None
-    ref = REFERENCE_POINTS[row.set_name]
-    best_hv = [normalized_hv(best[name], ref) for name in row.names]
-    return gap(float(np.mean(row.hv)), float(np.mean(best_hv)))

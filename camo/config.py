@@ -14,7 +14,7 @@ VALIDATION = (("N20A2", 20, 2, 7001), ("N50A3", 50, 3, 7002), ("N100A4", 100, 4,
 #: training modes of :class:`TrainConfig`
 MODES = ("reinforce", "self-improve")
 #: start protocols of :class:`TrainConfig` (``first``)
-FIRST_RULES = ("depot", "rotate")
+FIRST_RULES = ("depot", "sample", "rotate")
 #: the sets a run validates on when its stored config predates ``TrainConfig.val_sets``
 _LEGACY_VAL_SETS = ("N20A2", "N50A3")
 
@@ -112,8 +112,10 @@ class TrainConfig:
     """K, POMO rollouts per instance; 0 = n (the paper)."""
     first: str = "depot"
     """the start protocol: "depot" (the paper's: every rollout leaves the depot, agent 0's first target
-    forced to K different targets); "rotate" (the calibration's control against POMO, one agent only:
-    each of the n + 1 nodes made the depot once, one free rollout from each, the baseline their mean)."""
+    forced to K different targets); "sample" (every rollout leaves the depot, none forced: K free rollouts
+    of one encoding, the baseline their mean; any agent count); "rotate" (the calibration's control against
+    POMO, one agent only: each of the n + 1 nodes made the depot once, one free rollout from each, the
+    baseline their mean)."""
     preference: tuple[float, float] | None = None
     """REINFORCE: one fixed preference (w_total, w_makespan) for every step, normalised to sum 1 (the
     calibration's makespan task: (0, 1)); None = a preference lam ~ U[0, 1]^2 per step (the paper)."""

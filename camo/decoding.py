@@ -46,6 +46,18 @@ def select_actions(logits: Tensor, uniform: Tensor | None) -> Tensor:
     return torch.minimum(pick, last)
 
 
+def rollout_count(first_nodes: Tensor | None, uniforms: Tensor | None, forced: Tensor | None) -> int:
+    """K, the rollouts per encoded row of both decoders: one per forced first node ``first_nodes: (B, K)``;
+    without them, free rollouts: as many as ``uniforms: (B, K, ...)`` (sampling) or ``forced: (B, K, ...)``
+    (teacher forcing) hold, one when greedy."""
+    if first_nodes is not None:
+        return first_nodes.shape[1]
+    for t in (uniforms, forced):
+        if t is not None:
+            return t.shape[1]
+    return 1
+
+
 def check_decoding_inputs(b: int, k: int, a: int, n_nodes: int, draws: int, uniforms: Tensor | None,
                           forced: Tensor | None, forced_tail: tuple[int, ...]) -> None:
     """Refuse ``uniforms`` other than ``(B, K, T >= n + A, draws)`` and ``forced`` other than

@@ -40,7 +40,7 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 from .config import CAMOConfig
-from .decoding import Rollout, check_decoding_inputs, forced_choice, log_prob_of, select_actions
+from .decoding import Rollout, check_decoding_inputs, forced_choice, log_prob_of, rollout_count, select_actions
 from .model import Aggregate, ConditionalEncoder, FeedForward
 from .state import ParallelMTSPState, Start
 from .teacher import parallel_actions
@@ -261,7 +261,7 @@ def parco_rollout(model: MOPARCOModel, enc: ParcoEncoding, coords: Tensor, dist:
     excepted when ``first_nodes`` is given (they must agree)); from a ``start`` (a plan part-way,
     :class:`camo.state.Start`) ``first_nodes`` are its lead agent's)."""
     b = coords.shape[0]
-    k = 1 if first_nodes is None else first_nodes.shape[1]
+    k = rollout_count(first_nodes, uniforms, forced)
     a, n_nodes = n_agents, dist.shape[-1]
     dev, dtype = coords.device, coords.dtype
     sample = uniforms is not None

@@ -7,8 +7,9 @@ and one preference ``lam ~ U[0, 1]^2`` (or the config's fixed ``preference``) fo
 0's first node forced to K different nodes (all n when ``starts = 0``). Reward ``R = -g_tc`` with
 ``g_tc = max_j lam_j f_j`` (ideal point z* = 0): maximising R minimises the Tchebycheff value. The
 baseline is the mean R of an instance's K rollouts; loss ``-mean((R - R_b) * log p)``. With
-``first="rotate"`` (one agent, the calibration's control against POMO) the K = n + 1 rollouts of an
-instance are one free rollout from each node made the depot (:func:`depot_rotations`).
+``first="sample"`` the K rollouts of an instance all leave the depot free (none forced; one encoding),
+and with ``first="rotate"`` (one agent, the calibration's control against POMO) the K = n + 1 rollouts
+of an instance are one free rollout from each node made the depot (:func:`depot_rotations`).
 Memory: a batch of more than ``max_rollouts`` rollouts is decoded and back-propagated in chunks of
 instances whose gradients add up to the whole batch's, and since every sampled action is drawn from
 its own uniform (inverse CDF), the chunking does not change what is sampled.
@@ -58,9 +59,10 @@ class Batch:
     coords: torch.Tensor  # (b, n+1, 2)
     dists: torch.Tensor  # (b, n+1, n+1)
     preference: torch.Tensor  # (2,), sums to 1
-    first: torch.Tensor | None  # (b, K) forced first nodes of agent 0; None: first="rotate" (K = n + 1 depots)
+    first: torch.Tensor | None  # (b, K) forced first nodes of agent 0; None: first="sample" or "rotate"
     uniforms: torch.Tensor  # (b, K, n + A, draws per step)
     n_agents: int
+    rule: str = "depot"  # TrainConfig.first
 
 
 def depot_rotations(coords: torch.Tensor, dists: torch.Tensor | None = None):
@@ -92,6 +94,8 @@ def sample_batch(cfg: TrainConfig, epoch: int, step: int, draws_per_step, device
     k = n if starts == 0 or starts >= n else starts
     if cfg.first == "rotate":
         k, first = n + 1, None
+    elif cfg.first == "sample":
+        first = None
     elif k == n:
         first = torch.arange(1, n + 1)[None].expand(b, n)
     else:
@@ -99,23 +103,25 @@ def sample_batch(cfg: TrainConfig, epoch: int, step: int, draws_per_step, device
     uniforms = torch.rand(b, k, n + n_agents, draws_per_step(n_agents), generator=own)  # every sampled action's draw
     dists = (coords[:, :, None] - coords[:, None]).norm(dim=-1)
     coords, dists, lam, uniforms = (t.to(device) for t in (coords, dists, lam, uniforms))
-    return Batch(coords, dists, lam, None if first is None else first.to(device), uniforms, n_agents)
+    return Batch(coords, dists, lam, None if first is None else first.to(device), uniforms, n_agents, cfg.first)
 
 
 def _rollouts(model, core, batch: Batch, rows: slice, device: torch.device):
     """``(objectives (size, K, 2), log_prob (size, K))`` of the batch's instances ``rows``, sampled."""
     size = rows.stop - rows.start
     lam = batch.preference
-    if batch.first is not None:
+    if batch.rule != "rotate":  # "depot": K forced first targets; "sample": K free rollouts (first None)
         enc = model(batch.coords[rows], lam.expand(size, 2))
+        first = None if batch.first is None else batch.first[rows]
         out = core.rollout(enc, batch.coords[rows], batch.dists[rows], torch.arange(size, device=device),
-                           batch.n_agents, batch.first[rows], uniforms=batch.uniforms[rows])
+                           batch.n_agents, first, uniforms=batch.uniforms[rows])
         return out.objectives, out.log_prob
+    k = batch.uniforms.shape[1]
+    uniforms = batch.uniforms[rows].reshape(size * k, 1, *batch.uniforms.shape[2:])
     coords, dists = depot_rotations(batch.coords[rows], batch.dists[rows])  # (size, K = N, N, 2), (size, K, N, N)
-    k, n_nodes = coords.shape[1], coords.shape[2]
+    n_nodes = coords.shape[2]
     coords, dists = coords.reshape(size * k, n_nodes, 2), dists.reshape(size * k, n_nodes, n_nodes)
     enc = model(coords, lam.expand(size * k, 2))
-    uniforms = batch.uniforms[rows].reshape(size * k, 1, *batch.uniforms.shape[2:])
     out = core.rollout(enc, coords, dists, torch.arange(size * k, device=device), batch.n_agents, None,
                        uniforms=uniforms)
     return out.objectives.view(size, k, -1), out.log_prob.view(size, k)

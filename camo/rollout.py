@@ -13,7 +13,7 @@ from typing import NamedTuple, Protocol
 import torch
 from torch import Tensor
 
-from .decoding import Rollout, check_decoding_inputs, forced_choice, log_prob_of, select_actions
+from .decoding import Rollout, check_decoding_inputs, forced_choice, log_prob_of, rollout_count, select_actions
 from .gather import take_rows
 from .state import MTSPState, Start
 
@@ -117,7 +117,7 @@ def rollout(
         coords: ``(B, N, 2)`` the coordinates the model saw (after any augmentation).
         dist: ``(I, N, N)`` distances of the instances; ``row_instance: (B,)`` maps rows to them.
         first_nodes: ``(B, K)`` nodes in 1..n forced as agent 0's first move (POMO starts), or
-            ``None`` for ``K = 1`` free rollout.
+            ``None`` for free rollouts: K of them as ``uniforms`` (or ``forced``) hold, one when greedy.
         uniforms: ``(B, K, T, 2)`` uniforms in [0, 1), ``T >= n + A``: sample the agent and the node of
             free step t from the policy with ``uniforms[:, :, t]`` (training); ``None``: greedy.
         forced: ``(B, K, T, 2)`` int64 ``(agent, node)`` of every free step (teacher forcing,
@@ -126,7 +126,7 @@ def rollout(
         start: begin from a plan part-way (:class:`camo.state.Start`); ``first_nodes`` are then the
             first moves of its lead agent (the first one in service).
     """
-    starts = 1 if first_nodes is None else first_nodes.shape[1]
+    starts = rollout_count(first_nodes, uniforms, forced)
     state = MTSPState(dist, row_instance, n_agents, starts, start)
     caches = _Caches(model, enc, coords, starts, n_agents, start)
     b = coords.shape[0]

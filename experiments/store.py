@@ -32,7 +32,7 @@ import numpy as np
 from momtsp_env import Instance, Situation, non_dominated
 from momtsp_env.atomic import atomic_write
 
-__all__ = ["Entry", "Store", "ShardName", "task_key", "instance_fingerprint", "config_fingerprint", "asdict_config", "checkpoint_sha256",
+__all__ = ["Entry", "Store", "ShardName", "task_key", "key_config", "instance_fingerprint", "config_fingerprint", "asdict_config", "checkpoint_sha256",
            "solve_keys", "shard_safe", "situation_fingerprint"]
 
 
@@ -74,6 +74,18 @@ def without_later_fields(solver: str, config: dict) -> dict:
     except ValueError:  # not a registered solver (refused where the plan is built)
         return config
     return {k: v for k, v in config.items() if not (k in later and v == later[k])}
+
+
+def key_config(solver: str, config: dict, n: int | None) -> dict:
+    """The config a solve of instances of ``n`` targets (None: of several sizes) is keyed by: a "scaled"
+    evolutionary budget as the "paper" budget that computes the same (:func:`solvers.stop.as_paper_budget`),
+    so that a default run shares the cached solves of the paper's counts; any other config as it is."""
+    if config.get("budget") != "scaled":
+        return config
+    from solvers import solver_config
+    from solvers.stop import as_paper_budget
+
+    return asdict_config(as_paper_budget(solver_config(solver, **config), n))
 
 
 def task_key(config_fp: str, instance: Instance, seed: int, situation: Situation | None = None) -> str:
@@ -256,7 +268,8 @@ def solve_keys(solver: str, config: dict, set_name: str, instances: list[Instanc
     ``solver``'s full ``config``, instance ``i`` with seed ``first_seed + i``: the shard name, the
     per-instance keys and the shard's metadata."""
     sha = checkpoint_sha256(config)
-    fp = config_fingerprint(solver, config, sha)
+    sizes = {inst.n for inst in instances}
+    fp = config_fingerprint(solver, key_config(solver, config, sizes.pop() if len(sizes) == 1 else None), sha)
     shard = str(ShardName.make(solver, shard_safe(set_name), fp))
     states = situations if situations is not None else [None] * len(instances)
     keys = [task_key(fp, inst, first_seed + i, state) for i, (inst, state) in enumerate(zip(instances, states))]

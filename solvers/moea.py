@@ -64,9 +64,9 @@ class MOEAConfig:
     """generations (MOEA/D: sweeps over all subproblems); the paper's 4,000"""
     time_limit: float | None = None
     """wall-clock limit in seconds; the run stops after the generation that crosses it"""
-    budget: str = "paper"
-    """"paper": ``n_gen`` as it is; "scaled": ``n_gen`` up to 100 targets and in proportion to n beyond, or with
-    a ``time_limit`` the limit alone (:data:`solvers.stop.BUDGETS`)"""
+    budget: str = "scaled"
+    """"scaled": ``n_gen`` up to 100 targets and in proportion to n beyond, or with a ``time_limit`` the limit
+    alone; "paper": ``n_gen`` as it is, capping any ``time_limit`` (the paper's tables; :data:`solvers.stop.BUDGETS`)"""
     crossover_prob: float = 0.9
     """probability that a mating applies OX (else the parents are copied); Deb et al.'s 0.9"""
     inversion_prob: float = 1.0

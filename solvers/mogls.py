@@ -65,9 +65,9 @@ class MOGLSConfig:
     """with "mixed", the share of iterations on Tchebycheff (chosen by measurement: results/moea/tuning.md)"""
     time_limit: float | None = None
     """wall-clock limit in seconds; the run stops after the iteration that crosses it"""
-    budget: str = "paper"
-    """"paper": ``n_iter`` as it is; "scaled": ``n_iter`` up to 100 targets and in proportion to n beyond, or with
-    a ``time_limit`` the limit alone (:data:`solvers.stop.BUDGETS`)"""
+    budget: str = "scaled"
+    """"scaled": ``n_iter`` up to 100 targets and in proportion to n beyond, or with a ``time_limit`` the limit
+    alone; "paper": ``n_iter`` as it is, capping any ``time_limit`` (the paper's tables; :data:`solvers.stop.BUDGETS`)"""
     init: str | None = None
     """warm start: the registry name of a solver whose front opens the initial population (the rest
     random), e.g. "camo"; its solve time counts toward ``time_limit``"""

@@ -16,7 +16,7 @@ import time
 from dataclasses import dataclass, field
 
 __all__ = ["Stop", "StopClock", "NO_GENERATION_CAP", "LIMIT_SLACK", "BUDGETS", "SCALED_FROM", "within_limit", "stop_of",
-           "with_stop"]
+           "with_stop", "as_paper_budget"]
 
 #: a generation count no run reaches: the value of ``n_gen`` / ``n_iter`` that leaves ``time_limit`` alone
 #: to stop a run (the scaling artefact's timed rows; their cache keys hold this number)
@@ -24,10 +24,11 @@ NO_GENERATION_CAP = 10**9
 #: a run stops after the unit of work that crosses its limit, so its seconds may pass the limit by that unit:
 #: the tables count a run as within a limit up to this factor of it ("equal time")
 LIMIT_SLACK = 1.1
-#: the budgets an evolutionary config may name (its ``budget`` field): "paper", its generations field as it
-#: is (the paper's fixed counts; a ``time_limit`` caps them); "scaled", that count for up to
-#: :data:`SCALED_FROM` targets and in proportion to n beyond (generations per target held), or with a
-#: ``time_limit`` the limit alone (the time given is used, however few generations n needs)
+#: the budgets an evolutionary config may name (its ``budget`` field): "scaled" (the default), its generations
+#: field for up to :data:`SCALED_FROM` targets and in proportion to n beyond (generations per target held:
+#: chosen from the HV-against-budget curves of results/moea/budget/), or with a ``time_limit`` the limit alone
+#: (the time given is used, however few generations n needs); "paper", the generations field as it is (the
+#: paper's fixed counts, a ``time_limit`` capping them: the paper's tables)
 BUDGETS = ("paper", "scaled")
 #: the size up to which a "scaled" budget is the paper's count: the paper's largest training size
 SCALED_FROM = 100
@@ -103,8 +104,24 @@ def stop_of(config, n: int | None = None) -> Stop:
 
 
 def with_stop(config, stop: Stop):
-    """``config`` with its stopping fields set from ``stop`` (the other fields unchanged)."""
+    """``config`` with its stopping fields set from ``stop`` (a ``budget`` field to "paper", under which the
+    fields mean just that; the other fields unchanged)."""
     field_name = getattr(type(config), "GENERATIONS", None)
     if field_name is None and stop.generations is not None:
         raise ValueError(f"{type(config).__name__} has no generations field to take {stop.generations}")
-    return dataclasses.replace(config, time_limit=stop.seconds, **({field_name: stop.generations} if field_name else {}))
+    fields = ({field_name: stop.generations or NO_GENERATION_CAP} if field_name else {}) | (
+        {"budget": "paper"} if hasattr(config, "budget") else {})
+    return dataclasses.replace(config, time_limit=stop.seconds, **fields)
+
+
+def as_paper_budget(config, n: int | None):
+    """The "paper"-budget config that computes as ``config`` does on instances of ``n`` targets (None: of
+    sizes not all the same), or ``config`` itself where there is none: a "scaled" config with a ``time_limit``
+    is the paper's with :data:`NO_GENERATION_CAP` generations, one without is the paper's with
+    ``stop_of(config, n)``'s generations (the store keys a solve by what it computes, so that equal runs
+    share their cached results)."""
+    if getattr(config, "budget", "paper") != "scaled" or (config.time_limit is None and n is None):
+        return config
+    field_name = type(config).GENERATIONS
+    count = NO_GENERATION_CAP if config.time_limit is not None else stop_of(config, n).generations
+    return dataclasses.replace(config, budget="paper", **{field_name: count})

@@ -12,7 +12,7 @@ import torch
 from camo.checkpoint import load_model, model_config, save_checkpoint
 from camo.config import CAMOConfig, TrainConfig
 from camo.model import CAMOModel
-from camo.reinforce import depot_rotations, optimizer_step, reinforce_backward
+from camo.reinforce import depot_rotations, optimizer_step, reinforce_backward, sample_batch
 from experiments.scripts.calibrate_rl4co import camo_costs
 
 TINY = CAMOConfig(embed_dim=16, n_heads=2, ff_hidden=32, n_layers=2)
@@ -126,6 +126,37 @@ def test_a_rotate_step_trains_on_n_plus_one_free_rollouts_per_instance(monkeypat
     assert [s[0] for s in seen] == [(6, 6, 2)] * 3 and all(s[1] is None for s in seen)
     assert all(s[2][:2] == (6, 1) for s in seen)
     assert any(p.grad is not None and p.grad.abs().sum() > 0 for p in model.parameters())
+
+
+@pytest.mark.parametrize("policy", ["camo", "mo-parco"])
+def test_a_sample_step_decodes_k_free_rollouts_of_one_encoding_per_instance(monkeypatch, policy):
+    """first="sample": any agent count, K free rollouts from the depot of one encoding per instance, each the
+    same as that rollout decoded alone with its uniforms."""
+    from camo.parco import MOPARCOConfig, MOPARCOModel
+
+    cfg = TrainConfig(first="sample", starts=4, agents_min=2, agents_max=2, n_min=6, n_max=6, batch_size=3)
+    model = CAMOModel(TINY) if policy == "camo" else MOPARCOModel(MOPARCOConfig(**dataclasses.asdict(TINY)))
+    seen = []
+    real = model.rollout
+
+    def spy(enc, coords, dist, rows, n_agents, first, **kw):
+        seen.append((coords.shape, first, tuple(rows.tolist()), kw["uniforms"].shape))
+        return real(enc, coords, dist, rows, n_agents, first, **kw)
+
+    monkeypatch.setattr(model, "rollout", spy)
+    loss, _ = reinforce_backward(model, model, cfg, 0, 0, torch.device("cpu"))
+    draws = model.draws_per_step(2)
+    assert seen == [((3, 7, 2), None, (0, 1, 2), (3, 4, 8, draws))] and np.isfinite(loss)
+    batch = sample_batch(cfg, 0, 0, model.draws_per_step, torch.device("cpu"))
+    assert batch.first is None and batch.uniforms.shape[:2] == (3, 4)
+    with torch.no_grad():
+        enc = model.encode(batch.coords, batch.preference.expand(3, 2))
+        step = real(enc, batch.coords, batch.dists, torch.arange(3), 2, None, uniforms=batch.uniforms).objectives
+        one = model.encode(batch.coords[1:2], batch.preference[None])
+        alone = torch.stack([real(one, batch.coords[1:2], batch.dists[1:2], torch.arange(1), 2, None,
+                                  uniforms=batch.uniforms[1:2, k:k + 1]).objectives[0, 0] for k in range(4)])
+    torch.testing.assert_close(step[1], alone)
+    assert len(set(map(tuple, step[1].tolist()))) > 1  # free rollouts differ
 
 
 def test_the_report_tables_each_curve_at_the_milestones(tmp_path):

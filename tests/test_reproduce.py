@@ -587,8 +587,8 @@ def test_scaling_artefact_fits_exponents_records_memory_and_finds_the_crossing(t
     md = (tmp_path / "scaling.md").read_text()
     row = next(line for line in md.splitlines() if line.startswith("| NSGA-II | ") and "ref" in line)
     cells = [c.strip() for c in row.split("|")[1:-1]]
-    assert cells[4] == "ref" and -1.0 < float(cells[5]) < 4.0 and cells[7] == "1"  # an exponent beside the expected one
-    assert cells[8] == ("yes" if float(cells[5]) <= 1.1 else f"no ({float(cells[5]):.2f} > 1)")
+    assert cells[4] == "ref" and -1.0 < float(cells[5]) < 4.0 and cells[7] == "1-2"  # an exponent beside the expected one
+    assert cells[8] == ("yes" if float(cells[5]) <= 2.1 else f"no ({float(cells[5]):.2f} > 2)")
     best = md.split("## The best method within 60 s per instance")[1].split("##")[0]
     assert [line.split("|")[1].strip() for line in best.splitlines() if line.startswith("| N")] == ["N20A2", "N50A3", "N100A4"]
     memory = md.split("## Peak memory per solve (MiB)")[1].split("##")[0]

@@ -5,17 +5,22 @@ from __future__ import annotations
 
 from experiments.harness.spec import Method
 
-__all__ = ["MOEAS", "NO_LS", "NEURAL", "HYBRIDS", "EXACT", "REFERENCE", "TABLE_METHODS", "TABLE1_COUNTS", "TABLE2_COUNTS",
+__all__ = ["PAPER_BUDGET", "MOEAS", "DEFAULT_MOEAS", "NO_LS", "NEURAL", "HYBRIDS", "EXACT", "REFERENCE", "TABLE_METHODS", "TABLE1_COUNTS", "TABLE2_COUNTS",
            "table_versus", "versus_nsga2_at_its_limit"]
 
+#: the paper's fixed generation counts (:data:`solvers.stop.BUDGETS`): the rows of the paper's tables and
+#: of the artefacts on its sizes, so that no committed row changes with the default ("scaled") budget
+PAPER_BUDGET = {"budget": "paper"}
 MOEAS = (
-    Method("MOEA/D", "moead", paper="moead"),
-    Method("MOGLS", "mogls", paper="mogls"),
-    Method("NSGA-II", "nsga2", paper="nsga2"),
-    Method("NSGA-III", "nsga3", paper="nsga3"),
+    Method("MOEA/D", "moead", PAPER_BUDGET, paper="moead"),
+    Method("MOGLS", "mogls", PAPER_BUDGET, paper="mogls"),
+    Method("NSGA-II", "nsga2", PAPER_BUDGET, paper="nsga2"),
+    Method("NSGA-III", "nsga3", PAPER_BUDGET, paper="nsga3"),
 )
+#: the four MOEAs at their default budgets (generations per target held beyond 100 targets)
+DEFAULT_MOEAS = tuple(Method(m.label, m.solver) for m in MOEAS)
 NO_LS = tuple(
-    Method(f"{m.label} (no LS)", m.solver, {"ls_prob": 0.0}, note="the paper's regime: no local search")
+    Method(f"{m.label} (no LS)", m.solver, {**m.overrides, "ls_prob": 0.0}, note="the paper's regime: no local search")
     for m in MOEAS if m.solver != "mogls"
 )
 NEURAL = (

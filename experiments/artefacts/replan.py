@@ -4,7 +4,7 @@ its gap to the full-budget re-plan and its seconds per re-plan on each scenario,
 neural models on situations against fresh starts, and an animated GIF of one scenario.
 
 The limit of a scenario instance is the best HV over the full-budget MOEAs (MOEA/D, MOGLS, NSGA-II,
-NSGA-III at their default budgets) on it; a method's gap to it is the mean over instances of
+NSGA-III at the paper's budgets) on it; a method's gap to it is the mean over instances of
 ``100 (1 - HV / limit)`` (negative when it beats them).
 """
 
@@ -31,8 +31,8 @@ REPLAN_LIMITS = (0.1, 0.5, 2.0)
 _EVENT_SETS = tuple(s for s in SCENARIO_SETS if not s.endswith(" start"))
 METHODS = (
     (Method("naive repair", "repair", sets=_EVENT_SETS, note="cheapest insertion of the orphaned and new targets"),)
-    + tuple(Method(f"{m.label} @ {t:g} s", m.solver, {"time_limit": t}) for m in MOEAS for t in REPLAN_LIMITS)
-    + tuple(Method(m.label, m.solver, note="full budget: the limit") for m in MOEAS)
+    + tuple(Method(f"{m.label} @ {t:g} s", m.solver, {**m.overrides, "time_limit": t}) for m in MOEAS for t in REPLAN_LIMITS)
+    + tuple(Method(m.label, m.solver, m.overrides, note="full budget: the limit") for m in MOEAS)
     + tuple(Method(f"reference (PyVRP) @ {t:g} s", "reference", {"time_limit": t, "time_per_solve": t / 20})
             for t in REPLAN_LIMITS[1:])
     + (Method("CAMO K=1", "camo", {"starts": 1}), Method("CAMO", "camo"), Method("CAMO-LS", "camo-ls"),

@@ -18,9 +18,9 @@ import numpy as np
 from momtsp_env import STANDARD_DATASETS
 
 from momtsp_env.plotting import save_figure
-from solvers.stop import NO_GENERATION_CAP, within_limit
+from solvers.stop import within_limit
 
-from experiments.artefacts.methods import EXACT, MOEAS, REFERENCE, versus_nsga2_at_its_limit
+from experiments.artefacts.methods import DEFAULT_MOEAS, EXACT, PAPER_BUDGET, REFERENCE, versus_nsga2_at_its_limit
 from experiments.harness.plots import figure, hv_time_axes
 from experiments.harness.scores import Row
 from experiments.harness.spec import Artefact, Method
@@ -31,19 +31,20 @@ __all__ = ["ARTEFACT", "EXPECTED_EXPONENTS", "fit_exponent", "write_scaling", "c
 #: sizes from the paper's to 1,000 targets (issue 27), and the wall-clock limits per instance
 SCALING_SETS = ("N20A2", "N50A3", "N100A4", "N200A4", "N500A10", "N1000A20")
 SCALING_LIMITS = (1.0, 10.0, 60.0)
-_SCALING_DEFAULTS = MOEAS + (Method("CAMO", "camo"), Method("MO-PARCO", "mo-parco"), Method("CAMO-LS", "camo-ls"),
-                             REFERENCE, EXACT)
-#: the methods under each limit; the MOEAs without a generation cap (they run until the limit), the others
-#: stop early where everything they would do fits (CAMO: all preferences at K = n; CAMO-LS: all at K = 1)
-_TIMED = (("NSGA-II", "nsga2", {"n_gen": NO_GENERATION_CAP}), ("MOGLS", "mogls", {"n_iter": NO_GENERATION_CAP}), ("CAMO", "camo", {}),
+_SCALING_DEFAULTS = DEFAULT_MOEAS + (Method("CAMO", "camo"), Method("MO-PARCO", "mo-parco"), Method("CAMO-LS", "camo-ls"),
+                                     REFERENCE, EXACT)
+#: the methods under each limit; the MOEAs at their default budget, which gives a time limit alone the say
+#: (they run until it), the others stop early where everything they would do fits (CAMO: all preferences at
+#: K = n; CAMO-LS: all at K = 1)
+_TIMED = (("NSGA-II", "nsga2", {}), ("MOGLS", "mogls", {}), ("CAMO", "camo", {}),
           ("MO-PARCO", "mo-parco", {}), ("CAMO-LS", "camo-ls", {}), ("reference (PyVRP)", "reference", {}))
 SCALING_METHODS = (
     _SCALING_DEFAULTS
     + tuple(Method(f"{label} @ {t:g} s", solver, {**extra, "time_limit": t}
                    | ({"time_per_solve": t / 20} if solver == "reference" else {}))
             for label, solver, extra in _TIMED for t in SCALING_LIMITS)
-    + (Method("NSGA-II x10", "nsga2", {"n_gen": 40000},
-              note="10x the default generations: the longest run, for the best-known front"),)
+    + (Method("NSGA-II x10", "nsga2", {**PAPER_BUDGET, "n_gen": 40000},
+              note="10x the paper's generations at every size: the longest run, for the best-known front"),)
 )
 #: what the scaling artefact leaves out on purpose, and why (printed under its tables)
 SCALING_NOT_PLANNED = ("MO-PARCO at its default budget (K = n) on N500A10 and N1000A20: every agent queries the "
@@ -59,7 +60,7 @@ NEURAL_FAMILIES = ("CAMO", "MO-PARCO", "CAMO-LS")
 #: without finishing (session 12), about a day per instance: not planned at n >= 500
 SCALING_COUNTS = {m.label: 3 for m in SCALING_METHODS}
 SCALING_COUNTS.update({m.label: {"N20A2": 5, "N50A3": 5, "N100A4": 5, "N200A4": 5, "N500A10": 3, "N1000A20": 3}
-                       for m in MOEAS + (Method("CAMO-LS", "camo-ls"),)})
+                       for m in DEFAULT_MOEAS + (Method("CAMO-LS", "camo-ls"),)})
 SCALING_COUNTS.update({"CAMO": {"N20A2": 5, "N50A3": 5, "N100A4": 5, "N200A4": 5, "N500A10": 1, "N1000A20": 1},
                        "MO-PARCO": {"N20A2": 5, "N50A3": 5, "N100A4": 5, "N200A4": 5, "N500A10": 0, "N1000A20": 0}})
 #: the equal-time verdicts the README states (NSGA-II against CAMO and CAMO-LS) need more than 3 instances: a
@@ -72,10 +73,11 @@ SCALING_COUNTS.update({f"{family} @ {t:g} s": {s: 12 if s in sets else 3 for s i
 
 #: what each solver's seconds at its default budget must grow as with n (agents grow with n too: 2 .. 20)
 EXPECTED_EXPONENTS = {
-    "nsga2": ("1", "fixed generations of O(pop n) variation and local search; sorting independent of n"),
-    "nsga3": ("1", "as NSGA-II"),
-    "moead": ("1", "as NSGA-II"),
-    "mogls": ("1", "fixed iterations of O(n) crossover and 30-move local search"),
+    "nsga2": ("1-2", "generations fixed up to 100 targets, in proportion to n beyond (the scaled budget), each of "
+                     "O(pop n) variation and local search; sorting independent of n"),
+    "nsga3": ("1-2", "as NSGA-II"),
+    "moead": ("1-2", "as NSGA-II"),
+    "mogls": ("1-2", "iterations as NSGA-II's generations, each of O(n) crossover and a 30-move local search"),
     "camo": ("3", "K = n starts x (n + A) steps x attention over n nodes"),
     "mo-parco": ("3", "as CAMO (parallel moves: fewer steps where agents share the work)"),
     "camo-ls": ("2", "one rollout per preference: (n + A) steps x n nodes; the local search to a local optimum"),

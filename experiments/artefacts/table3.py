@@ -13,7 +13,7 @@ import numpy as np
 from momtsp_env import TABLE_III, normalized_hv
 from momtsp_env.atomic import atomic_write_text
 
-from experiments.artefacts.methods import TABLE_METHODS
+from experiments.artefacts.methods import PAPER_BUDGET, TABLE_METHODS
 from experiments.harness.scores import best_known, paper_numbers, tsplib_reference_point
 from experiments.harness.spec import Artefact, Method
 from experiments.harness.stats import mark_all, paired_test, ranking, spread
@@ -151,5 +151,5 @@ def _table3_csv(table: list[dict], methods: list[str]) -> str:
 
 
 ARTEFACT = Artefact("table3", "TSPLIB instances (the paper's Table III)", TABLE_III,
-                    (Method("NSGA-II", "nsga2", paper="nsga2"), Method("CAMO", "camo", paper="camo")), {}, "Table III",
+                    (Method("NSGA-II", "nsga2", PAPER_BUDGET, paper="nsga2"), Method("CAMO", "camo", paper="camo")), {}, "Table III",
                     extra_methods=TABLE_METHODS, needs_tsplib=True, write=write_table3)

@@ -13,7 +13,7 @@ from camo.checkpoint import load_model, model_config, save_checkpoint
 from camo.config import CAMOConfig, TrainConfig
 from camo.model import CAMOModel
 from camo.reinforce import depot_rotations, optimizer_step, reinforce_backward, sample_batch
-from experiments.scripts.calibrate_rl4co import camo_costs
+from experiments.scripts.calibrate_rl4co import DECODINGS, camo_costs
 
 TINY = CAMOConfig(embed_dim=16, n_heads=2, ff_hidden=32, n_layers=2)
 
@@ -78,16 +78,18 @@ def test_one_agent_lengths_are_tour_lengths_never_below_the_optimum():
     torch.manual_seed(1)
     model = CAMOModel(dataclasses.replace(TINY, final_norm=True)).eval()
     coords = np.random.default_rng(0).random((3, 7, 2))
-    for rotated in (False, True):
-        lengths = camo_costs(model, coords, rotated=rotated)
+    costs = {name: camo_costs(model, coords, name) for name in DECODINGS}
+    for lengths in costs.values():
         for c, length in zip(coords, lengths):
             best = min(_tour_length(c, p) for p in itertools.permutations(range(1, 7)))
             assert best - 1e-5 <= length <= 2 * np.sqrt(2) * 7
+    # the forced starts include the greedy rollout's own first target
+    assert np.all(costs["forced K=20 (CAMO's own)"] <= costs["free greedy K=1"] + 1e-6)
+    np.testing.assert_array_equal(camo_costs(model, coords, "free sampled K=20"), costs["free sampled K=20"])  # seeded
     # two targets: every tour has the same length, so the decoded one must be it, whichever node is the depot
     tiny = np.random.default_rng(2).random((4, 3, 2))
-    for rotated in (False, True):
-        np.testing.assert_allclose(camo_costs(model, tiny, rotated=rotated), [_tour_length(c, (1, 2)) for c in tiny],
-                                   rtol=1e-5)
+    for name in DECODINGS:
+        np.testing.assert_allclose(camo_costs(model, tiny, name), [_tour_length(c, (1, 2)) for c in tiny], rtol=1e-5)
 
 
 def test_depot_rotations_put_each_node_first_and_keep_the_distances():
@@ -160,7 +162,7 @@ def test_a_sample_step_decodes_k_free_rollouts_of_one_encoding_per_instance(monk
 
 
 def test_the_report_tables_each_curve_at_the_milestones(tmp_path):
-    from experiments.scripts.calibrate_rl4co import write_rows
+    from experiments.scripts.calibrate_rl4co import DECODING_FIELDS, write_rows
     from experiments.scripts.calibration_report import write_report
 
     folder = tmp_path / "calibration"
@@ -172,6 +174,13 @@ def test_the_report_tables_each_curve_at_the_milestones(tmp_path):
     assert "| POMO | 0 | own | 2.00 % (80 s) | 0.67 % (240 s) | 0.20 % (800 s) | - | - |" in md
     assert "| CAMO | 1 | own | 5.00 % (200 s) | - | - | - | - |" in md
     assert "| CAMO | 1 | every node the depot | 4.00 % (200 s) | - | - | - | - |" in md
+    assert "decoded every way" not in md
+    write_rows(tmp_path / "calibration_decodings.csv", [
+        {"task": "tsp", "label": "CAMO", "seed": 1, "epoch": 1, "instances": 10048, "decoding": d, "gap_pct": g}
+        for d, g in (("free greedy K=1", 7.5), ("forced K=20 (CAMO's own)", 5.0))], DECODING_FIELDS)
+    md = write_report(folder).read_text()
+    assert "| loop | seed | instances | forced K=20 (CAMO's own) | free greedy K=1 |" in md
+    assert "| CAMO | 1 | 10,048 | 5.00 % | 7.50 % |" in md
     assert (tmp_path / "calibration.png").stat().st_size > 10_000
     assert (tmp_path / "calibration.csv").read_text().count("\n") == 5
 
@@ -236,8 +245,8 @@ def test_the_makespan_task_costs_are_never_below_the_exact_makespan():
     torch.manual_seed(2)
     model = CAMOModel(TINY).eval()
     coords = np.random.default_rng(5).random((3, 8, 2))
-    costs = camo_costs(model, coords, False, "mtsp2")
+    costs = camo_costs(model, coords, "forced K=20 (CAMO's own)", "mtsp2")
     for c, cost in zip(coords, costs):
         assert exact_front(Instance(c, 2))[0][:, 1].min() - 1e-5 <= cost < np.inf
     with pytest.raises(ValueError, match="one agent only"):
-        camo_costs(model, coords, True, "mtsp2")
+        camo_costs(model, coords, "every node the depot K=21", "mtsp2")

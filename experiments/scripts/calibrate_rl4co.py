@@ -13,6 +13,9 @@ Subcommands (run from the repository root, each resumes where it stopped; ``--ta
   ``rl4co-am-mtsp2-s{S}.csv``.
 - ``camo --run DIR --label L --name F``: the curve of a ``momtsp train`` run on the same task (its
   ``snapshots/`` and ``log.csv``; the commands are in ``results/camo/calibration.md``), ``F.csv``.
+- ``decodings --run DIR --epoch E --label L``: that run's snapshot after E epochs decoded every way of
+  :data:`DECODINGS` (forced starts, free greedy, free sampled, every node the depot),
+  ``results/camo/calibration_decodings.csv``.
 - the report, ``results/camo/calibration.{md,csv,png}`` from every curve present, is
   ``python -m experiments.scripts.calibration_report``.
 
@@ -73,10 +76,10 @@ def load_testset(task: str = "tsp") -> tuple[np.ndarray, np.ndarray]:
     return data["coords"], data["opt"]
 
 
-def write_rows(path: Path, rows: list[dict]) -> None:
-    """``rows`` as csv (the columns of :data:`FIELDS`), written whole or not at all."""
+def write_rows(path: Path, rows: list[dict], fields: tuple[str, ...] = FIELDS) -> None:
+    """``rows`` as csv (the columns ``fields``, a curve's by default), written whole or not at all."""
     text = io.StringIO()
-    writer = csv.DictWriter(text, fieldnames=FIELDS, extrasaction="ignore")
+    writer = csv.DictWriter(text, fieldnames=fields, extrasaction="ignore")
     writer.writeheader()
     writer.writerows(rows)
     atomic_write(path, lambda f: f.write(text.getvalue().encode()))
@@ -112,30 +115,80 @@ def run_rl4co(seed: int, epochs: int, python: str, scratch: Path, task: str = "t
     return path
 
 
-def camo_costs(model, coords: np.ndarray, rotated: bool, task: str = "tsp") -> np.ndarray:
-    """Greedy costs ``(I,)`` of CAMO on ``coords: (I, N, 2)`` under ``task``'s preference (tsp: one agent, the
-    tour length; mtsp2: two agents, the makespan, preference (0, 1)): K = n starts from the depot, or
-    (``rotated``, one agent only) the best of one free rollout from each node made the depot."""
+#: how a CAMO model may decode the test set (:func:`camo_costs`): name -> (first nodes, sampled rollouts or 0
+#: for greedy, every node made the depot); rollouts per instance in the name
+DECODINGS = {
+    "forced K=20 (CAMO's own)": ("forced", 0, False),
+    "free greedy K=1": ("free", 0, False),
+    "free sampled K=20": ("free", 20, False),
+    "free sampled K=100": ("free", 100, False),
+    "every node the depot K=21": ("free", 0, True),
+}
+#: the decodings' table (one row per model, decoding)
+DECODINGS_CSV = OUT.parent / "calibration_decodings.csv"
+DECODING_FIELDS = ("task", "label", "seed", "epoch", "instances", "decoding", "gap_pct")
+#: the seed of the sampled decodings' uniforms
+SAMPLE_SEED = 0
+
+
+def camo_costs(model, coords: np.ndarray, decoding: str, task: str = "tsp") -> np.ndarray:
+    """Costs ``(I,)`` of CAMO on ``coords: (I, N, 2)`` under ``task``'s preference (tsp: one agent, the tour
+    length; mtsp2: two agents, the makespan, preference (0, 1)), decoded as :data:`DECODINGS` names: the best
+    of K = n greedy rollouts from the depot with agent 0's first target forced to each target, of one free
+    greedy rollout, of K free sampled rollouts (uniforms seeded by :data:`SAMPLE_SEED`), or (one agent only)
+    of one free greedy rollout from each node made the depot."""
     import torch
 
-    from camo.reinforce import depot_rotations
+    from camo.reinforce import depot_rotations, seeded_generator
 
+    first_rule, samples, rotated = DECODINGS[decoding]
     x = torch.as_tensor(coords, dtype=torch.float32)
     i, n_nodes, _ = x.shape
-    if rotated:  # row r of instance i: node r made the depot
-        x = depot_rotations(x)[0].reshape(i * n_nodes, n_nodes, 2)
     agents, column = TASKS[task][:2]
     if rotated and agents != 1:
         raise ValueError(f"rotated decoding makes every node the depot: one agent only, not task {task!r}")
+    if rotated:  # row r of instance i: node r made the depot
+        x = depot_rotations(x)[0].reshape(i * n_nodes, n_nodes, 2)
     dist = (x[:, :, None] - x[:, None]).norm(dim=-1)
     pref = torch.tensor([[0.5, 0.5] if agents == 1 else [0.0, 1.0]]).expand(len(x), 2)
+    first = torch.arange(1, n_nodes)[None].expand(len(x), n_nodes - 1) if first_rule == "forced" else None
+    uniforms = None
+    if samples:
+        uniforms = torch.rand(len(x), samples, n_nodes - 1 + agents, model.draws_per_step(agents),
+                              generator=seeded_generator(SAMPLE_SEED))
     with torch.no_grad():
         enc = model.encode(x, pref)
-        first = None if rotated else torch.arange(1, n_nodes)[None].expand(len(x), n_nodes - 1)
-        out = model.rollout(enc, x, dist, torch.arange(len(x)), agents, first)
+        out = model.rollout(enc, x, dist, torch.arange(len(x)), agents, first, uniforms=uniforms)
     cost = out.objectives[..., column].double()  # (rows, K): the tour's length, or the makespan
     best = cost.min(dim=1).values
     return (best.view(i, n_nodes).min(dim=1).values if rotated else best).numpy()
+
+
+def run_decodings(run: Path, epoch: int, label: str, seed: int, task: str = "tsp") -> Path:
+    """The gap of the run's snapshot ``epoch`` under every decoding of :data:`DECODINGS` that ``task`` allows,
+    merged into :data:`DECODINGS_CSV` (a row per label, seed, epoch and decoding)."""
+    import torch
+
+    from camo.checkpoint import load_model
+
+    torch.set_num_threads(1)
+    coords, opt = load_testset(task)
+    log = {int(r["epoch"]) + 1: r for r in read_rows(run / "log.csv")}
+    snap = run / "snapshots" / f"e{epoch:04d}.pt"
+    if not snap.is_file() or epoch not in log:
+        raise SystemExit(f"{run} has no snapshot and log row of epoch {epoch}")
+    model = load_model(snap).eval()
+    key = (task, label, str(seed), str(epoch))
+    rows = [r for r in read_rows(DECODINGS_CSV) if (r["task"], r["label"], r["seed"], r["epoch"]) != key]
+    for name, (_, _, rotated) in DECODINGS.items():
+        if rotated and TASKS[task][0] != 1:
+            continue
+        gap = float(np.mean(camo_costs(model, coords, name, task) / opt - 1) * 100)
+        rows.append({"task": task, "label": label, "seed": seed, "epoch": epoch, "instances": log[epoch]["instances"],
+                     "decoding": name, "gap_pct": f"{gap:.4f}"})
+        print(f"{label} seed {seed} epoch {epoch}: {name} {gap:.2f} %", flush=True)
+    write_rows(DECODINGS_CSV, rows, DECODING_FIELDS)
+    return DECODINGS_CSV
 
 
 def run_camo(run: Path, label: str, name: str, seed: int, task: str = "tsp") -> Path:
@@ -154,8 +207,9 @@ def run_camo(run: Path, label: str, name: str, seed: int, task: str = "tsp") -> 
         if epoch in rows or not snap.is_file() or epoch not in log:
             continue
         model = load_model(snap).eval()
-        gap = float(np.mean(camo_costs(model, coords, False, task) / opt - 1) * 100)
-        rotated = float(np.mean(camo_costs(model, coords, True) / opt - 1) * 100) if task == "tsp" else ""
+        gap = float(np.mean(camo_costs(model, coords, "forced K=20 (CAMO's own)", task) / opt - 1) * 100)
+        rotated = (float(np.mean(camo_costs(model, coords, "every node the depot K=21") / opt - 1) * 100)
+                   if task == "tsp" else "")
         rows[epoch] = {"task": task, "label": label, "seed": seed, "epoch": epoch, "instances": log[epoch]["instances"],
                        "cpu_s": log[epoch]["cpu_s"], "gap_pct": gap, "rotated_gap_pct": rotated}
         write_rows(path, [rows[e] for e in sorted(rows)])
@@ -181,11 +235,19 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--name", required=True, help="the curve's file, results/camo/calibration/NAME.csv")
     p.add_argument("--task", default="tsp", choices=list(TASKS))
     p.add_argument("--seed", type=int, default=0)
+    p = sub.add_parser("decodings", help="one snapshot of a CAMO run under every decoding (calibration_decodings.csv)")
+    p.add_argument("--run", type=Path, required=True)
+    p.add_argument("--epoch", type=int, required=True, help="the snapshot: snapshots/eEPOCH.pt (after EPOCH epochs)")
+    p.add_argument("--label", required=True)
+    p.add_argument("--task", default="tsp", choices=list(TASKS))
+    p.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
     if args.cmd == "testset":
         print(make_testset(args.task))
     elif args.cmd == "rl4co":
         print(run_rl4co(args.seed, args.epochs, args.python, args.scratch, args.task))
+    elif args.cmd == "decodings":
+        print(run_decodings(args.run, args.epoch, args.label, args.seed, args.task))
     else:
         print(run_camo(args.run, args.label, args.name, args.seed, args.task))
     return 0

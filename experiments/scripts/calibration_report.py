@@ -12,7 +12,7 @@ from pathlib import Path
 
 from momtsp_env.atomic import atomic_write
 
-from .calibrate_rl4co import FIELDS, OUT, TASKS, read_rows
+from .calibrate_rl4co import DECODINGS, DECODINGS_CSV, FIELDS, OUT, TASKS, read_rows
 
 #: the budgets the table reports (training instances, rounded: 10 k = 10,048 = one epoch)
 MILESTONES = {1: "10 k", 3: "30 k", 10: "100 k", 20: "200 k", 30: "300 k"}
@@ -27,7 +27,8 @@ HOW = """- RL4CO POMO, seed S (RL4CO 0.7.0 in `.venv-rl4co`: `python3 -m venv .v
 - CAMO, seed S: `momtsp train --out DIR --agents-min 1 --agents-max 1 --n-min 20 --n-max 20
   --instances-per-epoch 10048 --val-instances 0 --snapshot-every 1 --threads 1 --seed S --epochs E` (the loop
   before #39), plus `--final-norm --grad-clip 1.0` (the fixed loop), plus `--first rotate` (the control, trained
-  POMO's way); then `python -m experiments.scripts.calibrate_rl4co camo --run DIR --label LABEL --name NAME --seed S`.
+  POMO's way: 21 encodings per instance) or `--first sample` (K = 20 free rollouts from the depot of one encoding,
+  their mean the baseline: POMO's shared baseline without forced starts, at the depot loop's cost); then `python -m experiments.scripts.calibrate_rl4co camo --run DIR --label LABEL --name NAME --seed S`.
 - mtsp2 (two agents, the makespan alone): RL4CO's `AttentionModel(MTSPEnv(num_loc=21, 2 agents, cost_type="minmax"),
   batch_size=64)` with its defaults (`... rl4co --task mtsp2 --seed S --epochs E`; RL4CO 0.7.0's POMO fails on
   this env: its multi-start indexes past the 20 targets); CAMO with `--agents-min 2 --agents-max 2 --preference 0,1`
@@ -64,6 +65,22 @@ def table(found: dict[tuple[str, int], list[dict]]) -> str:
                 continue
             cells = [_cell(by_epoch.get(e), column) for e in MILESTONES]
             lines.append(f"| {label} | {seed} | {protocol} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def decodings_table(rows: list[dict], task: str = "tsp") -> str:
+    """Markdown: one line per (loop, seed, training instances), the gap under each decoding of
+    :data:`DECODINGS` (``calibrate_rl4co decodings``); '' without rows for ``task``."""
+    rows = [r for r in rows if r["task"] == task]
+    if not rows:
+        return ""
+    names = [d for d in DECODINGS if any(r["decoding"] == d for r in rows)]
+    cells: dict[tuple, dict[str, str]] = defaultdict(dict)
+    for r in rows:
+        cells[(r["label"], int(r["seed"]), int(r["instances"]))][r["decoding"]] = f"{float(r['gap_pct']):.2f} %"
+    lines = ["| loop | seed | instances | " + " | ".join(names) + " |", "|" + "---|" * (3 + len(names))]
+    for (label, seed, instances), by_name in sorted(cells.items(), key=lambda kv: (kv[0][0], kv[0][2], kv[0][1])):
+        lines.append(f"| {label} | {seed} | {instances:,} | " + " | ".join(by_name.get(d, "-") for d in names) + " |")
     return "\n".join(lines)
 
 
@@ -122,6 +139,14 @@ def write_report(folder: Path = OUT) -> Path:
         png, title = TITLES[task]
         plot(by_key, folder.parent / png, title)
         sections.append(f"## {title}\n\n{table(by_key)}\n\n![curves]({png})\n")
+        decoded = decodings_table(read_rows(folder.parent / DECODINGS_CSV.name), task)
+        if decoded:
+            sections.append("### The same models decoded every way (greedy unless sampled; 100 test instances)\n\n"
+                            "`python -m experiments.scripts.calibrate_rl4co decodings --run DIR --epoch E --label L "
+                            "--seed S` (`calibration_decodings.csv`): the best of K = 20 rollouts from the depot with "
+                            "the first target forced to each target (CAMO's protocol), of one free greedy rollout, of "
+                            "K free rollouts sampled (seed 0), of one free greedy rollout from each node made the "
+                            f"depot (POMO's symmetry).\n\n{decoded}\n")
     md = base.with_suffix(".md")
     body = (
         "# CAMO's loop held against RL4CO (#39)\n\n"

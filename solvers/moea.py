@@ -32,7 +32,7 @@ from momtsp_env import Residual, non_dominated
 from .array_moea import ArrayMOEAD, ArrayNSGA2, ArrayNSGA3
 from .base import Callback, Solver, prepare_once, tiny_instance
 from .encoding import decode, encode
-from .stop import BUDGETS, NO_GENERATION_CAP, Stop, stop_of, with_stop
+from .stop import BUDGETS, NO_GENERATION_CAP, Stop, as_paper_budget, stop_of, with_stop
 from .operators import (
     ArrayMating,
     CanonicalDuplicateElimination,
@@ -65,8 +65,9 @@ class MOEAConfig:
     time_limit: float | None = None
     """wall-clock limit in seconds; the run stops after the generation that crosses it"""
     budget: str = "scaled"
-    """"scaled": ``n_gen`` up to 100 targets and in proportion to n beyond, or with a ``time_limit`` the limit
-    alone; "paper": ``n_gen`` as it is, capping any ``time_limit`` (the paper's tables; :data:`solvers.stop.BUDGETS`)"""
+    """"scaled": ``ls_steps`` up to 100 targets and in proportion to n beyond (30 moves per 100 targets), and
+    with a ``time_limit`` the limit alone; "paper": the fields as they are, ``n_gen`` capping any
+    ``time_limit`` (the paper's tables; :data:`solvers.stop.BUDGETS`)"""
     crossover_prob: float = 0.9
     """probability that a mating applies OX (else the parents are copied); Deb et al.'s 0.9"""
     inversion_prob: float = 1.0
@@ -74,7 +75,7 @@ class MOEAConfig:
     ls_prob: float = 0.1
     """share of offspring improved by the local search (chosen by measurement: results/moea/tuning.md)"""
     ls_steps: int = 30
-    """improving moves per local search at most (MOGLS's 30)"""
+    """improving moves per local search at most (MOGLS's 30; the scaled budget deepens it beyond 100 targets)"""
     ls_neighbors: int = 10
     """granular local search: nearest neighbours per node a move may connect it to"""
     ls_scalarization: str = "weighted_sum"
@@ -256,11 +257,11 @@ class _MOEASolver(Solver):
     def prepare(self) -> None:
         warm_up(f"{self.name} ({self.config.engine})", type(self), self.config)
 
-    def _algorithm(self, problem: MTSPProblem, X0: np.ndarray | None) -> Algorithm:
+    def _algorithm(self, cfg, problem: MTSPProblem, X0: np.ndarray | None, seed: int) -> Algorithm:
         """pymoo's ``Algorithm`` (engine "pymoo"), its initial population ``X0`` if given."""
         raise NotImplementedError
 
-    def _array_algorithm(self, problem: MTSPProblem, seed: int, initial):
+    def _array_algorithm(self, cfg, problem: MTSPProblem, seed: int, initial):
         """The array algorithm of :mod:`solvers.array_moea` (engine "array")."""
         raise NotImplementedError
 
@@ -269,18 +270,18 @@ class _MOEASolver(Solver):
         return PermutationRandomSampling() if X is None else X
 
     def solve_residual(self, problem: Residual, *, seed: int, callback: Callback | None = None):
-        cfg = self.config
+        cfg = as_paper_budget(self.config, problem.n)  # the budget on this instance's size
         if cfg.engine not in ENGINES:
             raise ValueError(f"engine must be one of {list(ENGINES)}, got {cfg.engine!r}")
         if cfg.progress:
             self.prepare()
         mtsp = MTSPProblem(problem)
         initial = (lambda: warm_start(problem, cfg.init, seed, self.name)) if cfg.init is not None else None
-        stop = stop_of(cfg, problem.n)
+        stop = stop_of(cfg)
         if cfg.engine == "pymoo":
-            stepper = PymooStepper(lambda X0: self._algorithm(mtsp, X0, seed), mtsp, stop, seed, initial)
+            stepper = PymooStepper(lambda X0: self._algorithm(cfg, mtsp, X0, seed), mtsp, stop, seed, initial)
         else:
-            stepper = self._array_algorithm(mtsp, seed, initial)
+            stepper = self._array_algorithm(cfg, mtsp, seed, initial)
         X, info = run_generations(stepper, stop=stop, progress=cfg.progress, callback=callback,
                                   desc=f"{self.name} {problem.instance.name}".strip())
         return [decode(x, problem.n, problem.n_agents) for x in X], info
@@ -289,8 +290,7 @@ class _MOEASolver(Solver):
 class NSGA2Solver(_MOEASolver):
     name = "nsga2"
 
-    def _algorithm(self, problem, X0, seed):
-        cfg = self.config
+    def _algorithm(self, cfg, problem, X0, seed):
         selection = TournamentSelection(func_comp=dominance_crowding_tournament)
         return NSGA2(
             pop_size=cfg.pop_size,
@@ -299,16 +299,14 @@ class NSGA2Solver(_MOEASolver):
             eliminate_duplicates=CanonicalDuplicateElimination(problem),
         )
 
-    def _array_algorithm(self, problem, seed, initial):
-        cfg = self.config
+    def _array_algorithm(self, cfg, problem, seed, initial):
         return ArrayNSGA2(problem, OrderCrossover(cfg.crossover_prob), cfg.mutation(), cfg.pop_size, seed, initial)
 
 
 class NSGA3Solver(_MOEASolver):
     name = "nsga3"
 
-    def _algorithm(self, problem, X0, seed):
-        cfg = self.config
+    def _algorithm(self, cfg, problem, X0, seed):
         ref_dirs = _ref_dirs(cfg.n_ref_dirs)
         return NSGA3(
             ref_dirs=ref_dirs,
@@ -320,8 +318,7 @@ class NSGA3Solver(_MOEASolver):
             eliminate_duplicates=CanonicalDuplicateElimination(problem),
         )
 
-    def _array_algorithm(self, problem, seed, initial):
-        cfg = self.config
+    def _array_algorithm(self, cfg, problem, seed, initial):
         return ArrayNSGA3(problem, OrderCrossover(cfg.crossover_prob), cfg.mutation(), _ref_dirs(cfg.n_ref_dirs), seed,
                           initial)
 
@@ -329,8 +326,7 @@ class NSGA3Solver(_MOEASolver):
 class MOEADSolver(_MOEASolver):
     name = "moead"
 
-    def _algorithm(self, problem, X0, seed):
-        cfg = self.config
+    def _algorithm(self, cfg, problem, X0, seed):
         ref_dirs = _ref_dirs(cfg.n_ref_dirs)
         return MOEAD(
             ref_dirs=ref_dirs,
@@ -341,7 +337,6 @@ class MOEADSolver(_MOEASolver):
             mating=ArrayMating(None, OrderCrossover(cfg.crossover_prob), cfg.mutation()),
         )
 
-    def _array_algorithm(self, problem, seed, initial):
-        cfg = self.config
+    def _array_algorithm(self, cfg, problem, seed, initial):
         return ArrayMOEAD(problem, OrderCrossover(cfg.crossover_prob), cfg.mutation(), _ref_dirs(cfg.n_ref_dirs),
                           cfg.n_neighbors, cfg.prob_neighbor_mating, seed, initial)

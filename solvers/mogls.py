@@ -27,7 +27,7 @@ from .encoding import decode
 from .local_search import SCALARIZATIONS, TCHEBYCHEFF, WEIGHTED_SUM
 from .array_moea import first_unique
 from .moea import PymooStepper, run_generations, warm_start, warm_up
-from .stop import BUDGETS, stop_of
+from .stop import BUDGETS, as_paper_budget, stop_of
 from .operators import MTSPProblem, OrderCrossover, random_weights
 
 __all__ = ["MOGLSConfig", "MOGLS", "MOGLSSolver"]
@@ -66,8 +66,9 @@ class MOGLSConfig:
     time_limit: float | None = None
     """wall-clock limit in seconds; the run stops after the iteration that crosses it"""
     budget: str = "scaled"
-    """"scaled": ``n_iter`` up to 100 targets and in proportion to n beyond, or with a ``time_limit`` the limit
-    alone; "paper": ``n_iter`` as it is, capping any ``time_limit`` (the paper's tables; :data:`solvers.stop.BUDGETS`)"""
+    """"scaled": ``ls_steps`` up to 100 targets and in proportion to n beyond (30 moves per 100 targets), and
+    with a ``time_limit`` the limit alone; "paper": the fields as they are, ``n_iter`` capping any
+    ``time_limit`` (the paper's tables; :data:`solvers.stop.BUDGETS`)"""
     init: str | None = None
     """warm start: the registry name of a solver whose front opens the initial population (the rest
     random), e.g. "camo"; its solve time counts toward ``time_limit``"""
@@ -161,12 +162,12 @@ class MOGLSSolver(Solver):
         warm_up(self.name, type(self), self.config)
 
     def solve_residual(self, problem: Residual, *, seed: int, callback: Callback | None = None):
-        cfg = self.config
+        cfg = as_paper_budget(self.config, problem.n)  # the budget on this instance's size
         if cfg.progress:
             self.prepare()
         mtsp = MTSPProblem(problem)
         initial = (lambda: warm_start(problem, cfg.init, seed, self.name)) if cfg.init is not None else None
-        stop = stop_of(cfg, problem.n)
+        stop = stop_of(cfg)
         X, info = run_generations(
             PymooStepper(lambda X0: MOGLS(cfg, X0), mtsp, stop, seed, initial), stop=stop,
             progress=cfg.progress, callback=callback, desc=f"mogls {problem.instance.name}".strip(),

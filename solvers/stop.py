@@ -15,8 +15,8 @@ import math
 import time
 from dataclasses import dataclass, field
 
-__all__ = ["Stop", "StopClock", "NO_GENERATION_CAP", "LIMIT_SLACK", "BUDGETS", "SCALED_FROM", "within_limit", "stop_of",
-           "with_stop", "as_paper_budget"]
+__all__ = ["Stop", "StopClock", "NO_GENERATION_CAP", "LIMIT_SLACK", "BUDGETS", "SCALED_FROM", "DEPTH", "within_limit",
+           "stop_of", "ls_depth", "with_stop", "as_paper_budget"]
 
 #: a generation count no run reaches: the value of ``n_gen`` / ``n_iter`` that leaves ``time_limit`` alone
 #: to stop a run (the scaling artefact's timed rows; their cache keys hold this number)
@@ -24,14 +24,17 @@ NO_GENERATION_CAP = 10**9
 #: a run stops after the unit of work that crosses its limit, so its seconds may pass the limit by that unit:
 #: the tables count a run as within a limit up to this factor of it ("equal time")
 LIMIT_SLACK = 1.1
-#: the budgets an evolutionary config may name (its ``budget`` field): "scaled" (the default), its generations
-#: field for up to :data:`SCALED_FROM` targets and in proportion to n beyond (generations per target held:
-#: chosen from the HV-against-budget curves of results/moea/budget/), or with a ``time_limit`` the limit alone
-#: (the time given is used, however few generations n needs); "paper", the generations field as it is (the
+#: the budgets an evolutionary config may name (its ``budget`` field): "scaled" (the default), the paper's
+#: generation count and a local search whose depth (``ls_steps``, improving moves per search) grows in
+#: proportion to n beyond :data:`SCALED_FROM` targets (the paper's 30 moves per 100 targets held: chosen from
+#: the HV-against-budget curves of results/moea/budget/), or with a ``time_limit`` the limit alone stopping
+#: the run (the time given is used, however few generations n needs); "paper", the fields as they are (the
 #: paper's fixed counts, a ``time_limit`` capping them: the paper's tables)
 BUDGETS = ("paper", "scaled")
-#: the size up to which a "scaled" budget is the paper's count: the paper's largest training size
+#: the size up to which a "scaled" budget is the paper's: the paper's largest training size
 SCALED_FROM = 100
+#: the field of a config that a "scaled" budget grows with n
+DEPTH = "ls_steps"
 
 
 def within_limit(seconds: float, limit: float) -> bool:
@@ -88,19 +91,24 @@ class StopClock:
         return 0.0 if self.stop.seconds is None else max(0.0, self.elapsed() - self.stop.seconds)
 
 
-def stop_of(config, n: int | None = None) -> Stop:
-    """The :class:`Stop` of a solver config on an instance of ``n`` targets: its generations field (named by its
-    class's ``GENERATIONS``, e.g. ``"n_gen"``, ``"n_iter"``; none for a class without one) and its
-    ``time_limit``, under its ``budget`` (:data:`BUDGETS`; "paper" where it has none)."""
+def stop_of(config) -> Stop:
+    """The :class:`Stop` of a solver config: its generations field (named by its class's ``GENERATIONS``,
+    e.g. ``"n_gen"``, ``"n_iter"``; none for a class without one) and its ``time_limit``; under a "scaled"
+    ``budget`` (:data:`BUDGETS`) a ``time_limit`` alone where it has one."""
     field_name = getattr(type(config), "GENERATIONS", None)
     count = getattr(config, field_name) if field_name else None
-    if getattr(config, "budget", "paper") == "scaled":
-        if config.time_limit is not None:
-            return Stop(None, config.time_limit)
-        if n is None:
-            raise ValueError("a 'scaled' budget grows with the instance: stop_of needs its n")
-        count = math.ceil(count * max(1.0, n / SCALED_FROM))
+    if getattr(config, "budget", "paper") == "scaled" and config.time_limit is not None:
+        return Stop(None, config.time_limit)
     return Stop(count, config.time_limit)
+
+
+def ls_depth(config, n: int) -> int:
+    """The local search's depth (improving moves per search) of ``config`` on ``n`` targets: its ``ls_steps``,
+    in proportion to n beyond :data:`SCALED_FROM` under a "scaled" budget."""
+    steps = getattr(config, DEPTH)
+    if getattr(config, "budget", "paper") != "scaled":
+        return steps
+    return math.ceil(steps * max(1.0, n / SCALED_FROM))
 
 
 def with_stop(config, stop: Stop):
@@ -115,13 +123,14 @@ def with_stop(config, stop: Stop):
 
 
 def as_paper_budget(config, n: int | None):
-    """The "paper"-budget config that computes as ``config`` does on instances of ``n`` targets (None: of
-    sizes not all the same), or ``config`` itself where there is none: a "scaled" config with a ``time_limit``
-    is the paper's with :data:`NO_GENERATION_CAP` generations, one without is the paper's with
-    ``stop_of(config, n)``'s generations (the store keys a solve by what it computes, so that equal runs
-    share their cached results)."""
-    if getattr(config, "budget", "paper") != "scaled" or (config.time_limit is None and n is None):
+    """The "paper"-budget config that computes as ``config`` does on instances of ``n`` targets, or ``config``
+    itself where there is none (not "scaled", or ``n`` None: sizes not all the same): a "scaled" config's
+    local-search depth set to :func:`ls_depth` and, with a ``time_limit``, its generations to
+    :data:`NO_GENERATION_CAP`. The solvers run the config this gives, and the store keys a solve by it, so that
+    equal runs share their cached results."""
+    if getattr(config, "budget", "paper") != "scaled" or n is None:
         return config
-    field_name = type(config).GENERATIONS
-    count = NO_GENERATION_CAP if config.time_limit is not None else stop_of(config, n).generations
-    return dataclasses.replace(config, budget="paper", **{field_name: count})
+    fields = {"budget": "paper", DEPTH: ls_depth(config, n)}
+    if config.time_limit is not None:
+        fields[type(config).GENERATIONS] = NO_GENERATION_CAP
+    return dataclasses.replace(config, **fields)

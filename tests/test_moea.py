@@ -137,12 +137,12 @@ def test_one_stopping_object_for_every_config_and_loop():
 
     assert stop_of(solver_config("nsga2", n_gen=7, time_limit=2.0, budget="paper")) == Stop(7, 2.0)
     assert stop_of(solver_config("nsga2", n_gen=7, time_limit=2.0)) == Stop(None, 2.0)  # the default: the limit alone
-    assert stop_of(solver_config("mogls", n_iter=9), 100) == Stop(9, None) == stop_of(solver_config("mogls", n_iter=9, budget="paper"))
+    assert stop_of(solver_config("mogls", n_iter=9)) == Stop(9, None) == stop_of(solver_config("mogls", n_iter=9, budget="paper"))
     assert stop_of(solver_config("reference", time_limit=3.0)) == Stop(None, 3.0)
     assert with_stop(solver_config("mogls"), Stop(2)).n_iter == 2 and with_stop(solver_config("nsga3"), Stop(3, 1.0)).n_gen == 3
     for stop in (Stop(3, 1.0), Stop(None, 1.0), Stop(5)):  # a Stop set is the Stop read back, whatever the budget
-        assert stop_of(with_stop(solver_config("nsga2"), stop), 1000) == Stop(stop.generations or NO_GENERATION_CAP,
-                                                                           stop.seconds)
+        assert stop_of(with_stop(solver_config("nsga2"), stop)) == Stop(stop.generations or NO_GENERATION_CAP,
+                                                                       stop.seconds)
     with pytest.raises(ValueError, match="has no generations field to take 5"):
         with_stop(solver_config("reference"), Stop(5))
     for bad, message in (({"generations": 0}, "generations must be an int >= 1 or None, got 0"),
@@ -209,8 +209,8 @@ def test_a_tiny_instance_is_the_fastest():
 
 def test_a_scaled_solve_is_keyed_as_the_paper_budget_that_computes_the_same():
     """The store keys a default ("scaled") solve by the paper-budget config it equals on the set's size: the
-    paper's 4,000 generations up to 100 targets, 40,000 at 1,000, no cap under a time limit; sets of mixed
-    sizes keep the scaled config's own key."""
+    paper's own up to 100 targets, 300 local-search moves at 1,000, no generation cap under a time limit; sets
+    of mixed sizes keep the scaled config's own key."""
     from experiments.store import asdict_config, solve_keys
     from momtsp_env import uniform
 
@@ -219,34 +219,40 @@ def test_a_scaled_solve_is_keyed_as_the_paper_budget_that_computes_the_same():
 
     small, big = [uniform(50, 3, seed=s) for s in (0, 1)], [uniform(1000, 20, seed=0)]
     assert shard(small) == shard(small, budget="paper")
-    assert shard(big) == shard(big, budget="paper", n_gen=40000) != shard(big, budget="paper")
-    assert shard(big, time_limit=60.0) == shard(big, budget="paper", n_gen=NO_GENERATION_CAP, time_limit=60.0)
+    assert shard(big) == shard(big, budget="paper", ls_steps=300) != shard(big, budget="paper")
+    assert shard(big, time_limit=60.0) == shard(big, budget="paper", ls_steps=300, n_gen=NO_GENERATION_CAP,
+                                                time_limit=60.0)
+    assert shard(small, time_limit=2.0) == shard(small, budget="paper", n_gen=NO_GENERATION_CAP, time_limit=2.0)
     mixed = small + big
-    assert shard(mixed)[0] not in (shard(mixed, budget="paper")[0], shard(mixed, budget="paper", n_gen=40000)[0])
-    assert shard(mixed, time_limit=5.0) == shard(mixed, budget="paper", n_gen=NO_GENERATION_CAP, time_limit=5.0)
+    assert shard(mixed)[0] not in (shard(mixed, budget="paper")[0], shard(mixed, budget="paper", ls_steps=300)[0])
 
 
-def test_a_scaled_budget_grows_with_n_uses_a_time_limit_and_keeps_the_paper_keys():
+def test_a_scaled_budget_deepens_the_local_search_with_n_and_gives_a_time_limit_the_say(monkeypatch):
     from experiments.store import asdict_config, config_fingerprint
     from momtsp_env import uniform
-    from solvers.stop import Stop, stop_of
+    from solvers.operators import MTSPProblem
+    from solvers.stop import Stop, as_paper_budget, ls_depth, stop_of
 
-    scaled = solver_config("nsga2", n_gen=40, budget="scaled")
-    assert stop_of(scaled, 50) == Stop(40, None) and stop_of(scaled, 100) == Stop(40, None)
-    assert stop_of(scaled, 1000) == Stop(400, None) and stop_of(solver_config("mogls", budget="scaled"), 250) == Stop(25000)
-    assert stop_of(solver_config("nsga2", budget="scaled", time_limit=5.0), 1000) == Stop(None, 5.0)  # the limit alone
-    assert stop_of(solver_config("nsga2", n_gen=40, time_limit=5.0, budget="paper"), 1000) == Stop(40, 5.0)  # the count caps
+    scaled = solver_config("nsga2", n_gen=40)
     assert solver_config("nsga2").budget == "scaled" and solver_config("mogls").budget == "scaled"  # the defaults
-    with pytest.raises(ValueError, match="needs its n"):
-        stop_of(scaled)
+    assert stop_of(scaled) == Stop(40, None) and [ls_depth(scaled, n) for n in (20, 100, 150, 1000)] == [30, 30, 45, 300]
+    assert ls_depth(solver_config("nsga2", budget="paper"), 1000) == 30
+    assert stop_of(solver_config("nsga2", time_limit=5.0)) == Stop(None, 5.0)  # the limit alone
+    assert stop_of(solver_config("nsga2", n_gen=40, time_limit=5.0, budget="paper")) == Stop(40, 5.0)  # the count caps
+    assert as_paper_budget(scaled, 250) == solver_config("nsga2", n_gen=40, ls_steps=75, budget="paper")
+    assert as_paper_budget(scaled, None) is scaled
+    assert as_paper_budget(solver_config("nsga2", budget="paper"), 900).ls_steps == 30
     with pytest.raises(ValueError, match="budget"):
         solver_config("nsga2", budget="huge")
     paper = asdict_config(solver_config("nsga2", budget="paper"))  # the paper's budget keeps the keys cached before it
     assert config_fingerprint("nsga2", paper, None) == config_fingerprint(
         "nsga2", {k: v for k, v in paper.items() if k != "budget"}, None)
-    assert config_fingerprint("nsga2", asdict_config(scaled), None) != config_fingerprint(
-        "nsga2", asdict_config(solver_config("nsga2", n_gen=40, budget="paper")), None)
+    depths = []
+    real = MTSPProblem.local_search
+    monkeypatch.setattr(MTSPProblem, "local_search", lambda self, X, W, ideal, scale, kind, max_steps, *a:
+                        depths.append(max_steps) or real(self, X, W, ideal, scale, kind, max_steps, *a))
     inst = uniform(200, 4, seed=3)
     for method, field in (("nsga2", "n_gen"), ("mogls", "n_iter")):
-        front = get_solver(method, **{field: 3}, budget="scaled", pop_size=20, progress=False).solve(inst, seed=0)
-        assert front.info["generations"] == 6  # 3 x 200 / 100
+        depths.clear()
+        front = get_solver(method, **{field: 3}, pop_size=20, progress=False).solve(inst, seed=0)
+        assert front.info["generations"] == 3 and set(depths) == {60}, (method, set(depths))  # 30 x 200 / 100

@@ -73,11 +73,11 @@ SCALING_COUNTS.update({f"{family} @ {t:g} s": {s: 12 if s in sets else 3 for s i
 
 #: what each solver's seconds at its default budget must grow as with n (agents grow with n too: 2 .. 20)
 EXPECTED_EXPONENTS = {
-    "nsga2": ("1-2", "generations fixed up to 100 targets, in proportion to n beyond (the scaled budget), each of "
-                     "O(pop n) variation and local search; sorting independent of n"),
+    "nsga2": ("1-2", "fixed generations of O(pop n) variation and a local search whose depth grows with n beyond "
+                     "100 targets (the scaled budget); sorting independent of n"),
     "nsga3": ("1-2", "as NSGA-II"),
     "moead": ("1-2", "as NSGA-II"),
-    "mogls": ("1-2", "iterations as NSGA-II's generations, each of O(n) crossover and a 30-move local search"),
+    "mogls": ("1-2", "fixed iterations of O(n) crossover and a local search as deep as NSGA-II's"),
     "camo": ("3", "K = n starts x (n + A) steps x attention over n nodes"),
     "mo-parco": ("3", "as CAMO (parallel moves: fewer steps where agents share the work)"),
     "camo-ls": ("2", "one rollout per preference: (n + A) steps x n nodes; the local search to a local optimum"),

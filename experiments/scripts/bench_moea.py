@@ -76,7 +76,7 @@ def timed_parts():
 
 def run(method: str, config: str, inst, budget: int, engine: str | None, repeats: int) -> tuple[float, float]:
     """Fastest of ``repeats`` solves (seconds) and the normalized HV reached."""
-    options = {BUDGET_FIELD[method]: budget, **({"engine": engine} if engine else {})}
+    options = {BUDGET_FIELD[method]: budget, "budget": "paper", **({"engine": engine} if engine else {})}  # exactly budget
     best, hv = float("inf"), 0.0
     for _ in range(repeats):
         start = time.perf_counter()

@@ -1,7 +1,8 @@
 """HV against budget for the MOEAs at growing n (issue 43): the curve a budget rule in n is chosen from.
 
     python -m experiments.scripts.moea_budget [--methods nsga2 mogls] [--sets N100A4 N500A10 N1000A20]
-                                              [--instances 3] [--scale 10] [--out results/moea/budget]
+                                              [--instances 3] [--scale 10] [--depth paper|scaled]
+                                              [--out results/moea/budget]
 
 Each (method, set, instance) runs once, seed 0, on one core, at ``--scale`` x its paper budget (NSGA-II,
 NSGA-III, MOEA/D: 4,000 generations; MOGLS: 10,000 iterations), and records at log-spaced generations the
@@ -31,6 +32,7 @@ from momtsp_env import REFERENCE_POINTS, dataset, gap, non_dominated, normalized
 from momtsp_env.atomic import atomic_write_text
 from momtsp_env.plotting import save_figure
 from solvers import get_solver, solver_config
+from solvers.stop import DEPTH, ls_depth
 
 from experiments.harness.plots import figure
 from experiments.harness.scores import best_known
@@ -46,14 +48,20 @@ def checkpoints(total: int, count: int = 40) -> set[int]:
     return {int(g) for g in np.unique(np.geomspace(1, total, count).round())} | {total}
 
 
-def run_curve(method: str, instance, set_name: str, total: int, best: np.ndarray | None) -> list[dict]:
+#: the label suffix of a curve whose local search is as deep as the scaled budget's (``--depth scaled``)
+SCALED_DEPTH = " depth-n"
+
+
+def run_curve(method: str, instance, set_name: str, total: int, best: np.ndarray | None, depth: str = "paper") -> list[dict]:
     """One run of ``method`` for ``total`` generations, its curve at :func:`checkpoints`; the Gap is to the union
-    of ``best`` and the run's own final front."""
-    field = type(solver_config(method)).GENERATIONS
+    of ``best`` and the run's own final front. ``depth``: the local search's depth, the paper's 30 moves or
+    ("scaled") the default budget's on this n (:func:`solvers.stop.ls_depth`)."""
+    cfg = solver_config(method)
     marks = checkpoints(total)
     ref = REFERENCE_POINTS[set_name]
     seen: list[tuple[int, float, np.ndarray]] = []
-    solver = get_solver(method, **{field: total, "progress": False})
+    steps = ls_depth(cfg, instance.n) if depth == "scaled" else getattr(solver_config(method, budget="paper"), DEPTH)
+    solver = get_solver(method, **{type(cfg).GENERATIONS: total, DEPTH: steps, "budget": "paper", "progress": False})
     solver.prepare()  # kernels compiled before the clock starts
     start = time.perf_counter()
 
@@ -64,7 +72,8 @@ def run_curve(method: str, instance, set_name: str, total: int, best: np.ndarray
     solver.solve(instance, seed=0, callback=record)
     union = np.concatenate([p for _, _, p in seen] + ([best] if best is not None else []))
     best_hv = normalized_hv(union[non_dominated(union)], ref)
-    return [{"method": method, "set": set_name, "instance": instance.name, "n": instance.n, "generation": g,
+    label = method + (SCALED_DEPTH if depth == "scaled" else "")
+    return [{"method": label, "set": set_name, "instance": instance.name, "n": instance.n, "generation": g,
              "generations_per_target": g / instance.n, "seconds": s, "hv": (hv := normalized_hv(p, ref)),
              "gap_best_pct": gap(hv, best_hv)} for g, s, p in seen]
 
@@ -92,12 +101,15 @@ def summary(rows: list[dict]) -> str:
     lines = ["# The MOEAs' HV against budget (issue 43)", "",
              "Written by `python -m experiments.scripts.moea_budget`. Mean Gap % to the best-known front (the store's "
              "union and the run's own) over the instances, and mean seconds so far, at multiples of the paper budget "
-             "(NSGA-II, NSGA-III, MOEA/D 4,000 generations; MOGLS 10,000 iterations), one core, seed 0.", "",
+             "(NSGA-II, NSGA-III, MOEA/D 4,000 generations; MOGLS 10,000 iterations), one core, seed 0. A method "
+             f"marked `{SCALED_DEPTH.strip()}` ran with its local search as deep as the default (scaled) budget's on "
+             "that size (30 improving moves per 100 targets), the others with the paper's 30.", "",
              "| method | set | instances | " + " | ".join(f"{m:g}x" for m in (0.1, 0.25, 0.5, 1, 2, 5, 10)) + " |",
              "|---|---|---|" + "---|" * 7]
     for key in dict.fromkeys((r["method"], r["set"]) for r in rows):
         mine = [r for r in rows if (r["method"], r["set"]) == key]
-        paper = getattr(solver_config(key[0]), type(solver_config(key[0])).GENERATIONS)
+        base = solver_config(key[0].removesuffix(SCALED_DEPTH))
+        paper = getattr(base, type(base).GENERATIONS)
         names = sorted({r["instance"] for r in mine})
         cells = []
         for m in (0.1, 0.25, 0.5, 1, 2, 5, 10):
@@ -157,6 +169,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--scale", type=float, default=10.0, help="the longest budget, in paper budgets")
     parser.add_argument("--store", type=Path, default=Path("results/paper/cache"), help="the store of best-known fronts")
     parser.add_argument("--out", type=Path, default=Path("results/moea/budget"))
+    parser.add_argument("--depth", choices=["paper", "scaled"], default="paper",
+                        help="the local search's depth: the paper's 30 moves, or the scaled budget's on each n")
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     store = Store(args.store)
@@ -164,12 +178,13 @@ def main(argv: list[str] | None = None) -> None:
         best = best_known(store, set_name)
         for inst in dataset(set_name, num=args.instances):
             for method in args.methods:
-                path = args.out / f"{method}_{set_name}_{inst.name.split('#')[1]}.csv"
+                stem = method + ("-depth" if args.depth == "scaled" else "")
+                path = args.out / f"{stem}_{set_name}_{inst.name.split('#')[1]}.csv"
                 if path.exists():
                     continue
                 cfg = solver_config(method)
                 total = int(args.scale * getattr(cfg, type(cfg).GENERATIONS))
-                atomic_write_text(path, _csv(run_curve(method, inst, set_name, total, best.get(inst.name))))
+                atomic_write_text(path, _csv(run_curve(method, inst, set_name, total, best.get(inst.name), args.depth)))
                 print(f"{path}: done", flush=True)
     rows = read_curves(args.out)
     atomic_write_text(args.out / "curves.md", summary(rows))

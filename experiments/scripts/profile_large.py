@@ -85,8 +85,8 @@ def components(inst: Instance) -> dict[str, Callable[[], object] | tuple[Callabl
     seeds = np.arange(len(X))
     scale = np.array([inst.dist[0].sum() * 2, inst.dist[0].max() * 2])
     greedy = encode(greedy_routes(inst, (0.5, 0.5)), inst.n)[None]
-    nsga = get_solver("nsga2", n_gen=51, progress=False)
-    nsga_start = get_solver("nsga2", n_gen=1, progress=False)
+    nsga = get_solver("nsga2", n_gen=51, budget="paper", progress=False)
+    nsga_start = get_solver("nsga2", n_gen=1, budget="paper", progress=False)
     points = np.random.default_rng(1).random((10_000, 2))
     out = {
         "local search": lambda: improve(X, inst.dist, weights, seeds=seeds, scalarization="weighted_sum",

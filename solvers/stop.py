@@ -112,8 +112,9 @@ def ls_depth(config, n: int) -> int:
 
 
 def with_stop(config, stop: Stop):
-    """``config`` with its stopping fields set from ``stop`` (a ``budget`` field to "paper", under which the
-    fields mean just that; the other fields unchanged)."""
+    """``config`` with its stopping fields set from ``stop`` and a ``budget`` field set to "paper" (a scaled
+    budget cannot hold a generation cap beside a time limit; the fields then mean what they say, the local
+    search's depth included); the other fields unchanged."""
     field_name = getattr(type(config), "GENERATIONS", None)
     if field_name is None and stop.generations is not None:
         raise ValueError(f"{type(config).__name__} has no generations field to take {stop.generations}")

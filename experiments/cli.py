@@ -8,8 +8,10 @@ from __future__ import annotations
 import argparse
 import sys
 from importlib import import_module
+from importlib.util import find_spec
+from pathlib import Path
 
-__all__ = ["COMMANDS", "main"]
+__all__ = ["COMMANDS", "main", "version"]
 
 #: command -> (its module in experiments.commands, its line in ``momtsp --help``)
 COMMANDS = {
@@ -22,9 +24,15 @@ COMMANDS = {
 }
 
 
+def version() -> str:
+    """The release: ``momtsp_env/VERSION``, the file of ``momtsp_env.__version__``, read without importing it."""
+    return Path(find_spec("momtsp_env").origin).with_name("VERSION").read_text().strip()
+
+
 def _parser(command: str | None) -> argparse.ArgumentParser:
     """The parser, with the arguments of ``command`` alone (the others are listed, not imported)."""
     parser = argparse.ArgumentParser(prog="momtsp", description="Multi-objective multiple TSP tools")
+    parser.add_argument("--version", action="version", version=f"momtsp {version()}")
     sub = parser.add_subparsers(dest="command", required=True)
     for name, (module, text) in COMMANDS.items():
         sub_parser = sub.add_parser(name, help=text)

@@ -5,7 +5,12 @@ PettingZoo AEC environment with vector rewards, scalarisation wrappers, the repl
 one hypervolume module. Pure numpy; knows nothing of solvers.
 """
 
-from .aec import env, raw_env
+from pathlib import Path as _Path
+
+#: the release, from one place: the VERSION file beside this module (setup.cfg and ``momtsp --version`` read it)
+__version__ = _Path(__file__).with_name("VERSION").read_text().strip()
+
+from .aec import env, raw_env  # noqa: E402
 from .datasets import STANDARD_DATASETS, dataset, generate_dataset, load_dataset, open_npz, save_dataset
 from .hv import (PAPER_CONFIGS, REFERENCE_POINTS, clearly_dominated, extended_reference_point, gap, hypervolume, mean_normalized_hv, non_dominated, normalized_hv, pareto_front,
                  reference_point, standard_reference_point)
@@ -24,6 +29,7 @@ from .tsplib import TABLE_III, load_tsplib, tsplib_instance
 from .wrappers import ParallelTchebycheffReward, ParallelWeightedSumReward, TchebycheffReward, WeightedSumReward
 
 __all__ = [
+    "__version__",
     "Instance",
     "uniform",
     "STANDARD_DATASETS",

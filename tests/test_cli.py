@@ -140,6 +140,25 @@ def test_help_imports_no_command_no_artefact_and_no_torch():
     assert not {"torch", "numba", "experiments.harness.plan"} & reproduce
 
 
+def test_the_version_comes_from_one_file_and_the_cli_reports_it_without_importing_the_package(capsys):
+    import configparser
+    from pathlib import Path
+
+    import momtsp_env
+    from experiments.cli import main, version
+
+    file = Path(momtsp_env.__file__).with_name("VERSION")
+    assert momtsp_env.__version__ == version() == file.read_text().strip()
+    assert momtsp_env.__version__.count(".") == 2 and all(p.isdigit() for p in momtsp_env.__version__.split("."))
+    cfg = configparser.ConfigParser()
+    cfg.read(Path(__file__).resolve().parent.parent / "setup.cfg")
+    assert cfg["metadata"]["version"] == "file: momtsp_env/VERSION"
+    with pytest.raises(SystemExit):
+        main(["--version"])
+    assert capsys.readouterr().out.strip() == f"momtsp {momtsp_env.__version__}"
+    assert "momtsp_env" not in _imports_after(_HELP.format(argv=["--version"]))
+
+
 def test_an_nsga2_solve_imports_no_torch(tmp_path):
     argv = ["solve", "--method", "nsga2", "--dataset", "N20A2", "--limit", "1", "--set", "n_gen=3", "--workers", "1",
             "--out", str(tmp_path / "run.json"), "--store", str(tmp_path / "store")]

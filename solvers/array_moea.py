@@ -41,7 +41,7 @@ from scipy.spatial.distance import cdist
 from .operators import (
     InversionLocalSearch,
     MTSPProblem,
-    OrderCrossover,
+    PairCrossover,
     dominance_crowding_winners,
     mate_arrays,
     random_winners,
@@ -162,7 +162,7 @@ class _ArrayGA:
     ``step()`` per generation (it returns the number of generations done), and reads ``front()`` and
     ``candidates()``."""
 
-    def __init__(self, problem: MTSPProblem, crossover: OrderCrossover, mutation: InversionLocalSearch,
+    def __init__(self, problem: MTSPProblem, crossover: PairCrossover, mutation: InversionLocalSearch,
                  pop_size: int, seed: int, initial=None) -> None:
         self.problem = problem
         self.crossover = crossover

@@ -34,11 +34,12 @@ from .base import Callback, Solver, prepare_once, tiny_instance
 from .encoding import decode, encode
 from .stop import BUDGETS, NO_GENERATION_CAP, Stop, as_paper_budget, stop_of, with_stop
 from .operators import (
+    CROSSOVERS,
     ArrayMating,
     CanonicalDuplicateElimination,
     InversionLocalSearch,
     MTSPProblem,
-    OrderCrossover,
+    PairCrossover,
     dominance_crowding_tournament,
     random_tournament,
 )
@@ -56,8 +57,9 @@ class MOEAConfig:
         "n_gen": (1, None), "time_limit": (1e-6, None), "crossover_prob": (0.0, 1.0), "inversion_prob": (0.0, 1.0),
         "ls_prob": (0.0, 1.0), "ls_steps": (0, None), "ls_neighbors": (1, None),
         "ls_scalarization": ("weighted_sum", "tchebycheff"), "engine": ("array", "pymoo"), "budget": BUDGETS,
+        "crossover": tuple(CROSSOVERS),
     }
-    LATER_FIELDS: ClassVar[dict] = {"budget": "paper"}
+    LATER_FIELDS: ClassVar[dict] = {"budget": "paper", "crossover": "ox"}
     """fields added after results were cached, with the value that computes as before (the store's keys)"""
 
     n_gen: int = 4000
@@ -68,8 +70,11 @@ class MOEAConfig:
     """"scaled": ``ls_steps`` up to 100 targets and in proportion to n beyond (30 moves per 100 targets), and
     with a ``time_limit`` the limit alone; "paper": the fields as they are, ``n_gen`` capping any
     ``time_limit`` (the paper's tables; :data:`solvers.stop.BUDGETS`)"""
+    crossover: str = "ox"
+    """"ox": order crossover on the giant tour; "route": a one-route selective route exchange (whole routes
+    pass to the child, the rest re-inserted where they add least length; :func:`solvers.operators.route_exchange`)"""
     crossover_prob: float = 0.9
-    """probability that a mating applies OX (else the parents are copied); Deb et al.'s 0.9"""
+    """probability that a mating applies the crossover (else the parents are copied); Deb et al.'s 0.9"""
     inversion_prob: float = 1.0
     """probability that an offspring gets an inversion (pymoo's default for permutations)"""
     ls_prob: float = 0.1
@@ -88,6 +93,10 @@ class MOEAConfig:
     init: str | None = None
     """warm start: the registry name of a solver whose front opens the initial population (the rest
     random), e.g. "camo"; its solve time counts toward ``time_limit`` (the anytime hybrid)"""
+
+    def crossover_op(self, problem: MTSPProblem) -> PairCrossover:
+        """The configured crossover on ``problem``."""
+        return CROSSOVERS[self.crossover](problem, self.crossover_prob)
 
     def mutation(self) -> InversionLocalSearch:
         return InversionLocalSearch(self.inversion_prob, self.ls_prob, self.ls_steps, self.ls_scalarization, self.ls_neighbors)
@@ -295,12 +304,12 @@ class NSGA2Solver(_MOEASolver):
         return NSGA2(
             pop_size=cfg.pop_size,
             sampling=self._sampling(X0, cfg.pop_size, problem, seed),
-            mating=ArrayMating(selection, OrderCrossover(cfg.crossover_prob), cfg.mutation()),
+            mating=ArrayMating(selection, cfg.crossover_op(problem), cfg.mutation()),
             eliminate_duplicates=CanonicalDuplicateElimination(problem),
         )
 
     def _array_algorithm(self, cfg, problem, seed, initial):
-        return ArrayNSGA2(problem, OrderCrossover(cfg.crossover_prob), cfg.mutation(), cfg.pop_size, seed, initial)
+        return ArrayNSGA2(problem, cfg.crossover_op(problem), cfg.mutation(), cfg.pop_size, seed, initial)
 
 
 class NSGA3Solver(_MOEASolver):
@@ -313,13 +322,13 @@ class NSGA3Solver(_MOEASolver):
             pop_size=len(ref_dirs),
             sampling=self._sampling(X0, len(ref_dirs), problem, seed),
             mating=ArrayMating(
-                TournamentSelection(func_comp=random_tournament), OrderCrossover(cfg.crossover_prob), cfg.mutation()
+                TournamentSelection(func_comp=random_tournament), cfg.crossover_op(problem), cfg.mutation()
             ),
             eliminate_duplicates=CanonicalDuplicateElimination(problem),
         )
 
     def _array_algorithm(self, cfg, problem, seed, initial):
-        return ArrayNSGA3(problem, OrderCrossover(cfg.crossover_prob), cfg.mutation(), _ref_dirs(cfg.n_ref_dirs), seed,
+        return ArrayNSGA3(problem, cfg.crossover_op(problem), cfg.mutation(), _ref_dirs(cfg.n_ref_dirs), seed,
                           initial)
 
 
@@ -334,9 +343,9 @@ class MOEADSolver(_MOEASolver):
             prob_neighbor_mating=cfg.prob_neighbor_mating,
             decomposition=Tchebicheff(),
             sampling=self._sampling(X0, len(ref_dirs), problem, seed),
-            mating=ArrayMating(None, OrderCrossover(cfg.crossover_prob), cfg.mutation()),
+            mating=ArrayMating(None, cfg.crossover_op(problem), cfg.mutation()),
         )
 
     def _array_algorithm(self, cfg, problem, seed, initial):
-        return ArrayMOEAD(problem, OrderCrossover(cfg.crossover_prob), cfg.mutation(), _ref_dirs(cfg.n_ref_dirs),
+        return ArrayMOEAD(problem, cfg.crossover_op(problem), cfg.mutation(), _ref_dirs(cfg.n_ref_dirs),
                           cfg.n_neighbors, cfg.prob_neighbor_mating, seed, initial)

@@ -21,16 +21,20 @@ from pymoo.core.problem import Problem
 
 from momtsp_env import Instance, Residual, residual_of
 
-from .encoding import canonical_hashes, n_var, population_objectives
+from .encoding import canonical_hashes, decode_into, encode_into, n_var, population_objectives
 from .local_search import SCALARIZATIONS, neighbor_lists, residual_origin, search_rows
 
 __all__ = [
     "MTSPProblem",
+    "PairCrossover",
     "OrderCrossover",
+    "RouteExchange",
+    "CROSSOVERS",
     "InversionLocalSearch",
     "ArrayMating",
     "CanonicalDuplicateElimination",
     "order_crossover",
+    "route_exchange",
     "inversion",
     "dominance_crowding_tournament",
     "dominance_crowding_winners",
@@ -119,6 +123,114 @@ def order_crossover(A, B, starts, ends):
 
 
 @nb.njit(cache=True)
+def route_exchange(A, B, n, n_agents, dist, nbr, starts, match, u):
+    """A one-route selective route exchange (after Nagata and Kobayashi's SREX): child k is ``A[k]`` with
+    one route of ``B[k]`` (the ``u[k]``-quantile of its non-empty routes) in place of a route of ``A[k]``
+    (the one sharing most targets with it when ``match``, routes being interchangeable; else the same
+    robot's), that route's targets taken out of ``A[k]``'s other routes, and the targets the replaced
+    route held that ``B[k]``'s lacks put back one by one, in their order along it, where they add the
+    least length beside one of their ``nbr`` nearest targets already placed (anywhere, when none is). Every
+    other route of ``A[k]`` keeps its order. ``A, B: (m, L)``; ``dist`` the residual's
+    (augmented) matrix, route r starting at row ``starts[r]``; returns ``(m, L)``."""
+    m = A.shape[0]
+    out = np.empty_like(A)
+    Ra = np.empty((n_agents, n + 2), np.int64)
+    Rb = np.empty((n_agents, n + 2), np.int64)
+    C = np.empty((n_agents, n + 2), np.int64)
+    ca = np.empty(n_agents, np.int64)
+    cb = np.empty(n_agents, np.int64)
+    cc = np.empty(n_agents, np.int64)
+    in_b = np.zeros(n + 1, np.bool_)
+    missing = np.empty(n, np.int64)
+    where_r = np.full(n + 1, -1, np.int64)  # route and position of every placed target of the child
+    where_p = np.zeros(n + 1, np.int64)
+    for k in range(m):
+        decode_into(A[k], n, Ra, ca, starts)
+        decode_into(B[k], n, Rb, cb, starts)
+        filled = 0
+        for r in range(n_agents):
+            if cb[r] > 0:
+                filled += 1
+        if filled == 0:
+            out[k] = A[k]
+            continue
+        pick = min(int(u[k] * filled), filled - 1)
+        rb = 0
+        for r in range(n_agents):
+            if cb[r] > 0:
+                if pick == 0:
+                    rb = r
+                    break
+                pick -= 1
+        for p in range(1, cb[rb] + 1):
+            in_b[Rb[rb, p]] = True
+        ra = rb
+        if match:
+            most = -1
+            for r in range(n_agents):
+                shared = 0
+                for p in range(1, ca[r] + 1):
+                    if in_b[Ra[r, p]]:
+                        shared += 1
+                if shared > most:
+                    most, ra = shared, r
+        n_missing = 0
+        for r in range(n_agents):
+            C[r, 0] = starts[r]
+            c = 0
+            if r == ra:
+                for p in range(1, cb[rb] + 1):
+                    c += 1
+                    C[r, c] = Rb[rb, p]
+                for p in range(1, ca[r] + 1):
+                    if not in_b[Ra[r, p]]:
+                        missing[n_missing] = Ra[r, p]
+                        n_missing += 1
+            else:
+                for p in range(1, ca[r] + 1):
+                    if not in_b[Ra[r, p]]:
+                        c += 1
+                        C[r, c] = Ra[r, p]
+            cc[r] = c
+            C[r, c + 1] = 0
+        for r in range(n_agents):
+            for p in range(1, cc[r] + 1):
+                where_r[C[r, p]], where_p[C[r, p]] = r, p
+        for i in range(n_missing):
+            v = missing[i]
+            least, br, bp = np.inf, -1, 0
+            for j in range(nbr.shape[1]):  # granular: next to one of v's nearest placed targets
+                w = nbr[v, j]
+                if w == 0 or where_r[w] < 0:
+                    continue
+                r = where_r[w]
+                for p in (where_p[w] - 1, where_p[w]):
+                    a, b = C[r, p], C[r, p + 1]
+                    added = dist[a, v] + dist[v, b] - dist[a, b]
+                    if added < least:
+                        least, br, bp = added, r, p
+            if br < 0:  # none placed yet: every position
+                for r in range(n_agents):
+                    for p in range(cc[r] + 1):
+                        a, b = C[r, p], C[r, p + 1]
+                        added = dist[a, v] + dist[v, b] - dist[a, b]
+                        if added < least:
+                            least, br, bp = added, r, p
+            for q in range(cc[br] + 1, bp, -1):
+                C[br, q + 1] = C[br, q]
+                if q <= cc[br]:
+                    where_p[C[br, q + 1]] = q + 1
+            C[br, bp + 1] = v
+            where_r[v], where_p[v] = br, bp + 1
+            cc[br] += 1
+        encode_into(C, cc, n, out[k])
+        for p in range(1, cb[rb] + 1):
+            in_b[Rb[rb, p]] = False
+        where_r[:] = -1
+    return out
+
+
+@nb.njit(cache=True)
 def inversion(X, starts, ends):
     """Reverse ``X[k, starts[k]:ends[k]]`` of each row (in a copy)."""
     out = X.copy()
@@ -141,27 +253,63 @@ def random_weights(random_state: np.random.Generator, m: int) -> np.ndarray:
     return np.stack([w, 1.0 - w], axis=1)
 
 
-class OrderCrossover(Crossover):
-    """Order crossover on the delimiter permutation; two children per mating (OX(A, B), OX(B, A))."""
+class PairCrossover(Crossover):
+    """Two children per mating of parent rows ``A, B``; a subclass gives :meth:`cross`."""
 
     def __init__(self, prob: float = 0.9, **kwargs) -> None:
         super().__init__(2, 2, prob=prob, **kwargs)
 
+    def cross(self, A: np.ndarray, B: np.ndarray, random_state: np.random.Generator) -> np.ndarray:
+        """Both children of every mating of ``A, B: (m, L)`` int64 rows, ``(2, m, L)``."""
+        raise NotImplementedError
+
     def _do(self, problem, X, *args, random_state=None, **kwargs):
-        _, m, length = X.shape
         A = np.ascontiguousarray(X[0], dtype=np.int64)
         B = np.ascontiguousarray(X[1], dtype=np.int64)
-        starts, ends = _cut_points(random_state, m, length)
-        return np.stack([order_crossover(A, B, starts, ends), order_crossover(B, A, starts, ends)])
+        return self.cross(A, B, random_state)
 
     def mate(self, A: np.ndarray, B: np.ndarray, random_state: np.random.Generator) -> np.ndarray:
         """Array-level mating of parent rows ``A, B: (m, L)`` with crossover probability; ``(2m, L)``:
-        rows ``0..m-1`` are ``OX(A, B)``, rows ``m..2m-1`` are ``OX(B, A)`` (mating ``i`` gives rows
+        rows ``0..m-1`` are ``cross(A, B)[0]``, rows ``m..2m-1`` its second child (mating ``i`` gives rows
         ``i`` and ``m + i``)."""
         children = self._do(None, np.stack([A, B]), random_state=random_state)
         keep = random_state.random(len(A)) >= self.prob.get()
         children[0, keep], children[1, keep] = A[keep], B[keep]
         return children.reshape(-1, A.shape[1])
+
+
+class OrderCrossover(PairCrossover):
+    """Order crossover on the delimiter permutation (OX(A, B), OX(B, A)) with the same cut points."""
+
+    def cross(self, A, B, random_state):
+        starts, ends = _cut_points(random_state, *A.shape)
+        return np.stack([order_crossover(A, B, starts, ends), order_crossover(B, A, starts, ends)])
+
+
+class RouteExchange(PairCrossover):
+    """The one-route selective route exchange of :func:`route_exchange` (RX(A, B), RX(B, A)): whole
+    routes pass from parent to child, where OX cuts the giant tour at new places."""
+
+    def __init__(self, problem: MTSPProblem, prob: float = 0.9, neighbors: int = 10, **kwargs) -> None:
+        super().__init__(prob, **kwargs)
+        self.problem = problem
+        self.nbr = problem.neighbors(neighbors)
+        starts, offsets, _ = problem.origin
+        self.match = bool(np.all(starts == starts[0]) and np.all(offsets == offsets[0]))
+
+    def cross(self, A, B, random_state):
+        p = self.problem
+        starts = p.origin[0]
+        u = random_state.random((2, len(A)))
+        return np.stack([route_exchange(A, B, p.n, p.n_agents, p.dist, self.nbr, starts, self.match, u[0]),
+                         route_exchange(B, A, p.n, p.n_agents, p.dist, self.nbr, starts, self.match, u[1])])
+
+
+#: the MOEAs' crossovers by config name (``MOEAConfig.crossover``): problem, probability -> operator
+CROSSOVERS = {
+    "ox": lambda problem, prob: OrderCrossover(prob),
+    "route": lambda problem, prob: RouteExchange(problem, prob),
+}
 
 
 class InversionLocalSearch(Mutation):

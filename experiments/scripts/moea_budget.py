@@ -2,7 +2,7 @@
 
     python -m experiments.scripts.moea_budget [--methods nsga2 mogls] [--sets N100A4 N500A10 N1000A20]
                                               [--instances 3] [--scale 10] [--depth paper|scaled]
-                                              [--out results/moea/budget]
+                                              [--crossover ox|route] [--out results/moea/budget]
 
 Each (method, set, instance) runs once, seed 0, on one core, at ``--scale`` x its paper budget (NSGA-II,
 NSGA-III, MOEA/D: 4,000 generations; MOGLS: 10,000 iterations), and records at log-spaced generations the
@@ -50,18 +50,29 @@ def checkpoints(total: int, count: int = 40) -> set[int]:
 
 #: the label suffix of a curve whose local search is as deep as the scaled budget's (``--depth scaled``)
 SCALED_DEPTH = " depth-n"
+#: the label suffix of a curve with the route exchange instead of OX (``--crossover route``)
+ROUTE_CROSSOVER = " route-x"
 
 
-def run_curve(method: str, instance, set_name: str, total: int, best: np.ndarray | None, depth: str = "paper") -> list[dict]:
+def solver_of(label: str) -> str:
+    """The solver name of a curve's label (its suffixes removed)."""
+    return label.split(" ")[0]
+
+
+def run_curve(method: str, instance, set_name: str, total: int, best: np.ndarray | None, depth: str = "paper",
+              crossover: str = "ox") -> list[dict]:
     """One run of ``method`` for ``total`` generations, its curve at :func:`checkpoints`; the Gap is to the union
     of ``best`` and the run's own final front. ``depth``: the local search's depth, the paper's 30 moves or
-    ("scaled") the default budget's on this n (:func:`solvers.stop.ls_depth`)."""
+    ("scaled") the default budget's on this n (:func:`solvers.stop.ls_depth`); ``crossover``: the MOEAs'
+    ``crossover`` field (MOGLS has none)."""
     cfg = solver_config(method)
     marks = checkpoints(total)
     ref = REFERENCE_POINTS[set_name]
     seen: list[tuple[int, float, np.ndarray]] = []
     steps = ls_depth(cfg, instance.n) if depth == "scaled" else getattr(solver_config(method, budget="paper"), DEPTH)
-    solver = get_solver(method, **{type(cfg).GENERATIONS: total, DEPTH: steps, "budget": "paper", "progress": False})
+    extra = {"crossover": crossover} if crossover != "ox" else {}
+    solver = get_solver(method, **{type(cfg).GENERATIONS: total, DEPTH: steps, "budget": "paper", "progress": False},
+                        **extra)
     solver.prepare()  # kernels compiled before the clock starts
     start = time.perf_counter()
 
@@ -72,7 +83,7 @@ def run_curve(method: str, instance, set_name: str, total: int, best: np.ndarray
     solver.solve(instance, seed=0, callback=record)
     union = np.concatenate([p for _, _, p in seen] + ([best] if best is not None else []))
     best_hv = normalized_hv(union[non_dominated(union)], ref)
-    label = method + (SCALED_DEPTH if depth == "scaled" else "")
+    label = method + (SCALED_DEPTH if depth == "scaled" else "") + (ROUTE_CROSSOVER if crossover == "route" else "")
     return [{"method": label, "set": set_name, "instance": instance.name, "n": instance.n, "generation": g,
              "generations_per_target": g / instance.n, "seconds": s, "hv": (hv := normalized_hv(p, ref)),
              "gap_best_pct": gap(hv, best_hv)} for g, s, p in seen]
@@ -103,12 +114,13 @@ def summary(rows: list[dict]) -> str:
              "union and the run's own) over the instances, and mean seconds so far, at multiples of the paper budget "
              "(NSGA-II, NSGA-III, MOEA/D 4,000 generations; MOGLS 10,000 iterations), one core, seed 0. A method "
              f"marked `{SCALED_DEPTH.strip()}` ran with its local search as deep as the default (scaled) budget's on "
-             "that size (30 improving moves per 100 targets), the others with the paper's 30.", "",
+             "that size (30 improving moves per 100 targets), the others with the paper's 30; one marked "
+             f"`{ROUTE_CROSSOVER.strip()}` ran with the route exchange (`crossover=\"route\"`) instead of OX.", "",
              "| method | set | instances | " + " | ".join(f"{m:g}x" for m in (0.1, 0.25, 0.5, 1, 2, 5, 10)) + " |",
              "|---|---|---|" + "---|" * 7]
     for key in dict.fromkeys((r["method"], r["set"]) for r in rows):
         mine = [r for r in rows if (r["method"], r["set"]) == key]
-        base = solver_config(key[0].removesuffix(SCALED_DEPTH))
+        base = solver_config(solver_of(key[0]))
         paper = getattr(base, type(base).GENERATIONS)
         names = sorted({r["instance"] for r in mine})
         cells = []
@@ -171,6 +183,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--out", type=Path, default=Path("results/moea/budget"))
     parser.add_argument("--depth", choices=["paper", "scaled"], default="paper",
                         help="the local search's depth: the paper's 30 moves, or the scaled budget's on each n")
+    parser.add_argument("--crossover", choices=["ox", "route"], default="ox",
+                        help="the MOEAs' crossover: order crossover (the default) or the route exchange")
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     store = Store(args.store)
@@ -178,13 +192,14 @@ def main(argv: list[str] | None = None) -> None:
         best = best_known(store, set_name)
         for inst in dataset(set_name, num=args.instances):
             for method in args.methods:
-                stem = method + ("-depth" if args.depth == "scaled" else "")
+                stem = method + ("-depth" if args.depth == "scaled" else "") + ("-route" if args.crossover == "route" else "")
                 path = args.out / f"{stem}_{set_name}_{inst.name.split('#')[1]}.csv"
                 if path.exists():
                     continue
                 cfg = solver_config(method)
                 total = int(args.scale * getattr(cfg, type(cfg).GENERATIONS))
-                atomic_write_text(path, _csv(run_curve(method, inst, set_name, total, best.get(inst.name), args.depth)))
+                atomic_write_text(path, _csv(run_curve(method, inst, set_name, total, best.get(inst.name), args.depth,
+                                                           args.crossover)))
                 print(f"{path}: done", flush=True)
     rows = read_curves(args.out)
     atomic_write_text(args.out / "curves.md", summary(rows))

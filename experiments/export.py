@@ -6,7 +6,7 @@ export never leaves an earlier one's files beside its own; a folder holding file
 refused unless ``--force``.
 
     from experiments.export import export_front
-    site = momtsp_env.load_site("examples/warehouse.csv", n_agents=3)
+    site = momtsp_env.load_site(momtsp_env.examples.path("warehouse.csv"), n_agents=3)
     front = get_solver("camo-ls").solve(site.instance, seed=0)
     export_front(front, site, "plan/", preference=(0.5, 0.5))
 """

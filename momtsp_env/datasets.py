@@ -5,18 +5,20 @@ A dataset of ``num`` instances with ``n`` nodes is
 uniform like the nodes). The standard sets, 100 instances each but the two large ones (their HV
 reference points: :func:`momtsp_env.hv.extended_reference_point`):
 
-| name | n | agents | seed |
-|---|---|---|---|
-| N20A2 | 20 | 2 | 2026 |
-| N50A3 | 50 | 3 | 2026 |
-| N100A4 | 100 | 4 | 2026 |
-| N100A6 | 100 | 6 | 2027 |
-| N150A4 | 150 | 4 | 2028 |
-| N150A6 | 150 | 6 | 2029 |
-| N200A4 | 200 | 4 | 2030 |
-| N200A6 | 200 | 6 | 2031 |
-| N500A10 | 500 | 10 | 2032 | (20 instances; beyond the paper)
-| N1000A20 | 1000 | 20 | 2033 | (20 instances; beyond the paper)
+========  ====  ======  ====  =========================
+name      n     agents  seed  note
+========  ====  ======  ====  =========================
+N20A2     20    2       2026
+N50A3     50    3       2026
+N100A4    100   4       2026
+N100A6    100   6       2027
+N150A4    150   4       2028
+N150A6    150   6       2029
+N200A4    200   4       2030
+N200A6    200   6       2031
+N500A10   500   10      2032  20 instances; beyond the paper
+N1000A20  1000  20      2033  20 instances; beyond the paper
+========  ====  ======  ====  =========================
 
 N20A2 is then exactly the instance set of ``shared/data/reference/N20A2_public.npz`` (whose exact
 fronts are known), and the first instances of N50A3 and N100A4 are the calibration instances

@@ -6,6 +6,7 @@ library behind pymoo's HV). ``normalized_hv`` divides by ``prod(ref)`` (ideal po
 as PMOCO, CNH and WE-CA normalise), giving values in [0, 1] for non-negative objectives.
 
 Documented results for edge cases:
+
 - points on or beyond the reference point in any objective add nothing; an empty front, or one
   that no point of which dominates ``ref``, has HV 0;
 - NaN or infinite values, a wrong shape, or a non-finite ``ref`` raise ``ValueError``.

@@ -9,16 +9,14 @@ Every reported objective comes from :func:`momtsp_env.replay`. The solvers also 
 or a scalarisation of it in their own fast paths, as their internal fitness; each is pinned to this
 module by a test:
 
-| fast path | what it computes | pinned by |
-|---|---|---|
-| ``game.MomtspGame`` (AEC and parallel envs) | lengths edge by edge | tests/test_objectives.py::test_replay_equals_evaluate_bitwise, tests/test_parallel.py (random play) |
-| ``solvers.encoding.population_objectives`` | (f1, f2) of delimiter encodings | tests/test_local_search.py::test_encoding_roundtrip_objectives_and_canonical_hash |
-| ``solvers.local_search`` deltas and ``_g`` | new route lengths of a move; weighted sum / Tchebycheff | tests/test_local_search.py::test_every_delta_equals_recomputation_and_keeps_feasibility |
-| ``solvers.reference.split_tour`` | route lengths of a split giant tour | tests/test_reference.py::test_split_is_optimal |
-| ``solvers.exact`` (Held-Karp) | shortest tour of every node subset | tests/test_exact.py::test_exact_equals_brute_force |
-| ``solvers.greedy`` | increments of f1, f2 of one more node | tests/test_cli.py::test_greedy_follows_the_preference |
-| ``camo.state`` / ``camo.parco`` (torch) | lengths of B x K rollouts | tests/test_camo.py / tests/test_parco.py: sampled rollouts match the env |
-| ``camo.tchebycheff`` (torch) and ``momtsp_env.scalarization`` (numpy) | max_j lam_j f_j (z* = 0) | tests/test_wrappers.py::test_tchebycheff_episode_sum |
+- ``game.MomtspGame`` (AEC and parallel envs): lengths edge by edge; pinned by tests/test_objectives.py::test_replay_equals_evaluate_bitwise, tests/test_parallel.py (random play)
+- ``solvers.encoding.population_objectives``: (f1, f2) of delimiter encodings; pinned by tests/test_local_search.py::test_encoding_roundtrip_objectives_and_canonical_hash
+- ``solvers.local_search`` deltas and ``_g``: new route lengths of a move; weighted sum / Tchebycheff; pinned by tests/test_local_search.py::test_every_delta_equals_recomputation_and_keeps_feasibility
+- ``solvers.reference.split_tour``: route lengths of a split giant tour; pinned by tests/test_reference.py::test_split_is_optimal
+- ``solvers.exact`` (Held-Karp): shortest tour of every node subset; pinned by tests/test_exact.py::test_exact_equals_brute_force
+- ``solvers.greedy``: increments of f1, f2 of one more node; pinned by tests/test_cli.py::test_greedy_follows_the_preference
+- ``camo.state`` / ``camo.parco`` (torch): lengths of B x K rollouts; pinned by tests/test_camo.py / tests/test_parco.py: sampled rollouts match the env
+- ``camo.tchebycheff`` (torch) and ``momtsp_env.scalarization`` (numpy): max_j lam_j f_j (z* = 0); pinned by tests/test_wrappers.py::test_tchebycheff_episode_sum
 """
 
 from __future__ import annotations

@@ -12,10 +12,11 @@ import importlib
 from .base import Callback, ParetoSet, Solver, pareto_set
 from .config import check_config
 
-__all__ = ["get_solver", "available_solvers", "solver_config", "ParetoSet", "Solver", "Callback", "pareto_set"]
+__all__ = ["get_solver", "available_solvers", "solver_config", "register", "ParetoSet", "Solver", "Callback",
+           "pareto_set"]
 
-# name -> (module, solver class, config class); imported on demand
-_REGISTRY: dict[str, tuple[str, str, str]] = {
+# name -> (module, solver class, config class): names imported on demand, or the classes of register()
+_REGISTRY: dict[str, tuple] = {
     "nsga2": ("solvers.moea", "NSGA2Solver", "NSGA2Config"),
     "nsga3": ("solvers.moea", "NSGA3Solver", "NSGA3Config"),
     "moead": ("solvers.moea", "MOEADSolver", "MOEADConfig"),
@@ -41,8 +42,22 @@ def _lookup(name: str):
     if name not in _REGISTRY:
         raise ValueError(f"unknown solver {name!r}; valid names are {available_solvers()}")
     module, solver_cls, config_cls = _REGISTRY[name]
+    if module is None:
+        return solver_cls, config_cls
     mod = importlib.import_module(module)
     return getattr(mod, solver_cls), getattr(mod, config_cls)
+
+
+def register(name: str, solver_cls: type[Solver], config_cls: type) -> None:
+    """Make ``get_solver(name)`` build ``solver_cls(config_cls(...))`` (a solver of your own; its config a
+    dataclass whose defaults every field has). A name already registered is refused."""
+    if name in _REGISTRY:
+        raise ValueError(f"a solver named {name!r} is registered already; registered are {available_solvers()}")
+    if not (isinstance(solver_cls, type) and issubclass(solver_cls, Solver)):
+        raise TypeError(f"solver_cls must be a subclass of solvers.Solver, got {solver_cls!r}")
+    if not dataclasses.is_dataclass(config_cls):
+        raise TypeError(f"config_cls must be a dataclass, got {config_cls!r}")
+    _REGISTRY[name] = (None, solver_cls, config_cls)
 
 
 def solver_config(name: str, **overrides):

@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 
 from experiments.export import export_front
-from momtsp_env import load_site, replay
+from momtsp_env import examples, load_site, replay
 from solvers import get_solver
 
 ROOT = Path(__file__).resolve().parent.parent
-EXAMPLE = ROOT / "examples" / "warehouse.csv"
+EXAMPLE = examples.path("warehouse.csv")
 
 
 def _write(tmp_path, name, text):

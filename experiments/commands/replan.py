@@ -1,8 +1,8 @@
 """``momtsp replan``: re-plan a site's plan after events (a robot fails, targets appear).
 
-    momtsp solve --method camo-ls --instance examples/warehouse.csv --agents 3 --export plan/ --preference 0.5,0.5
-    momtsp replan --instance examples/warehouse.csv --agents 3 --plan plan/pick.json \\
-        --events examples/warehouse_events.json --method nsga2 --export replan/ --preference 0.5,0.5
+    momtsp solve --method camo-ls --instance "$(python -m momtsp_env.examples warehouse.csv)" --agents 3 --export plan/ --preference 0.5,0.5
+    momtsp replan --instance "$(python -m momtsp_env.examples warehouse.csv)" --agents 3 --plan plan/pick.json \\
+        --events "$(python -m momtsp_env.examples warehouse_events.json)" --method nsga2 --export replan/ --preference 0.5,0.5
 
 The plan is ``pick.json`` or ``routes.json`` with ``--solution I``; the events file's format is in
 :mod:`experiments.plan_files`. Prints the situation (where each robot is, what is left) and the new front

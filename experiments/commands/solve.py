@@ -2,7 +2,7 @@
 
     momtsp solve --method nsga2 --dataset N20A2 --limit 5
     momtsp solve --method mogls --dataset berlin52-A4 --tsplib-dir path/to/tsplib --set n_iter=2000
-    momtsp solve --method camo-ls --instance examples/warehouse.csv --agents 3 --export plan/ --preference 0.5,0.5
+    momtsp solve --method camo-ls --instance "$(python -m momtsp_env.examples warehouse.csv)" --agents 3 --export plan/ --preference 0.5,0.5
 
 Prints per-instance and mean normalized HV, the Gap to known fronts (``--fronts``: per-instance
 ``hv_norm`` of exact or best-known fronts, e.g. ``shared/data/reference/N20A2_public.npz``) and the

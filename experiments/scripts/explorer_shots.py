@@ -3,7 +3,7 @@ drew, and save screenshots (the README's pictures of the explorer).
 
     python -m experiments.scripts.explorer_shots [--out results/examples]
 
-Exports four fronts -- the first N50A3 instance (NSGA-II), ``examples/warehouse.csv`` with 3
+Exports four fronts -- the first N50A3 instance (NSGA-II), the shipped ``warehouse.csv`` (:mod:`momtsp_env.examples`) with 3
 robots (CAMO-LS), and for the page's size and load time the first N100A4 (NSGA-II) and N1000A20
 (CAMO-LS, 21 preferences) instances -- opens each page from ``file://``, clicks the front point farthest from its neighbours and writes
 ``front_N50A3.png`` and ``front_warehouse.png``, and every page's size and load time to
@@ -106,12 +106,6 @@ def open_and_click(page_file: Path, click: int | None, screenshot: Path | None =
             browser.close()
 
 
-def _warehouse() -> Path:
-    """``examples/warehouse.csv``, relative to the working folder when run from the project's root."""
-    here = Path("examples") / "warehouse.csv"
-    return here if here.is_file() else Path(__file__).resolve().parents[2] / "examples" / "warehouse.csv"
-
-
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", type=Path, default=Path("results/examples"))
@@ -120,13 +114,13 @@ def main(argv: list[str] | None = None) -> None:
     if why:
         raise SystemExit(f"cannot take the screenshots: {why}")
     from experiments.export import export_front
-    from momtsp_env import REFERENCE_POINTS, Site, dataset, load_site
+    from momtsp_env import REFERENCE_POINTS, Site, dataset, examples, load_site
     from momtsp_env.atomic import atomic_write
     from solvers import get_solver
 
     # (site, solver, its overrides, HV reference point, screenshot?)
     cases = {"N50A3": (Site.of_instance(dataset("N50A3", num=1)[0]), "nsga2", {}, REFERENCE_POINTS["N50A3"], True),
-             "warehouse": (load_site(_warehouse(), n_agents=3),
+             "warehouse": (load_site(examples.path("warehouse.csv"), n_agents=3),
                            "camo-ls", {}, None, True),
              "N100A4": (Site.of_instance(dataset("N100A4", num=1)[0]), "nsga2", {}, REFERENCE_POINTS["N100A4"], False),
              "N1000A20": (Site.of_instance(dataset("N1000A20", num=1)[0]), "camo-ls", {"n_preferences": 21},

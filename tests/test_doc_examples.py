@@ -1,0 +1,69 @@
+"""Every python and bash block of the README and the docs runs (``tests/doc_blocks.py`` says how blocks
+opt out), from a folder outside the checkout, so a block that leans on the checkout's files fails here."""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+import subprocess
+import sys
+import types
+from pathlib import Path
+
+import pytest
+
+from doc_blocks import ROOT, blocks, pages
+
+PAGES = [p for p in pages() if blocks(p)]
+
+
+def _runnable(page: Path, language: str) -> list:
+    out = []
+    for block in blocks(page):
+        if block.language != language or block.needs is not None:
+            continue
+        missing = [m for m in block.requires if importlib.util.find_spec(m) is None]
+        if missing:
+            continue
+        out.append(block)
+    return out
+
+
+def test_every_block_that_does_not_run_says_why():
+    for page in pages():
+        for block in blocks(page):
+            if block.needs is not None:
+                assert len(block.needs) > 8, f"{block.page}:{block.line}: '# needs:' must say what it needs"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("page", PAGES, ids=[str(p.relative_to(ROOT)) for p in PAGES])
+def test_python_blocks_run(page, tmp_path, monkeypatch):
+    runnable = _runnable(page, "python")
+    if not runnable:
+        pytest.skip("no python block to run on this page")
+    import solvers
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(solvers, "_REGISTRY", dict(solvers._REGISTRY))  # a page may register a solver
+    module = types.ModuleType("doc_example")  # a real module: dataclasses look their module up
+    monkeypatch.setitem(sys.modules, module.__name__, module)
+    for block in runnable:
+        try:
+            exec(compile(block.code, f"{block.page}:{block.line}", "exec"), module.__dict__)
+        except Exception as exc:  # the page and line of the block, not this file's
+            pytest.fail(f"{block.page}:{block.line}: {type(exc).__name__}: {exc}")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("page", PAGES, ids=[str(p.relative_to(ROOT)) for p in PAGES])
+def test_bash_blocks_run(page, tmp_path):
+    runnable = _runnable(page, "bash")
+    if not runnable:
+        pytest.skip("no bash block to run on this page")
+    env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}",
+           "OMP_NUM_THREADS": "1"}
+    for block in runnable:
+        proc = subprocess.run(["bash", "-euo", "pipefail", "-c", block.code], cwd=tmp_path, env=env,
+                              capture_output=True, text=True, timeout=600)
+        assert proc.returncode == 0, f"{block.page}:{block.line} exited {proc.returncode}:\n{proc.stderr[-3000:]}"

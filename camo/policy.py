@@ -47,8 +47,8 @@ class CAMOPolicy:
     @torch.no_grad()
     def act(self, raw_env) -> tuple[str, int]:
         """``(agent name, node)``: the agent CAMO selects and the node it sends it to."""
-        game = raw_env.game
-        if game is None or game.done:
+        game = raw_env.game_or_raise("CAMOPolicy.act")
+        if game.done:
             raise ValueError("CAMOPolicy.act needs a reset env whose episode is not over")
         enc = self._encoding(raw_env)
         nodes = enc.nodes[0]  # (N, d)
@@ -86,8 +86,8 @@ class MOPARCOPolicy(CAMOPolicy):
     @torch.no_grad()
     def act(self, raw_env) -> tuple[dict[str, int], dict[str, float]]:
         """``(actions, priorities)`` by agent name for the next joint step."""
-        game = raw_env.game
-        if game is None or game.done:
+        game = raw_env.game_or_raise("MOPARCOPolicy.act")
+        if game.done:
             raise ValueError("MOPARCOPolicy.act needs a reset env whose episode is not over")
         if raw_env.conflict_rule != "priority":
             raise ValueError(f"MO-PARCO's conflict handler needs conflict_rule='priority', the env has {raw_env.conflict_rule!r}")

@@ -69,6 +69,7 @@ already travelled and ends at the whole plan's (f1, f2).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import gymnasium
@@ -131,13 +132,13 @@ class raw_env(RenderMixin, AECEnv, EzPickle):
         self._layout = observation_layout(self.n_nodes, self.n_agents)
         obs_space = self._format.space()
         self.observation_spaces = {a: obs_space for a in self.possible_agents}
-        act_space = gymnasium.spaces.Discrete(self.n_nodes + 1)
+        act_space: gymnasium.spaces.Discrete = gymnasium.spaces.Discrete(self.n_nodes + 1)
         self.action_spaces = {a: act_space for a in self.possible_agents}
         rew_space = gymnasium.spaces.Box(-np.inf, 0.0, (2,), np.float32)
         self.reward_spaces = {a: rew_space for a in self.possible_agents}
         self.state_space = self._format.state_space()
         self.np_random, _ = seeding.np_random(None)
-        self.game: MomtspGame | None = None
+        self._game: MomtspGame | None = None
         self.instance: Instance | None = None
         self.preference: np.ndarray | None = None
         self._figure = None
@@ -159,7 +160,7 @@ class raw_env(RenderMixin, AECEnv, EzPickle):
     def reset(self, seed: int | None = None, options: dict[str, Any] | None = None) -> None:
         instance, self.preference, situation = start_episode(self, seed, options)
         self.instance = instance
-        self.game = MomtspGame(instance, self.turn_rule, situation)
+        self._game = MomtspGame(instance, self.turn_rule, situation)
         self.agents = self.possible_agents[:]
         self.rewards = dict(zip(self.agents, np.zeros((self.n_agents, 2), dtype=np.float32)))
         # every agent's sum is a row of one block, so a step adds the team reward to all of them at once
@@ -203,8 +204,7 @@ class raw_env(RenderMixin, AECEnv, EzPickle):
 
     def state(self) -> np.ndarray:
         """The global state (:attr:`state_space`): the observation without any agent's ``self`` one-hot."""
-        if self.game is None:
-            raise ValueError("state() before reset()")
+        self.game_or_raise("state()")
         return self._format.state(self._obs)
 
     def observe(self, agent: str):
@@ -241,8 +241,7 @@ class raw_env(RenderMixin, AECEnv, EzPickle):
         """
         if agent not in self._index:
             raise ValueError(f"unknown agent {agent!r}; agents are {self.possible_agents}")
-        if self.game is None:
-            raise ValueError("select_agent before reset()")
+        self.game_or_raise("select_agent")
         if self.game.done:
             raise ValueError(f"cannot select {agent}: the episode is over")
         if self.game.finished[self._index[agent]]:
@@ -275,7 +274,8 @@ class raw_env(RenderMixin, AECEnv, EzPickle):
         self._steps += 1
         cut = not game.done and self.max_steps is not None and self._steps >= self.max_steps
         if cut:  # the rest of the plan is charged at its bound: stopping early never beats finishing
-            reward = reward + (self._objectives - game.truncate()).astype(np.float32)
+            bound = game.truncate()
+            reward = reward + (self._objectives - bound).astype(np.float32)
         self.rewards = dict(zip(self.agents, _rows(reward, len(self.agents))))
         self.infos = self._infos(illegal=agent if act is None else None)
         if game.done:
@@ -285,13 +285,13 @@ class raw_env(RenderMixin, AECEnv, EzPickle):
             if cut:
                 for name in self.agents:
                     self.truncations[name] = True
-                    self.infos[name]["completion_bound"] = game.bound.astype(np.float32)
+                    self.infos[name]["completion_bound"] = bound.astype(np.float32)
             self.agent_selection = self.possible_agents[game.next_agent(index)]
         self._accumulate_rewards()
         if self.render_mode == "human":
             self.render()
 
-    def _update_obs(self, agents: list[int], action: int) -> None:
+    def _update_obs(self, agents: Sequence[int], action: int) -> None:
         lay, game, obs = self._layout, self.game, self._obs
         if action:
             obs[lay["visited"].start + action] = 1.0

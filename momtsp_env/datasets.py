@@ -105,7 +105,7 @@ def save_dataset(path: str | os.PathLike, instances: list[Instance], seed: int |
     }
     if seed is not None:
         arrays["seed"] = np.int64(seed)
-    return atomic_write(path, lambda f: np.savez(f, **arrays))
+    return atomic_write(path, lambda f: np.savez(f, **arrays))  # type: ignore[arg-type]
 
 
 def open_npz(path: str | os.PathLike, what: str = ".npz file"):

@@ -178,7 +178,8 @@ def situation_after(instance: Instance, routes: Routes, events: Sequence[Failure
     executed, at_list, travelled, planned = [], [], [], []
     for k, stops in enumerate(suffixes):
         if start.failed[k]:  # stopped for good before the re-plan
-            reached, node, point, done = [], int(start.node[k]), start.point[k], 0.0
+            reached: list[int] = []
+            node, point, done = int(start.node[k]), start.point[k], 0.0
         else:
             reached, node, point, done = _drive(instance, int(start.node[k]), start.point[k], rows[k], stops,
                                                 failed_at.get(k, now) - begin)

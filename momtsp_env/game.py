@@ -210,7 +210,7 @@ class MomtspGame:
                 continue
             if rule == "nearest":
                 key = [(self.dist[self.position[a], node], a) for a in agents]
-            elif rule == "priority":
+            elif rule == "priority" and priority is not None:  # priority: checked above
                 key = [(-float(priority[a]), a) for a in agents]
             else:
                 key = [(a, a) for a in agents]

@@ -67,8 +67,8 @@ def extended_reference_point(n: int, n_agents: int) -> tuple[float, float]:
     design = np.column_stack([np.ones(len(configs)), np.log(configs)])
     target = np.log(np.array([REFERENCE_POINTS[name] for name in PAPER_CONFIGS]))
     coef = np.linalg.lstsq(design, target, rcond=None)[0]  # (3, 2): log c, b, d per objective
-    point = np.exp(np.array([1.0, np.log(n), np.log(n_agents)]) @ coef)
-    return tuple(float(v) for v in np.ceil(point))
+    f1, f2 = np.ceil(np.exp(np.array([1.0, np.log(n), np.log(n_agents)]) @ coef))
+    return float(f1), float(f2)
 
 
 def _as_points(points: object, dims: int | None = None) -> np.ndarray:
@@ -228,7 +228,8 @@ def reference_point(points: object, *, round_up: bool = True) -> tuple[float, fl
     if len(pts) == 0:
         raise ValueError("a reference point needs at least one point")
     ref = 1.1 * pts.max(axis=0)
-    return tuple(float(v) for v in (np.ceil(ref) if round_up else ref))
+    f1, f2 = np.ceil(ref) if round_up else ref
+    return float(f1), float(f2)
 
 
 def gap(hv: float, hv_best: float) -> float:

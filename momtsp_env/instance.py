@@ -44,6 +44,10 @@ class Instance:
     """
 
     __slots__ = ("coords", "n_agents", "name", "dist")
+    coords: np.ndarray
+    n_agents: int
+    name: str
+    dist: np.ndarray
 
     def __init__(
         self,

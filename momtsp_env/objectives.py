@@ -31,7 +31,7 @@ from .routes import Routes, check_routes
 __all__ = ["route_lengths", "objectives_from_lengths", "evaluate"]
 
 
-def route_lengths(dist: np.ndarray, routes: Routes, starts: Sequence[int] | None = None) -> np.ndarray:
+def route_lengths(dist: np.ndarray, routes: Routes, starts: Sequence[int] | np.ndarray | None = None) -> np.ndarray:
     """Length of each tour, ``(n_agents,)`` float64, from ``dist: (n+1, n+1)``: closed at the depot, or
     from ``starts[k]`` (a robot part-way: a residual problem's start nodes) through the route to the depot.
 

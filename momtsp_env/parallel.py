@@ -94,13 +94,13 @@ class parallel_raw_env(RenderMixin, ParallelEnv, EzPickle):
         self._format = ObservationFormat(self.n_nodes, self.n_agents, mask_location, observation_key, mask_key, bounded)
         self._layout = observation_layout(self.n_nodes, self.n_agents)
         self._obs_space = self._format.space()
-        self._act_space = gymnasium.spaces.Discrete(self.n_nodes + 1)
+        self._act_space: gymnasium.spaces.Discrete = gymnasium.spaces.Discrete(self.n_nodes + 1)
         self._rew_space = gymnasium.spaces.Box(-np.inf, 0.0, (2,), np.float32)
         self.observation_spaces = {a: self._obs_space for a in self.possible_agents}
         self.action_spaces = {a: self._act_space for a in self.possible_agents}
         self.state_space = self._format.state_space()
         self.np_random, _ = seeding.np_random(None)
-        self.game: MomtspGame | None = None
+        self._game: MomtspGame | None = None
         self.instance: Instance | None = None
         self.preference: np.ndarray | None = None
         self._priority: np.ndarray | None = None
@@ -114,8 +114,7 @@ class parallel_raw_env(RenderMixin, ParallelEnv, EzPickle):
 
     def state(self) -> np.ndarray:
         """The global state (:attr:`state_space`): the observation without any agent's ``self`` one-hot."""
-        if self.game is None:
-            raise ValueError("state() before reset()")
+        self.game_or_raise("state()")
         return self._format.state(self._vector())
 
     def reward_space(self, agent: str) -> gymnasium.spaces.Space:
@@ -125,7 +124,7 @@ class parallel_raw_env(RenderMixin, ParallelEnv, EzPickle):
     def reset(self, seed: int | None = None, options: dict[str, Any] | None = None):
         instance, self.preference, situation = start_episode(self, seed, options)
         self.instance = instance
-        self.game = MomtspGame(instance, situation=situation)
+        self._game = MomtspGame(instance, situation=situation)
         self.agents = self.possible_agents[:]
         self._objectives = self.game.objectives()
         self._priority = None
@@ -134,15 +133,14 @@ class parallel_raw_env(RenderMixin, ParallelEnv, EzPickle):
 
     def set_priorities(self, priorities: dict[str, float]) -> None:
         """Priorities of this step's conflicts (``conflict_rule="priority"``): larger wins."""
-        if self.game is None:
-            raise ValueError("set_priorities before reset()")
+        self.game_or_raise("set_priorities")
         unknown = sorted(set(priorities) - set(self._index))
         if unknown:
             raise ValueError(f"unknown agents {unknown}; agents are {self.possible_agents}")
         self._priority = np.array([float(priorities.get(a, -np.inf)) for a in self.possible_agents])
 
     def step(self, actions: dict[str, int]):
-        if self.game is None or not self.agents:
+        if self._game is None or not self.agents:
             raise ValueError("step() after the episode ended or before reset(); call reset()")
         game = self.game
         unknown = sorted(set(actions) - set(self._index))
@@ -170,7 +168,8 @@ class parallel_raw_env(RenderMixin, ParallelEnv, EzPickle):
         self._steps += 1
         cut = not done and self.max_steps is not None and self._steps >= self.max_steps
         if cut:  # the rest of the plan is charged at its bound: stopping early never beats finishing
-            reward = reward + (self._objectives - game.truncate()).astype(np.float32)
+            bound = game.truncate()
+            reward = reward + (self._objectives - bound).astype(np.float32)
         rewards = {name: reward.copy() for name in self.agents}
         terminations = {name: done for name in self.agents}
         truncations = {name: cut for name in self.agents}
@@ -178,7 +177,7 @@ class parallel_raw_env(RenderMixin, ParallelEnv, EzPickle):
         infos = self._infos(moves, illegal)
         if cut:
             for info in infos.values():
-                info["completion_bound"] = game.bound.astype(np.float32)
+                info["completion_bound"] = bound.astype(np.float32)
         if done or cut:
             self.agents = []
         if self.render_mode == "human":
@@ -189,7 +188,7 @@ class parallel_raw_env(RenderMixin, ParallelEnv, EzPickle):
         """The observation vector every agent shares (its ``self`` block zero)."""
         lay, game = self._layout, self.game
         obs = np.zeros(lay["preference"].stop, dtype=np.float32)
-        obs[lay["coords"]] = self.instance.coords.ravel()
+        obs[lay["coords"]] = self.instance.coords.ravel()  # type: ignore[union-attr]  # set at reset, with the game
         obs[lay["visited"]] = game.visited
         obs[lay["position"]] = game.coords[game.position].ravel()
         obs[lay["length"]] = game.lengths

@@ -24,7 +24,7 @@ def _colors(count: int) -> list:
     return [cmap(i % cmap.N) for i in range(count)]
 
 
-def plot_routes(ax, instance: Instance, routes: Routes, positions: Sequence[int] | None = None, closed: bool = True) -> None:
+def plot_routes(ax, instance: Instance, routes: Routes, positions: Sequence[int] | np.ndarray | None = None, closed: bool = True) -> None:
     """Draw nodes, depot and each agent's route in its own colour on ``ax``.
 
     ``closed=False`` draws partial routes without the way back (for a running episode);
@@ -98,7 +98,7 @@ def new_figure(interactive: bool):
     return Figure(figsize=(5, 5), dpi=80)
 
 
-def draw_state(fig, instance: Instance, routes: Routes, positions: Sequence[int], title: str) -> None:
+def draw_state(fig, instance: Instance, routes: Routes, positions: Sequence[int] | np.ndarray, title: str) -> None:
     """Redraw a running episode (partial routes, agent positions) on ``fig``."""
     fig.clear()
     ax = fig.add_subplot(1, 1, 1)

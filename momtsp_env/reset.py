@@ -9,11 +9,30 @@ from typing import Any
 import numpy as np
 from gymnasium.utils import seeding
 
+from .game import MomtspGame
 from .instance import Instance
 from .scalarization import normalize_preference
 from .situation import Situation
 
-__all__ = ["RESET_OPTIONS", "ILLEGAL_ACTIONS", "start_episode", "step_limit"]
+__all__ = ["RESET_OPTIONS", "ILLEGAL_ACTIONS", "GameHolder", "start_episode", "step_limit"]
+
+
+class GameHolder:
+    """The episode's rules state, which both envs make at ``reset()`` (``_game``, None before)."""
+
+    _game: MomtspGame | None = None
+
+    @property
+    def game(self) -> MomtspGame:
+        """The episode's :class:`~momtsp_env.game.MomtspGame` (routes, positions, lengths, masks); a
+        ``ValueError`` before ``reset()``."""
+        return self.game_or_raise("the env's game")
+
+    def game_or_raise(self, what: str) -> MomtspGame:
+        """The game, or a ``ValueError`` saying that ``what`` came before ``reset()``."""
+        if self._game is None:
+            raise ValueError(f"{what} before reset(): call reset() first")
+        return self._game
 
 RESET_OPTIONS = ("instance", "preference", "situation")
 #: what an illegal action does: ``"raise"`` a ValueError naming the agent, the action and the rule, or

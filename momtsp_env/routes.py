@@ -17,7 +17,7 @@ import numpy as np
 
 __all__ = ["Routes", "check_routes", "routes_from_giant_tour", "giant_tour"]
 
-Routes = Sequence[Sequence[int]]
+Routes = Sequence[Sequence[int] | np.ndarray]
 
 
 def _as_route(route: object, agent: int) -> np.ndarray:
@@ -30,7 +30,7 @@ def _as_route(route: object, agent: int) -> np.ndarray:
     if arr.ndim != 1:
         raise ValueError(f"route of agent {agent} must be a flat list of node indices, got shape {arr.shape}")
     if arr.dtype == bool or not np.issubdtype(arr.dtype, np.integer):
-        raise ValueError(f"route of agent {agent} must hold integer node indices, got {list(route)!r:.80}")
+        raise ValueError(f"route of agent {agent} must hold integer node indices, got {arr.tolist()!r:.80}")
     return arr.astype(np.int64, copy=False)
 
 

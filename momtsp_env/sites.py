@@ -58,6 +58,12 @@ class Site:
         if self.origin is None:
             object.__setattr__(self, "origin", np.asarray(self.coords, dtype=np.float64).min(axis=0))
 
+    @property
+    def _origin(self) -> np.ndarray:
+        """:attr:`origin`, set by ``__post_init__`` when not given."""
+        assert self.origin is not None
+        return self.origin
+
     @classmethod
     def of_instance(cls, instance: Instance) -> Site:
         """An instance as a site of its own units: names ``depot``, ``1`` .. ``n``, scale 1, origin 0."""
@@ -71,7 +77,7 @@ class Site:
 
     def to_solver(self, points) -> np.ndarray:
         """Points ``(k, 2)`` in the file's units as the solvers see them (the same map as the site's)."""
-        return (np.asarray(points, dtype=np.float64) - self.origin) / self.scale
+        return (np.asarray(points, dtype=np.float64) - self._origin) / self.scale
 
     def with_targets(self, names, points) -> Site:
         """This site with targets added after the others (``names``, ``points: (k, 2)`` in the file's units),
@@ -121,7 +127,7 @@ def read_number(path: Path, where: str, text: object, what: str) -> float:
     if isinstance(text, bool):
         raise _bad(path, where, f"{what} must be a number, got {text!r}")
     try:
-        value = float(text)
+        value = float(text)  # type: ignore[arg-type]  # anything float() refuses is refused below
     except (TypeError, ValueError):
         raise _bad(path, where, f"{what} must be a number, got {text!r:.60}") from None
     except OverflowError:  # an integer too large for a float (JSON allows any number of digits)
@@ -140,8 +146,8 @@ def _text(path: Path) -> str:
 
 
 def _read_csv(path: Path) -> tuple[np.ndarray, list[str]]:
-    rows = list(csv.reader(io.StringIO(_text(path), newline="")))
-    rows = [(i + 1, r) for i, r in enumerate(rows) if any(cell.strip() for cell in r)]
+    rows = [(i + 1, r) for i, r in enumerate(csv.reader(io.StringIO(_text(path), newline="")))
+            if any(cell.strip() for cell in r)]
     if not rows:
         raise _bad(path, "", "is empty: it needs a header (x,y[,id]), the depot's row and at least one target")
     line, header = rows[0]

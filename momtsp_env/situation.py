@@ -38,6 +38,7 @@ import numpy as np
 
 from .instance import Instance, euclidean_matrix
 from .objectives import objectives_from_lengths, route_lengths
+from .routes import Routes
 
 __all__ = ["Situation", "Residual", "residual_of"]
 
@@ -183,7 +184,7 @@ class Situation:
         return rows
 
     # -- scoring a suffix -------------------------------------------------------------------------
-    def suffixes(self, routes: Sequence[Sequence[int]]) -> list[list[int]]:
+    def suffixes(self, routes: Routes) -> list[list[int]]:
         """Split full routes (``executed[k]`` then the new stops) into the new stops per robot.
 
         Raises:
@@ -375,7 +376,9 @@ class Residual:
             self.instance = inst
             self.dist = np.ascontiguousarray(inst.dist)
         elif m == 0:
-            self.instance = None  # every target visited: each robot only drives home
+            # every target visited: each robot only drives home (Solver.solve answers it before any solver runs,
+            # so solve_residual always gets an instance)
+            self.instance = None  # type: ignore[assignment]
         else:
             self.instance = Instance(inst.coords[keep], a, name=f"{inst.name}@replan" if inst.name else "replan", dist=sub)
         away = [k for k in self.robots if situation.node[k] != 0]

@@ -101,6 +101,8 @@ class TSPLIBProblem:
         """Official TSPLIB distances, ``(dimension, dimension)`` float64 holding integers."""
         if self.weights is not None:
             return self.weights.astype(np.float64)
+        if self.coords is None:
+            raise ValueError("this TSPLIB problem holds neither coordinates nor an explicit weight matrix")
         x, y = self.coords[:, 0], self.coords[:, 1]
         if self.edge_weight_type in ("EUC_2D", "CEIL_2D"):
             d = np.hypot(x[:, None] - x[None, :], y[:, None] - y[None, :])
@@ -121,7 +123,7 @@ class TSPLIBProblem:
     def planar_coords(self) -> np.ndarray:
         """``(dimension, 2)`` coordinates to embed: as written, GEO in decimal degrees, MDS for EXPLICIT."""
         if self.coords is None:
-            return classical_mds(self.weights.astype(np.float64))
+            return classical_mds(self.distance_matrix())
         if self.edge_weight_type == "GEO":
             return np.stack([_geo_degrees(self.coords[:, 0]), _geo_degrees(self.coords[:, 1])], axis=1)
         return self.coords.astype(np.float64)

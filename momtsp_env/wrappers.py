@@ -39,6 +39,7 @@ class _Scalarized:
     """What both kinds of wrapper share: the weights and ``g`` of the current objectives."""
 
     weights: np.ndarray | None
+    env: Any
 
     def _init_weights(self, weights: object | None, split: bool = False) -> None:
         self.weights = None if weights is None else normalize_preference(weights)
@@ -73,14 +74,14 @@ class _Tchebycheff(_Scalarized):
         self.ideal = z
 
     def scalarize(self, objectives: np.ndarray, preference: np.ndarray) -> float:
-        return tchebycheff(objectives, preference, self.ideal)
+        return float(tchebycheff(objectives, preference, self.ideal))
 
 
 class _WeightedSum(_Scalarized):
     """``g(F) = lam_1 F_1 + lam_2 F_2``."""
 
     def scalarize(self, objectives: np.ndarray, preference: np.ndarray) -> float:
-        return weighted_sum(objectives, preference)
+        return float(weighted_sum(objectives, preference))
 
 
 class ScalarRewardWrapper(_Scalarized, BaseWrapper):

@@ -179,6 +179,10 @@ class _ArrayGA:
             X = first_unique(np.concatenate([self.initial(), X]), self.problem)[: self.pop_size]
         self.X, self.F = X, self.problem.objectives(X)
 
+    def _generation(self) -> None:
+        """One generation: mate, evaluate and survive (the algorithm's own)."""
+        raise NotImplementedError
+
     def step(self) -> int:
         self._generation()
         self.generation += 1

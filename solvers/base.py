@@ -101,6 +101,7 @@ class Solver(abc.ABC):
         ``instance``) the front of whole plans that keep its executed part; the same seed gives the
         same result. A situation with every target visited has one plan left: each robot drives home."""
         residual = residual_of(instance, situation)
+        solutions: list[list[list[int]]]
         if residual.instance is None:
             solutions, info = [[[] for _ in range(residual.n_agents)]], {"seconds": 0.0}
         else:

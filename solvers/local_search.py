@@ -620,7 +620,7 @@ def _kernel_array(a, dtype) -> np.ndarray:
 
 def improve(
     X: np.ndarray,
-    dist: np.ndarray,
+    dist: np.ndarray | None,
     weights: np.ndarray,
     *,
     seeds: np.ndarray,

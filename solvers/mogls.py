@@ -88,11 +88,15 @@ class MOGLS(Algorithm):
             raise ValueError(f"elite_size must be in 2..pop_size={config.pop_size}, got {config.elite_size}")
         self.config = config
         self.mixed = config.scalarization == "mixed"
+        self.archive_X: np.ndarray | None = None  # the non-dominated solutions evaluated so far, and their F
+        self.archive_F: np.ndarray | None = None
         self.kind = SCALARIZATIONS.get(config.scalarization, TCHEBYCHEFF)
         self.crossover = OrderCrossover(prob=1.0)
 
     # -- helpers ---------------------------------------------------------------------------
     def _scale(self) -> tuple[np.ndarray, np.ndarray]:
+        if self.archive_F is None:
+            raise RuntimeError("MOGLS scales by its archive, which is empty before the first evaluation")
         ideal = self.archive_F.min(axis=0)
         span = self.archive_F.max(axis=0) - ideal
         return ideal, np.where(span > 1e-12, span, 1.0)
@@ -103,8 +107,8 @@ class MOGLS(Algorithm):
         return tchebycheff(normed, w) if self.kind == TCHEBYCHEFF else weighted_sum(normed, w)
 
     def _archive_add(self, X: np.ndarray, F: np.ndarray) -> None:
-        allX = np.concatenate([self.archive_X, X]) if hasattr(self, "archive_X") else X
-        allF = np.concatenate([self.archive_F, F]) if hasattr(self, "archive_F") else F
+        allX = X if self.archive_X is None else np.concatenate([self.archive_X, X])
+        allF = F if self.archive_F is None else np.concatenate([self.archive_F, F])
         keep = non_dominated(allF)
         self.archive_X, self.archive_F = allX[keep], allF[keep]
 

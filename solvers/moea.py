@@ -238,7 +238,8 @@ def run_generations(
     clock = stop.start()
     stepper.initialize()
     done = 0
-    with tqdm(total=stop.generations, desc=desc, disable=not progress, leave=False) as bar:
+    capped = stop.generations is not None and stop.generations < NO_GENERATION_CAP  # else the clock alone stops it
+    with tqdm(total=stop.generations if capped else None, desc=desc, disable=not progress, leave=False) as bar:
         while clock.more(done):
             generation = stepper.step()
             if generation is None:

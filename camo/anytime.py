@@ -69,10 +69,14 @@ class Budget:
         return out
 
 
-def anytime_decode(decode: Callable[[np.ndarray, int], list[Routes]], preferences: np.ndarray, starts: int,
-                   limit: float, objectives: Callable[[Routes], np.ndarray],
-                   extra: Callable[[list[int], list[Routes]], list[Routes]] | None = None
-                   ) -> tuple[list[int], list[Routes], list[Routes], dict]:
+def anytime_decode(
+    decode: Callable[[np.ndarray, int], list[Routes]],
+    preferences: np.ndarray,
+    starts: int,
+    limit: float,
+    objectives: Callable[[Routes], np.ndarray],
+    extra: Callable[[list[int], list[Routes]], list[Routes]] | None = None,
+) -> tuple[list[int], list[Routes], list[Routes], dict]:
     """The preferences decoded within ``limit`` seconds (indices, ascending), their route sets, the
     route sets ``extra`` made, and stats.
 
@@ -109,13 +113,16 @@ def anytime_decode(decode: Callable[[np.ndarray, int], list[Routes]], preference
             take = min(size, budget.units_left() // k)
             if take == 0 and budget.rate is not None:
                 break
-            chunk = order[pos:pos + max(take, 1)]
+            chunk = order[pos : pos + max(take, 1)]
             budget.run(lambda: chunk_work(chunk, k), len(chunk) * k)
             pos, size = pos + len(chunk), 2 * size
         if pos < len(order):
             break
         done_rounds.append(k)
     kept = sorted(best)
-    stats = {"preferences_decoded": len(kept), "starts_rounds_done": ",".join(map(str, done_rounds)) or "none",
-             "time_limit_overrun": clock.overrun()}
+    stats = {
+        "preferences_decoded": len(kept),
+        "starts_rounds_done": ",".join(map(str, done_rounds)) or "none",
+        "time_limit_overrun": clock.overrun(),
+    }
     return kept, [best[i][1] for i in kept], more, stats

@@ -19,13 +19,26 @@ from momtsp_env.atomic import atomic_write
 from .config import CAMOConfig
 from .model import CAMOModel
 
-__all__ = ["FORMAT", "POLICIES", "CheckpointError", "save_checkpoint", "read_checkpoint", "load_weights", "load_model",
-           "export_weights", "policy_name", "model_config", "build_model"]
+__all__ = [
+    "FORMAT",
+    "POLICIES",
+    "CheckpointError",
+    "save_checkpoint",
+    "read_checkpoint",
+    "load_weights",
+    "load_model",
+    "export_weights",
+    "policy_name",
+    "model_config",
+    "build_model",
+]
 
 FORMAT = "momtsp-camo-1"
 #: policy name -> (config class, model class), imported on demand
-POLICIES = {"camo": ("camo.config:CAMOConfig", "camo.model:CAMOModel"),
-            "mo-parco": ("camo.parco:MOPARCOConfig", "camo.parco:MOPARCOModel")}
+POLICIES = {
+    "camo": ("camo.config:CAMOConfig", "camo.model:CAMOModel"),
+    "mo-parco": ("camo.parco:MOPARCOConfig", "camo.parco:MOPARCOModel"),
+}
 
 
 def _load(spec: str):
@@ -96,7 +109,9 @@ def load_weights(model: CAMOModel, state: dict, where: str) -> None:
     missing = sorted(set(own) - set(state))
     unexpected = sorted(set(state) - set(own))
     if missing or unexpected:
-        raise CheckpointError(f"{where}: weights do not fit the model: missing {missing[:5]}, unexpected {unexpected[:5]}")
+        raise CheckpointError(
+            f"{where}: weights do not fit the model: missing {missing[:5]}, unexpected {unexpected[:5]}"
+        )
     for name, tensor in state.items():
         if tuple(tensor.shape) != tuple(own[name].shape):
             raise CheckpointError(
@@ -113,8 +128,10 @@ def load_model(path: str | os.PathLike, config: CAMOConfig | None = None, policy
     data = read_checkpoint(path)
     stored = model_config(data)
     if policy is not None and policy_name(stored) != policy:
-        raise CheckpointError(f"{path} holds a {policy_name(stored)} model, not a {policy} one: give a {policy} "
-                              f"checkpoint, or solve with the {policy_name(stored)} method")
+        raise CheckpointError(
+            f"{path} holds a {policy_name(stored)} model, not a {policy} one: give a {policy} "
+            f"checkpoint, or solve with the {policy_name(stored)} method"
+        )
     if config is not None and config != stored:
         raise CheckpointError(f"{path}: stored model config {stored} differs from the requested {config}")
     model = build_model(stored)

@@ -58,9 +58,7 @@ class CAMOConfig:
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ValueError(f"CAMOConfig.{name} must be a positive integer, got {value!r}")
         if self.embed_dim % self.n_heads:
-            raise ValueError(
-                f"CAMOConfig.embed_dim ({self.embed_dim}) must be divisible by n_heads ({self.n_heads})"
-            )
+            raise ValueError(f"CAMOConfig.embed_dim ({self.embed_dim}) must be divisible by n_heads ({self.n_heads})")
         if not self.clip > 0:
             raise ValueError(f"CAMOConfig.clip must be > 0, got {self.clip!r}")
 
@@ -173,16 +171,20 @@ class TrainConfig:
         if self.first not in FIRST_RULES:
             raise ValueError(f"TrainConfig.first must be one of {FIRST_RULES}, got {self.first!r}")
         if self.first == "rotate" and (self.agents_max != 1 or self.mode != "reinforce"):
-            raise ValueError("TrainConfig.first='rotate' is the one-agent REINFORCE control (any node can be the "
-                             f"depot only when no agent is told apart): need agents 1..1 and mode 'reinforce', got "
-                             f"agents {self.agents_min}..{self.agents_max}, mode {self.mode!r}")
+            raise ValueError(
+                "TrainConfig.first='rotate' is the one-agent REINFORCE control (any node can be the "
+                f"depot only when no agent is told apart): need agents 1..1 and mode 'reinforce', got "
+                f"agents {self.agents_min}..{self.agents_max}, mode {self.mode!r}"
+            )
         if self.preference is not None:
             from momtsp_env import normalize_preference
 
             object.__setattr__(self, "preference", tuple(float(v) for v in normalize_preference(self.preference)))
             if self.mode != "reinforce":
-                raise ValueError(f"TrainConfig.preference fixes REINFORCE's preference; mode {self.mode!r} takes "
-                                 "its labels' preferences")
+                raise ValueError(
+                    f"TrainConfig.preference fixes REINFORCE's preference; mode {self.mode!r} takes "
+                    "its labels' preferences"
+                )
         if self.mode not in MODES:
             raise ValueError(f"TrainConfig.mode must be one of {MODES}, got {self.mode!r}")
         for name in ("labels_per_epoch", "label_rounds", "label_samples", "label_ls_neighbors"):
@@ -193,8 +195,9 @@ class TrainConfig:
         if self.snapshot_every < 0:
             raise ValueError(f"TrainConfig.snapshot_every must be >= 0, got {self.snapshot_every}")
         if self.label_ls_steps < 0 or not self.rl_weight >= 0:
-            raise ValueError(f"TrainConfig needs label_ls_steps >= 0 and rl_weight >= 0, got "
-                             f"{self.label_ls_steps}, {self.rl_weight}")
+            raise ValueError(
+                f"TrainConfig needs label_ls_steps >= 0 and rl_weight >= 0, got {self.label_ls_steps}, {self.rl_weight}"
+            )
         for stage in self.schedule:
             if not 1 <= stage.n_min <= stage.n_max or stage.starts < 0 or stage.epoch < 0:
                 raise ValueError(f"bad schedule stage {stage}: need 0 <= epoch, 1 <= n_min <= n_max, starts >= 0")

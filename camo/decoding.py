@@ -10,7 +10,15 @@ import numpy as np
 import torch
 from torch import Tensor
 
-__all__ = ["Rollout", "select_actions", "check_decoding_inputs", "forced_choice", "check_forced", "log_prob_of", "routes_from_actions"]
+__all__ = [
+    "Rollout",
+    "select_actions",
+    "check_decoding_inputs",
+    "forced_choice",
+    "check_forced",
+    "log_prob_of",
+    "routes_from_actions",
+]
 
 
 @dataclass
@@ -58,15 +66,26 @@ def rollout_count(first_nodes: Tensor | None, uniforms: Tensor | None, forced: T
     return 1
 
 
-def check_decoding_inputs(b: int, k: int, a: int, n_nodes: int, draws: int, uniforms: Tensor | None,
-                          forced: Tensor | None, forced_tail: tuple[int, ...]) -> None:
+def check_decoding_inputs(
+    b: int,
+    k: int,
+    a: int,
+    n_nodes: int,
+    draws: int,
+    uniforms: Tensor | None,
+    forced: Tensor | None,
+    forced_tail: tuple[int, ...],
+) -> None:
     """Refuse ``uniforms`` other than ``(B, K, T >= n + A, draws)`` and ``forced`` other than
     ``(B, K, T, *forced_tail)``: both decoders' inputs."""
     steps = n_nodes - 1 + a
-    if uniforms is not None and (uniforms.shape[:2] != (b, k) or uniforms.shape[2] < steps or uniforms.shape[3:] != (draws,)):
+    if uniforms is not None and (
+        uniforms.shape[:2] != (b, k) or uniforms.shape[2] < steps or uniforms.shape[3:] != (draws,)
+    ):
         raise ValueError(f"uniforms must be (B={b}, K={k}, T >= n + A = {steps}, {draws}), got {tuple(uniforms.shape)}")
-    if forced is not None and (forced.dim() != 3 + len(forced_tail) or forced.shape[:2] != (b, k)
-                               or tuple(forced.shape[3:]) != forced_tail):
+    if forced is not None and (
+        forced.dim() != 3 + len(forced_tail) or forced.shape[:2] != (b, k) or tuple(forced.shape[3:]) != forced_tail
+    ):
         tail = ", ".join(str(v) for v in forced_tail)
         raise ValueError(f"forced must be (B={b}, K={k}, T, {tail}), got {tuple(forced.shape)}")
 

@@ -52,7 +52,9 @@ class CAMOLSConfig(CAMOSolverConfig):
             raise ValueError(f"camo-ls improves one solution per preference: keep must be 'best', got {self.keep!r}")
         bad = [s for s in self.ls_scalarizations if s not in SCALARIZATIONS]
         if not self.ls_scalarizations or bad:
-            raise ValueError(f"ls_scalarizations must be a non-empty subset of {list(SCALARIZATIONS)}, got {self.ls_scalarizations!r}")
+            raise ValueError(
+                f"ls_scalarizations must be a non-empty subset of {list(SCALARIZATIONS)}, got {self.ls_scalarizations!r}"
+            )
         if self.ls_steps < 0 or self.ls_neighbors < 1:
             raise ValueError(f"need ls_steps >= 0 and ls_neighbors >= 1, got {self.ls_steps}, {self.ls_neighbors}")
 
@@ -72,8 +74,12 @@ class CAMOLSSolver(Solver):
     def prepare(self) -> None:
         CAMOSolver(self.config).prepare()
         tiny = tiny_instance()
-        prepare_once("local search", lambda: improve(np.arange(tiny.n + 1)[None], tiny.dist, np.array([[0.5, 0.5]]),
-                                                     seeds=np.zeros(1, dtype=np.int64)))
+        prepare_once(
+            "local search",
+            lambda: improve(
+                np.arange(tiny.n + 1)[None], tiny.dist, np.array([[0.5, 0.5]]), seeds=np.zeros(1, dtype=np.int64)
+            ),
+        )
 
     def solve_residual(self, problem: Residual, *, seed: int = 0, callback: Callback | None = None):
         cfg = self.config
@@ -84,29 +90,50 @@ class CAMOLSSolver(Solver):
         starts = problem.n if cfg.starts == 0 else min(cfg.starts, problem.n)
         rng = np.random.default_rng(seed)
         kinds = cfg.ls_scalarizations
-        nbr = neighbor_lists(problem.dist[:problem.n + 1, :problem.n + 1], cfg.ls_neighbors)  # once per solve
+        nbr = neighbor_lists(problem.dist[: problem.n + 1, : problem.n + 1], cfg.ls_neighbors)  # once per solve
         if cfg.time_limit is None:
             base, _ = camo.solve_residual(problem)  # one route set per preference, in order (with CAMO's bar)
             X = np.stack([encode(routes, problem.n) for routes in base])
             seeds = {kind: rng.integers(0, 2**31 - 1, size=len(X)) for kind in kinds}
-            improved = [decode(x, problem.n, problem.n_agents)
-                        for kind in kinds for x in self._search(problem, X, prefs, seeds[kind], kind, nbr)]
+            improved = [
+                decode(x, problem.n, problem.n_agents)
+                for kind in kinds
+                for x in self._search(problem, X, prefs, seeds[kind], kind, nbr)
+            ]
             return list(base) + improved, {"seconds": time.perf_counter() - start, "augment": cfg.augment}
         # under a limit: chunks of preferences decoded and searched at once, as many as fit
         seed_of = {kind: rng.integers(0, 2**31 - 1, size=len(prefs)) for kind in kinds}
 
         def search(chunk: list[int], found):
             X = np.stack([encode(routes, problem.n) for routes in found])
-            return [decode(x, problem.n, problem.n_agents)
-                    for kind in kinds for x in self._search(problem, X, prefs[chunk], seed_of[kind][chunk], kind, nbr)]
+            return [
+                decode(x, problem.n, problem.n_agents)
+                for kind in kinds
+                for x in self._search(problem, X, prefs[chunk], seed_of[kind][chunk], kind, nbr)
+            ]
 
-        _, base, improved, stats = anytime_decode(lambda p, k: camo.decode_problem(problem, p, k), prefs, starts,
-                                                  cfg.time_limit, problem.objectives, extra=search)
+        _, base, improved, stats = anytime_decode(
+            lambda p, k: camo.decode_problem(problem, p, k),
+            prefs,
+            starts,
+            cfg.time_limit,
+            problem.objectives,
+            extra=search,
+        )
         return list(base) + improved, {"seconds": time.perf_counter() - start, "augment": cfg.augment, **stats}
 
-    def _search(self, problem: Residual, X: np.ndarray, weights: np.ndarray, seeds: np.ndarray, kind: str,
-                nbr: np.ndarray) -> np.ndarray:
+    def _search(
+        self, problem: Residual, X: np.ndarray, weights: np.ndarray, seeds: np.ndarray, kind: str, nbr: np.ndarray
+    ) -> np.ndarray:
         """The local search on the encodings ``X`` under each row's preference, on scalarisation ``kind``
         (``nbr``: the instance's neighbour table)."""
-        return improve(X, None, weights, seeds=seeds, scalarization=kind, max_steps=self.config.ls_steps,
-                       neighbors=nbr, residual=problem)
+        return improve(
+            X,
+            None,
+            weights,
+            seeds=seeds,
+            scalarization=kind,
+            max_steps=self.config.ls_steps,
+            neighbors=nbr,
+            residual=problem,
+        )

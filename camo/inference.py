@@ -88,13 +88,27 @@ def decode_instances(
     k = n if starts == 0 else int(starts)
     if not 1 <= k <= n:
         raise ValueError(f"starts must be in 0..n={n} (0 = n), got {starts}")
-    return _decode(model, np.stack([inst.coords for inst in instances]), np.stack([inst.dist for inst in instances]),
-                   n_agents, preferences, k, augment, keep, max_rollouts, device, bf16, on_chunk, None)
+    return _decode(
+        model,
+        np.stack([inst.coords for inst in instances]),
+        np.stack([inst.dist for inst in instances]),
+        n_agents,
+        preferences,
+        k,
+        augment,
+        keep,
+        max_rollouts,
+        device,
+        bf16,
+        on_chunk,
+        None,
+    )
 
 
 @torch.no_grad()
-def decode_situation(model: CAMOModel, situation: Situation, preferences: np.ndarray, *, starts: int = 0,
-                     **options) -> list[list[list[int]]]:
+def decode_situation(
+    model: CAMOModel, situation: Situation, preferences: np.ndarray, *, starts: int = 0, **options
+) -> list[list[list[int]]]:
     """Decode the rest of a plan part-way (``situation``, with targets left) under every preference,
     the decoder starting from its state (:func:`camo.state.start_of`: the model encodes the whole
     instance, visited targets and robots' positions as visited rows); returns the kept route sets as
@@ -107,21 +121,53 @@ def decode_situation(model: CAMOModel, situation: Situation, preferences: np.nda
     k = left if starts == 0 else int(starts)
     if not 1 <= k <= left:
         raise ValueError(f"starts must be in 0..{left} (0 = the {left} targets left), got {starts}")
-    settings = {"augment": False, "keep": "best", "max_rollouts": 2048, "device": "cpu", "bf16": False, "on_chunk": None}
+    settings = {
+        "augment": False,
+        "keep": "best",
+        "max_rollouts": 2048,
+        "device": "cpu",
+        "bf16": False,
+        "on_chunk": None,
+    }
     unknown = sorted(set(options) - set(settings))
     if unknown:
         raise TypeError(f"decode_situation got unknown options {unknown}; valid are {sorted(settings)}")
     settings.update(options)
     dtype = next(model.parameters()).dtype
     coords, dist, start = start_of(situation, dtype, settings["device"])
-    kept = _decode(model, coords[None], dist[None], situation.instance.n_agents, preferences, k, settings["augment"],
-                   settings["keep"], settings["max_rollouts"], settings["device"], settings["bf16"], settings["on_chunk"],
-                   start)[0]
+    kept = _decode(
+        model,
+        coords[None],
+        dist[None],
+        situation.instance.n_agents,
+        preferences,
+        k,
+        settings["augment"],
+        settings["keep"],
+        settings["max_rollouts"],
+        settings["device"],
+        settings["bf16"],
+        settings["on_chunk"],
+        start,
+    )[0]
     return [[list(done) + route for done, route in zip(situation.executed, routes)] for routes in kept]
 
 
-def _decode(model, coords: np.ndarray, dist: np.ndarray, n_agents: int, preferences, k: int, augment: bool, keep: str,
-            max_rollouts: int, device, bf16: bool, on_chunk, start: Start | None) -> list[list[list[list[int]]]]:
+def _decode(
+    model,
+    coords: np.ndarray,
+    dist: np.ndarray,
+    n_agents: int,
+    preferences,
+    k: int,
+    augment: bool,
+    keep: str,
+    max_rollouts: int,
+    device,
+    bf16: bool,
+    on_chunk,
+    start: Start | None,
+) -> list[list[list[list[int]]]]:
     """The chunked decoding of :func:`decode_instances` and :func:`decode_situation`: ``coords: (I, N, 2)``,
     ``dist: (I, N, N)``; route sets of the new stops per instance."""
     if keep not in KEEP_MODES:

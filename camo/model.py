@@ -137,7 +137,6 @@ class CAMOModel(ConditionalEncoder):
     directly and their gradients reach the same parameters.
     """
 
-
     def __init__(self, cfg: CAMOConfig | None = None) -> None:
         cfg = cfg or CAMOConfig()
         super().__init__(cfg)
@@ -174,13 +173,23 @@ class CAMOModel(ConditionalEncoder):
         seq = sample_order_actions(routes, visit_step, home_step)
         return int(seq[0, 1]), seq[1:]
 
-
-    def rollout(self, enc: Encoding, coords: Tensor, dist: Tensor, row_instance: Tensor, n_agents: int,
-                first_nodes: Tensor | None, *, uniforms: Tensor | None = None, forced: Tensor | None = None,
-                start=None):
+    def rollout(
+        self,
+        enc: Encoding,
+        coords: Tensor,
+        dist: Tensor,
+        row_instance: Tensor,
+        n_agents: int,
+        first_nodes: Tensor | None,
+        *,
+        uniforms: Tensor | None = None,
+        forced: Tensor | None = None,
+        start=None,
+    ):
         """:func:`camo.rollout.rollout` with this model."""
-        return rollout(self, enc, coords, dist, row_instance, n_agents, first_nodes, uniforms=uniforms, forced=forced,
-                       start=start)
+        return rollout(
+            self, enc, coords, dist, row_instance, n_agents, first_nodes, uniforms=uniforms, forced=forced, start=start
+        )
 
     def first_node_scores(self, enc: Encoding, coords: Tensor, start=None) -> Tensor:
         """``(B, n)`` scores of agent 0's first node, or a ``start``'s lead agent's (the ranking of POMO starts)."""

@@ -113,7 +113,6 @@ class MOPARCOModel(ConditionalEncoder):
         seq = parallel_actions(routes)
         return int(seq[0, 0]), seq
 
-
     def encode(self, coords: Tensor, preference: Tensor) -> ParcoEncoding:
         nodes = self.embed(coords, preference)
         g, n, d = nodes.shape
@@ -130,7 +129,9 @@ class MOPARCOModel(ConditionalEncoder):
     #: it scores, with log-probability 0 and no gradient); False computes every rollout (the benchmark's before)
     skip_forced_rows: bool = True
 
-    def logits(self, enc: ParcoEncoding, position: Tensor, length: Tensor, remaining: Tensor, allowed: Tensor) -> Tensor:
+    def logits(
+        self, enc: ParcoEncoding, position: Tensor, length: Tensor, remaining: Tensor, allowed: Tensor
+    ) -> Tensor:
         """Clipped scores ``(B, K, A, N)`` of every agent's next node, ``-inf`` where not ``allowed``.
 
         ``position, length: (B, K, A)``; ``remaining: (B, K)`` unvisited share in [0, 1];
@@ -156,8 +157,9 @@ class MOPARCOModel(ConditionalEncoder):
         score = torch.bmm(glimpse, enc.targets.transpose(1, 2)).view(b, k, a, -1) / math.sqrt(d)
         return (self.cfg.clip * torch.tanh(score)).masked_fill(~allowed, float("-inf"))
 
-    def _agent_queries(self, enc: ParcoEncoding, position: Tensor, length: Tensor, remaining: Tensor,
-                       rows: Tensor | None) -> Tensor:
+    def _agent_queries(
+        self, enc: ParcoEncoding, position: Tensor, length: Tensor, remaining: Tensor, rows: Tensor | None
+    ) -> Tensor:
         """The pointer's queries ``(R, A, d)`` (context, communication, ``W_q``) of the rollouts ``rows`` of
         the flattened ``(B*K,)`` (None: all of them)."""
         b, k, a = position.shape
@@ -171,8 +173,15 @@ class MOPARCOModel(ConditionalEncoder):
         here = flat.index_select(0, (position + (inst * n_nodes)[:, None]).reshape(-1)).view(-1, a, d)  # (R, A, d)
         depot = flat.index_select(0, inst * n_nodes)[:, None].expand_as(here)
         mean = length.mean(dim=-1, keepdim=True)
-        feats = torch.stack([length, length - mean, length.max(dim=-1, keepdim=True).values.expand_as(length),
-                             remaining[:, None].expand_as(length)], dim=-1)
+        feats = torch.stack(
+            [
+                length,
+                length - mean,
+                length.max(dim=-1, keepdim=True).values.expand_as(length),
+                remaining[:, None].expand_as(length),
+            ],
+            dim=-1,
+        )
         angle = torch.arange(a, device=length.device, dtype=length.dtype)[:, None] * _FREQUENCIES.to(length)
         code = torch.cat([angle.sin(), angle.cos()], dim=-1).expand(len(length), a, -1)
         x = self.context(torch.cat([here, depot, feats, code], dim=-1))
@@ -180,11 +189,22 @@ class MOPARCOModel(ConditionalEncoder):
             x = layer(x)
         return self.pointer_q(x)
 
-    def rollout(self, enc: ParcoEncoding, coords: Tensor, dist: Tensor, row_instance: Tensor, n_agents: int,
-                first_nodes: Tensor | None, *, uniforms: Tensor | None = None, forced: Tensor | None = None,
-                start: Start | None = None) -> Rollout:
-        return parco_rollout(self, enc, coords, dist, row_instance, n_agents, first_nodes, uniforms=uniforms,
-                             forced=forced, start=start)
+    def rollout(
+        self,
+        enc: ParcoEncoding,
+        coords: Tensor,
+        dist: Tensor,
+        row_instance: Tensor,
+        n_agents: int,
+        first_nodes: Tensor | None,
+        *,
+        uniforms: Tensor | None = None,
+        forced: Tensor | None = None,
+        start: Start | None = None,
+    ) -> Rollout:
+        return parco_rollout(
+            self, enc, coords, dist, row_instance, n_agents, first_nodes, uniforms=uniforms, forced=forced, start=start
+        )
 
     def first_node_scores(self, enc: ParcoEncoding, coords: Tensor, start: Start | None = None) -> Tensor:
         """``(B, n)`` agent 0's scores of the nodes 1..n at the start, or a ``start``'s lead agent's from
@@ -202,10 +222,10 @@ class MOPARCOModel(ConditionalEncoder):
             position = start.position.to(dev).expand(b, 1, a)
             allowed = (~start.visited).to(dev).expand(b, 1, a, n_nodes).clone()
             length = start.length.to(dev, coords.dtype).expand(b, 1, a)
-            left = int((~start.visited[1:targets + 1]).sum())
+            left = int((~start.visited[1 : targets + 1]).sum())
             remaining = torch.full((b, 1), left / targets, dtype=coords.dtype, device=dev)
         allowed[..., 0] = False
-        return self.logits(enc, position, length, remaining, allowed)[:, 0, lead, 1:targets + 1]
+        return self.logits(enc, position, length, remaining, allowed)[:, 0, lead, 1 : targets + 1]
 
 
 def resolve_conflicts(choice: Tensor, priority: Tensor, live: Tensor, active: Tensor, remaining: Tensor) -> Tensor:
@@ -220,7 +240,8 @@ def resolve_conflicts(choice: Tensor, priority: Tensor, live: Tensor, active: Te
     same &= live[..., :, None] & live[..., None, :]
     index = torch.arange(a, device=choice.device)
     beats = (priority[..., None, :] > priority[..., :, None]) | (
-        (priority[..., None, :] == priority[..., :, None]) & (index[None, :] < index[:, None]))  # [.., i, j]: j beats i
+        (priority[..., None, :] == priority[..., :, None]) & (index[None, :] < index[:, None])
+    )  # [.., i, j]: j beats i
     beats &= ~torch.eye(a, dtype=torch.bool, device=choice.device)
     loses = (same & beats).any(dim=-1)
     happens = live & ~loses
@@ -247,13 +268,25 @@ def _pomo_start(choice: Tensor, priority: Tensor, live: Tensor, first_nodes: Ten
 def _check_forced_happen(choice: Tensor, happens: Tensor, live: Tensor, t: int) -> None:
     if not bool((happens | ~live).all()):
         bad = tuple((live & ~happens).nonzero()[0].tolist())
-        raise ValueError(f"forced node {int(choice[bad])} at step {t} of rollout {bad} does not happen (two "
-                         f"agents chose it, or every agent chose to finish)")
+        raise ValueError(
+            f"forced node {int(choice[bad])} at step {t} of rollout {bad} does not happen (two "
+            f"agents chose it, or every agent chose to finish)"
+        )
 
 
-def parco_rollout(model: MOPARCOModel, enc: ParcoEncoding, coords: Tensor, dist: Tensor, row_instance: Tensor,
-                  n_agents: int, first_nodes: Tensor | None, *, uniforms: Tensor | None = None,
-                  forced: Tensor | None = None, start: Start | None = None) -> Rollout:
+def parco_rollout(
+    model: MOPARCOModel,
+    enc: ParcoEncoding,
+    coords: Tensor,
+    dist: Tensor,
+    row_instance: Tensor,
+    n_agents: int,
+    first_nodes: Tensor | None,
+    *,
+    uniforms: Tensor | None = None,
+    forced: Tensor | None = None,
+    start: Start | None = None,
+) -> Rollout:
     """Decode ``K`` parallel rollouts per encoded row (arguments as :func:`camo.rollout.rollout`;
     ``uniforms: (B, K, T, A)`` with ``T >= n + A``, one draw per agent and step; ``forced: (B, K, T, A)``
     every agent's node of every step (teacher forcing, :mod:`camo.teacher`; 0 for finished agents and
@@ -277,8 +310,7 @@ def parco_rollout(model: MOPARCOModel, enc: ParcoEncoding, coords: Tensor, dist:
     while not bool(state.done.all()):
         live = state.live()
         allowed = state.joint_mask()
-        scores = model.logits(enc, state.position, state.length.to(dtype), state.remaining.to(dtype) / targets,
-                              allowed)
+        scores = model.logits(enc, state.position, state.length.to(dtype), state.remaining.to(dtype) / targets, allowed)
         if forced is not None:
             choice = forced_choice(forced, t, allowed)  # rollout index (b, k, agent)
         else:
@@ -298,4 +330,3 @@ def parco_rollout(model: MOPARCOModel, enc: ParcoEncoding, coords: Tensor, dist:
     agents_out = torch.stack(agents_seq, dim=2).reshape(b, k, -1)
     nodes_out = torch.stack(nodes_seq, dim=2).reshape(b, k, -1)
     return Rollout(agents_out, nodes_out, log_prob, state.objectives())
-

@@ -29,8 +29,10 @@ class CAMOPolicy:
 
     def __init__(self, model: CAMOModel) -> None:
         if policy_name(model.cfg) != self.POLICY:
-            raise ValueError(f"{type(self).__name__} plays a {self.POLICY} model, got a {policy_name(model.cfg)} one "
-                             f"({type(model).__name__}); use {'MOPARCOPolicy' if self.POLICY == 'camo' else 'CAMOPolicy'}")
+            raise ValueError(
+                f"{type(self).__name__} plays a {self.POLICY} model, got a {policy_name(model.cfg)} one "
+                f"({type(model).__name__}); use {'MOPARCOPolicy' if self.POLICY == 'camo' else 'CAMOPolicy'}"
+            )
         self.model = model.eval()
         self._key: tuple | None = None
         self._enc = None
@@ -90,7 +92,9 @@ class MOPARCOPolicy(CAMOPolicy):
         if game.done:
             raise ValueError("MOPARCOPolicy.act needs a reset env whose episode is not over")
         if raw_env.conflict_rule != "priority":
-            raise ValueError(f"MO-PARCO's conflict handler needs conflict_rule='priority', the env has {raw_env.conflict_rule!r}")
+            raise ValueError(
+                f"MO-PARCO's conflict handler needs conflict_rule='priority', the env has {raw_env.conflict_rule!r}"
+            )
         enc = self._encoding(raw_env)
         n = raw_env.instance.n
         live = torch.as_tensor(game.unfinished)

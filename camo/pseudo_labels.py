@@ -91,7 +91,9 @@ class LabelStore:
             with np.load(path) as data:
                 return {k: data[k] for k in data.files}
         except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as exc:
-            raise ValueError(f"label chunk {path} is unreadable ({type(exc).__name__}: {exc}); delete it to relabel") from exc
+            raise ValueError(
+                f"label chunk {path} is unreadable ({type(exc).__name__}: {exc}); delete it to relabel"
+            ) from exc
 
     def prune(self, keep_from: int) -> None:
         """Delete the chunks of every epoch before ``keep_from`` (no step will read them again)."""
@@ -152,7 +154,10 @@ def make_chunk(model: torch.nn.Module, cfg: TrainConfig, epoch: int, chunk: int)
     model.eval()
     enc = model.encode(coords, lam)
     rows = torch.arange(b)
-    candidates = [model.rollout(enc, coords, dist, rows, a, first, uniforms=uniforms), model.rollout(enc, coords, dist, rows, a, first)]
+    candidates = [
+        model.rollout(enc, coords, dist, rows, a, first, uniforms=uniforms),
+        model.rollout(enc, coords, dist, rows, a, first),
+    ]
     obj = torch.cat([c.objectives for c in candidates], dim=1).double()  # (b, 2k, 2)
     width = max(c.agents.shape[-1] for c in candidates)  # parallel rollouts differ in length
     agents = torch.cat([F.pad(c.agents, (0, width - c.agents.shape[-1])) for c in candidates], dim=1)
@@ -166,14 +171,35 @@ def make_chunk(model: torch.nn.Module, cfg: TrainConfig, epoch: int, chunk: int)
     start = time.process_time()
     dist64 = dist.double().numpy()
     lam64 = lam.double().numpy()
-    Y = np.stack([improve(X[i:i + 1], dist64[i], lam64[i:i + 1], seeds=ls_seeds[i:i + 1], scalarization="tchebycheff",
-                          max_steps=cfg.label_ls_steps, neighbors=cfg.label_ls_neighbors)[0] for i in range(b)])
+    Y = np.stack(
+        [
+            improve(
+                X[i : i + 1],
+                dist64[i],
+                lam64[i : i + 1],
+                seeds=ls_seeds[i : i + 1],
+                scalarization="tchebycheff",
+                max_steps=cfg.label_ls_steps,
+                neighbors=cfg.label_ls_neighbors,
+            )[0]
+            for i in range(b)
+        ]
+    )
     ls_s = time.process_time() - start
     label_obj = np.stack([_objectives(Y[i], dist64[i], n, a) for i in range(b)])
-    return {"coords": coords.numpy(), "preference": lam.numpy(), "routes": Y.astype(np.int16),
-            "label_obj": label_obj, "model_obj": model_obj, "n": np.int64(n), "n_agents": np.int64(a),
-            "visit_step": np.stack([t[0] for t in times]), "home_step": np.stack([t[1] for t in times]),
-            "sample_s": np.float64(sample_s), "ls_s": np.float64(ls_s)}
+    return {
+        "coords": coords.numpy(),
+        "preference": lam.numpy(),
+        "routes": Y.astype(np.int16),
+        "label_obj": label_obj,
+        "model_obj": model_obj,
+        "n": np.int64(n),
+        "n_agents": np.int64(a),
+        "visit_step": np.stack([t[0] for t in times]),
+        "home_step": np.stack([t[1] for t in times]),
+        "sample_s": np.float64(sample_s),
+        "ls_s": np.float64(ls_s),
+    }
 
 
 def sample_times(agents: np.ndarray, nodes: np.ndarray, n: int, a: int) -> tuple[np.ndarray, np.ndarray]:

@@ -32,8 +32,17 @@ import torch.distributed as dist
 from .config import TrainConfig
 from .tchebycheff import tchebycheff
 
-__all__ = ["BACKWARD_RANGE", "Batch", "depot_rotations", "sample_batch", "seeded_generator", "reinforce_backward",
-           "train_step", "optimizer_step", "world"]
+__all__ = [
+    "BACKWARD_RANGE",
+    "Batch",
+    "depot_rotations",
+    "sample_batch",
+    "seeded_generator",
+    "reinforce_backward",
+    "train_step",
+    "optimizer_step",
+    "world",
+]
 
 #: profiler range around backward and the optimizer step (the bench reports its share)
 BACKWARD_RANGE = "camo.backward_and_step"
@@ -70,7 +79,7 @@ def depot_rotations(coords: torch.Tensor, dists: torch.Tensor | None = None):
     others in their order), and ``dists: (b, N, N)`` -> ``(b, N, N, N)`` likewise (None: not given)."""
     n_nodes = coords.shape[1]
     idx = torch.arange(n_nodes, device=coords.device)
-    order = torch.stack([torch.cat([idx[r:r + 1], idx[:r], idx[r + 1:]]) for r in range(n_nodes)])  # (N, N)
+    order = torch.stack([torch.cat([idx[r : r + 1], idx[:r], idx[r + 1 :]]) for r in range(n_nodes)])  # (N, N)
     rotated = coords[:, order]
     if dists is None:
         return rotated, None
@@ -113,8 +122,15 @@ def _rollouts(model, core, batch: Batch, rows: slice, device: torch.device):
     if batch.rule != "rotate":  # "depot": K forced first targets; "sample": K free rollouts (first None)
         enc = model(batch.coords[rows], lam.expand(size, 2))
         first = None if batch.first is None else batch.first[rows]
-        out = core.rollout(enc, batch.coords[rows], batch.dists[rows], torch.arange(size, device=device),
-                           batch.n_agents, first, uniforms=batch.uniforms[rows])
+        out = core.rollout(
+            enc,
+            batch.coords[rows],
+            batch.dists[rows],
+            torch.arange(size, device=device),
+            batch.n_agents,
+            first,
+            uniforms=batch.uniforms[rows],
+        )
         return out.objectives, out.log_prob
     k = batch.uniforms.shape[1]
     uniforms = batch.uniforms[rows].reshape(size * k, 1, *batch.uniforms.shape[2:])
@@ -122,8 +138,9 @@ def _rollouts(model, core, batch: Batch, rows: slice, device: torch.device):
     n_nodes = coords.shape[2]
     coords, dists = coords.reshape(size * k, n_nodes, 2), dists.reshape(size * k, n_nodes, n_nodes)
     enc = model(coords, lam.expand(size * k, 2))
-    out = core.rollout(enc, coords, dists, torch.arange(size * k, device=device), batch.n_agents, None,
-                       uniforms=uniforms)
+    out = core.rollout(
+        enc, coords, dists, torch.arange(size * k, device=device), batch.n_agents, None, uniforms=uniforms
+    )
     return out.objectives.view(size, k, -1), out.log_prob.view(size, k)
 
 

@@ -55,8 +55,15 @@ class _Caches:
     From a :class:`camo.state.Start`, each agent's pool starts as the max over the depot and the rows it
     has stood on, and its key from where it stands with its travelled length."""
 
-    def __init__(self, model: CollaborativePolicy, enc: Encoding, coords: Tensor, starts: int, n_agents: int,
-                 start: Start | None = None) -> None:
+    def __init__(
+        self,
+        model: CollaborativePolicy,
+        enc: Encoding,
+        coords: Tensor,
+        starts: int,
+        n_agents: int,
+        start: Start | None = None,
+    ) -> None:
         b, _, d = enc.nodes.shape
         self.model, self.enc, self.coords = model, enc, coords
         if start is None:
@@ -174,4 +181,4 @@ def first_node_scores(model: CollaborativePolicy, enc: Encoding, coords: Tensor,
         length = start.length[lead].to(coords.dtype).expand(b, 1).to(coords.device)
         targets = start.targets
     allowed[..., 0] = False
-    return model.node_logits(enc, here, length, allowed)[:, 0, 1:targets + 1]
+    return model.node_logits(enc, here, length, allowed)[:, 0, 1 : targets + 1]

@@ -47,8 +47,16 @@ def label_chunks(cfg: TrainConfig) -> int:
     return -(-cfg.labels_per_epoch // cfg.batch_size)
 
 
-def ensure_labels(store: LabelStore, model: torch.nn.Module, model_state: Callable[[], dict], cfg: TrainConfig,
-                  epoch: int, *, label_map: LabelMap | None = None, progress: bool = True) -> float:
+def ensure_labels(
+    store: LabelStore,
+    model: torch.nn.Module,
+    model_state: Callable[[], dict],
+    cfg: TrainConfig,
+    epoch: int,
+    *,
+    label_map: LabelMap | None = None,
+    progress: bool = True,
+) -> float:
     """Write every missing chunk of ``epoch`` (labelled by ``model`` as it is now); returns the CPU
     seconds the workers of ``label_map`` spent (0 in this process: its own CPU time counts them)."""
     missing = store.missing(epoch, label_chunks(cfg))
@@ -95,9 +103,16 @@ def _forced_batch(core: torch.nn.Module, data: dict, rows: np.ndarray, device: t
     return coords, dist, lam, forced, first, n, a
 
 
-def self_improve_step(model: torch.nn.Module, core: torch.nn.Module, optimizer: torch.optim.Optimizer,
-                      cfg: TrainConfig, epoch: int, step: int, device: torch.device,
-                      store: LabelStore) -> tuple[float, float]:
+def self_improve_step(
+    model: torch.nn.Module,
+    core: torch.nn.Module,
+    optimizer: torch.optim.Optimizer,
+    cfg: TrainConfig,
+    epoch: int,
+    step: int,
+    device: torch.device,
+    store: LabelStore,
+) -> tuple[float, float]:
     """One cross-entropy step on a stored chunk (plus ``rl_weight`` x REINFORCE); returns ``(loss,
     label gain)``: the loss of this process's rows and the chunk's mean Tchebycheff gain of the label
     over the labelling model's best sample (in %)."""

@@ -21,8 +21,15 @@ from .anytime import anytime_decode, start_rounds
 from .checkpoint import load_model
 from .inference import KEEP_MODES, decode_instances, decode_situation
 
-__all__ = ["DEFAULT_CHECKPOINT", "MOPARCO_CHECKPOINT", "CAMOSolverConfig", "CAMOIAConfig", "MOPARCOSolverConfig",
-           "MOPARCOIAConfig", "CAMOSolver"]
+__all__ = [
+    "DEFAULT_CHECKPOINT",
+    "MOPARCO_CHECKPOINT",
+    "CAMOSolverConfig",
+    "CAMOIAConfig",
+    "MOPARCOSolverConfig",
+    "MOPARCOIAConfig",
+    "CAMOSolver",
+]
 
 #: the best shipped checkpoint (see camo/checkpoints/MODEL_CARD.md)
 DEFAULT_CHECKPOINT = Path(__file__).parent / "checkpoints" / "camo.pt"
@@ -36,8 +43,14 @@ class CAMOSolverConfig:
     preferences and K = n POMO starts are the PMOCO line of work's test settings (see
     :mod:`camo.inference`)."""
 
-    RANGES: ClassVar[dict] = {"n_preferences": (1, None), "starts": (0, None), "max_rollouts": (1, None),
-                              "threads": (0, None), "keep": KEEP_MODES, "time_limit": (1e-6, None)}
+    RANGES: ClassVar[dict] = {
+        "n_preferences": (1, None),
+        "starts": (0, None),
+        "max_rollouts": (1, None),
+        "threads": (0, None),
+        "keep": KEEP_MODES,
+        "time_limit": (1e-6, None),
+    }
     POLICY: ClassVar[str] = "camo"
     """the model a checkpoint must hold (:data:`camo.checkpoint.POLICIES`)"""
     LATER_FIELDS: ClassVar[dict] = {"time_limit": None}
@@ -73,11 +86,15 @@ class CAMOSolverConfig:
 
         check_config(self)
         if self.time_limit is not None and self.keep != "best":
-            raise ValueError(f"time_limit keeps each preference's best solution over its rounds: keep must be "
-                             f"'best', got {self.keep!r}")
+            raise ValueError(
+                f"time_limit keeps each preference's best solution over its rounds: keep must be "
+                f"'best', got {self.keep!r}"
+            )
         if self.device.startswith("cuda") and not torch.cuda.is_available():
-            raise ValueError(f"device {self.device!r}: this torch build sees no CUDA device "
-                             f"(torch.cuda.is_available() is False); use device='cpu'")
+            raise ValueError(
+                f"device {self.device!r}: this torch build sees no CUDA device "
+                f"(torch.cuda.is_available() is False); use device='cpu'"
+            )
 
 
 @dataclass(frozen=True)
@@ -138,13 +155,23 @@ class CAMOSolver(Solver):
         stats: dict = {"starts": starts}
         views = 8 if cfg.augment else 1
         rounds = len(start_rounds(starts)) if cfg.time_limit is not None else 1
-        with tqdm(total=rounds * len(prefs) * views, desc=f"{self.name} {problem.instance.name}".strip(), unit="row",
-                  disable=not cfg.progress, leave=False) as bar:
+        with tqdm(
+            total=rounds * len(prefs) * views,
+            desc=f"{self.name} {problem.instance.name}".strip(),
+            unit="row",
+            disable=not cfg.progress,
+            leave=False,
+        ) as bar:
             if cfg.time_limit is None:
                 routes = self.decode_problem(problem, prefs, starts, bar.update)
             else:
-                _, routes, _, more = anytime_decode(lambda p, k: self.decode_problem(problem, p, k, bar.update), prefs,
-                                                    starts, cfg.time_limit, problem.objectives)
+                _, routes, _, more = anytime_decode(
+                    lambda p, k: self.decode_problem(problem, p, k, bar.update),
+                    prefs,
+                    starts,
+                    cfg.time_limit,
+                    problem.objectives,
+                )
                 stats.update(more)
         return routes, {"seconds": time.perf_counter() - start, "augment": cfg.augment, **stats}
 
@@ -174,14 +201,25 @@ class CAMOSolver(Solver):
             self._check_unit_square(inst.coords, inst.name)
         n = instances[0].n
         starts = n if cfg.starts == 0 else min(cfg.starts, n)
-        return decode_instances(_model(cfg.checkpoint, cfg.device, cfg.POLICY), instances,
-                                uniform_preferences(cfg.n_preferences), starts=starts, **self._decode_options())
+        return decode_instances(
+            _model(cfg.checkpoint, cfg.device, cfg.POLICY),
+            instances,
+            uniform_preferences(cfg.n_preferences),
+            starts=starts,
+            **self._decode_options(),
+        )
 
     def _decode_options(self, on_chunk=None) -> dict:
         """The config's decoding options of :func:`camo.inference.decode_instances` / ``decode_situation``."""
         cfg = self.config
-        return {"augment": cfg.augment, "keep": cfg.keep, "max_rollouts": cfg.max_rollouts, "device": cfg.device,
-                "bf16": cfg.bf16, "on_chunk": on_chunk}
+        return {
+            "augment": cfg.augment,
+            "keep": cfg.keep,
+            "max_rollouts": cfg.max_rollouts,
+            "device": cfg.device,
+            "bf16": cfg.bf16,
+            "on_chunk": on_chunk,
+        }
 
     def _prepare_threads(self) -> None:
         if self.config.threads:
@@ -193,7 +231,8 @@ class CAMOSolver(Solver):
         if low < -0.01 or high > 1.01:
             warnings.warn(
                 f"CAMO was trained on coordinates in the unit square; {name or 'an instance'} spans "
-                f"[{low:.3g}, {high:.3g}] (momtsp_env.tsplib.scale_to_unit_square rescales)", stacklevel=4
+                f"[{low:.3g}, {high:.3g}] (momtsp_env.tsplib.scale_to_unit_square rescales)",
+                stacklevel=4,
             )
 
     def solve_many(self, instances: Sequence[Instance]) -> list[ParetoSet]:
@@ -211,5 +250,7 @@ class CAMOSolver(Solver):
             seconds = (time.perf_counter() - start) / len(members)
             starts = n if self.config.starts == 0 else min(self.config.starts, n)
             for i, found in zip(members, routes):
-                results[i] = pareto_set(instances[i], found, {"seconds": seconds, "starts": starts, "augment": self.config.augment})
+                results[i] = pareto_set(
+                    instances[i], found, {"seconds": seconds, "starts": starts, "augment": self.config.augment}
+                )
         return results  # type: ignore[return-value]

@@ -53,8 +53,9 @@ class Start(NamedTuple):
         return int((~self.finished).nonzero()[0, 0])
 
 
-def start_of(situation: Situation, dtype: torch.dtype = torch.float32,
-             device: str | torch.device = "cpu") -> tuple[np.ndarray, np.ndarray, Start]:
+def start_of(
+    situation: Situation, dtype: torch.dtype = torch.float32, device: str | torch.device = "cpu"
+) -> tuple[np.ndarray, np.ndarray, Start]:
     """``(coords (N, 2), dist (N, N), start)`` to decode ``situation`` from: its instance's rows, then one
     row per robot between stops (``N = n + 1 + P``; distances from those rows are Euclidean)."""
     inst = situation.instance
@@ -63,24 +64,29 @@ def start_of(situation: Situation, dtype: torch.dtype = torch.float32,
     coords = np.vstack([inst.coords, situation.point[between]])
     size = n + 1 + between.size
     dist = np.zeros((size, size))
-    dist[:n + 1, :n + 1] = inst.dist
+    dist[: n + 1, : n + 1] = inst.dist
     if between.size:
         rows = situation.start_rows()[between]
-        dist[n + 1:, :n + 1], dist[:n + 1, n + 1:] = rows, rows.T
+        dist[n + 1 :, : n + 1], dist[: n + 1, n + 1 :] = rows, rows.T
         points = situation.point[between]
-        dist[n + 1:, n + 1:] = np.sqrt(((points[:, None] - points[None]) ** 2).sum(-1))
+        dist[n + 1 :, n + 1 :] = np.sqrt(((points[:, None] - points[None]) ** 2).sum(-1))
     position = situation.node.copy()
     position[between] = n + 1 + np.arange(between.size)
     visited = np.zeros(size, dtype=bool)
-    visited[1:n + 1] = situation.visited[1:]
-    visited[n + 1:] = True
+    visited[1 : n + 1] = situation.visited[1:]
+    visited[n + 1 :] = True
     seen = np.zeros((a, size), dtype=bool)
     for k in range(a):
         seen[k, list(situation.executed[k])] = True
         seen[k, position[k]] = position[k] > 0
-    start = Start(torch.as_tensor(position, device=device), torch.as_tensor(situation.travelled.copy(), dtype=dtype, device=device),
-                  torch.as_tensor(situation.failed.copy(), device=device), torch.as_tensor(visited, device=device),
-                  torch.as_tensor(seen, device=device), n)
+    start = Start(
+        torch.as_tensor(position, device=device),
+        torch.as_tensor(situation.travelled.copy(), dtype=dtype, device=device),
+        torch.as_tensor(situation.failed.copy(), device=device),
+        torch.as_tensor(visited, device=device),
+        torch.as_tensor(seen, device=device),
+        n,
+    )
     return coords, dist, start
 
 
@@ -96,7 +102,9 @@ class MTSPState:
         active: ``(B, K)`` int64, unfinished agents.
     """
 
-    def __init__(self, dist: Tensor, row_instance: Tensor, n_agents: int, starts: int, start: Start | None = None) -> None:
+    def __init__(
+        self, dist: Tensor, row_instance: Tensor, n_agents: int, starts: int, start: Start | None = None
+    ) -> None:
         self.dist = dist
         self.row_instance = row_instance
         b, k, n_nodes = row_instance.shape[0], starts, dist.shape[-1]
@@ -114,7 +122,9 @@ class MTSPState:
             self.length = start.length.to(dev, dist.dtype).expand(b, k, n_agents).clone()
             self.finished = start.finished.to(dev).expand(b, k, n_agents).clone()
             self.visited = start.visited.to(dev).expand(b, k, n_nodes).clone()
-            self.remaining = torch.full((b, k), int((~start.visited[1:start.targets + 1]).sum()), dtype=torch.long, device=dev)
+            self.remaining = torch.full(
+                (b, k), int((~start.visited[1 : start.targets + 1]).sum()), dtype=torch.long, device=dev
+            )
             self.active = torch.full((b, k), int((~start.finished).sum()), dtype=torch.long, device=dev)
         self._inst = row_instance[:, None].expand(b, k)
 
@@ -157,7 +167,9 @@ class MTSPState:
         self.finished.scatter_(2, idx, (torch.gather(self.finished, 2, idx)[..., 0] | goes_home)[..., None])
         self.active -= goes_home.long()
         visits = live & (node > 0)
-        self.visited.scatter_(2, node[..., None], (torch.gather(self.visited, 2, node[..., None])[..., 0] | visits)[..., None])
+        self.visited.scatter_(
+            2, node[..., None], (torch.gather(self.visited, 2, node[..., None])[..., 0] | visits)[..., None]
+        )
         self.remaining -= visits.long()
         self._return_home(visits & (self.remaining == 0))
 

@@ -30,7 +30,16 @@ from tqdm.auto import tqdm
 
 from momtsp_env.atomic import atomic_write
 
-from .checkpoint import CheckpointError, build_model, load_model, load_weights, model_config, policy_name, read_checkpoint, save_checkpoint
+from .checkpoint import (
+    CheckpointError,
+    build_model,
+    load_model,
+    load_weights,
+    model_config,
+    policy_name,
+    read_checkpoint,
+    save_checkpoint,
+)
 from .config import VALIDATION, CAMOConfig, Stage, TrainConfig
 from .model import compile_decoder as compile_model
 from .reinforce import BACKWARD_RANGE, train_step, world
@@ -49,8 +58,21 @@ def _agreed(flag: bool, size: int, device: torch.device) -> bool:
     return bool(value.item())
 
 
-LOG_FIELDS = ("epoch", "instances", "wall_s", "cpu_s", "loss", "reward", "label_gain", "labelled", "label_s", "step_s", "label_cpu_s", "label_ls_cpu_s",
-              *(f"val_hv_{name}" for name, *_ in VALIDATION))
+LOG_FIELDS = (
+    "epoch",
+    "instances",
+    "wall_s",
+    "cpu_s",
+    "loss",
+    "reward",
+    "label_gain",
+    "labelled",
+    "label_s",
+    "step_s",
+    "label_cpu_s",
+    "label_ls_cpu_s",
+    *(f"val_hv_{name}" for name, *_ in VALIDATION),
+)
 
 
 def _write_log(path: Path, rows: list[dict]) -> None:
@@ -90,7 +112,9 @@ def _start(ckpt_path: Path, prev_path: Path, cfg, model_cfg, resume: bool, init_
     counters = {"epoch": 0, "step": 0, "instances": 0, "wall_s": 0.0, "loss_sum": 0.0, "reward_sum": 0.0}
     if not resume:
         if ckpt_path.exists():
-            raise FileExistsError(f"{ckpt_path} exists; pass resume=True (--resume) to continue it or choose another out_dir")
+            raise FileExistsError(
+                f"{ckpt_path} exists; pass resume=True (--resume) to continue it or choose another out_dir"
+            )
         cfg, model_cfg = cfg or TrainConfig(), model_cfg or CAMOConfig()
         torch.manual_seed(cfg.seed)
         model = build_model(model_cfg) if init_from is None else load_model(init_from, model_cfg)
@@ -160,7 +184,8 @@ class _Run:
             dev = torch.device("cuda", int(os.environ.get("LOCAL_RANK", 0)))
         self.dev = dev
         self.cfg, self.model_cfg, self.model, opt_state, self.counters, self.log = _start(
-            self.ckpt_path, self.prev_path, cfg, model_cfg, resume, init_from, wall_overrides)
+            self.ckpt_path, self.prev_path, cfg, model_cfg, resume, init_from, wall_overrides
+        )
         self.model.to(dev).train()
         self.optimizer = torch.optim.Adam(self.model.parameters(), lr=self.cfg.lr, weight_decay=self.cfg.weight_decay)
         if opt_state is not None:
@@ -172,13 +197,21 @@ class _Run:
             self.wrapped = DistributedDataParallel(self.model, device_ids=[dev.index] if dev.type == "cuda" else None)
         self.steps_per_epoch = -(-self.cfg.instances_per_epoch // self.cfg.batch_size)
         self.store = store_for(out) if self.cfg.mode == "self-improve" else None
-        self.sets = (validation_sets(self.cfg.val_instances, self.cfg.val_sets)
-                     if self.cfg.val_instances > 0 and self.rank == 0 else {})
+        self.sets = (
+            validation_sets(self.cfg.val_instances, self.cfg.val_sets)
+            if self.cfg.val_instances > 0 and self.rank == 0
+            else {}
+        )
 
     def state(self, with_optimizer: bool) -> dict:
-        data = {"policy": policy_name(self.model_cfg), "model_config": self.model_cfg.to_dict(),
-                "model": self.model.state_dict(), "train_config": self.cfg.to_dict(), "progress": self.counters,
-                "log": self.log}
+        data = {
+            "policy": policy_name(self.model_cfg),
+            "model_config": self.model_cfg.to_dict(),
+            "model": self.model.state_dict(),
+            "train_config": self.cfg.to_dict(),
+            "progress": self.counters,
+            "log": self.log,
+        }
         return {**data, "optimizer": self.optimizer.state_dict()} if with_optimizer else data
 
     def checkpoint(self) -> None:
@@ -191,9 +224,13 @@ class _Run:
         self.started, self.cpu_started = time.perf_counter(), time.process_time()
         self.base_wall, self.last_save = counters["wall_s"], self.started
         self.base_cpu = counters.get("cpu_s", 0.0)  # this process's CPU seconds (and label workers'), all sessions
-        bar = tqdm(total=cfg.epochs * self.steps_per_epoch, initial=counters["epoch"] * self.steps_per_epoch
-                   + counters["step"], disable=not progress or self.rank != 0, unit="step",
-                   desc=f"{policy_name(self.model_cfg)} train")
+        bar = tqdm(
+            total=cfg.epochs * self.steps_per_epoch,
+            initial=counters["epoch"] * self.steps_per_epoch + counters["step"],
+            disable=not progress or self.rank != 0,
+            unit="step",
+            desc=f"{policy_name(self.model_cfg)} train",
+        )
         try:
             while counters["epoch"] < cfg.epochs:
                 epoch = counters["epoch"]
@@ -211,8 +248,15 @@ class _Run:
             return
         if self.rank == 0:
             labelled = time.perf_counter()
-            self.base_cpu += ensure_labels(self.store, self.model, lambda: self.state(with_optimizer=False), self.cfg,
-                                           epoch, label_map=label_map, progress=progress)
+            self.base_cpu += ensure_labels(
+                self.store,
+                self.model,
+                lambda: self.state(with_optimizer=False),
+                self.cfg,
+                epoch,
+                label_map=label_map,
+                progress=progress,
+            )
             self.counters["label_s"] = self.counters.get("label_s", 0.0) + time.perf_counter() - labelled
         if self.size > 1:
             dist.barrier()
@@ -222,17 +266,26 @@ class _Run:
         cfg, counters = self.cfg, self.counters
         while counters["step"] < self.steps_per_epoch:
             if self.store is None:
-                loss, reward = train_step(self.wrapped, self.model, self.optimizer, cfg, epoch, counters["step"], self.dev)
+                loss, reward = train_step(
+                    self.wrapped, self.model, self.optimizer, cfg, epoch, counters["step"], self.dev
+                )
             else:
-                loss, reward = self_improve_step(self.wrapped, self.model, self.optimizer, cfg, epoch, counters["step"],
-                                                 self.dev, self.store)
+                loss, reward = self_improve_step(
+                    self.wrapped, self.model, self.optimizer, cfg, epoch, counters["step"], self.dev, self.store
+                )
             now = time.perf_counter()
-            counters.update(step=counters["step"] + 1, instances=counters["instances"] + cfg.batch_size,
-                            loss_sum=counters["loss_sum"] + loss, reward_sum=counters["reward_sum"] + reward,
-                            wall_s=self.base_wall + now - self.started,
-                            cpu_s=self.base_cpu + time.process_time() - self.cpu_started)
+            counters.update(
+                step=counters["step"] + 1,
+                instances=counters["instances"] + cfg.batch_size,
+                loss_sum=counters["loss_sum"] + loss,
+                reward_sum=counters["reward_sum"] + reward,
+                wall_s=self.base_wall + now - self.started,
+                cpu_s=self.base_cpu + time.process_time() - self.cpu_started,
+            )
             bar.update(1)
-            bar.set_postfix({"epoch": epoch, "loss": f"{loss:.3f}", "gain %" if self.store else "reward": f"{reward:.3f}"})
+            bar.set_postfix(
+                {"epoch": epoch, "loss": f"{loss:.3f}", "gain %" if self.store else "reward": f"{reward:.3f}"}
+            )
             out_of_time = _agreed(cfg.max_wall_s > 0 and now - self.started >= cfg.max_wall_s, self.size, self.dev)
             if out_of_time or now - self.last_save >= cfg.save_every_s:
                 self.checkpoint()
@@ -245,16 +298,27 @@ class _Run:
         """The epoch's log row and validation, best.pt, a snapshot, the checkpoint, old labels pruned."""
         cfg, counters, log = self.cfg, self.counters, self.log
         counters["cpu_s"] = self.base_cpu + time.process_time() - self.cpu_started
-        row = {"epoch": epoch, "instances": counters["instances"], "wall_s": round(counters["wall_s"], 1),
-               "cpu_s": round(counters["cpu_s"], 1), "loss": counters["loss_sum"] / self.steps_per_epoch,
-               "label_gain" if self.store is not None else "reward": counters["reward_sum"] / self.steps_per_epoch}
+        row = {
+            "epoch": epoch,
+            "instances": counters["instances"],
+            "wall_s": round(counters["wall_s"], 1),
+            "cpu_s": round(counters["cpu_s"], 1),
+            "loss": counters["loss_sum"] / self.steps_per_epoch,
+            "label_gain" if self.store is not None else "reward": counters["reward_sum"] / self.steps_per_epoch,
+        }
         if self.store is not None:  # of wall_s so far: the time spent labelling, and the rest (steps, validation)
             spent = self.store.seconds(epoch)
-            row.update(labelled=(epoch + 1) * label_chunks(cfg) * cfg.batch_size, label_s=round(counters["label_s"], 3),
-                       step_s=round(counters["wall_s"] - counters["label_s"], 3),
-                       label_cpu_s=round(spent["sample_s"], 2), label_ls_cpu_s=round(spent["ls_s"], 2))
+            row.update(
+                labelled=(epoch + 1) * label_chunks(cfg) * cfg.batch_size,
+                label_s=round(counters["label_s"], 3),
+                step_s=round(counters["wall_s"] - counters["label_s"], 3),
+                label_cpu_s=round(spent["sample_s"], 2),
+                label_ls_cpu_s=round(spent["ls_s"], 2),
+            )
         if self.sets:
-            row.update({f"val_hv_{name}": value for name, value in validate(self.model, self.sets, cfg, self.dev).items()})
+            row.update(
+                {f"val_hv_{name}": value for name, value in validate(self.model, self.sets, cfg, self.dev).items()}
+            )
             self.model.train()
         log.append(row)
         counters.update(epoch=epoch + 1, step=0, loss_sum=0.0, reward_sum=0.0)

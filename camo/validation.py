@@ -21,8 +21,11 @@ def score(row: dict) -> float:
 
 def validation_sets(count: int, names: tuple[str, ...] = tuple(name for name, *_ in VALIDATION)) -> dict:
     """The fixed validation instances of the sets ``names``, e.g. ``{"N20A2": [...], ...}`` (seeds 7001-7003)."""
-    return {name: generate_dataset(n, a, count, seed, name=f"val-{name}")
-            for name, n, a, seed in VALIDATION if name in names}
+    return {
+        name: generate_dataset(n, a, count, seed, name=f"val-{name}")
+        for name, n, a, seed in VALIDATION
+        if name in names
+    }
 
 
 def validate(model: torch.nn.Module, sets: dict, cfg: TrainConfig, device: torch.device) -> dict[str, float]:

@@ -180,7 +180,9 @@ def _check_reachable(address: str, timeout: float = 5.0) -> None:
     try:
         socket.create_connection((host.strip("[]"), int(port)), timeout=timeout).close()
     except OSError as exc:
-        raise ValueError(f"cannot reach the Ray cluster at {address!r}: {exc} (start one with `ray start --head`)") from exc
+        raise ValueError(
+            f"cannot reach the Ray cluster at {address!r}: {exc} (start one with `ray start --head`)"
+        ) from exc
 
 
 def make_backend(name: str, workers: int | None, address: str | None):
@@ -194,8 +196,16 @@ def make_backend(name: str, workers: int | None, address: str | None):
     raise ValueError(f"unknown backend {name!r}; valid are ['local', 'ray']")
 
 
-def solve_into(store: Store, tasks: list[tuple[Task, float]], metas: dict[str, dict], backend, *, desc: str,
-               unit: str = "est. s", progress: bool = True) -> float:
+def solve_into(
+    store: Store,
+    tasks: list[tuple[Task, float]],
+    metas: dict[str, dict],
+    backend,
+    *,
+    desc: str,
+    unit: str = "est. s",
+    progress: bool = True,
+) -> float:
     """Solve ``tasks`` (each with its estimated seconds) on ``backend`` and add each result to ``store``
     as it arrives (``metas``: each shard's metadata, stored with it); returns wall seconds. The bar
     counts the estimates (in ``unit``: estimated seconds move it as much as each task costs)."""
@@ -203,10 +213,19 @@ def solve_into(store: Store, tasks: list[tuple[Task, float]], metas: dict[str, d
     start = time.perf_counter()
     commit = git_commit()
     # the bar counts estimated seconds in floats: rounding each task would overrun the rounded total
-    with tqdm(total=sum(estimate.values()), unit="s", desc=desc, disable=not progress or not tasks,
-              bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} " + unit + " [{elapsed}<{remaining}]") as bar:
+    with tqdm(
+        total=sum(estimate.values()),
+        unit="s",
+        desc=desc,
+        disable=not progress or not tasks,
+        bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} " + unit + " [{elapsed}<{remaining}]",
+    ) as bar:
         for done in backend.run([t for t, _ in tasks]):
             info = dict(done.info, git_commit=commit)
-            store.add(done.shard, Entry(done.key, done.instance, done.seed, done.seconds, done.points, info), metas[done.shard])
+            store.add(
+                done.shard,
+                Entry(done.key, done.instance, done.seed, done.seconds, done.points, info),
+                metas[done.shard],
+            )
             bar.update(estimate[done.key])
     return time.perf_counter() - start

@@ -50,8 +50,13 @@ def _duplicates(site: Site) -> list[str]:
     return [f"{', '.join(names)} share the point ({x:g}, {y:g})" for (x, y), names in groups.items() if len(names) > 1]
 
 
-def page_data(front: ParetoSet, site: Site, ref: tuple[float, float] | None = None, preference=None,
-              situation: Situation | None = None) -> dict:
+def page_data(
+    front: ParetoSet,
+    site: Site,
+    ref: tuple[float, float] | None = None,
+    preference=None,
+    situation: Situation | None = None,
+) -> dict:
     """What the page shows, in the file's units (JSON-able); ``front`` holds at least one solution
     (:func:`experiments.export.export_front` refuses an empty one)."""
     solutions = routes_document(front, site, situation)["solutions"]
@@ -87,8 +92,13 @@ def script_json(data: dict) -> str:
     return text.replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")
 
 
-def explorer_html(front: ParetoSet, site: Site, ref: tuple[float, float] | None = None, preference=None,
-                  situation: Situation | None = None) -> bytes:
+def explorer_html(
+    front: ParetoSet,
+    site: Site,
+    ref: tuple[float, float] | None = None,
+    preference=None,
+    situation: Situation | None = None,
+) -> bytes:
     """The page's bytes (UTF-8): the template with Plotly.js and :func:`page_data` inlined."""
     data = script_json(page_data(front, site, ref, preference, situation))
     page = _TEMPLATE.read_text(encoding="utf-8")

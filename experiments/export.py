@@ -25,13 +25,26 @@ from solvers import ParetoSet
 
 from experiments.explorer import explorer_html
 from experiments.options import check_folder
-from experiments.plan_files import MANIFEST, UNFINISHED, exported_names, manifest_document, pick_document, routes_document
+from experiments.plan_files import (
+    MANIFEST,
+    UNFINISHED,
+    exported_names,
+    manifest_document,
+    pick_document,
+    routes_document,
+)
 
 __all__ = ["export_front", "check_export_folder"]
 
 
-def export_front(front: ParetoSet, site: Site, directory: str | os.PathLike, preference=None,
-                 situation: Situation | None = None, ref: tuple[float, float] | None = None) -> list[Path]:
+def export_front(
+    front: ParetoSet,
+    site: Site,
+    directory: str | os.PathLike,
+    preference=None,
+    situation: Situation | None = None,
+    ref: tuple[float, float] | None = None,
+) -> list[Path]:
     """Write the export files of ``front`` (solved on ``site.instance``, from ``situation`` for a
     re-plan: whole routes, executed stops first) into ``directory``: every file is made in memory
     first, so a failure writes none of them; each is then written atomically. ``ref``: the HV
@@ -43,10 +56,12 @@ def export_front(front: ParetoSet, site: Site, directory: str | os.PathLike, pre
         raise ValueError("cannot export an empty front: the solver returned no solution to show")
     ref = tuple(ref) if ref is not None else reference_point(site.to_user(front.points))
     routes = routes_document(front, site, situation)
-    files = {"front.csv": front.to_csv(site.scale).encode(),
-             "routes.json": json.dumps(routes, indent=1).encode(),
-             "front.png": _figure_png(front, site, situation),
-             "front.html": explorer_html(front, site, ref, preference, situation)}
+    files = {
+        "front.csv": front.to_csv(site.scale).encode(),
+        "routes.json": json.dumps(routes, indent=1).encode(),
+        "front.png": _figure_png(front, site, situation),
+        "front.html": explorer_html(front, site, ref, preference, situation),
+    }
     if preference is not None:
         files["pick.json"] = json.dumps(pick_document(routes, front.pick(preference), preference), indent=1).encode()
     return _write_export(out, files)
@@ -62,8 +77,10 @@ def check_export_folder(out: Path, force: bool = False) -> Path:
         foreign = sorted(p.name for p in out.iterdir() if p.name not in ours and not _temporary(p.name))
         if foreign:
             shown = ", ".join(foreign[:5]) + (f" and {len(foreign) - 5} more" if len(foreign) > 5 else "")
-            raise ValueError(f"--export {out} holds files no momtsp export wrote there ({shown}); choose another "
-                             f"folder, or pass --force to overwrite the export's own file names in it")
+            raise ValueError(
+                f"--export {out} holds files no momtsp export wrote there ({shown}); choose another "
+                f"folder, or pass --force to overwrite the export's own file names in it"
+            )
     return out
 
 
@@ -107,8 +124,14 @@ def _figure_png(front: ParetoSet, site: Site, situation: Situation | None) -> by
         if situation is None:
             plot_routes(ax, shown, front.routes[index])
         else:
-            plot_replan(ax, site.coords, situation, front.routes[index], situation.point * site.scale + site.origin,
-                        situation.added)
+            plot_replan(
+                ax,
+                site.coords,
+                situation,
+                front.routes[index],
+                situation.point * site.scale + site.origin,
+                situation.added,
+            )
         f1, f2 = site.to_user(front.points[index])
         ax.set_title(f"{label}: total {f1:.4g}, makespan {f2:.4g}", fontsize=9)
     buffer = io.BytesIO()

@@ -25,9 +25,19 @@ import numpy as np
 
 from momtsp_env import normalize_preference
 
-__all__ = ["field_docs", "add_dataclass_arguments", "dataclass_overrides", "parse_set", "method_overrides",
-           "parse_preference", "check_folder", "read_fronts",
-           "ROBOT_INSTANCE", "resolve_instances", "TSPLIB_ENV"]
+__all__ = [
+    "field_docs",
+    "add_dataclass_arguments",
+    "dataclass_overrides",
+    "parse_set",
+    "method_overrides",
+    "parse_preference",
+    "check_folder",
+    "read_fronts",
+    "ROBOT_INSTANCE",
+    "resolve_instances",
+    "TSPLIB_ENV",
+]
 
 #: the environment variable naming the TSPLIB folder when --tsplib-dir is not given (Table III)
 TSPLIB_ENV = "MOMTSP_TSPLIB_DIR"
@@ -47,8 +57,13 @@ def field_docs(cls: type) -> dict[str, str]:
         tree = ast.parse(textwrap.dedent(inspect.getsource(klass)))
         body = tree.body[0].body
         for node, after in zip(body, body[1:]):
-            if isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name) and isinstance(after, ast.Expr) \
-                    and isinstance(after.value, ast.Constant) and isinstance(after.value.value, str):
+            if (
+                isinstance(node, ast.AnnAssign)
+                and isinstance(node.target, ast.Name)
+                and isinstance(after, ast.Expr)
+                and isinstance(after.value, ast.Constant)
+                and isinstance(after.value.value, str)
+            ):
                 docs[node.target.id] = " ".join(after.value.value.split())
     return docs
 
@@ -57,8 +72,14 @@ def _flag(name: str) -> str:
     return "--" + name.replace("_", "-")
 
 
-def add_dataclass_arguments(parser: argparse.ArgumentParser, cls: type, *, exclude: tuple[str, ...] = (),
-                            choices: dict[str, tuple] | None = None, title: str | None = None) -> list[str]:
+def add_dataclass_arguments(
+    parser: argparse.ArgumentParser,
+    cls: type,
+    *,
+    exclude: tuple[str, ...] = (),
+    choices: dict[str, tuple] | None = None,
+    title: str | None = None,
+) -> list[str]:
     """Add one flag per scalar field of ``cls`` (not in ``exclude``); returns the fields added."""
     group = parser.add_argument_group(title or f"{cls.__name__} fields (default: the dataclass's)")
     docs, defaults = field_docs(cls), cls()
@@ -71,8 +92,9 @@ def add_dataclass_arguments(parser: argparse.ArgumentParser, cls: type, *, exclu
         if isinstance(default, bool):
             group.add_argument(_flag(f.name), action=argparse.BooleanOptionalAction, default=None, help=help_text)
         elif isinstance(default, (int, float, str)):
-            group.add_argument(_flag(f.name), type=type(default), default=None, help=help_text,
-                               choices=(choices or {}).get(f.name))
+            group.add_argument(
+                _flag(f.name), type=type(default), default=None, help=help_text, choices=(choices or {}).get(f.name)
+            )
         else:
             continue  # tuples and nested configs take a parser of their own in the command
         added.append(f.name)
@@ -149,8 +171,10 @@ def read_fronts(path: Path, count: int | None = None, n: int | None = None) -> n
 
     with open_npz(path, "--fronts file") as data:
         if "hv_norm" not in data:
-            raise ValueError(f"--fronts {path}: has no 'hv_norm' array (found {list(data)}); it must hold the "
-                             f"per-instance normalized HV of the known fronts")
+            raise ValueError(
+                f"--fronts {path}: has no 'hv_norm' array (found {list(data)}); it must hold the "
+                f"per-instance normalized HV of the known fronts"
+            )
         hv = np.asarray(data["hv_norm"], dtype=float)
         coords = np.asarray(data["coords"]) if "coords" in data else None
     if n is not None and coords is not None and coords.shape[1:] != (n + 1, 2):
@@ -169,7 +193,9 @@ def resolve_instances(spec: str, limit: int | None = None, tsplib_dir: str | Pat
     if limit is not None and limit < 1:
         raise ValueError(f"--limit must be >= 1, got {limit}")
     if spec == "robot":
-        return [uniform(ROBOT_INSTANCE["n"], ROBOT_INSTANCE["n_agents"], seed=ROBOT_INSTANCE["seed"], name="robot")], spec
+        return [
+            uniform(ROBOT_INSTANCE["n"], ROBOT_INSTANCE["n_agents"], seed=ROBOT_INSTANCE["seed"], name="robot")
+        ], spec
     if re.fullmatch(r".+-A\d+", spec) and not spec.endswith(".npz"):
         return [tsplib_instance(spec, tsplib_dir)], spec
     if spec.endswith(".npz"):

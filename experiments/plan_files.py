@@ -32,8 +32,18 @@ from momtsp_env.events import check_events, plan_end, situation_end
 from momtsp_env.sites import read_id, read_json, read_number
 from solvers import ParetoSet
 
-__all__ = ["routes_document", "pick_document", "read_plan", "read_events", "situation_of", "MANIFEST", "UNFINISHED",
-           "manifest_document", "exported_names", "check_exported"]
+__all__ = [
+    "routes_document",
+    "pick_document",
+    "read_plan",
+    "read_events",
+    "situation_of",
+    "MANIFEST",
+    "UNFINISHED",
+    "manifest_document",
+    "exported_names",
+    "check_exported",
+]
 
 #: the export's manifest, written last: every file it wrote with its sha256
 MANIFEST = "export.json"
@@ -43,7 +53,10 @@ UNFINISHED = ".export-unfinished"
 
 def manifest_document(files: dict[str, bytes]) -> dict:
     """The manifest of an export of ``files`` (name -> contents)."""
-    return {"format": "momtsp export", "files": {name: hashlib.sha256(data).hexdigest() for name, data in files.items()}}
+    return {
+        "format": "momtsp export",
+        "files": {name: hashlib.sha256(data).hexdigest() for name, data in files.items()},
+    }
 
 
 def exported_names(folder: Path) -> set[str]:
@@ -63,14 +76,18 @@ def check_exported(path: Path) -> None:
     (no manifest there) passes."""
     folder = path.parent
     if (folder / UNFINISHED).exists():
-        raise ValueError(f"{path}: the export into {folder} did not finish (it holds {UNFINISHED}: killed while "
-                         f"writing?); export the plan again")
+        raise ValueError(
+            f"{path}: the export into {folder} did not finish (it holds {UNFINISHED}: killed while "
+            f"writing?); export the plan again"
+        )
     if not (folder / MANIFEST).is_file():
         return
     listed = read_json(folder / MANIFEST, "manifest").get("files", {})
     if path.name not in listed or hashlib.sha256(path.read_bytes()).hexdigest() != listed[path.name]:
-        raise ValueError(f"{path}: is not the file the export in {folder} wrote (its {MANIFEST} lists another); "
-                         f"a file of another export? export the plan again")
+        raise ValueError(
+            f"{path}: is not the file the export in {folder} wrote (its {MANIFEST} lists another); "
+            f"a file of another export? export the plan again"
+        )
 
 
 def routes_document(front: ParetoSet, site: Site, situation: Situation | None = None) -> dict:
@@ -96,10 +113,15 @@ def routes_document(front: ParetoSet, site: Site, situation: Situation | None = 
             entry.update(executed=len(situation.executed[a]), failed=failed)
         return entry
 
-    solutions = [{
-        "solution": i, "f1": float(front.points[i][0] * scale), "f2": float(front.points[i][1] * scale),
-        "agents": [agent(a, route, lengths[i][a]) for a, route in enumerate(routes)],
-    } for i, routes in enumerate(front.routes)]
+    solutions = [
+        {
+            "solution": i,
+            "f1": float(front.points[i][0] * scale),
+            "f2": float(front.points[i][1] * scale),
+            "agents": [agent(a, route, lengths[i][a]) for a, route in enumerate(routes)],
+        }
+        for i, routes in enumerate(front.routes)
+    ]
     doc = {"instance": instance.name, "n_agents": instance.n_agents, "solutions": solutions}
     if situation is not None:
         doc["situation"] = _situation_block(site, situation)
@@ -110,11 +132,21 @@ def _situation_block(site: Site, situation: Situation) -> dict:
     """When a re-plan was made, where each robot stood and what it had driven, and the added targets, in
     the file's units."""
     file_xy = situation.point * site.scale + site.origin
-    robots = [{"agent": k, "at": site.names[int(node)] if node >= 0 else file_xy[k].tolist(),
-               "travelled": float(situation.travelled[k] * site.scale)} for k, node in enumerate(situation.node)]
-    return {"time": None if situation.time is None else float(situation.time * site.scale), "robots": robots,
-            "added": [{"id": site.names[v], "x": float(site.coords[v][0]), "y": float(site.coords[v][1])}
-                      for v in situation.added]}
+    robots = [
+        {
+            "agent": k,
+            "at": site.names[int(node)] if node >= 0 else file_xy[k].tolist(),
+            "travelled": float(situation.travelled[k] * site.scale),
+        }
+        for k, node in enumerate(situation.node)
+    ]
+    return {
+        "time": None if situation.time is None else float(situation.time * site.scale),
+        "robots": robots,
+        "added": [
+            {"id": site.names[v], "x": float(site.coords[v][0]), "y": float(site.coords[v][1])} for v in situation.added
+        ],
+    }
 
 
 def pick_document(routes: dict, index: int, preference) -> dict:
@@ -124,8 +156,9 @@ def pick_document(routes: dict, index: int, preference) -> dict:
     return {"preference": list(map(float, preference)), **routes["solutions"][index], **extra}
 
 
-def read_plan(path: str | os.PathLike, site: Site, solution: int | None = None
-              ) -> tuple[Site, list[list[int]], Situation | None]:
+def read_plan(
+    path: str | os.PathLike, site: Site, solution: int | None = None
+) -> tuple[Site, list[list[int]], Situation | None]:
     """The plan in ``path`` (a ``pick.json``, or a ``routes.json`` and the index of its ``solution``, needed
     when it holds several): ``(site, routes, situation)``. ``routes`` are node ids of the returned site. A
     plan ``momtsp solve --export`` wrote: ``site`` itself, the routes from the depot, no situation. A
@@ -144,7 +177,7 @@ def read_plan(path: str | os.PathLike, site: Site, solution: int | None = None
     doc = _solution(path, doc, solution)
     agents = doc.get("agents") if isinstance(doc, dict) else None
     if not isinstance(agents, list):
-        raise ValueError(f"{path}: a plan has \"agents\": [{{\"agent\": k, \"stops\": [...]}}, ...] (momtsp solve --export)")
+        raise ValueError(f'{path}: a plan has "agents": [{{"agent": k, "stops": [...]}}, ...] (momtsp solve --export)')
     a = site.instance.n_agents
     if len(agents) != a:
         raise ValueError(f"{path}: the plan has {len(agents)} agents but the site is solved with {a} (--agents)")
@@ -167,7 +200,7 @@ def _solution(path: Path, doc: object, solution: int | None) -> dict:
     if isinstance(doc, dict) and "solutions" in doc:
         solutions = doc["solutions"]
         if not isinstance(solutions, list) or not solutions:
-            raise ValueError(f"{path}: \"solutions\" must be a non-empty list")
+            raise ValueError(f'{path}: "solutions" must be a non-empty list')
         if solution is None:
             if len(solutions) > 1:
                 raise ValueError(f"{path} holds {len(solutions)} solutions: say which one was executed (--solution I)")
@@ -187,9 +220,11 @@ def _route(path: Path, site: Site, k: int, entry: object, replanned: bool) -> li
     depot = site.names[0]
     stops = entry.get("stops") if isinstance(entry, dict) else None
     failed = replanned and entry.get("failed") is True
-    closed = isinstance(stops, list) and len(stops) > 0 and stops[0] == depot and (len(stops) == 1 or stops[-1] == depot)
+    closed = (
+        isinstance(stops, list) and len(stops) > 0 and stops[0] == depot and (len(stops) == 1 or stops[-1] == depot)
+    )
     if not isinstance(stops, list) or not stops or stops[0] != depot or not (closed or failed):
-        raise ValueError(f"{path}, agent {k}: \"stops\" must start and end at the depot {depot!r}, got {stops!r:.80}")
+        raise ValueError(f'{path}, agent {k}: "stops" must start and end at the depot {depot!r}, got {stops!r:.80}')
     inner = stops[1:] if failed else stops[1:-1]
     route = []
     for name in inner:
@@ -203,11 +238,15 @@ def _with_added(path: Path, site: Site, block: object) -> Site:
     """``site`` with the targets a re-plan's ``"situation"`` added (ids and file coordinates)."""
     added = block.get("added", []) if isinstance(block, dict) else None
     if not isinstance(added, list):
-        raise ValueError(f"{path}: \"situation\" must be an object with \"time\", \"robots\" and \"added\"")
-    names = [read_id(path, f"situation, added target {j}", t.get("id") if isinstance(t, dict) else None)
-             for j, t in enumerate(added)]
-    xy = [[read_number(path, f"situation, added target {names[j]!r}", t.get(axis), f'"{axis}"') for axis in ("x", "y")]
-          for j, t in enumerate(added)]
+        raise ValueError(f'{path}: "situation" must be an object with "time", "robots" and "added"')
+    names = [
+        read_id(path, f"situation, added target {j}", t.get("id") if isinstance(t, dict) else None)
+        for j, t in enumerate(added)
+    ]
+    xy = [
+        [read_number(path, f"situation, added target {names[j]!r}", t.get(axis), f'"{axis}"') for axis in ("x", "y")]
+        for j, t in enumerate(added)
+    ]
     try:
         return site.with_targets(names, np.asarray(xy).reshape(-1, 2)) if names else site
     except ValueError as exc:
@@ -219,29 +258,38 @@ def _situation(path: Path, site: Site, agents: list, routes: list[list[int]], bl
     robots = block.get("robots")
     a = site.instance.n_agents
     if not isinstance(robots, list) or len(robots) != a:
-        raise ValueError(f"{path}: \"situation\" needs \"robots\", one per agent ({a})")
+        raise ValueError(f'{path}: "situation" needs "robots", one per agent ({a})')
     index = {name: i for i, name in enumerate(site.names)}
     executed, at, travelled, failed = [], [], [], []
     for k, (entry, robot) in enumerate(zip(agents, robots)):
         done = entry.get("executed")
         if isinstance(done, bool) or not isinstance(done, int) or not 0 <= done <= len(routes[k]):
-            raise ValueError(f"{path}, agent {k}: \"executed\" must count its stops already visited, got {done!r}")
+            raise ValueError(f'{path}, agent {k}: "executed" must count its stops already visited, got {done!r}')
         executed.append(routes[k][:done])
         where = robot.get("at") if isinstance(robot, dict) else None
         if isinstance(where, str) and where in index:
             at.append(index[where])
         elif isinstance(where, list) and len(where) == 2:
-            at.append(site.to_solver(np.array([[read_number(path, f"situation, robot {k}", v, "at") for v in where]]))[0])
+            at.append(
+                site.to_solver(np.array([[read_number(path, f"situation, robot {k}", v, "at") for v in where]]))[0]
+            )
         else:
-            raise ValueError(f"{path}, situation, robot {k}: \"at\" must be a stop's id or [x, y], got {where!r:.60}")
+            raise ValueError(f'{path}, situation, robot {k}: "at" must be a stop\'s id or [x, y], got {where!r:.60}')
         travelled.append(read_number(path, f"situation, robot {k}", robot.get("travelled"), '"travelled"') / site.scale)
         if entry.get("failed") is True:
             failed.append(k)
     time = read_number(path, "situation", block.get("time"), '"time"') / site.scale
     n_before = site.instance.n - len(block.get("added", []))
     try:
-        return Situation.of(site.instance, executed, at=at, travelled=travelled, failed=failed,
-                            added=list(range(n_before + 1, site.instance.n + 1)), time=time)
+        return Situation.of(
+            site.instance,
+            executed,
+            at=at,
+            travelled=travelled,
+            failed=failed,
+            added=list(range(n_before + 1, site.instance.n + 1)),
+            time=time,
+        )
     except ValueError as exc:
         raise ValueError(f"{path}: the re-plan does not match the site {site.source}: {exc}") from None
 
@@ -255,12 +303,15 @@ def _check_lengths(path: Path, site: Site, agents: list, routes: list[list[int]]
         if "executed" in entry or isinstance(given, bool) or not isinstance(given, (int, float)):
             continue
         if not math.isclose(given, lengths[k], rel_tol=1e-6, abs_tol=1e-9 * max(1.0, site.scale)):
-            raise ValueError(f"{path}, agent {k}: its length {given:.6g} is not its stops' length on the site "
-                             f"{site.source} ({lengths[k]:.6g}): a plan of another site?")
+            raise ValueError(
+                f"{path}, agent {k}: its length {given:.6g} is not its stops' length on the site "
+                f"{site.source} ({lengths[k]:.6g}): a plan of another site?"
+            )
 
 
-def read_events(path: str | os.PathLike, site: Site, routes: list[list[int]], start: Situation | None = None
-                ) -> tuple[list, Site]:
+def read_events(
+    path: str | os.PathLike, site: Site, routes: list[list[int]], start: Situation | None = None
+) -> tuple[list, Site]:
     """The events of ``path`` in the solvers' units (:class:`momtsp_env.Failure`,
     :class:`momtsp_env.NewTargets`) and the site with the added targets (after the others, in order);
     ``start``: the situation a re-plan ``routes`` was made in (:func:`read_plan`), its time the events' earliest.
@@ -276,28 +327,32 @@ def read_events(path: str | os.PathLike, site: Site, routes: list[list[int]], st
     doc = read_json(path, "events")
     events = doc.get("events") if isinstance(doc, dict) else None
     if not isinstance(events, list) or not events:
-        raise ValueError(f"{path}: an events file is {{\"events\": [{{\"time\": T, \"fail\": k}}, ...]}} with at least one event")
+        raise ValueError(
+            f'{path}: an events file is {{"events": [{{"time": T, "fail": k}}, ...]}} with at least one event'
+        )
     end = plan_end(site.instance, routes) if start is None else situation_end(start, start.suffixes(routes))
     out, names, points = [], [], []
     for i, event in enumerate(events):
         where = f"{path}, event {i}"
         if not isinstance(event, dict):
-            raise ValueError(f"{where}: must be an object with \"time\" or \"fraction\" and \"fail\" or \"add\"")
+            raise ValueError(f'{where}: must be an object with "time" or "fraction" and "fail" or "add"')
         if ("time" in event) == ("fraction" in event):
-            raise ValueError(f"{where}: give exactly one of \"time\" (file units) and \"fraction\" (of the makespan)")
+            raise ValueError(f'{where}: give exactly one of "time" (file units) and "fraction" (of the makespan)')
         key = "time" if "time" in event else "fraction"
         value = read_number(path, f"event {i}", event[key], f'"{key}"')
         if value < 0:
-            raise ValueError(f"{where}: \"{key}\" must be a finite number >= 0, got {event[key]!r}")
+            raise ValueError(f'{where}: "{key}" must be a finite number >= 0, got {event[key]!r}')
         at = value / site.scale if key == "time" else value * end
         if ("fail" in event) == ("add" in event):
-            raise ValueError(f"{where}: give exactly one of \"fail\" (a robot index) and \"add\" (new targets)")
+            raise ValueError(f'{where}: give exactly one of "fail" (a robot index) and "add" (new targets)')
         if "fail" in event:
             out.append(Failure(at, event["fail"]))
             continue
         added = _targets(where, event["add"])
-        names += [read_id(path, f"event {i}, target {j}", target.get("id") if isinstance(target, dict) else None)
-                  for j, target in enumerate(added)]
+        names += [
+            read_id(path, f"event {i}, target {j}", target.get("id") if isinstance(target, dict) else None)
+            for j, target in enumerate(added)
+        ]
         xy = [_target(path, i, j, target) for j, target in enumerate(added)]
         points += xy
         out.append(NewTargets(at, site.to_solver(np.asarray(xy))))
@@ -311,7 +366,7 @@ def read_events(path: str | os.PathLike, site: Site, routes: list[list[int]], st
 
 def _targets(where: str, added: object) -> list:
     if not isinstance(added, list) or not added:
-        raise ValueError(f"{where}: \"add\" must be a non-empty list of {{\"id\": ..., \"x\": ..., \"y\": ...}}")
+        raise ValueError(f'{where}: "add" must be a non-empty list of {{"id": ..., "x": ..., "y": ...}}')
     return added
 
 
@@ -321,8 +376,13 @@ def _target(path: Path, i: int, j: int, target: dict) -> list[float]:
     return [read_number(path, where, target.get(axis), f'"{axis}"') for axis in ("x", "y")]
 
 
-def situation_of(site: Site, routes: list[list[int]], events: list, path: str | os.PathLike = "events",
-                 start: Situation | None = None) -> Situation:
+def situation_of(
+    site: Site,
+    routes: list[list[int]],
+    events: list,
+    path: str | os.PathLike = "events",
+    start: Situation | None = None,
+) -> Situation:
     """The situation to re-plan (:func:`momtsp_env.situation_after`, from ``start`` for a re-plan's plan),
     errors prefixed with ``path``."""
     try:

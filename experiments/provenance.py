@@ -17,8 +17,20 @@ import sys
 from collections.abc import Iterable
 from pathlib import Path
 
-__all__ = ["NOT_RECORDED", "PACKAGES", "ROOT", "portable_config", "cpu_model", "gpu_model", "git_commit", "environment", "solve_record",
-           "entry_cpu", "cpu_letters", "cpu_legend"]
+__all__ = [
+    "NOT_RECORDED",
+    "PACKAGES",
+    "ROOT",
+    "portable_config",
+    "cpu_model",
+    "gpu_model",
+    "git_commit",
+    "environment",
+    "solve_record",
+    "entry_cpu",
+    "cpu_letters",
+    "cpu_legend",
+]
 
 #: what an entry made before the cache recorded CPUs says
 NOT_RECORDED = "not recorded"
@@ -86,8 +98,13 @@ def environment() -> dict:
             versions[pkg] = md.version(pkg)
         except md.PackageNotFoundError:
             pass
-    return {"git_commit": git_commit(), "python": platform.python_version(), "packages": versions,
-            "driver_cpu": cpu_model(), "platform": platform.platform()}
+    return {
+        "git_commit": git_commit(),
+        "python": platform.python_version(),
+        "packages": versions,
+        "driver_cpu": cpu_model(),
+        "platform": platform.platform(),
+    }
 
 
 def solve_record() -> dict:
@@ -95,8 +112,13 @@ def solve_record() -> dict:
     (:func:`experiments.speed.speed_index`)."""
     from experiments.speed import speed_index
 
-    return {"host": socket.gethostname(), "cpu": cpu_model(), "gpu": gpu_model(), "pid": os.getpid(),
-            "speed": round(speed_index(), 4)}
+    return {
+        "host": socket.gethostname(),
+        "cpu": cpu_model(),
+        "gpu": gpu_model(),
+        "pid": os.getpid(),
+        "speed": round(speed_index(), 4),
+    }
 
 
 def entry_cpu(info: dict) -> str:
@@ -106,11 +128,15 @@ def entry_cpu(info: dict) -> str:
 
 def cpu_letters(models: Iterable[str]) -> dict[str, str]:
     """A letter per CPU model, in order of first appearance (:data:`NOT_RECORDED`: ``?``)."""
-    return {model: ("?" if model == NOT_RECORDED else chr(ord("A") + i)) for i, model in enumerate(dict.fromkeys(models))}
+    return {
+        model: ("?" if model == NOT_RECORDED else chr(ord("A") + i)) for i, model in enumerate(dict.fromkeys(models))
+    }
 
 
 def cpu_legend(letter: dict[str, str]) -> str:
     """The line under a table that names its CPU letters."""
-    names = "; ".join(f"{code} = {'not recorded (imported from a run before the cache recorded the CPU)' if m == NOT_RECORDED else m}"
-                      for m, code in letter.items())
+    names = "; ".join(
+        f"{code} = {'not recorded (imported from a run before the cache recorded the CPU)' if m == NOT_RECORDED else m}"
+        for m, code in letter.items()
+    )
     return f"CPUs the seconds were measured on: {names}."

@@ -87,7 +87,9 @@ def load_run(path: str | os.PathLike) -> RunResult:
     try:
         return _load_run(path)
     except (KeyError, IndexError, EOFError, zipfile.BadZipFile, json.JSONDecodeError) as exc:
-        raise ValueError(f"{path}: not a readable run file ({type(exc).__name__}: {exc}); move it away to start over") from exc
+        raise ValueError(
+            f"{path}: not a readable run file ({type(exc).__name__}: {exc}); move it away to start over"
+        ) from exc
 
 
 def _load_run(path: str | os.PathLike) -> RunResult:
@@ -100,8 +102,9 @@ def _load_run(path: str | os.PathLike) -> RunResult:
         sets = [routes_from_giant_tour(t[t >= 0], int((t == 0).sum()) - 1) for t in tours]
         routes = [sets[off[i] : off[i + 1]] for i in range(len(off) - 1)]
         keys = list(data["keys"].tolist()) if "keys" in data else []
-        return RunResult(list(data["names"].tolist()), fronts, routes, data["hv"].copy(), data["seconds"].copy(), meta,
-                         keys)
+        return RunResult(
+            list(data["names"].tolist()), fronts, routes, data["hv"].copy(), data["seconds"].copy(), meta, keys
+        )
 
 
 def solve_instances(
@@ -131,11 +134,14 @@ def solve_instances(
         held = cache.load(shard)
         # one worker solves in this process: the solver's own bar shows under the instances' bar
         bar = progress and workers == 1
-        tasks = [(Task(key, shard, method, overrides, inst, seed + i, keep_routes=True, progress=bar), 1.0)
-                 for i, (inst, key) in enumerate(zip(instances, keys))
-                 if key not in held or "routes" not in held[key].info]  # one made without routes is made again
-        solve_into(cache, tasks, {shard: shard_meta}, LocalBackend(workers), desc=method, unit="instances",
-                   progress=progress)
+        tasks = [
+            (Task(key, shard, method, overrides, inst, seed + i, keep_routes=True, progress=bar), 1.0)
+            for i, (inst, key) in enumerate(zip(instances, keys))
+            if key not in held or "routes" not in held[key].info
+        ]  # one made without routes is made again
+        solve_into(
+            cache, tasks, {shard: shard_meta}, LocalBackend(workers), desc=method, unit="instances", progress=progress
+        )
         held = cache.load(shard)
         result = _result(instances, [held[k] for k in keys], keys, ref, meta)
         if path is not None:
@@ -155,10 +161,19 @@ def run_settings(method: str, seed: int, overrides: dict | None, ref: tuple[floa
 
 
 def _result(instances: list[Instance], entries: list[Entry], keys: list[str], ref, meta: dict) -> RunResult:
-    routes = [[routes_from_giant_tour(t, inst.n_agents) for t in e.info["routes"]] for inst, e in zip(instances, entries)]
+    routes = [
+        [routes_from_giant_tour(t, inst.n_agents) for t in e.info["routes"]] for inst, e in zip(instances, entries)
+    ]
     hv = np.array([normalized_hv(e.points, ref) if ref else float("nan") for e in entries])
-    return RunResult([inst.name for inst in instances], [e.points for e in entries], routes, hv,
-                     np.array([e.seconds for e in entries]), meta, list(keys))
+    return RunResult(
+        [inst.name for inst in instances],
+        [e.points for e in entries],
+        routes,
+        hv,
+        np.array([e.seconds for e in entries]),
+        meta,
+        list(keys),
+    )
 
 
 @contextlib.contextmanager
@@ -175,7 +190,9 @@ def _exclusive(path: Path | None):
         try:
             fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
-            raise ValueError(f"{path} is being written by another run right now; wait for it or choose another --out") from None
+            raise ValueError(
+                f"{path} is being written by another run right now; wait for it or choose another --out"
+            ) from None
         try:
             yield
         finally:
@@ -192,5 +209,7 @@ def _check_replaceable(path: Path, meta: dict, instances: list[Instance], keys: 
         raise ValueError(f"{path} holds other instances ({done.names[:3]}...); remove it or choose another --out")
     for name, old, new in zip(done.names, done.keys or [None] * len(done.names), keys):
         if old != new:
-            raise ValueError(f"{path} holds a front of another {name!r} (its coordinates or agent count differ, or the "
-                             f"file predates content keys); remove it or choose another --out")
+            raise ValueError(
+                f"{path} holds a front of another {name!r} (its coordinates or agent count differ, or the "
+                f"file predates content keys); remove it or choose another --out"
+            )

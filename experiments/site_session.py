@@ -37,8 +37,14 @@ def print_front(points: np.ndarray) -> None:
         print(f"{i:>8} {f1:>12.4f} {f2:>12.4f}")
 
 
-def export_and_report(front: ParetoSet, site: Site, export: Path | None, preference: np.ndarray | None,
-                      situation: Situation | None = None, ref: tuple[float, float] | None = None) -> None:
+def export_and_report(
+    front: ParetoSet,
+    site: Site,
+    export: Path | None,
+    preference: np.ndarray | None,
+    situation: Situation | None = None,
+    ref: tuple[float, float] | None = None,
+) -> None:
     """With ``export``: write the export files (:func:`experiments.export.export_front`) and say which
     solution ``preference`` picks."""
     if export is None:

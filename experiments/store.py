@@ -32,8 +32,20 @@ import numpy as np
 from momtsp_env import Instance, Situation, non_dominated
 from momtsp_env.atomic import atomic_write
 
-__all__ = ["Entry", "Store", "ShardName", "task_key", "key_config", "instance_fingerprint", "config_fingerprint", "asdict_config", "checkpoint_sha256",
-           "solve_keys", "shard_safe", "situation_fingerprint"]
+__all__ = [
+    "Entry",
+    "Store",
+    "ShardName",
+    "task_key",
+    "key_config",
+    "instance_fingerprint",
+    "config_fingerprint",
+    "asdict_config",
+    "checkpoint_sha256",
+    "solve_keys",
+    "shard_safe",
+    "situation_fingerprint",
+]
 
 
 def instance_fingerprint(instance: Instance) -> str:
@@ -60,7 +72,9 @@ def config_fingerprint(solver: str, config: dict, checkpoint_sha256: str | None)
     if checkpoint_sha256 is not None:
         config = {k: v for k, v in config.items() if k != "checkpoint"}
     config = without_later_fields(solver, config)
-    text = json.dumps({"solver": solver, "config": config, "checkpoint": checkpoint_sha256}, sort_keys=True, default=str)
+    text = json.dumps(
+        {"solver": solver, "config": config, "checkpoint": checkpoint_sha256}, sort_keys=True, default=str
+    )
     return hashlib.sha256(text.encode()).hexdigest()
 
 
@@ -150,8 +164,9 @@ _DAMAGED = (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile)
 
 
 def _damaged(path: Path, exc: Exception) -> ValueError:
-    return ValueError(f"{path}: not a readable cache shard ({type(exc).__name__}: {exc}); move it away to recompute "
-                      f"its entries")
+    return ValueError(
+        f"{path}: not a readable cache shard ({type(exc).__name__}: {exc}); move it away to recompute its entries"
+    )
 
 
 class Store:
@@ -160,13 +175,18 @@ class Store:
     def __init__(self, root: str | os.PathLike) -> None:
         self.root = Path(root)
 
-    def shards(self, solver: str | None = None, set_name: str | None = None, config: str | None = None) -> list[ShardName]:
+    def shards(
+        self, solver: str | None = None, set_name: str | None = None, config: str | None = None
+    ) -> list[ShardName]:
         """The shards present, those of ``solver`` / ``set_name`` / ``config`` where given."""
         names = []
         for path in sorted(self.root.glob("*__*__*.npz")):
             name = ShardName.parse(path.stem)
-            if (solver or name.solver) == name.solver and (set_name or name.set_name) == name.set_name \
-                    and (config or name.config) == name.config:
+            if (
+                (solver or name.solver) == name.solver
+                and (set_name or name.set_name) == name.set_name
+                and (config or name.config) == name.config
+            ):
                 names.append(name)
         return names
 
@@ -183,9 +203,19 @@ class Store:
                 meta = json.loads(str(data["meta"]))
                 off, points = data["offsets"], data["points"]  # each data[...] reads the array again
                 return {
-                    str(k): _front_only(Entry(str(k), str(name), int(seed), float(sec), points[off[i] : off[i + 1]].copy(),
-                                              meta["info"][i]))
-                    for i, (k, name, seed, sec) in enumerate(zip(data["keys"], data["instances"], data["seeds"], data["seconds"]))
+                    str(k): _front_only(
+                        Entry(
+                            str(k),
+                            str(name),
+                            int(seed),
+                            float(sec),
+                            points[off[i] : off[i + 1]].copy(),
+                            meta["info"][i],
+                        )
+                    )
+                    for i, (k, name, seed, sec) in enumerate(
+                        zip(data["keys"], data["instances"], data["seeds"], data["seconds"])
+                    )
                 }
         except _DAMAGED as exc:
             raise _damaged(path, exc) from exc
@@ -262,8 +292,14 @@ def shard_safe(label: str) -> str:
     return re.sub(r"[^A-Za-z0-9.+-]", "-", label) or "-"
 
 
-def solve_keys(solver: str, config: dict, set_name: str, instances: list[Instance],
-               first_seed: int = 0, situations: list[Situation] | None = None) -> tuple[str, list[str], dict]:
+def solve_keys(
+    solver: str,
+    config: dict,
+    set_name: str,
+    instances: list[Instance],
+    first_seed: int = 0,
+    situations: list[Situation] | None = None,
+) -> tuple[str, list[str], dict]:
     """The identity of solving ``instances`` (re-planning ``situations`` of them, when given) with
     ``solver``'s full ``config``, instance ``i`` with seed ``first_seed + i``: the shard name, the
     per-instance keys and the shard's metadata."""

@@ -12,8 +12,20 @@ __version__ = _Path(__file__).with_name("VERSION").read_text().strip()
 
 from .aec import env, raw_env  # noqa: E402
 from .datasets import STANDARD_DATASETS, dataset, generate_dataset, load_dataset, open_npz, save_dataset
-from .hv import (PAPER_CONFIGS, REFERENCE_POINTS, clearly_dominated, extended_reference_point, gap, hypervolume, mean_normalized_hv, non_dominated, normalized_hv, pareto_front,
-                 reference_point, standard_reference_point)
+from .hv import (
+    PAPER_CONFIGS,
+    REFERENCE_POINTS,
+    clearly_dominated,
+    extended_reference_point,
+    gap,
+    hypervolume,
+    mean_normalized_hv,
+    non_dominated,
+    normalized_hv,
+    pareto_front,
+    reference_point,
+    standard_reference_point,
+)
 from .instance import Instance, uniform
 from .objectives import evaluate, route_lengths
 from .parallel import parallel_env, parallel_raw_env

@@ -87,7 +87,6 @@ from .reset import start_episode, step_limit
 __all__ = ["raw_env", "env", "observation_layout"]
 
 
-
 class raw_env(RenderMixin, AECEnv, EzPickle):
     """The MOMTSP AEC environment without PettingZoo's order-enforcing wrapper (see module doc)."""
 
@@ -113,8 +112,19 @@ class raw_env(RenderMixin, AECEnv, EzPickle):
         illegal_action: str = "raise",
         max_steps: int | None = None,
     ) -> None:
-        EzPickle.__init__(self, n_nodes, n_agents, turn_rule, render_mode, mask_location, observation_key, mask_key, bounded,
-                          illegal_action, max_steps)
+        EzPickle.__init__(
+            self,
+            n_nodes,
+            n_agents,
+            turn_rule,
+            render_mode,
+            mask_location,
+            observation_key,
+            mask_key,
+            bounded,
+            illegal_action,
+            max_steps,
+        )
         super().__init__()
         self.n_nodes = check_count(n_nodes, "n_nodes", 1)
         self.n_agents = check_count(n_agents, "n_agents", 1)
@@ -219,10 +229,15 @@ class raw_env(RenderMixin, AECEnv, EzPickle):
         ``mask_location="info"``."""
         objectives = _rows(self._objectives, len(self.agents))
         if self._format.mask_location != "info":  # no (n_agents, n+1) masks per step
-            return {name: {"objectives": row, "illegal_action": name == illegal} for name, row in zip(self.agents, objectives)}
+            return {
+                name: {"objectives": row, "illegal_action": name == illegal}
+                for name, row in zip(self.agents, objectives)
+            }
         masks = self.game.masks()
-        return {name: {"objectives": row, "illegal_action": name == illegal, **self._format.info(masks[self._index[name]])}
-                for name, row in zip(self.agents, objectives)}
+        return {
+            name: {"objectives": row, "illegal_action": name == illegal, **self._format.info(masks[self._index[name]])}
+            for name, row in zip(self.agents, objectives)
+        }
 
     def current_objectives(self) -> np.ndarray:
         """(total, longest) distance travelled so far, ``(2,)`` float64; ``(f1, f2)`` at the end."""

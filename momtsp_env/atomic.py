@@ -76,7 +76,7 @@ def _alive(pid: int) -> bool:
 def _remove_orphans(target: Path) -> None:
     """Remove the temporary files of ``target`` left by writers that no longer run."""
     for tmp in target.parent.glob(f".{target.name}.*.tmp"):
-        pid = tmp.name[len(target.name) + 2:].split(".")[0]
+        pid = tmp.name[len(target.name) + 2 :].split(".")[0]
         if pid.isdigit() and not _alive(int(pid)):
             try:
                 tmp.unlink()

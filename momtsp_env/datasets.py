@@ -40,7 +40,15 @@ import numpy as np
 from .atomic import atomic_write
 from .instance import Instance, check_count
 
-__all__ = ["DatasetSpec", "STANDARD_DATASETS", "generate_dataset", "dataset", "save_dataset", "load_dataset", "open_npz"]
+__all__ = [
+    "DatasetSpec",
+    "STANDARD_DATASETS",
+    "generate_dataset",
+    "dataset",
+    "save_dataset",
+    "load_dataset",
+    "open_npz",
+]
 
 
 @dataclass(frozen=True)

@@ -27,7 +27,16 @@ from .objectives import route_lengths
 from .routes import Routes, check_routes
 from .situation import Situation
 
-__all__ = ["Failure", "NewTargets", "check_events", "drive", "situation_after", "situation_end", "plan_end", "position_at"]
+__all__ = [
+    "Failure",
+    "NewTargets",
+    "check_events",
+    "drive",
+    "situation_after",
+    "situation_end",
+    "plan_end",
+    "position_at",
+]
 
 
 @dataclass(frozen=True)
@@ -58,8 +67,9 @@ def position_at(instance: Instance, route: Sequence[int], t: float) -> tuple[lis
     return _drive(instance, 0, instance.coords[0], instance.dist[0], route, t)
 
 
-def _drive(instance: Instance, node: int, point: np.ndarray, row: np.ndarray, stops: Sequence[int], d: float
-           ) -> tuple[list[int], int, np.ndarray, float]:
+def _drive(
+    instance: Instance, node: int, point: np.ndarray, row: np.ndarray, stops: Sequence[int], d: float
+) -> tuple[list[int], int, np.ndarray, float]:
     """A robot standing on ``node`` (-1: between stops) at ``point`` (2,), ``row`` its distances to every
     node, driving ``stops`` then home for a distance ``d``: ``(targets reached, node or -1, point, driven)``."""
     path = [int(v) for v in stops] + [0]
@@ -102,8 +112,14 @@ def _time(value: object, what: str) -> float:
     return float(value)
 
 
-def check_events(instance: Instance, routes: Routes, events: Sequence[Failure | NewTargets], scale: float = 1.0,
-                 units: str = "", start: Situation | None = None) -> tuple[list[float], dict[int, float], list[np.ndarray]]:
+def check_events(
+    instance: Instance,
+    routes: Routes,
+    events: Sequence[Failure | NewTargets],
+    scale: float = 1.0,
+    units: str = "",
+    start: Situation | None = None,
+) -> tuple[list[float], dict[int, float], list[np.ndarray]]:
     """``(times, {failed robot: its failure time}, new targets' coordinates)`` of ``events`` on the plan
     ``routes`` (checked routes of ``instance``; with ``start``, the situation the plan was re-planned in,
     whole routes from the depot, executed stops first), every event checked.
@@ -124,11 +140,15 @@ def check_events(instance: Instance, routes: Routes, events: Sequence[Failure | 
     added: list[np.ndarray] = []
     for i, (event, t) in enumerate(zip(events, times)):
         if t > end:
-            raise ValueError(f"event {i} at time {t * scale:.6g}{units} is after the plan has ended "
-                             f"(its makespan is {end * scale:.6g})")
+            raise ValueError(
+                f"event {i} at time {t * scale:.6g}{units} is after the plan has ended "
+                f"(its makespan is {end * scale:.6g})"
+            )
         if t < begin:
-            raise ValueError(f"event {i} at time {t * scale:.6g}{units} is before the re-plan this plan comes from "
-                             f"(at {begin * scale:.6g})")
+            raise ValueError(
+                f"event {i} at time {t * scale:.6g}{units} is before the re-plan this plan comes from "
+                f"(at {begin * scale:.6g})"
+            )
         if isinstance(event, Failure):
             robot = event.robot
             if isinstance(robot, bool) or not isinstance(robot, numbers.Integral) or not 0 <= robot < instance.n_agents:
@@ -136,7 +156,9 @@ def check_events(instance: Instance, routes: Routes, events: Sequence[Failure | 
             if start.failed[int(robot)]:
                 raise ValueError(f"event {i}: robot {robot} failed before the re-plan this plan comes from")
             if int(robot) in failed_at:
-                raise ValueError(f"event {i}: robot {robot} fails twice (first at time {failed_at[int(robot)] * scale:.6g}{units})")
+                raise ValueError(
+                    f"event {i}: robot {robot} fails twice (first at time {failed_at[int(robot)] * scale:.6g}{units})"
+                )
             failed_at[int(robot)] = t
         elif isinstance(event, NewTargets):
             xy = np.asarray(event.coords, dtype=np.float64)
@@ -151,8 +173,13 @@ def check_events(instance: Instance, routes: Routes, events: Sequence[Failure | 
     return times, failed_at, added
 
 
-def situation_after(instance: Instance, routes: Routes, events: Sequence[Failure | NewTargets],
-                    at: float | None = None, start: Situation | None = None) -> Situation:
+def situation_after(
+    instance: Instance,
+    routes: Routes,
+    events: Sequence[Failure | NewTargets],
+    at: float | None = None,
+    start: Situation | None = None,
+) -> Situation:
     """The situation to re-plan after ``events`` (see the module doc), at time ``at`` (default: the last
     event's time). ``start``: the situation the plan ``routes`` was made in (a re-plan's: whole routes,
     executed stops first, its ``time`` the clock then; the robots drive on from where they stood, a robot
@@ -181,21 +208,32 @@ def situation_after(instance: Instance, routes: Routes, events: Sequence[Failure
             reached: list[int] = []
             node, point, done = int(start.node[k]), start.point[k], 0.0
         else:
-            reached, node, point, done = _drive(instance, int(start.node[k]), start.point[k], rows[k], stops,
-                                                failed_at.get(k, now) - begin)
+            reached, node, point, done = _drive(
+                instance, int(start.node[k]), start.point[k], rows[k], stops, failed_at.get(k, now) - begin
+            )
         executed.append([*start.executed[k], *reached])
         at_list.append(node if node >= 0 else point)
         travelled.append(start.travelled[k] + done)
-        planned.append(stops[len(reached):])
+        planned.append(stops[len(reached) :])
     site = instance
     new_ids: list[int] = []
     if added:
         if not np.array_equal(instance.dist, euclidean_matrix(instance.coords)):
-            raise ValueError("new targets need Euclidean distances, but this instance carries its own distance matrix "
-                             "(e.g. TSPLIB's rounded one): their distances to the others are unknown")
+            raise ValueError(
+                "new targets need Euclidean distances, but this instance carries its own distance matrix "
+                "(e.g. TSPLIB's rounded one): their distances to the others are unknown"
+            )
         extra = np.concatenate(added)
         site = Instance(np.vstack([instance.coords, extra]), instance.n_agents, name=instance.name)
         new_ids = list(range(instance.n + 1, instance.n + 1 + len(extra)))
     failed = sorted(set(failed_at) | {int(k) for k in np.flatnonzero(start.failed)})
-    return Situation.of(site, executed, at=at_list, travelled=travelled, failed=failed,
-                        added=[*start.added, *new_ids], planned=planned, time=now)
+    return Situation.of(
+        site,
+        executed,
+        at=at_list,
+        travelled=travelled,
+        failed=failed,
+        added=[*start.added, *new_ids],
+        planned=planned,
+        time=now,
+    )

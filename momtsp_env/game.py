@@ -184,7 +184,9 @@ class MomtspGame:
         self.active -= 1
 
     # -- simultaneous moves (the parallel env) ---------------------------------------------------
-    def resolve(self, actions: dict[int, int], rule: str = "nearest", priority: np.ndarray | None = None) -> dict[int, int]:
+    def resolve(
+        self, actions: dict[int, int], rule: str = "nearest", priority: np.ndarray | None = None
+    ) -> dict[int, int]:
         """The moves that happen when the unfinished agents act at once: ``{agent: action}`` of legal
         actions (:meth:`check_action`) in, ``{agent: action}`` of the agents that move out; the
         others stay where they are this step.

@@ -63,9 +63,7 @@ class Instance:
         if xy.ndim != 2 or xy.shape[1] != 2:
             raise ValueError(f"coords must have shape (n+1, 2), got shape {xy.shape}")
         if xy.shape[0] < 2:
-            raise ValueError(
-                f"an instance needs the depot and at least one node (n >= 1), got n={xy.shape[0] - 1}"
-            )
+            raise ValueError(f"an instance needs the depot and at least one node (n >= 1), got n={xy.shape[0] - 1}")
         bad = np.flatnonzero(~np.isfinite(xy).all(axis=1))
         if bad.size:
             raise ValueError(f"coords must be finite, row {bad[0]} is {xy[bad[0]].tolist()}")
@@ -75,8 +73,10 @@ class Instance:
                 matrix = euclidean_matrix(xy)
             if not np.isfinite(matrix).all():
                 i, j = np.argwhere(~np.isfinite(matrix))[0]
-                raise ValueError(f"coords are too large: the distance between rows {i} and {j} overflows float64 "
-                                 f"(largest |coordinate| {np.abs(xy).max():.3g}); rescale them")
+                raise ValueError(
+                    f"coords are too large: the distance between rows {i} and {j} overflows float64 "
+                    f"(largest |coordinate| {np.abs(xy).max():.3g}); rescale them"
+                )
             if xy.shape[0] > 1 and not (matrix.sum(axis=1) < np.inf).all():
                 raise ValueError("coords are too large: tour lengths overflow float64; rescale them")
         else:

@@ -67,19 +67,45 @@ from .reset import ILLEGAL_ACTIONS, start_episode, step_limit
 
 __all__ = ["parallel_raw_env", "parallel_env", "ILLEGAL_ACTIONS"]
 
+
 class parallel_raw_env(RenderMixin, ParallelEnv, EzPickle):
     """The simultaneous-move MOMTSP env (see module doc)."""
 
-    metadata = {"render_modes": ["human", "rgb_array"], "name": "momtsp_v0", "is_parallelizable": True,
-                "render_fps": 4, "has_manual_policy": False,
-                "reward": "vector (2,): -(delta total length, delta makespan)"}
+    metadata = {
+        "render_modes": ["human", "rgb_array"],
+        "name": "momtsp_v0",
+        "is_parallelizable": True,
+        "render_fps": 4,
+        "has_manual_policy": False,
+        "reward": "vector (2,): -(delta total length, delta makespan)",
+    }
 
-    def __init__(self, n_nodes: int = 20, n_agents: int = 2, conflict_rule: str = "nearest",
-                 illegal_action: str = "raise", render_mode: str | None = None, mask_location: str = "obs",
-                 observation_key: str = "observation", mask_key: str = "action_mask", bounded: bool = False,
-                 max_steps: int | None = None) -> None:
-        EzPickle.__init__(self, n_nodes, n_agents, conflict_rule, illegal_action, render_mode, mask_location,
-                          observation_key, mask_key, bounded, max_steps)
+    def __init__(
+        self,
+        n_nodes: int = 20,
+        n_agents: int = 2,
+        conflict_rule: str = "nearest",
+        illegal_action: str = "raise",
+        render_mode: str | None = None,
+        mask_location: str = "obs",
+        observation_key: str = "observation",
+        mask_key: str = "action_mask",
+        bounded: bool = False,
+        max_steps: int | None = None,
+    ) -> None:
+        EzPickle.__init__(
+            self,
+            n_nodes,
+            n_agents,
+            conflict_rule,
+            illegal_action,
+            render_mode,
+            mask_location,
+            observation_key,
+            mask_key,
+            bounded,
+            max_steps,
+        )
         self.n_nodes = check_count(n_nodes, "n_nodes", 1)
         self.n_agents = check_count(n_agents, "n_agents", 1)
         if conflict_rule not in CONFLICT_RULES:
@@ -223,9 +249,13 @@ class parallel_raw_env(RenderMixin, ParallelEnv, EzPickle):
         out = {}
         for name in self.agents:
             index = self._index[name]
-            out[name] = {"objectives": objectives.copy(), "finished": bool(self.game.finished[index]),
-                         "moved": index in moved, "illegal_action": name in illegal,
-                         **self._format.info(masks[index])}
+            out[name] = {
+                "objectives": objectives.copy(),
+                "finished": bool(self.game.finished[index]),
+                "moved": index in moved,
+                "illegal_action": name in illegal,
+                **self._format.info(masks[index]),
+            }
         return out
 
     def current_objectives(self) -> np.ndarray:

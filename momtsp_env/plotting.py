@@ -14,7 +14,17 @@ import numpy as np
 from .instance import Instance
 from .routes import Routes
 
-__all__ = ["plot_routes", "plot_replan", "plot_front", "new_figure", "draw_state", "figure_to_rgb", "show", "close", "save_figure"]
+__all__ = [
+    "plot_routes",
+    "plot_replan",
+    "plot_front",
+    "new_figure",
+    "draw_state",
+    "figure_to_rgb",
+    "show",
+    "close",
+    "save_figure",
+]
 
 
 def _colors(count: int) -> list:
@@ -24,7 +34,9 @@ def _colors(count: int) -> list:
     return [cmap(i % cmap.N) for i in range(count)]
 
 
-def plot_routes(ax, instance: Instance, routes: Routes, positions: Sequence[int] | np.ndarray | None = None, closed: bool = True) -> None:
+def plot_routes(
+    ax, instance: Instance, routes: Routes, positions: Sequence[int] | np.ndarray | None = None, closed: bool = True
+) -> None:
     """Draw nodes, depot and each agent's route in its own colour on ``ax``.
 
     ``closed=False`` draws partial routes without the way back (for a running episode);
@@ -43,8 +55,14 @@ def plot_routes(ax, instance: Instance, routes: Routes, positions: Sequence[int]
     ax.legend(loc="upper right", fontsize=7, framealpha=0.7)
 
 
-def plot_replan(ax, coords: np.ndarray, situation, routes: Routes | None = None, points: np.ndarray | None = None,
-                new: Sequence[int] = ()) -> None:
+def plot_replan(
+    ax,
+    coords: np.ndarray,
+    situation,
+    routes: Routes | None = None,
+    points: np.ndarray | None = None,
+    new: Sequence[int] = (),
+) -> None:
     """Draw a plan part-way (a :class:`momtsp_env.Situation`): each robot's executed path dashed up to
     where it is (a cross for a failed robot, a circle for one in service) and, given whole ``routes``,
     the re-planned rest solid from there to the depot.
@@ -58,8 +76,17 @@ def plot_replan(ax, coords: np.ndarray, situation, routes: Routes | None = None,
     ax.scatter(xy[1:, 0][~visited[1:]], xy[1:, 1][~visited[1:]], s=14, c="0.35", zorder=3)
     ax.scatter(xy[1:, 0][visited[1:]], xy[1:, 1][visited[1:]], s=10, c="0.75", zorder=3)
     if len(new):
-        ax.scatter(xy[list(new), 0], xy[list(new), 1], s=70, marker="*", c="gold", edgecolors="black", lw=0.5, zorder=4,
-                   label="added")
+        ax.scatter(
+            xy[list(new), 0],
+            xy[list(new), 1],
+            s=70,
+            marker="*",
+            c="gold",
+            edgecolors="black",
+            lw=0.5,
+            zorder=4,
+            label="added",
+        )
     ax.scatter(xy[0, 0], xy[0, 1], s=90, marker="s", c="black", zorder=4, label="depot")
     suffixes = situation.suffixes(routes) if routes is not None else [[] for _ in situation.executed]
     for k, color in enumerate(_colors(len(situation.executed))):
@@ -68,8 +95,11 @@ def plot_replan(ax, coords: np.ndarray, situation, routes: Routes | None = None,
         if routes is not None and not situation.failed[k]:
             rest = np.vstack([points[k][None], xy[[*suffixes[k], 0]]])
             ax.plot(rest[:, 0], rest[:, 1], "-", color=color, lw=1.6, zorder=2, label=f"robot {k}")
-        marker = dict(marker="X", s=90, c="red") if situation.failed[k] else dict(marker="o", s=60, facecolors="none",
-                                                                                   edgecolors=[color], lw=2)
+        marker = (
+            dict(marker="X", s=90, c="red")
+            if situation.failed[k]
+            else dict(marker="o", s=60, facecolors="none", edgecolors=[color], lw=2)
+        )
         ax.scatter(points[k, 0], points[k, 1], zorder=5, **marker)
     ax.set_aspect("equal", adjustable="datalim")
     ax.legend(loc="upper right", fontsize=7, framealpha=0.7)

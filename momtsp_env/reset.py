@@ -34,6 +34,7 @@ class GameHolder:
             raise ValueError(f"{what} before reset(): call reset() first")
         return self._game
 
+
 RESET_OPTIONS = ("instance", "preference", "situation")
 #: what an illegal action does: ``"raise"`` a ValueError naming the agent, the action and the rule, or
 #: ``"stay"``: the agent stays where it is and its info's ``illegal_action`` says so
@@ -53,7 +54,9 @@ def step_limit(illegal_action: str, max_steps: int | None, n_nodes: int, n_agent
     return 4 * (n_nodes + n_agents) if illegal_action == "stay" else None
 
 
-def start_episode(env, seed: int | None, options: dict[str, Any] | None) -> tuple[Instance, np.ndarray, Situation | None]:
+def start_episode(
+    env, seed: int | None, options: dict[str, Any] | None
+) -> tuple[Instance, np.ndarray, Situation | None]:
     """``(instance, preference, situation)`` of a new episode of ``env`` (``n_nodes``, ``n_agents``,
     ``np_random``, ``_format``); reseeds ``env.np_random`` when ``seed`` is given. Without an instance a
     uniform one is drawn from the env's generator (a situation brings its own); without a preference
@@ -70,8 +73,10 @@ def start_episode(env, seed: int | None, options: dict[str, Any] | None) -> tupl
         if not isinstance(situation, Situation):
             raise ValueError(f"options['situation'] must be a momtsp_env.Situation, got {type(situation).__name__}")
         if instance is not None and instance is not situation.instance:
-            raise ValueError("options['instance'] and options['situation'] disagree: give the situation alone "
-                             "(it carries its instance)")
+            raise ValueError(
+                "options['instance'] and options['situation'] disagree: give the situation alone "
+                "(it carries its instance)"
+            )
         if situation.active.size == 0:
             raise ValueError("options['situation'] has every robot failed: there is nothing left to play")
         instance = situation.instance
@@ -81,10 +86,16 @@ def start_episode(env, seed: int | None, options: dict[str, Any] | None) -> tupl
         raise ValueError(f"options['instance'] must be a momtsp_env.Instance, got {type(instance).__name__}")
     elif (instance.n, instance.n_agents) != (env.n_nodes, env.n_agents):
         what = "situation" if situation is not None else "instance"
-        raise ValueError(f"options['{what}'] has n={instance.n}, n_agents={instance.n_agents} but this env was "
-                         f"built for n_nodes={env.n_nodes}, n_agents={env.n_agents}")
+        raise ValueError(
+            f"options['{what}'] has n={instance.n}, n_agents={instance.n_agents} but this env was "
+            f"built for n_nodes={env.n_nodes}, n_agents={env.n_agents}"
+        )
     env._format.check_instance(instance.coords)
     if situation is not None:
         env._format.check_situation(situation)
     preference = options.get("preference")
-    return instance, normalize_preference(env.np_random.random(2) + 1e-12 if preference is None else preference), situation
+    return (
+        instance,
+        normalize_preference(env.np_random.random(2) + 1e-12 if preference is None else preference),
+        situation,
+    )

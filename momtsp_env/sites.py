@@ -68,8 +68,14 @@ class Site:
     def of_instance(cls, instance: Instance) -> Site:
         """An instance as a site of its own units: names ``depot``, ``1`` .. ``n``, scale 1, origin 0."""
         names = ("depot", *(str(i) for i in range(1, instance.n + 1)))
-        return cls(instance, names, np.asarray(instance.coords, dtype=np.float64), 1.0, instance.name or "instance",
-                   np.zeros(2))
+        return cls(
+            instance,
+            names,
+            np.asarray(instance.coords, dtype=np.float64),
+            1.0,
+            instance.name or "instance",
+            np.zeros(2),
+        )
 
     def to_user(self, values) -> np.ndarray:
         """Objective values (or lengths) of the normalised instance in the file's units."""
@@ -97,8 +103,9 @@ class Site:
         if bad.size:
             raise ValueError(f"new target {names[bad[0]]!r}: its coordinates must be finite, got {xy[bad[0]].tolist()}")
         coords = np.vstack([self.coords, xy])
-        instance = Instance(np.vstack([self.instance.coords, self.to_solver(xy)]), self.instance.n_agents,
-                            name=self.instance.name)
+        instance = Instance(
+            np.vstack([self.instance.coords, self.to_solver(xy)]), self.instance.n_agents, name=self.instance.name
+        )
         return Site(instance, self.names + tuple(names), coords, self.scale, self.source, self.origin)
 
     def user_lengths(self, routes) -> list[float]:
@@ -146,8 +153,11 @@ def _text(path: Path) -> str:
 
 
 def _read_csv(path: Path) -> tuple[np.ndarray, list[str]]:
-    rows = [(i + 1, r) for i, r in enumerate(csv.reader(io.StringIO(_text(path), newline="")))
-            if any(cell.strip() for cell in r)]
+    rows = [
+        (i + 1, r)
+        for i, r in enumerate(csv.reader(io.StringIO(_text(path), newline="")))
+        if any(cell.strip() for cell in r)
+    ]
     if not rows:
         raise _bad(path, "", "is empty: it needs a header (x,y[,id]), the depot's row and at least one target")
     line, header = rows[0]
@@ -165,7 +175,9 @@ def _read_csv(path: Path) -> tuple[np.ndarray, list[str]]:
     for line, row in data:
         if len(row) < len(cols):
             raise _bad(path, f"line {line}", f"has {len(row)} cells, the header has {len(cols)}")
-        coords.append([read_number(path, f"line {line}", row[ix], "x"), read_number(path, f"line {line}", row[iy], "y")])
+        coords.append(
+            [read_number(path, f"line {line}", row[ix], "x"), read_number(path, f"line {line}", row[iy], "y")]
+        )
         names.append(row[iid].strip() if iid is not None else "")
     if iid is None:
         names = ["depot"] + [str(i) for i in range(1, len(data))]
@@ -208,8 +220,9 @@ def _read_json(path: Path) -> tuple[np.ndarray, list[str]]:
         names = [str(i) for i in range(1, len(targets) + 1)]
     elif not isinstance(names, list) or len(names) != len(targets):
         raise _bad(path, '"names"', f"must give one name per target ({len(targets)}), got {names!r:.80}")
-    names = ([read_id(path, '"depot_name"', doc.get("depot_name", "depot"))]
-             + [read_id(path, f'"names"[{i}]', v) for i, v in enumerate(names)])
+    names = [read_id(path, '"depot_name"', doc.get("depot_name", "depot"))] + [
+        read_id(path, f'"names"[{i}]', v) for i, v in enumerate(names)
+    ]
     return np.asarray(coords), names
 
 

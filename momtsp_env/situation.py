@@ -89,13 +89,30 @@ class Situation:
     def start(cls, instance: Instance) -> Situation:
         """Every robot at the depot, nothing visited, nothing travelled (a fresh plan)."""
         a = instance.n_agents
-        return cls._make(instance, tuple(() for _ in range(a)), np.zeros(a, dtype=np.int64),
-                         np.repeat(instance.coords[:1], a, axis=0), np.zeros(a), np.zeros(a, dtype=bool), (), None, 0.0)
+        return cls._make(
+            instance,
+            tuple(() for _ in range(a)),
+            np.zeros(a, dtype=np.int64),
+            np.repeat(instance.coords[:1], a, axis=0),
+            np.zeros(a),
+            np.zeros(a, dtype=bool),
+            (),
+            None,
+            0.0,
+        )
 
     @classmethod
-    def of(cls, instance: Instance, executed: Sequence[Sequence[int]], at: Sequence[object] | None = None,
-           travelled: Sequence[float] | None = None, failed: Sequence[int] = (), added: Sequence[int] = (),
-           planned: Sequence[Sequence[int]] | None = None, time: float | None = None) -> Situation:
+    def of(
+        cls,
+        instance: Instance,
+        executed: Sequence[Sequence[int]],
+        at: Sequence[object] | None = None,
+        travelled: Sequence[float] | None = None,
+        failed: Sequence[int] = (),
+        added: Sequence[int] = (),
+        planned: Sequence[Sequence[int]] | None = None,
+        time: float | None = None,
+    ) -> Situation:
         """A checked situation.
 
         Args:
@@ -127,12 +144,24 @@ class Situation:
         out = np.zeros(a, dtype=bool)
         out[list(failed_set)] = True
         if out.all() and len(seen) < n:
-            raise ValueError(f"every robot has failed and {n - len(seen)} targets remain unvisited: nothing can visit them")
-        if time is not None and (isinstance(time, bool) or not isinstance(time, numbers.Real)
-                                 or not np.isfinite(float(time)) or time < 0):
+            raise ValueError(
+                f"every robot has failed and {n - len(seen)} targets remain unvisited: nothing can visit them"
+            )
+        if time is not None and (
+            isinstance(time, bool) or not isinstance(time, numbers.Real) or not np.isfinite(float(time)) or time < 0
+        ):
             raise ValueError(f"the situation's time must be a finite number >= 0, got {time!r}")
-        return cls._make(instance, prefixes, node, point, done, out, added_ids, _planned(planned, seen, a, n),
-                         None if time is None else float(time))
+        return cls._make(
+            instance,
+            prefixes,
+            node,
+            point,
+            done,
+            out,
+            added_ids,
+            _planned(planned, seen, a, n),
+            None if time is None else float(time),
+        )
 
     @classmethod
     def _make(cls, instance, executed, node, point, travelled, failed, added, planned, time=None) -> Situation:
@@ -143,8 +172,11 @@ class Situation:
     def check_instance(self, instance: Instance) -> None:
         """Raise ``ValueError`` unless ``instance`` is this situation's (the same object or equal contents)."""
         own = self.instance
-        if own is instance or (own.n_agents == instance.n_agents and np.array_equal(own.coords, instance.coords)
-                               and np.array_equal(own.dist, instance.dist)):
+        if own is instance or (
+            own.n_agents == instance.n_agents
+            and np.array_equal(own.coords, instance.coords)
+            and np.array_equal(own.dist, instance.dist)
+        ):
             return
         raise ValueError(f"the situation belongs to another instance ({own!r}, not {instance!r})")
 
@@ -170,8 +202,9 @@ class Situation:
     @property
     def is_start(self) -> bool:
         """True for a fresh plan: every robot at the depot, nothing visited or travelled, none failed."""
-        return bool((self.node == 0).all() and not self.travelled.any() and not self.failed.any()
-                    and not self.visited.any())
+        return bool(
+            (self.node == 0).all() and not self.travelled.any() and not self.failed.any() and not self.visited.any()
+        )
 
     def start_rows(self) -> np.ndarray:
         """``(A, n+1)`` distances from each robot's position to the depot and every target."""
@@ -197,11 +230,13 @@ class Situation:
         for k, route in enumerate(routes):
             route = [int(v) for v in route]
             done = list(self.executed[k])
-            if route[:len(done)] != done:
-                raise ValueError(f"robot {k}'s route must start with its executed stops {done}, got {route[:len(done) + 3]}")
+            if route[: len(done)] != done:
+                raise ValueError(
+                    f"robot {k}'s route must start with its executed stops {done}, got {route[: len(done) + 3]}"
+                )
             if self.failed[k] and len(route) > len(done):
-                raise ValueError(f"robot {k} has failed and cannot move again, but its route adds {route[len(done):]}")
-            out.append(route[len(done):])
+                raise ValueError(f"robot {k} has failed and cannot move again, but its route adds {route[len(done) :]}")
+            out.append(route[len(done) :])
         return out
 
     def lengths(self, suffixes: Sequence[Sequence[int]]) -> np.ndarray:
@@ -231,15 +266,26 @@ class Situation:
 
     def describe(self) -> dict:
         """A JSON-able summary: per robot its stops, position, travelled distance and state."""
-        return {"robots": [{"robot": k, "executed": list(self.executed[k]),
-                            "at": int(self.node[k]) if self.node[k] >= 0 else self.point[k].tolist(),
-                            "travelled": float(self.travelled[k]), "failed": bool(self.failed[k])}
-                           for k in range(self.instance.n_agents)],
-                "remaining": self.remaining.tolist(), "added": list(self.added), "time": self.time}
+        return {
+            "robots": [
+                {
+                    "robot": k,
+                    "executed": list(self.executed[k]),
+                    "at": int(self.node[k]) if self.node[k] >= 0 else self.point[k].tolist(),
+                    "travelled": float(self.travelled[k]),
+                    "failed": bool(self.failed[k]),
+                }
+                for k in range(self.instance.n_agents)
+            ],
+            "remaining": self.remaining.tolist(),
+            "added": list(self.added),
+            "time": self.time,
+        }
 
 
-def _stop_lists(lists, what: str, noun: str, verb: str, a: int, n: int,
-                taken: dict[int, int] | None = None) -> tuple[tuple[tuple[int, ...], ...], dict[int, int]]:
+def _stop_lists(
+    lists, what: str, noun: str, verb: str, a: int, n: int, taken: dict[int, int] | None = None
+) -> tuple[tuple[tuple[int, ...], ...], dict[int, int]]:
     """``lists`` checked: one list of target ids per robot, no target twice (``verb`` words the error), none
     in ``taken`` (target -> the robot that visited it); returns the lists as tuples and target -> robot."""
     if isinstance(lists, (str, bytes)) or len(lists) != a:
@@ -275,8 +321,9 @@ def _failed_robots(failed: Sequence[int], a: int) -> set[int]:
     return out
 
 
-def _positions(instance: Instance, prefixes: Sequence[tuple[int, ...]], at: Sequence[object] | None
-               ) -> tuple[np.ndarray, np.ndarray]:
+def _positions(
+    instance: Instance, prefixes: Sequence[tuple[int, ...]], at: Sequence[object] | None
+) -> tuple[np.ndarray, np.ndarray]:
     """``(node (A,), point (A, 2))`` of each robot: the node it stands on (-1 between stops) and where it is
     (see :meth:`Situation.of`'s ``at``), each checked."""
     a = instance.n_agents
@@ -288,8 +335,10 @@ def _positions(instance: Instance, prefixes: Sequence[tuple[int, ...]], at: Sequ
         if isinstance(where, numbers.Integral) and not isinstance(where, bool):
             if int(where) != 0 and (not prefixes[k] or int(where) != prefixes[k][-1]):
                 last = prefixes[k][-1] if prefixes[k] else None
-                raise ValueError(f"robot {k} is at node {where}, but a robot stands on the depot or on the last "
-                                 f"target it visited ({last}); give a point (x, y) for a robot between stops")
+                raise ValueError(
+                    f"robot {k} is at node {where}, but a robot stands on the depot or on the last "
+                    f"target it visited ({last}); give a point (x, y) for a robot between stops"
+                )
             node[k] = int(where)
             point[k] = instance.coords[node[k]]
             continue
@@ -302,14 +351,21 @@ def _positions(instance: Instance, prefixes: Sequence[tuple[int, ...]], at: Sequ
         if euclidean is None:
             euclidean = bool(np.array_equal(instance.dist, euclidean_matrix(instance.coords)))
         if not euclidean:
-            raise ValueError(f"robot {k} is between stops at {xy.tolist()}, but this instance's distances are not "
-                             "the Euclidean ones of its coordinates (e.g. TSPLIB's rounded ones): place it on a node")
+            raise ValueError(
+                f"robot {k} is between stops at {xy.tolist()}, but this instance's distances are not "
+                "the Euclidean ones of its coordinates (e.g. TSPLIB's rounded ones): place it on a node"
+            )
         point[k] = xy
     return node, point
 
 
-def _travelled(instance: Instance, prefixes: Sequence[tuple[int, ...]], node: np.ndarray, point: np.ndarray,
-               travelled: Sequence[float] | None) -> np.ndarray:
+def _travelled(
+    instance: Instance,
+    prefixes: Sequence[tuple[int, ...]],
+    node: np.ndarray,
+    point: np.ndarray,
+    travelled: Sequence[float] | None,
+) -> np.ndarray:
     """``(A,)`` each robot's distance driven: given (checked against its executed stops and position) or
     the length of depot -> executed stops -> its position."""
     a = instance.n_agents
@@ -324,8 +380,9 @@ def _travelled(instance: Instance, prefixes: Sequence[tuple[int, ...]], node: np
             raise ValueError(f"robot {k}'s travelled distance must be finite and >= 0, got {done[k]}")
         least = _path_length(instance, prefixes[k], node[k], point[k])
         if done[k] < least - _TOL * max(1.0, least):
-            raise ValueError(f"robot {k} has travelled {done[k]:.6g}, but its executed stops and position "
-                             f"already take {least:.6g}")
+            raise ValueError(
+                f"robot {k} has travelled {done[k]:.6g}, but its executed stops and position already take {least:.6g}"
+            )
     return done
 
 
@@ -380,18 +437,20 @@ class Residual:
             # so solve_residual always gets an instance)
             self.instance = None  # type: ignore[assignment]
         else:
-            self.instance = Instance(inst.coords[keep], a, name=f"{inst.name}@replan" if inst.name else "replan", dist=sub)
+            self.instance = Instance(
+                inst.coords[keep], a, name=f"{inst.name}@replan" if inst.name else "replan", dist=sub
+            )
         away = [k for k in self.robots if situation.node[k] != 0]
         self.starts = np.zeros(a, dtype=np.int64)
         if away and not situation.is_start:
             rows = situation.start_rows()[away][:, keep]  # (S, m+1)
             size = m + 1 + len(away)
             dist = np.zeros((size, size))
-            dist[:m + 1, :m + 1] = sub
-            dist[m + 1:, :m + 1] = rows
-            dist[:m + 1, m + 1:] = rows.T
+            dist[: m + 1, : m + 1] = sub
+            dist[m + 1 :, : m + 1] = rows
+            dist[: m + 1, m + 1 :] = rows.T
             points = situation.point[away]
-            dist[m + 1:, m + 1:] = np.sqrt(((points[:, None] - points[None]) ** 2).sum(-1))
+            dist[m + 1 :, m + 1 :] = np.sqrt(((points[:, None] - points[None]) ** 2).sum(-1))
             self.dist = dist
             self.coords = np.vstack([self.coords, points])
             for j, k in enumerate(away):
@@ -417,7 +476,9 @@ class Residual:
         """Residual routes (``A'`` lists of residual nodes 1..m) as every robot's whole route in original
         ids: its executed stops, then the new ones (failed robots: executed only)."""
         if len(routes) != self.n_agents:
-            raise ValueError(f"a residual solution holds one route per active robot ({self.n_agents}), got {len(routes)}")
+            raise ValueError(
+                f"a residual solution holds one route per active robot ({self.n_agents}), got {len(routes)}"
+            )
         full = [list(route) for route in self.situation.executed]
         for r, route in enumerate(routes):
             full[int(self.robots[r])].extend(int(self.targets[int(v) - 1]) for v in route)

@@ -87,7 +87,7 @@ class ObservationFormat:
 
     def _state_index(self) -> np.ndarray:
         own = self.layout["self"]
-        return np.r_[0:own.start, own.stop:self.layout["preference"].stop]
+        return np.r_[0 : own.start, own.stop : self.layout["preference"].stop]
 
     def space(self) -> gymnasium.spaces.Space:
         vector = self.vector_space()
@@ -112,12 +112,16 @@ class ObservationFormat:
             return
         limit = (self.n_nodes + 1) * np.sqrt(2.0)
         if situation.point.min() < 0.0 or situation.point.max() > 1.0 or situation.travelled.max() > limit:
-            raise ValueError(f"bounded=True assumes robots in the unit square with travelled <= (n+1) sqrt 2 = {limit:.4g}; "
-                             f"this situation has positions in [{situation.point.min():.3g}, {situation.point.max():.3g}] "
-                             f"and travelled up to {situation.travelled.max():.4g} (build the env with bounded=False)")
+            raise ValueError(
+                f"bounded=True assumes robots in the unit square with travelled <= (n+1) sqrt 2 = {limit:.4g}; "
+                f"this situation has positions in [{situation.point.min():.3g}, {situation.point.max():.3g}] "
+                f"and travelled up to {situation.travelled.max():.4g} (build the env with bounded=False)"
+            )
 
     def check_instance(self, coords: np.ndarray) -> None:
         """With ``bounded``: refuse coordinates outside the unit square, which the bounds assume."""
         if self.bounded and (coords.min() < 0.0 or coords.max() > 1.0):
-            raise ValueError(f"bounded=True assumes coordinates in the unit square; this instance spans "
-                             f"[{coords.min():.3g}, {coords.max():.3g}] (rescale it, or build the env with bounded=False)")
+            raise ValueError(
+                f"bounded=True assumes coordinates in the unit square; this instance spans "
+                f"[{coords.min():.3g}, {coords.max():.3g}] (rescale it, or build the env with bounded=False)"
+            )

@@ -202,7 +202,7 @@ def _parse(path: Path) -> tuple[dict[str, tuple[str, int]], dict[str, list[tuple
         if word in _SECTIONS:
             current = word
             sections[current] = []
-            rest = line.split(":", 1)[1].strip() if ":" in line else line[len(word):].strip()
+            rest = line.split(":", 1)[1].strip() if ":" in line else line[len(word) :].strip()
             if rest:
                 sections[current].append((number, rest.split()))
             continue
@@ -253,11 +253,17 @@ def load_tsplib(path: str | os.PathLike) -> TSPLIBProblem:
         return TSPLIBProblem(path, name, dim, ewt, None, coords, None)
     if ewt != "EXPLICIT":
         raise TSPLIBError(
-            path, header["EDGE_WEIGHT_TYPE"][1], f"EDGE_WEIGHT_TYPE {ewt} is not supported; use one of {_COORD_TYPES + ('EXPLICIT',)}"
+            path,
+            header["EDGE_WEIGHT_TYPE"][1],
+            f"EDGE_WEIGHT_TYPE {ewt} is not supported; use one of {_COORD_TYPES + ('EXPLICIT',)}",
         )
     fmt = _field(path, header, "EDGE_WEIGHT_FORMAT").upper()
     if fmt not in _FORMATS:
-        raise TSPLIBError(path, header["EDGE_WEIGHT_FORMAT"][1], f"EDGE_WEIGHT_FORMAT {fmt} is not supported; use one of {list(_FORMATS)}")
+        raise TSPLIBError(
+            path,
+            header["EDGE_WEIGHT_FORMAT"][1],
+            f"EDGE_WEIGHT_FORMAT {fmt} is not supported; use one of {list(_FORMATS)}",
+        )
     weights = _explicit_matrix(path, sections, dim, fmt)
     return TSPLIBProblem(path, name, dim, ewt, fmt, None, weights)
 
@@ -267,7 +273,9 @@ def _node_coords(path: Path, sections: dict, dim: int) -> np.ndarray:
     if rows is None:
         raise TSPLIBError(path, None, "NODE_COORD_SECTION is missing")
     if len(rows) != dim:
-        raise TSPLIBError(path, rows[-1][0] if rows else None, f"NODE_COORD_SECTION has {len(rows)} lines, DIMENSION says {dim}")
+        raise TSPLIBError(
+            path, rows[-1][0] if rows else None, f"NODE_COORD_SECTION has {len(rows)} lines, DIMENSION says {dim}"
+        )
     coords = np.full((dim, 2), np.nan)
     for number, tokens in rows:
         if len(tokens) != 3:
@@ -298,14 +306,20 @@ def _explicit_matrix(path: Path, sections: dict, dim: int, fmt: str) -> np.ndarr
         expected = dim * (dim + 1) // 2 if diag else dim * (dim - 1) // 2
     if values.size != expected:
         last = int(lines[-1]) if lines.size else None
-        raise TSPLIBError(path, last, f"EDGE_WEIGHT_SECTION has {values.size} numbers, {fmt} of dimension {dim} needs {expected}")
+        raise TSPLIBError(
+            path, last, f"EDGE_WEIGHT_SECTION has {values.size} numbers, {fmt} of dimension {dim} needs {expected}"
+        )
     if triangle == "full":
         matrix = values.reshape(dim, dim)
         asym = np.argwhere(matrix != matrix.T)
         if asym.size:
             i, j = asym[0]
             line = int(lines[i * dim + j])
-            raise TSPLIBError(path, line, f"matrix is not symmetric: w[{i + 1},{j + 1}]={matrix[i, j]:g} but w[{j + 1},{i + 1}]={matrix[j, i]:g}")
+            raise TSPLIBError(
+                path,
+                line,
+                f"matrix is not symmetric: w[{i + 1},{j + 1}]={matrix[i, j]:g} but w[{j + 1},{i + 1}]={matrix[j, i]:g}",
+            )
     else:
         matrix = np.zeros((dim, dim))
         k = 0 if diag else 1

@@ -116,7 +116,9 @@ class ScalarRewardWrapper(_Scalarized, BaseWrapper):
 class TchebycheffReward(_Tchebycheff, ScalarRewardWrapper):
     """AEC reward from ``g(F) = max_j lam_j |F_j - z_j|`` (paper eq. 1), ideal point ``z`` (default 0)."""
 
-    def __init__(self, env: AECEnv, weights: object | None = None, ideal: object = (0.0, 0.0), split: bool = False) -> None:
+    def __init__(
+        self, env: AECEnv, weights: object | None = None, ideal: object = (0.0, 0.0), split: bool = False
+    ) -> None:
         ScalarRewardWrapper.__init__(self, env, weights, split)
         self._init_ideal(ideal)
 
@@ -145,8 +147,9 @@ class ParallelScalarRewardWrapper(_Scalarized, BaseParallelWrapper):
 class ParallelTchebycheffReward(_Tchebycheff, ParallelScalarRewardWrapper):
     """Parallel reward from ``g(F) = max_j lam_j |F_j - z_j|``, ideal point ``z`` (default 0)."""
 
-    def __init__(self, env: ParallelEnv, weights: object | None = None, ideal: object = (0.0, 0.0),
-                 split: bool = False) -> None:
+    def __init__(
+        self, env: ParallelEnv, weights: object | None = None, ideal: object = (0.0, 0.0), split: bool = False
+    ) -> None:
         ParallelScalarRewardWrapper.__init__(self, env, weights, split)
         self._init_ideal(ideal)
 

@@ -12,8 +12,16 @@ import importlib
 from .base import Callback, ParetoSet, Solver, pareto_set
 from .config import check_config
 
-__all__ = ["get_solver", "available_solvers", "solver_config", "register", "ParetoSet", "Solver", "Callback",
-           "pareto_set"]
+__all__ = [
+    "get_solver",
+    "available_solvers",
+    "solver_config",
+    "register",
+    "ParetoSet",
+    "Solver",
+    "Callback",
+    "pareto_set",
+]
 
 # name -> (module, solver class, config class): names imported on demand, or the classes of register()
 _REGISTRY: dict[str, tuple] = {

@@ -62,7 +62,9 @@ __all__ = [
 _NDS = NonDominatedSorting()
 
 
-def tournament(random_state: np.random.Generator, n_pop: int, n_select: int, n_parents: int = 2, pressure: int = 2) -> np.ndarray:
+def tournament(
+    random_state: np.random.Generator, n_pop: int, n_select: int, n_parents: int = 2, pressure: int = 2
+) -> np.ndarray:
     """Competitor indices of ``n_select * n_parents`` tournaments, ``(n_select * n_parents, pressure)``,
     drawn as pymoo's ``TournamentSelection`` draws them (concatenated random permutations)."""
     n_random = n_select * n_parents * pressure
@@ -105,7 +107,9 @@ def crowding_by_front(F, starts):
     return cd
 
 
-def rank_and_crowding(F: np.ndarray, n_survive: int, random_state: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def rank_and_crowding(
+    F: np.ndarray, n_survive: int, random_state: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """pymoo's ``RankAndCrowding`` survival on ``F: (m, 2)``: ``(survivors, rank, crowding)``, the
     last two per survivor."""
     fronts = _NDS.do(F, n_stop_if_ranked=n_survive)
@@ -140,8 +144,9 @@ def moead_replacement(
     decomposition = Tchebicheff()
     own = decomposition.do(F, weights=ref_dirs, ideal_point=ideal, _type="one_to_one")  # (N,)
     subs = neighbors[order]  # (K, T): the subproblems offspring k may replace
-    pairs = decomposition.do(np.repeat(F_off, subs.shape[1], axis=0), weights=ref_dirs[subs.ravel()],
-                             ideal_point=ideal, _type="one_to_one")
+    pairs = decomposition.do(
+        np.repeat(F_off, subs.shape[1], axis=0), weights=ref_dirs[subs.ravel()], ideal_point=ideal, _type="one_to_one"
+    )
     values = np.full((k, n), np.inf)
     values[np.repeat(np.arange(k), subs.shape[1]), subs.ravel()] = pairs
     best = values.argmin(axis=0)  # the first of the order among equal values
@@ -162,8 +167,15 @@ class _ArrayGA:
     ``step()`` per generation (it returns the number of generations done), and reads ``front()`` and
     ``candidates()``."""
 
-    def __init__(self, problem: MTSPProblem, crossover: PairCrossover, mutation: InversionLocalSearch,
-                 pop_size: int, seed: int, initial=None) -> None:
+    def __init__(
+        self,
+        problem: MTSPProblem,
+        crossover: PairCrossover,
+        mutation: InversionLocalSearch,
+        pop_size: int,
+        seed: int,
+        initial=None,
+    ) -> None:
         self.problem = problem
         self.crossover = crossover
         self.mutation = mutation
@@ -214,7 +226,9 @@ class _GenerationalGA(_ArrayGA):
         self._survive(self.X, self.F)
 
     def _generation(self) -> None:
-        off = mate_arrays(self.problem, self.X, self._select, self.crossover, self.mutation, self.pop_size, self.random_state)
+        off = mate_arrays(
+            self.problem, self.X, self._select, self.crossover, self.mutation, self.pop_size, self.random_state
+        )
         if len(off):
             self._survive(np.concatenate([self.X, off]), np.concatenate([self.F, self.problem.objectives(off)]))
 
@@ -271,8 +285,14 @@ class ArrayNSGA3(_GenerationalGA):
                 until_last = np.concatenate(fronts[:-1])
                 niche_count = calc_niche_count(len(self.ref_dirs), niche[until_last])
             last = fronts[-1]
-            chosen = niching(last, n_survive - len(until_last), niche_count, niche[last], dist_to_niche[last],
-                             random_state=self.random_state)
+            chosen = niching(
+                last,
+                n_survive - len(until_last),
+                niche_count,
+                niche[last],
+                dist_to_niche[last],
+                random_state=self.random_state,
+            )
             keep = np.concatenate([until_last, last[chosen]]).astype(int)
             X, F = X[keep], F[keep]
         self.X, self.F = X, F
@@ -292,8 +312,17 @@ class ArrayMOEAD(_ArrayGA):
     """MOEA/D (Zhang and Li 2007) in pymoo's ParallelMOEAD form: one batched offspring per subproblem
     per sweep, Tchebycheff decomposition, neighbourhood replacement."""
 
-    def __init__(self, problem, crossover, mutation, ref_dirs: np.ndarray, n_neighbors: int,
-                 prob_neighbor_mating: float, seed: int, initial=None) -> None:
+    def __init__(
+        self,
+        problem,
+        crossover,
+        mutation,
+        ref_dirs: np.ndarray,
+        n_neighbors: int,
+        prob_neighbor_mating: float,
+        seed: int,
+        initial=None,
+    ) -> None:
         self.ref_dirs = ref_dirs
         self.neighbors = moead_neighbors(ref_dirs, n_neighbors)
         self.prob_neighbor_mating = prob_neighbor_mating

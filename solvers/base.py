@@ -54,12 +54,18 @@ class ParetoSet:
     def to_csv(self, scale: float = 1.0) -> str:
         """The front as CSV text: ``solution,f1,f2`` per row, objectives times ``scale`` (a
         :class:`momtsp_env.Site`'s ``scale`` gives the file's units)."""
-        lines = ["solution,f1,f2"] + [f"{i},{f1 * scale:.10g},{f2 * scale:.10g}" for i, (f1, f2) in enumerate(self.points)]
+        lines = ["solution,f1,f2"] + [
+            f"{i},{f1 * scale:.10g},{f2 * scale:.10g}" for i, (f1, f2) in enumerate(self.points)
+        ]
         return "\n".join(lines) + "\n"
 
 
-def pareto_set(instance: Instance, solutions: Sequence[Sequence[Sequence[int]]], info: dict | None = None,
-               situation: Situation | None = None) -> ParetoSet:
+def pareto_set(
+    instance: Instance,
+    solutions: Sequence[Sequence[Sequence[int]]],
+    info: dict | None = None,
+    situation: Situation | None = None,
+) -> ParetoSet:
     """Replay ``solutions`` on ``instance`` (from ``situation`` when given: whole routes, executed stops
     first) and keep the non-dominated ones (duplicates once)."""
     if len(solutions) == 0:
@@ -95,8 +101,9 @@ class Solver(abc.ABC):
     def __init__(self, config) -> None:
         self.config = config
 
-    def solve(self, instance: Instance, *, seed: int = 0, callback: Callback | None = None,
-              situation: Situation | None = None) -> ParetoSet:
+    def solve(
+        self, instance: Instance, *, seed: int = 0, callback: Callback | None = None, situation: Situation | None = None
+    ) -> ParetoSet:
         """Approximate the Pareto front of ``instance``, or with ``situation`` (whose instance is
         ``instance``) the front of whole plans that keep its executed part; the same seed gives the
         same result. A situation with every target visited has one plan left: each robot drives home."""
@@ -112,8 +119,9 @@ class Solver(abc.ABC):
         return pareto_set(instance, [residual.full_routes(routes) for routes in solutions], info, situation)
 
     @abc.abstractmethod
-    def solve_residual(self, problem: Residual, *, seed: int, callback: Callback | None = None
-                       ) -> tuple[list[list[list[int]]], dict]:
+    def solve_residual(
+        self, problem: Residual, *, seed: int, callback: Callback | None = None
+    ) -> tuple[list[list[list[int]]], dict]:
         """Route sets of ``problem`` (residual node ids 1..m, one route per active robot, each from the
         robot's start: ``problem.starts``, ``problem.offsets``) and the solver's statistics."""
 

@@ -182,14 +182,16 @@ def partition_count(n: int, n_agents: int, labelled: bool = False) -> int:
     """Partitions of n labelled nodes into at most n_agents blocks (sum of Stirling numbers), or with
     ``labelled`` blocks (robots that differ) every assignment, ``n_agents ** n``."""
     if labelled:
-        return n_agents ** n
+        return n_agents**n
     row = [1] + [0] * n_agents  # S(0, k)
     for m in range(1, n + 1):
         row = [0] + [k * row[k] + row[k - 1] for k in range(1, n_agents + 1)]
     return sum(row[1:]) if n else 1
 
 
-def exact_front(problem: Instance | Residual, max_nodes: int = 20, max_partitions: float = 5e7) -> tuple[np.ndarray, list]:
+def exact_front(
+    problem: Instance | Residual, max_nodes: int = 20, max_partitions: float = 5e7
+) -> tuple[np.ndarray, list]:
     """The exact front ``(k, 2)`` (f1 ascending) and one optimal route set per point, of an instance
     or a residual problem (its internal (f1, f2); reported objectives come from replay)."""
     residual = problem if isinstance(problem, Residual) else residual_of(problem, None)
@@ -200,7 +202,9 @@ def exact_front(problem: Instance | Residual, max_nodes: int = 20, max_partition
     count = partition_count(n, a, labelled)
     if count > max_partitions:
         what = "assignments to robots" if labelled else "partitions"
-        raise ValueError(f"exact solver: n={n} with {a} agents has {count:.3g} {what}, over max_partitions={max_partitions:.3g}")
+        raise ValueError(
+            f"exact solver: n={n} with {a} agents has {count:.3g} {what}, over max_partitions={max_partitions:.3g}"
+        )
     tables = {}
     for start in dict.fromkeys(residual.starts.tolist()):
         tables[start] = subset_tour_costs(residual.dist, n, start)
@@ -209,7 +213,9 @@ def exact_front(problem: Instance | Residual, max_nodes: int = 20, max_partition
     order = np.lexsort((pts[:, 1], pts[:, 0]))
     routes = []
     for i in order:
-        routes.append([_tour(int(m), *tables[int(residual.starts[r])][1:]) if m else [] for r, m in enumerate(blocks[i])])
+        routes.append(
+            [_tour(int(m), *tables[int(residual.starts[r])][1:]) if m else [] for r, m in enumerate(blocks[i])]
+        )
     return pts[order], routes
 
 

@@ -26,9 +26,9 @@ def greedy_routes(instance: Instance, preference: object, situation: Situation |
     if situation is not None:
         situation.check_instance(instance)
     env.reset(options={"situation": situation} if situation is not None else {"instance": instance, "preference": lam})
-    game, dist = env.game, env.game.dist                      # dist: (n+1+P, n+1), rows of robots between stops
+    game, dist = env.game, env.game.dist  # dist: (n+1+P, n+1), rows of robots between stops
     while not game.done:
-        pos = game.position                                   # (A,)
+        pos = game.position  # (A,)
         closed = game.lengths + np.where(game.finished, 0.0, dist[pos, 0])  # (A,) closed-tour lengths now
         grown = game.lengths[:, None] + dist[pos] + dist[0][None, :]  # (A, n+1) after appending j
         makespan = closed.max()
@@ -40,7 +40,9 @@ def greedy_routes(instance: Instance, preference: object, situation: Situation |
         d_f2 = np.maximum(grown, others[:, None]) - makespan
         score = lam[0] * d_f1 + lam[1] * d_f2
         legal = game.masks().astype(bool)
-        legal[:, 0] &= game.remaining == 0  # the greedy never sends an agent home early (a situation may have none left)
+        legal[:, 0] &= (
+            game.remaining == 0
+        )  # the greedy never sends an agent home early (a situation may have none left)
         score[~legal] = np.inf
         agent, node = np.unravel_index(np.argmin(score), score.shape)
         env.select_agent(env.possible_agents[int(agent)])

@@ -582,8 +582,9 @@ def local_search_population(X, dist, nbr, n, a, W, z, s, kind, max_steps, seeds,
     """:func:`local_search` on every row of ``X: (m, n+A-1)`` with weights ``W: (m, 2)``."""
     out = np.empty_like(X)
     for row in range(X.shape[0]):
-        out[row], _ = local_search(X[row], dist, nbr, n, a, W[row], z, s, kind, max_steps, seeds[row], starts, offsets,
-                                   base)
+        out[row], _ = local_search(
+            X[row], dist, nbr, n, a, W[row], z, s, kind, max_steps, seeds[row], starts, offsets, base
+        )
     return out
 
 
@@ -594,21 +595,45 @@ def fresh_origin(n_agents: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 def residual_origin(residual) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(starts, offsets, base)`` of a :class:`momtsp_env.Residual` (a re-plan)."""
-    return (np.ascontiguousarray(residual.starts, dtype=np.int64), np.ascontiguousarray(residual.offsets, dtype=np.float64),
-            np.ascontiguousarray(residual.base, dtype=np.float64))
+    return (
+        np.ascontiguousarray(residual.starts, dtype=np.int64),
+        np.ascontiguousarray(residual.offsets, dtype=np.float64),
+        np.ascontiguousarray(residual.base, dtype=np.float64),
+    )
 
 
-def search_rows(X: np.ndarray, dist: np.ndarray, nbr: np.ndarray, n: int, n_agents: int, W: np.ndarray,
-                ideal: np.ndarray, scale: np.ndarray, kind: int, max_steps: int, seeds: np.ndarray, origin) -> np.ndarray:
+def search_rows(
+    X: np.ndarray,
+    dist: np.ndarray,
+    nbr: np.ndarray,
+    n: int,
+    n_agents: int,
+    W: np.ndarray,
+    ideal: np.ndarray,
+    scale: np.ndarray,
+    kind: int,
+    max_steps: int,
+    seeds: np.ndarray,
+    origin,
+) -> np.ndarray:
     """:func:`local_search_population` on every row of ``X: (m, n+A-1)``, its arguments brought to the one
     dtype and layout the kernel is compiled for (every caller comes through here: another layout, a
     read-only ``W`` say, would compile a second numba signature, about 40 s); ``W: (m, 2)`` or ``(2,)``
     (broadcast); ``origin``: ``(starts, offsets, base)``."""
     return local_search_population(
-        _kernel_array(X, np.int64), _kernel_array(dist, np.float64), _kernel_array(nbr, np.int64), int(n), int(n_agents),
+        _kernel_array(X, np.int64),
+        _kernel_array(dist, np.float64),
+        _kernel_array(nbr, np.int64),
+        int(n),
+        int(n_agents),
         np.array(np.broadcast_to(W, (len(X), 2)), dtype=np.float64),  # a writable copy
-        _kernel_array(ideal, np.float64), _kernel_array(scale, np.float64), int(kind), int(max_steps),
-        _kernel_array(seeds, np.int64), *(_kernel_array(a, a.dtype) for a in origin))
+        _kernel_array(ideal, np.float64),
+        _kernel_array(scale, np.float64),
+        int(kind),
+        int(max_steps),
+        _kernel_array(seeds, np.int64),
+        *(_kernel_array(a, a.dtype) for a in origin),
+    )
 
 
 def _kernel_array(a, dtype) -> np.ndarray:
@@ -656,9 +681,12 @@ def improve(
     s = np.ones(2) if scale is None else scale
     if isinstance(neighbors, np.ndarray):
         if neighbors.ndim != 2 or neighbors.shape[0] != n + 1:
-            raise ValueError(f"neighbors must be a (n+1, k) = ({n + 1}, k) table from neighbor_lists, got shape "
-                             f"{neighbors.shape}")
+            raise ValueError(
+                f"neighbors must be a (n+1, k) = ({n + 1}, k) table from neighbor_lists, got shape {neighbors.shape}"
+            )
         nbr = neighbors
     else:
-        nbr = neighbor_lists(dist[:n + 1, :n + 1], neighbors)
-    return search_rows(X, dist, nbr, n, n_agents, weights, z, s, SCALARIZATIONS[scalarization], max_steps, seeds, origin)
+        nbr = neighbor_lists(dist[: n + 1, : n + 1], neighbors)
+    return search_rows(
+        X, dist, nbr, n, n_agents, weights, z, s, SCALARIZATIONS[scalarization], max_steps, seeds, origin
+    )

@@ -44,7 +44,19 @@ from .operators import (
     random_tournament,
 )
 
-__all__ = ["MOEAConfig", "NSGA2Config", "NSGA3Config", "MOEADConfig", "NSGA2Solver", "NSGA3Solver", "MOEADSolver", "PymooStepper", "run_generations", "ENGINES", "warm_start"]
+__all__ = [
+    "MOEAConfig",
+    "NSGA2Config",
+    "NSGA3Config",
+    "MOEADConfig",
+    "NSGA2Solver",
+    "NSGA3Solver",
+    "MOEADSolver",
+    "PymooStepper",
+    "run_generations",
+    "ENGINES",
+    "warm_start",
+]
 
 
 @dataclass
@@ -54,9 +66,16 @@ class MOEAConfig:
     GENERATIONS: ClassVar[str] = "n_gen"
     """the field that caps the generations (:func:`solvers.stop.stop_of`)"""
     RANGES: ClassVar[dict] = {
-        "n_gen": (1, None), "time_limit": (1e-6, None), "crossover_prob": (0.0, 1.0), "inversion_prob": (0.0, 1.0),
-        "ls_prob": (0.0, 1.0), "ls_steps": (0, None), "ls_neighbors": (1, None),
-        "ls_scalarization": ("weighted_sum", "tchebycheff"), "engine": ("array", "pymoo"), "budget": BUDGETS,
+        "n_gen": (1, None),
+        "time_limit": (1e-6, None),
+        "crossover_prob": (0.0, 1.0),
+        "inversion_prob": (0.0, 1.0),
+        "ls_prob": (0.0, 1.0),
+        "ls_steps": (0, None),
+        "ls_neighbors": (1, None),
+        "ls_scalarization": ("weighted_sum", "tchebycheff"),
+        "engine": ("array", "pymoo"),
+        "budget": BUDGETS,
         "crossover": tuple(CROSSOVERS),
     }
     LATER_FIELDS: ClassVar[dict] = {"budget": "paper", "crossover": "ox"}
@@ -99,7 +118,9 @@ class MOEAConfig:
         return CROSSOVERS[self.crossover](problem, self.crossover_prob)
 
     def mutation(self) -> InversionLocalSearch:
-        return InversionLocalSearch(self.inversion_prob, self.ls_prob, self.ls_steps, self.ls_scalarization, self.ls_neighbors)
+        return InversionLocalSearch(
+            self.inversion_prob, self.ls_prob, self.ls_steps, self.ls_scalarization, self.ls_neighbors
+        )
 
 
 @dataclass
@@ -126,8 +147,12 @@ class NSGA3Config(MOEAConfig):
 class MOEADConfig(MOEAConfig):
     """MOEA/D (Zhang and Li 2007), pymoo's, Tchebycheff decomposition."""
 
-    RANGES: ClassVar[dict] = {**MOEAConfig.RANGES, "n_ref_dirs": (2, None), "n_neighbors": (2, None),
-                              "prob_neighbor_mating": (0.0, 1.0)}
+    RANGES: ClassVar[dict] = {
+        **MOEAConfig.RANGES,
+        "n_ref_dirs": (2, None),
+        "n_neighbors": (2, None),
+        "prob_neighbor_mating": (0.0, 1.0),
+    }
 
     n_ref_dirs: int = 100
     """weight vectors = subproblems = population size"""
@@ -209,9 +234,14 @@ def warm_up(name: str, solver_cls, cfg) -> None:
 
     def work() -> None:
         start = time.perf_counter()
-        notice = threading.Timer(WARM_NOTICE_S, lambda: print(
-            f"{name}: compiling the numba kernels (once per install, about a minute; cached after that) ...",
-            file=sys.stderr, flush=True))
+        notice = threading.Timer(
+            WARM_NOTICE_S,
+            lambda: print(
+                f"{name}: compiling the numba kernels (once per install, about a minute; cached after that) ...",
+                file=sys.stderr,
+                flush=True,
+            ),
+        )
         notice.start()
         try:
             solver_cls(quiet).solve(tiny_instance(), seed=0)
@@ -292,8 +322,13 @@ class _MOEASolver(Solver):
             stepper = PymooStepper(lambda X0: self._algorithm(cfg, mtsp, X0, seed), mtsp, stop, seed, initial)
         else:
             stepper = self._array_algorithm(cfg, mtsp, seed, initial)
-        X, info = run_generations(stepper, stop=stop, progress=cfg.progress, callback=callback,
-                                  desc=f"{self.name} {problem.instance.name}".strip())
+        X, info = run_generations(
+            stepper,
+            stop=stop,
+            progress=cfg.progress,
+            callback=callback,
+            desc=f"{self.name} {problem.instance.name}".strip(),
+        )
         return [decode(x, problem.n, problem.n_agents) for x in X], info
 
 
@@ -329,8 +364,7 @@ class NSGA3Solver(_MOEASolver):
         )
 
     def _array_algorithm(self, cfg, problem, seed, initial):
-        return ArrayNSGA3(problem, cfg.crossover_op(problem), cfg.mutation(), _ref_dirs(cfg.n_ref_dirs), seed,
-                          initial)
+        return ArrayNSGA3(problem, cfg.crossover_op(problem), cfg.mutation(), _ref_dirs(cfg.n_ref_dirs), seed, initial)
 
 
 class MOEADSolver(_MOEASolver):
@@ -348,5 +382,13 @@ class MOEADSolver(_MOEASolver):
         )
 
     def _array_algorithm(self, cfg, problem, seed, initial):
-        return ArrayMOEAD(problem, cfg.crossover_op(problem), cfg.mutation(), _ref_dirs(cfg.n_ref_dirs),
-                          cfg.n_neighbors, cfg.prob_neighbor_mating, seed, initial)
+        return ArrayMOEAD(
+            problem,
+            cfg.crossover_op(problem),
+            cfg.mutation(),
+            _ref_dirs(cfg.n_ref_dirs),
+            cfg.n_neighbors,
+            cfg.prob_neighbor_mating,
+            seed,
+            initial,
+        )

@@ -40,9 +40,15 @@ class MOGLSConfig:
     GENERATIONS: ClassVar[str] = "n_iter"
     """the field that caps the iterations (:func:`solvers.stop.stop_of`)"""
     RANGES: ClassVar[dict] = {
-        "pop_size": (2, None), "n_iter": (1, None), "ls_steps": (0, None), "elite_size": (2, None),
-        "ls_neighbors": (1, None), "scalarization": ("weighted_sum", "tchebycheff", "mixed"),
-        "tchebycheff_share": (0.0, 1.0), "time_limit": (1e-6, None), "budget": BUDGETS,
+        "pop_size": (2, None),
+        "n_iter": (1, None),
+        "ls_steps": (0, None),
+        "elite_size": (2, None),
+        "ls_neighbors": (1, None),
+        "scalarization": ("weighted_sum", "tchebycheff", "mixed"),
+        "tchebycheff_share": (0.0, 1.0),
+        "time_limit": (1e-6, None),
+        "budget": BUDGETS,
     }
     LATER_FIELDS: ClassVar[dict] = {"budget": "paper"}
     """fields added after results were cached, with the value that computes as before (the store's keys)"""
@@ -137,8 +143,16 @@ class MOGLS(Algorithm):
         a, b = rs.choice(elite, size=2, replace=False)
         child = self.crossover.mate(self.cs_X[a][None], self.cs_X[b][None], rs)[0]
         ideal, span = self._scale()
-        child = p.local_search(child[None], w[None], ideal, span, self.kind, cfg.ls_steps,
-                               rs.integers(0, 2**31 - 1, size=1), cfg.ls_neighbors)[0]
+        child = p.local_search(
+            child[None],
+            w[None],
+            ideal,
+            span,
+            self.kind,
+            cfg.ls_steps,
+            rs.integers(0, 2**31 - 1, size=1),
+            cfg.ls_neighbors,
+        )[0]
         self._weights, self._elite = w, elite
         return Population.new("X", child[None])
 
@@ -173,7 +187,10 @@ class MOGLSSolver(Solver):
         initial = (lambda: warm_start(problem, cfg.init, seed, self.name)) if cfg.init is not None else None
         stop = stop_of(cfg)
         X, info = run_generations(
-            PymooStepper(lambda X0: MOGLS(cfg, X0), mtsp, stop, seed, initial), stop=stop,
-            progress=cfg.progress, callback=callback, desc=f"mogls {problem.instance.name}".strip(),
+            PymooStepper(lambda X0: MOGLS(cfg, X0), mtsp, stop, seed, initial),
+            stop=stop,
+            progress=cfg.progress,
+            callback=callback,
+            desc=f"mogls {problem.instance.name}".strip(),
         )
         return [decode(x, problem.n, problem.n_agents) for x in X], info

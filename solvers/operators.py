@@ -72,7 +72,7 @@ class MTSPProblem(Problem):
     def neighbors(self, k: int) -> np.ndarray:
         """The ``k`` nearest neighbours of every node, ``(n+1, k)`` (computed once per k)."""
         if k not in self._neighbors:
-            self._neighbors[k] = neighbor_lists(self.dist[:self.n + 1, :self.n + 1], k)
+            self._neighbors[k] = neighbor_lists(self.dist[: self.n + 1, : self.n + 1], k)
         return self._neighbors[k]
 
     def objectives(self, X: np.ndarray) -> np.ndarray:
@@ -88,12 +88,33 @@ class MTSPProblem(Problem):
         """``(m,)`` keys equal for encodings of the same solution (:func:`canonical_hashes`)."""
         return canonical_hashes(np.ascontiguousarray(X, dtype=np.int64), self.n, self.symmetric)
 
-    def local_search(self, X: np.ndarray, W: np.ndarray, ideal: np.ndarray, scale: np.ndarray, kind: int,
-                     max_steps: int, seeds: np.ndarray, neighbors: int) -> np.ndarray:
+    def local_search(
+        self,
+        X: np.ndarray,
+        W: np.ndarray,
+        ideal: np.ndarray,
+        scale: np.ndarray,
+        kind: int,
+        max_steps: int,
+        seeds: np.ndarray,
+        neighbors: int,
+    ) -> np.ndarray:
         """The MTSP local search (:func:`solvers.local_search.search_rows`) on every row of
         ``X: (m, n_var)`` with weights ``W: (m, 2)``; returns the improved rows."""
-        return search_rows(X, self.dist, self.neighbors(neighbors), self.n, self.n_agents, W, ideal, scale, kind,
-                           max_steps, seeds, self.origin)
+        return search_rows(
+            X,
+            self.dist,
+            self.neighbors(neighbors),
+            self.n,
+            self.n_agents,
+            W,
+            ideal,
+            scale,
+            kind,
+            max_steps,
+            seeds,
+            self.origin,
+        )
 
     def _evaluate(self, X, out, *args, **kwargs):
         out["F"] = self.objectives(X)
@@ -301,8 +322,12 @@ class RouteExchange(PairCrossover):
         p = self.problem
         starts = p.origin[0]
         u = random_state.random((2, len(A)))
-        return np.stack([route_exchange(A, B, p.n, p.n_agents, p.dist, self.nbr, starts, self.match, u[0]),
-                         route_exchange(B, A, p.n, p.n_agents, p.dist, self.nbr, starts, self.match, u[1])])
+        return np.stack(
+            [
+                route_exchange(A, B, p.n, p.n_agents, p.dist, self.nbr, starts, self.match, u[0]),
+                route_exchange(B, A, p.n, p.n_agents, p.dist, self.nbr, starts, self.match, u[1]),
+            ]
+        )
 
 
 #: the MOEAs' crossovers by config name (``MOEAConfig.crossover``): problem, probability -> operator
@@ -344,8 +369,9 @@ class InversionLocalSearch(Mutation):
         if improve.size and self.ls_steps > 0:
             W = random_weights(random_state, improve.size)
             seeds = random_state.integers(0, 2**31 - 1, size=improve.size)
-            Y[improve] = problem.local_search(Y[improve], W, np.zeros(2), np.ones(2), self.kind, self.ls_steps, seeds,
-                                              self.ls_neighbors)
+            Y[improve] = problem.local_search(
+                Y[improve], W, np.zeros(2), np.ones(2), self.kind, self.ls_steps, seeds, self.ls_neighbors
+            )
         return Y
 
 
@@ -428,8 +454,16 @@ class ArrayMating(Mating):
         def select(k: int) -> np.ndarray:
             return self.selection(problem, pop, k, n_parents=2, to_pop=False, random_state=random_state, **kwargs)
 
-        out = mate_arrays(problem, pop.get("X"), select, self.crossover, self.mutation, n_offsprings, random_state,
-                          n_max_iterations or self.n_max_iterations)
+        out = mate_arrays(
+            problem,
+            pop.get("X"),
+            select,
+            self.crossover,
+            self.mutation,
+            n_offsprings,
+            random_state,
+            n_max_iterations or self.n_max_iterations,
+        )
         return Population.new("X", out) if len(out) else Population.empty()
 
 

@@ -57,8 +57,14 @@ __all__ = ["ReferenceConfig", "ReferenceSolver", "split_tour"]
 class ReferenceConfig:
     """Budget of the epsilon-constraint sweep."""
 
-    RANGES: ClassVar[dict] = {"n_eps": (1, None), "time_per_solve": (1e-3, None), "bisection_steps": (0, None),
-                              "n_polish": (0, None), "resolution": (1.0, 1e12), "time_limit": (1e-6, None)}
+    RANGES: ClassVar[dict] = {
+        "n_eps": (1, None),
+        "time_per_solve": (1e-3, None),
+        "bisection_steps": (0, None),
+        "n_polish": (0, None),
+        "resolution": (1.0, 1e12),
+        "time_limit": (1e-6, None),
+    }
 
     n_eps: int = 30
     """makespan bounds solved by PyVRP in the descent"""
@@ -111,7 +117,7 @@ class _VRP:
         m, n = self.pyvrp.Model(), self.problem.n
         locs = [m.add_location(float(x), float(y)) for x, y in self.problem.coords]
         depots = {0: m.add_depot(locs[0])}
-        for loc in locs[1:n + 1]:
+        for loc in locs[1 : n + 1]:
             m.add_client(loc)
         for row in range(n + 1, len(locs)):
             depots[row] = m.add_depot(locs[row])
@@ -126,8 +132,11 @@ class _VRP:
         types = []
         for (start, offset), agents in self.types.items():
             kwargs = {} if eps is None else {"max_distance": int(np.floor((eps - offset) * self.scale))}
-            types.append(self.pyvrp.VehicleType(num_available=vehicles or len(agents), start_depot=self.depot_of[start],
-                                                end_depot=0, **kwargs))
+            types.append(
+                self.pyvrp.VehicleType(
+                    num_available=vehicles or len(agents), start_depot=self.depot_of[start], end_depot=0, **kwargs
+                )
+            )
         return self.data.replace(vehicle_types=types)
 
     def feasible_bound(self, eps: float) -> bool:
@@ -223,8 +232,20 @@ def _reoptimise(instance: Instance, routes: list[list[int]], nbr: np.ndarray, se
         m = len(route)
         x = encode([list(range(1, m + 1))], m)
         sub_nbr = neighbor_lists(sub.dist, min(10, nbr.shape[1]))
-        y, _ = local_search(x, sub.dist, sub_nbr, m, 1, np.array([1.0, 0.0]), np.zeros(2), np.ones(2),
-                            WEIGHTED_SUM, 10**6, seed + k, *fresh_origin(1))
+        y, _ = local_search(
+            x,
+            sub.dist,
+            sub_nbr,
+            m,
+            1,
+            np.array([1.0, 0.0]),
+            np.zeros(2),
+            np.ones(2),
+            WEIGHTED_SUM,
+            10**6,
+            seed + k,
+            *fresh_origin(1),
+        )
         out.append([int(nodes[v + 1]) for v in y])
     return out
 
@@ -233,7 +254,7 @@ def _lowest_bound(problem: Residual) -> float:
     """No plan has a smaller makespan: every robot drives home, every target is reached by some robot
     and left for the depot, and the failed robots' longest counts (fresh: ``max_i 2 d(0, i)``)."""
     p, n = problem, problem.n
-    reach = (p.offsets[:, None] + p.dist[p.starts][:, 1:n + 1]).min(axis=0) + p.dist[1:n + 1, 0]
+    reach = (p.offsets[:, None] + p.dist[p.starts][:, 1 : n + 1]).min(axis=0) + p.dist[1 : n + 1, 0]
     return float(max(reach.max(), (p.offsets + p.dist[p.starts, 0]).max(), p.base[1]))
 
 
@@ -241,8 +262,9 @@ class ReferenceSolver(Solver):
     name = "reference"
 
     def prepare(self) -> None:
-        quick = dataclasses.replace(self.config, time_per_solve=0.01, n_eps=1, bisection_steps=1, n_polish=2,
-                                    time_limit=None, progress=False)
+        quick = dataclasses.replace(
+            self.config, time_per_solve=0.01, n_eps=1, bisection_steps=1, n_polish=2, time_limit=None, progress=False
+        )
         prepare_once("reference", lambda: ReferenceSolver(quick).solve(tiny_instance()))
 
     def solve_residual(self, problem: Residual, *, seed: int, callback: Callback | None = None):
@@ -250,7 +272,9 @@ class ReferenceSolver(Solver):
         clock = stop_of(cfg).start()
         vrp = _VRP(problem, cfg.resolution)
         total = 2 + cfg.bisection_steps + cfg.n_eps
-        bar = tqdm(total=total, desc=f"reference {problem.instance.name}".strip(), disable=not cfg.progress, leave=False)
+        bar = tqdm(
+            total=total, desc=f"reference {problem.instance.name}".strip(), disable=not cfg.progress, leave=False
+        )
         sweep = _Sweep(problem, vrp, cfg, clock, bar)
         free = sweep.solve(None, seed)  # unconstrained min-sum
         top = sweep.makespan(free)
@@ -328,8 +352,16 @@ class _Sweep:
         re-optimised; returns the lowest makespan."""
         p = self.problem
         lowest = min(self.solutions, key=self.makespan)
-        y = improve(encode(lowest, p.n)[None], None, np.array([0.01, 0.99]), seeds=np.array([seed]),
-                    scalarization="weighted_sum", max_steps=10**6, neighbors=10, residual=p)[0]
+        y = improve(
+            encode(lowest, p.n)[None],
+            None,
+            np.array([0.01, 0.99]),
+            seeds=np.array([seed]),
+            scalarization="weighted_sum",
+            max_steps=10**6,
+            neighbors=10,
+            residual=p,
+        )[0]
         self.solutions.append(decode(y, p.n, p.n_agents))
         hi = min(hi, self.makespan(self.solutions[-1]))
         if giant is None:

@@ -61,8 +61,10 @@ class RepairSolver(Solver):
         """
         situation = problem.situation
         if situation.planned is None:
-            raise ValueError("repair needs the current plan: a situation with its planned stops "
-                             "(momtsp_env.situation_after gives them); a fresh plan has nothing to repair")
+            raise ValueError(
+                "repair needs the current plan: a situation with its planned stops "
+                "(momtsp_env.situation_after gives them); a fresh plan has nothing to repair"
+            )
         start = time.perf_counter()
         index = {int(v): i + 1 for i, v in enumerate(problem.targets)}
         kept = [[index[v] for v in situation.planned[int(k)]] for k in problem.robots]

@@ -15,8 +15,20 @@ import math
 import time
 from dataclasses import dataclass, field
 
-__all__ = ["Stop", "StopClock", "NO_GENERATION_CAP", "LIMIT_SLACK", "BUDGETS", "SCALED_FROM", "DEPTH", "within_limit",
-           "stop_of", "ls_depth", "with_stop", "as_paper_budget"]
+__all__ = [
+    "Stop",
+    "StopClock",
+    "NO_GENERATION_CAP",
+    "LIMIT_SLACK",
+    "BUDGETS",
+    "SCALED_FROM",
+    "DEPTH",
+    "within_limit",
+    "stop_of",
+    "ls_depth",
+    "with_stop",
+    "as_paper_budget",
+]
 
 #: a generation count no run reaches: the value of ``n_gen`` / ``n_iter`` that leaves ``time_limit`` alone
 #: to stop a run (the scaling artefact's timed rows; their cache keys hold this number)
@@ -51,11 +63,16 @@ class Stop:
     seconds: float | None = None
 
     def __post_init__(self) -> None:
-        if self.generations is not None and (isinstance(self.generations, bool) or not isinstance(self.generations, int)
-                                             or self.generations < 1):
+        if self.generations is not None and (
+            isinstance(self.generations, bool) or not isinstance(self.generations, int) or self.generations < 1
+        ):
             raise ValueError(f"generations must be an int >= 1 or None, got {self.generations!r}")
-        if self.seconds is not None and not (isinstance(self.seconds, (int, float)) and not isinstance(self.seconds, bool)
-                                             and math.isfinite(self.seconds) and self.seconds > 0):
+        if self.seconds is not None and not (
+            isinstance(self.seconds, (int, float))
+            and not isinstance(self.seconds, bool)
+            and math.isfinite(self.seconds)
+            and self.seconds > 0
+        ):
             raise ValueError(f"seconds must be a positive finite number or None, got {self.seconds!r}")
 
     def start(self) -> StopClock:
@@ -119,7 +136,8 @@ def with_stop(config, stop: Stop):
     if field_name is None and stop.generations is not None:
         raise ValueError(f"{type(config).__name__} has no generations field to take {stop.generations}")
     fields = ({field_name: stop.generations or NO_GENERATION_CAP} if field_name else {}) | (
-        {"budget": "paper"} if hasattr(config, "budget") else {})
+        {"budget": "paper"} if hasattr(config, "budget") else {}
+    )
     return dataclasses.replace(config, time_limit=stop.seconds, **fields)
 
 

@@ -47,5 +47,8 @@ def pages() -> list[Path]:
 def blocks(path: Path) -> list[Block]:
     """The python and bash blocks of one page, in order."""
     text = path.read_text()
-    return [Block(str(path.relative_to(ROOT)), text.count("\n", 0, m.start()) + 1, m.group(1), m.group(2))
-            for m in _FENCE.finditer(text) if m.group(1) in ("python", "bash")]
+    return [
+        Block(str(path.relative_to(ROOT)), text.count("\n", 0, m.start()) + 1, m.group(1), m.group(2))
+        for m in _FENCE.finditer(text)
+        if m.group(1) in ("python", "bash")
+    ]

@@ -22,6 +22,7 @@ def test_coarse_to_fine_is_a_permutation_ends_first(count):
 
 def _fake(cost_per_rollout: float, calls: list):
     """A decoder whose route set says which preference and K made it; its objectives improve with K."""
+
     def decode(prefs, k):
         calls.append((len(prefs), k))
         time.sleep(cost_per_rollout * len(prefs) * k)

@@ -131,8 +131,15 @@ def test_moead_offspring_come_from_their_own_subproblems_parents():
     from solvers.operators import InversionLocalSearch
 
     problem = MTSPProblem.of(uniform(9, 2, seed=3))
-    algo = ArrayMOEAD(problem, OrderCrossover(0.0), InversionLocalSearch(inversion_prob=0.0, ls_prob=0.0),
-                      _ref_dirs(12), n_neighbors=4, prob_neighbor_mating=1.0, seed=0)
+    algo = ArrayMOEAD(
+        problem,
+        OrderCrossover(0.0),
+        InversionLocalSearch(inversion_prob=0.0, ls_prob=0.0),
+        _ref_dirs(12),
+        n_neighbors=4,
+        prob_neighbor_mating=1.0,
+        seed=0,
+    )
     algo.initialize()
     seen = {}
     parents, mutate = algo._parents, algo.mutation._do

@@ -59,7 +59,9 @@ def test_gradients_are_clipped_to_grad_clip_before_the_step(clip):
     model = CAMOModel(TINY)
     enc = model.embed(torch.rand(2, 6, 2), torch.full((2, 2), 0.5))
     (enc.square().sum() * 100).backward()
-    raw = float(torch.linalg.vector_norm(torch.stack([p.grad.norm() for p in model.parameters() if p.grad is not None])))
+    raw = float(
+        torch.linalg.vector_norm(torch.stack([p.grad.norm() for p in model.parameters() if p.grad is not None]))
+    )
     for p in model.parameters():
         if p.grad is None:
             p.grad = torch.zeros_like(p)
@@ -155,8 +157,20 @@ def test_a_sample_step_decodes_k_free_rollouts_of_one_encoding_per_instance(monk
         enc = model.encode(batch.coords, batch.preference.expand(3, 2))
         step = real(enc, batch.coords, batch.dists, torch.arange(3), 2, None, uniforms=batch.uniforms).objectives
         one = model.encode(batch.coords[1:2], batch.preference[None])
-        alone = torch.stack([real(one, batch.coords[1:2], batch.dists[1:2], torch.arange(1), 2, None,
-                                  uniforms=batch.uniforms[1:2, k:k + 1]).objectives[0, 0] for k in range(4)])
+        alone = torch.stack(
+            [
+                real(
+                    one,
+                    batch.coords[1:2],
+                    batch.dists[1:2],
+                    torch.arange(1),
+                    2,
+                    None,
+                    uniforms=batch.uniforms[1:2, k : k + 1],
+                ).objectives[0, 0]
+                for k in range(4)
+            ]
+        )
     torch.testing.assert_close(step[1], alone)
     assert len(set(map(tuple, step[1].tolist()))) > 1  # free rollouts differ
 
@@ -166,18 +180,40 @@ def test_the_report_tables_each_curve_at_the_milestones(tmp_path):
     from experiments.scripts.calibration_report import write_report
 
     folder = tmp_path / "calibration"
-    write_rows(folder / "a.csv", [{"label": "POMO", "seed": 0, "epoch": e, "instances": e * 10048, "cpu_s": 80.0 * e,
-                                   "gap_pct": 2.0 / e} for e in (1, 3, 10)])
-    write_rows(folder / "b.csv", [{"label": "CAMO", "seed": 1, "epoch": 1, "instances": 10048, "cpu_s": 200.0,
-                                   "gap_pct": 5.0, "rotated_gap_pct": 4.0}])
+    write_rows(
+        folder / "a.csv",
+        [
+            {"label": "POMO", "seed": 0, "epoch": e, "instances": e * 10048, "cpu_s": 80.0 * e, "gap_pct": 2.0 / e}
+            for e in (1, 3, 10)
+        ],
+    )
+    write_rows(
+        folder / "b.csv",
+        [
+            {
+                "label": "CAMO",
+                "seed": 1,
+                "epoch": 1,
+                "instances": 10048,
+                "cpu_s": 200.0,
+                "gap_pct": 5.0,
+                "rotated_gap_pct": 4.0,
+            }
+        ],
+    )
     md = write_report(folder).read_text()
     assert "| POMO | 0 | own | 2.00 % (80 s) | 0.67 % (240 s) | 0.20 % (800 s) | - | - |" in md
     assert "| CAMO | 1 | own | 5.00 % (200 s) | - | - | - | - |" in md
     assert "| CAMO | 1 | every node the depot | 4.00 % (200 s) | - | - | - | - |" in md
     assert "decoded every way" not in md
-    write_rows(tmp_path / "calibration_decodings.csv", [
-        {"task": "tsp", "label": "CAMO", "seed": 1, "epoch": 1, "instances": 10048, "decoding": d, "gap_pct": g}
-        for d, g in (("free greedy K=1", 7.5), ("forced K=20 (CAMO's own)", 5.0))], DECODING_FIELDS)
+    write_rows(
+        tmp_path / "calibration_decodings.csv",
+        [
+            {"task": "tsp", "label": "CAMO", "seed": 1, "epoch": 1, "instances": 10048, "decoding": d, "gap_pct": g}
+            for d, g in (("free greedy K=1", 7.5), ("forced K=20 (CAMO's own)", 5.0))
+        ],
+        DECODING_FIELDS,
+    )
     md = write_report(folder).read_text()
     assert "| loop | seed | instances | forced K=20 (CAMO's own) | free greedy K=1 |" in md
     assert "| CAMO | 1 | 10,048 | 5.00 % | 7.50 % |" in md
@@ -194,9 +230,11 @@ def test_the_rl4co_driver_writes_each_epoch_as_it_comes_and_says_how_to_resume(t
     shutil.copy(cal.testset_path("tsp"), tmp_path)  # the committed test set (making it takes the exact solver 100 s)
     monkeypatch.setattr(cal, "OUT", tmp_path)
     worker = tmp_path / "fake-python"
-    worker.write_text('#!/bin/sh\necho "Lightning says hello"\n'
-                      'echo \'{"epoch": 1, "instances": 10048, "cpu_s": 80.5, "gap_pct": 1.6, "lengths": [3.9]}\'\n'
-                      'echo \'{"epoch": 2, "instances": 20096, "cpu_s": 161.0}\'\nexit "${FAIL:-0}"\n')
+    worker.write_text(
+        '#!/bin/sh\necho "Lightning says hello"\n'
+        'echo \'{"epoch": 1, "instances": 10048, "cpu_s": 80.5, "gap_pct": 1.6, "lengths": [3.9]}\'\n'
+        'echo \'{"epoch": 2, "instances": 20096, "cpu_s": 161.0}\'\nexit "${FAIL:-0}"\n'
+    )
     worker.chmod(0o755)
     path = cal.run_rl4co(7, 2, str(worker), tmp_path / "scratch")
     rows = cal.read_rows(path)

@@ -80,7 +80,9 @@ def test_encoder_is_equivariant_to_node_order(cfg):
     model = _model(cfg)
     inst = uniform(15, 2, seed=3)
     coords, _ = _batch([inst])
-    perm = torch.cat([torch.zeros(1, dtype=torch.long), 1 + torch.randperm(15, generator=torch.Generator().manual_seed(1))])
+    perm = torch.cat(
+        [torch.zeros(1, dtype=torch.long), 1 + torch.randperm(15, generator=torch.Generator().manual_seed(1))]
+    )
     pref = torch.tensor([[0.3, 0.7]])
     with torch.no_grad():
         a = model.encode(coords, pref).nodes[0]
@@ -197,8 +199,17 @@ def test_dihedral_transforms_keep_distances():
 
 
 TRAIN = TrainConfig(
-    epochs=2, instances_per_epoch=12, batch_size=4, n_min=5, n_max=7, agents_min=1, agents_max=3,
-    val_instances=2, val_preferences=3, val_starts=2, lr=1e-3,
+    epochs=2,
+    instances_per_epoch=12,
+    batch_size=4,
+    n_min=5,
+    n_max=7,
+    agents_min=1,
+    agents_max=3,
+    val_instances=2,
+    val_preferences=3,
+    val_starts=2,
+    lr=1e-3,
 )
 
 
@@ -246,8 +257,17 @@ def test_training_improves_the_tchebycheff_cost():
 def test_torchrun_gloo_keeps_replicas_identical(tmp_path):
     script = Path(__file__).with_name("ddp_two_steps.py")
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_port", free_port(),
-           str(script), str(tmp_path)]
+    cmd = [
+        sys.executable,
+        "-m",
+        "torch.distributed.run",
+        "--nproc_per_node",
+        "2",
+        "--master_port",
+        free_port(),
+        str(script),
+        str(tmp_path),
+    ]
     subprocess.run(cmd, check=True, env=env, timeout=240, capture_output=True)
     r0, r1 = (torch.load(tmp_path / f"rank{r}.pt", weights_only=True) for r in (0, 1))
     assert r0["losses"] != r1["losses"]  # the ranks trained on different instances
@@ -319,8 +339,31 @@ def test_train_cli_resume_refuses_a_changed_config(tmp_path, capsys):
     from experiments.cli import main
 
     out = str(tmp_path / "run")
-    args = ["train", "--out", out, "--epochs", "1", "--instances-per-epoch", "4", "--batch-size", "4", "--n-min", "5",
-            "--n-max", "5", "--val-instances", "0", "--embed-dim", "16", "--n-heads", "2", "--ff-hidden", "32", "--n-layers", "1"]
+    args = [
+        "train",
+        "--out",
+        out,
+        "--epochs",
+        "1",
+        "--instances-per-epoch",
+        "4",
+        "--batch-size",
+        "4",
+        "--n-min",
+        "5",
+        "--n-max",
+        "5",
+        "--val-instances",
+        "0",
+        "--embed-dim",
+        "16",
+        "--n-heads",
+        "2",
+        "--ff-hidden",
+        "32",
+        "--n-layers",
+        "1",
+    ]
     assert main(args) == 0
     with pytest.raises(SystemExit) as exit_info:
         main(["train", "--out", out, "--resume", "--lr", "0.1"])
@@ -339,11 +382,46 @@ def test_solver_warns_outside_the_unit_square(tmp_path):
 
 def test_torchrun_train_cli_stops_all_ranks_together(tmp_path):
     out = tmp_path / "ddp"
-    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_port", free_port(),
-           "-m", "experiments.cli", "train", "--out", str(out), "--device", "cpu", "--epochs", "2",
-           "--instances-per-epoch", "8", "--batch-size", "4", "--n-min", "5", "--n-max", "6", "--val-instances", "1",
-           "--val-preferences", "3", "--embed-dim", "16", "--n-heads", "2", "--ff-hidden", "32", "--n-layers", "1",
-           "--max-wall-s", "1e-9"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "torch.distributed.run",
+        "--nproc_per_node",
+        "2",
+        "--master_port",
+        free_port(),
+        "-m",
+        "experiments.cli",
+        "train",
+        "--out",
+        str(out),
+        "--device",
+        "cpu",
+        "--epochs",
+        "2",
+        "--instances-per-epoch",
+        "8",
+        "--batch-size",
+        "4",
+        "--n-min",
+        "5",
+        "--n-max",
+        "6",
+        "--val-instances",
+        "1",
+        "--val-preferences",
+        "3",
+        "--embed-dim",
+        "16",
+        "--n-heads",
+        "2",
+        "--ff-hidden",
+        "32",
+        "--n-layers",
+        "1",
+        "--max-wall-s",
+        "1e-9",
+    ]
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     proc = subprocess.run(cmd, env=env, timeout=240, capture_output=True, text=True)  # rank 0's stop reaches rank 1
     assert proc.returncode == 0, proc.stderr[-4000:]
@@ -433,11 +511,29 @@ def test_warm_start_from_camo_keeps_its_front(method, engine):
 def test_a_model_card_shows_reinforce_and_self_improvement_epochs():
     from experiments.scripts.export_camo import model_card
 
-    log = [{"epoch": 0, "instances": 64, "wall_s": 36.0, "loss": 1.0, "reward": -5.0, "val_hv_N20A2": 0.2},
-           {"epoch": 1, "instances": 128, "wall_s": 72.0, "cpu_s": 70.0, "loss": 0.9, "label_gain": 8.5, "labelled": 1600,
-            "val_hv_N20A2": 0.21}]
-    card = model_card({"policy": "mo-parco", "model_config": {"embed_dim": 16}, "log": log,
-                       "progress": {"instances": 128, "wall_s": 72.0, "cpu_s": 70.0, "epoch": 2}, "card": {"note 1": "x"}}, "m.pt")
+    log = [
+        {"epoch": 0, "instances": 64, "wall_s": 36.0, "loss": 1.0, "reward": -5.0, "val_hv_N20A2": 0.2},
+        {
+            "epoch": 1,
+            "instances": 128,
+            "wall_s": 72.0,
+            "cpu_s": 70.0,
+            "loss": 0.9,
+            "label_gain": 8.5,
+            "labelled": 1600,
+            "val_hv_N20A2": 0.21,
+        },
+    ]
+    card = model_card(
+        {
+            "policy": "mo-parco",
+            "model_config": {"embed_dim": 16},
+            "log": log,
+            "progress": {"instances": 128, "wall_s": 72.0, "cpu_s": 70.0, "epoch": 2},
+            "card": {"note 1": "x"},
+        },
+        "m.pt",
+    )
     assert card.startswith("# MO-PARCO model card: `m.pt`") and "(CPU time 0.02 h)" in card
     assert "| 0 | 64 | 0.01 |  | 1.0000 | -5.0000 |  |  | 0.2000 |" in card
     assert "| 1 | 128 | 0.02 | 0.02 | 0.9000 |  | 8.50 | 1,600 | 0.2100 |" in card
@@ -449,8 +545,31 @@ def test_a_training_that_cannot_save_says_what_was_saved_and_how_to_go_on(tmp_pa
     from experiments.cli import main
 
     out = str(tmp_path / "run")
-    args = ["train", "--out", out, "--epochs", "1", "--instances-per-epoch", "4", "--batch-size", "4", "--n-min", "5",
-            "--n-max", "5", "--val-instances", "0", "--embed-dim", "16", "--n-heads", "2", "--ff-hidden", "32", "--n-layers", "1"]
+    args = [
+        "train",
+        "--out",
+        out,
+        "--epochs",
+        "1",
+        "--instances-per-epoch",
+        "4",
+        "--batch-size",
+        "4",
+        "--n-min",
+        "5",
+        "--n-max",
+        "5",
+        "--val-instances",
+        "0",
+        "--embed-dim",
+        "16",
+        "--n-heads",
+        "2",
+        "--ff-hidden",
+        "32",
+        "--n-layers",
+        "1",
+    ]
 
     def full(path, previous, data):
         raise OSError(27, "File too large", str(path))
@@ -459,7 +578,12 @@ def test_a_training_that_cannot_save_says_what_was_saved_and_how_to_go_on(tmp_pa
     with pytest.raises(SystemExit) as stop:
         main(args)
     err = capsys.readouterr().err
-    assert stop.value.code == 2 and "File too large" in err and "no checkpoint was saved" in err and "run the same command again" in err
+    assert (
+        stop.value.code == 2
+        and "File too large" in err
+        and "no checkpoint was saved" in err
+        and "run the same command again" in err
+    )
     monkeypatch.undo()
     assert main(args) == 0  # the space freed: the same command
     monkeypatch.setattr(train_module, "_save_keeping_previous", full)

@@ -44,7 +44,9 @@ def test_solve_writes_fronts_and_resumes(tmp_path, capsys):
         provenance = json.loads(str(data["provenance"]))
     assert len(provenance["git_commit"]) >= 7 and provenance["cpu"] and "numpy" in provenance["packages"]
     with pytest.raises(SystemExit):  # other settings into the same file: a clear error, exit 2
-        main(["solve", "--method", "nsga2", "--dataset", "N20A2", "--limit", "3", "--set", "n_gen=6", "--out", str(out)])
+        main(
+            ["solve", "--method", "nsga2", "--dataset", "N20A2", "--limit", "3", "--set", "n_gen=6", "--out", str(out)]
+        )
     assert "holds a run with other settings" in capsys.readouterr().err
 
 
@@ -61,8 +63,21 @@ def test_a_run_file_is_tied_to_the_checkpoint_contents(tmp_path, capsys):
         torch.manual_seed(seed)
         model = CAMOModel(cfg)
         save_checkpoint(ckpt, {"model_config": cfg.to_dict(), "model": model.state_dict()})
-        args = ["solve", "--method", "camo", "--dataset", "N20A2", "--limit", "1", "--out", str(tmp_path / "run.npz"),
-                "--set", f"checkpoint={ckpt}", "starts=1", "n_preferences=5"]
+        args = [
+            "solve",
+            "--method",
+            "camo",
+            "--dataset",
+            "N20A2",
+            "--limit",
+            "1",
+            "--out",
+            str(tmp_path / "run.npz"),
+            "--set",
+            f"checkpoint={ckpt}",
+            "starts=1",
+            "n_preferences=5",
+        ]
         if seed == 0:
             assert main(args) == 0
             assert len(load_run(tmp_path / "run.npz").meta["checkpoint_sha256"]) == 64
@@ -79,17 +94,39 @@ def test_solve_and_reproduce_share_one_store(tmp_path, capsys):
     from experiments.harness.plan import build_plan
     from experiments.store import Store
 
-    plan = build_plan(get_artefact("table1"), out=tmp_path, limit=1, methods=["NSGA-II"], set_names=["N20A2"],
-                      overrides=["n_gen=5", "pop_size=20"])
+    plan = build_plan(
+        get_artefact("table1"),
+        out=tmp_path,
+        limit=1,
+        methods=["NSGA-II"],
+        set_names=["N20A2"],
+        overrides=["n_gen=5", "pop_size=20"],
+    )
     solve_plan(plan, LocalBackend(1), progress=False)
     (made,) = Store(tmp_path / "cache").load(plan.cells[0].shard).values()
     assert "routes" not in made.info  # reproduce keeps no routes
-    args = ["solve", "--method", "nsga2", "--dataset", "N20A2", "--limit", "1", "--set", "n_gen=5", "pop_size=20",
-            "--store", str(tmp_path / "cache")]
+    args = [
+        "solve",
+        "--method",
+        "nsga2",
+        "--dataset",
+        "N20A2",
+        "--limit",
+        "1",
+        "--set",
+        "n_gen=5",
+        "pop_size=20",
+        "--store",
+        str(tmp_path / "cache"),
+    ]
     assert main(args + ["--out", str(tmp_path / "a.npz")]) == 0  # the same key: solved again for its routes
     (entry,) = Store(tmp_path / "cache").shards()
     held = Store(tmp_path / "cache").load(str(entry))
-    assert list(held) == [made.key] and np.array_equal(held[made.key].points, made.points) and held[made.key].info["routes"]
+    assert (
+        list(held) == [made.key]
+        and np.array_equal(held[made.key].points, made.points)
+        and held[made.key].info["routes"]
+    )
     assert main(args + ["--out", str(tmp_path / "b.npz")]) == 0  # now taken from the store: nothing solved
     a, b = load_run(tmp_path / "a.npz"), load_run(tmp_path / "b.npz")
     assert a.seconds[0] == b.seconds[0] == held[made.key].seconds and np.array_equal(a.fronts[0], made.points)
@@ -108,7 +145,9 @@ def test_a_rerun_with_other_settings_gets_its_own_default_run_file(tmp_path, mon
     assert main(base + ["n_gen=3", "--seed", "1"]) == 0  # another seed: another file
     assert len(list((tmp_path / "momtsp_runs").glob("nsga2_N20A2_*.npz"))) == 3
     with pytest.raises(SystemExit):
-        main(base + ["n_gen=4", "--out", str(files[0] if load_run(files[0]).meta["config"]["n_gen"] == 3 else files[1])])
+        main(
+            base + ["n_gen=4", "--out", str(files[0] if load_run(files[0]).meta["config"]["n_gen"] == 3 else files[1])]
+        )
     assert "holds a run with other settings" in capsys.readouterr().err
 
 
@@ -119,8 +158,13 @@ def _imports_after(code: str) -> set[str]:
     from pathlib import Path
 
     probe = code + "\nimport sys, json\nprint(json.dumps(sorted(sys.modules)))"
-    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True,
-                         cwd=Path(__file__).resolve().parent.parent)
+    out = subprocess.run(
+        [sys.executable, "-c", probe],
+        capture_output=True,
+        text=True,
+        check=True,
+        cwd=Path(__file__).resolve().parent.parent,
+    )
     return set(json.loads(out.stdout.strip().splitlines()[-1]))
 
 
@@ -160,8 +204,23 @@ def test_the_version_comes_from_one_file_and_the_cli_reports_it_without_importin
 
 
 def test_an_nsga2_solve_imports_no_torch(tmp_path):
-    argv = ["solve", "--method", "nsga2", "--dataset", "N20A2", "--limit", "1", "--set", "n_gen=3", "--workers", "1",
-            "--out", str(tmp_path / "run.json"), "--store", str(tmp_path / "store")]
+    argv = [
+        "solve",
+        "--method",
+        "nsga2",
+        "--dataset",
+        "N20A2",
+        "--limit",
+        "1",
+        "--set",
+        "n_gen=3",
+        "--workers",
+        "1",
+        "--out",
+        str(tmp_path / "run.json"),
+        "--store",
+        str(tmp_path / "store"),
+    ]
     modules = _imports_after(f"from experiments.cli import main\nmain({argv!r})")
     assert "solvers.moea" in modules and "torch" not in modules
     assert load_run(tmp_path / "run.json")  # it solved
@@ -185,6 +244,21 @@ def test_reproduce_reads_the_store_it_is_given_and_says_when_it_finds_none(tmp_p
     err = capsys.readouterr().err
     assert "table1 NSGA-II on N20A2" in err and "found no cached solve at all" in err
     # elsewhere with --store: the same table as where it was solved
-    assert main(["reproduce", *args, "--cached-only", "--out", str(tmp_path / "b"), "--store", str(tmp_path / "a" / "cache")]) == 0
-    row = lambda folder: [line for line in (folder / "table1.md").read_text().splitlines() if line.startswith("| NSGA-II |")]
+    assert (
+        main(
+            [
+                "reproduce",
+                *args,
+                "--cached-only",
+                "--out",
+                str(tmp_path / "b"),
+                "--store",
+                str(tmp_path / "a" / "cache"),
+            ]
+        )
+        == 0
+    )
+    row = lambda folder: [
+        line for line in (folder / "table1.md").read_text().splitlines() if line.startswith("| NSGA-II |")
+    ]
     assert row(tmp_path / "b") == row(tmp_path / "a") and "not run" not in row(tmp_path / "b")[0]

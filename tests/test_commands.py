@@ -25,19 +25,49 @@ def test_bench_env():
 
 
 def test_bench_moea_both_engines_and_profile():
-    out = _run("experiments.scripts.bench_moea", "--configs", "N20A2", "--methods", "nsga2", "mogls", "--generations", "5")
+    out = _run(
+        "experiments.scripts.bench_moea", "--configs", "N20A2", "--methods", "nsga2", "mogls", "--generations", "5"
+    )
     assert "pymoo/array" in out and "where the time goes" in out and "local search" in out
 
 
 def test_engine_check(tmp_path):
-    out = _run("experiments.scripts.engine_check", "--methods", "nsga2", "--instances", "2", "--seeds", "1", "--n-gen", "5",
-               "--out", str(tmp_path))
+    out = _run(
+        "experiments.scripts.engine_check",
+        "--methods",
+        "nsga2",
+        "--instances",
+        "2",
+        "--seeds",
+        "1",
+        "--n-gen",
+        "5",
+        "--out",
+        str(tmp_path),
+    )
     assert "Wilcoxon" in out and "nsga2" in out
 
 
 def test_moea_table(tmp_path):
-    _run("experiments.scripts.moea_table", "--methods", "nsga2", "--n20", "2", "--n50", "0", "--n100", "0", "--set", "n_gen=5",
-         "--workers", "1", "--cache", str(tmp_path), "--table", str(tmp_path / "t.md"))
+    _run(
+        "experiments.scripts.moea_table",
+        "--methods",
+        "nsga2",
+        "--n20",
+        "2",
+        "--n50",
+        "0",
+        "--n100",
+        "0",
+        "--set",
+        "n_gen=5",
+        "--workers",
+        "1",
+        "--cache",
+        str(tmp_path),
+        "--table",
+        str(tmp_path / "t.md"),
+    )
     assert "| nsga2 |" in (tmp_path / "t.md").read_text()
 
 
@@ -48,14 +78,37 @@ def test_check_exact():
 
 def test_reference_table(tmp_path):
     pytest.importorskip("pyvrp")
-    _run("experiments.scripts.reference_table", "--n20", "1", "--n50", "0", "--n100", "0", "--budget", "0.05",
-         "--workers", "1", "--out", str(tmp_path))
+    _run(
+        "experiments.scripts.reference_table",
+        "--n20",
+        "1",
+        "--n50",
+        "0",
+        "--n100",
+        "0",
+        "--budget",
+        "0.05",
+        "--workers",
+        "1",
+        "--out",
+        str(tmp_path),
+    )
     assert (tmp_path / "table.md").is_file()
 
 
 def test_bench_camo():
-    out = _run("experiments.scripts.bench_camo", "--configs", "N20A2", "--starts", "1", "--instances", "1", "--no-ia",
-               "--threads", "1")
+    out = _run(
+        "experiments.scripts.bench_camo",
+        "--configs",
+        "N20A2",
+        "--starts",
+        "1",
+        "--instances",
+        "1",
+        "--no-ia",
+        "--threads",
+        "1",
+    )
     assert "N20A2" in out
 
 
@@ -80,8 +133,21 @@ def test_moea_budget_curves_resume_and_summarise(tmp_path):
     from experiments.scripts.moea_budget import checkpoints, read_curves
 
     assert checkpoints(4000) >= {1, 4000} and len(checkpoints(4000)) <= 41
-    argv = ("experiments.scripts.moea_budget", "--methods", "nsga2", "--sets", "N20A2", "--instances", "1",
-            "--scale", "0.05", "--store", str(tmp_path / "none"), "--out", str(tmp_path))
+    argv = (
+        "experiments.scripts.moea_budget",
+        "--methods",
+        "nsga2",
+        "--sets",
+        "N20A2",
+        "--instances",
+        "1",
+        "--scale",
+        "0.05",
+        "--store",
+        str(tmp_path / "none"),
+        "--out",
+        str(tmp_path),
+    )
     assert "nsga2_N20A2_0.csv: done" in _run(*argv)
     rows = read_curves(tmp_path)
     assert [r["generation"] for r in rows] == sorted(checkpoints(200)) and min(r["gap_best_pct"] for r in rows) == 0.0

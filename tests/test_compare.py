@@ -21,16 +21,42 @@ def solved(tmp_path_factory):
     root = tmp_path_factory.mktemp("compare")
     store = root / "store"
     for name, extra, limit in (("plain", [], 6), ("nols", ["ls_prob=0.0"], 6), ("one", ["ls_prob=0.5"], 1)):
-        argv = ["solve", "--method", "nsga2", "--dataset", "N20A2", "--limit", str(limit), *FAST, *extra,
-                "--store", str(store), "--out", str(root / f"{name}.npz")]
+        argv = [
+            "solve",
+            "--method",
+            "nsga2",
+            "--dataset",
+            "N20A2",
+            "--limit",
+            str(limit),
+            *FAST,
+            *extra,
+            "--store",
+            str(store),
+            "--out",
+            str(root / f"{name}.npz"),
+        ]
         assert main(argv) == 0
     return root
 
 
 def test_compare_a_store_against_a_baseline(solved, capsys):
     out = solved / "out"
-    argv = ["compare", "--store", str(solved / "store"), "--methods", PLAIN, NO_LS, "--baseline", PLAIN,
-            "--eaf", NO_LS, PLAIN, "--out", str(out)]
+    argv = [
+        "compare",
+        "--store",
+        str(solved / "store"),
+        "--methods",
+        PLAIN,
+        NO_LS,
+        "--baseline",
+        PLAIN,
+        "--eaf",
+        NO_LS,
+        PLAIN,
+        "--out",
+        str(out),
+    ]
     assert main(argv) == 0
     printed = capsys.readouterr().out
     assert "vs nsga2 (n_gen=4, pop_size=16)" in printed and "baseline" in printed
@@ -56,9 +82,11 @@ def test_compare_run_files_and_bad_arguments(solved, capsys):
     runs = [str(solved / "plain.npz"), str(solved / "nols.npz")]
     assert main(["compare", "--runs", *runs, "--baseline", "plain", "--out", str(solved / "out3")]) == 0
     assert "vs plain" in capsys.readouterr().out  # two runs of one solver: named by their files
-    for argv, message in ((["compare", "--runs", *runs, "--baseline", "mine"], "--baseline 'mine' is not among"),
-                          (["compare", "--runs", *runs, "--eaf", "plain", "theirs"], "give two of the compared methods"),
-                          (["compare"], "give --store DIR or --runs FILE")):
+    for argv, message in (
+        (["compare", "--runs", *runs, "--baseline", "mine"], "--baseline 'mine' is not among"),
+        (["compare", "--runs", *runs, "--eaf", "plain", "theirs"], "give two of the compared methods"),
+        (["compare"], "give --store DIR or --runs FILE"),
+    ):
         with pytest.raises(SystemExit):
             main(argv + ["--out", str(solved / "out4")])
         assert message in capsys.readouterr().err

@@ -11,8 +11,11 @@ from solvers.operators import MTSPProblem, OrderCrossover, RouteExchange
 
 def _parents(problem, m, seed):
     rs = np.random.default_rng(seed)
-    return (np.stack([rs.permutation(problem.n_var) for _ in range(m)]),
-            np.stack([rs.permutation(problem.n_var) for _ in range(m)]), rs)
+    return (
+        np.stack([rs.permutation(problem.n_var) for _ in range(m)]),
+        np.stack([rs.permutation(problem.n_var) for _ in range(m)]),
+        rs,
+    )
 
 
 def _is_subsequence(part, whole):
@@ -27,12 +30,14 @@ def test_route_exchange_passes_a_whole_route(n, agents):
     children = RouteExchange(problem, 1.0).cross(A, B, rs)
     assert children.shape == (2, 60, problem.n_var)
     for child, father in zip(children[0], B):
-        assert sorted(child) == list(range(problem.n_var))                # a permutation: every target once
+        assert sorted(child) == list(range(problem.n_var))  # a permutation: every target once
         routes = decode(child, n, agents)
         given = [set(r) for r in decode(father, n, agents) if r]
         # some route of the father lies whole, in its order, inside one route of the child
-        assert any(any(_is_subsequence([v for v in r if v in g], c) and g <= set(c) for c in routes)
-                   for g, r in zip(given, [r for r in decode(father, n, agents) if r]))
+        assert any(
+            any(_is_subsequence([v for v in r if v in g], c) and g <= set(c) for c in routes)
+            for g, r in zip(given, [r for r in decode(father, n, agents) if r])
+        )
 
 
 def test_route_exchange_of_a_parent_with_itself_is_that_parent():
@@ -47,7 +52,7 @@ def test_route_exchange_from_a_situation_keeps_each_robot_its_own_start():
     inst = uniform(15, 3, seed=2)
     s = Situation.of(inst, [[1, 2], [], [5]], at=[2, 0, 5])
     problem = MTSPProblem(residual_of(inst, s))
-    assert not RouteExchange(problem).match          # robots start apart: routes are not interchangeable
+    assert not RouteExchange(problem).match  # robots start apart: routes are not interchangeable
     A, B, rs = _parents(problem, 30, seed=1)
     children = RouteExchange(problem, 1.0).cross(A, B, rs)
     assert all(sorted(c) == list(range(problem.n_var)) for c in children.reshape(-1, problem.n_var))
@@ -72,4 +77,4 @@ def test_crossover_field_is_checked_and_runs():
     inst = uniform(20, 2, seed=0)
     a = get_solver("nsga2", n_gen=30, crossover="route", progress=False).solve(inst, seed=4)
     b = get_solver("nsga2", n_gen=30, crossover="route", progress=False).solve(inst, seed=4)
-    np.testing.assert_array_equal(a.points, b.points)   # seeded
+    np.testing.assert_array_equal(a.points, b.points)  # seeded

@@ -260,7 +260,10 @@ def test_each_agent_owns_its_reward_and_info_arrays():
     env = raw_env(n_nodes=6, n_agents=3)
     env.reset(seed=2)
     env.step(int(np.flatnonzero(env.game.action_mask(0))[1]))
-    before = {a: (env.rewards[a].copy(), env._cumulative_rewards[a].copy(), env.infos[a]["objectives"].copy()) for a in env.agents}
+    before = {
+        a: (env.rewards[a].copy(), env._cumulative_rewards[a].copy(), env.infos[a]["objectives"].copy())
+        for a in env.agents
+    }
     assert np.any(before["agent_1"][0] != 0)
     env.rewards["agent_0"][:] = 99.0
     env._cumulative_rewards["agent_0"][:] = 99.0

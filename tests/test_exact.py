@@ -16,8 +16,14 @@ def brute_force_front(inst):
     best = {}
     for size in range(n + 1):
         for subset in itertools.combinations(range(1, n + 1), size):
-            costs = [d[0, p[0]] + sum(d[p[k], p[k + 1]] for k in range(len(p) - 1)) + d[p[-1], 0]
-                     for p in itertools.permutations(subset)] if subset else [0.0]
+            costs = (
+                [
+                    d[0, p[0]] + sum(d[p[k], p[k + 1]] for k in range(len(p) - 1)) + d[p[-1], 0]
+                    for p in itertools.permutations(subset)
+                ]
+                if subset
+                else [0.0]
+            )
             best[frozenset(subset)] = min(costs)
     points = []
     for owner in itertools.product(range(a), repeat=n):
@@ -27,7 +33,9 @@ def brute_force_front(inst):
     return pts[non_dominated(pts)]
 
 
-@pytest.mark.parametrize("n, a, seed", [(1, 1, 0), (1, 3, 1), (4, 2, 2), (6, 3, 3), (7, 2, 4), (8, 2, 5), (6, 4, 6), (8, 3, 7)])
+@pytest.mark.parametrize(
+    "n, a, seed", [(1, 1, 0), (1, 3, 1), (4, 2, 2), (6, 3, 3), (7, 2, 4), (8, 2, 5), (6, 4, 6), (8, 3, 7)]
+)
 def test_exact_equals_brute_force(n, a, seed):
     inst = uniform(n, a, seed=seed)
     points, routes = exact_front(inst)

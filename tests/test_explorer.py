@@ -114,7 +114,7 @@ def _hostile_site(small):
 def test_hostile_ids_cannot_break_out_of_the_data_script(small):
     site, front = _hostile_site(small), small[1]
     page = explorer_html(front, site).decode()
-    line = page[page.index("const DATA = ") + len("const DATA = "):]
+    line = page[page.index("const DATA = ") + len("const DATA = ") :]
     embedded = line[: line.index(";\n")]
     assert "<" not in embedded and ">" not in embedded and "&" not in embedded  # no comment, no closing tag
     data = json.loads(embedded)

@@ -37,8 +37,12 @@ def test_apply_reports_who_moved_and_the_last_node_sends_everyone_home():
 def test_check_action_names_the_rule():
     game = MomtspGame(_line())
     game.apply(0, 1)
-    for action, message in ((1, "node 1 was already visited"), (7, "out of range"), (1.5, "must be an integer"),
-                            (True, "must be an integer")):
+    for action, message in (
+        (1, "node 1 was already visited"),
+        (7, "out of range"),
+        (1.5, "must be an integer"),
+        (True, "must be an integer"),
+    ):
         with pytest.raises(ValueError, match=message):
             game.check_action(0, action)
 

@@ -19,31 +19,50 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def _momtsp(*args, timeout=120):
-    return subprocess.run([sys.executable, "-m", "experiments.cli", *args], cwd=ROOT, capture_output=True, text=True,
-                          timeout=timeout)
+    return subprocess.run(
+        [sys.executable, "-m", "experiments.cli", *args], cwd=ROOT, capture_output=True, text=True, timeout=timeout
+    )
 
 
-@pytest.mark.parametrize("setting,message", [
-    ("n_gen=abc", "nsga2.n_gen must be int, got 'abc'"),
-    ('time_limit="5"', "nsga2.time_limit must be float | None, got '5'"),
-    ("pop_size=0", "nsga2.pop_size must be in 2..inf, got 0"),
-    ("progress=false", None),  # accepted: display only, no clash with the runner's own progress=False
-])
+@pytest.mark.parametrize(
+    "setting,message",
+    [
+        ("n_gen=abc", "nsga2.n_gen must be int, got 'abc'"),
+        ('time_limit="5"', "nsga2.time_limit must be float | None, got '5'"),
+        ("pop_size=0", "nsga2.pop_size must be in 2..inf, got 0"),
+        ("progress=false", None),  # accepted: display only, no clash with the runner's own progress=False
+    ],
+)
 def test_solve_config_errors_name_field_value_and_rule(tmp_path, setting, message):
-    proc = _momtsp("solve", "--method", "nsga2", "--dataset", "N20A2", "--limit", "1", "--set", setting, "n_gen=2"
-                   if not setting.startswith("n_gen") else "pop_size=10", "--out", str(tmp_path / "r.npz"))
+    proc = _momtsp(
+        "solve",
+        "--method",
+        "nsga2",
+        "--dataset",
+        "N20A2",
+        "--limit",
+        "1",
+        "--set",
+        setting,
+        "n_gen=2" if not setting.startswith("n_gen") else "pop_size=10",
+        "--out",
+        str(tmp_path / "r.npz"),
+    )
     if message is None:
         assert proc.returncode == 0, proc.stderr
     else:
         assert proc.returncode == 2 and message in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
 
 
-@pytest.mark.parametrize("name,field,value,message", [
-    ("nsga3", "n_ref_dirs", 0, "nsga3.n_ref_dirs must be in 2..inf, got 0"),
-    ("moead", "n_neighbors", 0, "moead.n_neighbors must be in 2..inf, got 0"),
-    ("camo", "device", "cuda:0", "this torch build sees no CUDA device"),
-    ("reference", "resolution", -1.0, "reference.resolution must be in 1.0..1000000000000.0, got -1.0"),
-])
+@pytest.mark.parametrize(
+    "name,field,value,message",
+    [
+        ("nsga3", "n_ref_dirs", 0, "nsga3.n_ref_dirs must be in 2..inf, got 0"),
+        ("moead", "n_neighbors", 0, "moead.n_neighbors must be in 2..inf, got 0"),
+        ("camo", "device", "cuda:0", "this torch build sees no CUDA device"),
+        ("reference", "resolution", -1.0, "reference.resolution must be in 1.0..1000000000000.0, got -1.0"),
+    ],
+)
 def test_config_ranges(name, field, value, message):
     if field == "device":
         import torch
@@ -58,8 +77,9 @@ def test_out_folder_truncated_file_and_second_writer(tmp_path):
     insts = momtsp_env.dataset("N20A2", num=2)
 
     def solve(out, n_gen=2):
-        return solve_instances("nsga2", insts, label="N20A2", store=tmp_path / "store", overrides={"n_gen": n_gen},
-                               out=out, progress=False)
+        return solve_instances(
+            "nsga2", insts, label="N20A2", store=tmp_path / "store", overrides={"n_gen": n_gen}, out=out, progress=False
+        )
 
     with pytest.raises(ValueError, match="is a folder"):
         solve(tmp_path)
@@ -79,10 +99,20 @@ def test_out_folder_truncated_file_and_second_writer(tmp_path):
 
 def test_two_solve_processes_on_one_file_never_both_write(tmp_path):
     out = tmp_path / "run.npz"
-    cmds = [["solve", "--method", "nsga2", "--dataset", "N20A2", "--limit", "3", "--set", f"n_gen={g}", "--out", str(out)]
-            for g in (300, 301)]
-    procs = [subprocess.Popen([sys.executable, "-m", "experiments.cli", *c], cwd=ROOT, stdout=subprocess.PIPE,
-                              stderr=subprocess.PIPE, text=True) for c in cmds]
+    cmds = [
+        ["solve", "--method", "nsga2", "--dataset", "N20A2", "--limit", "3", "--set", f"n_gen={g}", "--out", str(out)]
+        for g in (300, 301)
+    ]
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-m", "experiments.cli", *c],
+            cwd=ROOT,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for c in cmds
+    ]
     results = [p.communicate(timeout=300) + (p.returncode,) for p in procs]
     codes = sorted(r[2] for r in results)
     assert codes == [0, 2], results  # one wrote, the other was refused (at once, or after: other settings)
@@ -94,14 +124,48 @@ def test_late_errors_come_before_solving(tmp_path):
     bad = tmp_path / "ref.npz"
     np.savez(bad, other=np.ones(3))
     start = time.perf_counter()
-    proc = _momtsp("solve", "--method", "nsga2", "--dataset", "N20A2", "--limit", "3", "--fronts", str(bad),
-                   "--out", str(tmp_path / "r.npz"))
+    proc = _momtsp(
+        "solve",
+        "--method",
+        "nsga2",
+        "--dataset",
+        "N20A2",
+        "--limit",
+        "3",
+        "--fronts",
+        str(bad),
+        "--out",
+        str(tmp_path / "r.npz"),
+    )
     assert proc.returncode == 2 and "has no 'hv_norm'" in proc.stderr and not (tmp_path / "r.npz").exists()
-    proc = _momtsp("solve", "--method", "nsga2", "--dataset", "N20A2", "--limit", "3", "--ref-point", "-1", "-1",
-                   "--out", str(tmp_path / "r.npz"))
+    proc = _momtsp(
+        "solve",
+        "--method",
+        "nsga2",
+        "--dataset",
+        "N20A2",
+        "--limit",
+        "3",
+        "--ref-point",
+        "-1",
+        "-1",
+        "--out",
+        str(tmp_path / "r.npz"),
+    )
     assert proc.returncode == 2 and "--ref-point must be two positive finite numbers" in proc.stderr
-    proc = _momtsp("solve", "--method", "nsga2", "--dataset", "N20A2", "--limit", "3", "--fronts",
-                   str(tmp_path / "missing.npz"), "--out", str(tmp_path / "r.npz"))
+    proc = _momtsp(
+        "solve",
+        "--method",
+        "nsga2",
+        "--dataset",
+        "N20A2",
+        "--limit",
+        "3",
+        "--fronts",
+        str(tmp_path / "missing.npz"),
+        "--out",
+        str(tmp_path / "r.npz"),
+    )
     assert proc.returncode == 2 and "no --fronts file" in proc.stderr
     assert time.perf_counter() - start < 60
 
@@ -149,9 +213,11 @@ def test_camo_refuses_bad_preferences_and_nan_weights(tmp_path):
 
     model = load_model(DEFAULT_CHECKPOINT)
     inst = [uniform(5, 2, seed=0)]
-    for prefs, message in (([[0.5, np.nan]], "preference row 0: preference must be finite"),
-                           ([[0.5, 0.5], [-1.0, 2.0]], "preference row 1: preference entries must be non-negative"),
-                           ([[0.0, 0.0]], "must not be all zeros")):
+    for prefs, message in (
+        ([[0.5, np.nan]], "preference row 0: preference must be finite"),
+        ([[0.5, 0.5], [-1.0, 2.0]], "preference row 1: preference entries must be non-negative"),
+        ([[0.0, 0.0]], "must not be all zeros"),
+    ):
         with pytest.raises(ValueError, match=message):
             decode_instances(model, inst, np.array(prefs))
     data = read_checkpoint(DEFAULT_CHECKPOINT)
@@ -166,8 +232,17 @@ def test_resume_falls_back_to_the_previous_checkpoint(tmp_path):
     from camo.config import CAMOConfig
     from camo.train import TrainConfig, train
 
-    cfg = TrainConfig(epochs=3, instances_per_epoch=4, batch_size=4, n_min=5, n_max=6, agents_min=1, agents_max=2,
-                      val_instances=0, lr=1e-3)
+    cfg = TrainConfig(
+        epochs=3,
+        instances_per_epoch=4,
+        batch_size=4,
+        n_min=5,
+        n_max=6,
+        agents_min=1,
+        agents_max=2,
+        val_instances=0,
+        lr=1e-3,
+    )
     tiny = CAMOConfig(embed_dim=16, n_heads=2, ff_hidden=32, n_layers=1)
     run = tmp_path / "run"
     train(run, cfg.__class__(**{**cfg.to_dict(), "schedule": (), "epochs": 2}), tiny, progress=False)
@@ -200,9 +275,11 @@ def test_a_save_killed_midway_leaves_no_temporary_file_for_ever(tmp_path):
     from momtsp_env.atomic import atomic_write
 
     target = tmp_path / "last.pt"
-    script = ("import os, sys, time\nfrom momtsp_env.atomic import atomic_write\n"
-              "def write(f):\n    f.write(b'x' * 1000); f.flush(); print('writing', flush=True); time.sleep(60)\n"
-              f"atomic_write({str(target)!r}, write)\n")
+    script = (
+        "import os, sys, time\nfrom momtsp_env.atomic import atomic_write\n"
+        "def write(f):\n    f.write(b'x' * 1000); f.flush(); print('writing', flush=True); time.sleep(60)\n"
+        f"atomic_write({str(target)!r}, write)\n"
+    )
     proc = subprocess.Popen([sys.executable, "-c", script], cwd=ROOT, stdout=subprocess.PIPE, text=True)
     try:
         assert proc.stdout.readline().strip() == "writing"

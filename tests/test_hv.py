@@ -4,7 +4,17 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from pymoo.indicators.hv import HV
 
-from momtsp_env import PAPER_CONFIGS, REFERENCE_POINTS, extended_reference_point, gap, hypervolume, mean_normalized_hv, non_dominated, normalized_hv, pareto_front
+from momtsp_env import (
+    PAPER_CONFIGS,
+    REFERENCE_POINTS,
+    extended_reference_point,
+    gap,
+    hypervolume,
+    mean_normalized_hv,
+    non_dominated,
+    normalized_hv,
+    pareto_front,
+)
 
 
 def brute_nondominated(points):
@@ -102,6 +112,7 @@ def test_the_reference_point_rule():
 def _tie_rules(points, kept, rtol):
     """The filter's definition, checked pair by pair: nothing dominates a kept point, no two kept
     points are tied in every objective, and every other point is dominated by or tied to a kept one."""
+
     def tied(a, b):
         return np.abs(a - b) <= rtol * np.maximum(np.abs(a), np.abs(b))
 

@@ -41,13 +41,16 @@ def test_instance_rejects_bad_distance_matrix():
     assert Instance(coords, 1, dist=good).dist[1, 2] == 3
     with pytest.raises(ValueError, match=r"shape \(3, 3\)"):
         Instance(coords, 1, dist=np.zeros((2, 2)))
-    asym = good.copy(); asym[0, 1] = 5
+    asym = good.copy()
+    asym[0, 1] = 5
     with pytest.raises(ValueError, match="symmetric"):
         Instance(coords, 1, dist=asym)
-    neg = good.copy(); neg[0, 1] = neg[1, 0] = -1
+    neg = good.copy()
+    neg[0, 1] = neg[1, 0] = -1
     with pytest.raises(ValueError, match="non-negative"):
         Instance(coords, 1, dist=neg)
-    diag = good.copy(); diag[2, 2] = 1
+    diag = good.copy()
+    diag[2, 2] = 1
     with pytest.raises(ValueError, match="zero diagonal"):
         Instance(coords, 1, dist=diag)
 

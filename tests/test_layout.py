@@ -18,8 +18,12 @@ def test_no_import_circles():
 
 def test_no_upward_imports():
     rank = {layer: i for i, layer in enumerate(LAYERS)}
-    upward = sorted((a, b) for a, targets in import_graph().items() for b in targets
-                    if rank[b.split(".")[0]] > rank[a.split(".")[0]])
+    upward = sorted(
+        (a, b)
+        for a, targets in import_graph().items()
+        for b in targets
+        if rank[b.split(".")[0]] > rank[a.split(".")[0]]
+    )
     assert upward == []
 
 
@@ -34,8 +38,12 @@ def _experiment_layer(module: str) -> int:
 
 def test_no_upward_imports_inside_experiments():
     graph = import_graph()
-    upward = sorted((a, b) for a, targets in graph.items() for b in targets
-                    if a.startswith("experiments") and b.startswith("experiments") and _experiment_layer(b) > _experiment_layer(a))
+    upward = sorted(
+        (a, b)
+        for a, targets in graph.items()
+        for b in targets
+        if a.startswith("experiments") and b.startswith("experiments") and _experiment_layer(b) > _experiment_layer(a)
+    )
     assert upward == []
     assert "experiments.harness.plan" in graph["experiments.commands.reproduce"]  # the checker sees the subpackages
 

@@ -49,8 +49,13 @@ def check_state(S, problem):
 
 
 @settings(max_examples=150, deadline=None)
-@given(seed=st.integers(0, 10**6), n=st.integers(2, 18), a=st.integers(1, 4), move=st.sampled_from(range(5)),
-       away=st.booleans())
+@given(
+    seed=st.integers(0, 10**6),
+    n=st.integers(2, 18),
+    a=st.integers(1, 4),
+    move=st.sampled_from(range(5)),
+    away=st.booleans(),
+)
 def test_every_delta_equals_recomputation_and_keeps_feasibility(seed, n, a, move, away):
     """Fresh routes from the depot, and (``away``) routes from robots' own start rows with offsets."""
     rng, problem, x, S = random_state(seed, n, a, away)
@@ -67,8 +72,11 @@ def test_every_delta_equals_recomputation_and_keeps_feasibility(seed, n, a, move
     elif move == 1:  # or_opt
         cands = [
             (r, i, k, j, rev)
-            for r in range(a) for k in range(1, 4) for i in range(1, cnt[r] - k + 2)
-            for j in range(0, cnt[r] + 1) if not (i - 1 <= j <= i + k - 1) and cnt[r] - k >= 1
+            for r in range(a)
+            for k in range(1, 4)
+            for i in range(1, cnt[r] - k + 2)
+            for j in range(0, cnt[r] + 1)
+            if not (i - 1 <= j <= i + k - 1) and cnt[r] - k >= 1
             for rev in (False, True)
         ]
         if not cands:
@@ -77,7 +85,14 @@ def test_every_delta_equals_recomputation_and_keeps_feasibility(seed, n, a, move
         expected = {r: ls.delta_or_opt(R, L, dist, r, i, k, j, rev)}
         ls.apply_or_opt(S, dist, r, i, k, j, rev)
     elif move == 2:  # relocate
-        cands = [(r1, i, r2, j) for r1 in nonempty for i in range(1, cnt[r1] + 1) for r2 in range(a) if r2 != r1 for j in range(cnt[r2] + 1)]
+        cands = [
+            (r1, i, r2, j)
+            for r1 in nonempty
+            for i in range(1, cnt[r1] + 1)
+            for r2 in range(a)
+            if r2 != r1
+            for j in range(cnt[r2] + 1)
+        ]
         if not cands:
             return
         r1, i, r2, j = cands[rng.integers(len(cands))]
@@ -85,7 +100,14 @@ def test_every_delta_equals_recomputation_and_keeps_feasibility(seed, n, a, move
         expected = {r1: l1, r2: l2}
         ls.apply_relocate(S, dist, r1, i, r2, j)
     elif move == 3:  # swap
-        cands = [(r1, i, r2, j) for r1 in nonempty for r2 in nonempty if r2 != r1 for i in range(1, cnt[r1] + 1) for j in range(1, cnt[r2] + 1)]
+        cands = [
+            (r1, i, r2, j)
+            for r1 in nonempty
+            for r2 in nonempty
+            if r2 != r1
+            for i in range(1, cnt[r1] + 1)
+            for j in range(1, cnt[r2] + 1)
+        ]
         if not cands:
             return
         r1, i, r2, j = cands[rng.integers(len(cands))]
@@ -93,7 +115,14 @@ def test_every_delta_equals_recomputation_and_keeps_feasibility(seed, n, a, move
         expected = {r1: l1, r2: l2}
         ls.apply_swap(S, dist, r1, i, r2, j)
     else:  # two_opt_star
-        cands = [(r1, i, r2, j) for r1 in range(a) for r2 in range(a) if r2 != r1 for i in range(cnt[r1] + 1) for j in range(cnt[r2] + 1)]
+        cands = [
+            (r1, i, r2, j)
+            for r1 in range(a)
+            for r2 in range(a)
+            if r2 != r1
+            for i in range(cnt[r1] + 1)
+            for j in range(cnt[r2] + 1)
+        ]
         if not cands:
             return
         r1, i, r2, j = cands[rng.integers(len(cands))]
@@ -106,7 +135,13 @@ def test_every_delta_equals_recomputation_and_keeps_feasibility(seed, n, a, move
 
 
 @settings(max_examples=60, deadline=None)
-@given(seed=st.integers(0, 10**6), n=st.integers(1, 30), a=st.integers(1, 5), kind=st.sampled_from([0, 1]), w0=st.floats(0, 1))
+@given(
+    seed=st.integers(0, 10**6),
+    n=st.integers(1, 30),
+    a=st.integers(1, 5),
+    kind=st.sampled_from([0, 1]),
+    w0=st.floats(0, 1),
+)
 def test_local_search_is_feasible_and_never_worse(seed, n, a, kind, w0):
     rng, (inst, *_), x, _ = random_state(seed, n, a)
     w = np.array([w0, 1 - w0])
@@ -125,7 +160,9 @@ def test_local_search_is_feasible_and_never_worse(seed, n, a, kind, w0):
 def test_local_search_improves_a_random_solution_a_lot():
     rng, (inst, *_), x, _ = random_state(3, 60, 3)
     nbr = ls.neighbor_lists(inst.dist, 10)
-    y, steps = ls.local_search(x, inst.dist, nbr, 60, 3, np.array([1.0, 0.0]), np.zeros(2), np.ones(2), 0, 10**6, 0, *ls.fresh_origin(3))
+    y, steps = ls.local_search(
+        x, inst.dist, nbr, 60, 3, np.array([1.0, 0.0]), np.zeros(2), np.ones(2), 0, 10**6, 0, *ls.fresh_origin(3)
+    )
     assert steps > 50
     assert evaluate(inst, decode(y, 60, 3))[0] < 0.5 * evaluate(inst, decode(x, 60, 3))[0]
 
@@ -136,7 +173,9 @@ def test_encoding_roundtrip_objectives_and_canonical_hash(seed, n, a):
     rng, (inst, *_), x, _ = random_state(seed, n, a)
     routes = decode(x, n, a)
     assert len(routes) == a
-    np.testing.assert_allclose(population_objectives(x[None], inst.dist, n, *ls.fresh_origin(a))[0], evaluate(inst, routes), atol=1e-12)
+    np.testing.assert_allclose(
+        population_objectives(x[None], inst.dist, n, *ls.fresh_origin(a))[0], evaluate(inst, routes), atol=1e-12
+    )
     assert decode(encode(routes, n), n, a) == routes
     # the same route set, routes permuted and reversed, hashes the same; a different one does not
     perm = rng.permutation(a)
@@ -189,7 +228,8 @@ def test_a_neighbour_table_made_once_gives_the_same_search_and_a_wrong_one_is_re
     w = np.array([[0.2, 0.8], [0.5, 0.5], [0.9, 0.1]])
     seeds = np.array([0, 1, 2])
     table = neighbor_lists(inst.dist, 6)
-    assert np.array_equal(improve(X, inst.dist, w, seeds=seeds, neighbors=6),
-                          improve(X, inst.dist, w, seeds=seeds, neighbors=table))
+    assert np.array_equal(
+        improve(X, inst.dist, w, seeds=seeds, neighbors=6), improve(X, inst.dist, w, seeds=seeds, neighbors=table)
+    )
     with pytest.raises(ValueError, match=r"\(n\+1, k\) = \(31, k\)"):
         improve(X, inst.dist, w, seeds=seeds, neighbors=table[:-1])

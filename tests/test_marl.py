@@ -39,8 +39,13 @@ def test_mask_in_info_key_names_and_bounds():
     obs, _ = named.reset(seed=0)
     assert set(obs["agent_0"]) == {"observations", "action_mask"}
     with pytest.raises(ValueError, match="bounded=True assumes coordinates in the unit square"):
-        env.reset(options={"instance": momtsp_env.Instance(np.array([[0.0, 0.0], [2.0, 0.0], [0.5, 0.5], [0.1, 0.1],
-                                                                       [0.2, 0.2], [0.3, 0.3]]), 2)})
+        env.reset(
+            options={
+                "instance": momtsp_env.Instance(
+                    np.array([[0.0, 0.0], [2.0, 0.0], [0.5, 0.5], [0.1, 0.1], [0.2, 0.2], [0.3, 0.3]]), 2
+                )
+            }
+        )
     with pytest.raises(ValueError, match="mask_location must be one of"):
         momtsp_env.env(mask_location="both")
 
@@ -51,14 +56,23 @@ def test_split_team_reward_sums_to_the_team_return():
     total = 0.0
     rng = np.random.default_rng(0)
     while env.agents:
-        acts = {a: int(rng.choice(np.flatnonzero(o["action_mask"]))) if o["action_mask"].any() else 0 for a, o in obs.items()}
+        acts = {
+            a: int(rng.choice(np.flatnonzero(o["action_mask"]))) if o["action_mask"].any() else 0
+            for a, o in obs.items()
+        }
         obs, rew, *_ = env.step(acts)
         total += sum(rew.values())
     assert total == pytest.approx(-_g(env.unwrapped), rel=1e-9)
 
 
-SUPERSUIT_WRAPPERS = ["flatten_v0", "dtype_v0", "pad_observations_v0", "frame_stack_v1", "agent_indicator_v0",
-                      "normalize_obs_v0"]
+SUPERSUIT_WRAPPERS = [
+    "flatten_v0",
+    "dtype_v0",
+    "pad_observations_v0",
+    "frame_stack_v1",
+    "agent_indicator_v0",
+    "normalize_obs_v0",
+]
 
 
 @pytest.mark.parametrize("name", SUPERSUIT_WRAPPERS)
@@ -67,7 +81,9 @@ def test_supersuit_wrappers_pass_the_api_test_on_the_info_mask_variant(name):
     wrap = getattr(ss, name)
     # normalize_obs_v0 needs finite bounds; agent_indicator_v0 needs no bounds (it marks an agent with
     # max(high) but bounds the mark by min(high), so non-uniform finite bounds put it out of its space)
-    env = TchebycheffReward(momtsp_env.env(n_nodes=6, n_agents=2, mask_location="info", bounded=name == "normalize_obs_v0"))
+    env = TchebycheffReward(
+        momtsp_env.env(n_nodes=6, n_agents=2, mask_location="info", bounded=name == "normalize_obs_v0")
+    )
     wrapped = wrap(env, np.float32) if name == "dtype_v0" else wrap(env)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -101,8 +117,9 @@ def test_torchrl_rollout_returns_the_scalarised_objectives():
             mask = td[agent, "action_mask"]
             probs = mask.float() / mask.float().sum(-1, keepdim=True).clamp(min=1)
             choice = torch.multinomial(probs.clamp(min=1e-12), 1, generator=gen)[..., 0]
-            td[agent, "action"] = torch.nn.functional.one_hot(choice, mask.shape[-1]) if env.categorical_actions is False \
-                else choice
+            td[agent, "action"] = (
+                torch.nn.functional.one_hot(choice, mask.shape[-1]) if env.categorical_actions is False else choice
+            )
         return td
 
     rollout = env.rollout(200, policy=policy, break_when_any_done=True)
@@ -134,8 +151,9 @@ def test_torchrl_masked_categorical_plays_the_parallel_env_without_glue():
 
     rollout = env.rollout(100, policy=policy, break_when_any_done=True)
     assert bool(rollout["next", "done"][-1]) and base.unwrapped.game.done
-    np.testing.assert_allclose(rollout["next", "agent", "reward"].sum(0).squeeze(-1).numpy(), -_g(base.unwrapped),
-                               rtol=1e-5)
+    np.testing.assert_allclose(
+        rollout["next", "agent", "reward"].sum(0).squeeze(-1).numpy(), -_g(base.unwrapped), rtol=1e-5
+    )
     assert rollout["next", "agent", "info", "finished"][:-1, 0].all()  # finished early, then the no-op
     assert env.rollout(40, break_when_any_done=True).shape[0] >= 1  # the spec's masked random actions
 
@@ -145,13 +163,19 @@ def test_rllib_rollouts_return_the_scalarised_objectives():
     from ray.rllib.env.wrappers.pettingzoo_env import ParallelPettingZooEnv, PettingZooEnv
 
     rng = np.random.default_rng(2)
-    par = ParallelPettingZooEnv(ParallelTchebycheffReward(
-        momtsp_env.parallel_env(n_nodes=8, n_agents=3, observation_key="observations"), split=True))
+    par = ParallelPettingZooEnv(
+        ParallelTchebycheffReward(
+            momtsp_env.parallel_env(n_nodes=8, n_agents=3, observation_key="observations"), split=True
+        )
+    )
     obs, _ = par.reset(seed=5)
     episode = 0.0
     done = False
     while not done:
-        acts = {a: int(rng.choice(np.flatnonzero(o["action_mask"]))) if o["action_mask"].any() else 0 for a, o in obs.items()}
+        acts = {
+            a: int(rng.choice(np.flatnonzero(o["action_mask"]))) if o["action_mask"].any() else 0
+            for a, o in obs.items()
+        }
         obs, rew, term, _, _ = par.step(acts)
         episode += sum(rew.values())  # RLlib's episode return: the sum over agents
         done = term["__all__"]
@@ -161,7 +185,7 @@ def test_rllib_rollouts_return_the_scalarised_objectives():
     totals = {a: 0.0 for a in aec.env.possible_agents}
     done = False
     while not done:
-        (agent, o), = obs.items()
+        ((agent, o),) = obs.items()
         obs, rew, term, _, _ = aec.step({agent: int(rng.choice(np.flatnonzero(o["action_mask"])))})
         for a, r in rew.items():
             totals[a] += r
@@ -182,16 +206,29 @@ def test_rllib_ppo_trains_on_the_readmes_env_with_its_action_masking_module():
     from ray.rllib.examples.rl_modules.classes.action_masking_rlm import ActionMaskingTorchRLModule
     from ray.tune.registry import register_env
 
-    register_env("momtsp_readme", lambda cfg: ParallelPettingZooEnv(ParallelTchebycheffReward(
-        momtsp_env.parallel_env(n_nodes=8, n_agents=2, observation_key="observations"), split=True)))
+    register_env(
+        "momtsp_readme",
+        lambda cfg: ParallelPettingZooEnv(
+            ParallelTchebycheffReward(
+                momtsp_env.parallel_env(n_nodes=8, n_agents=2, observation_key="observations"), split=True
+            )
+        ),
+    )
     ray.init(num_cpus=1, include_dashboard=False, log_to_driver=False, _node_ip_address="127.0.0.1")
     try:
-        config = (PPOConfig().environment("momtsp_readme").env_runners(num_env_runners=0, num_envs_per_env_runner=2)
-                  .training(train_batch_size_per_learner=128, minibatch_size=64, num_epochs=1)
-                  .multi_agent(policies={"shared"}, policy_mapping_fn=lambda agent, *args, **kwargs: "shared")
-                  .rl_module(rl_module_spec=RLModuleSpec(module_class=ActionMaskingTorchRLModule,
-                                                         model_config={"head_fcnet_hiddens": [32]}))
-                  .debugging(seed=0))
+        config = (
+            PPOConfig()
+            .environment("momtsp_readme")
+            .env_runners(num_env_runners=0, num_envs_per_env_runner=2)
+            .training(train_batch_size_per_learner=128, minibatch_size=64, num_epochs=1)
+            .multi_agent(policies={"shared"}, policy_mapping_fn=lambda agent, *args, **kwargs: "shared")
+            .rl_module(
+                rl_module_spec=RLModuleSpec(
+                    module_class=ActionMaskingTorchRLModule, model_config={"head_fcnet_hiddens": [32]}
+                )
+            )
+            .debugging(seed=0)
+        )
         algo = config.build_algo()
         result = algo.train()["env_runners"]
         algo.stop()

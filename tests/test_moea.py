@@ -11,7 +11,12 @@ from solvers import available_solvers, get_solver, solver_config
 from solvers.stop import NO_GENERATION_CAP
 
 MOEAS = ["nsga2", "nsga3", "moead", "mogls"]
-BUDGET = {"nsga2": {"n_gen": 25}, "nsga3": {"n_gen": 25}, "moead": {"n_gen": 6}, "mogls": {"n_iter": 300, "pop_size": 30}}
+BUDGET = {
+    "nsga2": {"n_gen": 25},
+    "nsga3": {"n_gen": 25},
+    "moead": {"n_gen": 6},
+    "mogls": {"n_iter": 300, "pop_size": 30},
+}
 
 
 @pytest.fixture(scope="module")
@@ -53,7 +58,8 @@ def test_time_limit_is_honoured_within_one_generation(name, engine):
     get_solver(name, progress=False, **dict(options, time_limit=0.05)).solve(inst, seed=0)  # JIT warm-up
     stamps = []
     result = get_solver(name, progress=False, **options).solve(
-        inst, seed=0, callback=lambda gen, F: stamps.append(time.perf_counter()))
+        inst, seed=0, callback=lambda gen, F: stamps.append(time.perf_counter())
+    )
     generation = max(np.diff(stamps)) if len(stamps) > 1 else 0.0
     assert 1 <= result.info["generations"] < 10**6
     assert 0.4 <= result.info["seconds"] <= 0.4 + generation + 0.05  # replay and filtering after the limit excluded
@@ -137,17 +143,28 @@ def test_one_stopping_object_for_every_config_and_loop():
 
     assert stop_of(solver_config("nsga2", n_gen=7, time_limit=2.0, budget="paper")) == Stop(7, 2.0)
     assert stop_of(solver_config("nsga2", n_gen=7, time_limit=2.0)) == Stop(None, 2.0)  # the default: the limit alone
-    assert stop_of(solver_config("mogls", n_iter=9)) == Stop(9, None) == stop_of(solver_config("mogls", n_iter=9, budget="paper"))
+    assert (
+        stop_of(solver_config("mogls", n_iter=9))
+        == Stop(9, None)
+        == stop_of(solver_config("mogls", n_iter=9, budget="paper"))
+    )
     assert stop_of(solver_config("reference", time_limit=3.0)) == Stop(None, 3.0)
-    assert with_stop(solver_config("mogls"), Stop(2)).n_iter == 2 and with_stop(solver_config("nsga3"), Stop(3, 1.0)).n_gen == 3
+    assert (
+        with_stop(solver_config("mogls"), Stop(2)).n_iter == 2
+        and with_stop(solver_config("nsga3"), Stop(3, 1.0)).n_gen == 3
+    )
     for stop in (Stop(3, 1.0), Stop(None, 1.0), Stop(5)):  # a Stop set is the Stop read back, whatever the budget
-        assert stop_of(with_stop(solver_config("nsga2"), stop)) == Stop(stop.generations or NO_GENERATION_CAP,
-                                                                       stop.seconds)
+        assert stop_of(with_stop(solver_config("nsga2"), stop)) == Stop(
+            stop.generations or NO_GENERATION_CAP, stop.seconds
+        )
     with pytest.raises(ValueError, match="has no generations field to take 5"):
         with_stop(solver_config("reference"), Stop(5))
-    for bad, message in (({"generations": 0}, "generations must be an int >= 1 or None, got 0"),
-                         ({"generations": 2.0}, "got 2.0"), ({"seconds": -1.0}, "seconds must be a positive finite"),
-                         ({"seconds": float("inf")}, "got inf")):
+    for bad, message in (
+        ({"generations": 0}, "generations must be an int >= 1 or None, got 0"),
+        ({"generations": 2.0}, "got 2.0"),
+        ({"seconds": -1.0}, "seconds must be a positive finite"),
+        ({"seconds": float("inf")}, "got inf"),
+    ):
         with pytest.raises(ValueError, match=message):
             Stop(**bad)
 
@@ -220,8 +237,9 @@ def test_a_scaled_solve_is_keyed_as_the_paper_budget_that_computes_the_same():
     small, big = [uniform(50, 3, seed=s) for s in (0, 1)], [uniform(1000, 20, seed=0)]
     assert shard(small) == shard(small, budget="paper")
     assert shard(big) == shard(big, budget="paper", ls_steps=300) != shard(big, budget="paper")
-    assert shard(big, time_limit=60.0) == shard(big, budget="paper", ls_steps=300, n_gen=NO_GENERATION_CAP,
-                                                time_limit=60.0)
+    assert shard(big, time_limit=60.0) == shard(
+        big, budget="paper", ls_steps=300, n_gen=NO_GENERATION_CAP, time_limit=60.0
+    )
     assert shard(small, time_limit=2.0) == shard(small, budget="paper", n_gen=NO_GENERATION_CAP, time_limit=2.0)
     mixed = small + big
     assert shard(mixed)[0] not in (shard(mixed, budget="paper")[0], shard(mixed, budget="paper", ls_steps=300)[0])
@@ -235,7 +253,12 @@ def test_a_scaled_budget_deepens_the_local_search_with_n_and_gives_a_time_limit_
 
     scaled = solver_config("nsga2", n_gen=40)
     assert solver_config("nsga2").budget == "scaled" and solver_config("mogls").budget == "scaled"  # the defaults
-    assert stop_of(scaled) == Stop(40, None) and [ls_depth(scaled, n) for n in (20, 100, 150, 1000)] == [30, 30, 45, 300]
+    assert stop_of(scaled) == Stop(40, None) and [ls_depth(scaled, n) for n in (20, 100, 150, 1000)] == [
+        30,
+        30,
+        45,
+        300,
+    ]
     assert ls_depth(solver_config("nsga2", budget="paper"), 1000) == 30
     assert stop_of(solver_config("nsga2", time_limit=5.0)) == Stop(None, 5.0)  # the limit alone
     assert stop_of(solver_config("nsga2", n_gen=40, time_limit=5.0, budget="paper")) == Stop(40, 5.0)  # the count caps
@@ -246,11 +269,17 @@ def test_a_scaled_budget_deepens_the_local_search_with_n_and_gives_a_time_limit_
         solver_config("nsga2", budget="huge")
     paper = asdict_config(solver_config("nsga2", budget="paper"))  # the paper's budget keeps the keys cached before it
     assert config_fingerprint("nsga2", paper, None) == config_fingerprint(
-        "nsga2", {k: v for k, v in paper.items() if k != "budget"}, None)
+        "nsga2", {k: v for k, v in paper.items() if k != "budget"}, None
+    )
     depths = []
     real = MTSPProblem.local_search
-    monkeypatch.setattr(MTSPProblem, "local_search", lambda self, X, W, ideal, scale, kind, max_steps, *a:
-                        depths.append(max_steps) or real(self, X, W, ideal, scale, kind, max_steps, *a))
+    monkeypatch.setattr(
+        MTSPProblem,
+        "local_search",
+        lambda self, X, W, ideal, scale, kind, max_steps, *a: (
+            depths.append(max_steps) or real(self, X, W, ideal, scale, kind, max_steps, *a)
+        ),
+    )
     inst = uniform(200, 4, seed=3)
     for method, field in (("nsga2", "n_gen"), ("mogls", "n_iter")):
         depths.clear()

@@ -14,8 +14,10 @@ from momtsp_env import Instance, ParallelTchebycheffReward, check_routes, evalua
 
 def play_random(env, rng, instance=None, preference=None):
     """Random legal joint actions until the end; returns per-agent reward sums and the infos seen."""
-    obs, infos = env.reset(seed=int(rng.integers(1 << 30)), options={"instance": instance, "preference": preference}
-                           if instance is not None else None)
+    obs, infos = env.reset(
+        seed=int(rng.integers(1 << 30)),
+        options={"instance": instance, "preference": preference} if instance is not None else None,
+    )
     sums = {a: np.zeros(2, dtype=np.float32) for a in env.possible_agents}
     steps = 0
     while env.agents:
@@ -41,7 +43,9 @@ def test_pettingzoo_parallel_api_on_scalarised_env():
 @pytest.mark.parametrize("rule", ["nearest", "lowest_index"])
 def test_pettingzoo_parallel_seed_test(rule):
     # the seed test samples actions without masks: illegal ones make the agent stay
-    parallel_seed_test(lambda: parallel_env(n_nodes=10, n_agents=3, conflict_rule=rule, illegal_action="stay"), num_cycles=50)
+    parallel_seed_test(
+        lambda: parallel_env(n_nodes=10, n_agents=3, conflict_rule=rule, illegal_action="stay"), num_cycles=50
+    )
 
 
 def test_momaland_has_no_parallel_api_test():
@@ -51,8 +55,12 @@ def test_momaland_has_no_parallel_api_test():
 
 
 @settings(max_examples=60, deadline=None)
-@given(n=st.integers(1, 30), a=st.integers(1, 6), seed=st.integers(0, 10_000),
-       rule=st.sampled_from(["nearest", "lowest_index"]))
+@given(
+    n=st.integers(1, 30),
+    a=st.integers(1, 6),
+    seed=st.integers(0, 10_000),
+    rule=st.sampled_from(["nearest", "lowest_index"]),
+)
 def test_random_play_is_feasible_and_rewards_sum_to_the_objectives(n, a, seed, rule):
     rng = np.random.default_rng(seed)
     env = parallel_env(n_nodes=n, n_agents=a, conflict_rule=rule)

@@ -1,6 +1,5 @@
 """MO-PARCO: parallel decoding, PARCO's conflict handler, the parallel-env policy, training and checkpoints."""
 
-
 import numpy as np
 import pytest
 import torch
@@ -49,9 +48,13 @@ def test_conflict_handler_equals_the_env_rule():
             choice[agent] = rng.choice(legal)
         priority = np.round(rng.random(a), 1)  # ties happen
         expected = game.resolve({int(i): int(choice[i]) for i in np.flatnonzero(live)}, "priority", priority)
-        got = resolve_conflicts(torch.as_tensor(choice)[None, None], torch.as_tensor(priority)[None, None],
-                                torch.as_tensor(live)[None, None], torch.tensor([[game.active]]),
-                                torch.tensor([[game.remaining]]))[0, 0]
+        got = resolve_conflicts(
+            torch.as_tensor(choice)[None, None],
+            torch.as_tensor(priority)[None, None],
+            torch.as_tensor(live)[None, None],
+            torch.tensor([[game.active]]),
+            torch.tensor([[game.remaining]]),
+        )[0, 0]
         assert set(np.flatnonzero(got.numpy()).tolist()) == set(expected), (choice, priority, live)
 
 
@@ -68,7 +71,9 @@ def test_parallel_state_follows_the_parallel_env_rules():
             live = ~game.finished
             mask = state.joint_mask()[0, 0].numpy()
             np.testing.assert_array_equal(mask[live], game.masks()[live].astype(bool))
-            assert np.array_equal(state.live()[0, 0].numpy(), live) and mask[~live, 0].all() and not mask[~live, 1:].any()
+            assert (
+                np.array_equal(state.live()[0, 0].numpy(), live) and mask[~live, 0].all() and not mask[~live, 1:].any()
+            )
             choice = np.array([rng.choice(np.flatnonzero(mask[i])) for i in range(a)])
             priority = np.round(rng.random(a), 1)
             moves = game.resolve({int(i): int(choice[i]) for i in np.flatnonzero(live)}, "priority", priority)
@@ -115,8 +120,19 @@ def test_log_prob_has_gradients_for_every_parameter():
 
 
 def test_mo_parco_trains_resumes_and_loads_through_camos_loop(tmp_path):
-    cfg = TrainConfig(epochs=2, instances_per_epoch=8, batch_size=4, n_min=5, n_max=7, agents_min=1, agents_max=3,
-                      val_instances=1, val_preferences=3, val_starts=2, lr=1e-3)
+    cfg = TrainConfig(
+        epochs=2,
+        instances_per_epoch=8,
+        batch_size=4,
+        n_min=5,
+        n_max=7,
+        agents_min=1,
+        agents_max=3,
+        val_instances=1,
+        val_preferences=3,
+        val_starts=2,
+        lr=1e-3,
+    )
     a, b = train_whole_and_in_cuts(tmp_path, cfg, TINY)
     full = tmp_path / "full" / "last.pt"
     assert a["policy"] == "mo-parco" and all(torch.equal(t, b["model"][k]) for k, t in a["model"].items())
@@ -156,9 +172,25 @@ def test_train_cli_takes_the_policy_of_init_from(tmp_path, capsys):
 
     torch.manual_seed(0)
     source = tmp_path / "parco.pt"
-    save_checkpoint(source, {"policy": "mo-parco", "model_config": TINY.to_dict(), "model": MOPARCOModel(TINY).state_dict()})
-    common = ["--epochs", "1", "--instances-per-epoch", "4", "--batch-size", "4", "--n-min", "5", "--n-max", "5",
-              "--val-instances", "0", "--init-from", str(source)]
+    save_checkpoint(
+        source, {"policy": "mo-parco", "model_config": TINY.to_dict(), "model": MOPARCOModel(TINY).state_dict()}
+    )
+    common = [
+        "--epochs",
+        "1",
+        "--instances-per-epoch",
+        "4",
+        "--batch-size",
+        "4",
+        "--n-min",
+        "5",
+        "--n-max",
+        "5",
+        "--val-instances",
+        "0",
+        "--init-from",
+        str(source),
+    ]
     assert main(["train", "--out", str(tmp_path / "run"), *common]) == 0
     assert load_model(tmp_path / "run" / "last.pt").cfg == TINY
     with pytest.raises(SystemExit):

@@ -35,7 +35,9 @@ def test_split_is_optimal():
 def test_reference_front_close_to_exact():
     pytest.importorskip("pyvrp")
     inst = uniform(10, 2, seed=2)
-    result = get_solver("reference", time_per_solve=0.2, n_eps=10, bisection_steps=4, progress=False).solve(inst, seed=0)
+    result = get_solver("reference", time_per_solve=0.2, n_eps=10, bisection_steps=4, progress=False).solve(
+        inst, seed=0
+    )
     for routes, point in zip(result.routes, result.points):
         assert np.array_equal(replay(inst, routes), point)
     assert np.all(np.diff(result.points[:, 0]) > 0) and np.all(np.diff(result.points[:, 1]) < 0)
@@ -80,12 +82,25 @@ def test_the_time_limit_holds_at_any_scale_of_coordinates():
     from solvers.encoding import encode
 
     inst = Instance(np.random.default_rng(1).random((9, 2)) * 1e9, 2)
-    solver = get_solver("reference", n_eps=3, time_per_solve=0.2, bisection_steps=2, n_polish=10, time_limit=3,
-                        progress=False)
+    solver = get_solver(
+        "reference", n_eps=3, time_per_solve=0.2, bisection_steps=2, n_polish=10, time_limit=3, progress=False
+    )
     solver.prepare()
     result = solver.solve(inst, seed=0)
     assert result.info["seconds"] <= 1.1 * 3 + 0.2
     x = encode([[1, 2, 3, 4], [5, 6, 7, 8]], 8)
-    _, moves = local_search(x, inst.dist, neighbor_lists(inst.dist, 8), 8, 2, np.array([0.01, 0.99]), np.zeros(2),
-                            np.ones(2), WEIGHTED_SUM, 10**6, 0, *fresh_origin(2))
+    _, moves = local_search(
+        x,
+        inst.dist,
+        neighbor_lists(inst.dist, 8),
+        8,
+        2,
+        np.array([0.01, 0.99]),
+        np.zeros(2),
+        np.ones(2),
+        WEIGHTED_SUM,
+        10**6,
+        0,
+        *fresh_origin(2),
+    )
     assert moves < 100  # a local optimum of 8 targets, not rounding noise

@@ -19,8 +19,26 @@ def plan(tmp_path_factory):
     root = tmp_path_factory.mktemp("replan")
     site = root / "site.csv"
     site.write_text(SITE)
-    assert main(["solve", "--method", "exact", "--instance", str(site), "--agents", "2", "--export", str(root / "plan"),
-                 "--preference", "0.5,0.5", "--out", str(root / "run.npz")]) == 0
+    assert (
+        main(
+            [
+                "solve",
+                "--method",
+                "exact",
+                "--instance",
+                str(site),
+                "--agents",
+                "2",
+                "--export",
+                str(root / "plan"),
+                "--preference",
+                "0.5,0.5",
+                "--out",
+                str(root / "run.npz"),
+            ]
+        )
+        == 0
+    )
     return root, site
 
 
@@ -31,14 +49,35 @@ def _events(root, doc, name="events.json"):
 
 
 def _replan(root, site, events, *extra, plan="plan/pick.json"):
-    return main(["replan", "--instance", str(site), "--agents", "2", "--plan", str(root / plan), "--events", str(events),
-                 "--method", "exact", *extra])
+    return main(
+        [
+            "replan",
+            "--instance",
+            str(site),
+            "--agents",
+            "2",
+            "--plan",
+            str(root / plan),
+            "--events",
+            str(events),
+            "--method",
+            "exact",
+            *extra,
+        ]
+    )
 
 
 def test_replan_after_a_failure_and_new_targets(plan, capsys):
     root, site = plan
-    events = _events(root, {"events": [{"fraction": 0.4, "fail": 0},
-                                       {"fraction": 0.5, "add": [{"id": "N1", "x": 25, "y": 25}, {"id": "N2", "x": 2, "y": 30}]}]})
+    events = _events(
+        root,
+        {
+            "events": [
+                {"fraction": 0.4, "fail": 0},
+                {"fraction": 0.5, "add": [{"id": "N1", "x": 25, "y": 25}, {"id": "N2", "x": 2, "y": 30}]},
+            ]
+        },
+    )
     assert _replan(root, site, events, "--export", str(root / "new"), "--preference", "0.5,0.5") == 0
     out = capsys.readouterr().out
     assert "robot 0: FAILED" in out and "targets left" in out and "added: N1, N2" in out
@@ -46,11 +85,11 @@ def test_replan_after_a_failure_and_new_targets(plan, capsys):
     old = json.loads((root / "plan" / "pick.json").read_text())
     for solution in doc["solutions"]:
         robot0 = solution["agents"][0]  # failed: its stops end where it stopped, it never drives home
-        assert robot0["failed"] and robot0["stops"] == old["agents"][0]["stops"][:1 + robot0["executed"]]
+        assert robot0["failed"] and robot0["stops"] == old["agents"][0]["stops"][: 1 + robot0["executed"]]
         # the executed stops are the old plan's first ones
         for agent, before in zip(solution["agents"], old["agents"]):
-            done = agent["stops"][1:1 + agent["executed"]]
-            assert done == before["stops"][1:1 + agent["executed"]]
+            done = agent["stops"][1 : 1 + agent["executed"]]
+            assert done == before["stops"][1 : 1 + agent["executed"]]
         visited = [s for a in solution["agents"] for s in a["stops"] if s != "dock"]
         assert sorted(visited) == sorted(["T1", "T2", "T3", "T4", "T5", "T6", "T7", "N1", "N2"])
         # f2 is the largest robot length, f1 their sum (file units)
@@ -59,25 +98,47 @@ def test_replan_after_a_failure_and_new_targets(plan, capsys):
     assert (root / "new" / "pick.json").is_file() and (root / "new" / "front.png").stat().st_size > 1000
 
 
-@pytest.mark.parametrize("doc, message", [
-    ({"events": [{"time": 1.0, "fail": 5}]}, "event 0: robot 5 is unknown; robots are 0..1"),
-    ({"events": [{"time": 1.0, "fail": 1}, {"time": 2.0, "fail": 1}]},
-     "event 1: robot 1 fails twice \\(first at time 1 in file units\\)"),
-    ({"events": [{"fraction": 1.5, "fail": 0}]}, "event 0 at time .* in file units is after the plan has ended"),
-    ('{"events": [{"time": 1.0, "add": [{"id": "N1", "x": NaN, "y": 3}]}]}', "event 0, target 'N1': \"x\" must be finite, got nan"),
-    ({"events": [{"time": 1.0, "add": [{"id": None, "x": 1, "y": 3}]}]}, "target 0: an id must be a non-empty string or a whole number, got None"),
-    ({"events": [{"time": 1.0, "add": [{"id": {"a": 1}, "x": 1, "y": 3}]}]}, "an id must be a non-empty string or a whole number, got \\{'a': 1\\}"),
-    ({"events": [{"time": 1.0, "add": [{"id": " ", "x": 1, "y": 3}]}]}, "target 0: an id must not be empty"),
-    ('{"events": [{"time": 1%s, "fail": 0}]}' % ("0" * 400), "\"time\" must be finite, got an integer of 401 digits"),
-    ('{"events": [{"time": 1.0, "add": [{"id": "N9", "x": 1%s, "y": 3}]}]}' % ("0" * 400), "\"x\" must be finite, got an integer of 401 digits"),
-    ({"events": [{"time": 1.0, "add": [{"id": "T3", "x": 1, "y": 3}]}]}, "new target 0: the id 'T3' is already used"),
-    ({"events": [{"time": 1.0, "add": [{"id": "N1", "x": 1, "y": 3}, {"id": "N1", "x": 2, "y": 3}]}]},
-     "new target 1: the id 'N1' is already used"),
-    ({"events": [{"time": 1.0}]}, "give exactly one of \"fail\" \\(a robot index\\) and \"add\""),
-    ({"events": [{"fail": 0}]}, "give exactly one of \"time\" \\(file units\\) and \"fraction\""),
-    ({"events": []}, "with at least one event"),
-    ("{not json", "is not valid JSON"),
-])
+@pytest.mark.parametrize(
+    "doc, message",
+    [
+        ({"events": [{"time": 1.0, "fail": 5}]}, "event 0: robot 5 is unknown; robots are 0..1"),
+        (
+            {"events": [{"time": 1.0, "fail": 1}, {"time": 2.0, "fail": 1}]},
+            "event 1: robot 1 fails twice \\(first at time 1 in file units\\)",
+        ),
+        ({"events": [{"fraction": 1.5, "fail": 0}]}, "event 0 at time .* in file units is after the plan has ended"),
+        (
+            '{"events": [{"time": 1.0, "add": [{"id": "N1", "x": NaN, "y": 3}]}]}',
+            "event 0, target 'N1': \"x\" must be finite, got nan",
+        ),
+        (
+            {"events": [{"time": 1.0, "add": [{"id": None, "x": 1, "y": 3}]}]},
+            "target 0: an id must be a non-empty string or a whole number, got None",
+        ),
+        (
+            {"events": [{"time": 1.0, "add": [{"id": {"a": 1}, "x": 1, "y": 3}]}]},
+            "an id must be a non-empty string or a whole number, got \\{'a': 1\\}",
+        ),
+        ({"events": [{"time": 1.0, "add": [{"id": " ", "x": 1, "y": 3}]}]}, "target 0: an id must not be empty"),
+        ('{"events": [{"time": 1%s, "fail": 0}]}' % ("0" * 400), '"time" must be finite, got an integer of 401 digits'),
+        (
+            '{"events": [{"time": 1.0, "add": [{"id": "N9", "x": 1%s, "y": 3}]}]}' % ("0" * 400),
+            '"x" must be finite, got an integer of 401 digits',
+        ),
+        (
+            {"events": [{"time": 1.0, "add": [{"id": "T3", "x": 1, "y": 3}]}]},
+            "new target 0: the id 'T3' is already used",
+        ),
+        (
+            {"events": [{"time": 1.0, "add": [{"id": "N1", "x": 1, "y": 3}, {"id": "N1", "x": 2, "y": 3}]}]},
+            "new target 1: the id 'N1' is already used",
+        ),
+        ({"events": [{"time": 1.0}]}, 'give exactly one of "fail" \\(a robot index\\) and "add"'),
+        ({"events": [{"fail": 0}]}, 'give exactly one of "time" \\(file units\\) and "fraction"'),
+        ({"events": []}, "with at least one event"),
+        ("{not json", "is not valid JSON"),
+    ],
+)
 def test_bad_events_are_refused_before_solving(plan, capsys, doc, message):
     root, site = plan
     with pytest.raises(SystemExit) as stop:
@@ -114,8 +175,22 @@ def test_a_plan_that_does_not_match_the_site(plan, capsys):
 
 
 def _solve_export(root, site, folder, *extra):
-    return main(["solve", "--method", "exact", "--instance", str(site), "--agents", "2", "--export", str(folder),
-                 "--out", str(root / "run.npz"), *extra])
+    return main(
+        [
+            "solve",
+            "--method",
+            "exact",
+            "--instance",
+            str(site),
+            "--agents",
+            "2",
+            "--export",
+            str(folder),
+            "--out",
+            str(root / "run.npz"),
+            *extra,
+        ]
+    )
 
 
 def test_an_export_killed_midway_is_refused_and_the_next_one_is_whole(plan, monkeypatch, capsys):
@@ -168,18 +243,31 @@ def test_an_export_into_a_folder_of_the_users_files_needs_force(plan, capsys):
     assert "holds files no momtsp export wrote there (front.csv, notes.txt)" in err and "--force" in err
     assert (folder / "front.csv").read_text() == "my own numbers\n"
     assert _solve_export(root, site, folder, "--force") == 0
-    assert (folder / "front.csv").read_text() != "my own numbers\n" and (folder / "notes.txt").read_text() == "keep me\n"
+    assert (folder / "front.csv").read_text() != "my own numbers\n" and (
+        folder / "notes.txt"
+    ).read_text() == "keep me\n"
     with pytest.raises(SystemExit):  # the export's own files are ours now; the notes are still the user's
         _solve_export(root, site, folder)
     assert "(notes.txt)" in capsys.readouterr().err
 
 
-@pytest.mark.skipif(not __import__("os").path.isdir("/sys/kernel"), reason="needs Linux's /sys (not writable, even by root)")
-@pytest.mark.parametrize("argv, flag", [
-    (["solve", "--method", "exact", "--dataset", "N20A2", "--limit", "1", "--out", "/sys/kernel/momtsp/run.npz"], "--out"),
-    (["solve", "--method", "exact", "--dataset", "N20A2", "--limit", "1", "--store", "/sys/kernel/momtsp"], "--store"),
-    (["train", "--out", "/sys/kernel/momtsp", "--epochs", "1"], "--out"),
-])
+@pytest.mark.skipif(
+    not __import__("os").path.isdir("/sys/kernel"), reason="needs Linux's /sys (not writable, even by root)"
+)
+@pytest.mark.parametrize(
+    "argv, flag",
+    [
+        (
+            ["solve", "--method", "exact", "--dataset", "N20A2", "--limit", "1", "--out", "/sys/kernel/momtsp/run.npz"],
+            "--out",
+        ),
+        (
+            ["solve", "--method", "exact", "--dataset", "N20A2", "--limit", "1", "--store", "/sys/kernel/momtsp"],
+            "--store",
+        ),
+        (["train", "--out", "/sys/kernel/momtsp", "--epochs", "1"], "--out"),
+    ],
+)
 def test_an_unwritable_output_is_refused_before_the_work(tmp_path, capsys, argv, flag):
     if "--out" not in argv:
         argv = argv + ["--out", str(tmp_path / "run.npz")]
@@ -189,7 +277,9 @@ def test_an_unwritable_output_is_refused_before_the_work(tmp_path, capsys, argv,
     assert re.search(rf"{flag} /sys/kernel/momtsp\S*: cannot write in /sys/kernel", capsys.readouterr().err)
 
 
-@pytest.mark.skipif(not __import__("os").path.isdir("/sys/kernel"), reason="needs Linux's /sys (not writable, even by root)")
+@pytest.mark.skipif(
+    not __import__("os").path.isdir("/sys/kernel"), reason="needs Linux's /sys (not writable, even by root)"
+)
 def test_an_unwritable_export_is_refused_before_solving(plan, capsys):
     root, site = plan
     with pytest.raises(SystemExit):
@@ -207,11 +297,26 @@ def test_a_plan_of_another_site_with_the_same_ids_is_refused(plan, capsys):
     other.write_text(SITE.replace("T7,30,10", "T7,35,18").replace("T2,20,5", "T2,24,3"))  # same ids, other places
     events = _events(root, {"events": [{"fraction": 0.4, "fail": 0}]}, "other_events.json")
     with pytest.raises(SystemExit) as stop:
-        main(["replan", "--instance", str(other), "--agents", "2", "--plan", str(root / "plan" / "pick.json"),
-              "--events", str(events), "--method", "exact"])
+        main(
+            [
+                "replan",
+                "--instance",
+                str(other),
+                "--agents",
+                "2",
+                "--plan",
+                str(root / "plan" / "pick.json"),
+                "--events",
+                str(events),
+                "--method",
+                "exact",
+            ]
+        )
     assert stop.value.code == 2
-    assert re.search(r"pick\.json, agent \d: its length .* is not its stops' length on the site .*other_site\.csv",
-                     capsys.readouterr().err)
+    assert re.search(
+        r"pick\.json, agent \d: its length .* is not its stops' length on the site .*other_site\.csv",
+        capsys.readouterr().err,
+    )
 
 
 def test_a_replan_can_be_replanned_from_its_files_alone(tmp_path, capsys):
@@ -220,22 +325,44 @@ def test_a_replan_can_be_replanned_from_its_files_alone(tmp_path, capsys):
     site = tmp_path / "site.csv"
     site.write_text(SITE)
     run = ["--agents", "3", "--method", "exact", "--preference", "0.5,0.5"]
-    assert main(["solve", "--instance", str(site), *run, "--export", str(tmp_path / "p0"), "--out", str(tmp_path / "r.npz")]) == 0
-    steps = [{"events": [{"fraction": 0.3, "fail": 0}]},
-             {"events": [{"offset": 1.0, "add": [{"id": "N1", "x": 25, "y": 25}]}]},
-             {"events": [{"offset": 2.0, "fail": 2}]}]
+    assert (
+        main(
+            ["solve", "--instance", str(site), *run, "--export", str(tmp_path / "p0"), "--out", str(tmp_path / "r.npz")]
+        )
+        == 0
+    )
+    steps = [
+        {"events": [{"fraction": 0.3, "fail": 0}]},
+        {"events": [{"offset": 1.0, "add": [{"id": "N1", "x": 25, "y": 25}]}]},
+        {"events": [{"offset": 2.0, "fail": 2}]},
+    ]
     for i, doc in enumerate(steps, start=1):
         before = json.loads((tmp_path / f"p{i - 1}" / "pick.json").read_text())
         if "offset" in doc["events"][0]:  # after the previous re-plan, on the same clock
             event = doc["events"][0]
             event["time"] = before["situation"]["time"] + event.pop("offset")
         events = _events(tmp_path, doc, f"events{i}.json")
-        assert main(["replan", "--instance", str(site), "--plan", str(tmp_path / f"p{i - 1}" / "pick.json"),
-                     "--events", str(events), *run, "--export", str(tmp_path / f"p{i}")]) == 0, capsys.readouterr().err
+        assert (
+            main(
+                [
+                    "replan",
+                    "--instance",
+                    str(site),
+                    "--plan",
+                    str(tmp_path / f"p{i - 1}" / "pick.json"),
+                    "--events",
+                    str(events),
+                    *run,
+                    "--export",
+                    str(tmp_path / f"p{i}"),
+                ]
+            )
+            == 0
+        ), capsys.readouterr().err
         after = json.loads((tmp_path / f"p{i}" / "pick.json").read_text())
         for old, new in zip(before["agents"], after["agents"]):
-            done = old["stops"][1:1 + old.get("executed", 0)]
-            assert new["stops"][1:1 + len(done)] == done  # what was driven stays driven
+            done = old["stops"][1 : 1 + old.get("executed", 0)]
+            assert new["stops"][1 : 1 + len(done)] == done  # what was driven stays driven
     final = after
     assert [a["failed"] for a in final["agents"]] == [True, False, True]
     stops = [s for a in final["agents"] for s in a["stops"] if s != "dock"]

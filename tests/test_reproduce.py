@@ -27,7 +27,19 @@ QUICK = ["--limit", "4", "--methods", "NSGA-II", "MOGLS", "--set", "n_gen=120", 
 
 
 def _cli(out: Path, *extra: str) -> list[str]:
-    return [sys.executable, "-m", "experiments.cli", "reproduce", "table1", "--out", str(out), "--workers", "1", *QUICK, *extra]
+    return [
+        sys.executable,
+        "-m",
+        "experiments.cli",
+        "reproduce",
+        "table1",
+        "--out",
+        str(out),
+        "--workers",
+        "1",
+        *QUICK,
+        *extra,
+    ]
 
 
 def _hv_columns(path: Path) -> list[tuple]:
@@ -65,7 +77,11 @@ def test_plan_marks_what_cannot_run_and_estimates(tmp_path):
     ablation = build_plan(get_artefact("ablation"), out=tmp_path)
     for cell in ablation.cells:
         if cell.status:
-            assert "missing camo/checkpoints/variants/" in cell.status and "momtsp train" in cell.status or "README" in cell.status
+            assert (
+                "missing camo/checkpoints/variants/" in cell.status
+                and "momtsp train" in cell.status
+                or "README" in cell.status
+            )
 
 
 def test_estimate_of_a_time_limited_run_is_capped_by_its_limit(tmp_path):
@@ -73,13 +89,26 @@ def test_estimate_of_a_time_limited_run_is_capped_by_its_limit(tmp_path):
     one whose warm start takes longer than the limit at about the warm start's time."""
     from experiments.harness.spec import Artefact, Method
 
-    plan = build_plan(get_artefact("table1"), out=tmp_path, limit=1, methods=["NSGA-II"], set_names=["N20A2"],
-                      overrides=["n_gen=400"])
+    plan = build_plan(
+        get_artefact("table1"), out=tmp_path, limit=1, methods=["NSGA-II"], set_names=["N20A2"], overrides=["n_gen=400"]
+    )
     solve_plan(plan, LocalBackend(1), progress=False)
-    full = todo(build_plan(get_artefact("table1"), out=tmp_path, limit=2, methods=["NSGA-II"], set_names=["N20A2"],
-                           overrides=["n_gen=400"]))[0][1]
-    limited = Artefact("x", "x", ("N20A2",), (Method("fast", "nsga2", {"time_limit": 0.01}),
-                                             Method("warm", "nsga2", {"time_limit": 0.01, "init": "exact"})))
+    full = todo(
+        build_plan(
+            get_artefact("table1"),
+            out=tmp_path,
+            limit=2,
+            methods=["NSGA-II"],
+            set_names=["N20A2"],
+            overrides=["n_gen=400"],
+        )
+    )[0][1]
+    limited = Artefact(
+        "x",
+        "x",
+        ("N20A2",),
+        (Method("fast", "nsga2", {"time_limit": 0.01}), Method("warm", "nsga2", {"time_limit": 0.01, "init": "exact"})),
+    )
     plan = build_plan(limited, out=tmp_path, limit=1)
     label = {cell.shard: cell.method.label for cell in plan.cells}
     rates = {label[task.shard]: rate for task, rate in todo(plan)}
@@ -99,7 +128,7 @@ def test_estimate_scales_a_config_measured_on_other_sets_by_its_power_law_in_n(t
         cell = cells[set_name]
         entry = Entry(cell.keys[0], cell.instances[0].name, 0, seconds, np.zeros((1, 2)))
         plan.cache.add(cell.shard, entry, cell.meta)
-    (task, rate), = todo(plan)
+    ((task, rate),) = todo(plan)
     assert task.shard == cells["N50A3"].shard and rate == pytest.approx(6.25)
 
 
@@ -109,7 +138,7 @@ def test_tables_name_the_cpu_each_row_was_timed_on(tmp_path):
     from experiments.store import Entry
 
     plan = build_plan(get_artefact("table1"), out=tmp_path, limit=3, methods=["NSGA-II"], set_names=["N20A2"])
-    cell, = plan.cells
+    (cell,) = plan.cells
     for i, (cpu, seconds) in enumerate((("Alpha CPU", 1.0), ("Beta CPU", 3.0), ("Beta CPU", 5.0))):
         entry = Entry(cell.keys[i], cell.instances[i].name, i, seconds, np.array([[5.0, 3.0]]), {"cpu": cpu})
         plan.cache.add(cell.shard, entry, cell.meta)
@@ -117,7 +146,7 @@ def test_tables_name_the_cpu_each_row_was_timed_on(tmp_path):
     md = (tmp_path / "table1.md").read_text()
     assert "| 3/3 | A 1 + B 2 |" in md and "A = Alpha CPU; B = Beta CPU" in md
     assert "| NSGA-II | N20A2 | A 1.00 (1), B 4.00 (2) |" in md
-    row, = csv.DictReader(open(tmp_path / "table1.csv"))
+    (row,) = csv.DictReader(open(tmp_path / "table1.csv"))
     assert row["cpu"] == "Alpha CPU: 1; Beta CPU: 2"
     data = json.loads((tmp_path / "table1.json").read_text())
     assert data["rows"][0]["time_per_instance_s_by_cpu"] == {"Alpha CPU": 1.0, "Beta CPU": 4.0}
@@ -129,17 +158,29 @@ def test_estimate_prefers_timings_of_this_cpu(tmp_path):
     from experiments.provenance import cpu_model
     from experiments.store import Entry
 
-    plan = build_plan(get_artefact("table1"), out=tmp_path, limit=4, methods=["NSGA-II"], set_names=["N20A2"], overrides=["n_gen=5"])
-    cell, = plan.cells
+    plan = build_plan(
+        get_artefact("table1"), out=tmp_path, limit=4, methods=["NSGA-II"], set_names=["N20A2"], overrides=["n_gen=5"]
+    )
+    (cell,) = plan.cells
     for i, (cpu, seconds) in enumerate((("Other CPU", 10.0), ("Other CPU", 20.0))):
-        plan.cache.add(cell.shard, Entry(cell.keys[i], cell.instances[i].name, i, seconds, np.zeros((1, 2)), {"cpu": cpu}), cell.meta)
+        plan.cache.add(
+            cell.shard,
+            Entry(cell.keys[i], cell.instances[i].name, i, seconds, np.zeros((1, 2)), {"cpu": cpu}),
+            cell.meta,
+        )
     assert [rate for _, rate in todo(plan)] == [15.0, 15.0]
-    plan.cache.add(cell.shard, Entry(cell.keys[2], cell.instances[2].name, 2, 3.0, np.zeros((1, 2)), {"cpu": cpu_model()}), cell.meta)
+    plan.cache.add(
+        cell.shard,
+        Entry(cell.keys[2], cell.instances[2].name, 2, 3.0, np.zeros((1, 2)), {"cpu": cpu_model()}),
+        cell.meta,
+    )
     assert [rate for _, rate in todo(plan)] == [3.0]
 
 
 def test_cached_entries_are_not_solved_again(tmp_path):
-    plan = build_plan(get_artefact("table1"), out=tmp_path, limit=2, methods=["NSGA-II", "exact"], overrides=["n_gen=15"])
+    plan = build_plan(
+        get_artefact("table1"), out=tmp_path, limit=2, methods=["NSGA-II", "exact"], overrides=["n_gen=15"]
+    )
     assert len(todo(plan)) == 2 * 3 + 2  # NSGA-II on three sets, exact on N20A2 only
     solve_plan(plan, LocalBackend(1), progress=False)
     assert todo(plan) == []
@@ -158,8 +199,9 @@ def test_cached_entries_are_not_solved_again(tmp_path):
 def test_killed_run_resumes_to_the_same_tables(tmp_path):
     clean, killed = tmp_path / "clean", tmp_path / "killed"
     subprocess.run(_cli(clean), check=True, cwd=ROOT, capture_output=True)
-    proc = subprocess.Popen(_cli(killed), cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            start_new_session=True)
+    proc = subprocess.Popen(
+        _cli(killed), cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
+    )
     deadline = time.time() + 120
     while time.time() < deadline and len(_entries(killed)) < 3:
         time.sleep(0.05)
@@ -212,23 +254,31 @@ def test_ray_backend_gives_the_local_results(tmp_path):
     assert len(a) == 4 and a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
 
 
-@pytest.mark.parametrize("args,message", [
-    (["table1", "--methods", "NSGA-IV"], "table1 has no method"),
-    (["table3", "--tsplib-dir", "/nonexistent/tsplib"], "needs the TSPLIB files"),
-    (["table1", "--limit", "0"], "--limit must be >= 1"),
-    (["table1", "--set", "nsga2.n_gens=3"], "nsga2 has no config field 'n_gens'"),
-    (["table1", "--set", "n_gens=50"], "--set n_gens: no method of table1 has a config field 'n_gens'"),
-    (["table1", "--set", "nsga9.n_gen=5"], "--set nsga9.n_gen: there is no solver 'nsga9'"),
-    (["table1", "--set", "n_gen=abc"], "--set n_gen='abc' is refused for MOEA/D: moead.n_gen must be int"),
-    (["table1", "--set", "nsga2.pop_size=-3"], "--set pop_size=-3 is refused for NSGA-II"),
-    (["table1", "--backend", "ray", "--address", "127.0.0.1:1"], "cannot reach the Ray cluster"),
-])
+@pytest.mark.parametrize(
+    "args,message",
+    [
+        (["table1", "--methods", "NSGA-IV"], "table1 has no method"),
+        (["table3", "--tsplib-dir", "/nonexistent/tsplib"], "needs the TSPLIB files"),
+        (["table1", "--limit", "0"], "--limit must be >= 1"),
+        (["table1", "--set", "nsga2.n_gens=3"], "nsga2 has no config field 'n_gens'"),
+        (["table1", "--set", "n_gens=50"], "--set n_gens: no method of table1 has a config field 'n_gens'"),
+        (["table1", "--set", "nsga9.n_gen=5"], "--set nsga9.n_gen: there is no solver 'nsga9'"),
+        (["table1", "--set", "n_gen=abc"], "--set n_gen='abc' is refused for MOEA/D: moead.n_gen must be int"),
+        (["table1", "--set", "nsga2.pop_size=-3"], "--set pop_size=-3 is refused for NSGA-II"),
+        (["table1", "--backend", "ray", "--address", "127.0.0.1:1"], "cannot reach the Ray cluster"),
+    ],
+)
 def test_bad_input_is_refused_before_solving(tmp_path, args, message):
     if "ray" in args:
         pytest.importorskip("ray", reason='Ray is an optional extra: pip install -e ".[distributed]"')
     out = tmp_path / "out"
-    proc = subprocess.run([sys.executable, "-m", "experiments.cli", "reproduce", *args, "--out", str(out)],
-                          cwd=ROOT, capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(
+        [sys.executable, "-m", "experiments.cli", "reproduce", *args, "--out", str(out)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 2 and message in proc.stderr, proc.stderr
     assert not (out / "cache").exists() or not any((out / "cache").glob("*.npz"))
 
@@ -236,12 +286,44 @@ def test_bad_input_is_refused_before_solving(tmp_path, args, message):
 def test_reference_file_of_the_wrong_size_is_refused(tmp_path):
     bad = tmp_path / "ref.npz"
     np.savez(bad, hv_norm=np.ones(3), coords=np.zeros((3, 31, 2)))
-    proc = subprocess.run([sys.executable, "-m", "experiments.cli", "reproduce", "table1", "--fronts", str(bad),
-                           "--out", str(tmp_path / "o"), "--dry-run"], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "experiments.cli",
+            "reproduce",
+            "table1",
+            "--fronts",
+            str(bad),
+            "--out",
+            str(tmp_path / "o"),
+            "--dry-run",
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 2 and "holds instances of 30 nodes, these have 20" in proc.stderr
     np.savez(bad, other=np.ones(3))
-    proc = subprocess.run([sys.executable, "-m", "experiments.cli", "reproduce", "table1", "--fronts", str(bad),
-                           "--out", str(tmp_path / "o"), "--dry-run"], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "experiments.cli",
+            "reproduce",
+            "table1",
+            "--fronts",
+            str(bad),
+            "--out",
+            str(tmp_path / "o"),
+            "--dry-run",
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 2 and "has no 'hv_norm'" in proc.stderr
 
 
@@ -258,8 +340,14 @@ def test_first_crossing_interpolates():
 
 def test_anytime_artefact_compares_the_hybrid_with_nsga2_at_each_limit(tmp_path):
     methods = ["NSGA-II @ 0.5 s", "NSGA-II from CAMO-LS @ 0.5 s", "NSGA-II", "CAMO-IA"]
-    plan = build_plan(get_artefact("anytime"), out=tmp_path, limit=1, methods=methods, set_names=["N20A2"],
-                      overrides=["n_gen=20", "n_preferences=5", "starts=1"])
+    plan = build_plan(
+        get_artefact("anytime"),
+        out=tmp_path,
+        limit=1,
+        methods=methods,
+        set_names=["N20A2"],
+        overrides=["n_gen=20", "n_preferences=5", "starts=1"],
+    )
     solve_plan(plan, LocalBackend(1), progress=False)
     files = write_artefact(plan)
     assert {p.name for p in files} == {"anytime.md", "anytime.csv", "anytime.tex", "anytime.json", "anytime.png"}
@@ -270,19 +358,31 @@ def test_anytime_artefact_compares_the_hybrid_with_nsga2_at_each_limit(tmp_path)
     secs = {r["method"]: float(r["time_per_instance_s"]) for r in table}
     row = next(line for line in md.splitlines() if line.startswith("| N20A2 | 0.5 |"))
     assert f"{hv['NSGA-II @ 0.5 s']:.4f}" in row and f"{hv['NSGA-II from CAMO-LS @ 0.5 s']:.4f}" in row
-    verdict = ahead(hv["NSGA-II @ 0.5 s"], hv["NSGA-II from CAMO-LS @ 0.5 s"], secs["NSGA-II from CAMO-LS @ 0.5 s"], 0.5)
+    verdict = ahead(
+        hv["NSGA-II @ 0.5 s"], hv["NSGA-II from CAMO-LS @ 0.5 s"], secs["NSGA-II from CAMO-LS @ 0.5 s"], 0.5
+    )
     assert row.endswith(f"| {verdict} | n=1 |")  # one instance: its n and no test
     assert "## When NSGA-II passes CAMO-IA" in md
 
 
 def test_stats_artefact_draws_cd_profiles_and_eaf_from_the_cache(tmp_path):
     methods = ["NSGA-II", "NSGA-III", "MOEA/D", "CAMO"]
-    plan = build_plan(get_artefact("stats"), out=tmp_path, limit=5, methods=methods, set_names=["N20A2"],
-                      overrides=["n_gen=10", "pop_size=20", "n_preferences=5", "starts=1"])
+    plan = build_plan(
+        get_artefact("stats"),
+        out=tmp_path,
+        limit=5,
+        methods=methods,
+        set_names=["N20A2"],
+        overrides=["n_gen=10", "pop_size=20", "n_preferences=5", "starts=1"],
+    )
     solve_plan(plan, LocalBackend(1), progress=False)
     files = write_artefact(plan)
-    assert {p.name for p in files} == {"stats.md", "stats_cd_n20a2.png", "stats_profile_n20a2.png",
-                                       "stats_eaf_camo_vs_nsga-ii_n20a2.png"}
+    assert {p.name for p in files} == {
+        "stats.md",
+        "stats_cd_n20a2.png",
+        "stats_profile_n20a2.png",
+        "stats_eaf_camo_vs_nsga-ii_n20a2.png",
+    }
     md = (tmp_path / "stats.md").read_text()
     assert "Friedman over 4 rows on 5 instances" in md and "| CAMO vs NSGA-II | N20A2 | 5 |" in md
     assert not todo(plan)  # everything it drew came from the cache
@@ -301,8 +401,9 @@ def test_routes_artefact_writes_png_gif_and_routes(tmp_path):
 
 
 def test_retime_solves_again_what_was_timed_before_the_index(tmp_path):
-    plan = build_plan(get_artefact("table1"), out=tmp_path, limit=1, methods=["NSGA-II"], set_names=["N20A2"],
-                      overrides=["n_gen=5"])
+    plan = build_plan(
+        get_artefact("table1"), out=tmp_path, limit=1, methods=["NSGA-II"], set_names=["N20A2"], overrides=["n_gen=5"]
+    )
     solve_plan(plan, LocalBackend(1), progress=False)
     cell = plan.cells[0]
     entry = plan.cached(cell)[cell.keys[0]]
@@ -321,8 +422,14 @@ def test_replan_artefact_measures_re_plans_against_the_full_budget(tmp_path):
     """The simulator on one N50A3 scenario: the repair, a time-limited and a (short) full NSGA-II, CAMO; its
     section's gap to the limit and the GIF; the keys differ from a fresh plan's on the same instance."""
     methods = ["naive repair", "NSGA-II @ 0.1 s", "NSGA-II", "CAMO K=1"]
-    plan = build_plan(get_artefact("replan"), out=tmp_path, limit=1, methods=methods,
-                      set_names=["N50A3 fail@25%", "N50A3 start"], overrides=["n_gen=30", "n_preferences=5"])
+    plan = build_plan(
+        get_artefact("replan"),
+        out=tmp_path,
+        limit=1,
+        methods=methods,
+        set_names=["N50A3 fail@25%", "N50A3 start"],
+        overrides=["n_gen=30", "n_preferences=5"],
+    )
     cells = {(c.method.label, c.set_name): c for c in plan.cells}
     assert ("naive repair", "N50A3 start") not in cells  # nothing to repair on a fresh plan
     fail = cells[("NSGA-II", "N50A3 fail@25%")]
@@ -355,8 +462,25 @@ def _alive(pid: int) -> bool:
 
 @pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="needs Linux /proc to see the worker processes")
 def test_terminated_driver_takes_its_workers_with_it(tmp_path):
-    cmd = [sys.executable, "-m", "experiments.cli", "reproduce", "table1", "--out", str(tmp_path), "--workers", "2",
-           "--limit", "2", "--methods", "NSGA-II", "--sets", "N20A2", "--set", "n_gen=1000000"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "experiments.cli",
+        "reproduce",
+        "table1",
+        "--out",
+        str(tmp_path),
+        "--workers",
+        "2",
+        "--limit",
+        "2",
+        "--methods",
+        "NSGA-II",
+        "--sets",
+        "N20A2",
+        "--set",
+        "n_gen=1000000",
+    ]
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
         deadline, workers = time.time() + 120, set()
@@ -382,13 +506,33 @@ def test_terminated_driver_takes_its_workers_with_it(tmp_path):
 def test_sets_and_cached_only(tmp_path):
     with pytest.raises(ValueError, match=r"table1 has no instance set\(s\) \['N21'\]"):
         build_plan(get_artefact("table1"), out=tmp_path, set_names=["N21"])
-    plan = build_plan(get_artefact("table1"), out=tmp_path, limit=1, methods=["NSGA-II"], set_names=["N50A3"],
-                      overrides=["n_gen=10"])
+    plan = build_plan(
+        get_artefact("table1"), out=tmp_path, limit=1, methods=["NSGA-II"], set_names=["N50A3"], overrides=["n_gen=10"]
+    )
     assert [c.set_name for c in plan.cells] == ["N50A3"]
     solve_plan(plan, LocalBackend(1), progress=False)
-    proc = subprocess.run([sys.executable, "-m", "experiments.cli", "reproduce", "table1", "--out", str(tmp_path),
-                           "--cached-only", "--methods", "NSGA-II", "--set", "n_gen=10", "--limit", "1"],
-                          cwd=ROOT, capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "experiments.cli",
+            "reproduce",
+            "table1",
+            "--out",
+            str(tmp_path),
+            "--cached-only",
+            "--methods",
+            "NSGA-II",
+            "--set",
+            "n_gen=10",
+            "--limit",
+            "1",
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 0, proc.stderr
     rows = {(r["set"], r["instances"]) for r in csv.DictReader(open(tmp_path / "table1.csv"))}
     assert ("N50A3", "1") in rows and ("N20A2", "0") in rows, rows  # written from the cache, nothing solved
@@ -410,16 +554,26 @@ def test_learning_artefact_plots_both_runs_and_the_gaps_of_their_snapshots(tmp_p
     for k, label in enumerate(("REINFORCE", "self-improvement")):
         run = tmp_path / label
         (run / "snapshots").mkdir(parents=True)
-        (run / "log.csv").write_text("epoch,instances,wall_s,cpu_s,val_hv_N20A2,val_hv_N50A3,val_hv_N100A4\n"
-                                     f"0,64,360,350,0.2{k},0.4{k},0.5{k}\n1,128,720,700,0.21,0.41,0.51\n")
+        (run / "log.csv").write_text(
+            "epoch,instances,wall_s,cpu_s,val_hv_N20A2,val_hv_N50A3,val_hv_N100A4\n"
+            f"0,64,360,350,0.2{k},0.4{k},0.5{k}\n1,128,720,700,0.21,0.41,0.51\n"
+        )
         torch.manual_seed(k)
         model = CAMOModel(CAMOConfig(embed_dim=16, n_heads=2, ff_hidden=32, n_layers=1))
-        save_checkpoint(run / "snapshots" / "e0002.pt", {"model_config": model.cfg.to_dict(), "model": model.state_dict()})
+        save_checkpoint(
+            run / "snapshots" / "e0002.pt", {"model_config": model.cfg.to_dict(), "model": model.state_dict()}
+        )
         runs[label] = run
     artefact = learning_artefact(runs)
     assert [m.label for m in artefact.methods] == ["start (camo.pt)", "REINFORCE e0002", "self-improvement e0002"]
-    plan = build_plan(artefact, out=tmp_path / "out", limit=1, methods=["REINFORCE e0002", "self-improvement e0002"],
-                      set_names=["N20A2"], overrides=["n_preferences=5"])
+    plan = build_plan(
+        artefact,
+        out=tmp_path / "out",
+        limit=1,
+        methods=["REINFORCE e0002", "self-improvement e0002"],
+        set_names=["N20A2"],
+        overrides=["n_preferences=5"],
+    )
 
     class InProcess:
         def run(self, tasks):
@@ -432,8 +586,13 @@ def test_learning_artefact_plots_both_runs_and_the_gaps_of_their_snapshots(tmp_p
     with open(files[1]) as f:
         rows = list(csv.DictReader(f))
     assert [(r["run"], r["epoch"], r["cpu_h"]) for r in rows] == [
-        ("REINFORCE", "0", "0.0"), ("REINFORCE", "1", "0.097"), ("REINFORCE", "2", "0.194"),
-        ("self-improvement", "0", "0.0"), ("self-improvement", "1", "0.097"), ("self-improvement", "2", "0.194")]
+        ("REINFORCE", "0", "0.0"),
+        ("REINFORCE", "1", "0.097"),
+        ("REINFORCE", "2", "0.194"),
+        ("self-improvement", "0", "0.0"),
+        ("self-improvement", "1", "0.097"),
+        ("self-improvement", "2", "0.194"),
+    ]
     gaps = {r["run"]: r["gap_best_N20A2"] for r in rows if r["epoch"] == "2"}
     expected = {d["method"].split(" ")[0]: d["gap_to_best"] for d in table}
     assert {k: float(v) for k, v in gaps.items()} == pytest.approx(expected, abs=1e-3)
@@ -447,15 +606,19 @@ def test_a_run_in_phases_is_one_curve_and_its_snapshots_count_all_epochs(tmp_pat
 
     header = "epoch,instances,wall_s,cpu_s,val_hv_N20A2,val_hv_N50A3,val_hv_N100A4\n"
     first, second = tmp_path / "a", tmp_path / "b"
-    for run, rows in ((first, ["0,100,10,9,0.2,0.4,0.5", "1,200,20,18,0.21,0.41,0.51"]),
-                      (second, ["0,100,30,27,0.22,0.42,0.52", "1,200,60,54,0.23,0.43,0.53", "2,300,90,81,0.24,0.44,0.54"])):
+    for run, rows in (
+        (first, ["0,100,10,9,0.2,0.4,0.5", "1,200,20,18,0.21,0.41,0.51"]),
+        (second, ["0,100,30,27,0.22,0.42,0.52", "1,200,60,54,0.23,0.43,0.53", "2,300,90,81,0.24,0.44,0.54"]),
+    ):
         (run / "snapshots").mkdir(parents=True)
         (run / "log.csv").write_text(header + "\n".join(rows) + "\n")
     from camo.checkpoint import save_checkpoint
     from camo.config import CAMOConfig
 
     def weights(path, epoch: int, step: int = 0) -> None:  # exported weights know how far their run was
-        save_checkpoint(path, {"model_config": CAMOConfig().to_dict(), "model": {}, "progress": {"epoch": epoch, "step": step}})
+        save_checkpoint(
+            path, {"model_config": CAMOConfig().to_dict(), "model": {}, "progress": {"epoch": epoch, "step": step}}
+        )
 
     weights(first / "weights.pt", 2)  # the first phase's final weights
     weights(second / "weights.pt", 2)  # exported after two epochs; the run then went on and logged a third
@@ -463,11 +626,18 @@ def test_a_run_in_phases_is_one_curve_and_its_snapshots_count_all_epochs(tmp_pat
     run = LearningRun("camo", (Phase(first), Phase(second, after=0)))  # the second's epoch 0 is dropped
     (curve,) = learning_curves({"x": run}).values()
     assert [(p["epoch"], p["instances"], p["cpu_h"] * 3600) for p in curve[1:]] == [
-        (1, 100, 9), (2, 200, 18), (3, 300, pytest.approx(45)), (4, 400, pytest.approx(72))]
+        (1, 100, 9),
+        (2, 200, 18),
+        (3, 300, pytest.approx(45)),
+        (4, 400, pytest.approx(72)),
+    ]
     assert curve[-1]["val_hv"] == pytest.approx((0.24 + 0.44 + 0.54) / 3)
     # the second phase's weights.pt is the weights after its rows 0 and 1 (the curve's epoch 3), e0003 after row 2
-    assert phase_snapshots(run) == [(2, first / "weights.pt"), (3, second / "weights.pt"),
-                                    (4, second / "snapshots" / "e0003.pt")]
+    assert phase_snapshots(run) == [
+        (2, first / "weights.pt"),
+        (3, second / "weights.pt"),
+        (4, second / "snapshots" / "e0003.pt"),
+    ]
     weights(second / "weights.pt", 2, step=25)  # exported mid-epoch: no epoch to place it at
     assert phase_snapshots(run) == [(2, first / "weights.pt"), (4, second / "snapshots" / "e0003.pt")]
     # a next phase started from the first's snapshot after its row 0: its row 1 and weights.pt leave the curve
@@ -475,7 +645,11 @@ def test_a_run_in_phases_is_one_curve_and_its_snapshots_count_all_epochs(tmp_pat
     run = LearningRun("camo", (Phase(first, until=0), Phase(second)))
     (curve,) = learning_curves({"x": run}).values()
     assert [(p["epoch"], p["instances"], p["cpu_h"] * 3600) for p in curve[1:]] == [
-        (1, 100, 9), (2, 200, pytest.approx(36)), (3, 300, pytest.approx(63)), (4, 400, pytest.approx(90))]
+        (1, 100, 9),
+        (2, 200, pytest.approx(36)),
+        (3, 300, pytest.approx(63)),
+        (4, 400, pytest.approx(90)),
+    ]
     assert phase_snapshots(run) == [(1, first / "snapshots" / "e0001.pt"), (4, second / "snapshots" / "e0003.pt")]
 
 
@@ -526,16 +700,37 @@ def test_a_damaged_shard_is_an_error_naming_it_in_every_mode(tmp_path, damage, c
     from experiments.cli import main
     from experiments.store import Entry
 
-    args = ["reproduce", "table1", "--limit", "1", "--methods", "NSGA-II", "--sets", "N20A2", "--set", "n_gen=3",
-            "--workers", "1", "--out", str(tmp_path)]
-    plan = build_plan(get_artefact("table1"), out=tmp_path, limit=1, methods=["NSGA-II"], set_names=["N20A2"],
-                      overrides=["n_gen=3"])
+    args = [
+        "reproduce",
+        "table1",
+        "--limit",
+        "1",
+        "--methods",
+        "NSGA-II",
+        "--sets",
+        "N20A2",
+        "--set",
+        "n_gen=3",
+        "--workers",
+        "1",
+        "--out",
+        str(tmp_path),
+    ]
+    plan = build_plan(
+        get_artefact("table1"), out=tmp_path, limit=1, methods=["NSGA-II"], set_names=["N20A2"], overrides=["n_gen=3"]
+    )
     cell = plan.cells[0]
     plan.cache.add(cell.shard, Entry(cell.keys[0], "N20A2#0", 0, 1.0, np.ones((3, 2)), {}), cell.meta)
     shard = plan.cache.path(cell.shard)
     data = shard.read_bytes()
-    shard.write_bytes({"empty": b"", "cut in half": data[: len(data) // 2], "tail cut": data[:-30],
-                       "random bytes": np.random.default_rng(0).bytes(len(data))}[damage])
+    shard.write_bytes(
+        {
+            "empty": b"",
+            "cut in half": data[: len(data) // 2],
+            "tail cut": data[:-30],
+            "random bytes": np.random.default_rng(0).bytes(len(data)),
+        }[damage]
+    )
     for mode in (["--dry-run"], ["--cached-only"], []):
         with pytest.raises(SystemExit) as stop:
             main(args + mode)
@@ -547,7 +742,9 @@ def test_the_papers_numbers_print_as_the_paper_prints_them():
 
     hv = paper_numbers()[("table4", "camo-sampled", "N200A4", "hv")]
     assert hv == pytest.approx(0.734) and str(hv) == "0.7340" and _fmt(hv, ".3f") == "0.7340"
-    assert _fmt(paper_numbers()[("table1", "camo", "N20A2", "hv")], ".3f") == "0.240" and _fmt(0.73404, ".3f") == "0.734"
+    assert (
+        _fmt(paper_numbers()[("table1", "camo", "N20A2", "hv")], ".3f") == "0.240" and _fmt(0.73404, ".3f") == "0.734"
+    )
 
 
 def test_every_solve_records_a_speed_index_and_the_tables_normalise_by_it(tmp_path):
@@ -559,8 +756,14 @@ def test_every_solve_records_a_speed_index_and_the_tables_normalise_by_it(tmp_pa
     index = speed_index()
     assert 0.05 < index < 50 and speed_index() == index  # measured once per process
     assert REFERENCE_SECONDS > 0
-    plan = build_plan(get_artefact("table1"), out=tmp_path, limit=2, methods=["NSGA-II"], set_names=["N20A2"],
-                      overrides=["n_gen=3", "pop_size=10"])
+    plan = build_plan(
+        get_artefact("table1"),
+        out=tmp_path,
+        limit=2,
+        methods=["NSGA-II"],
+        set_names=["N20A2"],
+        overrides=["n_gen=3", "pop_size=10"],
+    )
     solve_plan(plan, LocalBackend(1), progress=False)
     cell = plan.cells[0]
     entries = plan.cache.load(cell.shard)
@@ -579,18 +782,30 @@ def test_every_solve_records_a_speed_index_and_the_tables_normalise_by_it(tmp_pa
 
 def test_scaling_artefact_fits_exponents_records_memory_and_finds_the_crossing(tmp_path):
     methods = ["NSGA-II", "CAMO", "NSGA-II @ 1 s", "CAMO-LS @ 1 s"]
-    plan = build_plan(get_artefact("scaling"), out=tmp_path, limit=1, methods=methods, set_names=["N20A2", "N50A3", "N100A4"],
-                      overrides=["n_gen=30", "n_preferences=5", "starts=1"])
+    plan = build_plan(
+        get_artefact("scaling"),
+        out=tmp_path,
+        limit=1,
+        methods=methods,
+        set_names=["N20A2", "N50A3", "N100A4"],
+        overrides=["n_gen=30", "n_preferences=5", "starts=1"],
+    )
     solve_plan(plan, LocalBackend(1), progress=False)
     files = {p.name for p in write_artefact(plan)}
     assert {"scaling.md", "scaling.csv", "scaling_time.png", "scaling_hv.png"} <= files
     md = (tmp_path / "scaling.md").read_text()
     row = next(line for line in md.splitlines() if line.startswith("| NSGA-II | ") and "ref" in line)
     cells = [c.strip() for c in row.split("|")[1:-1]]
-    assert cells[4] == "ref" and -1.0 < float(cells[5]) < 4.0 and cells[7] == "1-2"  # an exponent beside the expected one
+    assert (
+        cells[4] == "ref" and -1.0 < float(cells[5]) < 4.0 and cells[7] == "1-2"
+    )  # an exponent beside the expected one
     assert cells[8] == ("yes" if float(cells[5]) <= 2.1 else f"no ({float(cells[5]):.2f} > 2)")
     best = md.split("## The best method within 60 s per instance")[1].split("##")[0]
-    assert [line.split("|")[1].strip() for line in best.splitlines() if line.startswith("| N")] == ["N20A2", "N50A3", "N100A4"]
+    assert [line.split("|")[1].strip() for line in best.splitlines() if line.startswith("| N")] == [
+        "N20A2",
+        "N50A3",
+        "N100A4",
+    ]
     memory = md.split("## Peak memory per solve (MiB)")[1].split("##")[0]
     cells = next(line for line in memory.splitlines() if line.startswith("| CAMO |")).split("|")[2:-1]
     peaks = [float(c.split("(")[0]) for c in cells]
@@ -606,14 +821,23 @@ def test_scaling_artefact_fits_exponents_records_memory_and_finds_the_crossing(t
 def test_scaling_crossing_takes_the_smallest_n_then_limit_within_the_limit():
     from experiments.artefacts.scaling import crossing, fit_exponent
 
-    at = {("N50A3", "NSGA-II", 1.0): (0.40, 1.0), ("N50A3", "CAMO", 1.0): (0.41, 1.5),  # over 1.1 x its limit
-          ("N200A4", "NSGA-II", 10.0): (0.70, 10.0), ("N200A4", "CAMO-LS", 10.0): (0.71, 9.0),
-          ("N100A4", "NSGA-II", 60.0): (0.60, 60.0), ("N100A4", "MO-PARCO", 60.0): (0.61, 30.0),
-          ("N1000A20", "NSGA-II", 1.0): (0.20, 1.4), ("N1000A20", "CAMO", 1.0): (0.70, 1.3),  # both overran: CAMO less
-          ("N1000A20", "CAMO-LS", 1.0): (0.75, 1.5)}  # longer than both 1.1 s and NSGA-II's 1.4 s
+    at = {
+        ("N50A3", "NSGA-II", 1.0): (0.40, 1.0),
+        ("N50A3", "CAMO", 1.0): (0.41, 1.5),  # over 1.1 x its limit
+        ("N200A4", "NSGA-II", 10.0): (0.70, 10.0),
+        ("N200A4", "CAMO-LS", 10.0): (0.71, 9.0),
+        ("N100A4", "NSGA-II", 60.0): (0.60, 60.0),
+        ("N100A4", "MO-PARCO", 60.0): (0.61, 30.0),
+        ("N1000A20", "NSGA-II", 1.0): (0.20, 1.4),
+        ("N1000A20", "CAMO", 1.0): (0.70, 1.3),  # both overran: CAMO less
+        ("N1000A20", "CAMO-LS", 1.0): (0.75, 1.5),
+    }  # longer than both 1.1 s and NSGA-II's 1.4 s
     found = crossing(at, ["N200A4", "N50A3", "N1000A20", "N100A4"])
-    assert [(s, t, f) for s, t, f, _, _ in found] == [("N100A4", 60.0, "MO-PARCO"), ("N200A4", 10.0, "CAMO-LS"),
-                                                      ("N1000A20", 1.0, "CAMO")]
+    assert [(s, t, f) for s, t, f, _, _ in found] == [
+        ("N100A4", 60.0, "MO-PARCO"),
+        ("N200A4", 10.0, "CAMO-LS"),
+        ("N1000A20", 1.0, "CAMO"),
+    ]
     assert fit_exponent([10, 100, 1000], [1.0, 100.0, 10000.0]) == pytest.approx(2.0)
     assert fit_exponent([10, 100], [1.0, 2.0]) is None
 
@@ -649,7 +873,8 @@ def test_a_field_added_later_keeps_older_cache_keys_at_its_neutral_value():
     assert config_fingerprint("camo", limited, "sha") != config_fingerprint("camo", config, "sha")
     nsga = asdict_config(solver_config("nsga2"))  # no LATER_FIELDS: every field counts, None included
     assert config_fingerprint("nsga2", nsga, None) != config_fingerprint(
-        "nsga2", {k: v for k, v in nsga.items() if k != "time_limit"}, None)
+        "nsga2", {k: v for k, v in nsga.items() if k != "time_limit"}, None
+    )
 
 
 def test_an_unmeasured_snapshot_is_estimated_from_the_other_snapshots_of_its_model(tmp_path, monkeypatch):
@@ -665,8 +890,11 @@ def test_an_unmeasured_snapshot_is_estimated_from_the_other_snapshots_of_its_mod
     base = {"starts": 0, "time_limit": None, "checkpoint": "a.pt"}
     one = np.ones((1, 2))
     store.add("mo-parco__N100A4__aaaaaaaaaaaa", Entry("k1", "N100A4#0", 0, 60.0, one, {"speed": 1.0}), {"config": base})
-    store.add("mo-parco__N100A4__bbbbbbbbbbbb", Entry("k2", "N100A4#0", 0, 1.0, one, {"speed": 1.0}),
-              {"config": {**base, "time_limit": 1.0}})
+    store.add(
+        "mo-parco__N100A4__bbbbbbbbbbbb",
+        Entry("k2", "N100A4#0", 0, 1.0, one, {"speed": 1.0}),
+        {"config": {**base, "time_limit": 1.0}},
+    )
     plan = SimpleNamespace(cache=store)
     assert estimate._solver_rate(plan, "mo-parco", "N100A4", 100, {**base, "checkpoint": "b.pt"}) == 60.0
     assert estimate._solver_rate(plan, "mo-parco", "N100A4", 100, {**base, "starts": 1}) == 30.5  # none alike: all

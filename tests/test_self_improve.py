@@ -27,9 +27,23 @@ from solvers.encoding import decode
 from tests.conftest import free_port, train_whole_and_in_cuts
 
 TINY = dict(embed_dim=16, n_heads=2, ff_hidden=32, n_layers=1)
-SI = TrainConfig(mode="self-improve", epochs=2, instances_per_epoch=12, batch_size=4, labels_per_epoch=8,
-                 n_min=5, n_max=7, agents_min=1, agents_max=3, val_instances=2, val_preferences=3, val_starts=2,
-                 lr=1e-3, label_samples=3, snapshot_every=1)
+SI = TrainConfig(
+    mode="self-improve",
+    epochs=2,
+    instances_per_epoch=12,
+    batch_size=4,
+    labels_per_epoch=8,
+    n_min=5,
+    n_max=7,
+    agents_min=1,
+    agents_max=3,
+    val_instances=2,
+    val_preferences=3,
+    val_starts=2,
+    lr=1e-3,
+    label_samples=3,
+    snapshot_every=1,
+)
 
 
 def _model(cls, cfg_cls, seed=0, **kw):
@@ -113,8 +127,10 @@ def test_self_improvement_training_resumes_bit_for_bit(tmp_path, model_cfg):
     assert 0 < row["label_s"] < row["wall_s"]
     snaps = sorted(p.name for p in (tmp_path / "full" / "snapshots").iterdir())
     assert snaps == ["e0001.pt", "e0002.pt"]
-    assert all(torch.equal(t, read_checkpoint(tmp_path / "full" / "snapshots" / "e0002.pt")["model"][k])
-               for k, t in a["model"].items())
+    assert all(
+        torch.equal(t, read_checkpoint(tmp_path / "full" / "snapshots" / "e0002.pt")["model"][k])
+        for k, t in a["model"].items()
+    )
     # only the labels the next epoch would read are kept
     assert sorted(p.name for p in (tmp_path / "full" / "labels").iterdir()) == ["e0001"]
 
@@ -122,8 +138,18 @@ def test_self_improvement_training_resumes_bit_for_bit(tmp_path, model_cfg):
 def test_torchrun_self_improvement_keeps_replicas_identical(tmp_path):
     script = Path(__file__).with_name("ddp_two_steps.py")
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_port", free_port(),
-           str(script), str(tmp_path), "self-improve"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "torch.distributed.run",
+        "--nproc_per_node",
+        "2",
+        "--master_port",
+        free_port(),
+        str(script),
+        str(tmp_path),
+        "self-improve",
+    ]
     subprocess.run(cmd, check=True, env=env, timeout=240, capture_output=True)
     r0, r1 = (torch.load(tmp_path / f"rank{r}.pt", weights_only=True) for r in (0, 1))
     assert r0["losses"] != r1["losses"]  # each rank trained on its own rows of the chunk
@@ -135,9 +161,36 @@ def test_train_cli_labels_on_workers_as_in_process(tmp_path):
     """Local workers; Ray's ``map`` is the one its ``run`` uses (tests/test_reproduce.py runs it)."""
     from experiments.cli import main
 
-    common = ["--mode", "self-improve", "--epochs", "1", "--instances-per-epoch", "4", "--batch-size", "4",
-              "--labels-per-epoch", "8", "--label-samples", "2", "--n-min", "5", "--n-max", "6", "--val-instances", "0",
-              "--embed-dim", "16", "--n-heads", "2", "--ff-hidden", "32", "--n-layers", "1", "--threads", "1"]
+    common = [
+        "--mode",
+        "self-improve",
+        "--epochs",
+        "1",
+        "--instances-per-epoch",
+        "4",
+        "--batch-size",
+        "4",
+        "--labels-per-epoch",
+        "8",
+        "--label-samples",
+        "2",
+        "--n-min",
+        "5",
+        "--n-max",
+        "6",
+        "--val-instances",
+        "0",
+        "--embed-dim",
+        "16",
+        "--n-heads",
+        "2",
+        "--ff-hidden",
+        "32",
+        "--n-layers",
+        "1",
+        "--threads",
+        "1",
+    ]
     assert main(["train", "--out", str(tmp_path / "here"), *common]) == 0
     assert main(["train", "--out", str(tmp_path / "workers"), *common, "--label-workers", "2"]) == 0
     here, there = LabelStore(tmp_path / "here" / "labels"), LabelStore(tmp_path / "workers" / "labels")

@@ -37,34 +37,56 @@ def test_csv_without_ids_json_and_tsplib(tmp_path):
     doc = {"depot": [0, 0], "targets": [[10, 0], [0, 20]], "names": ["north", "east"], "depot_name": "base"}
     js = load_site(_write(tmp_path, "s.json", json.dumps(doc)), 2)
     assert js.names == ("base", "north", "east") and js.scale == 20.0
-    assert load_site(_write(tmp_path, "t.json", json.dumps({"depot": [0, 0], "targets": [[1, 1]]})), 1).names == ("depot", "1")
-    tsp = _write(tmp_path, "tiny.tsp", "NAME: tiny\nTYPE: TSP\nDIMENSION: 4\nEDGE_WEIGHT_TYPE: EUC_2D\n"
-                 "NODE_COORD_SECTION\n1 0 0\n2 30 0\n3 30 40\n4 0 40\nEOF\n")
+    assert load_site(_write(tmp_path, "t.json", json.dumps({"depot": [0, 0], "targets": [[1, 1]]})), 1).names == (
+        "depot",
+        "1",
+    )
+    tsp = _write(
+        tmp_path,
+        "tiny.tsp",
+        "NAME: tiny\nTYPE: TSP\nDIMENSION: 4\nEDGE_WEIGHT_TYPE: EUC_2D\n"
+        "NODE_COORD_SECTION\n1 0 0\n2 30 0\n3 30 40\n4 0 40\nEOF\n",
+    )
     site = load_site(tsp, 2)
     assert site.names == ("1", "2", "3", "4") and site.instance.n == 3
     np.testing.assert_allclose(site.to_user(site.instance.dist[0, 2]), 50.0)
 
 
-@pytest.mark.parametrize("name,text,message", [
-    ("a.csv", "", "is empty"),
-    ("b.csv", "x,y\n", "has no depot"),
-    ("c.csv", "x,y\n0,0\n", "has a depot but no target"),
-    ("d.csv", "x,y\n0,0\n1,abc\n", "line 3: y must be a number, got 'abc'"),
-    ("e.csv", "x,y\n0,0\nnan,1\n", "line 3: x must be finite"),
-    ("f.csv", "id,x,y\nd,0,0\nA,1,1\nA,2,2\n", "the id 'A' is used twice"),
-    ("g.csv", "a,b\n0,0\n", "line 1: the header must name columns x and y"),
-    ("h.json", '{"targets": [[1, 1]]}', 'has no "depot"'),
-    ("i.json", '{"depot": [0, 0], "targets": []}', '"targets": must be a list of at least one'),
-    ("j.json", '{"depot": [0, 0], "targets": [[1, "x"]]}', '"targets"[0]: y must be a number'),
-    ("k.json", '{"depot": [0, 0], "targets": [[1, 1]], "names": ["a", "b"]}', '"names": must give one name per target'),
-    ("l.json", '{"depot": [0, 0], ', "line 1: is not valid JSON"),
-    ("m.txt", "x,y\n0,0\n1,1\n", "instance files are .csv, .json or .tsp"),
-    ("n.json", '{"depot": [0, 0], "targets": [[1, 1]], "names": [null]}', '"names"[0]: an id must be a non-empty string or a whole number, got None'),
-    ("o.json", '{"depot": [0, 0], "targets": [[1, 1]], "names": [""]}', '"names"[0]: an id must not be empty'),
-    ("p.json", '{"depot": [0, 0], "targets": [[1, 1]], "names": [{"a": 1}]}', "an id must be a non-empty string or a whole number"),
-    ("q.csv", "id,x,y\nd,0,0\n ,1,1\n", "line 3: an id must not be empty"),
-    ("r.json", '{"depot": [0, 0], "targets": [[1, true]]}', '"targets"[0]: y must be a number, got True'),
-])
+@pytest.mark.parametrize(
+    "name,text,message",
+    [
+        ("a.csv", "", "is empty"),
+        ("b.csv", "x,y\n", "has no depot"),
+        ("c.csv", "x,y\n0,0\n", "has a depot but no target"),
+        ("d.csv", "x,y\n0,0\n1,abc\n", "line 3: y must be a number, got 'abc'"),
+        ("e.csv", "x,y\n0,0\nnan,1\n", "line 3: x must be finite"),
+        ("f.csv", "id,x,y\nd,0,0\nA,1,1\nA,2,2\n", "the id 'A' is used twice"),
+        ("g.csv", "a,b\n0,0\n", "line 1: the header must name columns x and y"),
+        ("h.json", '{"targets": [[1, 1]]}', 'has no "depot"'),
+        ("i.json", '{"depot": [0, 0], "targets": []}', '"targets": must be a list of at least one'),
+        ("j.json", '{"depot": [0, 0], "targets": [[1, "x"]]}', '"targets"[0]: y must be a number'),
+        (
+            "k.json",
+            '{"depot": [0, 0], "targets": [[1, 1]], "names": ["a", "b"]}',
+            '"names": must give one name per target',
+        ),
+        ("l.json", '{"depot": [0, 0], ', "line 1: is not valid JSON"),
+        ("m.txt", "x,y\n0,0\n1,1\n", "instance files are .csv, .json or .tsp"),
+        (
+            "n.json",
+            '{"depot": [0, 0], "targets": [[1, 1]], "names": [null]}',
+            '"names"[0]: an id must be a non-empty string or a whole number, got None',
+        ),
+        ("o.json", '{"depot": [0, 0], "targets": [[1, 1]], "names": [""]}', '"names"[0]: an id must not be empty'),
+        (
+            "p.json",
+            '{"depot": [0, 0], "targets": [[1, 1]], "names": [{"a": 1}]}',
+            "an id must be a non-empty string or a whole number",
+        ),
+        ("q.csv", "id,x,y\nd,0,0\n ,1,1\n", "line 3: an id must not be empty"),
+        ("r.json", '{"depot": [0, 0], "targets": [[1, true]]}', '"targets"[0]: y must be a number, got True'),
+    ],
+)
 def test_bad_files_name_the_file_the_line_and_the_rule(tmp_path, name, text, message):
     path = _write(tmp_path, name, text)
     with pytest.raises(ValueError, match=message.replace("[", r"\[").replace("]", r"\]")) as info:
@@ -100,19 +122,49 @@ def test_export_round_trip_replays_to_the_exported_objectives(tmp_path):
         assert f1 == pytest.approx(solution["f1"]) and f2 == pytest.approx(solution["f2"])
     pick = json.loads((tmp_path / "plan" / "pick.json").read_text())
     assert pick["solution"] == front.pick((0.5, 0.5)) and pick["preference"] == [0.5, 0.5]
-    assert front.pick((1, 0)) == int(np.argmin(front.points[:, 0])) and front.pick((0, 1)) == int(np.argmin(front.points[:, 1]))
+    assert front.pick((1, 0)) == int(np.argmin(front.points[:, 0])) and front.pick((0, 1)) == int(
+        np.argmin(front.points[:, 1])
+    )
 
 
 def test_solve_cli_on_a_site(tmp_path):
-    proc = subprocess.run([sys.executable, "-m", "experiments.cli", "solve", "--method", "nsga2", "--instance",
-                           str(EXAMPLE), "--agents", "3", "--set", "n_gen=30", "pop_size=20", "--export",
-                           str(tmp_path / "plan"), "--preference", "0.3,0.7", "--out", str(tmp_path / "r.npz")],
-                          cwd=ROOT, capture_output=True, text=True, timeout=300)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "experiments.cli",
+            "solve",
+            "--method",
+            "nsga2",
+            "--instance",
+            str(EXAMPLE),
+            "--agents",
+            "3",
+            "--set",
+            "n_gen=30",
+            "pop_size=20",
+            "--export",
+            str(tmp_path / "plan"),
+            "--preference",
+            "0.3,0.7",
+            "--out",
+            str(tmp_path / "r.npz"),
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert proc.returncode == 0, proc.stderr
     assert "reference point" in proc.stdout and "the paper's rule" in proc.stdout and "picks solution" in proc.stdout
     assert (tmp_path / "plan" / "pick.json").is_file()
-    bad = subprocess.run([sys.executable, "-m", "experiments.cli", "solve", "--method", "nsga2", "--instance",
-                          str(EXAMPLE)], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    bad = subprocess.run(
+        [sys.executable, "-m", "experiments.cli", "solve", "--method", "nsga2", "--instance", str(EXAMPLE)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert bad.returncode == 2 and "--instance needs --agents" in bad.stderr
 
 
@@ -143,11 +195,18 @@ def test_a_rerun_never_returns_the_front_of_a_changed_site(tmp_path, monkeypatch
     assert "holds a front of another 'site'" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("name,text,message", [
-    ("huge.csv", "x,y\n0,0\n1e300,1e300\n-1e300,5\n", "coords are too large"),
-    ("huge.json", '{"depot": [0, 0], "targets": [[1e300, 1e300], [-1e300, 0]]}', "coords are too large"),
-    ("digits.json", '{"depot": [0, 0], "targets": [[1' + "0" * 400 + ', 1]]}', "x must be finite, got an integer of 401 digits"),
-])
+@pytest.mark.parametrize(
+    "name,text,message",
+    [
+        ("huge.csv", "x,y\n0,0\n1e300,1e300\n-1e300,5\n", "coords are too large"),
+        ("huge.json", '{"depot": [0, 0], "targets": [[1e300, 1e300], [-1e300, 0]]}', "coords are too large"),
+        (
+            "digits.json",
+            '{"depot": [0, 0], "targets": [[1' + "0" * 400 + ", 1]]}",
+            "x must be finite, got an integer of 401 digits",
+        ),
+    ],
+)
 def test_sites_whose_numbers_overflow_are_refused(tmp_path, name, text, message):
     path = tmp_path / name
     path.write_text(text)
@@ -171,12 +230,18 @@ def test_late_export_errors_come_before_solving_and_an_export_is_whole_or_absent
     afile = tmp_path / "afile"
     afile.write_text("")
     for cmd, message in (
-        (["solve", "--method", "nsga2", "--instance", str(EXAMPLE), "--agents", "2", "--export", str(afile / "sub")],
-         f"--export {afile / 'sub'}: {afile} is a file, not a folder"),
-        (["reproduce", "table1", "--limit", "1", "--methods", "NSGA-II", "--out", str(afile)], f"--out {afile}: {afile} is a file"),
+        (
+            ["solve", "--method", "nsga2", "--instance", str(EXAMPLE), "--agents", "2", "--export", str(afile / "sub")],
+            f"--export {afile / 'sub'}: {afile} is a file, not a folder",
+        ),
+        (
+            ["reproduce", "table1", "--limit", "1", "--methods", "NSGA-II", "--out", str(afile)],
+            f"--out {afile}: {afile} is a file",
+        ),
     ):
-        proc = subprocess.run([sys.executable, "-m", "experiments.cli", *cmd], cwd=ROOT, capture_output=True, text=True,
-                              timeout=120)
+        proc = subprocess.run(
+            [sys.executable, "-m", "experiments.cli", *cmd], cwd=ROOT, capture_output=True, text=True, timeout=120
+        )
         assert proc.returncode == 2 and message in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
     site = load_site(EXAMPLE, 2)
     front = get_solver("nsga2", n_gen=5, pop_size=10).solve(site.instance, seed=0)

@@ -74,24 +74,47 @@ def test_a_failed_robot_counts_in_the_makespan():
     assert np.allclose(f, [5.0 + 1.0, 5.0])  # f2 is the failed robot's 5, not robot 1's 1
 
 
-@pytest.mark.parametrize("make, message", [
-    (lambda i: Situation.of(i, [[1]]), "one list of visited targets per robot \\(2\\), got 1"),
-    (lambda i: Situation.of(i, [[1], [1]]), "target 1 is visited twice: by robot 0 and robot 1"),
-    (lambda i: Situation.of(i, [[9], []]), "executed\\[0\\] entry 0 is 9: targets are 1..4"),
-    (lambda i: Situation.of(i, [[1], []], at=[2, 0]), "robot 0 is at node 2, but a robot stands on the depot or on the last"),
-    (lambda i: Situation.of(i, [[1], []], at=[(np.nan, 0.2), 0]), "robot 0's position must be finite"),
-    (lambda i: Situation.of(i, [[1], []], travelled=[0.01, 0.0]), "robot 0 has travelled 0.01, but its executed stops"),
-    (lambda i: Situation.of(i, [[1], []], travelled=[-1.0, 0.0]), "robot 0's travelled distance must be finite and >= 0"),
-    (lambda i: Situation.of(i, [[1], []], failed=[2]), "failed robot 2 is unknown: robots are 0..1"),
-    (lambda i: Situation.of(i, [[1], []], failed=[0, 0]), "robot 0 fails twice"),
-    (lambda i: Situation.of(i, [[1], []], failed=[0, 1]), "every robot has failed and 3 targets remain"),
-    (lambda i: situation_after(i, [[1, 2], [3, 4]], [Failure(0.1, 5)]), "event 0: robot 5 is unknown; robots are 0..1"),
-    (lambda i: situation_after(i, [[1, 2], [3, 4]], [Failure(0.1, 1), Failure(0.2, 1)]), "event 1: robot 1 fails twice"),
-    (lambda i: situation_after(i, [[1, 2], [3, 4]], [Failure(99.0, 0)]), "event 0 at time 99 is after the plan has ended"),
-    (lambda i: situation_after(i, [[1, 2], [3, 4]], [NewTargets(0.1, np.array([[0.2, np.nan]]))]),
-     "event 0: new target 0 has a non-finite coordinate"),
-    (lambda i: situation_after(i, [[1, 2], [3, 4]], [Failure(-1.0, 0)]), "event 0 time must be >= 0"),
-])
+@pytest.mark.parametrize(
+    "make, message",
+    [
+        (lambda i: Situation.of(i, [[1]]), "one list of visited targets per robot \\(2\\), got 1"),
+        (lambda i: Situation.of(i, [[1], [1]]), "target 1 is visited twice: by robot 0 and robot 1"),
+        (lambda i: Situation.of(i, [[9], []]), "executed\\[0\\] entry 0 is 9: targets are 1..4"),
+        (
+            lambda i: Situation.of(i, [[1], []], at=[2, 0]),
+            "robot 0 is at node 2, but a robot stands on the depot or on the last",
+        ),
+        (lambda i: Situation.of(i, [[1], []], at=[(np.nan, 0.2), 0]), "robot 0's position must be finite"),
+        (
+            lambda i: Situation.of(i, [[1], []], travelled=[0.01, 0.0]),
+            "robot 0 has travelled 0.01, but its executed stops",
+        ),
+        (
+            lambda i: Situation.of(i, [[1], []], travelled=[-1.0, 0.0]),
+            "robot 0's travelled distance must be finite and >= 0",
+        ),
+        (lambda i: Situation.of(i, [[1], []], failed=[2]), "failed robot 2 is unknown: robots are 0..1"),
+        (lambda i: Situation.of(i, [[1], []], failed=[0, 0]), "robot 0 fails twice"),
+        (lambda i: Situation.of(i, [[1], []], failed=[0, 1]), "every robot has failed and 3 targets remain"),
+        (
+            lambda i: situation_after(i, [[1, 2], [3, 4]], [Failure(0.1, 5)]),
+            "event 0: robot 5 is unknown; robots are 0..1",
+        ),
+        (
+            lambda i: situation_after(i, [[1, 2], [3, 4]], [Failure(0.1, 1), Failure(0.2, 1)]),
+            "event 1: robot 1 fails twice",
+        ),
+        (
+            lambda i: situation_after(i, [[1, 2], [3, 4]], [Failure(99.0, 0)]),
+            "event 0 at time 99 is after the plan has ended",
+        ),
+        (
+            lambda i: situation_after(i, [[1, 2], [3, 4]], [NewTargets(0.1, np.array([[0.2, np.nan]]))]),
+            "event 0: new target 0 has a non-finite coordinate",
+        ),
+        (lambda i: situation_after(i, [[1, 2], [3, 4]], [Failure(-1.0, 0)]), "event 0 time must be >= 0"),
+    ],
+)
 def test_bad_situations_are_refused_naming_the_entry(make, message):
     with pytest.raises(ValueError, match=message):
         make(uniform(4, 2, seed=0))
@@ -161,7 +184,9 @@ def test_envs_play_from_a_situation(seed):
 
 def test_reset_refuses_a_situation_of_another_size():
     s = random_situation(0, 9, 3, fail=False, add=2)
-    with pytest.raises(ValueError, match="options\\['situation'\\] has n=11, n_agents=3 but this env was built for n_nodes=9"):
+    with pytest.raises(
+        ValueError, match="options\\['situation'\\] has n=11, n_agents=3 but this env was built for n_nodes=9"
+    ):
         me.raw_env(n_nodes=9, n_agents=3).reset(options={"situation": s})
     with pytest.raises(ValueError, match="must be a momtsp_env.Situation"):
         me.parallel_env(n_nodes=9, n_agents=3).reset(options={"situation": "s"})

@@ -13,8 +13,7 @@ from hypothesis import given, settings, strategies as st
 from experiments.harness.comparison import table_stats
 from experiments.harness.scores import Row
 from experiments.harness.stat_plots import attainment, critical_difference, profile
-from experiments.harness.stats import (MIN_PAIRED, gap_spread, holm, indicators, mark_all, paired_test, ranking,
-                                       spread)
+from experiments.harness.stats import MIN_PAIRED, gap_spread, holm, indicators, mark_all, paired_test, ranking, spread
 from experiments.store import Entry
 
 RNG = np.random.default_rng(7)

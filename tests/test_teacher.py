@@ -24,7 +24,7 @@ def _random_routes(rng: np.random.Generator, n: int, a: int) -> list[list[int]]:
     cuts = np.sort(rng.integers(0, n + 1, size=a - 1))
     order = (rng.permutation(n) + 1).tolist()
     bounds = [0, *cuts.tolist(), n]
-    routes = [order[bounds[i]:bounds[i + 1]] for i in range(a)]
+    routes = [order[bounds[i] : bounds[i + 1]] for i in range(a)]
     return routes if any(routes) else [order] + [[] for _ in range(a - 1)]
 
 
@@ -36,8 +36,15 @@ def _forced(model, inst: momtsp_env.Instance, routes, visit=None, home=None):
     coords = torch.tensor(inst.coords, dtype=torch.float32)[None]
     dist = torch.tensor(inst.dist, dtype=torch.float32)[None]
     enc = model.encode(coords, torch.tensor([[0.5, 0.5]]))
-    return model.rollout(enc, coords, dist, torch.zeros(1, dtype=torch.long), inst.n_agents, torch.tensor([[first]]),
-                         forced=torch.as_tensor(pad_actions([seq], inst.n + inst.n_agents))[None])
+    return model.rollout(
+        enc,
+        coords,
+        dist,
+        torch.zeros(1, dtype=torch.long),
+        inst.n_agents,
+        torch.tensor([[first]]),
+        forced=torch.as_tensor(pad_actions([seq], inst.n + inst.n_agents))[None],
+    )
 
 
 @settings(max_examples=25, deadline=None)
@@ -66,8 +73,15 @@ def test_the_samples_own_sequence_is_kept_where_the_label_is_the_sample():
     dist = torch.tensor(inst.dist, dtype=torch.float32)[None]
     with torch.no_grad():
         enc = model.encode(coords, torch.tensor([[0.3, 0.7]]))
-        sample = model.rollout(enc, coords, dist, torch.zeros(1, dtype=torch.long), 3, torch.tensor([[5]]),
-                               uniforms=torch.rand(1, 1, 12, 2, generator=torch.Generator().manual_seed(0)))
+        sample = model.rollout(
+            enc,
+            coords,
+            dist,
+            torch.zeros(1, dtype=torch.long),
+            3,
+            torch.tensor([[5]]),
+            uniforms=torch.rand(1, 1, 12, 2, generator=torch.Generator().manual_seed(0)),
+        )
     agents, nodes = sample.agents[0, 0].numpy(), sample.nodes[0, 0].numpy()
     routes = routes_from_actions(agents, nodes, 3)
     if not routes[0]:
@@ -95,14 +109,33 @@ def test_bad_forced_actions_are_errors_naming_the_step():
     dist = torch.tensor(inst.dist, dtype=torch.float32)[None]
     torch.manual_seed(0)
     for model, seq, match in (
-        (CAMOModel(CAMOConfig(**TINY)).eval(), [[0, 1], [1, 1], [0, 2], [0, 3], [0, 4]], r"forced node 1 at step 1 of rollout \(0, 0\) is illegal"),
-        (MOPARCOModel(MOPARCOConfig(**TINY)).eval(), [[1, 2], [1, 3], [4, 0]], r"forced node 1 at step 1 of rollout \(0, 0, 0\) is illegal"),
-        (MOPARCOModel(MOPARCOConfig(**TINY)).eval(), [[1, 1], [2, 3], [4, 0]], r"forced node 1 at step 0 of rollout \(0, 0, [01]\) does not happen"),
+        (
+            CAMOModel(CAMOConfig(**TINY)).eval(),
+            [[0, 1], [1, 1], [0, 2], [0, 3], [0, 4]],
+            r"forced node 1 at step 1 of rollout \(0, 0\) is illegal",
+        ),
+        (
+            MOPARCOModel(MOPARCOConfig(**TINY)).eval(),
+            [[1, 2], [1, 3], [4, 0]],
+            r"forced node 1 at step 1 of rollout \(0, 0, 0\) is illegal",
+        ),
+        (
+            MOPARCOModel(MOPARCOConfig(**TINY)).eval(),
+            [[1, 1], [2, 3], [4, 0]],
+            r"forced node 1 at step 0 of rollout \(0, 0, [01]\) does not happen",
+        ),
         (CAMOModel(CAMOConfig(**TINY)).eval(), [[0, 1], [0, 2]], "forced actions end after 2 steps"),
     ):
         with pytest.raises(ValueError, match=match):
-            model.rollout(model.encode(coords, torch.tensor([[0.5, 0.5]])), coords, dist,
-                          torch.zeros(1, dtype=torch.long), 2, None, forced=torch.tensor(seq)[None, None])
+            model.rollout(
+                model.encode(coords, torch.tensor([[0.5, 0.5]])),
+                coords,
+                dist,
+                torch.zeros(1, dtype=torch.long),
+                2,
+                None,
+                forced=torch.tensor(seq)[None, None],
+            )
     with pytest.raises(ValueError, match="at least one node"):
         lead_route_first([[], []])
     with pytest.raises(ValueError, match=r"must visit each of the nodes 1..4 once, this one visits \[1, 1, 2, 3, 4\]"):

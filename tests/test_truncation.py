@@ -54,8 +54,9 @@ def test_doing_nothing_in_the_parallel_env_never_beats_a_legal_play(seed):
         env.reset(seed=seed)
         legal, _ = _random_parallel_play(env, rng)
         assert (legal >= nothing).all(), (legal, nothing)  # every objective: a legal play is never worse
-    wrapped = ParallelTchebycheffReward(momtsp_env.parallel_env(n_nodes=10, n_agents=3, illegal_action="stay"),
-                                        weights=(0.5, 0.5))
+    wrapped = ParallelTchebycheffReward(
+        momtsp_env.parallel_env(n_nodes=10, n_agents=3, illegal_action="stay"), weights=(0.5, 0.5)
+    )
     wrapped.reset(seed=seed)
     _, scalar_nothing, _ = _nothing_parallel(wrapped)
     for _ in range(30):

@@ -85,7 +85,9 @@ def test_mds_is_the_same_when_eigh_differs_in_its_last_bits(monkeypatch):
 
     def noisy(a):
         values, vectors = eigh(a)
-        return values * (1 + 1e-15 * rng.standard_normal(values.shape)), vectors * (1 + 1e-15 * rng.standard_normal(vectors.shape))
+        return values * (1 + 1e-15 * rng.standard_normal(values.shape)), vectors * (
+            1 + 1e-15 * rng.standard_normal(vectors.shape)
+        )
 
     monkeypatch.setattr(np.linalg, "eigh", noisy)
     for _ in range(5):
@@ -117,14 +119,25 @@ BASE = "NAME: bad\nTYPE: TSP\nDIMENSION: 3\nEDGE_WEIGHT_TYPE: EUC_2D\nNODE_COORD
         (BASE.replace("DIMENSION: 3", "DIMENSION: three"), r"bad.tsp:3: DIMENSION must be an integer"),
         (BASE.replace("TYPE: TSP", "TYPE: ATSP"), r"bad.tsp:2: TYPE ATSP is not supported"),
         (BASE.replace("EUC_2D", "EUC_3D"), r"bad.tsp:4: EDGE_WEIGHT_TYPE EUC_3D is not supported"),
-        ("NAME: bad\nTYPE: TSP\nDIMENSION: 3\nEDGE_WEIGHT_TYPE: EXPLICIT\nEDGE_WEIGHT_FORMAT: UPPER_ROW\n"
-         "EDGE_WEIGHT_SECTION\n1 2\nEOF\n", r"bad.tsp:7: EDGE_WEIGHT_SECTION has 2 numbers, UPPER_ROW of dimension 3 needs 3"),
-        ("NAME: bad\nTYPE: TSP\nDIMENSION: 2\nEDGE_WEIGHT_TYPE: EXPLICIT\nEDGE_WEIGHT_FORMAT: FULL_MATRIX\n"
-         "EDGE_WEIGHT_SECTION\n0 1\n2 0\nEOF\n", r"bad.tsp:7: matrix is not symmetric: w\[1,2\]=1 but w\[2,1\]=2"),
-        ("NAME: bad\nTYPE: TSP\nDIMENSION: 2\nEDGE_WEIGHT_TYPE: EXPLICIT\nEDGE_WEIGHT_FORMAT: FULL_MATRIX\n"
-         "EDGE_WEIGHT_SECTION\n0 1\n1 x\nEOF\n", r"bad.tsp:8: expected a number, got 'x'"),
-        ("NAME: bad\nTYPE: TSP\nDIMENSION: 2\nEDGE_WEIGHT_TYPE: EXPLICIT\nEDGE_WEIGHT_FORMAT: FUNCTION\n",
-         r"bad.tsp:5: EDGE_WEIGHT_FORMAT FUNCTION is not supported"),
+        (
+            "NAME: bad\nTYPE: TSP\nDIMENSION: 3\nEDGE_WEIGHT_TYPE: EXPLICIT\nEDGE_WEIGHT_FORMAT: UPPER_ROW\n"
+            "EDGE_WEIGHT_SECTION\n1 2\nEOF\n",
+            r"bad.tsp:7: EDGE_WEIGHT_SECTION has 2 numbers, UPPER_ROW of dimension 3 needs 3",
+        ),
+        (
+            "NAME: bad\nTYPE: TSP\nDIMENSION: 2\nEDGE_WEIGHT_TYPE: EXPLICIT\nEDGE_WEIGHT_FORMAT: FULL_MATRIX\n"
+            "EDGE_WEIGHT_SECTION\n0 1\n2 0\nEOF\n",
+            r"bad.tsp:7: matrix is not symmetric: w\[1,2\]=1 but w\[2,1\]=2",
+        ),
+        (
+            "NAME: bad\nTYPE: TSP\nDIMENSION: 2\nEDGE_WEIGHT_TYPE: EXPLICIT\nEDGE_WEIGHT_FORMAT: FULL_MATRIX\n"
+            "EDGE_WEIGHT_SECTION\n0 1\n1 x\nEOF\n",
+            r"bad.tsp:8: expected a number, got 'x'",
+        ),
+        (
+            "NAME: bad\nTYPE: TSP\nDIMENSION: 2\nEDGE_WEIGHT_TYPE: EXPLICIT\nEDGE_WEIGHT_FORMAT: FUNCTION\n",
+            r"bad.tsp:5: EDGE_WEIGHT_FORMAT FUNCTION is not supported",
+        ),
         ("hello world\n", r"bad.tsp:1: expected 'KEY : VALUE' in the header"),
     ],
 )

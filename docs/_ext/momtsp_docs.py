@@ -25,7 +25,7 @@ def _inline(text: str) -> list[nodes.Node]:
     pos = 0
     for m in _MARKUP.finditer(text):
         if m.start() > pos:
-            out.append(nodes.Text(text[pos:m.start()]))
+            out.append(nodes.Text(text[pos : m.start()]))
         out.append(nodes.literal(text=next(g for g in m.groups() if g is not None)))
         pos = m.end()
     if pos < len(text):
@@ -72,8 +72,14 @@ class ConfigTable(SphinxDirective):
         if not dataclasses.is_dataclass(cls):
             raise self.error(f"{self.arguments[0]} is not a dataclass")
         docs, defaults = field_docs(cls), cls()
-        rows = [[[nodes.literal(text=f.name)], [nodes.literal(text=repr(getattr(defaults, f.name)))],
-                 _inline(docs.get(f.name, ""))] for f in dataclasses.fields(cls)]
+        rows = [
+            [
+                [nodes.literal(text=f.name)],
+                [nodes.literal(text=repr(getattr(defaults, f.name)))],
+                _inline(docs.get(f.name, "")),
+            ]
+            for f in dataclasses.fields(cls)
+        ]
         return [_table(["field", "default", "meaning"], rows, [18, 14, 68])]
 
 
@@ -87,8 +93,9 @@ class SolverTable(SphinxDirective):
         for name in available_solvers():
             cls = type(solver_config(name))
             first = (cls.__doc__ or "").strip().split("\n")[0]
-            rows.append([[nodes.literal(text=name)], [nodes.literal(text=f"{cls.__module__}.{cls.__name__}")],
-                         _inline(first)])
+            rows.append(
+                [[nodes.literal(text=name)], [nodes.literal(text=f"{cls.__module__}.{cls.__name__}")], _inline(first)]
+            )
         return [_table(["name", "config", "what"], rows, [14, 36, 50])]
 
 
@@ -101,8 +108,14 @@ class ArtefactTable(SphinxDirective):
         rows = []
         for name in NAMES:
             art = get_artefact(name)
-            rows.append([[nodes.literal(text=name)], _inline(art.title), _inline(", ".join(art.sets) or "-"),
-                         [nodes.Text(str(len(art.methods)))]])
+            rows.append(
+                [
+                    [nodes.literal(text=name)],
+                    _inline(art.title),
+                    _inline(", ".join(art.sets) or "-"),
+                    [nodes.Text(str(len(art.methods)))],
+                ]
+            )
         return [_table(["artefact", "what", "sets", "rows"], rows, [12, 48, 32, 8])]
 
 

@@ -34,8 +34,13 @@ def ablation_chart(table: list[dict], path: Path) -> Path:
         heights = [v if v is not None else 0.0 for v in values]
         bars = ax.bar(xs, heights, width, label=m)
         for bar, v in zip(bars, values):
-            ax.annotate("n/a" if v is None else f"{v:.2f}", (bar.get_x() + bar.get_width() / 2, bar.get_height()),
-                        ha="center", va="bottom", fontsize=7)
+            ax.annotate(
+                "n/a" if v is None else f"{v:.2f}",
+                (bar.get_x() + bar.get_width() / 2, bar.get_height()),
+                ha="center",
+                va="bottom",
+                fontsize=7,
+            )
     ax.set_xticks(np.arange(len(sets)), sets)
     ax.set_ylabel("Gap to CAMO (%)")
     ax.axhline(0, color="black", lw=0.8)
@@ -48,6 +53,13 @@ def _section(plan, rows, table, out: Path) -> tuple[list[Path], str]:
     return [ablation_chart(table, out / "ablation.png")], ""
 
 
-ARTEFACT = Artefact("ablation", "Ablation: CAMO vs w/o GA vs w/o CA (the paper's ablation figure)",
-                    ("N20A2", "N50A3", "N100A4"), METHODS, {m.label: {"N20A2": 100, "N50A3": 20, "N100A4": 20} for m in METHODS},
-                    "Fig. Ablation", baseline="CAMO", section=_section)
+ARTEFACT = Artefact(
+    "ablation",
+    "Ablation: CAMO vs w/o GA vs w/o CA (the paper's ablation figure)",
+    ("N20A2", "N50A3", "N100A4"),
+    METHODS,
+    {m.label: {"N20A2": 100, "N50A3": 20, "N100A4": 20} for m in METHODS},
+    "Fig. Ablation",
+    baseline="CAMO",
+    section=_section,
+)

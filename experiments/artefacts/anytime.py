@@ -22,10 +22,21 @@ METHODS = (
     + (Method("NSGA-II", "nsga2"),)
     + tuple(Method(f"MOGLS @ {t:g} s", "mogls", {"time_limit": t}) for t in TIME_LIMITS)
     + (Method("MOGLS", "mogls"),)
-    + (Method("CAMO K=1", "camo", {"starts": 1}), Method("CAMO K=8", "camo", {"starts": 8}), Method("CAMO", "camo"),
-       Method("CAMO-IA", "camo-ia"))
-    + tuple(Method(f"NSGA-II from CAMO-LS @ {t:g} s", "nsga2", {"time_limit": t, "init": "camo-ls"}) for t in TIME_LIMITS)
-    + (Method("MOEA/D", "moead"), Method("NSGA-III", "nsga3"), Method("MO-PARCO", "mo-parco"), Method("CAMO-LS", "camo-ls"))
+    + (
+        Method("CAMO K=1", "camo", {"starts": 1}),
+        Method("CAMO K=8", "camo", {"starts": 8}),
+        Method("CAMO", "camo"),
+        Method("CAMO-IA", "camo-ia"),
+    )
+    + tuple(
+        Method(f"NSGA-II from CAMO-LS @ {t:g} s", "nsga2", {"time_limit": t, "init": "camo-ls"}) for t in TIME_LIMITS
+    )
+    + (
+        Method("MOEA/D", "moead"),
+        Method("NSGA-III", "nsga3"),
+        Method("MO-PARCO", "mo-parco"),
+        Method("CAMO-LS", "camo-ls"),
+    )
 )
 
 
@@ -73,8 +84,14 @@ def write_anytime(plan, rows, table, out: Path) -> tuple[list[Path], str]:
                 continue
             pts = sorted(pts)
             color, marker = style[family]
-            ax.plot([p[0] for p in pts], [p[1] for p in pts], marker + ("-" if len(pts) > 1 else ""), ms=4,
-                    color=color, label=family)
+            ax.plot(
+                [p[0] for p in pts],
+                [p[1] for p in pts],
+                marker + ("-" if len(pts) > 1 else ""),
+                ms=4,
+                color=color,
+                label=family,
+            )
         hv_time_axes(ax, s, k == 0)
         nsga, ia = families.get((s, "NSGA-II")), families.get((s, "CAMO-IA"))
         if nsga and ia:
@@ -82,16 +99,30 @@ def write_anytime(plan, rows, table, out: Path) -> tuple[list[Path], str]:
             t = first_crossing(curve, ia[0][1])
             crossings.append((s, ia[0][1], ia[0][0], t, t is not None and t == min(curve)[0]))
     png = save_figure(fig, out / "anytime.png")
-    lines = ["", "## When NSGA-II passes CAMO-IA", "", "| set | CAMO-IA HV | CAMO-IA s/inst | NSGA-II first reaches it at (s/inst) |",
-             "|---|---|---|---|"]
+    lines = [
+        "",
+        "## When NSGA-II passes CAMO-IA",
+        "",
+        "| set | CAMO-IA HV | CAMO-IA s/inst | NSGA-II first reaches it at (s/inst) |",
+        "|---|---|---|---|",
+    ]
     for s, hv, secs, t, first in crossings:
-        when = "never (within its budget)" if t is None else f"{t:.2f}" + (" or sooner (its shortest run is past it)" if first else "")
+        when = (
+            "never (within its budget)"
+            if t is None
+            else f"{t:.2f}" + (" or sooner (its shortest run is past it)" if first else "")
+        )
         lines.append(f"| {s} | {hv:.4f} | {secs:.2f} | {when} |")
-    lines += ["", "## Under the same wall-clock limit: NSGA-II from CAMO-LS vs NSGA-II", "",
-              "The limit counts the warm start (CAMO-LS): where CAMO-LS alone takes longer, the hybrid's own",
-              "seconds exceed the limit, as the seconds column shows.", "",
-              "| set | limit s | NSGA-II HV | s/inst | from CAMO-LS HV | s/inst | ahead (means) | paired test |",
-              "|---|---|---|---|---|---|---|---|"]
+    lines += [
+        "",
+        "## Under the same wall-clock limit: NSGA-II from CAMO-LS vs NSGA-II",
+        "",
+        "The limit counts the warm start (CAMO-LS): where CAMO-LS alone takes longer, the hybrid's own",
+        "seconds exceed the limit, as the seconds column shows.",
+        "",
+        "| set | limit s | NSGA-II HV | s/inst | from CAMO-LS HV | s/inst | ahead (means) | paired test |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     tests = {(d["method"], d["set"]): d for d in table}
     at = {(r.set_name, r.label): (float(r.hv.mean()), float(r.seconds.mean())) for r in rows if not r.status and r.n}
     for s in sets:
@@ -99,11 +130,21 @@ def write_anytime(plan, rows, table, out: Path) -> tuple[list[Path], str]:
             a, b = at.get((s, f"NSGA-II @ {limit:g} s")), at.get((s, f"NSGA-II from CAMO-LS @ {limit:g} s"))
             if a and b:
                 test = tests.get((f"NSGA-II from CAMO-LS @ {limit:g} s", s), {}).get(f"vs NSGA-II @ {limit:g} s", "")
-                lines.append(f"| {s} | {limit:g} | {a[0]:.4f} | {a[1]:.2f} | {b[0]:.4f} | {b[1]:.2f} | "
-                             f"{ahead(a[0], b[0], b[1], limit)} | {test} |")
+                lines.append(
+                    f"| {s} | {limit:g} | {a[0]:.4f} | {a[1]:.2f} | {b[0]:.4f} | {b[1]:.2f} | "
+                    f"{ahead(a[0], b[0], b[1], limit)} | {test} |"
+                )
     return [png], "\n".join(lines) + "\n"
 
 
-ARTEFACT = Artefact("anytime", "HV against wall-clock time (beyond the paper)", ("N20A2", "N50A3", "N100A4"),
-                    METHODS, {m.label: 10 for m in METHODS}, "", baseline="NSGA-II", section=write_anytime,
-                    versus=versus_nsga2_at_its_limit)
+ARTEFACT = Artefact(
+    "anytime",
+    "HV against wall-clock time (beyond the paper)",
+    ("N20A2", "N50A3", "N100A4"),
+    METHODS,
+    {m.label: 10 for m in METHODS},
+    "",
+    baseline="NSGA-II",
+    section=write_anytime,
+    versus=versus_nsga2_at_its_limit,
+)

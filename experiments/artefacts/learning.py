@@ -21,8 +21,19 @@ from experiments.artefacts.methods import TABLE1_COUNTS
 from experiments.harness.scores import best_known, paper_numbers
 from experiments.harness.spec import Artefact, Method
 
-__all__ = ["ARTEFACT", "LEARNING_RUNS", "LEARNING_ABLATIONS", "LEARNING_STARTS", "LearningRun", "Phase", "phase_snapshots",
-           "learning_artefact", "learning_curves", "write_learning", "PAPER_BUDGET"]
+__all__ = [
+    "ARTEFACT",
+    "LEARNING_RUNS",
+    "LEARNING_ABLATIONS",
+    "LEARNING_STARTS",
+    "LearningRun",
+    "Phase",
+    "phase_snapshots",
+    "learning_artefact",
+    "learning_curves",
+    "write_learning",
+    "PAPER_BUDGET",
+]
 
 #: the paper's training budget (sec. V-A): 400 epochs x 100,000 instances in about 70 h on an A100
 PAPER_BUDGET = {"instances": 40_000_000, "hours": 70.0}
@@ -66,11 +77,16 @@ LEARNING_RUNS = {
     "REINFORCE": LearningRun("camo", (Phase(_RUNS / "camo-rl-cont"),)),
     "self-improvement + REINFORCE": LearningRun("camo", (Phase(_RUNS / "camo-si-rl"), Phase(_RUNS / "camo-si-rl-2"))),
     "MO-PARCO, REINFORCE": LearningRun("mo-parco", (Phase(_RUNS / "mo-parco", after=10),)),
-    "MO-PARCO, self-improvement + REINFORCE": LearningRun("mo-parco", (Phase(_RUNS / "parco-si-rl"),
-                                                                        Phase(_RUNS / "parco-si-rl-2"),
-                                                                        Phase(_RUNS / "parco-si-rl-3", until=15),
-                                                                        Phase(_RUNS / "parco-si-rl-4"),
-                                                                        Phase(_RUNS / "parco-si-rl-5"))),
+    "MO-PARCO, self-improvement + REINFORCE": LearningRun(
+        "mo-parco",
+        (
+            Phase(_RUNS / "parco-si-rl"),
+            Phase(_RUNS / "parco-si-rl-2"),
+            Phase(_RUNS / "parco-si-rl-3", until=15),
+            Phase(_RUNS / "parco-si-rl-4"),
+            Phase(_RUNS / "parco-si-rl-5"),
+        ),
+    ),
 }
 #: the self-improvement ablations drawn beside them (thin lines; runs/README.md says what each changed)
 LEARNING_ABLATIONS = {
@@ -85,8 +101,10 @@ LEARNING_ABLATIONS = {
 }
 #: where each solver's curves start: (log, row, label, checkpoint key or None for the shipped default) -- the
 #: model is the weights after that row of its own run's log
-LEARNING_STARTS = {"camo": (_RUNS / "camo-main-n100" / "log.csv", 21, "start (camo.pt)", None),
-                   "mo-parco": (_RUNS / "mo-parco" / "log.csv", 10, "start (mo-parco REINFORCE)", "mo-parco-reinforce")}
+LEARNING_STARTS = {
+    "camo": (_RUNS / "camo-main-n100" / "log.csv", 21, "start (camo.pt)", None),
+    "mo-parco": (_RUNS / "mo-parco" / "log.csv", 10, "start (mo-parco REINFORCE)", "mo-parco-reinforce"),
+}
 
 
 def phase_snapshots(run: LearningRun) -> list[tuple[int, Path]]:
@@ -97,8 +115,11 @@ def phase_snapshots(run: LearningRun) -> list[tuple[int, Path]]:
     for phase in run.phases:
         epochs = _logged_epochs(phase)
         skipped = phase.after + 1  # epochs before the curve's start (a snapshot there is the start or older)
-        found = {offset + int(snap.stem[1:]) - skipped: snap for snap in (phase.folder / "snapshots").glob("e[0-9]*.pt")
-                 if phase.keeps(int(snap.stem[1:]) - 1)}
+        found = {
+            offset + int(snap.stem[1:]) - skipped: snap
+            for snap in (phase.folder / "snapshots").glob("e[0-9]*.pt")
+            if phase.keeps(int(snap.stem[1:]) - 1)
+        }
         done = _weights_epoch(phase.folder / "weights.pt")
         if done is not None and phase.keeps(done - 1):
             found.setdefault(offset + done - skipped, phase.folder / "weights.pt")
@@ -132,13 +153,26 @@ def learning_artefact(runs: dict | None = None) -> Artefact:
     :data:`LEARNING_RUNS`; a plain folder is a CAMO run) found now, greedy (K = n) each, on 20 instances per
     Table I set."""
     runs = {label: LearningRun.of(spec) for label, spec in (LEARNING_RUNS if runs is None else runs).items()}
-    methods = [Method(LEARNING_STARTS[solver][2], solver, needs=(LEARNING_STARTS[solver][3],) if LEARNING_STARTS[solver][3] else ())
-               for solver in dict.fromkeys(r.solver for r in runs.values())]
+    methods = [
+        Method(
+            LEARNING_STARTS[solver][2],
+            solver,
+            needs=(LEARNING_STARTS[solver][3],) if LEARNING_STARTS[solver][3] else (),
+        )
+        for solver in dict.fromkeys(r.solver for r in runs.values())
+    ]
     for label, run in runs.items():
         for epoch, snap in phase_snapshots(run):
             methods.append(Method(f"{label} e{epoch:04d}", run.solver, {"checkpoint": str(snap)}))
-    return Artefact("learning", "Learning curves: REINFORCE against self-improvement (beyond the paper)",
-                    ("N20A2", "N50A3", "N100A4"), tuple(methods), {m.label: 20 for m in methods}, "", section=_section)
+    return Artefact(
+        "learning",
+        "Learning curves: REINFORCE against self-improvement (beyond the paper)",
+        ("N20A2", "N50A3", "N100A4"),
+        tuple(methods),
+        {m.label: 20 for m in methods},
+        "",
+        section=_section,
+    )
 
 
 def _read_log(path: Path) -> list[dict]:
@@ -147,16 +181,26 @@ def _read_log(path: Path) -> list[dict]:
 
 
 def _counters(row: dict) -> dict:
-    return {"instances": row["instances"], "labelled": row.get("labelled", 0.0),
-            "cpu_h": row.get("cpu_s", row["wall_s"]) / 3600, "wall_h": row["wall_s"] / 3600}
+    return {
+        "instances": row["instances"],
+        "labelled": row.get("labelled", 0.0),
+        "cpu_h": row.get("cpu_s", row["wall_s"]) / 3600,
+        "wall_h": row["wall_s"] / 3600,
+    }
 
 
 def _start(solver: str) -> dict:
     """The start point of ``solver``'s curves: the shipped model's row of its own run's log."""
     log, row, _, _ = LEARNING_STARTS[solver]
     base = next(r for r in _read_log(log) if int(r["epoch"]) == row)
-    return {"epoch": 0, "instances": 0, "labelled": 0, "cpu_h": 0.0, "wall_h": 0.0,
-            **{f"val_hv_{s}": base[f"val_hv_{s}"] for s in _VAL}}
+    return {
+        "epoch": 0,
+        "instances": 0,
+        "labelled": 0,
+        "cpu_h": 0.0,
+        "wall_h": 0.0,
+        **{f"val_hv_{s}": base[f"val_hv_{s}"] for s in _VAL},
+    }
 
 
 def _curve(run: LearningRun) -> list[dict]:
@@ -171,9 +215,11 @@ def _curve(run: LearningRun) -> list[dict]:
             if not phase.keeps(int(r["epoch"])):
                 continue
             now = _counters(r)
-            point = {"epoch": offset["epoch"] + int(r["epoch"]) - phase.after,
-                     **{k: offset[k] + v - (before[k] if before else 0.0) for k, v in now.items()},
-                     **{f"val_hv_{s}": r[f"val_hv_{s}"] for s in _VAL if f"val_hv_{s}" in r}}
+            point = {
+                "epoch": offset["epoch"] + int(r["epoch"]) - phase.after,
+                **{k: offset[k] + v - (before[k] if before else 0.0) for k, v in now.items()},
+                **{f"val_hv_{s}": r[f"val_hv_{s}"] for s in _VAL if f"val_hv_{s}" in r},
+            }
             points.append(point)
     for p in points:
         p["val_hv"] = float(np.mean([p[f"val_hv_{s}"] for s in _VAL]))
@@ -202,8 +248,9 @@ def _snapshot_gaps(table: list[dict], curves: dict[str, list[dict]], solvers: di
         for label, epoch in targets:
             point = next((p for p in curves.get(label, []) if p["epoch"] == epoch), None)
             if point is not None:
-                entry = gaps[label].setdefault(epoch, {"epoch": epoch, "cpu_h": point["cpu_h"],
-                                                       "instances": point["instances"]})
+                entry = gaps[label].setdefault(
+                    epoch, {"epoch": epoch, "cpu_h": point["cpu_h"], "instances": point["instances"]}
+                )
                 entry[d["set"]] = d["gap_to_best"]  # in %
     return {label: [v for _, v in sorted(by.items())] for label, by in gaps.items()}
 
@@ -233,16 +280,29 @@ def _plot(curves, extra, gaps, solvers, paper_gap, out: Path) -> Path:
     axes = [fig.add_subplot(1, 2 + len(gap_solvers), k + 1) for k in range(2 + len(gap_solvers))]
     colors = {label: f"C{i}" for i, label in enumerate(curves)}
     for label, points in curves.items():
-        axes[0].plot([p["instances"] for p in points], [p["val_hv"] for p in points], "-", color=colors[label],
-                     label=label, lw=1.2)
-        axes[1].plot([p["cpu_h"] for p in points], [p["val_hv"] for p in points], "-", color=colors[label], label=label,
-                     lw=1.2)
+        axes[0].plot(
+            [p["instances"] for p in points],
+            [p["val_hv"] for p in points],
+            "-",
+            color=colors[label],
+            label=label,
+            lw=1.2,
+        )
+        axes[1].plot(
+            [p["cpu_h"] for p in points], [p["val_hv"] for p in points], "-", color=colors[label], label=label, lw=1.2
+        )
         ax = axes[2 + gap_solvers.index(solvers[label])]
         for s, style in zip(_VAL, ("o-", "s--", "^:")):
             pts = [g for g in gaps.get(label, []) if s in g]
             if pts:
-                ax.plot([g["cpu_h"] for g in pts], [g[s] for g in pts], style, color=colors[label], ms=4,
-                        label=f"{label} {s}")
+                ax.plot(
+                    [g["cpu_h"] for g in pts],
+                    [g[s] for g in pts],
+                    style,
+                    color=colors[label],
+                    ms=4,
+                    label=f"{label} {s}",
+                )
     for i, (label, points) in enumerate(extra.items()):
         for ax, x in ((axes[0], [p["instances"] for p in points]), (axes[1], [p["cpu_h"] for p in points])):
             ax.plot(x, [p["val_hv"] for p in points], "-", color=f"C{i + len(curves)}", lw=0.7, alpha=0.8, label=label)
@@ -252,8 +312,9 @@ def _plot(curves, extra, gaps, solvers, paper_gap, out: Path) -> Path:
     axes[0].set_xlabel("training instances (gradient steps x batch)")
     axes[1].set_xlabel("CPU hours (one thread; labels included)")
     axes[0].set_ylabel("validation HV (mean of N20A2, N50A3, N100A4)")
-    axes[1].set_title(f"paper: {PAPER_BUDGET['hours']:g} h on an A100, {PAPER_BUDGET['instances'] / 1e6:g} M instances",
-                      fontsize=8)
+    axes[1].set_title(
+        f"paper: {PAPER_BUDGET['hours']:g} h on an A100, {PAPER_BUDGET['instances'] / 1e6:g} M instances", fontsize=8
+    )
     for solver, ax in zip(gap_solvers, axes[2:]):
         for s, style in zip(_VAL, ("-", "--", ":")):
             if s in paper_gap[solver]:
@@ -274,10 +335,19 @@ def _csv(curves, gaps) -> str:
         by_epoch = {g["epoch"]: g for g in gaps.get(label, [])}
         for p in points:
             g = by_epoch.get(p["epoch"], {})
-            rows.append({"run": label, "epoch": p["epoch"], "instances": int(p["instances"]), "labelled": int(p["labelled"]),
-                         "cpu_h": round(p["cpu_h"], 3), "wall_h": round(p["wall_h"], 3),
-                         **{f"val_hv_{s}": round(p[f"val_hv_{s}"], 5) for s in _VAL},
-                         "val_hv": round(p["val_hv"], 5), **{f"gap_best_{s}": round(g[s], 3) for s in _VAL if s in g}})
+            rows.append(
+                {
+                    "run": label,
+                    "epoch": p["epoch"],
+                    "instances": int(p["instances"]),
+                    "labelled": int(p["labelled"]),
+                    "cpu_h": round(p["cpu_h"], 3),
+                    "wall_h": round(p["wall_h"], 3),
+                    **{f"val_hv_{s}": round(p[f"val_hv_{s}"], 5) for s in _VAL},
+                    "val_hv": round(p["val_hv"], 5),
+                    **{f"gap_best_{s}": round(g[s], 3) for s in _VAL if s in g},
+                }
+            )
     fields = list(dict.fromkeys(k for r in rows for k in r))
     text = io.StringIO()
     writer = csv.DictWriter(text, fieldnames=fields)
@@ -287,40 +357,61 @@ def _csv(curves, gaps) -> str:
 
 
 def _markdown(curves, gaps, paper_gap) -> str:
-    lines = ["", "## Learning curves", "",
-             "Validation HV: greedy decoding, 101 preferences, 8 starts, on the 10 validation instances per set (seeds",
-             "7001-7003, no test set), as each run logged it; each curve starts at its shipped model (camo.pt or",
-             "mo-parco's REINFORCE model: the row of its own training log). Gap: greedy decoding (K = n) on the test sets above at",
-             "each snapshot. CPU hours: the training process's CPU time on one thread (label workers' CPU time added;",
-             "a log without it, its wall time). A run in phases continues from the weights of the phase before with",
-             "a fresh Adam; runs/README.md says on which machine each phase ran.", "",
-             "| run | epochs | training instances | labelled | CPU h | val HV start -> last | best val HV (epoch) |",
-             "|---|---|---|---|---|---|---|"]
+    lines = [
+        "",
+        "## Learning curves",
+        "",
+        "Validation HV: greedy decoding, 101 preferences, 8 starts, on the 10 validation instances per set (seeds",
+        "7001-7003, no test set), as each run logged it; each curve starts at its shipped model (camo.pt or",
+        "mo-parco's REINFORCE model: the row of its own training log). Gap: greedy decoding (K = n) on the test sets above at",
+        "each snapshot. CPU hours: the training process's CPU time on one thread (label workers' CPU time added;",
+        "a log without it, its wall time). A run in phases continues from the weights of the phase before with",
+        "a fresh Adam; runs/README.md says on which machine each phase ran.",
+        "",
+        "| run | epochs | training instances | labelled | CPU h | val HV start -> last | best val HV (epoch) |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for label, points in curves.items():
         last = points[-1]
         best = max(points, key=lambda p: p["val_hv"])
-        lines.append(f"| {label} | {last['epoch']} | {int(last['instances']):,} | {int(last['labelled']):,} | "
-                     f"{last['cpu_h']:.2f} | {points[0]['val_hv']:.4f} -> {last['val_hv']:.4f} | "
-                     f"{best['val_hv']:.4f} ({best['epoch']}) |")
-    lines += ["", "Gap to best-known (%) at the snapshots:", "", "| run | epoch | CPU h | " + " | ".join(_VAL) + " |",
-              "|---|---|---|" + "---|" * len(_VAL)]
+        lines.append(
+            f"| {label} | {last['epoch']} | {int(last['instances']):,} | {int(last['labelled']):,} | "
+            f"{last['cpu_h']:.2f} | {points[0]['val_hv']:.4f} -> {last['val_hv']:.4f} | "
+            f"{best['val_hv']:.4f} ({best['epoch']}) |"
+        )
+    lines += [
+        "",
+        "Gap to best-known (%) at the snapshots:",
+        "",
+        "| run | epoch | CPU h | " + " | ".join(_VAL) + " |",
+        "|---|---|---|" + "---|" * len(_VAL),
+    ]
     for label, items in gaps.items():
         for g in items:
-            lines.append(f"| {label} | {g['epoch']} | {g['cpu_h']:.2f} | "
-                         + " | ".join(f"{g[s]:.2f}" if s in g else "" for s in _VAL) + " |")
+            lines.append(
+                f"| {label} | {g['epoch']} | {g['cpu_h']:.2f} | "
+                + " | ".join(f"{g[s]:.2f}" if s in g else "" for s in _VAL)
+                + " |"
+            )
     for solver, numbers in paper_gap.items():
         if numbers:
-            lines.append(f"| the paper's {solver} (its Table I HV against our best-known, 100 / 20 / 20 instances) | | | "
-                         + " | ".join(f"{numbers[s]:.2f}" if s in numbers else "" for s in _VAL) + " |")
+            lines.append(
+                f"| the paper's {solver} (its Table I HV against our best-known, 100 / 20 / 20 instances) | | | "
+                + " | ".join(f"{numbers[s]:.2f}" if s in numbers else "" for s in _VAL)
+                + " |"
+            )
     return "\n".join(lines) + "\n"
 
 
-def write_learning(plan, table: list[dict], out: Path, runs: dict | None = None,
-                   ablations: dict | None = None) -> tuple[list[Path], str]:
+def write_learning(
+    plan, table: list[dict], out: Path, runs: dict | None = None, ablations: dict | None = None
+) -> tuple[list[Path], str]:
     """The learning-curve PNG (validation HV against training instances and CPU hours, the ablations'
     thin; per solver the Gap to best-known of the snapshots against CPU hours), its CSV, and a markdown section."""
     runs = {label: LearningRun.of(spec) for label, spec in (LEARNING_RUNS if runs is None else runs).items()}
-    ablations = {label: LearningRun.of(spec) for label, spec in (LEARNING_ABLATIONS if ablations is None else ablations).items()}
+    ablations = {
+        label: LearningRun.of(spec) for label, spec in (LEARNING_ABLATIONS if ablations is None else ablations).items()
+    }
     curves = learning_curves(runs)
     extra = {k: v for k, v in learning_curves(ablations).items() if len(v) > 1}
     solvers = {label: run.solver for label, run in {**runs, **ablations}.items()}

@@ -5,8 +5,21 @@ from __future__ import annotations
 
 from experiments.harness.spec import Method
 
-__all__ = ["PAPER_BUDGET", "MOEAS", "DEFAULT_MOEAS", "NO_LS", "NEURAL", "HYBRIDS", "EXACT", "REFERENCE", "TABLE_METHODS", "TABLE1_COUNTS", "TABLE2_COUNTS",
-           "table_versus", "versus_nsga2_at_its_limit"]
+__all__ = [
+    "PAPER_BUDGET",
+    "MOEAS",
+    "DEFAULT_MOEAS",
+    "NO_LS",
+    "NEURAL",
+    "HYBRIDS",
+    "EXACT",
+    "REFERENCE",
+    "TABLE_METHODS",
+    "TABLE1_COUNTS",
+    "TABLE2_COUNTS",
+    "table_versus",
+    "versus_nsga2_at_its_limit",
+]
 
 #: the paper's fixed generation counts (:data:`solvers.stop.BUDGETS`): the rows of the paper's tables and
 #: of the artefacts on its sizes, so that no committed row changes with the default ("scaled") budget
@@ -21,17 +34,30 @@ MOEAS = (
 DEFAULT_MOEAS = tuple(Method(m.label, m.solver) for m in MOEAS)
 NO_LS = tuple(
     Method(f"{m.label} (no LS)", m.solver, {**m.overrides, "ls_prob": 0.0}, note="the paper's regime: no local search")
-    for m in MOEAS if m.solver != "mogls"
+    for m in MOEAS
+    if m.solver != "mogls"
 )
 NEURAL = (
-    Method("MO-PARCO", "mo-parco", paper="mo-parco",
-           note="self-improvement + REINFORCE from the REINFORCE model (camo/checkpoints/mo-parco.md)"),
-    Method("MO-PARCO (REINFORCE)", "mo-parco", needs=("mo-parco-reinforce",),
-           note="the REINFORCE model shipped before self-improvement"),
+    Method(
+        "MO-PARCO",
+        "mo-parco",
+        paper="mo-parco",
+        note="self-improvement + REINFORCE from the REINFORCE model (camo/checkpoints/mo-parco.md)",
+    ),
+    Method(
+        "MO-PARCO (REINFORCE)",
+        "mo-parco",
+        needs=("mo-parco-reinforce",),
+        note="the REINFORCE model shipped before self-improvement",
+    ),
     Method("CAMO", "camo", paper="camo"),
     Method("CAMO-IA", "camo-ia", paper="camo-ia"),
-    Method("CAMO-IA (best view)", "camo-ia", {"keep": "best_view"},
-           note="the paper's reading of IA: the one augmentation whose front has the best HV"),
+    Method(
+        "CAMO-IA (best view)",
+        "camo-ia",
+        {"keep": "best_view"},
+        note="the paper's reading of IA: the one augmentation whose front has the best HV",
+    ),
 )
 HYBRIDS = (
     Method("CAMO-LS", "camo-ls", note="beyond the paper: CAMO + the MOEAs' local search"),
@@ -48,17 +74,29 @@ TABLE_METHODS = MOEAS + NEURAL + (EXACT, REFERENCE) + HYBRIDS + NO_LS
 #: results/moea/bench.txt, results/camo/bench.txt, results/reference/table.md, the cache's own timings)
 _MOEA_LABELS = [m.label for m in MOEAS + NO_LS]
 TABLE1_COUNTS = {label: {"N20A2": 100, "N50A3": 20, "N100A4": 20} for label in _MOEA_LABELS}
-TABLE1_COUNTS.update({
-    "reference (PyVRP)": 10,
-    "CAMO-IA": {"N20A2": 100, "N50A3": 20, "N100A4": 20},
-    "CAMO-IA (best view)": {"N20A2": 100, "N50A3": 20, "N100A4": 0},
-    "CAMO-IA-LS": {"N20A2": 100, "N50A3": 20, "N100A4": 20},
-    "MO-PARCO": {"N20A2": 100, "N50A3": 20, "N100A4": 20},
-    "MO-PARCO (REINFORCE)": {"N20A2": 100, "N50A3": 20, "N100A4": 20},
-})
+TABLE1_COUNTS.update(
+    {
+        "reference (PyVRP)": 10,
+        "CAMO-IA": {"N20A2": 100, "N50A3": 20, "N100A4": 20},
+        "CAMO-IA (best view)": {"N20A2": 100, "N50A3": 20, "N100A4": 0},
+        "CAMO-IA-LS": {"N20A2": 100, "N50A3": 20, "N100A4": 20},
+        "MO-PARCO": {"N20A2": 100, "N50A3": 20, "N100A4": 20},
+        "MO-PARCO (REINFORCE)": {"N20A2": 100, "N50A3": 20, "N100A4": 20},
+    }
+)
 TABLE2_COUNTS = {m.label: 10 for m in TABLE_METHODS}
-TABLE2_COUNTS.update({"CAMO": 20, "MO-PARCO": 5, "MO-PARCO (REINFORCE)": 5, "CAMO-LS": 20, "reference (PyVRP)": 3, "CAMO-IA": 3,
-                      "CAMO-IA-LS": 3, "CAMO-IA (best view)": 0})
+TABLE2_COUNTS.update(
+    {
+        "CAMO": 20,
+        "MO-PARCO": 5,
+        "MO-PARCO (REINFORCE)": 5,
+        "CAMO-LS": 20,
+        "reference (PyVRP)": 3,
+        "CAMO-IA": 3,
+        "CAMO-IA-LS": 3,
+        "CAMO-IA (best view)": 0,
+    }
+)
 
 
 def table_versus(label: str) -> tuple[str, ...]:

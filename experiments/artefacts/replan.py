@@ -31,14 +31,26 @@ REPLAN_LIMITS = (0.1, 0.5, 2.0)
 _EVENT_SETS = tuple(s for s in SCENARIO_SETS if not s.endswith(" start"))
 METHODS = (
     (Method("naive repair", "repair", sets=_EVENT_SETS, note="cheapest insertion of the orphaned and new targets"),)
-    + tuple(Method(f"{m.label} @ {t:g} s", m.solver, {**m.overrides, "time_limit": t}) for m in MOEAS for t in REPLAN_LIMITS)
+    + tuple(
+        Method(f"{m.label} @ {t:g} s", m.solver, {**m.overrides, "time_limit": t}) for m in MOEAS for t in REPLAN_LIMITS
+    )
     + tuple(Method(m.label, m.solver, m.overrides, note="full budget: the limit") for m in MOEAS)
-    + tuple(Method(f"reference (PyVRP) @ {t:g} s", "reference", {"time_limit": t, "time_per_solve": t / 20})
-            for t in REPLAN_LIMITS[1:])
-    + (Method("CAMO K=1", "camo", {"starts": 1}), Method("CAMO", "camo"), Method("CAMO-LS", "camo-ls"),
-       Method("MO-PARCO K=1", "mo-parco", {"starts": 1}),
-       Method("MO-PARCO", "mo-parco", sets=tuple(s for s in SCENARIO_SETS if s.startswith("N50A3")),
-              note="K = n at N100A4 takes about a minute per re-plan: N50A3 only"))
+    + tuple(
+        Method(f"reference (PyVRP) @ {t:g} s", "reference", {"time_limit": t, "time_per_solve": t / 20})
+        for t in REPLAN_LIMITS[1:]
+    )
+    + (
+        Method("CAMO K=1", "camo", {"starts": 1}),
+        Method("CAMO", "camo"),
+        Method("CAMO-LS", "camo-ls"),
+        Method("MO-PARCO K=1", "mo-parco", {"starts": 1}),
+        Method(
+            "MO-PARCO",
+            "mo-parco",
+            sets=tuple(s for s in SCENARIO_SETS if s.startswith("N50A3")),
+            note="K = n at N100A4 takes about a minute per re-plan: N50A3 only",
+        ),
+    )
 )
 
 #: the rows whose best HV per instance is the limit
@@ -65,11 +77,18 @@ def _summary(rows: list[Row]) -> dict[tuple[str, str], dict]:
     for r in rows:
         if r.status or not r.n or not len(r.hv):
             continue
-        gaps = [100.0 * (1.0 - hv / limits[(r.set_name, name)]) for name, hv in zip(r.names, r.hv)
-                if limits.get((r.set_name, name), 0) > 0]
-        out[(r.label, r.set_name)] = {"hv": float(np.mean(r.hv)), "std": float(np.std(r.hv, ddof=1)) if r.n > 1 else 0.0,
-                                      "gap": float(np.mean(gaps)) if gaps else None,
-                                      "seconds": float(r.seconds.mean()), "n": r.n}
+        gaps = [
+            100.0 * (1.0 - hv / limits[(r.set_name, name)])
+            for name, hv in zip(r.names, r.hv)
+            if limits.get((r.set_name, name), 0) > 0
+        ]
+        out[(r.label, r.set_name)] = {
+            "hv": float(np.mean(r.hv)),
+            "std": float(np.std(r.hv, ddof=1)) if r.n > 1 else 0.0,
+            "gap": float(np.mean(gaps)) if gaps else None,
+            "seconds": float(r.seconds.mean()),
+            "n": r.n,
+        }
     return out
 
 
@@ -85,22 +104,26 @@ def _section(plan, rows: list[Row], table: list[dict]) -> tuple[str, dict]:
     summary = _summary(rows)
     tests = {(d["method"], d["set"]): d.get("vs NSGA-II", "") for d in table}
     labels = list(dict.fromkeys(c.method.label for c in plan.cells))
-    lines = ["", "## The simulator: HV ± std and its test against NSGA-II's full-budget re-plan / gap to the limit / "
-             "seconds per re-plan", "",
-             "Each robot team executes one plan (greedy for lambda proportional to (1, A) + local search, "
-             "`experiments/harness/scenarios.py`) at unit speed; at 25 % or 50 % of its makespan one robot fails or "
-             "10 % new targets appear, and each method re-plans the rest. HV of the whole plans (what was travelled "
-             "counts), the paper's reference point of the size; gap = 100 (1 - HV / limit), the limit being the best "
-             "full-budget MOEA on that instance; seconds on one core (the method's own wall-clock limit where its "
-             "label has one; the neural ones run to completion); the test: the paired Wilcoxon test of HV against the "
-             "full-budget NSGA-II re-plan of the same situations (the statistics' legend is under the title). `start` "
-             "is the fresh plan, for comparison.", ""]
+    lines = [
+        "",
+        "## The simulator: HV ± std and its test against NSGA-II's full-budget re-plan / gap to the limit / "
+        "seconds per re-plan",
+        "",
+        "Each robot team executes one plan (greedy for lambda proportional to (1, A) + local search, "
+        "`experiments/harness/scenarios.py`) at unit speed; at 25 % or 50 % of its makespan one robot fails or "
+        "10 % new targets appear, and each method re-plans the rest. HV of the whole plans (what was travelled "
+        "counts), the paper's reference point of the size; gap = 100 (1 - HV / limit), the limit being the best "
+        "full-budget MOEA on that instance; seconds on one core (the method's own wall-clock limit where its "
+        "label has one; the neural ones run to completion); the test: the paired Wilcoxon test of HV against the "
+        "full-budget NSGA-II re-plan of the same situations (the statistics' legend is under the title). `start` "
+        "is the fresh plan, for comparison.",
+        "",
+    ]
     for size in SIZES:
         sets = [f"{size} {kind}" for kind in KINDS]
         if not any(k[1] in sets for k in summary):
             continue
-        lines += [f"### {size}", "", "| method | " + " | ".join(k for k in KINDS) + " |",
-                  "|---|" + "---|" * len(KINDS)]
+        lines += [f"### {size}", "", "| method | " + " | ".join(k for k in KINDS) + " |", "|---|" + "---|" * len(KINDS)]
         for label in labels:
             cells = [_cell(summary.get((label, s)), tests.get((label, s), "")) for s in sets]
             if any(cells):
@@ -112,9 +135,13 @@ def _section(plan, rows: list[Row], table: list[dict]) -> tuple[str, dict]:
 def _aim(summary: dict) -> str:
     """The aim: at N50A3, a re-plan in <= 0.5 s within 1 % of the full-budget re-plan, beside the repair."""
     events = [f"N50A3 {k}" for k in KINDS if k != "start"]
-    lines = ["", "## The aim: a re-plan in <= 0.5 s within 1 % of the full-budget re-plan (N50A3)", "",
-             "| method | mean s per re-plan | mean gap to the limit % | worst scenario's gap % | meets the aim |",
-             "|---|---|---|---|---|"]
+    lines = [
+        "",
+        "## The aim: a re-plan in <= 0.5 s within 1 % of the full-budget re-plan (N50A3)",
+        "",
+        "| method | mean s per re-plan | mean gap to the limit % | worst scenario's gap % | meets the aim |",
+        "|---|---|---|---|---|",
+    ]
     for label in dict.fromkeys(k[0] for k in summary):
         cells = [summary.get((label, s)) for s in events]
         if any(c is None or c["gap"] is None for c in cells):
@@ -130,8 +157,13 @@ def _aim(summary: dict) -> str:
 
 def _neural(summary: dict) -> str:
     """The shipped neural models' gap to the limit on fresh starts against on situations."""
-    lines = ["", "## The neural models on situations and on fresh starts (gap to the full-budget MOEAs, %)", "",
-             "| method | size | start | mean over the event scenarios | change |", "|---|---|---|---|---|"]
+    lines = [
+        "",
+        "## The neural models on situations and on fresh starts (gap to the full-budget MOEAs, %)",
+        "",
+        "| method | size | start | mean over the event scenarios | change |",
+        "|---|---|---|---|---|",
+    ]
     for label in NEURAL:
         for size in SIZES:
             start = summary.get((label, f"{size} start"))
@@ -189,13 +221,18 @@ def _scene(plan, rows: list[Row]) -> _Scene | None:
     old, events = scenario_events(original, index, kind)
     t_event = max(e.at for e in events)
     entry = row.entries[index]
-    routes = routes_from_giant_tour(entry.info["routes"][pick(entry.points, GIF_PREFERENCE)], situation.instance.n_agents)
+    routes = routes_from_giant_tour(
+        entry.info["routes"][pick(entry.points, GIF_PREFERENCE)], situation.instance.n_agents
+    )
     suffixes = situation.suffixes(routes)
     xy = situation.instance.coords
     new_paths = [np.vstack([situation.point[k][None], xy[[*suffixes[k], 0]]]) for k in range(len(routes))]
     new_end = max(float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()) for p in new_paths)
-    times = (list(np.linspace(0, t_event, _BEFORE_FRAMES)) + [t_event] * _EVENT_FRAMES
-             + list(t_event + np.linspace(0, new_end, 40)[1:]))
+    times = (
+        list(np.linspace(0, t_event, _BEFORE_FRAMES))
+        + [t_event] * _EVENT_FRAMES
+        + list(t_event + np.linspace(0, new_end, 40)[1:])
+    )
     return _Scene(set_name, index, kind, original, old, situation, new_paths, t_event, times)
 
 
@@ -209,8 +246,16 @@ def _draw(ax, scene: _Scene, frame: int) -> None:
     shown = xy if after else original.coords
     ax.scatter(shown[1:, 0], shown[1:, 1], s=10, c="0.45", zorder=3)
     if after and situation.added:
-        ax.scatter(xy[list(situation.added), 0], xy[list(situation.added), 1], s=80, marker="*", c="gold",
-                   edgecolors="black", lw=0.5, zorder=4)
+        ax.scatter(
+            xy[list(situation.added), 0],
+            xy[list(situation.added), 1],
+            s=80,
+            marker="*",
+            c="gold",
+            edgecolors="black",
+            lw=0.5,
+            zorder=4,
+        )
     ax.scatter(xy[0, 0], xy[0, 1], s=80, marker="s", c="black", zorder=4)
     for k in range(len(scene.new_paths)):
         color = f"C{k}"
@@ -226,10 +271,19 @@ def _draw(ax, scene: _Scene, frame: int) -> None:
             continue
         ax.plot(scene.new_paths[k][:, 0], scene.new_paths[k][:, 1], "-", color=color, lw=1.6)
         ax.scatter(*_along(scene.new_paths[k], t - scene.t_event), s=60, color=color, zorder=5)
-    what = {"fail": f"robot {int(np.flatnonzero(situation.failed)[0]) if situation.failed.any() else '?'} fails",
-            "add": f"{len(situation.added)} targets appear"}[KINDS[scene.kind][0]]
-    stage = "executing the plan" if not after else (f"t = {scene.t_event:.2f}: {what}; re-planned by {GIF_METHOD}"
-                                                    if frame < _BEFORE_FRAMES + _EVENT_FRAMES else "the re-planned routes")
+    what = {
+        "fail": f"robot {int(np.flatnonzero(situation.failed)[0]) if situation.failed.any() else '?'} fails",
+        "add": f"{len(situation.added)} targets appear",
+    }[KINDS[scene.kind][0]]
+    stage = (
+        "executing the plan"
+        if not after
+        else (
+            f"t = {scene.t_event:.2f}: {what}; re-planned by {GIF_METHOD}"
+            if frame < _BEFORE_FRAMES + _EVENT_FRAMES
+            else "the re-planned routes"
+        )
+    )
     ax.set_title(f"{scene.set_name} #{scene.index}, t = {t:.2f}: {stage}", fontsize=8)
     ax.set_xlim(-0.05, 1.05)
     ax.set_ylim(-0.05, 1.05)
@@ -257,10 +311,21 @@ def write_replan(plan, rows: list[Row], table, out: Path) -> tuple[list[Path], s
     text = section + _aim(summary) + _neural(summary)
     gif = _gif(plan, rows, out)
     if gif is not None:
-        text += f"\n![one scenario]({gif.name})\n\n`{gif.name}`: {GIF_SCENARIO[0]} #{GIF_SCENARIO[1]}, the robots driving " \
-                f"the plan, the event, and {GIF_METHOD}'s re-plan (its pick at lambda = {GIF_PREFERENCE}) driven to the end.\n"
+        text += (
+            f"\n![one scenario]({gif.name})\n\n`{gif.name}`: {GIF_SCENARIO[0]} #{GIF_SCENARIO[1]}, the robots driving "
+            f"the plan, the event, and {GIF_METHOD}'s re-plan (its pick at lambda = {GIF_PREFERENCE}) driven to the end.\n"
+        )
     return ([gif] if gif is not None else []), text
 
 
-ARTEFACT = Artefact("replan", "Re-planning after events: a robot fails or targets appear (beyond the paper)",
-                    SCENARIO_SETS, METHODS, {}, "", baseline="NSGA-II", keep_routes=True, section=write_replan)
+ARTEFACT = Artefact(
+    "replan",
+    "Re-planning after events: a robot fails or targets appear (beyond the paper)",
+    SCENARIO_SETS,
+    METHODS,
+    {},
+    "",
+    baseline="NSGA-II",
+    keep_routes=True,
+    section=write_replan,
+)

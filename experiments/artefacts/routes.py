@@ -67,14 +67,29 @@ def write_routes(plan, rows, out: Path) -> list[Path]:
 
     anim = FuncAnimation(fig, frame, frames=frames, blit=False)
     gif = atomic_save(out / "routes.gif", lambda tmp: anim.save(str(tmp), writer=PillowWriter(fps=12)))
-    data = {"instance": {"name": inst.name, "coords": inst.coords.tolist(), "n_agents": inst.n_agents},
-            "config": {**cell.meta, "config": portable_config(cell.meta["config"])}, "front": entry.points.tolist(),
-            "picked": {f"{lam[0]:g},{lam[1]:g}": {"routes": routes[i], "objectives": entry.points[i].tolist()}
-                       for lam, i in picks.items()}}
+    data = {
+        "instance": {"name": inst.name, "coords": inst.coords.tolist(), "n_agents": inst.n_agents},
+        "config": {**cell.meta, "config": portable_config(cell.meta["config"])},
+        "front": entry.points.tolist(),
+        "picked": {
+            f"{lam[0]:g},{lam[1]:g}": {"routes": routes[i], "objectives": entry.points[i].tolist()}
+            for lam, i in picks.items()
+        },
+    }
     front = ParetoSet(routes=routes, points=entry.points)
-    page = atomic_write_text(out / "routes.html", explorer_html(front, Site.of_instance(inst), REFERENCE_POINTS["N50A3"], (0.5, 0.5)))
+    page = atomic_write_text(
+        out / "routes.html", explorer_html(front, Site.of_instance(inst), REFERENCE_POINTS["N50A3"], (0.5, 0.5))
+    )
     return [png, gif, atomic_write_text(out / "routes.json", json.dumps(data, indent=1, default=str)), page]
 
 
-ARTEFACT = Artefact("routes", "The paper's robot scenario: 50 targets, 3 agents, lambda = [1, 0] and [0, 1]",
-                    ("robot",), (Method("CAMO", "camo"),), {}, "Fig. robot", keep_routes=True, write=write_routes)
+ARTEFACT = Artefact(
+    "routes",
+    "The paper's robot scenario: 50 targets, 3 agents, lambda = [1, 0] and [0, 1]",
+    ("robot",),
+    (Method("CAMO", "camo"),),
+    {},
+    "Fig. robot",
+    keep_routes=True,
+    write=write_routes,
+)

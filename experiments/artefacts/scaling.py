@@ -26,31 +26,64 @@ from experiments.harness.scores import Row
 from experiments.harness.spec import Artefact, Method
 from experiments.speed import normalised_seconds
 
-__all__ = ["ARTEFACT", "EXPECTED_EXPONENTS", "fit_exponent", "write_scaling", "crossing", "within_expected", "best_within"]
+__all__ = [
+    "ARTEFACT",
+    "EXPECTED_EXPONENTS",
+    "fit_exponent",
+    "write_scaling",
+    "crossing",
+    "within_expected",
+    "best_within",
+]
 
 #: sizes from the paper's to 1,000 targets (issue 27), and the wall-clock limits per instance
 SCALING_SETS = ("N20A2", "N50A3", "N100A4", "N200A4", "N500A10", "N1000A20")
 SCALING_LIMITS = (1.0, 10.0, 60.0)
-_SCALING_DEFAULTS = DEFAULT_MOEAS + (Method("CAMO", "camo"), Method("MO-PARCO", "mo-parco"), Method("CAMO-LS", "camo-ls"),
-                                     REFERENCE, EXACT)
+_SCALING_DEFAULTS = DEFAULT_MOEAS + (
+    Method("CAMO", "camo"),
+    Method("MO-PARCO", "mo-parco"),
+    Method("CAMO-LS", "camo-ls"),
+    REFERENCE,
+    EXACT,
+)
 #: the methods under each limit; the MOEAs at their default budget, which gives a time limit alone the say
 #: (they run until it), the others stop early where everything they would do fits (CAMO: all preferences at
 #: K = n; CAMO-LS: all at K = 1)
-_TIMED = (("NSGA-II", "nsga2", {}), ("MOGLS", "mogls", {}), ("CAMO", "camo", {}),
-          ("MO-PARCO", "mo-parco", {}), ("CAMO-LS", "camo-ls", {}), ("reference (PyVRP)", "reference", {}))
+_TIMED = (
+    ("NSGA-II", "nsga2", {}),
+    ("MOGLS", "mogls", {}),
+    ("CAMO", "camo", {}),
+    ("MO-PARCO", "mo-parco", {}),
+    ("CAMO-LS", "camo-ls", {}),
+    ("reference (PyVRP)", "reference", {}),
+)
 SCALING_METHODS = (
     _SCALING_DEFAULTS
-    + tuple(Method(f"{label} @ {t:g} s", solver, {**extra, "time_limit": t}
-                   | ({"time_per_solve": t / 20} if solver == "reference" else {}))
-            for label, solver, extra in _TIMED for t in SCALING_LIMITS)
-    + (Method("NSGA-II x10", "nsga2", {**PAPER_BUDGET, "n_gen": 40000},
-              note="10x the paper's generations at every size: the longest run, for the best-known front"),)
+    + tuple(
+        Method(
+            f"{label} @ {t:g} s",
+            solver,
+            {**extra, "time_limit": t} | ({"time_per_solve": t / 20} if solver == "reference" else {}),
+        )
+        for label, solver, extra in _TIMED
+        for t in SCALING_LIMITS
+    )
+    + (
+        Method(
+            "NSGA-II x10",
+            "nsga2",
+            {**PAPER_BUDGET, "n_gen": 40000},
+            note="10x the paper's generations at every size: the longest run, for the best-known front",
+        ),
+    )
 )
 #: what the scaling artefact leaves out on purpose, and why (printed under its tables)
-SCALING_NOT_PLANNED = ("MO-PARCO at its default budget (K = n) on N500A10 and N1000A20: every agent queries the "
-                       "nodes at every step, 20 x CAMO's attention at N1000A20; one chunk of 2 preferences x 1,000 "
-                       "starts ran 18 min on one core without finishing (session 12): about a day per instance. Its "
-                       "rows under the time limits run.")
+SCALING_NOT_PLANNED = (
+    "MO-PARCO at its default budget (K = n) on N500A10 and N1000A20: every agent queries the "
+    "nodes at every step, 20 x CAMO's attention at N1000A20; one chunk of 2 preferences x 1,000 "
+    "starts ran 18 min on one core without finishing (session 12): about a day per instance. Its "
+    "rows under the time limits run."
+)
 #: the families whose crossing with NSGA-II the scaling artefact looks for (neural and hybrid)
 NEURAL_FAMILIES = ("CAMO", "MO-PARCO", "CAMO-LS")
 #: instances per (method, set): 3 per set (5 for the cheap defaults up to n = 200, most already in the cache
@@ -59,22 +92,38 @@ NEURAL_FAMILIES = ("CAMO", "MO-PARCO", "CAMO-LS")
 #: at each step (20 x CAMO's attention at N1000A20): one chunk of 2 preferences x 1,000 starts ran 18 min
 #: without finishing (session 12), about a day per instance: not planned at n >= 500
 SCALING_COUNTS = {m.label: 3 for m in SCALING_METHODS}
-SCALING_COUNTS.update({m.label: {"N20A2": 5, "N50A3": 5, "N100A4": 5, "N200A4": 5, "N500A10": 3, "N1000A20": 3}
-                       for m in DEFAULT_MOEAS + (Method("CAMO-LS", "camo-ls"),)})
-SCALING_COUNTS.update({"CAMO": {"N20A2": 5, "N50A3": 5, "N100A4": 5, "N200A4": 5, "N500A10": 1, "N1000A20": 1},
-                       "MO-PARCO": {"N20A2": 5, "N50A3": 5, "N100A4": 5, "N200A4": 5, "N500A10": 0, "N1000A20": 0}})
+SCALING_COUNTS.update(
+    {
+        m.label: {"N20A2": 5, "N50A3": 5, "N100A4": 5, "N200A4": 5, "N500A10": 3, "N1000A20": 3}
+        for m in DEFAULT_MOEAS + (Method("CAMO-LS", "camo-ls"),)
+    }
+)
+SCALING_COUNTS.update(
+    {
+        "CAMO": {"N20A2": 5, "N50A3": 5, "N100A4": 5, "N200A4": 5, "N500A10": 1, "N1000A20": 1},
+        "MO-PARCO": {"N20A2": 5, "N50A3": 5, "N100A4": 5, "N200A4": 5, "N500A10": 0, "N1000A20": 0},
+    }
+)
 #: the equal-time verdicts the README states (NSGA-II against CAMO and CAMO-LS) need more than 3 instances: a
 #: two-sided Wilcoxon test cannot reach p < 0.05 below 6 pairs, nor after Holm's correction over the scaling
 #: table below about 11; 12 instances for those three under 1 s on every size, under 10 s from N100A4 on and
 #: under 60 s at N1000A20 (issue 42)
 DECIDED = {1.0: SCALING_SETS, 10.0: ("N100A4", "N200A4", "N500A10", "N1000A20"), 60.0: ("N1000A20",)}
-SCALING_COUNTS.update({f"{family} @ {t:g} s": {s: 12 if s in sets else 3 for s in SCALING_SETS}
-                       for family in ("NSGA-II", "CAMO", "CAMO-LS") for t, sets in DECIDED.items()})
+SCALING_COUNTS.update(
+    {
+        f"{family} @ {t:g} s": {s: 12 if s in sets else 3 for s in SCALING_SETS}
+        for family in ("NSGA-II", "CAMO", "CAMO-LS")
+        for t, sets in DECIDED.items()
+    }
+)
 
 #: what each solver's seconds at its default budget must grow as with n (agents grow with n too: 2 .. 20)
 EXPECTED_EXPONENTS = {
-    "nsga2": ("1-2", "fixed generations of O(pop n) variation and a local search whose depth grows with n beyond "
-                     "100 targets (the scaled budget); sorting independent of n"),
+    "nsga2": (
+        "1-2",
+        "fixed generations of O(pop n) variation and a local search whose depth grows with n beyond "
+        "100 targets (the scaled budget); sorting independent of n",
+    ),
     "nsga3": ("1-2", "as NSGA-II"),
     "moead": ("1-2", "as NSGA-II"),
     "mogls": ("1-2", "fixed iterations of O(n) crossover and a local search as deep as NSGA-II's"),
@@ -153,7 +202,9 @@ def _exact_refusal() -> str:
     return "solved (not refused)"
 
 
-def crossing(at: dict[tuple[str, str, float], tuple[float, float]], sets: list[str]) -> list[tuple[str, float, str, float, float]]:
+def crossing(
+    at: dict[tuple[str, str, float], tuple[float, float]], sets: list[str]
+) -> list[tuple[str, float, str, float, float]]:
     """Every (set, limit, family, its HV, NSGA-II's HV) where a neural or hybrid family's HV under a limit
     is above NSGA-II's under the same limit, with its own seconds within 1.1 x the limit or within NSGA-II's
     own seconds there (where one generation overruns the limit, taking no longer than NSGA-II is equal
@@ -189,23 +240,35 @@ def write_scaling(plan, rows: list[Row], table, out: Path) -> tuple[list[Path], 
             at[(r.set_name, _family(r.label), limit)] = (float(r.hv.mean()), float(r.seconds.mean()))
     seconds, curves = _seconds_section(sets, by_label, solver_of)
     tests = {(d["method"], d["set"]): d for d in table}
-    text = (seconds + _memory_section(sets, by_label, measured) + _hv_section(sets, measured, tests)
-            + _best_section(sets, measured, tests) + _ahead_section(sets, at, tests))
+    text = (
+        seconds
+        + _memory_section(sets, by_label, measured)
+        + _hv_section(sets, measured, tests)
+        + _best_section(sets, measured, tests)
+        + _ahead_section(sets, at, tests)
+    )
     files = [_time_figure(curves, out / "scaling_time.png"), _hv_figure(measured, sets, out / "scaling_hv.png")]
     return files, "\n".join(text) + "\n"
 
 
-def _seconds_section(sets: list[str], by_label: dict[str, dict[str, Row]], solver_of: dict[str, str]
-                     ) -> tuple[list[str], dict[str, list[tuple[int, float]]]]:
+def _seconds_section(
+    sets: list[str], by_label: dict[str, dict[str, Row]], solver_of: dict[str, str]
+) -> tuple[list[str], dict[str, list[tuple[int, float]]]]:
     """The default budgets' seconds against n with fitted exponents (markdown lines), and each row's curve."""
-    lines = ["", "## Default budgets: seconds per instance against n", "",
-             "Mean seconds per instance, one core; `ref`: every solve of the row timed with a speed index, so the "
-             "seconds are the reference machine's (comparable across sessions); `raw`: some were not, so the raw seconds "
-             "(the CPU column of the tables above says where). Exponent: the least-squares slope of log seconds against "
-             "log n over the sizes measured (and over n >= 200 where three of them were).", "",
-             "| method | " + " | ".join(f"n={_size(s)}" for s in sets)
-             + " | seconds | exponent | n >= 200 | expected | within | why |",
-             "|---|" + "---|" * len(sets) + "---|---|---|---|---|---|"]
+    lines = [
+        "",
+        "## Default budgets: seconds per instance against n",
+        "",
+        "Mean seconds per instance, one core; `ref`: every solve of the row timed with a speed index, so the "
+        "seconds are the reference machine's (comparable across sessions); `raw`: some were not, so the raw seconds "
+        "(the CPU column of the tables above says where). Exponent: the least-squares slope of log seconds against "
+        "log n over the sizes measured (and over n >= 200 where three of them were).",
+        "",
+        "| method | "
+        + " | ".join(f"n={_size(s)}" for s in sets)
+        + " | seconds | exponent | n >= 200 | expected | within | why |",
+        "|---|" + "---|" * len(sets) + "---|---|---|---|---|---|",
+    ]
     curves = {}
     for label, cells in by_label.items():
         normalised = all(normalised_seconds(e.seconds, e.info) is not None for r in cells.values() for e in r.entries)
@@ -216,24 +279,38 @@ def _seconds_section(sets: list[str], by_label: dict[str, dict[str, Row]], solve
         slope_large = fit_exponent([p[0] for p in large], [p[1] for p in large])
         expected, why = EXPECTED_EXPONENTS.get(solver_of[label], ("", ""))
         cellv = {_size(s): f"{_row_seconds(r, normalised):.3g} ({r.n})" for s, r in cells.items()}
-        lines.append(f"| {label} | " + " | ".join(cellv.get(_size(s), "") for s in sets)
-                     + f" | {'ref' if normalised else 'raw'} | {'' if slope is None else f'{slope:.2f}'} | "
-                     f"{'' if slope_large is None else f'{slope_large:.2f}'} | {expected} | "
-                     f"{within_expected([slope, slope_large], expected)} | {why} |")
-    lines += ["", "(instances measured in brackets; within: every fitted exponent at most the expected one + 0.1)", "",
-              f"exact beyond N20A2: {_exact_refusal()}", "",
-              f"Not planned: {SCALING_NOT_PLANNED}", ""]
+        lines.append(
+            f"| {label} | "
+            + " | ".join(cellv.get(_size(s), "") for s in sets)
+            + f" | {'ref' if normalised else 'raw'} | {'' if slope is None else f'{slope:.2f}'} | "
+            f"{'' if slope_large is None else f'{slope_large:.2f}'} | {expected} | "
+            f"{within_expected([slope, slope_large], expected)} | {why} |"
+        )
+    lines += [
+        "",
+        "(instances measured in brackets; within: every fitted exponent at most the expected one + 0.1)",
+        "",
+        f"exact beyond N20A2: {_exact_refusal()}",
+        "",
+        f"Not planned: {SCALING_NOT_PLANNED}",
+        "",
+    ]
     return lines, curves
 
 
 def _memory_section(sets: list[str], by_label: dict[str, dict[str, Row]], measured: list[Row]) -> list[str]:
     """Peak memory per solve at the default budgets and under the limits (markdown lines)."""
-    lines = ["## Peak memory per solve (MiB)", "",
-             "The largest resident memory of the process over the row's solves (the process's whole footprint: "
-             "interpreter, libraries, loaded models, pages earlier solves in the same worker freed but kept, and the "
-             "solve's own arrays; `experiments/memory.py`), and in brackets the most one solve added to what was "
-             "resident when it began (its own need). Blank: solved before peaks were recorded.", "",
-             "| method | " + " | ".join(f"n={_size(s)}" for s in sets) + " |", "|---|" + "---|" * len(sets)]
+    lines = [
+        "## Peak memory per solve (MiB)",
+        "",
+        "The largest resident memory of the process over the row's solves (the process's whole footprint: "
+        "interpreter, libraries, loaded models, pages earlier solves in the same worker freed but kept, and the "
+        "solve's own arrays; `experiments/memory.py`), and in brackets the most one solve added to what was "
+        "resident when it began (its own need). Blank: solved before peaks were recorded.",
+        "",
+        "| method | " + " | ".join(f"n={_size(s)}" for s in sets) + " |",
+        "|---|" + "---|" * len(sets),
+    ]
     for label, cells in by_label.items():
         peaks = {s: _peak(r.entries) for s, r in cells.items()}
         lines.append(f"| {label} | " + " | ".join(peaks.get(s, "") for s in sets) + " |")
@@ -241,9 +318,14 @@ def _memory_section(sets: list[str], by_label: dict[str, dict[str, Row]], measur
     for r in measured:
         if _limit(r.label) is not None and _peak(r.entries):
             limited[_family(r.label)][r.set_name] += r.entries
-    lines += ["", "Under the wall-clock limits (the largest over the 1 / 10 / 60 s rows; MO-PARCO has no default-budget "
-              "row at n >= 500):", "", "| method | " + " | ".join(f"n={_size(s)}" for s in sets) + " |",
-              "|---|" + "---|" * len(sets)]
+    lines += [
+        "",
+        "Under the wall-clock limits (the largest over the 1 / 10 / 60 s rows; MO-PARCO has no default-budget "
+        "row at n >= 500):",
+        "",
+        "| method | " + " | ".join(f"n={_size(s)}" for s in sets) + " |",
+        "|---|" + "---|" * len(sets),
+    ]
     for family, cells in limited.items():
         lines.append(f"| {family} | " + " | ".join(_peak(cells[s]) if s in cells else "" for s in sets) + " |")
     return lines
@@ -263,15 +345,24 @@ def _gap_cell(tests: dict, label: str, set_name: str) -> str:
 def _hv_section(sets: list[str], measured: list[Row], tests: dict) -> list[str]:
     """HV under each wall-clock limit, per size (markdown lines); ``tests``: the table's dicts by (label, set)."""
     families = list(dict.fromkeys(_family(r.label) for r in measured if _limit(r.label) is not None))
-    lines = ["", "## HV under equal wall-clock limits per instance", "",
-             "Mean normalized HV (reference points: `momtsp_env.REFERENCE_POINTS`), mean seconds per instance in "
-             "brackets (a method whose whole work fits sooner stops sooner; a first chunk longer than the limit "
-             "overruns it), Gap % to the best-known front (the union of every cached front of the instance, "
-             "NSGA-II x10 among them), and the row's paired test against NSGA-II under the same limit (`n=3` alone: too "
-             "few instances for a test, so no verdict; the statistics' legend is under the title).", ""]
+    lines = [
+        "",
+        "## HV under equal wall-clock limits per instance",
+        "",
+        "Mean normalized HV (reference points: `momtsp_env.REFERENCE_POINTS`), mean seconds per instance in "
+        "brackets (a method whose whole work fits sooner stops sooner; a first chunk longer than the limit "
+        "overruns it), Gap % to the best-known front (the union of every cached front of the instance, "
+        "NSGA-II x10 among them), and the row's paired test against NSGA-II under the same limit (`n=3` alone: too "
+        "few instances for a test, so no verdict; the statistics' legend is under the title).",
+        "",
+    ]
     for s in sets:
-        lines += [f"### {s}", "", "| method | " + " | ".join(f"{t:g} s" for t in SCALING_LIMITS) + " |",
-                  "|---|" + "---|" * len(SCALING_LIMITS)]
+        lines += [
+            f"### {s}",
+            "",
+            "| method | " + " | ".join(f"{t:g} s" for t in SCALING_LIMITS) + " |",
+            "|---|" + "---|" * len(SCALING_LIMITS),
+        ]
         for family in families:
             parts = []
             for t in SCALING_LIMITS:
@@ -282,8 +373,9 @@ def _hv_section(sets: list[str], measured: list[Row], tests: dict) -> list[str]:
                 g = _gap_cell(tests, row.label, s)
                 std = f" ± {row.hv.std(ddof=1):.4f}" if row.n > 1 else ""
                 test = "" if family == "NSGA-II" else f", vs NSGA-II: {_test_cell(tests, row.label, s)}"
-                parts.append(f"{row.hv.mean():.4f}{std} ({row.seconds.mean():.1f} s, {g + ' %' if g else ''}, "
-                             f"n={row.n}{test})")
+                parts.append(
+                    f"{row.hv.mean():.4f}{std} ({row.seconds.mean():.1f} s, {g + ' %' if g else ''}, n={row.n}{test})"
+                )
             lines.append(f"| {family} | " + " | ".join(parts) + " |")
         lines.append("")
     return lines
@@ -292,16 +384,23 @@ def _hv_section(sets: list[str], measured: list[Row], tests: dict) -> list[str]:
 def _best_section(sets: list[str], measured: list[Row], tests: dict) -> list[str]:
     """The best row within 60 s per instance, per size (markdown lines)."""
     tenfold = {s: next((r.n for r in measured if r.set_name == s and r.label == "NSGA-II x10"), 0) for s in sets}
-    lines = ["## The best method within 60 s per instance", "",
-             "Per size, the row with the highest mean HV among those taking at most 66 s per instance (limit rows and "
-             "default budgets), its Gap to the best-known front and how many instances of the set the 10x-budget "
-             "NSGA-II run (40,000 generations) adds to that front. Aim (#27): within 1 % at N1000A20.", "",
-             "| set | method | HV | s/inst | Gap best % | NSGA-II x10 instances |", "|---|---|---|---|---|---|"]
+    lines = [
+        "## The best method within 60 s per instance",
+        "",
+        "Per size, the row with the highest mean HV among those taking at most 66 s per instance (limit rows and "
+        "default budgets), its Gap to the best-known front and how many instances of the set the 10x-budget "
+        "NSGA-II run (40,000 generations) adds to that front. Aim (#27): within 1 % at N1000A20.",
+        "",
+        "| set | method | HV | s/inst | Gap best % | NSGA-II x10 instances |",
+        "|---|---|---|---|---|---|",
+    ]
     for s in sets:
         row = best_within(measured, s, 60.0)
         if row is not None:
-            lines.append(f"| {s} | {row.label} | {row.hv.mean():.4f} | {row.seconds.mean():.1f} | "
-                         f"{_gap_cell(tests, row.label, s)} | {tenfold[s]} |")
+            lines.append(
+                f"| {s} | {row.label} | {row.hv.mean():.4f} | {row.seconds.mean():.1f} | "
+                f"{_gap_cell(tests, row.label, s)} | {tenfold[s]} |"
+            )
     lines.append("")
     return lines
 
@@ -315,23 +414,37 @@ def _ahead_section(sets: list[str], at: dict[tuple[str, str, float], tuple[float
         s, t, family, hv, base = ahead[0]
         first = _test_cell(tests, f"{family} @ {t:g} s", s)
         decided = [a for a in ahead if _test_cell(tests, f"{a[2]} @ {a[1]:g} s", a[0]).startswith("+")]
-        lines += [f"The smallest n (then limit) measured where the mean HV is ahead: {s} at {t:g} s: {family} {hv:.4f} "
-                  f"against NSGA-II {base:.4f} (paired test: {first}; a `+` decides it, `≈` does not, `n=k` alone means "
-                  f"too few instances to test)."]
+        lines += [
+            f"The smallest n (then limit) measured where the mean HV is ahead: {s} at {t:g} s: {family} {hv:.4f} "
+            f"against NSGA-II {base:.4f} (paired test: {first}; a `+` decides it, `≈` does not, `n=k` alone means "
+            f"too few instances to test)."
+        ]
         if decided:
             s, t, family, hv, base = decided[0]
-            lines += ["", f"The smallest where the paired test decides it: **{s} at {t:g} s: {family} {hv:.4f} against "
-                          f"NSGA-II {base:.4f} ({_test_cell(tests, f'{family} @ {t:g} s', s)})**."]
+            lines += [
+                "",
+                f"The smallest where the paired test decides it: **{s} at {t:g} s: {family} {hv:.4f} against "
+                f"NSGA-II {base:.4f} ({_test_cell(tests, f'{family} @ {t:g} s', s)})**.",
+            ]
         else:
             lines += ["", "At no (n, limit) does the paired test decide it."]
-        lines += ["", "Every (set, limit) where one is ahead in the mean:", "",
-                  "| set | limit | method | HV | NSGA-II HV | paired test |", "|---|---|---|---|---|---|"]
-        lines += [f"| {a} | {b:g} s | {c} | {d:.4f} | {e:.4f} | {_test_cell(tests, f'{c} @ {b:g} s', a)} |"
-                  for a, b, c, d, e in ahead]
+        lines += [
+            "",
+            "Every (set, limit) where one is ahead in the mean:",
+            "",
+            "| set | limit | method | HV | NSGA-II HV | paired test |",
+            "|---|---|---|---|---|---|",
+        ]
+        lines += [
+            f"| {a} | {b:g} s | {c} | {d:.4f} | {e:.4f} | {_test_cell(tests, f'{c} @ {b:g} s', a)} |"
+            for a, b, c, d, e in ahead
+        ]
     else:
         biggest = max(sets, key=_size) if sets else "none"
-        lines.append(f"None: at no size measured (up to {biggest}) and no limit is a neural or hybrid method's HV above "
-                     f"NSGA-II's under the same limit (within 1.1 x the limit or NSGA-II's own seconds).")
+        lines.append(
+            f"None: at no size measured (up to {biggest}) and no limit is a neural or hybrid method's HV above "
+            f"NSGA-II's under the same limit (within 1.1 x the limit or NSGA-II's own seconds)."
+        )
     return lines
 
 
@@ -339,7 +452,9 @@ def _time_figure(curves: dict[str, list[tuple[int, float]]], path: Path) -> Path
     fig = figure(7.6, 4.5)
     ax = fig.add_axes((0.1, 0.12, 0.62, 0.84))
     for i, (label, pts) in enumerate(sorted(curves.items())):
-        ax.plot([p[0] for p in pts], [p[1] for p in pts], "os^Dv<>p"[i % 8] + "-", ms=4, label=label, color=f"C{i % 10}")
+        ax.plot(
+            [p[0] for p in pts], [p[1] for p in pts], "os^Dv<>p"[i % 8] + "-", ms=4, label=label, color=f"C{i % 10}"
+        )
     ax.set_xscale("log")
     ax.set_yscale("log")
     sizes = sorted({p[0] for pts in curves.values() for p in pts})
@@ -359,20 +474,34 @@ def _hv_figure(measured: list[Row], sets: list[str], path: Path) -> Path:
     for k, s in enumerate(sets):
         ax = fig.add_subplot(1, len(sets), k + 1)
         for family in names:
-            rows = sorted((r for r in measured if r.set_name == s and _family(r.label) == family),
-                          key=lambda r: r.seconds.mean())
+            rows = sorted(
+                (r for r in measured if r.set_name == s and _family(r.label) == family), key=lambda r: r.seconds.mean()
+            )
             timed = [r for r in rows if _limit(r.label) is not None]
             color, marker = style[family]
             common = {name for r in measured if r.set_name == s and _limit(r.label) is not None for name in r.names}
             if timed:
-                ax.plot([r.seconds.mean() for r in timed], [r.hv.mean() for r in timed], marker + "-", ms=4,
-                        color=color, label=family)
+                ax.plot(
+                    [r.seconds.mean() for r in timed],
+                    [r.hv.mean() for r in timed],
+                    marker + "-",
+                    ms=4,
+                    color=color,
+                    label=family,
+                )
             for r in rows:
                 if _limit(r.label) is None:  # the default budget (and x10): an open marker, on the limits' instances
                     keep = [i for i, name in enumerate(r.names) if not common or name in common]
                     if keep:
-                        ax.plot([r.seconds[keep].mean()], [r.hv[keep].mean()], marker, ms=7, mfc="none", color=color,
-                                label=None if timed else family)
+                        ax.plot(
+                            [r.seconds[keep].mean()],
+                            [r.hv[keep].mean()],
+                            marker,
+                            ms=7,
+                            mfc="none",
+                            color=color,
+                            label=None if timed else family,
+                        )
         for t in SCALING_LIMITS:
             ax.axvline(t, color="0.8", lw=0.6, zorder=0)
         hv_time_axes(ax, s, k == 0, legend=False)
@@ -381,11 +510,20 @@ def _hv_figure(measured: list[Row], sets: list[str], path: Path) -> Path:
         for handle, label in zip(*ax.get_legend_handles_labels()):
             handles.setdefault(label, handle)
     if handles:
-        fig.axes[-1].legend(handles.values(), handles.keys(), fontsize=7, loc="upper left", bbox_to_anchor=(1.03, 1.0),
-                            borderaxespad=0)
+        fig.axes[-1].legend(
+            handles.values(), handles.keys(), fontsize=7, loc="upper left", bbox_to_anchor=(1.03, 1.0), borderaxespad=0
+        )
     return save_figure(fig, path)
 
 
-ARTEFACT = Artefact("scaling", "Scaling to 1,000 targets: time, memory and HV under equal wall-clock limits (beyond the paper)",
-                    SCALING_SETS, SCALING_METHODS, SCALING_COUNTS, "", baseline="NSGA-II", section=write_scaling,
-                    versus=versus_nsga2_at_its_limit)
+ARTEFACT = Artefact(
+    "scaling",
+    "Scaling to 1,000 targets: time, memory and HV under equal wall-clock limits (beyond the paper)",
+    SCALING_SETS,
+    SCALING_METHODS,
+    SCALING_COUNTS,
+    "",
+    baseline="NSGA-II",
+    section=write_scaling,
+    versus=versus_nsga2_at_its_limit,
+)

@@ -29,11 +29,21 @@ def write_table3(plan, rows, out: Path) -> list[Path]:
     methods = list(dict.fromkeys(r.label for r in rows))
     table = _table3_rows(plan, rows, methods)
     across_lines, across = _across(table, methods)
-    data = {"artefact": "table3", "environment": environment(), "rows": table, "across_instances": across,
-            "configs": {c.method.label: {**c.meta, "config": portable_config(c.meta["config"])} for c in plan.cells if c.meta}}
-    return [atomic_write_text(out / "table3.md", _table3_markdown(plan, table, methods) + across_lines),
-            atomic_write_text(out / "table3.tex", _table3_tex(table, methods)), atomic_write_text(out / "table3.csv", _table3_csv(table, methods)),
-            atomic_write_text(out / "table3.json", json.dumps(data, indent=1, default=str))]
+    data = {
+        "artefact": "table3",
+        "environment": environment(),
+        "rows": table,
+        "across_instances": across,
+        "configs": {
+            c.method.label: {**c.meta, "config": portable_config(c.meta["config"])} for c in plan.cells if c.meta
+        },
+    }
+    return [
+        atomic_write_text(out / "table3.md", _table3_markdown(plan, table, methods) + across_lines),
+        atomic_write_text(out / "table3.tex", _table3_tex(table, methods)),
+        atomic_write_text(out / "table3.csv", _table3_csv(table, methods)),
+        atomic_write_text(out / "table3.json", json.dumps(data, indent=1, default=str)),
+    ]
 
 
 def _extremes(pts: np.ndarray, ref) -> dict:
@@ -57,8 +67,12 @@ def _table3_rows(plan, rows, methods: list[str]) -> list[dict]:
                 d[m] = {"status": r.status if r else "not run"}
                 continue
             pts = r.entries[0].points
-            d[m] = {**_extremes(pts, ref), "seconds": r.entries[0].seconds, "front_size": int(len(pts)),
-                    "cpu": entry_cpu(r.entries[0].info)}
+            d[m] = {
+                **_extremes(pts, ref),
+                "seconds": r.entries[0].seconds,
+                "front_size": int(len(pts)),
+                "cpu": entry_cpu(r.entries[0].info),
+            }
             key = cell_method[m].paper
             for metric in ("obj_sum", "obj_max") if key else ():
                 if (plan.artefact.name, key, set_name, metric) in paper:
@@ -70,22 +84,33 @@ def _table3_rows(plan, rows, methods: list[str]) -> list[dict]:
 
 
 def _table3_markdown(plan, table: list[dict], methods: list[str]) -> str:
-    head = "| instance | " + " | ".join(f"{m} Obj.Sum | {m} Obj.Max | {m} HV | {m} s" for m in methods) + \
-        " | best Obj.Sum | best Obj.Max | best HV | paper NSGA-II Sum / Max | paper CAMO Sum / Max |"
-    lines = [f"# {plan.artefact.title}", "",
-             "Obj.Sum = min f1, Obj.Max = min f2 over the front, in the unit square (per-axis min-max scaling of the "
-             "TSPLIB coordinates; MDS embedding for explicit matrices). HV with the paper's rule for a reference point "
-             "(1.1 x the largest objective over all methods, rounded up). best = the non-dominated union of every "
-             "cached front of that instance (all methods and configs run, the `reference` solver's included).", "",
-             head, "|" + "---|" * (1 + 4 * len(methods) + 5)]
+    head = (
+        "| instance | "
+        + " | ".join(f"{m} Obj.Sum | {m} Obj.Max | {m} HV | {m} s" for m in methods)
+        + " | best Obj.Sum | best Obj.Max | best HV | paper NSGA-II Sum / Max | paper CAMO Sum / Max |"
+    )
+    lines = [
+        f"# {plan.artefact.title}",
+        "",
+        "Obj.Sum = min f1, Obj.Max = min f2 over the front, in the unit square (per-axis min-max scaling of the "
+        "TSPLIB coordinates; MDS embedding for explicit matrices). HV with the paper's rule for a reference point "
+        "(1.1 x the largest objective over all methods, rounded up). best = the non-dominated union of every "
+        "cached front of that instance (all methods and configs run, the `reference` solver's included).",
+        "",
+        head,
+        "|" + "---|" * (1 + 4 * len(methods) + 5),
+    ]
     letter = cpu_letters(d[m]["cpu"] for d in table for m in methods if "cpu" in d[m])
     mark = (lambda v: f" {letter[v['cpu']]}") if len(letter) > 1 else (lambda v: "")
     for d in table:
         cells = [d["instance"]]
         for m in methods:
             v = d[m]
-            cells += ([f"{v['obj_sum']:.2f}", f"{v['obj_max']:.2f}", f"{v['hv']:.4f}", f"{v['seconds']:.1f}{mark(v)}"]
-                      if "obj_sum" in v else [v["status"] or "not run", "", "", ""])
+            cells += (
+                [f"{v['obj_sum']:.2f}", f"{v['obj_max']:.2f}", f"{v['hv']:.4f}", f"{v['seconds']:.1f}{mark(v)}"]
+                if "obj_sum" in v
+                else [v["status"] or "not run", "", "", ""]
+            )
         b = d.get("best", {})
         cells += [f"{b['obj_sum']:.2f}" if b else "", f"{b['obj_max']:.2f}" if b else "", f"{b['hv']:.4f}" if b else ""]
         for m in ("NSGA-II", "CAMO"):
@@ -104,36 +129,64 @@ def _across(table: list[dict], methods: list[str], baseline: str = "NSGA-II") ->
     hv = {m: v for m, v in hv.items() if v}
     if baseline not in hv:
         return "", {}
-    tests = dict(zip([m for m in hv if m != baseline], mark_all(
-        [paired_test(m, baseline, "TSPLIB", hv[m], hv[baseline]) for m in hv if m != baseline])))
+    tests = dict(
+        zip(
+            [m for m in hv if m != baseline],
+            mark_all([paired_test(m, baseline, "TSPLIB", hv[m], hv[baseline]) for m in hv if m != baseline]),
+        )
+    )
     rank = ranking(hv)
-    lines = ["", f"## Over the {len(table)} instances (paired by instance)", "",
-             f"HV mean ± std over the instances each method solved; the paired Wilcoxon test against {baseline} "
-             f"(Holm over the methods; + / - / ≈ at α = 0.05, `n=k` alone: fewer than 5 pairs); the average rank by HV "
-             f"(1 = best) over the instances all of them solved.", "",
-             f"| method | HV | vs {baseline} | rank |", "|---|---|---|---|"]
+    lines = [
+        "",
+        f"## Over the {len(table)} instances (paired by instance)",
+        "",
+        f"HV mean ± std over the instances each method solved; the paired Wilcoxon test against {baseline} "
+        f"(Holm over the methods; + / - / ≈ at α = 0.05, `n=k` alone: fewer than 5 pairs); the average rank by HV "
+        f"(1 = best) over the instances all of them solved.",
+        "",
+        f"| method | HV | vs {baseline} | rank |",
+        "|---|---|---|---|",
+    ]
     for m, values in hv.items():
         test = "baseline" if m == baseline else tests[m].cell()
         rank_cell = f"{rank.ranks[m]:.2f}" if m in rank.ranks else ""
         lines.append(f"| {m} | {spread(list(values.values())).cell()} | {test} | {rank_cell} |")
     if rank.p is not None:
         lines += ["", f"Friedman over {len(rank.methods)} methods on {rank.n} instances: p = {rank.p:.2g}."]
-    raw = {"baseline": baseline, "hv": {m: vars(spread(list(v.values()))) for m, v in hv.items()},
-           "tests": {m: vars(t) for m, t in tests.items()}, "ranks": rank.ranks, "friedman_p": rank.p}
+    raw = {
+        "baseline": baseline,
+        "hv": {m: vars(spread(list(v.values()))) for m, v in hv.items()},
+        "tests": {m: vars(t) for m, t in tests.items()},
+        "ranks": rank.ranks,
+        "friedman_p": rank.p,
+    }
     return "\n".join(lines) + "\n", raw
 
 
 def _table3_tex(table: list[dict], methods: list[str]) -> str:
-    tex = [r"\begin{tabular}{l " + "cc " * len(methods) + "cc}", r"\toprule",
-           r"\multirow{2}{*}{Instance} & \multicolumn{" + str(len(methods) + 1) + r"}{c}{Obj.Sum $\downarrow$} & \multicolumn{"
-           + str(len(methods) + 1) + r"}{c}{Obj.Max $\downarrow$} \\",
-           " & " + " & ".join(methods + ["best"]) + " & " + " & ".join(methods + ["best"]) + r" \\", r"\midrule"]
+    tex = [
+        r"\begin{tabular}{l " + "cc " * len(methods) + "cc}",
+        r"\toprule",
+        r"\multirow{2}{*}{Instance} & \multicolumn{"
+        + str(len(methods) + 1)
+        + r"}{c}{Obj.Sum $\downarrow$} & \multicolumn{"
+        + str(len(methods) + 1)
+        + r"}{c}{Obj.Max $\downarrow$} \\",
+        " & " + " & ".join(methods + ["best"]) + " & " + " & ".join(methods + ["best"]) + r" \\",
+        r"\midrule",
+    ]
     for d in table:
         sums = [f"{d[m]['obj_sum']:.2f}" if "obj_sum" in d[m] else "--" for m in methods]
         maxs = [f"{d[m]['obj_max']:.2f}" if "obj_max" in d[m] else "--" for m in methods]
         b = d.get("best")
-        tex.append(d["instance"] + " & " + " & ".join(sums + [f"{b['obj_sum']:.2f}" if b else "--"]) + " & "
-                   + " & ".join(maxs + [f"{b['obj_max']:.2f}" if b else "--"]) + r" \\")
+        tex.append(
+            d["instance"]
+            + " & "
+            + " & ".join(sums + [f"{b['obj_sum']:.2f}" if b else "--"])
+            + " & "
+            + " & ".join(maxs + [f"{b['obj_max']:.2f}" if b else "--"])
+            + r" \\"
+        )
     tex += [r"\bottomrule", r"\end{tabular}"]
     return "\n".join(tex) + "\n"
 
@@ -141,15 +194,36 @@ def _table3_tex(table: list[dict], methods: list[str]) -> str:
 def _table3_csv(table: list[dict], methods: list[str]) -> str:
     flat = io.StringIO()
     writer = csv.writer(flat)
-    writer.writerow(["instance", "method", "obj_sum", "obj_max", "hv", "seconds", "paper_obj_sum", "paper_obj_max", "status"])
+    writer.writerow(
+        ["instance", "method", "obj_sum", "obj_max", "hv", "seconds", "paper_obj_sum", "paper_obj_max", "status"]
+    )
     for d in table:
         for m in methods + ["best"]:
             v = d.get(m, {})
-            writer.writerow([d["instance"], m, v.get("obj_sum"), v.get("obj_max"), v.get("hv"), v.get("seconds"),
-                             v.get("paper_obj_sum"), v.get("paper_obj_max"), v.get("status")])
+            writer.writerow(
+                [
+                    d["instance"],
+                    m,
+                    v.get("obj_sum"),
+                    v.get("obj_max"),
+                    v.get("hv"),
+                    v.get("seconds"),
+                    v.get("paper_obj_sum"),
+                    v.get("paper_obj_max"),
+                    v.get("status"),
+                ]
+            )
     return flat.getvalue()
 
 
-ARTEFACT = Artefact("table3", "TSPLIB instances (the paper's Table III)", TABLE_III,
-                    (Method("NSGA-II", "nsga2", PAPER_BUDGET, paper="nsga2"), Method("CAMO", "camo", paper="camo")), {}, "Table III",
-                    extra_methods=TABLE_METHODS, needs_tsplib=True, write=write_table3)
+ARTEFACT = Artefact(
+    "table3",
+    "TSPLIB instances (the paper's Table III)",
+    TABLE_III,
+    (Method("NSGA-II", "nsga2", PAPER_BUDGET, paper="nsga2"), Method("CAMO", "camo", paper="camo")),
+    {},
+    "Table III",
+    extra_methods=TABLE_METHODS,
+    needs_tsplib=True,
+    write=write_table3,
+)

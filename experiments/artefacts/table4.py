@@ -24,8 +24,13 @@ def table4_cards(plan) -> str:
     from camo.checkpoint import read_checkpoint
 
     paper = paper_numbers()
-    lines = ["", "## Training (from each checkpoint's own record)", "",
-             "| method | checkpoint | instances seen | training wall h | hardware | paper training h |", "|---|---|---|---|---|---|"]
+    lines = [
+        "",
+        "## Training (from each checkpoint's own record)",
+        "",
+        "| method | checkpoint | instances seen | training wall h | hardware | paper training h |",
+        "|---|---|---|---|---|---|",
+    ]
     for cell in {c.method.label: c for c in plan.cells}.values():
         path = cell.meta.get("config", {}).get("checkpoint")
         paper_h = paper.get(("table4", cell.method.paper, "", "train_time_s"))
@@ -35,8 +40,10 @@ def table4_cards(plan) -> str:
             continue
         data = read_checkpoint(path)
         progress, card = data.get("progress", {}), data.get("card", {})
-        lines.append(f"| {cell.method.label} | `{Path(path).name}` | {progress.get('instances', 0):,} | "
-                     f"{progress.get('wall_s', 0) / 3600:.2f} | {card.get('hardware', '')} | {paper_text} |")
+        lines.append(
+            f"| {cell.method.label} | `{Path(path).name}` | {progress.get('instances', 0):,} | "
+            f"{progress.get('wall_s', 0) / 3600:.2f} | {card.get('hardware', '')} | {paper_text} |"
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -49,5 +56,13 @@ def _section(plan, rows, table, out: Path) -> tuple[list[Path], str]:
     return [], table4_cards(plan)
 
 
-ARTEFACT = Artefact("table4", "Sampled sizes vs fixed N100A4 training (the paper's Table IV)",
-                    ("N50A3", "N100A4", "N200A4"), METHODS, COUNTS, "Table IV", section=_section, versus=_versus)
+ARTEFACT = Artefact(
+    "table4",
+    "Sampled sizes vs fixed N100A4 training (the paper's Table IV)",
+    ("N50A3", "N100A4", "N200A4"),
+    METHODS,
+    COUNTS,
+    "Table IV",
+    section=_section,
+    versus=_versus,
+)

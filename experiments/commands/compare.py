@@ -31,9 +31,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--runs", type=Path, nargs="+", default=[], help="run files written by momtsp solve")
     parser.add_argument("--methods", nargs="+", default=None, help="method labels to compare (default: all found)")
     parser.add_argument("--sets", nargs="+", default=None, help="instance sets (default: every set found)")
-    parser.add_argument("--baseline", default=None, help="the method every other is tested against (default: the first)")
-    parser.add_argument("--eaf", nargs=2, default=None, metavar=("A", "B"),
-                        help="also draw the EAF difference of methods A and B")
+    parser.add_argument(
+        "--baseline", default=None, help="the method every other is tested against (default: the first)"
+    )
+    parser.add_argument(
+        "--eaf", nargs=2, default=None, metavar=("A", "B"), help="also draw the EAF difference of methods A and B"
+    )
     parser.add_argument("--out", type=Path, default=Path("momtsp_runs/compare"), help="folder for the files")
     parser.add_argument("--list", action="store_true", help="print the methods and sets found, compare nothing")
 
@@ -52,18 +55,25 @@ def _labels(metas: dict[str, dict]) -> dict[str, str]:
         if solver not in defaults:
             try:
                 config = asdict_config(solver_config(solver))
-                defaults[solver] = (config, checkpoint_sha256(config) if Path(config.get("checkpoint") or "").is_file() else None)
+                defaults[solver] = (
+                    config,
+                    checkpoint_sha256(config) if Path(config.get("checkpoint") or "").is_file() else None,
+                )
             except ValueError:  # a solver this installation does not register: every field shown
                 defaults[solver] = ({}, None)
         default, sha = defaults[solver]
-        fields = [f"{k}={v}" for k, v in sorted(meta["config"].items()) if k != "checkpoint" and default.get(k, object()) != v]
+        fields = [
+            f"{k}={v}" for k, v in sorted(meta["config"].items()) if k != "checkpoint" and default.get(k, object()) != v
+        ]
         if meta.get("checkpoint_sha256") and meta["checkpoint_sha256"] != sha:
             fields.append(f"checkpoint={meta['checkpoint_sha256'][:8]}")
         out[shard] = f"{solver} ({', '.join(fields)})" if fields else solver
     within = [(shard.split("__")[1], label) for shard, label in out.items()]  # (set, label): labels repeat across sets
     repeated = {key for key in within if within.count(key) > 1}
-    return {shard: f"{label} [{shard.split('__')[-1]}]" if (shard.split("__")[1], label) in repeated else label
-            for shard, label in out.items()}
+    return {
+        shard: f"{label} [{shard.split('__')[-1]}]" if (shard.split("__")[1], label) in repeated else label
+        for shard, label in out.items()
+    }
 
 
 def rows_from_store(root: Path, set_names: list[str] | None):
@@ -81,7 +91,9 @@ def rows_from_store(root: Path, set_names: list[str] | None):
     rows = []
     for s in shards:
         entries = sorted(store.load(str(s)).values(), key=lambda e: e.instance)
-        rows.append(Row(labels[str(s)], s.set_name, None, entries, names=[e.instance for e in entries], planned=len(entries)))
+        rows.append(
+            Row(labels[str(s)], s.set_name, None, entries, names=[e.instance for e in entries], planned=len(entries))
+        )
     return rows, {name: best_known(store, name) for name in dict.fromkeys(s.set_name for s in shards)}
 
 
@@ -98,10 +110,13 @@ def rows_from_runs(paths: list[Path]):
         label = solver if solvers.count(solver) == 1 else path.stem
         by_set: dict[str, list] = defaultdict(list)
         for i, name in enumerate(run.names):
-            by_set[name.split("#")[0]].append(Entry(run.keys[i] if run.keys else name, name, i, float(run.seconds[i]),
-                                                    np.asarray(run.fronts[i])))
-        rows += [Row(label, s, None, entries, names=[e.instance for e in entries], planned=len(entries))
-                 for s, entries in by_set.items()]
+            by_set[name.split("#")[0]].append(
+                Entry(run.keys[i] if run.keys else name, name, i, float(run.seconds[i]), np.asarray(run.fronts[i]))
+            )
+        rows += [
+            Row(label, s, None, entries, names=[e.instance for e in entries], planned=len(entries))
+            for s, entries in by_set.items()
+        ]
     return rows
 
 
@@ -128,19 +143,33 @@ def compare_rows(rows, best: dict, baseline: str):
         raise ValueError(f"--baseline {baseline!r} is not among the methods compared: {labels}")
     for r in rows:
         ref = standard_reference_point(r.set_name) or reference_point(
-            np.concatenate([e.points for o in rows if o.set_name == r.set_name for e in o.entries]))
+            np.concatenate([e.points for o in rows if o.set_name == r.set_name for e in o.entries])
+        )
         r.hv = np.array([normalized_hv(e.points, ref) for e in r.entries])
     base_names = {r.set_name: set(r.names) for r in rows if r.label == baseline}
-    few = sorted({f"{r.label} on {r.set_name} ({len(base_names.get(r.set_name, set()) & set(r.names))})" for r in rows
-                  if r.label != baseline and len(base_names.get(r.set_name, set()) & set(r.names)) < 2})
+    few = sorted(
+        {
+            f"{r.label} on {r.set_name} ({len(base_names.get(r.set_name, set()) & set(r.names))})"
+            for r in rows
+            if r.label != baseline and len(base_names.get(r.set_name, set()) & set(r.names)) < 2
+        }
+    )
     if few:
-        raise ValueError(f"these methods share fewer than 2 instances with the baseline {baseline!r} (shared in brackets): "
-                         + "; ".join(few))
+        raise ValueError(
+            f"these methods share fewer than 2 instances with the baseline {baseline!r} (shared in brackets): "
+            + "; ".join(few)
+        )
     stats = table_stats(rows, best, lambda label: (baseline,), baseline)
     table = []
     for r in rows:
-        d = {"method": r.label, "set": r.set_name, "status": None, "instances": r.n, "hv": float(np.mean(r.hv)),
-             "time_per_instance_s": float(r.seconds.mean())}
+        d = {
+            "method": r.label,
+            "set": r.set_name,
+            "status": None,
+            "instances": r.n,
+            "hv": float(np.mean(r.hv)),
+            "time_per_instance_s": float(r.seconds.mean()),
+        }
         row_stats = stats.rows.get((r.label, r.set_name))
         if row_stats is not None:
             d["gap_to_best"] = row_stats.gap_best.mean if row_stats.gap_best is not None else None
@@ -157,28 +186,41 @@ def _markdown(table: list[dict], stats, baseline: str) -> str:
         rows = [d for d in table if d["set"] == s]
         lines += [f"## {s}", "", "| method | n | HV mean ± std | Gap best % | s/inst |", "|---|---|---|---|---|"]
         for d in rows:
-            lines.append(f"| {d['method']} | {d['instances']} | {pm_cell(d, 'hv', '.4f')} | {pm_cell(d, 'gap_to_best', '.3f')} | "
-                         f"{d['time_per_instance_s']:.2f} |")
+            lines.append(
+                f"| {d['method']} | {d['instances']} | {pm_cell(d, 'hv', '.4f')} | {pm_cell(d, 'gap_to_best', '.3f')} | "
+                f"{d['time_per_instance_s']:.2f} |"
+            )
         lines += [""] + stats_section(rows, stats, s, baseline, lambda label: (baseline,))
     return "\n".join(lines) + "\n"
 
 
 def _tex(table: list[dict], baseline: str) -> str:
     """booktabs: method, HV mean ± std, the marker against ``baseline`` with its p-value, rank, per set."""
+
     def esc(text: str) -> str:
         return str(text).replace("%", r"\%").replace("_", r"\_").replace("&", r"\&")
 
-    lines = [r"\begin{tabular}{llcccc}", r"\toprule", r"Set & Method & $n$ & HV$\uparrow$ & vs " + esc(baseline)
-             + r" & Rank \\", r"\midrule"]
+    lines = [
+        r"\begin{tabular}{llcccc}",
+        r"\toprule",
+        r"Set & Method & $n$ & HV$\uparrow$ & vs " + esc(baseline) + r" & Rank \\",
+        r"\midrule",
+    ]
     for d in table:
         marker, p = d.get(f"vs {baseline}: marker", ""), d.get(f"vs {baseline}: p holm")
-        test = "--" if d["method"] == baseline else (f"{marker} ($p$={p:.2g})" if p is not None else f"$n$={d.get(f'vs {baseline}: n', 0)}")
+        test = (
+            "--"
+            if d["method"] == baseline
+            else (f"{marker} ($p$={p:.2g})" if p is not None else f"$n$={d.get(f'vs {baseline}: n', 0)}")
+        )
         std = d.get("hv_std")
         hv = f"{d['hv']:.4f}" + (rf" $\pm$ {std:.4f}" if std is not None and np.isfinite(std) else "")
         rank = d.get("rank")
         test = test.replace("≈", r"$\approx$")
-        lines.append(f"{esc(d['set'])} & {esc(d['method'])} & {d['instances']} & {hv} & {test} & "
-                     f"{'--' if rank is None else f'{rank:.2f}'} \\\\")
+        lines.append(
+            f"{esc(d['set'])} & {esc(d['method'])} & {d['instances']} & {hv} & {test} & "
+            f"{'--' if rank is None else f'{rank:.2f}'} \\\\"
+        )
     return "\n".join(lines + [r"\bottomrule", r"\end{tabular}"]) + "\n"
 
 
@@ -197,8 +239,16 @@ def _pictures(rows, stats, eaf: tuple[str, str] | None, out: Path) -> list[Path]
             if eaf[0] in by and eaf[1] in by:
                 names = [k for k in by[eaf[0]] if k in by[eaf[1]]]
                 ref = standard_reference_point(s) or np.concatenate([by[m][k] for m in eaf for k in names]).max(axis=0)
-                files.append(eaf_difference([by[eaf[0]][k] for k in names], [by[eaf[1]][k] for k in names], ref, eaf,
-                                            out / f"eaf_{s}.png", f"{eaf[0]} vs {eaf[1]}, {s}"))
+                files.append(
+                    eaf_difference(
+                        [by[eaf[0]][k] for k in names],
+                        [by[eaf[1]][k] for k in names],
+                        ref,
+                        eaf,
+                        out / f"eaf_{s}.png",
+                        f"{eaf[0]} vs {eaf[1]}, {s}",
+                    )
+                )
     return files
 
 
@@ -235,7 +285,11 @@ def run(args: argparse.Namespace) -> int:
     check_folder(args.out, "--out")
     markdown = _markdown(table, stats, baseline)
     print(markdown)
-    files = [atomic_write_text(args.out / "compare.md", markdown), atomic_write_text(args.out / "compare.csv", csv_text(table)),
-             atomic_write_text(args.out / "compare.tex", _tex(table, baseline)), *_pictures(rows, stats, eaf, args.out)]
+    files = [
+        atomic_write_text(args.out / "compare.md", markdown),
+        atomic_write_text(args.out / "compare.csv", csv_text(table)),
+        atomic_write_text(args.out / "compare.tex", _tex(table, baseline)),
+        *_pictures(rows, stats, eaf, args.out),
+    ]
     print("wrote " + ", ".join(str(f) for f in files))
     return 0

@@ -26,19 +26,34 @@ from experiments.site_session import export_and_report, export_options, print_fr
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--instance", type=Path, required=True, help="the site: .csv (x,y[,id]; first row the depot), .json or .tsp")
+    parser.add_argument(
+        "--instance", type=Path, required=True, help="the site: .csv (x,y[,id]; first row the depot), .json or .tsp"
+    )
     parser.add_argument("--agents", type=int, required=True, help="robots of the plan")
-    parser.add_argument("--plan", type=Path, required=True, help="the executed plan: pick.json, or routes.json with --solution")
-    parser.add_argument("--solution", type=int, default=None, help="with a routes.json: the index of the executed solution")
+    parser.add_argument(
+        "--plan", type=Path, required=True, help="the executed plan: pick.json, or routes.json with --solution"
+    )
+    parser.add_argument(
+        "--solution", type=int, default=None, help="with a routes.json: the index of the executed solution"
+    )
     parser.add_argument("--events", type=Path, required=True, help="JSON events file (see experiments/plan_files.py)")
-    parser.add_argument("--method", default="nsga2", choices=available_solvers(), help="the re-planning method (default nsga2)")
-    parser.add_argument("--set", nargs="*", default=[], metavar="FIELD=VALUE", help="config overrides, e.g. time_limit=0.5")
+    parser.add_argument(
+        "--method", default="nsga2", choices=available_solvers(), help="the re-planning method (default nsga2)"
+    )
+    parser.add_argument(
+        "--set", nargs="*", default=[], metavar="FIELD=VALUE", help="config overrides, e.g. time_limit=0.5"
+    )
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--export", type=Path, default=None, help="folder for front.csv, routes.json, front.png (and pick.json)")
+    parser.add_argument(
+        "--export", type=Path, default=None, help="folder for front.csv, routes.json, front.png (and pick.json)"
+    )
     parser.add_argument("--preference", default=None, metavar="W1,W2", help="with --export: also write pick.json")
-    parser.add_argument("--force", action="store_true",
-                        help="with --export: write into a folder that holds files no momtsp export wrote (the export's "
-                             "own file names are overwritten, the others left alone)")
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help="with --export: write into a folder that holds files no momtsp export wrote (the export's "
+        "own file names are overwritten, the others left alone)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -55,8 +70,12 @@ def run(args: argparse.Namespace) -> int:
         k = row["robot"]
         where = names[row["at"]] if isinstance(row["at"], int) else "between stops"
         state = "FAILED" if row["failed"] else "in service"
-        print(f"  robot {k}: {state}, visited {len(row['executed'])}, at {where}, travelled {site.to_user(row['travelled']):.4g}")
-    print(f"  targets left: {situation.remaining.size} (added: {', '.join(names[v] for v in situation.added) or 'none'})")
+        print(
+            f"  robot {k}: {state}, visited {len(row['executed'])}, at {where}, travelled {site.to_user(row['travelled']):.4g}"
+        )
+    print(
+        f"  targets left: {situation.remaining.size} (added: {', '.join(names[v] for v in situation.added) or 'none'})"
+    )
     solver.prepare()  # kernels compiled, a model loaded: the limit and the seconds count the re-plan only
     start = time.perf_counter()
     front = solver.solve(site.instance, seed=args.seed, situation=situation)

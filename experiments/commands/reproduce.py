@@ -47,21 +47,40 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--workers", type=int, default=None, help="parallel solves (default: the machine's cores)")
     parser.add_argument("--backend", default="local", choices=["local", "ray"])
     parser.add_argument("--address", default=None, help="Ray cluster address (ray start --head prints it)")
-    parser.add_argument("--out", type=Path, default=Path("results/paper"),
-                        help="folder the artefact's files are written to (default results/paper)")
-    parser.add_argument("--store", type=Path, default=None,
-                        help="the solve store read and written (default: OUT/cache; the format of momtsp solve's --store)")
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=Path("results/paper"),
+        help="folder the artefact's files are written to (default results/paper)",
+    )
+    parser.add_argument(
+        "--store",
+        type=Path,
+        default=None,
+        help="the solve store read and written (default: OUT/cache; the format of momtsp solve's --store)",
+    )
     parser.add_argument("--dry-run", action="store_true", help="print the plan and the time estimate, solve nothing")
     parser.add_argument("--cached-only", action="store_true", help="write the tables from the cache, solve nothing")
-    parser.add_argument("--retime", action="store_true",
-                        help="solve again the cached solves made before the speed index (same seeds; their entries "
-                             "replaced), so that every row's seconds normalise to the reference machine")
+    parser.add_argument(
+        "--retime",
+        action="store_true",
+        help="solve again the cached solves made before the speed index (same seeds; their entries "
+        "replaced), so that every row's seconds normalise to the reference machine",
+    )
     parser.add_argument("--methods", nargs="+", default=None, help="method labels (default: the artefact's)")
     parser.add_argument("--sets", nargs="+", default=None, help="instance sets (default: the artefact's)")
     parser.add_argument("--set", nargs="*", default=[], metavar="[SOLVER.]FIELD=VALUE", help="config overrides")
-    parser.add_argument("--tsplib-dir", default=None, help=f"TSPLIB .tsp folder for table3 (default: the {TSPLIB_ENV} environment variable)")
-    parser.add_argument("--fronts", type=Path, default=None,
-                        help="exact fronts of N20A2 (.npz with hv_norm per instance) for the Gap to exact")
+    parser.add_argument(
+        "--tsplib-dir",
+        default=None,
+        help=f"TSPLIB .tsp folder for table3 (default: the {TSPLIB_ENV} environment variable)",
+    )
+    parser.add_argument(
+        "--fronts",
+        type=Path,
+        default=None,
+        help="exact fronts of N20A2 (.npz with hv_norm per instance) for the Gap to exact",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -76,8 +95,19 @@ def run(args: argparse.Namespace) -> int:
         check_folder(args.store, "--store")
     names = list(NAMES) if args.artefact == "all" else [args.artefact]
     reference = _read_reference(args.fronts) if args.fronts else None
-    plans = [build_plan(get_artefact(name), out=args.out, store=args.store, limit=args.limit, methods=args.methods,
-                        set_names=args.sets, overrides=args.set, tsplib_dir=args.tsplib_dir) for name in names]
+    plans = [
+        build_plan(
+            get_artefact(name),
+            out=args.out,
+            store=args.store,
+            limit=args.limit,
+            methods=args.methods,
+            set_names=args.sets,
+            overrides=args.set,
+            tsplib_dir=args.tsplib_dir,
+        )
+        for name in names
+    ]
     if args.retime and args.cached_only:
         raise ValueError("--retime solves again; --cached-only solves nothing: give one of them")
     if args.dry_run:
@@ -98,8 +128,11 @@ def run(args: argparse.Namespace) -> int:
             return _report_cached(plans)
     except KeyboardInterrupt as stop:
         signum = stop.args[0] if stop.args and isinstance(stop.args[0], int) else signal.SIGINT
-        print(f"\nreproduce stopped by {signal.Signals(signum).name}: every finished solve is in "
-              f"{plans[0].cache.root}; the same command resumes from there", file=sys.stderr)
+        print(
+            f"\nreproduce stopped by {signal.Signals(signum).name}: every finished solve is in "
+            f"{plans[0].cache.root}; the same command resumes from there",
+            file=sys.stderr,
+        )
         return 128 + signum
     finally:
         if hasattr(backend, "close"):
@@ -119,11 +152,18 @@ def _report_cached(plans: list) -> int:
                 if not held:
                     empty.append(f"{plan.artefact.name} {cell.method.label} on {cell.set_name}")
     if empty:
-        print(f"{len(empty)} rows found no cached solve in {plans[0].cache.root} (written as 'not run'): "
-              + "; ".join(empty[:10]) + (f"; and {len(empty) - 10} more" if len(empty) > 10 else ""), file=sys.stderr)
+        print(
+            f"{len(empty)} rows found no cached solve in {plans[0].cache.root} (written as 'not run'): "
+            + "; ".join(empty[:10])
+            + (f"; and {len(empty) - 10} more" if len(empty) > 10 else ""),
+            file=sys.stderr,
+        )
     if not found:
-        print(f"--cached-only found no cached solve at all in {plans[0].cache.root}: is --store (or --out) the "
-              f"folder the solves went to?", file=sys.stderr)
+        print(
+            f"--cached-only found no cached solve at all in {plans[0].cache.root}: is --store (or --out) the "
+            f"folder the solves went to?",
+            file=sys.stderr,
+        )
         return 1
     return 0
 

@@ -61,26 +61,54 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--method", required=True, choices=available_solvers())
     source = parser.add_mutually_exclusive_group(required=True)
     source.add_argument("--dataset", help="standard name (N20A2...), a dataset .npz, or a TSPLIB name-A<k>")
-    source.add_argument("--instance", type=Path, help="your own site: a .csv (x,y[,id]; first row the depot), .json or .tsp")
+    source.add_argument(
+        "--instance", type=Path, help="your own site: a .csv (x,y[,id]; first row the depot), .json or .tsp"
+    )
     parser.add_argument("--agents", type=int, default=None, help="agents for --instance")
-    parser.add_argument("--export", type=Path, default=None, help="with --instance: folder for front.csv, routes.json, front.png")
-    parser.add_argument("--preference", default=None, metavar="W1,W2",
-                        help="with --export: also write pick.json, the solution this Tchebycheff preference picks")
-    parser.add_argument("--force", action="store_true",
-                        help="with --export: write into a folder that holds files no momtsp export wrote (the export's "
-                             "own file names are overwritten, the others left alone)")
+    parser.add_argument(
+        "--export", type=Path, default=None, help="with --instance: folder for front.csv, routes.json, front.png"
+    )
+    parser.add_argument(
+        "--preference",
+        default=None,
+        metavar="W1,W2",
+        help="with --export: also write pick.json, the solution this Tchebycheff preference picks",
+    )
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help="with --export: write into a folder that holds files no momtsp export wrote (the export's "
+        "own file names are overwritten, the others left alone)",
+    )
     parser.add_argument("--limit", type=int, default=None, help="first LIMIT instances only")
     parser.add_argument("--seed", type=int, default=0, help="seed of instance 0 (instance i gets seed + i)")
     parser.add_argument("--set", nargs="*", default=[], metavar="FIELD=VALUE", help="config overrides, e.g. n_gen=500")
-    parser.add_argument("--ref-point", type=float, nargs=2, default=None, metavar=("F1", "F2"),
-                        help="HV reference point (default: the paper's; with --instance, in the file's units)")
-    parser.add_argument("--fronts", type=Path, default=None, help=".npz with the per-instance hv_norm of known fronts (Gap)")
+    parser.add_argument(
+        "--ref-point",
+        type=float,
+        nargs=2,
+        default=None,
+        metavar=("F1", "F2"),
+        help="HV reference point (default: the paper's; with --instance, in the file's units)",
+    )
+    parser.add_argument(
+        "--fronts", type=Path, default=None, help=".npz with the per-instance hv_norm of known fronts (Gap)"
+    )
     parser.add_argument("--tsplib-dir", default=None, help="folder holding TSPLIB .tsp files")
     parser.add_argument("--workers", type=int, default=1, help="instances solved in parallel processes")
-    parser.add_argument("--out", type=Path, default=None, help="run file (default momtsp_runs/<method>_<dataset>_<contents>_<settings>.npz)")
-    parser.add_argument("--store", type=Path, default=None,
-                        help=f"the solve store, the format of momtsp reproduce's (default: cache/ beside the run file, "
-                             f"{DEFAULT_STORE}; e.g. results/paper/cache)")
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="run file (default momtsp_runs/<method>_<dataset>_<contents>_<settings>.npz)",
+    )
+    parser.add_argument(
+        "--store",
+        type=Path,
+        default=None,
+        help=f"the solve store, the format of momtsp reproduce's (default: cache/ beside the run file, "
+        f"{DEFAULT_STORE}; e.g. results/paper/cache)",
+    )
 
 
 def _solve_site(args: argparse.Namespace) -> int:
@@ -90,10 +118,18 @@ def _solve_site(args: argparse.Namespace) -> int:
     preference = export_options(args.export, args.preference, args.force)
     site = load_site(args.instance, args.agents)
     overrides = method_overrides(args.set, args.method)
-    out = args.out or _default_out(args.method, site.instance.name, [site.instance],
-                                   run_settings(args.method, args.seed, overrides, None))
-    result = solve_instances(args.method, [site.instance], label=site.instance.name, seed=args.seed,
-                             overrides=overrides, store=_store(args, out), out=out)
+    out = args.out or _default_out(
+        args.method, site.instance.name, [site.instance], run_settings(args.method, args.seed, overrides, None)
+    )
+    result = solve_instances(
+        args.method,
+        [site.instance],
+        label=site.instance.name,
+        seed=args.seed,
+        overrides=overrides,
+        store=_store(args, out),
+        out=out,
+    )
     points = site.to_user(result.fronts[0])
     if args.ref_point is not None:
         ref = tuple(args.ref_point)
@@ -103,8 +139,10 @@ def _solve_site(args: argparse.Namespace) -> int:
         how = "the paper's rule: 1.1 x the largest objective value, rounded up"
     print(f"{site.source}: {site.instance.n} targets, {args.agents} agents; units of the file")
     print_front(points)
-    print(f"HV {normalized_hv(points, ref):.4f} (normalized) with reference point {ref} ({how}); "
-          f"time {result.seconds[0]:.2f} s; fronts in {out}")
+    print(
+        f"HV {normalized_hv(points, ref):.4f} (normalized) with reference point {ref} ({how}); "
+        f"time {result.seconds[0]:.2f} s; fronts in {out}"
+    )
     front = ParetoSet(routes=result.routes[0], points=result.fronts[0])
     export_and_report(front, site, args.export, preference, ref=ref)
     return 0
@@ -123,17 +161,28 @@ def run(args: argparse.Namespace) -> int:
     overrides = method_overrides(args.set, args.method)
     out = args.out or _default_out(args.method, label, instances, run_settings(args.method, args.seed, overrides, ref))
     result = solve_instances(
-        args.method, instances, label=label, seed=args.seed, overrides=overrides, ref=ref,
-        store=_store(args, out), out=out, workers=args.workers,
+        args.method,
+        instances,
+        label=label,
+        seed=args.seed,
+        overrides=overrides,
+        ref=ref,
+        store=_store(args, out),
+        out=out,
+        workers=args.workers,
     )
     print(f"{'instance':<16} {'points':>6} {'min f1':>8} {'min f2':>8} {'HV':>8} {'Gap %':>8} {'time s':>8}")
     for i, name in enumerate(result.names):
         pts = result.fronts[i]
         g = f"{gap(result.hv[i], best[i]):8.4f}" if best is not None else f"{'':>8}"
         hv = f"{result.hv[i]:>8.4f}" if ref else f"{'n/a':>8}"
-        print(f"{name:<16} {len(pts):>6} {pts[:, 0].min():>8.4f} {pts[:, 1].min():>8.4f} {hv} {g} {result.seconds[i]:>8.2f}")
+        print(
+            f"{name:<16} {len(pts):>6} {pts[:, 0].min():>8.4f} {pts[:, 1].min():>8.4f} {hv} {g} {result.seconds[i]:>8.2f}"
+        )
     mean_hv = float(np.mean(result.hv))
-    line = f"mean over {len(result.names)}: " + (f"HV {mean_hv:.4f}" if ref else "HV n/a (no reference point: pass --ref-point F1 F2)")
+    line = f"mean over {len(result.names)}: " + (
+        f"HV {mean_hv:.4f}" if ref else "HV n/a (no reference point: pass --ref-point F1 F2)"
+    )
     if best is not None:
         line += f"  Gap {gap(mean_hv, float(np.mean(best))):.4f} %  exact/best reached {int(np.sum(result.hv >= best - 1e-9))}"
     line += f"  time {np.mean(result.seconds):.2f} s/instance ({np.sum(result.seconds):.1f} s total)  ref {ref}"

@@ -44,39 +44,78 @@ def _stage(text: str) -> Stage:
 
 
 #: model config fields given as flags (MOPARCOConfig adds comm_layers); the rest keep the paper's values
-_MODEL_FIELDS = ("embed_dim", "n_heads", "ff_hidden", "n_layers", "gated_aggregation", "conditional_attention",
-                 "final_norm")
+_MODEL_FIELDS = (
+    "embed_dim",
+    "n_heads",
+    "ff_hidden",
+    "n_layers",
+    "gated_aggregation",
+    "conditional_attention",
+    "final_norm",
+)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", required=True, help="run folder (checkpoint last.pt and log.csv)")
     parser.add_argument("--resume", action="store_true", help="continue the run in --out where it stopped")
     parser.add_argument("--init-from", default=None, help="start from the weights of this checkpoint")
-    parser.add_argument("--stage", type=_stage, action="append", default=None, metavar="EPOCH,N_MIN,N_MAX,STARTS",
-                        help="curriculum: from EPOCH on, n ~ U{N_MIN..N_MAX} with STARTS POMO rollouts (0 = n)")
-    parser.add_argument("--val-sets", default=None,
-                        help="comma-separated validation sets for best.pt (default N20A2,N50A3,N100A4)")
-    parser.add_argument("--label-workers", type=int, default=None,
-                        help="self-improve: label in this many worker processes (or Ray tasks) instead of in the "
-                             "training process")
-    parser.add_argument("--label-backend", default="local", choices=["local", "ray"],
-                        help="self-improve: where --label-workers run (the backends of momtsp reproduce)")
+    parser.add_argument(
+        "--stage",
+        type=_stage,
+        action="append",
+        default=None,
+        metavar="EPOCH,N_MIN,N_MAX,STARTS",
+        help="curriculum: from EPOCH on, n ~ U{N_MIN..N_MAX} with STARTS POMO rollouts (0 = n)",
+    )
+    parser.add_argument(
+        "--val-sets", default=None, help="comma-separated validation sets for best.pt (default N20A2,N50A3,N100A4)"
+    )
+    parser.add_argument(
+        "--label-workers",
+        type=int,
+        default=None,
+        help="self-improve: label in this many worker processes (or Ray tasks) instead of in the training process",
+    )
+    parser.add_argument(
+        "--label-backend",
+        default="local",
+        choices=["local", "ray"],
+        help="self-improve: where --label-workers run (the backends of momtsp reproduce)",
+    )
     parser.add_argument("--address", default=None, help="--label-backend ray: HOST:PORT of a running cluster")
-    parser.add_argument("--policy", default=None, choices=["camo", "mo-parco"],
-                        help="camo (sequential agent + node selection) or mo-parco (PARCO's parallel moves); "
-                             "default: --init-from's, else camo")
+    parser.add_argument(
+        "--policy",
+        default=None,
+        choices=["camo", "mo-parco"],
+        help="camo (sequential agent + node selection) or mo-parco (PARCO's parallel moves); "
+        "default: --init-from's, else camo",
+    )
     parser.add_argument("--device", default=None, help="cpu, cuda, cuda:1 ... (default: cuda if available)")
     parser.add_argument("--threads", type=int, default=None, help="torch CPU threads")
-    parser.add_argument("--preference", default=None, metavar="W1,W2",
-                        help="REINFORCE with one fixed preference (w_total, w_makespan) for every step, e.g. 0,1 "
-                             "for the makespan alone (default: a random preference per step, the paper)")
-    parser.add_argument("--compile", action="store_true",
-                        help="compile CAMO's per-step decoder functions (torch.compile: 1.11x per step on this "
-                             "project's CPU, the same gradients to float tolerance; results/camo/step_profile.md)")
-    parser.set_defaults(train_fields=add_dataclass_arguments(parser, TrainConfig, choices={"mode": MODES},
-                                                             title="training (TrainConfig; defaults: the paper's)"))
-    model = add_dataclass_arguments(parser, MOPARCOConfig, exclude=("clip",),
-                                    title="model (CAMOConfig; comm_layers: MO-PARCO only; defaults: the paper's)")
+    parser.add_argument(
+        "--preference",
+        default=None,
+        metavar="W1,W2",
+        help="REINFORCE with one fixed preference (w_total, w_makespan) for every step, e.g. 0,1 "
+        "for the makespan alone (default: a random preference per step, the paper)",
+    )
+    parser.add_argument(
+        "--compile",
+        action="store_true",
+        help="compile CAMO's per-step decoder functions (torch.compile: 1.11x per step on this "
+        "project's CPU, the same gradients to float tolerance; results/camo/step_profile.md)",
+    )
+    parser.set_defaults(
+        train_fields=add_dataclass_arguments(
+            parser, TrainConfig, choices={"mode": MODES}, title="training (TrainConfig; defaults: the paper's)"
+        )
+    )
+    model = add_dataclass_arguments(
+        parser,
+        MOPARCOConfig,
+        exclude=("clip",),
+        title="model (CAMOConfig; comm_layers: MO-PARCO only; defaults: the paper's)",
+    )
     parser.set_defaults(model_fields=[f for f in model if f in _MODEL_FIELDS or f == "comm_layers"])
 
 
@@ -111,8 +150,10 @@ def _model_config(args: argparse.Namespace, config_cls, fields: dict):
 
 def run(args: argparse.Namespace) -> int:
     if args.resume and args.init_from is not None:
-        raise ValueError(f"--resume continues the run in {args.out} from its own last.pt; --init-from {args.init_from} "
-                         f"starts a new run from other weights: give one of them (a new phase: another --out)")
+        raise ValueError(
+            f"--resume continues the run in {args.out} from its own last.pt; --init-from {args.init_from} "
+            f"starts a new run from other weights: give one of them (a new phase: another --out)"
+        )
     check_folder(args.out, "--out")
     if args.threads is not None:
         torch.set_num_threads(args.threads)
@@ -142,9 +183,12 @@ def run(args: argparse.Namespace) -> int:
         path = _train(args, train_fields, model_fields, config_cls, label_map)
     except OSError as exc:  # a full disk, a folder gone: say what is saved and how to go on
         saved = Path(args.out) / "last.pt"
-        how = (f"the last checkpoint saved is {saved} (checkpoints are written whole or not at all): free the space "
-               f"or fix the folder, then add --resume to the same command" if saved.is_file() else
-               f"no checkpoint was saved in {args.out}: free the space or fix the folder, then run the same command again")
+        how = (
+            f"the last checkpoint saved is {saved} (checkpoints are written whole or not at all): free the space "
+            f"or fix the folder, then add --resume to the same command"
+            if saved.is_file()
+            else f"no checkpoint was saved in {args.out}: free the space or fix the folder, then run the same command again"
+        )
         raise ValueError(f"{exc}; {how}") from None
     finally:
         if world > 1:
@@ -160,7 +204,20 @@ def _train(args: argparse.Namespace, train_fields: dict, model_fields: dict, con
     if args.resume:
         if model_fields or args.policy is not None:
             raise ValueError(f"--resume continues the stored model config; drop {sorted(model_fields) or ['--policy']}")
-        return train(args.out, resume=True, device=args.device, wall_overrides=train_fields, label_map=label_map,
-                     compile_decoder=args.compile)
-    return train(args.out, TrainConfig(**train_fields), _model_config(args, config_cls, model_fields),
-                 init_from=args.init_from, device=args.device, label_map=label_map, compile_decoder=args.compile)
+        return train(
+            args.out,
+            resume=True,
+            device=args.device,
+            wall_overrides=train_fields,
+            label_map=label_map,
+            compile_decoder=args.compile,
+        )
+    return train(
+        args.out,
+        TrainConfig(**train_fields),
+        _model_config(args, config_cls, model_fields),
+        init_from=args.init_from,
+        device=args.device,
+        label_map=label_map,
+        compile_decoder=args.compile,
+    )

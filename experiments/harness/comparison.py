@@ -15,7 +15,17 @@ import numpy as np
 from momtsp_env import REFERENCE_POINTS, normalized_hv
 
 from experiments.harness.scores import Row
-from experiments.harness.stats import Paired, Ranking, Spread, gap_spread, indicators, mark_all, paired_test, ranking, spread
+from experiments.harness.stats import (
+    Paired,
+    Ranking,
+    Spread,
+    gap_spread,
+    indicators,
+    mark_all,
+    paired_test,
+    ranking,
+    spread,
+)
 
 __all__ = ["RowStats", "TableStats", "table_stats", "samples", "ranked_rows"]
 
@@ -36,14 +46,26 @@ class RowStats:
     def fields(self) -> dict:
         """The raw numbers for the csv and json files."""
         out = {"hv_std": self.hv.std, "hv_ci_low": self.hv.low, "hv_ci_high": self.hv.high}
-        for name, s in (("gap_to_best", self.gap_best), ("igd_plus", self.igd_plus), ("eps_additive", self.eps_additive)):
+        for name, s in (
+            ("gap_to_best", self.gap_best),
+            ("igd_plus", self.igd_plus),
+            ("eps_additive", self.eps_additive),
+        ):
             if s is not None:
                 if name != "gap_to_best":
                     out[name] = s.mean
                 out.update({f"{name}_std": s.std, f"{name}_ci_low": s.low, f"{name}_ci_high": s.high})
         for base, t in self.tests.items():
-            out.update({f"vs {base}: n": t.n, f"vs {base}: median diff": t.median_diff, f"vs {base}: p": t.p,
-                        f"vs {base}: p holm": t.p_holm, f"vs {base}: marker": t.marker, f"vs {base}": t.cell()})
+            out.update(
+                {
+                    f"vs {base}: n": t.n,
+                    f"vs {base}: median diff": t.median_diff,
+                    f"vs {base}: p": t.p,
+                    f"vs {base}: p holm": t.p_holm,
+                    f"vs {base}: marker": t.marker,
+                    f"vs {base}": t.cell(),
+                }
+            )
         if self.rank is not None:
             out["rank"] = self.rank
         return out
@@ -87,8 +109,12 @@ def _indicator_spreads(row: Row, best: dict[str, np.ndarray]) -> tuple[Spread, S
     return gap_spread(row.hv, best_hv), spread(ind[:, 0]), spread(ind[:, 1])
 
 
-def table_stats(rows: list[Row], bests: dict[str, dict[str, np.ndarray]],
-                versus: Callable[[str], tuple[str, ...]], rank_base: str | None) -> TableStats:
+def table_stats(
+    rows: list[Row],
+    bests: dict[str, dict[str, np.ndarray]],
+    versus: Callable[[str], tuple[str, ...]],
+    rank_base: str | None,
+) -> TableStats:
     """The statistics of one table: ``rows`` (every set's), ``bests`` (set -> instance name -> best-known
     front, empty where none), ``versus(label)`` the baselines each row is tested against (Holm's correction
     over every test of the table; a row is not tested against itself); the ranks over the rows that solved
@@ -109,7 +135,9 @@ def table_stats(rows: list[Row], bests: dict[str, dict[str, np.ndarray]],
             out[(r.label, set_name)] = stats
             for base in versus(r.label):
                 if base != r.label and base in hv:
-                    tests.append(((r.label, set_name), base, paired_test(r.label, base, set_name, hv[r.label], hv[base])))
+                    tests.append(
+                        ((r.label, set_name), base, paired_test(r.label, base, set_name, hv[r.label], hv[base]))
+                    )
         keep, left = ranked_rows(set_rows, rank_base)
         rankings[set_name] = ranking({r.label: hv[r.label] for r in keep})
         unranked[set_name] = [r.label for r in left]

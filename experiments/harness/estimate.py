@@ -20,9 +20,19 @@ __all__ = ["BUILTIN_RATES", "builtin_rate", "todo", "describe"]
 #: seconds per instance on this project's 2-core machine (one core) at n = 20 and n = 100 (measured:
 #: results/moea, results/camo, results/reference), for estimates before the cache has measured a
 #: (solver, set); other n by the power law through the two points
-BUILTIN_RATES = {"nsga2": (8.5, 12.0), "nsga3": (9.0, 12.0), "moead": (8.0, 14.0), "mogls": (3.7, 7.0),
-                 "exact": (0.9, 0.9), "reference": (32.0, 38.0), "camo": (0.3, 6.8), "camo-ia": (2.2, 52.0),
-                 "camo-ls": (0.4, 8.0), "camo-ia-ls": (2.3, 54.0), "mo-parco": (0.3, 6.0)}
+BUILTIN_RATES = {
+    "nsga2": (8.5, 12.0),
+    "nsga3": (9.0, 12.0),
+    "moead": (8.0, 14.0),
+    "mogls": (3.7, 7.0),
+    "exact": (0.9, 0.9),
+    "reference": (32.0, 38.0),
+    "camo": (0.3, 6.8),
+    "camo-ia": (2.2, 52.0),
+    "camo-ls": (0.4, 8.0),
+    "camo-ia-ls": (2.3, 54.0),
+    "mo-parco": (0.3, 6.0),
+}
 
 
 def builtin_power(solver: str) -> float:
@@ -57,7 +67,9 @@ def _solver_rate(plan: Plan, solver: str, set_name: str, n: int, config: dict | 
     model, decoded the same way), else of every config; else the built-in rate at ``n`` nodes."""
     shards = plan.cache.shards(solver, set_name)
     if config is not None:
-        alike = [s for s in shards if _but_checkpoint(plan.cache.meta(str(s)).get("config", {})) == _but_checkpoint(config)]
+        alike = [
+            s for s in shards if _but_checkpoint(plan.cache.meta(str(s)).get("config", {})) == _but_checkpoint(config)
+        ]
         shards = alike or shards
     measured = [t for s in shards for t in _seconds(plan, str(s))]
     return sum(measured) / len(measured) if measured else builtin_rate(solver, n)
@@ -126,9 +138,16 @@ def todo(plan: Plan, retime: bool = False) -> list[tuple[Task, float]]:
         rate = _rate(plan, cell, rates)
         for seed, (inst, key) in enumerate(zip(cell.instances, cell.keys)):
             if key not in done or (retime and _untimed(done[key])):
-                task = Task(key, cell.shard, cell.method.solver, cell.solver_overrides, inst, seed,
-                            keep_routes=plan.artefact.keep_routes,
-                            situation=cell.situations[seed] if cell.situations is not None else None)
+                task = Task(
+                    key,
+                    cell.shard,
+                    cell.method.solver,
+                    cell.solver_overrides,
+                    inst,
+                    seed,
+                    keep_routes=plan.artefact.keep_routes,
+                    situation=cell.situations[seed] if cell.situations is not None else None,
+                )
                 out.append((task, rate))
     return out
 
@@ -137,8 +156,10 @@ def describe(plan: Plan, workers: int, retime: bool = False) -> str:
     """The ``--dry-run`` text: per cell the instances planned, cached and to run (with ``retime``, the
     cached ones made before the speed index among them), and the estimate."""
     rates: dict = {}
-    lines = [f"{plan.artefact.name}: {plan.artefact.title}",
-             f"{'method':<22} {'set':<14} {'planned':>7} {'cached':>6} {'to run':>6} {'est. s':>9}  note"]
+    lines = [
+        f"{plan.artefact.name}: {plan.artefact.title}",
+        f"{'method':<22} {'set':<14} {'planned':>7} {'cached':>6} {'to run':>6} {'est. s':>9}  note",
+    ]
     total = 0.0
     for cell in plan.cells:
         if cell.status is not None:
@@ -149,8 +170,10 @@ def describe(plan: Plan, workers: int, retime: bool = False) -> str:
         est = left * _rate(plan, cell, rates)
         total += est
         cached = sum(1 for k in cell.keys if k in done)
-        lines.append(f"{cell.method.label:<22} {cell.set_name:<14} {len(cell.keys):>7} {cached:>6} {left:>6} {est:>9.0f}")
-    lines.append(f"estimated remaining: {total:.0f} s of one core, about {total / max(1, workers) / 60:.1f} min with {workers} worker(s)")
+        lines.append(
+            f"{cell.method.label:<22} {cell.set_name:<14} {len(cell.keys):>7} {cached:>6} {left:>6} {est:>9.0f}"
+        )
+    lines.append(
+        f"estimated remaining: {total:.0f} s of one core, about {total / max(1, workers) / 60:.1f} min with {workers} worker(s)"
+    )
     return "\n".join(lines)
-
-

@@ -19,6 +19,7 @@ from experiments.store import Store, Entry, asdict_config, solve_keys
 
 __all__ = ["Cell", "Plan", "build_plan"]
 
+
 @dataclass
 class Cell:
     """One (method, set) of a plan: its instances and their cache keys, or why it cannot run."""
@@ -67,7 +68,9 @@ def _check_set_fields(sets, chosen: tuple[Method, ...], registered: set[str], ar
         if solver is not None and solver not in registered:
             raise ValueError(f"--set {solver}.{name}: there is no solver {solver!r}; valid are {sorted(registered)}")
         if solver is None and name not in fields:
-            raise ValueError(f"--set {name}: no method of {artefact} has a config field {name!r}; valid are {sorted(fields)}")
+            raise ValueError(
+                f"--set {name}: no method of {artefact} has a config field {name!r}; valid are {sorted(fields)}"
+            )
 
 
 def build_plan(
@@ -129,10 +132,14 @@ def build_plan(
 def _tsplib_folder(tsplib_dir: str | Path | None, name: str) -> Path:
     given = tsplib_dir or os.environ.get(TSPLIB_ENV)
     if not given:
-        raise FileNotFoundError(f"{name} needs the TSPLIB files: pass --tsplib-dir DIR or set {TSPLIB_ENV} (README 'TSPLIB')")
+        raise FileNotFoundError(
+            f"{name} needs the TSPLIB files: pass --tsplib-dir DIR or set {TSPLIB_ENV} (README 'TSPLIB')"
+        )
     folder = Path(given)
     if not folder.is_dir():
-        raise FileNotFoundError(f"{name} needs the TSPLIB files: {folder} is not a folder (pass --tsplib-dir; README 'TSPLIB')")
+        raise FileNotFoundError(
+            f"{name} needs the TSPLIB files: {folder} is not a folder (pass --tsplib-dir; README 'TSPLIB')"
+        )
     return folder
 
 
@@ -156,7 +163,9 @@ def _solver_overrides(method: Method, sets) -> dict:
             if name in fields:
                 out[name] = value
             elif solver is not None:
-                raise ValueError(f"--set {solver}.{name}: {solver} has no config field {name!r}; valid are {sorted(fields)}")
+                raise ValueError(
+                    f"--set {solver}.{name}: {solver} has no config field {name!r}; valid are {sorted(fields)}"
+                )
     return out
 
 
@@ -167,13 +176,16 @@ def _config(solver: str, overrides: dict) -> tuple[dict, str | None]:
     except (ValueError, TypeError) as exc:
         return {}, f"not available: {exc}"
     if config.get("checkpoint") and not Path(config["checkpoint"]).is_file():
-        return config, (f"missing checkpoint {config['checkpoint']}: train it (momtsp train, README 'CAMO') "
-                        f"and export it (python -m experiments.scripts.export_camo)")
+        return config, (
+            f"missing checkpoint {config['checkpoint']}: train it (momtsp train, README 'CAMO') "
+            f"and export it (python -m experiments.scripts.export_camo)"
+        )
     return config, None
 
 
 def _key_cell(cell: Cell, config: dict, instances: list[Instance], situations: list[Situation] | None) -> None:
     """Give ``cell`` its instances (and situations), shard, per-instance cache keys and the shard's metadata."""
     cell.instances, cell.situations = instances, situations
-    cell.shard, cell.keys, cell.meta = solve_keys(cell.method.solver, config, cell.set_name, instances,
-                                                  situations=situations)
+    cell.shard, cell.keys, cell.meta = solve_keys(
+        cell.method.solver, config, cell.set_name, instances, situations=situations
+    )

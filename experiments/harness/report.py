@@ -32,6 +32,7 @@ from experiments.harness.stats import ALPHA, MIN_PAIRED
 
 __all__ = ["write_artefact", "table_rows", "plan_stats", "stats_section", "csv_text", "pm_cell"]
 
+
 def _seconds_by_cpu(row: Row) -> dict[str, list[float]]:
     """``row``'s seconds per CPU model they were measured on."""
     out: dict[str, list[float]] = defaultdict(list)
@@ -103,7 +104,9 @@ def table_rows(plan, rows: list[Row], reference: dict | None, stats: TableStats 
                     d["gap_to_exact"] = gap(float(np.mean(row.hv)), float(np.mean(exact[idx])))
             d["time_total_s"] = float(row.seconds.sum())
             d["time_per_instance_s"] = float(row.seconds.mean())
-            ref = [r for s, e in zip(row.seconds, row.entries) if (r := normalised_seconds(float(s), e.info)) is not None]
+            ref = [
+                r for s, e in zip(row.seconds, row.entries) if (r := normalised_seconds(float(s), e.info)) is not None
+            ]
             if ref:  # seconds on the reference machine (experiments.speed), over the entries timed with an index
                 d["time_per_instance_ref_s"] = float(np.mean(ref))
                 d["timed_with_index"] = len(ref)
@@ -138,16 +141,19 @@ def _ci(d: dict, key: str, spec: str) -> str:
 
 
 #: what the statistics tables say under their header
-STATS_LEGEND = (f"Paired on the instances both rows solved; Δ = the median paired difference of HV (row - baseline); "
-                f"p = the two-sided Wilcoxon signed-rank test's, Holm-corrected over every test of this file; "
-                f"+ / - / ≈: the row's HV higher / lower / no difference shown at α = {ALPHA}; `n=k` alone: fewer than "
-                f"{MIN_PAIRED} pairs, no test. CI: 95 % bootstrap interval of the mean (HV) or of the Gap (Gap best). "
-                f"IGD+ and ε+: to the best-known front, objectives divided by the reference point (mean ± std). Rank: the "
-                f"average rank by HV (1 = best) over the ranked rows' common instances.")
+STATS_LEGEND = (
+    f"Paired on the instances both rows solved; Δ = the median paired difference of HV (row - baseline); "
+    f"p = the two-sided Wilcoxon signed-rank test's, Holm-corrected over every test of this file; "
+    f"+ / - / ≈: the row's HV higher / lower / no difference shown at α = {ALPHA}; `n=k` alone: fewer than "
+    f"{MIN_PAIRED} pairs, no test. CI: 95 % bootstrap interval of the mean (HV) or of the Gap (Gap best). "
+    f"IGD+ and ε+: to the best-known front, objectives divided by the reference point (mean ± std). Rank: the "
+    f"average rank by HV (1 = best) over the ranked rows' common instances."
+)
 
 
-def stats_section(table: list[dict], stats: TableStats, set_name: str, rank_base: str,
-                  baselines_of: Callable[[str], tuple[str, ...]]) -> list[str]:
+def stats_section(
+    table: list[dict], stats: TableStats, set_name: str, rank_base: str, baselines_of: Callable[[str], tuple[str, ...]]
+) -> list[str]:
     """The statistics table of one set's rows ``table`` (markdown lines): a column per position in
     ``baselines_of(label)``, headed by the baseline where every row has the same one there (else each cell
     names its own)."""
@@ -158,47 +164,68 @@ def stats_section(table: list[dict], stats: TableStats, set_name: str, rank_base
     for k in range(width):
         names = {b[k] for b in per_row.values() if len(b) > k}
         heads.append(f"vs {next(iter(names))}" if len(names) == 1 else "vs its baseline")
-    lines = [f"Statistics of {set_name} (how they are made: under the title)", "",
-             "| method | HV 95 % CI | Gap best 95 % CI | IGD+ | ε+ | " + " | ".join(heads) + " | rank |",
-             "|---|---|---|---|---|" + "---|" * width + "---|"]
+    lines = [
+        f"Statistics of {set_name} (how they are made: under the title)",
+        "",
+        "| method | HV 95 % CI | Gap best 95 % CI | IGD+ | ε+ | " + " | ".join(heads) + " | rank |",
+        "|---|---|---|---|---|" + "---|" * width + "---|",
+    ]
     for d in measured:
         row = stats.rows.get((d["method"], set_name))
         cells = []
         for k in range(width):
             bases = per_row[d["method"]]
             base = bases[k] if len(bases) > k else None
-            text = ("baseline" if base == d["method"] else row.tests[base].cell() if row is not None and base in row.tests
-                    else "")
+            text = (
+                "baseline"
+                if base == d["method"]
+                else row.tests[base].cell()
+                if row is not None and base in row.tests
+                else ""
+            )
             cells.append(f"{base}: {text}" if text and heads[k] == "vs its baseline" and text != "baseline" else text)
-        lines.append(f"| {d['method']} | {_ci(d, 'hv', '.4f')} | {_ci(d, 'gap_to_best', '.3f')} | {pm_cell(d, 'igd_plus', '.4f')} | "
-                     f"{pm_cell(d, 'eps_additive', '.4f')} | " + " | ".join(cells) + f" | {_fmt(d.get('rank'), '.2f')} |")
+        lines.append(
+            f"| {d['method']} | {_ci(d, 'hv', '.4f')} | {_ci(d, 'gap_to_best', '.3f')} | {pm_cell(d, 'igd_plus', '.4f')} | "
+            f"{pm_cell(d, 'eps_additive', '.4f')} | " + " | ".join(cells) + f" | {_fmt(d.get('rank'), '.2f')} |"
+        )
     rank = stats.rankings.get(set_name)
     if rank is not None and rank.methods:
-        friedman = ("no Friedman test (fewer than 3 rows or 5 instances)" if rank.p is None
-                    else f"Friedman χ² = {rank.statistic:.1f}, p = {rank.p:.2g}")
+        friedman = (
+            "no Friedman test (fewer than 3 rows or 5 instances)"
+            if rank.p is None
+            else f"Friedman χ² = {rank.statistic:.1f}, p = {rank.p:.2g}"
+        )
         left = stats.unranked.get(set_name) or []
-        lines += ["", f"Ranks over {len(rank.methods)} rows on the {rank.n} instances all of them solved "
-                  f"(those of {rank_base}): {friedman}."
-                  + (f" Not ranked (they lack some of those instances): {', '.join(left)}." if left else "")]
+        lines += [
+            "",
+            f"Ranks over {len(rank.methods)} rows on the {rank.n} instances all of them solved "
+            f"(those of {rank_base}): {friedman}."
+            + (f" Not ranked (they lack some of those instances): {', '.join(left)}." if left else ""),
+        ]
     return lines + [""]
 
 
 def _markdown_tables(plan, table: list[dict], wall_s: float, stats: TableStats) -> str:
     art = plan.artefact
     base = art.baseline.lower()
-    lines = [f"# {art.title}", "",
-             f"Produced by `momtsp reproduce {art.name}`; cache in `{plan.cache.root}`. Our numbers: this project's "
-             f"solvers on this project's instance sets; the paper's: its own instances on an A100 GPU + EPYC 7742 CPU. "
-             f"Gap = the paper's (to {base.upper()}, over the instances both measured); Gap best = to the best-known "
-             f"front (every cached front of that instance; the exact front at N20A2 once `exact` ran). Time total "
-             f"= the sum over the instances measured (the paper's unit, over 100 instances), one core per solve, on the "
-             f"CPU of the cpu column (its letters are named below the tables; each instance's CPU is in "
-             f"`{art.name}.json`); s/inst ref = the same seconds on the reference machine of `experiments/speed.py` (each "
-             f"solve's seconds times the speed index its worker measured; blank for solves made before the index, "
-             f"the count in brackets where only some have one); n = instances measured / planned (the planned counts, each artefact's module in `experiments/artefacts/`, keep "
-             f"each method's row within about an hour of one core of this machine: 100 per set for the cheap methods, "
-             f"fewer for the others). HV and Gap best: mean ± standard deviation over the instances measured.", "",
-             f"Statistics: {STATS_LEGEND}", ""]
+    lines = [
+        f"# {art.title}",
+        "",
+        f"Produced by `momtsp reproduce {art.name}`; cache in `{plan.cache.root}`. Our numbers: this project's "
+        f"solvers on this project's instance sets; the paper's: its own instances on an A100 GPU + EPYC 7742 CPU. "
+        f"Gap = the paper's (to {base.upper()}, over the instances both measured); Gap best = to the best-known "
+        f"front (every cached front of that instance; the exact front at N20A2 once `exact` ran). Time total "
+        f"= the sum over the instances measured (the paper's unit, over 100 instances), one core per solve, on the "
+        f"CPU of the cpu column (its letters are named below the tables; each instance's CPU is in "
+        f"`{art.name}.json`); s/inst ref = the same seconds on the reference machine of `experiments/speed.py` (each "
+        f"solve's seconds times the speed index its worker measured; blank for solves made before the index, "
+        f"the count in brackets where only some have one); n = instances measured / planned (the planned counts, each artefact's module in `experiments/artefacts/`, keep "
+        f"each method's row within about an hour of one core of this machine: 100 per set for the cheap methods, "
+        f"fewer for the others). HV and Gap best: mean ± standard deviation over the instances measured.",
+        "",
+        f"Statistics: {STATS_LEGEND}",
+        "",
+    ]
     letter = cpu_letters(m for d in table for m in d.get("cpu", {}))
 
     def cpu_cell(counts: dict[str, int]) -> str:
@@ -210,32 +237,46 @@ def _markdown_tables(plan, table: list[dict], wall_s: float, stats: TableStats) 
         rows = [d for d in table if d["set"] == set_name]
         if not rows:
             continue
-        lines += [f"## {set_name}", "",
-                  "| method | HV | Gap % | Gap best % | time total | s/inst | s/inst ref | n | cpu | paper HV | paper Gap % | paper time |",
-                  "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+        lines += [
+            f"## {set_name}",
+            "",
+            "| method | HV | Gap % | Gap best % | time total | s/inst | s/inst ref | n | cpu | paper HV | paper Gap % | paper time |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        ]
         for d in rows:
             if d["status"]:
-                lines.append(f"| {d['method']} | {d['status']} | | | | | | 0 | | {_fmt(d.get('paper_hv'), '.3f')} | "
-                             f"{_fmt(d.get('paper_gap_pct'), '.2f')} | {_time(d.get('paper_time_s'))} |")
+                lines.append(
+                    f"| {d['method']} | {d['status']} | | | | | | 0 | | {_fmt(d.get('paper_hv'), '.3f')} | "
+                    f"{_fmt(d.get('paper_gap_pct'), '.2f')} | {_time(d.get('paper_time_s'))} |"
+                )
                 continue
             g = d.get(f"gap_to_{base}")
             lines.append(
                 f"| {d['method']} | {pm_cell(d, 'hv', '.4f') or 'not run'} | {_fmt(g, '.2f')} | {pm_cell(d, 'gap_to_best', '.3f')} | "
                 f"{_time(d.get('time_total_s'))} | {_fmt(d.get('time_per_instance_s'), '.2f')} | {_ref_cell(d)} | "
                 f"{d['instances']}/{d['planned']} | "
-                f"{cpu_cell(d.get('cpu', {}))} | {_fmt(d.get('paper_hv'), '.3f')} | {_fmt(d.get('paper_gap_pct'), '.2f')} | {_time(d.get('paper_time_s'))} |")
+                f"{cpu_cell(d.get('cpu', {}))} | {_fmt(d.get('paper_hv'), '.3f')} | {_fmt(d.get('paper_gap_pct'), '.2f')} | {_time(d.get('paper_time_s'))} |"
+            )
         lines.append("")
         lines += stats_section(rows, stats, set_name, art.baseline, art.baselines_of)
     if letter:
         lines += [cpu_legend(letter), ""]
     mixed = [d for d in table if "time_per_instance_s_by_cpu" in d]
     if mixed:
-        lines += ["## Rows timed on more than one CPU", "",
-                  "Their s/inst above averages over the CPUs; here per CPU (the instances differ between CPUs).", "",
-                  "| method | set | s/inst per CPU |", "|---|---|---|"]
-        lines += [f"| {d['method']} | {d['set']} | "
-                  + ", ".join(f"{letter[m]} {sec:.2f} ({d['cpu'][m]})" for m, sec in d["time_per_instance_s_by_cpu"].items())
-                  + " |" for d in mixed]
+        lines += [
+            "## Rows timed on more than one CPU",
+            "",
+            "Their s/inst above averages over the CPUs; here per CPU (the instances differ between CPUs).",
+            "",
+            "| method | set | s/inst per CPU |",
+            "|---|---|---|",
+        ]
+        lines += [
+            f"| {d['method']} | {d['set']} | "
+            + ", ".join(f"{letter[m]} {sec:.2f} ({d['cpu'][m]})" for m, sec in d["time_per_instance_s_by_cpu"].items())
+            + " |"
+            for d in mixed
+        ]
         lines.append("")
     lines.append(f"Wall time of the run that wrote this file: {wall_s:.0f} s (0 when everything came from the cache).")
     return "\n".join(lines) + "\n"
@@ -257,10 +298,14 @@ def _tex(plan, table: list[dict]) -> str:
     labels = list(dict.fromkeys(d["method"] for d in table))
     cell = {(d["method"], d["set"]): d for d in table}
     cols = "l " + " ".join("ccc" for _ in sets)
-    lines = [r"\begin{tabular}{" + cols + "}", r"\toprule",
-             r"\multirow{2}{*}{Method} & " + " & ".join(rf"\multicolumn{{3}}{{c}}{{{s}}}" for s in sets) + r" \\",
-             " ".join(rf"\cmidrule(lr){{{2 + 3 * i}-{4 + 3 * i}}}" for i in range(len(sets))),
-             " & " + " & ".join(r"HV$\uparrow$ & Gap & Time" for _ in sets) + r" \\", r"\midrule"]
+    lines = [
+        r"\begin{tabular}{" + cols + "}",
+        r"\toprule",
+        r"\multirow{2}{*}{Method} & " + " & ".join(rf"\multicolumn{{3}}{{c}}{{{s}}}" for s in sets) + r" \\",
+        " ".join(rf"\cmidrule(lr){{{2 + 3 * i}-{4 + 3 * i}}}" for i in range(len(sets))),
+        " & " + " & ".join(r"HV$\uparrow$ & Gap & Time" for _ in sets) + r" \\",
+        r"\midrule",
+    ]
 
     def esc(text: str) -> str:
         return text.replace("%", r"\%").replace("_", r"\_").replace("&", r"\&")
@@ -272,23 +317,36 @@ def _tex(plan, table: list[dict]) -> str:
             if d is None or d["status"] or not d["instances"]:
                 parts += ["--", "--", "--"]
             else:
-                parts += [_fmt(d.get("hv"), ".3f", "--") + _tex_marker(d, art.baselines_of(label)),
-                          _fmt(d.get(f"gap_to_{base}"), ".2f", "--") + r"\%", _time(d.get("time_total_s"))]
+                parts += [
+                    _fmt(d.get("hv"), ".3f", "--") + _tex_marker(d, art.baselines_of(label)),
+                    _fmt(d.get(f"gap_to_{base}"), ".2f", "--") + r"\%",
+                    _time(d.get("time_total_s")),
+                ]
         lines.append(esc(label) + " & " + " & ".join(parts) + r" \\")
     paper_rows = [label for label in labels if any("paper_hv" in cell.get((label, s), {}) for s in sets)]
     if paper_rows:
-        lines += [r"\midrule", rf"\multicolumn{{{1 + 3 * len(sets)}}}{{l}}{{\emph{{The paper (its instances, A100 GPU)}}}} \\"]
+        lines += [
+            r"\midrule",
+            rf"\multicolumn{{{1 + 3 * len(sets)}}}{{l}}{{\emph{{The paper (its instances, A100 GPU)}}}} \\",
+        ]
         for label in paper_rows:
             parts = []
             for s in sets:
                 d = cell.get((label, s), {})
-                parts += [_fmt(d.get("paper_hv"), ".3f", "--"), _fmt(d.get("paper_gap_pct"), ".2f", "--") + r"\%",
-                          _time(d.get("paper_time_s")) or "--"]
+                parts += [
+                    _fmt(d.get("paper_hv"), ".3f", "--"),
+                    _fmt(d.get("paper_gap_pct"), ".2f", "--") + r"\%",
+                    _time(d.get("paper_time_s")) or "--",
+                ]
             lines.append(esc(label) + " & " + " & ".join(parts) + r" \\")
-    lines += [r"\bottomrule", r"\end{tabular}",
-              "% superscripts: the paired Wilcoxon test of HV against " + " and ".join(dict.fromkeys(
-                  b for label in labels for b in art.baselines_of(label))) + " (Holm over the table, alpha = 0.05): "
-              "+ higher, - lower, \\approx no difference shown, \\cdot the baseline itself, \\circ fewer than 5 pairs (no test)"]
+    lines += [
+        r"\bottomrule",
+        r"\end{tabular}",
+        "% superscripts: the paired Wilcoxon test of HV against "
+        + " and ".join(dict.fromkeys(b for label in labels for b in art.baselines_of(label)))
+        + " (Holm over the table, alpha = 0.05): "
+        "+ higher, - lower, \\approx no difference shown, \\cdot the baseline itself, \\circ fewer than 5 pairs (no test)",
+    ]
     return "\n".join(lines) + "\n"
 
 
@@ -298,17 +356,31 @@ def csv_text(table: list[dict]) -> str:
     text = io.StringIO()
     writer = csv.DictWriter(text, fieldnames=keys)
     writer.writeheader()
-    writer.writerows({k: "; ".join(f"{m}: {v}" for m, v in value.items()) if isinstance(value, dict) else value
-                      for k, value in d.items()} for d in table)
+    writer.writerows(
+        {
+            k: "; ".join(f"{m}: {v}" for m, v in value.items()) if isinstance(value, dict) else value
+            for k, value in d.items()
+        }
+        for d in table
+    )
     return text.getvalue()
 
 
 def rankings_json(stats: TableStats) -> dict:
     """Per set: the ranked rows, their common instances, average ranks, Friedman's statistic and p-value, the
     Nemenyi p-values (rows x rows) and the rows left out."""
-    return {s: {"methods": r.methods, "instances": r.n, "ranks": r.ranks, "friedman_statistic": r.statistic,
-                "friedman_p": r.p, "nemenyi_p": None if r.nemenyi is None else r.nemenyi.tolist(),
-                "not_ranked": stats.unranked.get(s, [])} for s, r in stats.rankings.items()}
+    return {
+        s: {
+            "methods": r.methods,
+            "instances": r.n,
+            "ranks": r.ranks,
+            "friedman_statistic": r.statistic,
+            "friedman_p": r.p,
+            "nemenyi_p": None if r.nemenyi is None else r.nemenyi.tolist(),
+            "not_ranked": stats.unranked.get(s, []),
+        }
+        for s, r in stats.rankings.items()
+    }
 
 
 def _json(plan, rows: list[Row], table: list[dict], wall_s: float, stats: TableStats) -> str:
@@ -317,13 +389,29 @@ def _json(plan, rows: list[Row], table: list[dict], wall_s: float, stats: TableS
     for row in rows:
         c = cells[(row.label, row.set_name)]
         for i, e in enumerate(row.entries):
-            item = {"method": row.label, "set": row.set_name, "instance": e.instance, "seed": e.seed, "seconds": e.seconds,
-                    "front_size": int(len(e.points)), "hv": float(row.hv[i]) if len(row.hv) else None,
-                    "solver": c.meta["solver"], "config": portable_config(c.meta["config"]), "checkpoint_sha256": c.meta["checkpoint_sha256"]}
+            item = {
+                "method": row.label,
+                "set": row.set_name,
+                "instance": e.instance,
+                "seed": e.seed,
+                "seconds": e.seconds,
+                "front_size": int(len(e.points)),
+                "hv": float(row.hv[i]) if len(row.hv) else None,
+                "solver": c.meta["solver"],
+                "config": portable_config(c.meta["config"]),
+                "checkpoint_sha256": c.meta["checkpoint_sha256"],
+            }
             item.update({k: e.info[k] for k in ("git_commit", "host", "cpu", "gpu") if k in e.info})
             per_instance.append(item)
-    data = {"artefact": plan.artefact.name, "title": plan.artefact.title, "environment": environment(),
-            "wall_s": wall_s, "rows": table, "rankings": rankings_json(stats), "instances": per_instance}
+    data = {
+        "artefact": plan.artefact.name,
+        "title": plan.artefact.title,
+        "environment": environment(),
+        "wall_s": wall_s,
+        "rows": table,
+        "rankings": rankings_json(stats),
+        "instances": per_instance,
+    }
     return json.dumps(data, indent=1, default=str)
 
 

@@ -21,13 +21,27 @@ from solvers.encoding import decode, encode
 from solvers.greedy import greedy_routes
 from solvers.local_search import improve
 
-__all__ = ["SIZES", "KINDS", "SCENARIO_SETS", "executed_plan", "scenario_events", "scenario", "scenario_situations", "base_set"]
+__all__ = [
+    "SIZES",
+    "KINDS",
+    "SCENARIO_SETS",
+    "executed_plan",
+    "scenario_events",
+    "scenario",
+    "scenario_situations",
+    "base_set",
+]
 
 #: sizes and how many of their instances (the first of each standard set)
 SIZES = {"N50A3": 10, "N100A4": 3}
 #: the event of each scenario: (kind, fraction of the makespan)
-KINDS = {"start": (None, 0.0), "fail@25%": ("fail", 0.25), "fail@50%": ("fail", 0.5),
-         "add@25%": ("add", 0.25), "add@50%": ("add", 0.5)}
+KINDS = {
+    "start": (None, 0.0),
+    "fail@25%": ("fail", 0.25),
+    "fail@50%": ("fail", 0.5),
+    "add@25%": ("add", 0.25),
+    "add@50%": ("add", 0.5),
+}
 SCENARIO_SETS = tuple(f"{size} {kind}" for size in SIZES for kind in KINDS)
 
 
@@ -45,8 +59,14 @@ def executed_plan(instance: Instance) -> list[list[int]]:
     """The plan the robots execute: greedy for :func:`plan_preference`, then the local search to a local optimum."""
     lam = plan_preference(instance.n_agents)
     routes = greedy_routes(instance, lam)
-    x = improve(encode(routes, instance.n)[None], instance.dist, lam[None], seeds=np.array([0]),
-                scalarization="tchebycheff", max_steps=10**6)[0]
+    x = improve(
+        encode(routes, instance.n)[None],
+        instance.dist,
+        lam[None],
+        seeds=np.array([0]),
+        scalarization="tchebycheff",
+        max_steps=10**6,
+    )[0]
     return decode(x, instance.n, instance.n_agents)
 
 

@@ -86,7 +86,9 @@ def best_known(cache, set_name: str) -> dict[str, np.ndarray]:
 def tsplib_reference_point(rows: list[Row]) -> tuple[float, float]:
     """The paper's rule where no reference point is given: 1.1 x the largest objective value over
     all methods' fronts, rounded up."""
-    pts = np.concatenate([e.points for r in rows for e in r.entries]) if any(r.entries for r in rows) else np.ones((1, 2))
+    pts = (
+        np.concatenate([e.points for r in rows for e in r.entries]) if any(r.entries for r in rows) else np.ones((1, 2))
+    )
     return reference_point(pts)
 
 

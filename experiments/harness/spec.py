@@ -21,16 +21,26 @@ _CKPT = _ROOT / "camo" / "checkpoints"
 
 #: the checkpoints the artefacts use beyond the shipped model, and how each is made
 CHECKPOINTS = {
-    "camo-sampled": (_CKPT / "variants" / "camo-sampled.pt",
-                     "the full CAMO trained from scratch on the variants' schedule: see camo/checkpoints/variants/README.md"),
-    "camo-wo-ga": (_CKPT / "variants" / "camo-wo-ga.pt",
-                   "momtsp train ... --no-gated-aggregation (the variants' schedule: camo/checkpoints/variants/README.md)"),
-    "camo-wo-ca": (_CKPT / "variants" / "camo-wo-ca.pt",
-                   "momtsp train ... --no-conditional-attention (the variants' schedule: camo/checkpoints/variants/README.md)"),
-    "camo-n100a4": (_CKPT / "variants" / "camo-n100a4.pt",
-                    "momtsp train ... --n-min 100 --n-max 100 --agents-min 4 --agents-max 4 (camo/checkpoints/variants/README.md)"),
-    "mo-parco-reinforce": (_CKPT / "variants" / "mo-parco-reinforce.pt",
-                           "MO-PARCO trained by REINFORCE (runs/mo-parco; its card mo-parco-reinforce.md beside it)"),
+    "camo-sampled": (
+        _CKPT / "variants" / "camo-sampled.pt",
+        "the full CAMO trained from scratch on the variants' schedule: see camo/checkpoints/variants/README.md",
+    ),
+    "camo-wo-ga": (
+        _CKPT / "variants" / "camo-wo-ga.pt",
+        "momtsp train ... --no-gated-aggregation (the variants' schedule: camo/checkpoints/variants/README.md)",
+    ),
+    "camo-wo-ca": (
+        _CKPT / "variants" / "camo-wo-ca.pt",
+        "momtsp train ... --no-conditional-attention (the variants' schedule: camo/checkpoints/variants/README.md)",
+    ),
+    "camo-n100a4": (
+        _CKPT / "variants" / "camo-n100a4.pt",
+        "momtsp train ... --n-min 100 --n-max 100 --agents-min 4 --agents-max 4 (camo/checkpoints/variants/README.md)",
+    ),
+    "mo-parco-reinforce": (
+        _CKPT / "variants" / "mo-parco-reinforce.pt",
+        "MO-PARCO trained by REINFORCE (runs/mo-parco; its card mo-parco-reinforce.md beside it)",
+    ),
 }
 
 

@@ -39,24 +39,39 @@ def cd_diagram(rank: Ranking, path: Path, title: str) -> Path:
     import scikit_posthocs
 
     if rank.nemenyi is None:
-        raise ValueError(f"{title}: no post-hoc test to draw ({len(rank.methods)} rows, {rank.n} instances; a CD "
-                         f"diagram needs 3 rows and 5 instances)")
+        raise ValueError(
+            f"{title}: no post-hoc test to draw ({len(rank.methods)} rows, {rank.n} instances; a CD "
+            f"diagram needs 3 rows and 5 instances)"
+        )
     sig = pd.DataFrame(rank.nemenyi, index=rank.methods, columns=rank.methods)
     fig = figure(7.5, 0.9 + 0.28 * len(rank.methods))
     ax = fig.add_subplot(1, 1, 1)
-    scikit_posthocs.critical_difference_diagram(pd.Series(rank.ranks), sig, ax=ax, alpha=ALPHA,
-                                                cd=critical_difference(len(rank.methods), rank.n),
-                                                label_props={"fontsize": 7})
-    ax.set_title(f"{title}: average rank by HV (1 = best), n = {rank.n}; Friedman p = {rank.p:.2g}; bars join rows "
-                 f"Nemenyi does not separate (α = {ALPHA})", fontsize=8, pad=24)
+    scikit_posthocs.critical_difference_diagram(
+        pd.Series(rank.ranks),
+        sig,
+        ax=ax,
+        alpha=ALPHA,
+        cd=critical_difference(len(rank.methods), rank.n),
+        label_props={"fontsize": 7},
+    )
+    ax.set_title(
+        f"{title}: average rank by HV (1 = best), n = {rank.n}; Friedman p = {rank.p:.2g}; bars join rows "
+        f"Nemenyi does not separate (α = {ALPHA})",
+        fontsize=8,
+        pad=24,
+    )
     return save_figure(fig, path)
 
 
 def _stacked(fronts: Sequence[np.ndarray], ref: Sequence[float]) -> np.ndarray:
     """``(K, 3)``: every front divided by ``ref``, the third column its run (1, 2, ...)."""
     scale = np.asarray(ref, dtype=np.float64)
-    return np.concatenate([np.column_stack([np.asarray(f, dtype=np.float64) / scale, np.full(len(f), i + 1.0)])
-                           for i, f in enumerate(fronts)])
+    return np.concatenate(
+        [
+            np.column_stack([np.asarray(f, dtype=np.float64) / scale, np.full(len(f), i + 1.0)])
+            for i, f in enumerate(fronts)
+        ]
+    )
 
 
 def attainment(fronts: Sequence[np.ndarray], percentile: float, ref: Sequence[float] = (1.0, 1.0)) -> np.ndarray:
@@ -79,8 +94,14 @@ def _stairs(ax, points: np.ndarray, limit: tuple[float, float], **style) -> None
     ax.plot(xs, ys, **style)
 
 
-def eaf_difference(a: Sequence[np.ndarray], b: Sequence[np.ndarray], ref: Sequence[float], labels: tuple[str, str],
-                   path: Path, title: str) -> Path:
+def eaf_difference(
+    a: Sequence[np.ndarray],
+    b: Sequence[np.ndarray],
+    ref: Sequence[float],
+    labels: tuple[str, str],
+    path: Path,
+    title: str,
+) -> Path:
     """The EAF difference plot of the runs ``a`` and ``b`` (one front each per instance, same instances): left,
     where ``a`` attains more often than ``b`` (darker: by more); right, the reverse; both with the grand best
     and grand worst attainment surfaces of all runs (``moocore.eafdiff``, ``moocore.eaf``)."""
@@ -101,8 +122,10 @@ def eaf_difference(a: Sequence[np.ndarray], b: Sequence[np.ndarray], ref: Sequen
     for k, (sign, name) in enumerate(((1, labels[0]), (-1, labels[1]))):
         ax = fig.add_subplot(1, 2, k + 1)
         shown = rects[sign * rects[:, 4] > 0]
-        boxes = [matplotlib.patches.Rectangle((x1, y1), min(x2, limit[0]) - x1, min(y2, limit[1]) - y1)
-                 for x1, y1, x2, y2 in shown[:, :4]]
+        boxes = [
+            matplotlib.patches.Rectangle((x1, y1), min(x2, limit[0]) - x1, min(y2, limit[1]) - y1)
+            for x1, y1, x2, y2 in shown[:, :4]
+        ]
         shade = matplotlib.colormaps["Greys"](0.15 + 0.85 * np.abs(shown[:, 4]) / len(a))
         ax.add_collection(matplotlib.collections.PatchCollection(boxes, facecolors=shade, linewidths=0))
         _stairs(ax, best, limit, color="black", lw=0.8, ls="--", label="grand best")
@@ -113,7 +136,9 @@ def eaf_difference(a: Sequence[np.ndarray], b: Sequence[np.ndarray], ref: Sequen
         ax.set_ylabel("f2 / reference f2 (makespan)")
         ax.set_title(f"{name} attains more often", fontsize=9)
         ax.legend(fontsize=7, loc="upper right")
-    fig.suptitle(f"{title}: EAF difference over {len(a)} instances (grey: share of instances, darker = larger)", fontsize=9)
+    fig.suptitle(
+        f"{title}: EAF difference over {len(a)} instances (grey: share of instances, darker = larger)", fontsize=9
+    )
     return save_figure(fig, path)
 
 
@@ -131,14 +156,18 @@ def _ratios(hv: Mapping[str, Mapping[str, float]], best_hv: Mapping[str, float])
     return cost / cost.min(axis=0)
 
 
-def profile(hv: Mapping[str, Mapping[str, float]], best_hv: Mapping[str, float], taus: np.ndarray) -> dict[str, np.ndarray]:
+def profile(
+    hv: Mapping[str, Mapping[str, float]], best_hv: Mapping[str, float], taus: np.ndarray
+) -> dict[str, np.ndarray]:
     """Performance profiles (Dolan and Moré) of the methods ``hv`` (method -> instance -> HV): per method and
     ``tau`` the share of instances whose ratio (:func:`_ratios`) is at most ``tau``."""
     ratio = _ratios(hv, best_hv)
     return {m: (ratio[i][:, None] <= taus[None, :]).mean(axis=0) for i, m in enumerate(hv)}
 
 
-def performance_profile(hv: Mapping[str, Mapping[str, float]], best_hv: Mapping[str, float], path: Path, title: str) -> Path:
+def performance_profile(
+    hv: Mapping[str, Mapping[str, float]], best_hv: Mapping[str, float], path: Path, title: str
+) -> Path:
     """The performance profiles of :func:`profile`, tau from 1 to past the largest finite ratio."""
     ratio = _ratios(hv, best_hv)
     finite = ratio[np.isfinite(ratio)]

@@ -27,8 +27,21 @@ import numpy as np
 import scipy.stats
 from statsmodels.stats.multitest import multipletests
 
-__all__ = ["ALPHA", "MIN_PAIRED", "Spread", "Paired", "Ranking", "spread", "gap_spread", "paired_test", "holm",
-           "mark_all", "ranking", "indicators", "common_names"]
+__all__ = [
+    "ALPHA",
+    "MIN_PAIRED",
+    "Spread",
+    "Paired",
+    "Ranking",
+    "spread",
+    "gap_spread",
+    "paired_test",
+    "holm",
+    "mark_all",
+    "ranking",
+    "indicators",
+    "common_names",
+]
 
 #: the significance level of every marker, after Holm's correction
 ALPHA = 0.05
@@ -66,8 +79,16 @@ def _interval(data: tuple[np.ndarray, ...], statistic, value: float) -> tuple[fl
         return math.nan, math.nan
     if all(np.ptp(d) == 0 for d in data):
         return value, value
-    res = scipy.stats.bootstrap(data, statistic, paired=True, vectorized=True, n_resamples=RESAMPLES,
-                                confidence_level=0.95, method="percentile", rng=np.random.default_rng(SEED))
+    res = scipy.stats.bootstrap(
+        data,
+        statistic,
+        paired=True,
+        vectorized=True,
+        n_resamples=RESAMPLES,
+        confidence_level=0.95,
+        method="percentile",
+        rng=np.random.default_rng(SEED),
+    )
     return float(res.confidence_interval.low), float(res.confidence_interval.high)
 
 
@@ -144,7 +165,9 @@ class Paired:
         return f"{self.marker} Δ={self.median_diff:+.2g} (p={self.p_holm:.2g}, n={self.n})"
 
 
-def paired_test(method: str, baseline: str, set_name: str, row: Mapping[str, float], base: Mapping[str, float]) -> Paired:
+def paired_test(
+    method: str, baseline: str, set_name: str, row: Mapping[str, float], base: Mapping[str, float]
+) -> Paired:
     """Wilcoxon signed-rank test of ``row``'s per-instance HV (by instance name) against ``base``'s on the
     instances both hold. Identical samples (every difference zero) give p = 1."""
     names = common_names([row, base])
@@ -172,8 +195,10 @@ def mark_all(tests: Sequence[Paired]) -> list[Paired]:
     """``tests`` with Holm's correction over all of them that carry a p-value (one table's)."""
     carried = [i for i, t in enumerate(tests) if t.p is not None]
     adjusted = dict(zip(carried, holm([tests[i].p for i in carried])))
-    return [Paired(t.method, t.baseline, t.set_name, t.n, t.median_diff, t.mean_diff, t.p, adjusted.get(i))
-            for i, t in enumerate(tests)]
+    return [
+        Paired(t.method, t.baseline, t.set_name, t.n, t.median_diff, t.mean_diff, t.p, adjusted.get(i))
+        for i, t in enumerate(tests)
+    ]
 
 
 @dataclass(frozen=True)

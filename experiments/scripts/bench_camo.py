@@ -48,7 +48,10 @@ def bench_inference(model, configs, starts_list, count, ia_modes) -> None:
                 hv = mean_normalized_hv(fronts, REFERENCE_POINTS[config])
                 per100 = seconds * 100 / count
                 mark = "" if count == 100 else " (extrapolated)"
-                print(f"{config:<8} {'yes' if augment else 'no':<3} {k:>4} {count:>9} {seconds:>10.1f} {per100:>13.1f}{mark} {hv:>8.4f}", flush=True)
+                print(
+                    f"{config:<8} {'yes' if augment else 'no':<3} {k:>4} {count:>9} {seconds:>10.1f} {per100:>13.1f}{mark} {hv:>8.4f}",
+                    flush=True,
+                )
 
 
 def bench_parco_rows(checkpoint: str, configs, count: int, preferences: int, repeats: int) -> None:
@@ -73,8 +76,11 @@ def bench_parco_rows(checkpoint: str, configs, count: int, preferences: int, rep
                 best[skip] = min(best[skip], time.process_time() - start)
         MOPARCOModel.skip_forced_rows = True
         same = "identical" if routes[False] == routes[True] else "DIFFER"
-        print(f"{config:<8} {f'{count} x {preferences}':>17} {best[False]:>15.1f} {best[True]:>15.1f} "
-              f"{best[False] / best[True]:>6.2f} {same}", flush=True)
+        print(
+            f"{config:<8} {f'{count} x {preferences}':>17} {best[False]:>15.1f} {best[True]:>15.1f} "
+            f"{best[False] / best[True]:>6.2f} {same}",
+            flush=True,
+        )
 
 
 def bench_training(steps: int) -> None:
@@ -93,7 +99,9 @@ def bench_training(steps: int) -> None:
             train_step(model, model, opt, cfg, 0, step, torch.device("cpu"))
         per = (time.perf_counter() - start) / steps
         share = _backward_share(lambda: train_step(model, model, opt, cfg, 0, steps + 1, torch.device("cpu")))
-        print(f"{label:<22} {steps:>5} {per:>7.2f} {3600 * cfg.batch_size / per:>12,.0f} {100 * share:>14.0f}", flush=True)
+        print(
+            f"{label:<22} {steps:>5} {per:>7.2f} {3600 * cfg.batch_size / per:>12,.0f} {100 * share:>14.0f}", flush=True
+        )
 
 
 def _backward_share(step) -> float:
@@ -123,9 +131,14 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--no-ia", action="store_true", help="skip the augmented (CAMO-IA) runs")
     parser.add_argument("--train", action="store_true", help="also time training steps")
     parser.add_argument("--train-steps", type=int, default=5)
-    parser.add_argument("--parco-rows", nargs="*", default=[], metavar="CONFIG",
-                        help="time MO-PARCO (mo-parco.pt, K = n, --instances x 11 preferences, best of 2) with and "
-                             "without skipping forced rollouts on these sets")
+    parser.add_argument(
+        "--parco-rows",
+        nargs="*",
+        default=[],
+        metavar="CONFIG",
+        help="time MO-PARCO (mo-parco.pt, K = n, --instances x 11 preferences, best of 2) with and "
+        "without skipping forced rollouts on these sets",
+    )
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
     print(f"torch threads: {args.threads}; checkpoint: {args.checkpoint}")

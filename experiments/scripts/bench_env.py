@@ -88,8 +88,10 @@ def main(argv: list[str] | None = None) -> None:
         env = momtsp_env.parallel_env(n_nodes=inst.n, n_agents=inst.n_agents)
         random_parallel_play(env, inst, 3, args.seed)
         steps, actions, seconds = random_parallel_play(env, inst, args.episodes, args.seed)
-        print(f"{name:<8} {'parallel':<10} {args.episodes:>8} {steps:>8} {steps / seconds:>10.0f} "
-              f"{'':>19}  ({actions / seconds:.0f} agent actions/s)")
+        print(
+            f"{name:<8} {'parallel':<10} {args.episodes:>8} {steps:>8} {steps / seconds:>10.0f} "
+            f"{'':>19}  ({actions / seconds:.0f} agent actions/s)"
+        )
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(f"peak memory: {peak:.0f} MiB")
 

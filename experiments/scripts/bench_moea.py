@@ -35,10 +35,17 @@ ENGINE_METHODS = ("nsga2", "nsga3", "moead")
 #: profiled parts: name -> [(module, attribute)] whose calls are timed
 PARTS = {
     "local search": [("solvers.operators", "search_rows")],  # every MOEA's calls go through MTSPProblem
-    "variation kernels": [("solvers.operators", "order_crossover"), ("solvers.operators", "inversion"),
-                          ("solvers.operators", "canonical_hashes"), ("solvers.operators", "population_objectives")],
-    "survival / replacement": [("solvers.array_moea", "rank_and_crowding"), ("solvers.array_moea.ArrayNSGA3", "_survive"),
-                               ("solvers.array_moea", "moead_replacement")],
+    "variation kernels": [
+        ("solvers.operators", "order_crossover"),
+        ("solvers.operators", "inversion"),
+        ("solvers.operators", "canonical_hashes"),
+        ("solvers.operators", "population_objectives"),
+    ],
+    "survival / replacement": [
+        ("solvers.array_moea", "rank_and_crowding"),
+        ("solvers.array_moea.ArrayNSGA3", "_survive"),
+        ("solvers.array_moea", "moead_replacement"),
+    ],
 }
 
 
@@ -76,7 +83,11 @@ def timed_parts():
 
 def run(method: str, config: str, inst, budget: int, engine: str | None, repeats: int) -> tuple[float, float]:
     """Fastest of ``repeats`` solves (seconds) and the normalized HV reached."""
-    options = {BUDGET_FIELD[method]: budget, "budget": "paper", **({"engine": engine} if engine else {})}  # exactly budget
+    options = {
+        BUDGET_FIELD[method]: budget,
+        "budget": "paper",
+        **({"engine": engine} if engine else {}),
+    }  # exactly budget
     best, hv = float("inf"), 0.0
     for _ in range(repeats):
         start = time.perf_counter()
@@ -96,7 +107,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--repeats", type=int, default=1, help="keep the fastest of this many runs")
     parser.add_argument("--no-profile", action="store_true", help="skip the profile of the array engine")
     args = parser.parse_args(argv)
-    head = f"{'config':<8} {'method':<7} {'engine':<7} {'budget':>7} {'full budget s':>14} {'HV':>8} {'pymoo/array':>12}"
+    head = (
+        f"{'config':<8} {'method':<7} {'engine':<7} {'budget':>7} {'full budget s':>14} {'HV':>8} {'pymoo/array':>12}"
+    )
     print(head)
     profiles = []
     for config in args.configs:
@@ -111,9 +124,14 @@ def main(argv: list[str] | None = None) -> None:
                 run(method, config, inst, 3, engine, 1)  # JIT warm-up
                 s, hv = run(method, config, inst, budget, engine, args.repeats)
                 seconds[engine] = s * full / budget
-                ratio = f"{seconds['pymoo'] / seconds['array']:>12.2f}" if engine == "array" and "pymoo" in seconds else ""
+                ratio = (
+                    f"{seconds['pymoo'] / seconds['array']:>12.2f}" if engine == "array" and "pymoo" in seconds else ""
+                )
                 note = f" (extrapolated; HV after {budget})" if budget != full else ""
-                print(f"{config:<8} {method:<7} {engine or '-':<7} {budget:>7} {seconds[engine]:>14.2f} {hv:>8.5f} {ratio}{note}", flush=True)
+                print(
+                    f"{config:<8} {method:<7} {engine or '-':<7} {budget:>7} {seconds[engine]:>14.2f} {hv:>8.5f} {ratio}{note}",
+                    flush=True,
+                )
             if not args.no_profile and ("array" in engines or engines == [None]):
                 with timed_parts() as totals:
                     s, _ = run(method, config, inst, budget, "array" if engines != [None] else None, 1)
@@ -121,7 +139,11 @@ def main(argv: list[str] | None = None) -> None:
     if profiles:
         parts = list(PARTS)
         print("\nwhere the time goes (array engine; MOGLS its own loop), seconds at the full budget")
-        print(f"{'config':<8} {'method':<7} {'total':>7} " + " ".join(f"{p:>24}" for p in parts) + f" {'rest':>7} {'limit*':>7}")
+        print(
+            f"{'config':<8} {'method':<7} {'total':>7} "
+            + " ".join(f"{p:>24}" for p in parts)
+            + f" {'rest':>7} {'limit*':>7}"
+        )
         for config, method, total, totals in profiles:
             rest = total - sum(totals.values())
             limit = totals["local search"] + totals["variation kernels"]

@@ -44,10 +44,15 @@ class MomtspTask(TaskClass):
         config = copy.deepcopy(self.config)
 
         def make():
-            env = momtsp_env.parallel_env(n_nodes=config["n_nodes"], n_agents=config["n_agents"],
-                                          mask_location="info")
-            return PettingZooWrapper(ParallelTchebycheffReward(env, config["preference"]), use_mask=True,
-                                     categorical_actions=True, seed=seed, device=device)
+            env = momtsp_env.parallel_env(n_nodes=config["n_nodes"], n_agents=config["n_agents"], mask_location="info")
+            return PettingZooWrapper(
+                ParallelTchebycheffReward(env, config["preference"]),
+                use_mask=True,
+                categorical_actions=True,
+                seed=seed,
+                device=device,
+            )
+
         return make
 
     def supports_continuous_actions(self):
@@ -131,21 +136,35 @@ def main(argv: list[str] | None = None) -> None:
         config.save_folder = folder
         collected: list[tuple[float, int, float]] = []
         start = time.perf_counter()
-        experiment = Experiment(task=task, callbacks=[Record(collected)], algorithm_config=MappoConfig.get_from_yaml(),
-                                model_config=MlpConfig.get_from_yaml(), critic_model_config=MlpConfig.get_from_yaml(),
-                                seed=args.seed, config=config)
+        experiment = Experiment(
+            task=task,
+            callbacks=[Record(collected)],
+            algorithm_config=MappoConfig.get_from_yaml(),
+            model_config=MlpConfig.get_from_yaml(),
+            critic_model_config=MlpConfig.get_from_yaml(),
+            seed=args.seed,
+            config=config,
+        )
         experiment.run()
     last = start
     for i, (reward, episodes, stamp) in enumerate(collected):
         rows.append(f"| {i} | {reward:.4f} | {episodes} | {stamp - last:.1f} |")
         last = stamp
     versions = ", ".join(f"{p} {md.version(p)}" for p in ("benchmarl", "torchrl", "torch", "pettingzoo"))
-    text = "\n".join([
-        f"# BenchMARL MAPPO on the parallel env (N{args.n_nodes}A{args.n_agents}, Tchebycheff (0.5, 0.5))", "",
-        f"Produced by `python -m experiments.scripts.benchmarl_mappo --iters {args.iters} --frames {args.frames}` in "
-        f"BenchMARL's own environment ({versions}); CPU. Mean episode reward = -g(f1, f2) over the episodes that "
-        "ended in the iteration's batch (higher is better).", "",
-        "| iteration | mean episode reward | episodes ended | seconds |", "|---|---|---|---|", *rows, ""])
+    text = "\n".join(
+        [
+            f"# BenchMARL MAPPO on the parallel env (N{args.n_nodes}A{args.n_agents}, Tchebycheff (0.5, 0.5))",
+            "",
+            f"Produced by `python -m experiments.scripts.benchmarl_mappo --iters {args.iters} --frames {args.frames}` in "
+            f"BenchMARL's own environment ({versions}); CPU. Mean episode reward = -g(f1, f2) over the episodes that "
+            "ended in the iteration's batch (higher is better).",
+            "",
+            "| iteration | mean episode reward | episodes ended | seconds |",
+            "|---|---|---|---|",
+            *rows,
+            "",
+        ]
+    )
     if args.out:
         atomic_write(args.out, lambda f: f.write(text.encode()))
     print(text)

@@ -98,9 +98,23 @@ def run_rl4co(seed: int, epochs: int, python: str, scratch: Path, task: str = "t
     path = OUT / f"{stem}-s{seed}.csv"
     label = f"RL4CO {TASKS[task][2]}"
     rows = {int(r["epoch"]): r for r in read_rows(path)}
-    cmd = [python, "-m", "experiments.scripts.rl4co_train", "--task", task, "--dir", str(scratch / f"{stem}-s{seed}"),
-           "--testset", str(make_testset(task)), "--seed", str(seed), "--epochs", str(epochs),
-           "--eval-epochs", ",".join(map(str, EVAL_EPOCHS))]
+    cmd = [
+        python,
+        "-m",
+        "experiments.scripts.rl4co_train",
+        "--task",
+        task,
+        "--dir",
+        str(scratch / f"{stem}-s{seed}"),
+        "--testset",
+        str(make_testset(task)),
+        "--seed",
+        str(seed),
+        "--epochs",
+        str(epochs),
+        "--eval-epochs",
+        ",".join(map(str, EVAL_EPOCHS)),
+    ]
     with subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True, env={**os.environ, "OMP_NUM_THREADS": "1"}) as proc:
         for line in proc.stdout:
             if not line.startswith("{"):
@@ -108,8 +122,11 @@ def run_rl4co(seed: int, epochs: int, python: str, scratch: Path, task: str = "t
             row = json.loads(line)
             rows[row["epoch"]] = {"task": task, "label": label, "seed": seed, **row}
             write_rows(path, [rows[e] for e in sorted(rows)])
-            print(f"{label} seed {seed}: epoch {row['epoch']}, {row['instances']} instances, {row['cpu_s']} CPU s"
-                  + (f", gap {row['gap_pct']:.2f} %" if "gap_pct" in row else ""), flush=True)
+            print(
+                f"{label} seed {seed}: epoch {row['epoch']}, {row['instances']} instances, {row['cpu_s']} CPU s"
+                + (f", gap {row['gap_pct']:.2f} %" if "gap_pct" in row else ""),
+                flush=True,
+            )
     if proc.returncode:
         raise SystemExit(f"RL4CO's run stopped with exit code {proc.returncode}; rerun the same command to resume it")
     return path
@@ -154,8 +171,9 @@ def camo_costs(model, coords: np.ndarray, decoding: str, task: str = "tsp") -> n
     first = torch.arange(1, n_nodes)[None].expand(len(x), n_nodes - 1) if first_rule == "forced" else None
     uniforms = None
     if samples:
-        uniforms = torch.rand(len(x), samples, n_nodes - 1 + agents, model.draws_per_step(agents),
-                              generator=seeded_generator(SAMPLE_SEED))
+        uniforms = torch.rand(
+            len(x), samples, n_nodes - 1 + agents, model.draws_per_step(agents), generator=seeded_generator(SAMPLE_SEED)
+        )
     with torch.no_grad():
         enc = model.encode(x, pref)
         out = model.rollout(enc, x, dist, torch.arange(len(x)), agents, first, uniforms=uniforms)
@@ -184,8 +202,17 @@ def run_decodings(run: Path, epoch: int, label: str, seed: int, task: str = "tsp
         if rotated and TASKS[task][0] != 1:
             continue
         gap = float(np.mean(camo_costs(model, coords, name, task) / opt - 1) * 100)
-        rows.append({"task": task, "label": label, "seed": seed, "epoch": epoch, "instances": log[epoch]["instances"],
-                     "decoding": name, "gap_pct": f"{gap:.4f}"})
+        rows.append(
+            {
+                "task": task,
+                "label": label,
+                "seed": seed,
+                "epoch": epoch,
+                "instances": log[epoch]["instances"],
+                "decoding": name,
+                "gap_pct": f"{gap:.4f}",
+            }
+        )
         print(f"{label} seed {seed} epoch {epoch}: {name} {gap:.2f} %", flush=True)
     write_rows(DECODINGS_CSV, rows, DECODING_FIELDS)
     return DECODINGS_CSV
@@ -208,13 +235,26 @@ def run_camo(run: Path, label: str, name: str, seed: int, task: str = "tsp") -> 
             continue
         model = load_model(snap).eval()
         gap = float(np.mean(camo_costs(model, coords, "forced K=20 (CAMO's own)", task) / opt - 1) * 100)
-        rotated = (float(np.mean(camo_costs(model, coords, "every node the depot K=21") / opt - 1) * 100)
-                   if task == "tsp" else "")
-        rows[epoch] = {"task": task, "label": label, "seed": seed, "epoch": epoch, "instances": log[epoch]["instances"],
-                       "cpu_s": log[epoch]["cpu_s"], "gap_pct": gap, "rotated_gap_pct": rotated}
+        rotated = (
+            float(np.mean(camo_costs(model, coords, "every node the depot K=21") / opt - 1) * 100)
+            if task == "tsp"
+            else ""
+        )
+        rows[epoch] = {
+            "task": task,
+            "label": label,
+            "seed": seed,
+            "epoch": epoch,
+            "instances": log[epoch]["instances"],
+            "cpu_s": log[epoch]["cpu_s"],
+            "gap_pct": gap,
+            "rotated_gap_pct": rotated,
+        }
         write_rows(path, [rows[e] for e in sorted(rows)])
-        print(f"{label}: epoch {epoch}, gap {gap:.2f} %" + (f", rotated {rotated:.2f} %" if rotated != "" else ""),
-              flush=True)
+        print(
+            f"{label}: epoch {epoch}, gap {gap:.2f} %" + (f", rotated {rotated:.2f} %" if rotated != "" else ""),
+            flush=True,
+        )
     return path
 
 

@@ -44,8 +44,10 @@ def curves(folder: Path) -> dict[str, dict[tuple[str, int], list[dict]]]:
         for row in read_rows(path):
             row["task"] = row.get("task") or "tsp"
             found[row["task"]][(row["label"], int(row["seed"]))].append(row)
-    return {task: {key: sorted(rows, key=lambda r: int(r["epoch"])) for key, rows in by_key.items()}
-            for task, by_key in sorted(found.items(), key=lambda kv: list(TASKS).index(kv[0]))}
+    return {
+        task: {key: sorted(rows, key=lambda r: int(r["epoch"])) for key, rows in by_key.items()}
+        for task, by_key in sorted(found.items(), key=lambda kv: list(TASKS).index(kv[0]))
+    }
 
 
 def _cell(row: dict | None, column: str) -> str:
@@ -96,18 +98,29 @@ def plot(found: dict[tuple[str, int], list[dict]], path: Path, title: str) -> No
     labels = list(dict.fromkeys(label for label, _ in found))
     for (label, seed), rows in found.items():
         color = f"C{labels.index(label)}"
-        for column, style, what in (("gap_pct", "-", "own protocol"), ("rotated_gap_pct", "--", "every node the depot")):
+        for column, style, what in (
+            ("gap_pct", "-", "own protocol"),
+            ("rotated_gap_pct", "--", "every node the depot"),
+        ):
             kept = [r for r in rows if r.get(column)]
             if not kept:
                 continue
             for ax, x in zip(axes, ("instances", "cpu_s")):
-                ax.plot([float(r[x]) for r in kept], [float(r[column]) for r in kept], style, color=color,
-                        marker="os"[seed % 2], label=f"{label}, seed {seed}, {what}")
+                ax.plot(
+                    [float(r[x]) for r in kept],
+                    [float(r[column]) for r in kept],
+                    style,
+                    color=color,
+                    marker="os"[seed % 2],
+                    label=f"{label}, seed {seed}, {what}",
+                )
     for ax, xlabel in zip(axes, ("training instances", "training CPU seconds (one thread)")):
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
-        ax.yaxis.set_minor_formatter(FuncFormatter(lambda v, _: f"{v:g}" if f"{v:g}".lstrip("0.")[:1] in ("2", "3", "5") else ""))
+        ax.yaxis.set_minor_formatter(
+            FuncFormatter(lambda v, _: f"{v:g}" if f"{v:g}".lstrip("0.")[:1] in ("2", "3", "5") else "")
+        )
         ax.set_xlabel(xlabel)
         ax.grid(True, which="both", alpha=0.3)
     axes[0].set_ylabel("greedy gap to the optimum (%), 100 test instances")
@@ -119,8 +132,10 @@ def plot(found: dict[tuple[str, int], list[dict]], path: Path, title: str) -> No
 
 
 #: per task: the plot's file and title, and the table's heading
-TITLES = {"tsp": ("calibration.png", "20 targets and the depot, one agent (TSP): CAMO's loop beside RL4CO's POMO"),
-          "mtsp2": ("calibration-mtsp2.png", "20 targets, two agents, the makespan alone: CAMO's loop beside RL4CO's AM")}
+TITLES = {
+    "tsp": ("calibration.png", "20 targets and the depot, one agent (TSP): CAMO's loop beside RL4CO's POMO"),
+    "mtsp2": ("calibration-mtsp2.png", "20 targets, two agents, the makespan alone: CAMO's loop beside RL4CO's AM"),
+}
 
 
 def write_report(folder: Path = OUT) -> Path:
@@ -141,12 +156,14 @@ def write_report(folder: Path = OUT) -> Path:
         sections.append(f"## {title}\n\n{table(by_key)}\n\n![curves]({png})\n")
         decoded = decodings_table(read_rows(folder.parent / DECODINGS_CSV.name), task)
         if decoded:
-            sections.append("### The same models decoded every way (greedy unless sampled; 100 test instances)\n\n"
-                            "`python -m experiments.scripts.calibrate_rl4co decodings --run DIR --epoch E --label L "
-                            "--seed S` (`calibration_decodings.csv`): the best of K = 20 rollouts from the depot with "
-                            "the first target forced to each target (CAMO's protocol), of one free greedy rollout, of "
-                            "K free rollouts sampled (seed 0), of one free greedy rollout from each node made the "
-                            f"depot (POMO's symmetry).\n\n{decoded}\n")
+            sections.append(
+                "### The same models decoded every way (greedy unless sampled; 100 test instances)\n\n"
+                "`python -m experiments.scripts.calibrate_rl4co decodings --run DIR --epoch E --label L "
+                "--seed S` (`calibration_decodings.csv`): the best of K = 20 rollouts from the depot with "
+                "the first target forced to each target (CAMO's protocol), of one free greedy rollout, of "
+                "K free rollouts sampled (seed 0), of one free greedy rollout from each node made the "
+                f"depot (POMO's symmetry).\n\n{decoded}\n"
+            )
     md = base.with_suffix(".md")
     body = (
         "# CAMO's loop held against RL4CO (#39)\n\n"
@@ -158,7 +175,8 @@ def write_report(folder: Path = OUT) -> Path:
         "first), its AM one greedy rollout; CAMO K = 20 (depot first, the first target forced to each target).\n"
         "`every node the depot` (one agent): CAMO decoded POMO's way (each node made the depot once, one free greedy\n"
         "rollout each, best of 21).\n\n"
-        + "\n".join(sections) + f"\n## How each curve was made (one thread each)\n\n{HOW}"
+        + "\n".join(sections)
+        + f"\n## How each curve was made (one thread each)\n\n{HOW}"
     )
     atomic_write(md, lambda f: f.write(body.encode()))
     return md

@@ -43,8 +43,10 @@ def main(argv: list[str] | None = None) -> int:
             worst_hv = max(worst_hv, abs(normalized_hv(points, ref) - float(data["hv_norm"][i])))
         ok = worst_pt <= 1e-9 and worst_hv <= 1e-12
         failures += not ok
-        print(f"{path.name}: {len(data['coords'])} instances, max |point diff| {worst_pt:.1e}, "
-              f"max |HV diff| {worst_hv:.1e}, {np.mean(seconds):.2f} s/instance -> {'OK' if ok else 'MISMATCH'}")
+        print(
+            f"{path.name}: {len(data['coords'])} instances, max |point diff| {worst_pt:.1e}, "
+            f"max |HV diff| {worst_hv:.1e}, {np.mean(seconds):.2f} s/instance -> {'OK' if ok else 'MISMATCH'}"
+        )
     print(f"\n{'n':>3} {'agents':>6} {'partitions':>12} {'seconds':>8} {'points':>6}")
     for size in args.sizes:
         n, a = map(int, size.split(":"))

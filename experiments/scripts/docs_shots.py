@@ -16,8 +16,11 @@ from pathlib import Path
 from experiments.scripts.explorer_shots import browser_missing, find_browser
 
 #: page (relative to the html folder) -> screenshot name
-PAGES = {"environment.html": "docs_environment.png", "solvers/moea.html": "docs_solver_moea.png",
-         "reproduce.html": "docs_reproduce.png"}
+PAGES = {
+    "environment.html": "docs_environment.png",
+    "solvers/moea.html": "docs_solver_moea.png",
+    "reproduce.html": "docs_reproduce.png",
+}
 
 
 def shoot(html: Path, out: Path) -> list[Path]:

@@ -35,7 +35,9 @@ def paired_summary(a: np.ndarray, b: np.ndarray, seed: int = 0) -> tuple[float, 
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--methods", nargs="+", default=["nsga2", "nsga3", "moead"], choices=["nsga2", "nsga3", "moead"])
+    parser.add_argument(
+        "--methods", nargs="+", default=["nsga2", "nsga3", "moead"], choices=["nsga2", "nsga3", "moead"]
+    )
     parser.add_argument("--dataset", default="N50A3", choices=sorted(REFERENCE_POINTS))
     parser.add_argument("--instances", type=int, default=10)
     parser.add_argument("--seeds", type=int, default=2)
@@ -46,22 +48,35 @@ def main(argv: list[str] | None = None) -> None:
     insts = dataset(args.dataset, num=args.instances)
     ref = REFERENCE_POINTS[args.dataset]
     print(f"{args.dataset}, {args.instances} instances x {args.seeds} seeds, {args.n_gen} generations")
-    print(f"{'method':<7} {'HV array':>9} {'HV pymoo':>9} {'diff':>10} {'95 % interval':>22} {'Wilcoxon p':>10} "
-          f"{'s array':>8} {'s pymoo':>8}")
+    print(
+        f"{'method':<7} {'HV array':>9} {'HV pymoo':>9} {'diff':>10} {'95 % interval':>22} {'Wilcoxon p':>10} "
+        f"{'s array':>8} {'s pymoo':>8}"
+    )
     for method in args.methods:
         hv, seconds = {}, {}
         for engine in ("array", "pymoo"):
             runs = [
-                solve_instances(method, insts, label=args.dataset, seed=1000 * s, overrides={"engine": engine, "n_gen": args.n_gen}, ref=ref,
-                                store=args.out / "cache", out=args.out / f"{method}_{engine}_{args.dataset}_s{s}.npz",
-                                workers=args.workers)
+                solve_instances(
+                    method,
+                    insts,
+                    label=args.dataset,
+                    seed=1000 * s,
+                    overrides={"engine": engine, "n_gen": args.n_gen},
+                    ref=ref,
+                    store=args.out / "cache",
+                    out=args.out / f"{method}_{engine}_{args.dataset}_s{s}.npz",
+                    workers=args.workers,
+                )
                 for s in range(args.seeds)
             ]
             hv[engine] = np.concatenate([r.hv for r in runs])
             seconds[engine] = float(np.mean(np.concatenate([r.seconds for r in runs])))
         mean, low, high, p = paired_summary(hv["array"], hv["pymoo"])
-        print(f"{method:<7} {hv['array'].mean():>9.5f} {hv['pymoo'].mean():>9.5f} {mean:>+10.6f} "
-              f"{f'[{low:+.6f}, {high:+.6f}]':>22} {p:>10.3f} {seconds['array']:>8.1f} {seconds['pymoo']:>8.1f}", flush=True)
+        print(
+            f"{method:<7} {hv['array'].mean():>9.5f} {hv['pymoo'].mean():>9.5f} {mean:>+10.6f} "
+            f"{f'[{low:+.6f}, {high:+.6f}]':>22} {p:>10.3f} {seconds['array']:>8.1f} {seconds['pymoo']:>8.1f}",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

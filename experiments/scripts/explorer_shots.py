@@ -59,8 +59,9 @@ def browser_missing() -> str | None:
     return None
 
 
-def open_and_click(page_file: Path, click: int | None, screenshot: Path | None = None,
-                   slider: int | None = None) -> dict:
+def open_and_click(
+    page_file: Path, click: int | None, screenshot: Path | None = None, slider: int | None = None
+) -> dict:
     """Load ``page_file`` in headless Chromium; click front point ``click`` (its marker) and/or set the
     slider to ``slider``; return what the page shows: load seconds, the selected solution, the table
     (per robot: stops, length) and the routes drawn on the map (per robot: stops, length), and the
@@ -82,7 +83,9 @@ def open_and_click(page_file: Path, click: int | None, screenshot: Path | None =
             load_s = time.perf_counter() - start
             if click is not None:
                 page.locator("#front .scatterlayer .trace").first.locator(".points path").nth(click).click(force=True)
-                page.wait_for_function(f"document.getElementById('summary').dataset.solution === '{click}'", timeout=10_000)
+                page.wait_for_function(
+                    f"document.getElementById('summary').dataset.solution === '{click}'", timeout=10_000
+                )
             if slider is not None:
                 page.locator("#preference").fill(str(slider))
                 page.wait_for_timeout(200)
@@ -92,10 +95,17 @@ def open_and_click(page_file: Path, click: int | None, screenshot: Path | None =
             drawn = page.evaluate("""() => (document.getElementById('map').data || [])
                 .filter(t => t.meta && t.meta.stops).map(t => ({agent: t.meta.agent, stops: t.meta.stops,
                 length: t.meta.length, part: t.meta.part}))""")
-            state = {"load_s": load_s, "errors": errors, "requests": requests, "table": table, "drawn": drawn,
-                     "selected": page.get_attribute("#summary", "data-solution"),
-                     "summary": page.text_content("#summary"), "error": page.text_content("#error"),
-                     "points": page.locator("#front .scatterlayer .trace").first.locator(".points path").count()}
+            state = {
+                "load_s": load_s,
+                "errors": errors,
+                "requests": requests,
+                "table": table,
+                "drawn": drawn,
+                "selected": page.get_attribute("#summary", "data-solution"),
+                "summary": page.text_content("#summary"),
+                "error": page.text_content("#error"),
+                "points": page.locator("#front .scatterlayer .trace").first.locator(".points path").count(),
+            }
             if screenshot is not None:
                 page.mouse.move(1, 1)  # off the plots: no hover label, no tool bar in the picture
                 page.wait_for_timeout(300)
@@ -119,16 +129,27 @@ def main(argv: list[str] | None = None) -> None:
     from solvers import get_solver
 
     # (site, solver, its overrides, HV reference point, screenshot?)
-    cases = {"N50A3": (Site.of_instance(dataset("N50A3", num=1)[0]), "nsga2", {}, REFERENCE_POINTS["N50A3"], True),
-             "warehouse": (load_site(examples.path("warehouse.csv"), n_agents=3),
-                           "camo-ls", {}, None, True),
-             "N100A4": (Site.of_instance(dataset("N100A4", num=1)[0]), "nsga2", {}, REFERENCE_POINTS["N100A4"], False),
-             "N1000A20": (Site.of_instance(dataset("N1000A20", num=1)[0]), "camo-ls", {"n_preferences": 21},
-                          REFERENCE_POINTS["N1000A20"], False)}
-    lines = ["# The front explorer (`front.html`) in headless Chromium", "",
-             f"Made by `python -m experiments.scripts.explorer_shots`; Chromium `{find_browser()}`. Each page was opened "
-             "from file:// and the front point farthest from its neighbours clicked.", "",
-             "| site | solver | solutions | page size | load s | solution shown | screenshot |", "|---|---|---|---|---|---|---|"]
+    cases = {
+        "N50A3": (Site.of_instance(dataset("N50A3", num=1)[0]), "nsga2", {}, REFERENCE_POINTS["N50A3"], True),
+        "warehouse": (load_site(examples.path("warehouse.csv"), n_agents=3), "camo-ls", {}, None, True),
+        "N100A4": (Site.of_instance(dataset("N100A4", num=1)[0]), "nsga2", {}, REFERENCE_POINTS["N100A4"], False),
+        "N1000A20": (
+            Site.of_instance(dataset("N1000A20", num=1)[0]),
+            "camo-ls",
+            {"n_preferences": 21},
+            REFERENCE_POINTS["N1000A20"],
+            False,
+        ),
+    }
+    lines = [
+        "# The front explorer (`front.html`) in headless Chromium",
+        "",
+        f"Made by `python -m experiments.scripts.explorer_shots`; Chromium `{find_browser()}`. Each page was opened "
+        "from file:// and the front point farthest from its neighbours clicked.",
+        "",
+        "| site | solver | solutions | page size | load s | solution shown | screenshot |",
+        "|---|---|---|---|---|---|---|",
+    ]
     with tempfile.TemporaryDirectory() as tmp:
         for name, (site, solver, overrides, ref, keep) in cases.items():
             front = get_solver(solver, progress=False, **overrides).solve(site.instance, seed=0)
@@ -139,8 +160,10 @@ def main(argv: list[str] | None = None) -> None:
             state = open_and_click(page, most_isolated(front.points, front.pick((0.5, 0.5))), shot)
             if state["errors"]:
                 raise SystemExit(f"{name}: the page reported errors: {state['errors']}")
-            lines.append(f"| {name} | {solver} | {len(front)} | {page.stat().st_size / 1e6:.2f} MB | {state['load_s']:.2f} | "
-                         f"{state['summary']} | {f'`{shot.name}`' if shot else ''} |")
+            lines.append(
+                f"| {name} | {solver} | {len(front)} | {page.stat().st_size / 1e6:.2f} MB | {state['load_s']:.2f} | "
+                f"{state['summary']} | {f'`{shot.name}`' if shot else ''} |"
+            )
             print(lines[-1], flush=True)
     atomic_write(args.out / "explorer.md", lambda f: f.write(("\n".join(lines) + "\n").encode()))
 

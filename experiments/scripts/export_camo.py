@@ -28,13 +28,29 @@ def model_card(data: dict, name: str) -> str:
         f"- training wall time: {progress.get('wall_s', 0.0) / 3600:.2f} h"
         + (f" (CPU time {progress['cpu_s'] / 3600:.2f} h)" if "cpu_s" in progress else ""),
         f"- epochs finished: {progress.get('epoch', 0)} (+ {progress.get('step', 0)} steps of the next)",
-        "", "## Model config", "", "```", *(f"{k} = {v}" for k, v in data["model_config"].items()), "```",
-        "", "## Training config", "", "```", *(f"{k} = {v}" for k, v in data.get("train_config", {}).items()), "```",
-        "", "## Per-epoch log (validation: greedy, 101 preferences, val_starts starts; seeds 7001-7003)", "",
+        "",
+        "## Model config",
+        "",
+        "```",
+        *(f"{k} = {v}" for k, v in data["model_config"].items()),
+        "```",
+        "",
+        "## Training config",
+        "",
+        "```",
+        *(f"{k} = {v}" for k, v in data.get("train_config", {}).items()),
+        "```",
+        "",
+        "## Per-epoch log (validation: greedy, 101 preferences, val_starts starts; seeds 7001-7003)",
+        "",
     ]
     sets = [name for name, *_ in VALIDATION if any(f"val_hv_{name}" in row for row in log)]
-    lines += ["| epoch | instances | wall h | CPU h | loss | reward | label gain % | labelled | "
-              + " | ".join(f"val HV {s}" for s in sets) + " |", "|---|---|---|---|---|---|---|---|" + "---|" * len(sets)]
+    lines += [
+        "| epoch | instances | wall h | CPU h | loss | reward | label gain % | labelled | "
+        + " | ".join(f"val HV {s}" for s in sets)
+        + " |",
+        "|---|---|---|---|---|---|---|---|" + "---|" * len(sets),
+    ]
 
     def cell(row: dict, key: str, spec: str, scale: float = 1.0) -> str:
         return format(row[key] / scale, spec) if key in row else ""
@@ -43,7 +59,8 @@ def model_card(data: dict, name: str) -> str:
         lines.append(
             f"| {row['epoch']} | {row['instances']:,} | {row['wall_s'] / 3600:.2f} | {cell(row, 'cpu_s', '.2f', 3600)} | "
             f"{row['loss']:.4f} | {cell(row, 'reward', '.4f')} | {cell(row, 'label_gain', '.2f')} | {cell(row, 'labelled', ',.0f')} | "
-            + " | ".join(f"{row.get(f'val_hv_{s}', float('nan')):.4f}" for s in sets) + " |"
+            + " | ".join(f"{row.get(f'val_hv_{s}', float('nan')):.4f}" for s in sets)
+            + " |"
         )
     return "\n".join(lines) + "\n"
 

@@ -47,10 +47,21 @@ def train_throughput(mode: str, steps: int, device: torch.device, tiny: bool) ->
     from camo.solver import DEFAULT_CHECKPOINT
     from camo.train import train
 
-    size = dict(batch_size=4, n_min=6, n_max=8, labels_per_epoch=8, label_samples=2) if tiny else \
-        dict(batch_size=64, n_min=20, n_max=100, labels_per_epoch=64 * max(1, steps // 4), label_samples=16)
-    cfg = TrainConfig(mode=mode, epochs=1, instances_per_epoch=steps * size["batch_size"], val_instances=0,
-                      amp=True, starts=0, save_every_s=1e9, **size)
+    size = (
+        dict(batch_size=4, n_min=6, n_max=8, labels_per_epoch=8, label_samples=2)
+        if tiny
+        else dict(batch_size=64, n_min=20, n_max=100, labels_per_epoch=64 * max(1, steps // 4), label_samples=16)
+    )
+    cfg = TrainConfig(
+        mode=mode,
+        epochs=1,
+        instances_per_epoch=steps * size["batch_size"],
+        val_instances=0,
+        amp=True,
+        starts=0,
+        save_every_s=1e9,
+        **size,
+    )
     model_cfg = CAMOConfig(embed_dim=16, n_heads=2, ff_hidden=32, n_layers=1) if tiny else None
     with tempfile.TemporaryDirectory() as tmp:
         _sync(device)
@@ -59,12 +70,20 @@ def train_throughput(mode: str, steps: int, device: torch.device, tiny: bool) ->
         _sync(device)
         seconds = time.perf_counter() - start
         row = torch.load(Path(tmp) / "last.pt", weights_only=True)["log"][-1]
-    result = {"mode": mode, "steps": steps, "batch_size": cfg.batch_size, "seconds": round(seconds, 2),
-              "instances_per_hour": round(steps * cfg.batch_size / seconds * 3600)}
+    result = {
+        "mode": mode,
+        "steps": steps,
+        "batch_size": cfg.batch_size,
+        "seconds": round(seconds, 2),
+        "instances_per_hour": round(steps * cfg.batch_size / seconds * 3600),
+    }
     if mode == "self-improve":
-        result.update(labels=row["labelled"], label_s=row["label_s"],
-                      labels_per_hour=round(row["labelled"] / max(row["label_s"], 1e-9) * 3600),
-                      step_instances_per_hour=round(steps * cfg.batch_size / max(seconds - row["label_s"], 1e-9) * 3600))
+        result.update(
+            labels=row["labelled"],
+            label_s=row["label_s"],
+            labels_per_hour=round(row["labelled"] / max(row["label_s"], 1e-9) * 3600),
+            step_instances_per_hour=round(steps * cfg.batch_size / max(seconds - row["label_s"], 1e-9) * 3600),
+        )
     return result
 
 
@@ -82,21 +101,41 @@ def inference_time(config: str, count: int, device: torch.device, tiny: bool) ->
     _sync(device)
     seconds = time.perf_counter() - start
     per_100 = seconds * 100 / count
-    return {"config": config, "instances": count, "seconds": round(seconds, 2), "seconds_per_100": round(per_100, 2),
-            "paper_a100_s": PAPER_SECONDS[config], "ratio_to_paper": round(per_100 / PAPER_SECONDS[config], 2),
-            "hv": round(float(mean_normalized_hv([f.points for f in fronts], REFERENCE_POINTS[config])), 4)}
+    return {
+        "config": config,
+        "instances": count,
+        "seconds": round(seconds, 2),
+        "seconds_per_100": round(per_100, 2),
+        "paper_a100_s": PAPER_SECONDS[config],
+        "ratio_to_paper": round(per_100 / PAPER_SECONDS[config], 2),
+        "hv": round(float(mean_normalized_hv([f.points for f in fronts], REFERENCE_POINTS[config])), 4),
+    }
 
 
 def _markdown(report: dict) -> str:
-    lines = [f"# GPU check on {report['device']}", "", f"torch {report['torch']}, {report['when']}", "",
-             "| loop | steps | batch | s | instances / h | labels / h |", "|---|---|---|---|---|---|"]
+    lines = [
+        f"# GPU check on {report['device']}",
+        "",
+        f"torch {report['torch']}, {report['when']}",
+        "",
+        "| loop | steps | batch | s | instances / h | labels / h |",
+        "|---|---|---|---|---|---|",
+    ]
     for r in report["training"]:
-        lines.append(f"| {r['mode']} | {r['steps']} | {r['batch_size']} | {r['seconds']} | {r['instances_per_hour']:,} "
-                     f"| {r.get('labels_per_hour', '') and format(r['labels_per_hour'], ',')} |")
-    lines += ["", "| set | instances | s | s / 100 inst | paper (A100) s | ratio | HV |", "|---|---|---|---|---|---|---|"]
+        lines.append(
+            f"| {r['mode']} | {r['steps']} | {r['batch_size']} | {r['seconds']} | {r['instances_per_hour']:,} "
+            f"| {r.get('labels_per_hour', '') and format(r['labels_per_hour'], ',')} |"
+        )
+    lines += [
+        "",
+        "| set | instances | s | s / 100 inst | paper (A100) s | ratio | HV |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for r in report["inference"]:
-        lines.append(f"| {r['config']} | {r['instances']} | {r['seconds']} | {r['seconds_per_100']} | {r['paper_a100_s']} "
-                     f"| {r['ratio_to_paper']} | {r['hv']} |")
+        lines.append(
+            f"| {r['config']} | {r['instances']} | {r['seconds']} | {r['seconds_per_100']} | {r['paper_a100_s']} "
+            f"| {r['ratio_to_paper']} | {r['hv']} |"
+        )
     if report["skipped"]:
         lines += ["", "Skipped (over --budget-s): " + ", ".join(report["skipped"])]
     return "\n".join(lines) + "\n"
@@ -114,10 +153,20 @@ def main(argv: list[str] | None = None) -> int:
     device = _device(args.device)
     steps, count = (3, 1) if args.tiny else (args.steps, args.instances)
     started = time.perf_counter()
-    report = {"device": torch.cuda.get_device_name(device) if device.type == "cuda" else f"cpu ({platform.processor() or 'cpu'})",
-              "torch": torch.__version__, "when": time.strftime("%Y-%m-%d %H:%M:%S"), "training": [], "inference": [],
-              "skipped": []}
-    jobs = [("training", lambda m=m: train_throughput(m, steps, device, args.tiny), m) for m in ("reinforce", "self-improve")]
+    report = {
+        "device": torch.cuda.get_device_name(device)
+        if device.type == "cuda"
+        else f"cpu ({platform.processor() or 'cpu'})",
+        "torch": torch.__version__,
+        "when": time.strftime("%Y-%m-%d %H:%M:%S"),
+        "training": [],
+        "inference": [],
+        "skipped": [],
+    }
+    jobs = [
+        ("training", lambda m=m: train_throughput(m, steps, device, args.tiny), m)
+        for m in ("reinforce", "self-improve")
+    ]
     jobs += [("inference", lambda c=c: inference_time(c, count, device, args.tiny), c) for c in PAPER_SECONDS]
     for part, job, name in jobs:
         if time.perf_counter() - started > args.budget_s:

@@ -69,7 +69,7 @@ def cycles(edges: dict[str, set[str]]) -> list[list[str]]:
         stack.append(node)
         for nxt in sorted(edges.get(node, ())):
             if state.get(nxt) == 1:
-                found.append(stack[stack.index(nxt):] + [nxt])
+                found.append(stack[stack.index(nxt) :] + [nxt])
             elif nxt not in state:
                 visit(nxt, stack)
         stack.pop()
@@ -98,10 +98,23 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "layout.md")
     args = parser.parse_args(argv)
     graph = import_graph()
-    lines = ["# The project's layout", "", "Made by `python -m experiments.scripts.layout` from the sources.", "",
-             "## Modules (one line each: the first sentence of its docstring)", "", "```", *module_lines(), "```", "",
-             "## Import graph (module -> the project modules it imports, lazy imports included)", "",
-             f"Circles: {len(cycles(graph))}.", "", "```"]
+    lines = [
+        "# The project's layout",
+        "",
+        "Made by `python -m experiments.scripts.layout` from the sources.",
+        "",
+        "## Modules (one line each: the first sentence of its docstring)",
+        "",
+        "```",
+        *module_lines(),
+        "```",
+        "",
+        "## Import graph (module -> the project modules it imports, lazy imports included)",
+        "",
+        f"Circles: {len(cycles(graph))}.",
+        "",
+        "```",
+    ]
     lines += [f"{module} -> {', '.join(sorted(targets))}" for module, targets in sorted(graph.items())]
     lines += ["```", ""]
     atomic_write_text(args.out, "\n".join(lines))

@@ -94,16 +94,24 @@ def _torchrl(row: dict) -> None:
     loss.backward()
     opt.step()
     row["training step"] = "yes: plain-torch REINFORCE on a TorchRL rollout (no torchrl.objectives loss)"
-    fresh = [PettingZooWrapper(TchebycheffReward(momtsp_env.env(n_nodes=N, n_agents=A, mask_location="info")),
-                               use_mask=True, seed=3) for _ in range(2)]
-    row["seeding"] = bool(torch.equal(fresh[0].reset()["agent_0", "observation"], fresh[1].reset()["agent_0", "observation"]))
+    fresh = [
+        PettingZooWrapper(
+            TchebycheffReward(momtsp_env.env(n_nodes=N, n_agents=A, mask_location="info")), use_mask=True, seed=3
+        )
+        for _ in range(2)
+    ]
+    row["seeding"] = bool(
+        torch.equal(fresh[0].reset()["agent_0", "observation"], fresh[1].reset()["agent_0", "observation"])
+    )
     try:
         PettingZooWrapper(momtsp_env.env(n_nodes=N, n_agents=A, mask_location="info"), use_mask=True).rollout(3)
         row["vector reward"] = "yes"
     except Exception as exc:  # noqa: BLE001
         row["vector reward"] = f"no ({type(exc).__name__}: {str(exc)[:60]})"
-    row["glue"] = ('env(..., mask_location="info") -> TchebycheffReward -> PettingZooWrapper(use_mask=True); '
-                   'parallel: parallel_env(..., mask_location="info") -> ParallelTchebycheffReward -> the same')
+    row["glue"] = (
+        'env(..., mask_location="info") -> TchebycheffReward -> PettingZooWrapper(use_mask=True); '
+        'parallel: parallel_env(..., mask_location="info") -> ParallelTchebycheffReward -> the same'
+    )
 
 
 def _torchrl_parallel() -> bool:
@@ -132,12 +140,18 @@ def _rllib(row: dict) -> None:
 
     def rollout(seed):
         rng = np.random.default_rng(seed)
-        env = ParallelPettingZooEnv(ParallelTchebycheffReward(
-            momtsp_env.parallel_env(n_nodes=N, n_agents=A, observation_key="observations"), split=True))
+        env = ParallelPettingZooEnv(
+            ParallelTchebycheffReward(
+                momtsp_env.parallel_env(n_nodes=N, n_agents=A, observation_key="observations"), split=True
+            )
+        )
         obs, _ = env.reset(seed=seed)
         episode, trace, done = 0.0, [], False
         while not done:
-            acts = {a: int(rng.choice(np.flatnonzero(o["action_mask"]))) if o["action_mask"].any() else 0 for a, o in obs.items()}
+            acts = {
+                a: int(rng.choice(np.flatnonzero(o["action_mask"]))) if o["action_mask"].any() else 0
+                for a, o in obs.items()
+            }
             obs, rew, term, _, _ = env.step(acts)
             episode += sum(rew.values())
             trace.append(acts)
@@ -149,8 +163,10 @@ def _rllib(row: dict) -> None:
     row["seeding"] = trace == rollout(2)[1]
     row["vector reward"] = "no (RLlib sums scalar rewards per agent)"
     row["training step"] = _rllib_ppo_step()
-    row["glue"] = ('parallel_env(observation_key="observations") -> ParallelTchebycheffReward(split=True) -> '
-                   'ParallelPettingZooEnv; PPO: RLModuleSpec(module_class=ActionMaskingTorchRLModule)')
+    row["glue"] = (
+        'parallel_env(observation_key="observations") -> ParallelTchebycheffReward(split=True) -> '
+        "ParallelPettingZooEnv; PPO: RLModuleSpec(module_class=ActionMaskingTorchRLModule)"
+    )
 
 
 def _rllib_ppo_step() -> str:
@@ -163,24 +179,35 @@ def _rllib_ppo_step() -> str:
     from ray.tune.registry import register_env
 
     def make(_config):
-        return ParallelPettingZooEnv(ParallelTchebycheffReward(momtsp_env.parallel_env(
-            n_nodes=N, n_agents=A, observation_key="observations"), split=True))
+        return ParallelPettingZooEnv(
+            ParallelTchebycheffReward(
+                momtsp_env.parallel_env(n_nodes=N, n_agents=A, observation_key="observations"), split=True
+            )
+        )
 
     register_env("momtsp_v0", make)
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, _node_ip_address="127.0.0.1", ignore_reinit_error=True)
+    ray.init(
+        num_cpus=2, include_dashboard=False, log_to_driver=False, _node_ip_address="127.0.0.1", ignore_reinit_error=True
+    )
     try:
-        config = (PPOConfig().environment("momtsp_v0").env_runners(num_env_runners=0)
-                  .multi_agent(policies={"shared"}, policy_mapping_fn=lambda agent_id, *a, **k: "shared")
-                  .rl_module(rl_module_spec=RLModuleSpec(module_class=ActionMaskingTorchRLModule))
-                  .training(train_batch_size_per_learner=128, minibatch_size=64, num_epochs=1)
-                  .debugging(seed=0))
+        config = (
+            PPOConfig()
+            .environment("momtsp_v0")
+            .env_runners(num_env_runners=0)
+            .multi_agent(policies={"shared"}, policy_mapping_fn=lambda agent_id, *a, **k: "shared")
+            .rl_module(rl_module_spec=RLModuleSpec(module_class=ActionMaskingTorchRLModule))
+            .training(train_batch_size_per_learner=128, minibatch_size=64, num_epochs=1)
+            .debugging(seed=0)
+        )
         algo = config.build_algo()
         start = time.perf_counter()
         runners = algo.train()["env_runners"]
         algo.stop()
-        return (f"yes: PPO with RLlib's ActionMaskingTorchRLModule, 1 iteration in {time.perf_counter() - start:.0f} s: "
-                f"{runners['num_env_steps_sampled']} steps, {runners['num_episodes']} episodes (masked: at most "
-                f"n + A = {N + A} steps each)")
+        return (
+            f"yes: PPO with RLlib's ActionMaskingTorchRLModule, 1 iteration in {time.perf_counter() - start:.0f} s: "
+            f"{runners['num_env_steps_sampled']} steps, {runners['num_episodes']} episodes (masked: at most "
+            f"n + A = {N + A} steps each)"
+        )
     finally:
         ray.shutdown()
 
@@ -190,8 +217,17 @@ def _supersuit(row: dict) -> None:
     from pettingzoo.test import api_test
 
     passed = []
-    for name in ("flatten_v0", "dtype_v0", "pad_observations_v0", "frame_stack_v1", "agent_indicator_v0", "normalize_obs_v0"):
-        env = TchebycheffReward(momtsp_env.env(n_nodes=6, n_agents=2, mask_location="info", bounded=name == "normalize_obs_v0"))
+    for name in (
+        "flatten_v0",
+        "dtype_v0",
+        "pad_observations_v0",
+        "frame_stack_v1",
+        "agent_indicator_v0",
+        "normalize_obs_v0",
+    ):
+        env = TchebycheffReward(
+            momtsp_env.env(n_nodes=6, n_agents=2, mask_location="info", bounded=name == "normalize_obs_v0")
+        )
         wrapped = getattr(ss, name)(env, np.float32) if name == "dtype_v0" else getattr(ss, name)(env)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -217,8 +253,9 @@ def _skrl_ippo(env):
         def __init__(self, obs, act, device):
             Model.__init__(self, observation_space=obs, action_space=act, device=device)
             CategoricalMixin.__init__(self)
-            self.net = torch.nn.Sequential(torch.nn.Linear(self.num_observations, 32), torch.nn.Tanh(),
-                                           torch.nn.Linear(32, self.num_actions))
+            self.net = torch.nn.Sequential(
+                torch.nn.Linear(self.num_observations, 32), torch.nn.Tanh(), torch.nn.Linear(32, self.num_actions)
+            )
 
         def compute(self, inputs, role):
             return self.net(inputs["observations"]), {}
@@ -227,7 +264,9 @@ def _skrl_ippo(env):
         def __init__(self, obs, act, device):
             Model.__init__(self, observation_space=obs, action_space=act, device=device)
             DeterministicMixin.__init__(self)
-            self.net = torch.nn.Sequential(torch.nn.Linear(self.num_observations, 32), torch.nn.Tanh(), torch.nn.Linear(32, 1))
+            self.net = torch.nn.Sequential(
+                torch.nn.Linear(self.num_observations, 32), torch.nn.Tanh(), torch.nn.Linear(32, 1)
+            )
 
         def compute(self, inputs, role):
             return self.net(inputs["observations"]), {}
@@ -237,11 +276,23 @@ def _skrl_ippo(env):
     for f in dataclasses.fields(cfg):  # skrl 2.1 refuses an empty dict as a setting every agent shares
         if isinstance(getattr(cfg, f.name), dict) and not getattr(cfg, f.name):
             setattr(cfg, f.name, {a: {} for a in agents})
-    models = {a: {"policy": Policy(env.observation_spaces[a], env.action_spaces[a], env.device),
-                  "value": Value(env.observation_spaces[a], env.action_spaces[a], env.device)} for a in agents}
-    return IPPO(possible_agents=agents, models=models, cfg=cfg, device=env.device,
-                memories={a: RandomMemory(memory_size=32, num_envs=env.num_envs, device=env.device) for a in agents},
-                observation_spaces=env.observation_spaces, state_spaces=env.state_spaces, action_spaces=env.action_spaces)
+    models = {
+        a: {
+            "policy": Policy(env.observation_spaces[a], env.action_spaces[a], env.device),
+            "value": Value(env.observation_spaces[a], env.action_spaces[a], env.device),
+        }
+        for a in agents
+    }
+    return IPPO(
+        possible_agents=agents,
+        models=models,
+        cfg=cfg,
+        device=env.device,
+        memories={a: RandomMemory(memory_size=32, num_envs=env.num_envs, device=env.device) for a in agents},
+        observation_spaces=env.observation_spaces,
+        state_spaces=env.state_spaces,
+        action_spaces=env.action_spaces,
+    )
 
 
 def _skrl(row: dict) -> None:
@@ -250,8 +301,10 @@ def _skrl(row: dict) -> None:
     from skrl.trainers.torch import SequentialTrainer
 
     def make(**options):
-        return wrap_env(ParallelTchebycheffReward(momtsp_env.parallel_env(n_nodes=N, n_agents=A, mask_location="info",
-                                                                          **options)), wrapper="pettingzoo")
+        return wrap_env(
+            ParallelTchebycheffReward(momtsp_env.parallel_env(n_nodes=N, n_agents=A, mask_location="info", **options)),
+            wrapper="pettingzoo",
+        )
 
     def rollout(seed):
         env = make()
@@ -273,22 +326,32 @@ def _skrl(row: dict) -> None:
     row["vector reward"] = "n/a (its rewards are (num_envs, 1) tensors: scalarise first)"
     env = make(illegal_action="stay")  # skrl's categorical policies do not mask: an illegal move stays (and is charged)
     try:
-        SequentialTrainer(cfg={"timesteps": 64, "headless": True, "disable_progressbar": True}, env=env,
-                          agents=_skrl_ippo(env)).train()
+        SequentialTrainer(
+            cfg={"timesteps": 64, "headless": True, "disable_progressbar": True}, env=env, agents=_skrl_ippo(env)
+        ).train()
         row["training step"] = "yes: IPPO, 64 steps"
     except Exception as exc:  # noqa: BLE001 - the client's own failure is the measurement
         row["training step"] = f"IPPO fails: {type(exc).__name__}: {str(exc)[:100]}"
         if isinstance(exc, AttributeError) and "any" in str(exc):  # seen with skrl 2.1.0
-            row["training step"] += (" (at an episode's end: skrl's trainer takes num_agents = len(agents), which "
-                                     "PettingZoo empties as agents finish, and then runs its single-agent branch)")
+            row["training step"] += (
+                " (at an episode's end: skrl's trainer takes num_agents = len(agents), which "
+                "PettingZoo empties as agents finish, and then runs its single-agent branch)"
+            )
         traceback.print_exc()
-    row["glue"] = ("parallel_env(..., mask_location=\"info\"[, illegal_action=\"stay\" for its unmasked policies]) -> "
-                   "ParallelTchebycheffReward -> wrap_env(wrapper=\"pettingzoo\"); skrl 2.1's IPPO_CFG needs every "
-                   "empty dict setting given per agent")
+    row["glue"] = (
+        'parallel_env(..., mask_location="info"[, illegal_action="stay" for its unmasked policies]) -> '
+        'ParallelTchebycheffReward -> wrap_env(wrapper="pettingzoo"); skrl 2.1\'s IPPO_CFG needs every '
+        "empty dict setting given per agent"
+    )
 
 
-CLIENTS = {"supersuit": ("SuperSuit", _supersuit), "tianshou": ("tianshou", _tianshou),
-           "torchrl": ("torchrl", _torchrl), "rllib": ("ray", _rllib), "skrl": ("skrl", _skrl)}
+CLIENTS = {
+    "supersuit": ("SuperSuit", _supersuit),
+    "tianshou": ("tianshou", _tianshou),
+    "torchrl": ("torchrl", _torchrl),
+    "rllib": ("ray", _rllib),
+    "skrl": ("skrl", _skrl),
+}
 
 
 def main(argv: list[str] | None = None) -> None:

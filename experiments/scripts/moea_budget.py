@@ -59,8 +59,15 @@ def solver_of(label: str) -> str:
     return label.split(" ")[0]
 
 
-def run_curve(method: str, instance, set_name: str, total: int, best: np.ndarray | None, depth: str = "paper",
-              crossover: str = "ox") -> list[dict]:
+def run_curve(
+    method: str,
+    instance,
+    set_name: str,
+    total: int,
+    best: np.ndarray | None,
+    depth: str = "paper",
+    crossover: str = "ox",
+) -> list[dict]:
     """One run of ``method`` for ``total`` generations, its curve at :func:`checkpoints`; the Gap is to the union
     of ``best`` and the run's own final front. ``depth``: the local search's depth, the paper's 30 moves or
     ("scaled") the default budget's on this n (:func:`solvers.stop.ls_depth`); ``crossover``: the MOEAs'
@@ -71,8 +78,9 @@ def run_curve(method: str, instance, set_name: str, total: int, best: np.ndarray
     seen: list[tuple[int, float, np.ndarray]] = []
     steps = ls_depth(cfg, instance.n) if depth == "scaled" else getattr(solver_config(method, budget="paper"), DEPTH)
     extra = {"crossover": crossover} if crossover != "ox" else {}
-    solver = get_solver(method, **{type(cfg).GENERATIONS: total, DEPTH: steps, "budget": "paper", "progress": False},
-                        **extra)
+    solver = get_solver(
+        method, **{type(cfg).GENERATIONS: total, DEPTH: steps, "budget": "paper", "progress": False}, **extra
+    )
     solver.prepare()  # kernels compiled before the clock starts
     start = time.perf_counter()
 
@@ -84,9 +92,20 @@ def run_curve(method: str, instance, set_name: str, total: int, best: np.ndarray
     union = np.concatenate([p for _, _, p in seen] + ([best] if best is not None else []))
     best_hv = normalized_hv(union[non_dominated(union)], ref)
     label = method + (SCALED_DEPTH if depth == "scaled" else "") + (ROUTE_CROSSOVER if crossover == "route" else "")
-    return [{"method": label, "set": set_name, "instance": instance.name, "n": instance.n, "generation": g,
-             "generations_per_target": g / instance.n, "seconds": s, "hv": (hv := normalized_hv(p, ref)),
-             "gap_best_pct": gap(hv, best_hv)} for g, s, p in seen]
+    return [
+        {
+            "method": label,
+            "set": set_name,
+            "instance": instance.name,
+            "n": instance.n,
+            "generation": g,
+            "generations_per_target": g / instance.n,
+            "seconds": s,
+            "hv": (hv := normalized_hv(p, ref)),
+            "gap_best_pct": gap(hv, best_hv),
+        }
+        for g, s, p in seen
+    ]
 
 
 def _csv(rows: list[dict]) -> str:
@@ -102,22 +121,29 @@ def read_curves(out: Path) -> list[dict]:
     rows = []
     for path in sorted(out.glob("*_*_*.csv")):
         with path.open() as f:
-            rows += [{k: (v if k in ("method", "set", "instance") else float(v)) for k, v in r.items()} for r in csv.DictReader(f)]
+            rows += [
+                {k: (v if k in ("method", "set", "instance") else float(v)) for k, v in r.items()}
+                for r in csv.DictReader(f)
+            ]
     return rows
 
 
 def summary(rows: list[dict]) -> str:
     """Markdown: per (method, set) the mean Gap over instances at each 1x, 2x, 5x, 10x ... of the paper budget,
     with the mean seconds there."""
-    lines = ["# The MOEAs' HV against budget (issue 43)", "",
-             "Written by `python -m experiments.scripts.moea_budget`. Mean Gap % to the best-known front (the store's "
-             "union and the run's own) over the instances, and mean seconds so far, at multiples of the paper budget "
-             "(NSGA-II, NSGA-III, MOEA/D 4,000 generations; MOGLS 10,000 iterations), one core, seed 0. A method "
-             f"marked `{SCALED_DEPTH.strip()}` ran with its local search as deep as the default (scaled) budget's on "
-             "that size (30 improving moves per 100 targets), the others with the paper's 30; one marked "
-             f"`{ROUTE_CROSSOVER.strip()}` ran with the route exchange (`crossover=\"route\"`) instead of OX.", "",
-             "| method | set | instances | " + " | ".join(f"{m:g}x" for m in (0.1, 0.25, 0.5, 1, 2, 5, 10)) + " |",
-             "|---|---|---|" + "---|" * 7]
+    lines = [
+        "# The MOEAs' HV against budget (issue 43)",
+        "",
+        "Written by `python -m experiments.scripts.moea_budget`. Mean Gap % to the best-known front (the store's "
+        "union and the run's own) over the instances, and mean seconds so far, at multiples of the paper budget "
+        "(NSGA-II, NSGA-III, MOEA/D 4,000 generations; MOGLS 10,000 iterations), one core, seed 0. A method "
+        f"marked `{SCALED_DEPTH.strip()}` ran with its local search as deep as the default (scaled) budget's on "
+        "that size (30 improving moves per 100 targets), the others with the paper's 30; one marked "
+        f'`{ROUTE_CROSSOVER.strip()}` ran with the route exchange (`crossover="route"`) instead of OX.',
+        "",
+        "| method | set | instances | " + " | ".join(f"{m:g}x" for m in (0.1, 0.25, 0.5, 1, 2, 5, 10)) + " |",
+        "|---|---|---|" + "---|" * 7,
+    ]
     for key in dict.fromkeys((r["method"], r["set"]) for r in rows):
         mine = [r for r in rows if (r["method"], r["set"]) == key]
         base = solver_config(solver_of(key[0]))
@@ -130,20 +156,37 @@ def summary(rows: list[dict]) -> str:
                 run = [r for r in mine if r["instance"] == name and r["generation"] <= m * paper]
                 if run and max(r["generation"] for r in mine if r["instance"] == name) >= m * paper:
                     at.append(max(run, key=lambda r: r["generation"]))
-            cells.append(f"{np.mean([r['gap_best_pct'] for r in at]):.2f} % ({np.mean([r['seconds'] for r in at]):.0f} s)"
-                         if len(at) == len(names) else "")
+            cells.append(
+                f"{np.mean([r['gap_best_pct'] for r in at]):.2f} % ({np.mean([r['seconds'] for r in at]):.0f} s)"
+                if len(at) == len(names)
+                else ""
+            )
         lines.append(f"| {key[0]} | {key[1]} | {len(names)} | " + " | ".join(cells) + " |")
-    lines += ["", "The same per target: mean Gap % at generations (MOGLS: iterations) per target", "",
-              "| method | set | instances | " + " | ".join(f"{g:g}" for g in PER_TARGET) + " |", "|---|---|---|" + "---|" * len(PER_TARGET)]
+    lines += [
+        "",
+        "The same per target: mean Gap % at generations (MOGLS: iterations) per target",
+        "",
+        "| method | set | instances | " + " | ".join(f"{g:g}" for g in PER_TARGET) + " |",
+        "|---|---|---|" + "---|" * len(PER_TARGET),
+    ]
     for key in dict.fromkeys((r["method"], r["set"]) for r in rows):
         mine = [r for r in rows if (r["method"], r["set"]) == key]
         names = sorted({r["instance"] for r in mine})
         cells = []
         for g in PER_TARGET:
-            at = [max((r for r in mine if r["instance"] == k and r["generations_per_target"] <= g), key=lambda r: r["generation"])
-                  for k in names if max(r["generations_per_target"] for r in mine if r["instance"] == k) >= g]
-            cells.append(f"{np.mean([r['gap_best_pct'] for r in at]):.2f} % ({np.mean([r['seconds'] for r in at]):.0f} s)"
-                         if len(at) == len(names) else "")
+            at = [
+                max(
+                    (r for r in mine if r["instance"] == k and r["generations_per_target"] <= g),
+                    key=lambda r: r["generation"],
+                )
+                for k in names
+                if max(r["generations_per_target"] for r in mine if r["instance"] == k) >= g
+            ]
+            cells.append(
+                f"{np.mean([r['gap_best_pct'] for r in at]):.2f} % ({np.mean([r['seconds'] for r in at]):.0f} s)"
+                if len(at) == len(names)
+                else ""
+            )
         lines.append(f"| {key[0]} | {key[1]} | {len(names)} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n\n![curves](curves.png)\n"
 
@@ -158,9 +201,16 @@ def plot(rows: list[dict], path: Path) -> Path:
             ax = fig.add_subplot(2, len(sets), row * len(sets) + k + 1)
             for i, m in enumerate(methods):
                 for j, name in enumerate(sorted({r["instance"] for r in rows if r["set"] == s and r["method"] == m})):
-                    run = sorted((r for r in rows if r["instance"] == name and r["method"] == m), key=lambda r: r["generation"])
-                    ax.plot([r[x] for r in run], [max(r["gap_best_pct"], 1e-3) for r in run], color=f"C{i}",
-                            lw=1, label=m if j == 0 else None)
+                    run = sorted(
+                        (r for r in rows if r["instance"] == name and r["method"] == m), key=lambda r: r["generation"]
+                    )
+                    ax.plot(
+                        [r[x] for r in run],
+                        [max(r["gap_best_pct"], 1e-3) for r in run],
+                        color=f"C{i}",
+                        lw=1,
+                        label=m if j == 0 else None,
+                    )
             ax.set_xscale("log")
             ax.set_yscale("log")
             ax.grid(alpha=0.3, which="both")
@@ -179,12 +229,22 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--sets", nargs="+", default=["N100A4", "N500A10", "N1000A20"])
     parser.add_argument("--instances", type=int, default=3)
     parser.add_argument("--scale", type=float, default=10.0, help="the longest budget, in paper budgets")
-    parser.add_argument("--store", type=Path, default=Path("results/paper/cache"), help="the store of best-known fronts")
+    parser.add_argument(
+        "--store", type=Path, default=Path("results/paper/cache"), help="the store of best-known fronts"
+    )
     parser.add_argument("--out", type=Path, default=Path("results/moea/budget"))
-    parser.add_argument("--depth", choices=["paper", "scaled"], default="paper",
-                        help="the local search's depth: the paper's 30 moves, or the scaled budget's on each n")
-    parser.add_argument("--crossover", choices=["ox", "route"], default="ox",
-                        help="the MOEAs' crossover: order crossover (the default) or the route exchange")
+    parser.add_argument(
+        "--depth",
+        choices=["paper", "scaled"],
+        default="paper",
+        help="the local search's depth: the paper's 30 moves, or the scaled budget's on each n",
+    )
+    parser.add_argument(
+        "--crossover",
+        choices=["ox", "route"],
+        default="ox",
+        help="the MOEAs' crossover: order crossover (the default) or the route exchange",
+    )
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     store = Store(args.store)
@@ -192,14 +252,20 @@ def main(argv: list[str] | None = None) -> None:
         best = best_known(store, set_name)
         for inst in dataset(set_name, num=args.instances):
             for method in args.methods:
-                stem = method + ("-depth" if args.depth == "scaled" else "") + ("-route" if args.crossover == "route" else "")
+                stem = (
+                    method
+                    + ("-depth" if args.depth == "scaled" else "")
+                    + ("-route" if args.crossover == "route" else "")
+                )
                 path = args.out / f"{stem}_{set_name}_{inst.name.split('#')[1]}.csv"
                 if path.exists():
                     continue
                 cfg = solver_config(method)
                 total = int(args.scale * getattr(cfg, type(cfg).GENERATIONS))
-                atomic_write_text(path, _csv(run_curve(method, inst, set_name, total, best.get(inst.name), args.depth,
-                                                           args.crossover)))
+                atomic_write_text(
+                    path,
+                    _csv(run_curve(method, inst, set_name, total, best.get(inst.name), args.depth, args.crossover)),
+                )
                 print(f"{path}: done", flush=True)
     rows = read_curves(args.out)
     atomic_write_text(args.out / "curves.md", summary(rows))

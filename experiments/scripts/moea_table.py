@@ -36,7 +36,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--n50", type=int, default=10)
     parser.add_argument("--n100", type=int, default=10)
     parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--cache", type=Path, default=Path("results/paper"), help="the harness's --out (its cache/ inside)")
+    parser.add_argument(
+        "--cache", type=Path, default=Path("results/paper"), help="the harness's --out (its cache/ inside)"
+    )
     parser.add_argument("--set", nargs="*", default=[], metavar="[SOLVER.]FIELD=VALUE", help="config overrides")
     parser.add_argument("--table", type=Path, default=Path("results/moea/table_array.md"))
     args = parser.parse_args(argv)
@@ -53,15 +55,21 @@ def main(argv: list[str] | None = None) -> None:
     if args.fronts is not None:
         exact = read_fronts(args.fronts)
     rows = {(r.label, r.set_name): r for r in collect(plan)}
-    lines = ["| method | N20A2 HV | Gap to exact | exact fronts | s/inst | N50A3 HV | s/inst | N100A4 HV | s/inst |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| method | N20A2 HV | Gap to exact | exact fronts | s/inst | N50A3 HV | s/inst | N100A4 HV | s/inst |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for m in args.methods:
         cells = [m]
         r = rows.get((m, "N20A2"))
         if r is not None and r.n:
             best = exact[: r.n] if exact is not None else None
-            cells += [f"{r.hv.mean():.5f} ({r.n})", f"{gap(r.hv.mean(), best.mean()):.5f} %" if best is not None else "",
-                      f"{int(np.sum(r.hv >= best - 1e-9))}/{r.n}" if best is not None else "", f"{r.seconds.mean():.1f}"]
+            cells += [
+                f"{r.hv.mean():.5f} ({r.n})",
+                f"{gap(r.hv.mean(), best.mean()):.5f} %" if best is not None else "",
+                f"{int(np.sum(r.hv >= best - 1e-9))}/{r.n}" if best is not None else "",
+                f"{r.seconds.mean():.1f}",
+            ]
         else:
             cells += ["", "", "", ""]
         for s in ("N50A3", "N100A4"):
@@ -69,8 +77,10 @@ def main(argv: list[str] | None = None) -> None:
             cells += [f"{r.hv.mean():.5f} ({r.n})", f"{r.seconds.mean():.1f}"] if r is not None and r.n else ["", ""]
         lines.append("| " + " | ".join(cells) + " |")
     if exact is not None:
-        lines.append(f"\nExact N20A2 mean HV over the first {args.n20}: {np.mean(exact[: args.n20]):.5f}. (k) = instances "
-                     f"measured (instance i, seed i); reference points: the paper's; cache: {args.cache / 'cache'}.")
+        lines.append(
+            f"\nExact N20A2 mean HV over the first {args.n20}: {np.mean(exact[: args.n20]):.5f}. (k) = instances "
+            f"measured (instance i, seed i); reference points: the paper's; cache: {args.cache / 'cache'}."
+        )
     table = "\n".join(lines) + "\n"
     print(table)
     atomic_write(args.table, lambda f: f.write(table.encode()))

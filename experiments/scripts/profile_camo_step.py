@@ -72,8 +72,15 @@ def profile(n: int, agents: int, instances: int, repeats: int) -> str:
     from camo.model import CAMOModel
 
     torch.set_num_threads(1)
-    cfg = TrainConfig(n_min=n, n_max=n, agents_min=agents, agents_max=agents, batch_size=instances, starts=0,
-                      max_rollouts=instances * n)
+    cfg = TrainConfig(
+        n_min=n,
+        n_max=n,
+        agents_min=agents,
+        agents_max=agents,
+        batch_size=instances,
+        starts=0,
+        max_rollouts=instances * n,
+    )
     torch.manual_seed(0)
     state = CAMOModel().state_dict()
 
@@ -88,9 +95,11 @@ def profile(n: int, agents: int, instances: int, repeats: int) -> str:
     _step(reference, cfg, autocast=False)
     base = _gradient(reference).clone()
     rows = []
-    for label, make, autocast in (("float32, eager (the loop as shipped)", fresh, False),
-                                  ("bfloat16 autocast", fresh, True),
-                                  ("torch.compile of the decoder's per-step functions", lambda: compile_decoder(fresh()), False)):
+    for label, make, autocast in (
+        ("float32, eager (the loop as shipped)", fresh, False),
+        ("bfloat16 autocast", fresh, True),
+        ("torch.compile of the decoder's per-step functions", lambda: compile_decoder(fresh()), False),
+    ):
         model = make()
         start = time.process_time()
         _step(model, cfg, autocast)  # warm-up (and compilation)
@@ -119,8 +128,10 @@ def profile(n: int, agents: int, instances: int, repeats: int) -> str:
         "|---|---|---|---|---|---|",
     ]
     for label, seconds, warm, dist in rows:
-        lines.append(f"| {label} | {seconds:.2f} | {warm:.1f} | {3600 * instances / seconds:,.0f} | {eager / seconds:.2f}x "
-                     f"| {dist:.1e} |")
+        lines.append(
+            f"| {label} | {seconds:.2f} | {warm:.1f} | {3600 * instances / seconds:,.0f} | {eager / seconds:.2f}x "
+            f"| {dist:.1e} |"
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -134,8 +145,11 @@ def profile_inference(config: str, count: int, preferences: int, repeats: int) -
 
     instances, prefs = dataset(config, num=count), uniform_preferences(preferences)
     rows, eager_routes = [], None
-    for label, compiled, bf16 in (("float32, eager (as shipped)", False, False), ("bfloat16 (bf16=True)", False, True),
-                                  ("torch.compile of the decoder's per-step functions", True, False)):
+    for label, compiled, bf16 in (
+        ("float32, eager (as shipped)", False, False),
+        ("bfloat16 (bf16=True)", False, True),
+        ("torch.compile of the decoder's per-step functions", True, False),
+    ):
         model = load_model(DEFAULT_CHECKPOINT)
         if compiled:
             compile_decoder(model)
@@ -149,9 +163,13 @@ def profile_inference(config: str, count: int, preferences: int, repeats: int) -
             best = min(best, time.process_time() - start)
         eager_routes = routes if eager_routes is None else eager_routes
         rows.append((label, best / count, warm, "identical" if routes == eager_routes else "differ"))
-    lines = ["", f"## Inference: CAMO (camo.pt), {config}, K = n, {count} instances x {preferences} preferences", "",
-             "| variant | CPU s / instance (best of %d) | warm-up CPU s | speed-up | routes against eager |" % repeats,
-             "|---|---|---|---|---|"]
+    lines = [
+        "",
+        f"## Inference: CAMO (camo.pt), {config}, K = n, {count} instances x {preferences} preferences",
+        "",
+        "| variant | CPU s / instance (best of %d) | warm-up CPU s | speed-up | routes against eager |" % repeats,
+        "|---|---|---|---|---|",
+    ]
     for label, per, warm, same in rows:
         lines.append(f"| {label} | {per:.2f} | {warm:.1f} | {rows[0][1] / per:.2f}x | {same} |")
     return "\n".join(lines) + "\n"

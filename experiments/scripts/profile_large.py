@@ -44,7 +44,10 @@ from solvers.base import pareto_set
 
 #: what each component's time may grow as with n (agents = n / 50), and why
 EXPECTED = {
-    "local search": ("1", "O(n) to load each solution into route arrays, then 30 moves of O(k) candidates + O(n / A) to apply"),
+    "local search": (
+        "1",
+        "O(n) to load each solution into route arrays, then 30 moves of O(k) candidates + O(n / A) to apply",
+    ),
     "local search to optimum": ("~2", "O(n) improving moves from a greedy start, each O(k) + O(n / A)"),
     "NSGA-II generation": ("~1", "O(pop n) crossover and mutation, local search as above, sorting independent of n"),
     "non-dominated sort": ("0", "10,000 points, independent of n"),
@@ -89,10 +92,12 @@ def components(inst: Instance) -> dict[str, Callable[[], object] | tuple[Callabl
     nsga_start = get_solver("nsga2", n_gen=1, budget="paper", progress=False)
     points = np.random.default_rng(1).random((10_000, 2))
     out = {
-        "local search": lambda: improve(X, inst.dist, weights, seeds=seeds, scalarization="weighted_sum",
-                                        scale=scale, max_steps=30),
-        "local search to optimum": lambda: improve(greedy, inst.dist, weights[:1], seeds=seeds[:1],
-                                                   scalarization="weighted_sum", scale=scale, max_steps=10**6),
+        "local search": lambda: improve(
+            X, inst.dist, weights, seeds=seeds, scalarization="weighted_sum", scale=scale, max_steps=30
+        ),
+        "local search to optimum": lambda: improve(
+            greedy, inst.dist, weights[:1], seeds=seeds[:1], scalarization="weighted_sum", scale=scale, max_steps=10**6
+        ),
         "NSGA-II generation": (lambda: nsga.solve(inst, seed=0), lambda: nsga_start.solve(inst, seed=0)),
         "non-dominated sort": lambda: non_dominated(points),
         "replay": lambda: replay_many(inst, sols[:5]),
@@ -170,13 +175,18 @@ def main(argv: list[str] | None = None) -> None:
             if n == args.sizes[-1]:
                 profiles[name] = top_functions(fn)
     logn = np.log(args.sizes)
-    lines = ["| component | " + " | ".join(f"n={n}" for n in args.sizes) + " | exponent | expected | why |",
-             "|---|" + "---|" * len(args.sizes) + "---|---|---|"]
+    lines = [
+        "| component | " + " | ".join(f"n={n}" for n in args.sizes) + " | exponent | expected | why |",
+        "|---|" + "---|" * len(args.sizes) + "---|---|---|",
+    ]
     for name, values in seconds.items():
         slope = np.polyfit(logn, np.log(np.maximum(values, 1e-9)), 1)[0]
         expected, why = EXPECTED[name]
         lines.append(f"| {name} | " + " | ".join(f"{v:.4g}" for v in values) + f" | {slope:.2f} | {expected} | {why} |")
-    text = "\n".join(lines) + "\n\nSeconds per unit (call; replay: per solution; CAMO decode: per rollout), best of repeats.\n"
+    text = (
+        "\n".join(lines)
+        + "\n\nSeconds per unit (call; replay: per solution; CAMO decode: per rollout), best of repeats.\n"
+    )
     text += f"\n## Where the time goes at n = {args.sizes[-1]} (cProfile, own time; ncalls tottime percall cumtime percall function)\n"
     for name, prof in profiles.items():
         text += f"\n### {name}\n\n```\n{prof}\n```\n"

@@ -48,8 +48,14 @@ def main(argv: list[str] | None = None) -> None:
                 cells += [""] * (3 if name == "N20A2" else 2)
                 continue
             run = solve_instances(
-                "reference", dataset(name, num=count), label=name, seed=args.seed, overrides={"time_per_solve": budget},
-                ref=REFERENCE_POINTS[name], store=args.out / "cache", out=args.out / f"reference_{budget:g}s_{name}.npz",
+                "reference",
+                dataset(name, num=count),
+                label=name,
+                seed=args.seed,
+                overrides={"time_per_solve": budget},
+                ref=REFERENCE_POINTS[name],
+                store=args.out / "cache",
+                out=args.out / f"reference_{budget:g}s_{name}.npz",
                 workers=args.workers,
             )
             hv = float(np.mean(run.hv))

@@ -37,8 +37,10 @@ def rekey(cache: Store, tsplib_dir: str | None = None, dry_run: bool = False) ->
         if meta["set"] not in sets:
             sets[meta["set"]] = {inst.name: inst for inst in resolve_instances(meta["set"], None, tsplib_dir)[0]}
         fp = config_fingerprint(meta["solver"], config, sha)
-        entries = [dataclasses.replace(e, key=task_key(fp, sets[meta["set"]][e.instance], e.seed))
-                   for e in cache.load(str(name)).values()]
+        entries = [
+            dataclasses.replace(e, key=task_key(fp, sets[meta["set"]][e.instance], e.seed))
+            for e in cache.load(str(name)).values()
+        ]
         cache.move(str(name), new, entries)
     return moved
 

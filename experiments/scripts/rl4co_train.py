@@ -117,8 +117,16 @@ def main(argv: list[str] | None = None) -> int:
 
     os.makedirs(args.dir, exist_ok=True)
     ckpt = pl.callbacks.ModelCheckpoint(dirpath=args.dir, save_last=True, save_top_k=0, every_n_epochs=1)
-    trainer = RL4COTrainer(max_epochs=args.epochs, accelerator="cpu", devices=1, callbacks=[Curve(), ckpt],
-                           logger=False, limit_val_batches=0, enable_progress_bar=False, precision="32-true")
+    trainer = RL4COTrainer(
+        max_epochs=args.epochs,
+        accelerator="cpu",
+        devices=1,
+        callbacks=[Curve(), ckpt],
+        logger=False,
+        limit_val_batches=0,
+        enable_progress_bar=False,
+        precision="32-true",
+    )
     last = os.path.join(args.dir, "last.ckpt")
     trainer.fit(model, ckpt_path=last if os.path.isfile(last) else None)
     return 0

@@ -34,8 +34,14 @@ print(json.dumps({{"seconds": seconds, "speed": speed_index()}}))
 
 
 def _run(core: int, copies: int, n_gen: int) -> list[dict]:
-    procs = [subprocess.Popen(["taskset", "-c", str(core), sys.executable, "-c", _ONE.format(n_gen=n_gen)],
-                              stdout=subprocess.PIPE, text=True) for _ in range(copies)]
+    procs = [
+        subprocess.Popen(
+            ["taskset", "-c", str(core), sys.executable, "-c", _ONE.format(n_gen=n_gen)],
+            stdout=subprocess.PIPE,
+            text=True,
+        )
+        for _ in range(copies)
+    ]
     return [json.loads(p.communicate(timeout=900)[0].strip().splitlines()[-1]) for p in procs]
 
 
@@ -48,12 +54,17 @@ def main(argv: list[str] | None = None) -> None:
     alone = _run(args.core, 1, args.n_gen)
     shared = _run(args.core, 2, args.n_gen)
     base = alone[0]["seconds"] * alone[0]["speed"]
-    lines = [f"# python -m experiments.scripts.speed_check --core {args.core} --n-gen {args.n_gen}",
-             "| run | seconds | speed index | normalised s | raw / alone | normalised / alone |", "|---|---|---|---|---|---|"]
+    lines = [
+        f"# python -m experiments.scripts.speed_check --core {args.core} --n-gen {args.n_gen}",
+        "| run | seconds | speed index | normalised s | raw / alone | normalised / alone |",
+        "|---|---|---|---|---|---|",
+    ]
     for label, r in [("alone", alone[0])] + [(f"shared {i + 1}/2", r) for i, r in enumerate(shared)]:
         norm = r["seconds"] * r["speed"]
-        lines.append(f"| {label} | {r['seconds']:.3f} | {r['speed']:.3f} | {norm:.3f} | "
-                     f"{r['seconds'] / alone[0]['seconds']:.2f} | {norm / base:.2f} |")
+        lines.append(
+            f"| {label} | {r['seconds']:.3f} | {r['speed']:.3f} | {norm:.3f} | "
+            f"{r['seconds'] / alone[0]['seconds']:.2f} | {norm / base:.2f} |"
+        )
     text = "\n".join(lines) + "\n"
     print(text)
     if args.out:

@@ -35,7 +35,12 @@ def main(argv: list[str] | None = None) -> None:
         start = time.perf_counter()
         hv = validate(load_model(path), sets, cfg, torch.device("cpu"))
         mean = sum(hv.values()) / len(hv)
-        print(f"{path:<40} " + " ".join(f"{hv[s]:>8.4f}" for s in sets) + f" {mean:>8.4f} {time.perf_counter() - start:>6.1f}", flush=True)
+        print(
+            f"{path:<40} "
+            + " ".join(f"{hv[s]:>8.4f}" for s in sets)
+            + f" {mean:>8.4f} {time.perf_counter() - start:>6.1f}",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

@@ -143,6 +143,13 @@ def order_crossover(A, B, starts, ends):
     return out
 
 
+@nb.njit(cache=True, inline="always")
+def _insertion_cost(dist, C, r, p, v):
+    """The length added by putting target ``v`` between positions ``p`` and ``p + 1`` of route ``C[r]``."""
+    a, b = C[r, p], C[r, p + 1]
+    return dist[a, v] + dist[v, b] - dist[a, b]
+
+
 @nb.njit(cache=True)
 def route_exchange(A, B, n, n_agents, dist, nbr, starts, match, u):
     """A one-route selective route exchange (after Nagata and Kobayashi's SREX): child k is ``A[k]`` with
@@ -226,15 +233,13 @@ def route_exchange(A, B, n, n_agents, dist, nbr, starts, match, u):
                     continue
                 r = where_r[w]
                 for p in (where_p[w] - 1, where_p[w]):
-                    a, b = C[r, p], C[r, p + 1]
-                    added = dist[a, v] + dist[v, b] - dist[a, b]
+                    added = _insertion_cost(dist, C, r, p, v)
                     if added < least:
                         least, br, bp = added, r, p
             if br < 0:  # none placed yet: every position
                 for r in range(n_agents):
                     for p in range(cc[r] + 1):
-                        a, b = C[r, p], C[r, p + 1]
-                        added = dist[a, v] + dist[v, b] - dist[a, b]
+                        added = _insertion_cost(dist, C, r, p, v)
                         if added < least:
                             least, br, bp = added, r, p
             for q in range(cc[br] + 1, bp, -1):

@@ -185,7 +185,8 @@ def test_cached_entries_are_not_solved_again(tmp_path):
     solve_plan(plan, LocalBackend(1), progress=False)
     assert todo(plan) == []
     files = write_artefact(plan)
-    assert {p.suffix for p in files} == {".md", ".csv", ".tex", ".json"}
+    assert {p.suffix for p in files} == {".md", ".csv", ".tex", ".json", ".png"}  # png: the paper beside ours
+    assert tmp_path / "table1_paper.png" in files
     data = json.loads((tmp_path / "table1.json").read_text())
     first = data["instances"][0]
     assert first["config"]["n_gen"] == 15 and "git_commit" in first and data["environment"]["packages"]["numpy"]

@@ -141,3 +141,23 @@ def test_table_stats_tests_each_row_against_its_baselines_with_holm_over_the_tab
     assert "base" not in stats.rows[("base", "N20A2")].tests  # not tested against itself
     assert stats.unranked["N20A2"] == ["part"] and stats.rankings["N20A2"].ranks["better"] == 1.0
     assert better.igd_plus is not None and better.gap_best.mean > 0
+
+
+def test_paper_pictures_are_drawn_only_where_the_paper_has_numbers(tmp_path):
+    from experiments.harness.paper_plot import extremes_beside_paper, paper_beside_ours
+
+    rows = [
+        {"method": "CAMO", "set": "N20A2", "instances": 3, "hv": 0.23, "hv_ci_low": 0.22, "hv_ci_high": 0.24},
+        {"method": "NSGA-II", "set": "N20A2", "instances": 1, "hv": 0.25, "hv_ci_low": None},
+        {"method": "CAMO", "set": "N50A3", "instances": 3, "hv": 0.41, "hv_ci_low": 0.40, "hv_ci_high": 0.42},
+    ]
+    assert paper_beside_ours(rows, tmp_path / "none.png", "t") is None
+    assert not (tmp_path / "none.png").exists()
+    rows[0]["paper_hv"] = 0.24
+    path = paper_beside_ours(rows, tmp_path / "t.png", "t")
+    assert path == tmp_path / "t.png" and path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+    table3 = [{"instance": "gr21-A3", "CAMO": {"obj_sum": 3.8, "obj_max": 2.1}}]
+    assert extremes_beside_paper(table3, ["CAMO"], tmp_path / "x.png") is None
+    table3[0]["CAMO"].update(paper_obj_sum=3.78, paper_obj_max=2.08)
+    assert extremes_beside_paper(table3, ["CAMO"], tmp_path / "x.png").read_bytes()[:4] == b"\x89PNG"

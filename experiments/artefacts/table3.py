@@ -14,6 +14,7 @@ from momtsp_env import TABLE_III, normalized_hv
 from momtsp_env.atomic import atomic_write_text
 
 from experiments.artefacts.methods import PAPER_BUDGET, TABLE_METHODS
+from experiments.harness.paper_plot import extremes_beside_paper
 from experiments.harness.scores import best_known, paper_numbers, tsplib_reference_point
 from experiments.harness.spec import Artefact, Method
 from experiments.harness.stats import mark_all, paired_test, ranking, spread
@@ -38,7 +39,11 @@ def write_table3(plan, rows, out: Path) -> list[Path]:
             c.method.label: {**c.meta, "config": portable_config(c.meta["config"])} for c in plan.cells if c.meta
         },
     }
+    picture = extremes_beside_paper(table, methods, out / "table3_paper.png")
+    if picture is not None:
+        across_lines += f"\n## The paper beside ours\n\n![our extremes over the paper's]({picture.name})\n"
     return [
+        *([picture] if picture is not None else []),
         atomic_write_text(out / "table3.md", _table3_markdown(plan, table, methods) + across_lines),
         atomic_write_text(out / "table3.tex", _table3_tex(table, methods)),
         atomic_write_text(out / "table3.csv", _table3_csv(table, methods)),

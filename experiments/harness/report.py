@@ -27,6 +27,7 @@ from momtsp_env.atomic import atomic_write_text
 from experiments.provenance import cpu_legend, cpu_letters, entry_cpu, environment, portable_config
 from experiments.speed import normalised_seconds
 from experiments.harness.comparison import TableStats, table_stats
+from experiments.harness.paper_plot import paper_beside_ours
 from experiments.harness.scores import Printed, Row, best_known, collect, common_gap, paper_numbers
 from experiments.harness.stats import ALPHA, MIN_PAIRED
 
@@ -430,6 +431,14 @@ def write_artefact(plan, *, reference: dict | None = None, wall_s: float = 0.0) 
     if art.section is not None:
         extra, section = art.section(plan, rows, table, out)
         markdown += section
+    picture = paper_beside_ours(
+        table,
+        out / f"{art.name}_paper.png",
+        f"{art.origin or art.title}: the paper's HV (its own instances) beside ours",
+    )
+    if picture is not None:
+        extra.append(picture)
+        markdown += f"\n## The paper beside ours\n\n![the paper's HV beside ours]({picture.name})\n"
     return [
         atomic_write_text(out / f"{art.name}.md", markdown),
         atomic_write_text(out / f"{art.name}.csv", csv_text(table)),

@@ -157,3 +157,26 @@ def test_moead_offspring_come_from_their_own_subproblems_parents():
     X = seen["X"]
     for child, (a, b) in zip(seen["off"], seen["P"]):
         assert np.array_equal(child, X[a]) or np.array_equal(child, X[b])
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_twins_sort_and_survival_equal_pymoo(seed):
+    """bench_moea's all-numba twin of NSGA-II: its fronts are pymoo's, and its survivors keep every front but the
+    last whole and the last front's most crowded-apart rows (the tie order is its own random stream's)."""
+    from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
+
+    from experiments.scripts.nsga2_twin import _sorted_fronts, _survive
+
+    rng = np.random.default_rng(seed)
+    F = _objectives(rng, 50, ties=seed % 2 == 0)
+    order, starts = _sorted_fronts(F, len(F))
+    theirs = NonDominatedSorting().do(F)
+    assert [sorted(order[starts[i] : starts[i + 1]]) for i in range(len(starts) - 1)] == [sorted(f) for f in theirs]
+    X = np.arange(len(F))[:, None].astype(np.int64)
+    kept, F_kept, cd = _survive(X, F, 20)
+    rows, _, crowding = rank_and_crowding(F, 20, np.random.default_rng(seed))
+    assert len(kept) == 20 and np.array_equal(F_kept, F[kept[:, 0]])
+    ends = np.cumsum([len(f) for f in theirs])
+    whole = {int(i) for f, end in zip(theirs, ends) if end <= 20 for i in f}
+    assert whole <= set(kept[:, 0].tolist())
+    assert np.array_equal(np.sort(cd), np.sort(crowding))  # the same crowding values kept (ties aside)

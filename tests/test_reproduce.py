@@ -132,6 +132,33 @@ def test_estimate_scales_a_config_measured_on_other_sets_by_its_power_law_in_n(t
     assert task.shard == cells["N50A3"].shard and rate == pytest.approx(6.25)
 
 
+def test_estimate_of_a_scaled_budget_follows_its_own_rows_above_100_targets(tmp_path):
+    """The MOEAs' "scaled" default is keyed per n above 100 targets (its local search deepens with n): timed at
+    N200A4 (10 s) and N500A10 (62.5 s), it is estimated at N1000A20 on their power law (n squared: 250 s), not at
+    the paper budget's rate there (5 s)."""
+    from experiments.store import Entry
+
+    plan = build_plan(
+        get_artefact("scaling"), out=tmp_path, limit=1, methods=["NSGA-II"], set_names=["N200A4", "N500A10", "N1000A20"]
+    )
+    cells = {cell.set_name: cell for cell in plan.cells}
+    assert len({cell.shard.split("__")[-1] for cell in cells.values()}) == 3  # one key per n
+    for set_name, seconds in (("N200A4", 10.0), ("N500A10", 62.5)):
+        cell = cells[set_name]
+        plan.cache.add(cell.shard, Entry(cell.keys[0], cell.instances[0].name, 0, seconds, np.zeros((1, 2))), cell.meta)
+    paper = build_plan(
+        get_artefact("scaling"),
+        out=tmp_path,
+        limit=1,
+        methods=["NSGA-II"],
+        set_names=["N1000A20"],
+        overrides=["budget=paper"],
+    ).cells[0]
+    plan.cache.add(paper.shard, Entry(paper.keys[0], paper.instances[0].name, 0, 5.0, np.zeros((1, 2))), paper.meta)
+    ((task, rate),) = todo(plan)
+    assert task.shard == cells["N1000A20"].shard and rate == pytest.approx(250.0)
+
+
 def test_tables_name_the_cpu_each_row_was_timed_on(tmp_path):
     """A row whose solves ran on two CPU models says so (letters named under the tables) and gives
     its seconds per CPU; the CSV and JSON carry the counts by model."""

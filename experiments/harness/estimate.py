@@ -13,7 +13,7 @@ from experiments.execute import Task
 from experiments.harness.plan import Cell, Plan
 from experiments.provenance import cpu_model
 from experiments.speed import normalised_seconds, speed_index
-from experiments.store import ShardName
+from experiments.store import ShardName, without_later_fields
 
 __all__ = ["BUILTIN_RATES", "builtin_rate", "todo", "describe"]
 
@@ -84,7 +84,7 @@ def _scaled_rate(plan: Plan, cell: Cell, n: int) -> float | None:
     sets: the power law in n fitted to their means (least squares in log-log; through one set, the
     built-in exponent); ``None`` when the config has run on no other standard set."""
     points = []
-    for shard in plan.cache.shards(cell.method.solver, config=ShardName.parse(cell.shard).config):
+    for shard in _same_config(plan, cell):
         seconds = _seconds(plan, str(shard))
         if shard.set_name != cell.set_name and shard.set_name in STANDARD_DATASETS and seconds:
             points.append((STANDARD_DATASETS[shard.set_name].n, sum(seconds) / len(seconds)))
@@ -97,6 +97,22 @@ def _scaled_rate(plan: Plan, cell: Cell, n: int) -> float | None:
         power = builtin_power(cell.method.solver)
         offset = log_s.mean() - power * log_n[0]
     return float(np.exp(offset + power * np.log(n)))
+
+
+def _same_config(plan: Plan, cell: Cell) -> list[ShardName]:
+    """The shards of ``cell``'s solver and config on every set: its fingerprint's; for a "scaled" MOEA budget,
+    whose key differs with n beyond 100 targets (:func:`experiments.store.key_config`), the shards written with
+    the same config as asked for (the rows above 100 targets, where the local search deepens with n; below, the
+    default shares the paper's shard, whose rate does not grow so)."""
+    fp, solver = ShardName.parse(cell.shard).config, cell.method.solver
+    if cell.meta["config"].get("budget") != "scaled":
+        return plan.cache.shards(solver, config=fp)
+    asked = without_later_fields(solver, cell.meta["config"])
+    return [
+        shard
+        for shard in plan.cache.shards(solver)
+        if shard.config == fp or without_later_fields(solver, plan.cache.meta(str(shard)).get("config", {})) == asked
+    ]
 
 
 def _rate(plan: Plan, cell: Cell, rates: dict) -> float:

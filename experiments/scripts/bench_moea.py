@@ -2,7 +2,7 @@
 and where a generation's time goes.
 
     python -m experiments.scripts.bench_moea [--configs N20A2 N50A3 N100A4] [--methods nsga2 nsga3 moead mogls]
-                                     [--engines pymoo array] [--quick] [--repeats 1] [--no-profile]
+                                     [--engines pymoo array] [--quick] [--repeats 1] [--no-profile] [--twin]
 
 One core (threads pinned to 1), the first instance of each standard dataset, seed 0, the paper's
 budgets (NSGA-II/NSGA-III/MOEA-D 4,000 generations, MOGLS 10,000 iterations; MOGLS has one
@@ -10,7 +10,10 @@ engine). ``--quick`` runs 200 generations and extrapolates the full budget. For 
 method) it prints seconds and HV per engine and the pymoo/array ratio; ``--repeats`` keeps the
 fastest of several runs. The profile (array engine, full budget) splits a run into the local search,
 the variation kernels (OX, inversion, duplicate hashes, evaluation), the survival or replacement
-step (pymoo's functions) and the rest (Python glue, selection, replay). Ends with the peak memory.
+step (pymoo's functions) and the rest (Python glue, selection, replay). ``--twin`` runs NSGA-II's all-numba
+twin (:mod:`experiments.scripts.nsga2_twin`: the same algorithm and kernels, its whole loop in numba) beside
+NSGA-II's engines at the same budget, with the solver/twin time ratio and both HVs (the twin's front is its
+final population's non-dominated set, scored as the solver's is). Ends with the peak memory.
 """
 
 from __future__ import annotations
@@ -25,7 +28,7 @@ import contextlib
 import resource
 import time
 
-from momtsp_env import REFERENCE_POINTS, dataset, normalized_hv
+from momtsp_env import REFERENCE_POINTS, dataset, non_dominated, normalized_hv
 from solvers import get_solver, solver_config
 
 #: each method's generations field (its config's GENERATIONS, :func:`solvers.stop.stop_of`)
@@ -97,6 +100,20 @@ def run(method: str, config: str, inst, budget: int, engine: str | None, repeats
     return best, hv
 
 
+def run_twin(config: str, inst, budget: int, repeats: int) -> tuple[float, float]:
+    """Fastest of ``repeats`` runs of NSGA-II's all-numba twin (seconds) and the normalized HV reached."""
+    from experiments.scripts.nsga2_twin import nsga2_twin
+
+    cfg = solver_config("nsga2")
+    best, hv = float("inf"), 0.0
+    for _ in range(repeats):
+        start = time.perf_counter()
+        _, F = nsga2_twin(inst, cfg, budget, seed=0)
+        best = min(best, time.perf_counter() - start)
+        hv = normalized_hv(F[non_dominated(F)], REFERENCE_POINTS[config])
+    return best, hv
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--configs", nargs="+", default=["N20A2", "N50A3", "N100A4"])
@@ -106,6 +123,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--generations", type=int, default=None, help="run this many generations and extrapolate")
     parser.add_argument("--repeats", type=int, default=1, help="keep the fastest of this many runs")
     parser.add_argument("--no-profile", action="store_true", help="skip the profile of the array engine")
+    parser.add_argument("--twin", action="store_true", help="run NSGA-II's all-numba twin beside its engines")
     args = parser.parse_args(argv)
     head = (
         f"{'config':<8} {'method':<7} {'engine':<7} {'budget':>7} {'full budget s':>14} {'HV':>8} {'pymoo/array':>12}"
@@ -130,6 +148,16 @@ def main(argv: list[str] | None = None) -> None:
                 note = f" (extrapolated; HV after {budget})" if budget != full else ""
                 print(
                     f"{config:<8} {method:<7} {engine or '-':<7} {budget:>7} {seconds[engine]:>14.2f} {hv:>8.5f} {ratio}{note}",
+                    flush=True,
+                )
+            if args.twin and method == "nsga2":
+                run_twin(config, inst, 3, 1)  # JIT warm-up
+                s, hv = run_twin(config, inst, budget, args.repeats)
+                twin = s * full / budget
+                note = f" (extrapolated; HV after {budget})" if budget != full else ""
+                ratios = "  ".join(f"{e}/twin {seconds[e] / twin:.2f}" for e in engines if e)
+                print(
+                    f"{config:<8} {method:<7} {'twin':<7} {budget:>7} {twin:>14.2f} {hv:>8.5f} {ratios}{note}",
                     flush=True,
                 )
             if not args.no_profile and ("array" in engines or engines == [None]):

@@ -175,6 +175,15 @@ def warm_start(problem: Residual, init: str | None, seed: int, own_name: str) ->
     return np.stack([encode(r, problem.n) for r in routes])
 
 
+def prepare_warm_start(init: str | None) -> None:
+    """Prepare the warm-start solver ``init`` (its model, its kernels), so that a timed solve measures solving;
+    nothing for None or a name :func:`warm_start` will refuse."""
+    from . import available_solvers, get_solver
+
+    if init is not None and init in available_solvers():
+        get_solver(init, progress=False).prepare()
+
+
 def random_fill(X0: np.ndarray | None, size: int, n_var: int, seed: int) -> np.ndarray | None:
     """``X0`` completed to ``size`` rows by random permutations (pymoo's initial sampling array)."""
     if X0 is None:
@@ -296,6 +305,7 @@ ENGINES = ("array", "pymoo")
 class _MOEASolver(Solver):
     def prepare(self) -> None:
         warm_up(f"{self.name} ({self.config.engine})", type(self), self.config)
+        prepare_warm_start(self.config.init)
 
     def _algorithm(self, cfg, problem: MTSPProblem, X0: np.ndarray | None, seed: int) -> Algorithm:
         """pymoo's ``Algorithm`` (engine "pymoo"), its initial population ``X0`` if given."""

@@ -26,7 +26,7 @@ from .base import Callback, Solver
 from .encoding import decode
 from .local_search import SCALARIZATIONS, TCHEBYCHEFF, WEIGHTED_SUM
 from .array_moea import first_unique
-from .moea import PymooStepper, run_generations, warm_start, warm_up
+from .moea import PymooStepper, prepare_warm_start, run_generations, warm_start, warm_up
 from .stop import BUDGETS, as_paper_budget, stop_of
 from .operators import MTSPProblem, OrderCrossover, random_weights
 
@@ -178,6 +178,7 @@ class MOGLSSolver(Solver):
 
     def prepare(self) -> None:
         warm_up(self.name, type(self), self.config)
+        prepare_warm_start(self.config.init)
 
     def solve_residual(self, problem: Residual, *, seed: int, callback: Callback | None = None):
         cfg = as_paper_budget(self.config, problem.n)  # the budget on this instance's size

@@ -508,6 +508,20 @@ def test_warm_start_from_camo_keeps_its_front(method, engine):
         get_solver(method, **dict(options, init=method)).solve(inst, seed=0)
 
 
+def test_preparing_a_warm_started_moea_loads_its_warm_start_model(monkeypatch):
+    """``prepare()`` of an MOEA with ``init`` prepares the warm-start solver too, so a timed solve leaves out its
+    model loading."""
+    from camo.solver import CAMOSolver
+
+    prepared = []
+    monkeypatch.setattr(CAMOSolver, "prepare", lambda self: prepared.append(self.config.checkpoint))
+    for method in ("nsga2", "mogls"):
+        get_solver(method, init="camo", progress=False).prepare()
+    assert len(prepared) == 2
+    get_solver("nsga2", progress=False).prepare()
+    assert len(prepared) == 2
+
+
 def test_a_model_card_shows_reinforce_and_self_improvement_epochs():
     from experiments.scripts.export_camo import model_card
 

@@ -20,6 +20,9 @@ import csv
 import dataclasses
 import io
 import os
+import signal
+import sys
+import threading
 import time
 import warnings
 from pathlib import Path
@@ -96,6 +99,22 @@ def _read_resumable(path: Path, previous: Path) -> dict:
             raise
         warnings.warn(f"{exc}; resuming from the previous checkpoint {previous} instead", stacklevel=3)
         return read_checkpoint(previous)
+
+
+def _catch_stop_signals(trainer) -> dict:
+    """Make SIGTERM and SIGINT (where not ignored, as in a ``nohup`` background job) ask ``trainer`` to stop after
+    its current step, with a checkpoint; returns the handlers replaced (none outside the main thread)."""
+    if threading.current_thread() is not threading.main_thread():
+        return {}
+
+    def ask(signum, _frame) -> None:
+        trainer.stop_signal = signum
+
+    saved = {}
+    for signum in (signal.SIGTERM, signal.SIGINT):
+        if signal.getsignal(signum) is not signal.SIG_IGN:
+            saved[signum] = signal.signal(signum, ask)
+    return saved
 
 
 def _save_keeping_previous(path: Path, previous: Path, data: dict) -> None:
@@ -231,15 +250,25 @@ class _Run:
             unit="step",
             desc=f"{policy_name(self.model_cfg)} train",
         )
+        self.stop_signal: int | None = None
+        saved = _catch_stop_signals(self)
         try:
             while counters["epoch"] < cfg.epochs:
                 epoch = counters["epoch"]
                 self.label(epoch, label_map, progress)
                 if not self.steps(epoch, bar):
-                    return self.ckpt_path
+                    break
                 self.end_epoch(epoch)
         finally:
             bar.close()
+            for signum, handler in saved.items():
+                signal.signal(signum, handler)
+        if self.stop_signal is not None and self.rank == 0:
+            print(
+                f"training stopped by {signal.Signals(self.stop_signal).name} after step {counters['step']} of epoch "
+                f"{counters['epoch']}: checkpoint {self.ckpt_path} (resume with --resume)",
+                file=sys.stderr,
+            )
         return self.ckpt_path
 
     def label(self, epoch: int, label_map: LabelMap | None, progress: bool) -> None:
@@ -262,7 +291,8 @@ class _Run:
             dist.barrier()
 
     def steps(self, epoch: int, bar) -> bool:
-        """The epoch's remaining steps; False when the run stopped on ``max_wall_s`` (after a checkpoint)."""
+        """The epoch's remaining steps; False when the run stopped on ``max_wall_s`` or a stop signal (after a
+        checkpoint)."""
         cfg, counters = self.cfg, self.counters
         while counters["step"] < self.steps_per_epoch:
             if self.store is None:
@@ -286,7 +316,8 @@ class _Run:
             bar.set_postfix(
                 {"epoch": epoch, "loss": f"{loss:.3f}", "gain %" if self.store else "reward": f"{reward:.3f}"}
             )
-            out_of_time = _agreed(cfg.max_wall_s > 0 and now - self.started >= cfg.max_wall_s, self.size, self.dev)
+            stop = (cfg.max_wall_s > 0 and now - self.started >= cfg.max_wall_s) or self.stop_signal is not None
+            out_of_time = _agreed(stop, self.size, self.dev)
             if out_of_time or now - self.last_save >= cfg.save_every_s:
                 self.checkpoint()
                 self.last_save = now

@@ -230,6 +230,32 @@ def test_training_resumes_bit_for_bit(tmp_path):
         train(tmp_path / "full", model_cfg=CAMOConfig(), resume=True, progress=False)
 
 
+def test_a_terminated_training_checkpoints_its_step_and_resumes(tmp_path, monkeypatch, capsys):
+    """SIGTERM (a kill, or the end of a session's background job) stops training after the step in flight with a
+    checkpoint of that step, not of the last periodic save; --resume then finishes the run."""
+    import signal
+
+    import camo.train as camo_train
+
+    real_step, calls = camo_train.train_step, []
+
+    def step_then_kill(*args, **kwargs):
+        out = real_step(*args, **kwargs)
+        calls.append(1)
+        if len(calls) == 2:
+            os.kill(os.getpid(), signal.SIGTERM)
+        return out
+
+    monkeypatch.setattr(camo_train, "train_step", step_then_kill)
+    ckpt = train(tmp_path / "run", TRAIN, TINY, progress=False)
+    assert read_checkpoint(ckpt)["progress"]["instances"] == 2 * TRAIN.batch_size
+    assert "stopped by SIGTERM after step 2 of epoch 0" in capsys.readouterr().err
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # the handler is put back
+    monkeypatch.setattr(camo_train, "train_step", real_step)
+    done = read_checkpoint(train(tmp_path / "run", TRAIN, TINY, resume=True, progress=False))
+    assert done["progress"]["instances"] == TRAIN.epochs * TRAIN.instances_per_epoch
+
+
 def test_training_improves_the_tchebycheff_cost():
     from camo.train import train_step
 

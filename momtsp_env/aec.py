@@ -148,7 +148,6 @@ class raw_env(RenderMixin, AECEnv, EzPickle):
         self.reward_spaces = {a: rew_space for a in self.possible_agents}
         self.state_space = self._format.state_space()
         self.np_random, _ = seeding.np_random(None)
-        self._game: MomtspGame | None = None
         self.instance: Instance | None = None
         self.preference: np.ndarray | None = None
         self._figure = None

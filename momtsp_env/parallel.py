@@ -126,7 +126,6 @@ class parallel_raw_env(RenderMixin, ParallelEnv, EzPickle):
         self.action_spaces = {a: self._act_space for a in self.possible_agents}
         self.state_space = self._format.state_space()
         self.np_random, _ = seeding.np_random(None)
-        self._game: MomtspGame | None = None
         self.instance: Instance | None = None
         self.preference: np.ndarray | None = None
         self._priority: np.ndarray | None = None

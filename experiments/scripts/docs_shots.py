@@ -4,8 +4,9 @@ reproduce page, as a newcomer sees them.
     sphinx-build -W --keep-going docs docs/_build/html
     python -m experiments.scripts.docs_shots [--html docs/_build/html] [--out results/docs]
 
-Writes ``OUT/docs_environment.png``, ``OUT/docs_solver_moea.png`` and ``OUT/docs_reproduce.png`` (the top
-1,400 px of each page at 1,280 px wide) and fails if a page logs an error or is missing.
+Writes ``OUT/docs_environment.png``, ``OUT/docs_solver_moea.png``, ``OUT/docs_reproduce.png`` (the top 1,400 px
+of each page at 1,280 px wide) and ``OUT/docs_reproduce_paper.png`` (the reproduce page's section of the paper's
+tables beside ours, whole), and fails if a page logs an error or is missing.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ PAGES = {
     "environment.html": "docs_environment.png",
     "solvers/moea.html": "docs_solver_moea.png",
     "reproduce.html": "docs_reproduce.png",
+    "reproduce.html#the-paper-s-tables-beside-ours": "docs_reproduce_paper.png",  # scrolled to that section
 }
 
 
@@ -36,7 +38,8 @@ def shoot(html: Path, out: Path) -> list[Path]:
         browser = pw.chromium.launch(executable_path=find_browser(), args=["--no-sandbox"])
         try:
             for name, shot in PAGES.items():
-                page_file = html / name
+                file_name, _, anchor = name.partition("#")
+                page_file = html / file_name
                 if not page_file.is_file():
                     raise SystemExit(f"docs_shots: {page_file} is missing: run sphinx-build first")
                 page = browser.new_page(viewport={"width": 1280, "height": 1400})
@@ -46,7 +49,10 @@ def shoot(html: Path, out: Path) -> list[Path]:
                 page.wait_for_load_state("load")
                 if errors:
                     raise SystemExit(f"docs_shots: {name} logged errors: {errors}")
-                page.screenshot(path=str(out / shot))
+                if anchor:  # that section alone, however long
+                    page.locator(f"[id='{anchor}']").first.screenshot(path=str(out / shot))
+                else:
+                    page.screenshot(path=str(out / shot))
                 written.append(out / shot)
                 page.close()
         finally:

@@ -92,9 +92,10 @@ def without_later_fields(solver: str, config: dict) -> dict:
 
 def key_config(solver: str, config: dict, n: int | None) -> dict:
     """The config a solve of instances of ``n`` targets (None: of several sizes) is keyed by: a "scaled"
-    evolutionary budget as the "paper" budget that computes the same (:func:`solvers.stop.as_paper_budget`),
-    so that a default run shares the cached solves of the paper's counts; any other config as it is."""
-    if config.get("budget") != "scaled":
+    evolutionary budget as the "paper" budget that computes the same, and a ``crossover="auto"`` as the crossover
+    it runs (:func:`solvers.stop.as_paper_budget`), so that a default run shares the cached solves of the paper's
+    counts; any other config as it is."""
+    if config.get("budget") != "scaled" and config.get("crossover") != "auto":
         return config
     from solvers import solver_config
     from solvers.stop import as_paper_budget

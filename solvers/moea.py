@@ -76,7 +76,7 @@ class MOEAConfig:
         "ls_scalarization": ("weighted_sum", "tchebycheff"),
         "engine": ("array", "pymoo"),
         "budget": BUDGETS,
-        "crossover": tuple(CROSSOVERS),
+        "crossover": (*CROSSOVERS, "auto"),
     }
     LATER_FIELDS: ClassVar[dict] = {"budget": "paper", "crossover": "ox"}
     """fields added after results were cached, with the value that computes as before (the store's keys)"""
@@ -91,7 +91,9 @@ class MOEAConfig:
     ``time_limit`` (the paper's tables; :data:`solvers.stop.BUDGETS`)"""
     crossover: str = "ox"
     """"ox": order crossover on the giant tour; "route": a one-route selective route exchange (whole routes
-    pass to the child, the rest re-inserted where they add least length; :func:`solvers.operators.route_exchange`)"""
+    pass to the child, the rest re-inserted where they add least length; :func:`solvers.operators.route_exchange`);
+    "auto": "route" under the "scaled" budget from 500 targets on, else "ox" (:func:`solvers.stop.crossover_of`;
+    NSGA-II's default, where it was measured)"""
     crossover_prob: float = 0.9
     """probability that a mating applies the crossover (else the parents are copied); Deb et al.'s 0.9"""
     inversion_prob: float = 1.0
@@ -129,6 +131,10 @@ class NSGA2Config(MOEAConfig):
 
     RANGES: ClassVar[dict] = {**MOEAConfig.RANGES, "pop_size": (2, None)}
 
+    crossover: str = "auto"
+    """"auto" (the default): the route exchange under the "scaled" budget from 500 targets on, order crossover
+    below and under the "paper" budget (:func:`solvers.stop.crossover_of`; results/moea/crossover/); "ox" or
+    "route" to choose one"""
     pop_size: int = 100
     """population size (the paper's 100)"""
 
@@ -239,7 +245,11 @@ def warm_up(name: str, solver_cls, cfg) -> None:
     bar's first step (whose time estimate would read hours). The first run after an install compiles for
     about a minute (numba caches the result on disk; later runs load it in about a second); a notice says
     so when it takes longer than :data:`WARM_NOTICE_S`."""
-    quiet = dataclasses.replace(with_stop(cfg, Stop(generations=2)), progress=False, init=None)
+    auto = getattr(cfg, "crossover", None) == "auto"  # it may run either crossover: compile both
+    quiet = [
+        dataclasses.replace(with_stop(cfg, Stop(generations=2)), progress=False, init=None, **fixed)
+        for fixed in ([{"crossover": "ox"}, {"crossover": "route"}] if auto else [{}])
+    ]
 
     def work() -> None:
         start = time.perf_counter()
@@ -253,13 +263,14 @@ def warm_up(name: str, solver_cls, cfg) -> None:
         )
         notice.start()
         try:
-            solver_cls(quiet).solve(tiny_instance(), seed=0)
+            for config in quiet:
+                solver_cls(config).solve(tiny_instance(), seed=0)
         finally:
             notice.cancel()
         if time.perf_counter() - start > WARM_NOTICE_S:
             print(f"{name}: kernels ready in {time.perf_counter() - start:.0f} s", file=sys.stderr, flush=True)
 
-    prepare_once(name, work)
+    prepare_once(f"{name} ox+route" if auto else name, work)
 
 
 def run_generations(

@@ -23,6 +23,8 @@ __all__ = [
     "BUDGETS",
     "SCALED_FROM",
     "DEPTH",
+    "ROUTE_FROM",
+    "crossover_of",
     "within_limit",
     "stop_of",
     "ls_depth",
@@ -47,6 +49,10 @@ BUDGETS = ("paper", "scaled")
 SCALED_FROM = 100
 #: the field of a config that a "scaled" budget grows with n
 DEPTH = "ls_steps"
+#: the size from which a "scaled" budget's ``crossover="auto"`` is the route exchange (below: order crossover):
+#: under 10 s NSGA-II with it was ahead at N500A10 and N1000A20 on 12 instances each (paired Wilcoxon, p = 0.005),
+#: level at N20A2-N200A6 at 4,000 generations but 1.1-1.6x slower there (results/moea/crossover/)
+ROUTE_FROM = 500
 
 
 def within_limit(seconds: float, limit: float) -> bool:
@@ -128,6 +134,18 @@ def ls_depth(config, n: int) -> int:
     return math.ceil(steps * max(1.0, n / SCALED_FROM))
 
 
+def crossover_of(config, n: int | None) -> str | None:
+    """The crossover ``config`` runs on ``n`` targets: its ``crossover`` field, "auto" resolved ("route" under a
+    "scaled" budget from :data:`ROUTE_FROM` targets on, else "ox"; None where ``n`` is None and it depends on n);
+    None for a config without the field."""
+    value = getattr(config, "crossover", None)
+    if value != "auto":
+        return value
+    if getattr(config, "budget", "paper") != "scaled":
+        return "ox"
+    return None if n is None else ("route" if n >= ROUTE_FROM else "ox")
+
+
 def with_stop(config, stop: Stop):
     """``config`` with its stopping fields set from ``stop`` and a ``budget`` field set to "paper" (a scaled
     budget cannot hold a generation cap beside a time limit; the fields then mean what they say, the local
@@ -145,11 +163,15 @@ def as_paper_budget(config, n: int | None):
     """The "paper"-budget config that computes as ``config`` does on instances of ``n`` targets, or ``config``
     itself where there is none (not "scaled", or ``n`` None: sizes not all the same): a "scaled" config's
     local-search depth set to :func:`ls_depth` and, with a ``time_limit``, its generations to
-    :data:`NO_GENERATION_CAP`. The solvers run the config this gives, and the store keys a solve by it, so that
-    equal runs share their cached results."""
-    if getattr(config, "budget", "paper") != "scaled" or n is None:
-        return config
-    fields = {"budget": "paper", DEPTH: ls_depth(config, n)}
-    if config.time_limit is not None:
-        fields[type(config).GENERATIONS] = NO_GENERATION_CAP
-    return dataclasses.replace(config, **fields)
+    :data:`NO_GENERATION_CAP`; a ``crossover="auto"`` set to what :func:`crossover_of` gives (where it can). The
+    solvers run the config this gives, and the store keys a solve by it, so that equal runs share their cached
+    results."""
+    fields: dict[str, object] = {}
+    crossover = crossover_of(config, n)
+    if getattr(config, "crossover", None) == "auto" and crossover is not None:
+        fields["crossover"] = crossover
+    if getattr(config, "budget", "paper") == "scaled" and n is not None:
+        fields |= {"budget": "paper", DEPTH: ls_depth(config, n)}
+        if config.time_limit is not None:
+            fields[type(config).GENERATIONS] = NO_GENERATION_CAP
+    return dataclasses.replace(config, **fields) if fields else config

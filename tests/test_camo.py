@@ -247,10 +247,11 @@ def test_a_terminated_training_checkpoints_its_step_and_resumes(tmp_path, monkey
         return out
 
     monkeypatch.setattr(camo_train, "train_step", step_then_kill)
+    before = signal.getsignal(signal.SIGTERM)
     ckpt = train(tmp_path / "run", TRAIN, TINY, progress=False)
     assert read_checkpoint(ckpt)["progress"]["instances"] == 2 * TRAIN.batch_size
     assert "stopped by SIGTERM after step 2 of epoch 0" in capsys.readouterr().err
-    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # the handler is put back
+    assert signal.getsignal(signal.SIGTERM) is before  # the handler is put back
     monkeypatch.setattr(camo_train, "train_step", real_step)
     done = read_checkpoint(train(tmp_path / "run", TRAIN, TINY, resume=True, progress=False))
     assert done["progress"]["instances"] == TRAIN.epochs * TRAIN.instances_per_epoch

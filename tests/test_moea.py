@@ -108,7 +108,7 @@ def test_kernels_compile_before_the_progress_bar_with_a_notice(monkeypatch, caps
     solver.solve(inst, seed=0)
     assert "compiling" not in capsys.readouterr().err  # once per process
     get_solver("nsga2", n_gen=3, pop_size=10, progress=False).solve(inst, seed=0)
-    assert base._PREPARED == {"nsga2 (array)"}
+    assert base._PREPARED == {"nsga2 (array) ox+route"}  # both crossovers "auto" may run
 
 
 def test_the_replay_prefilter_keeps_the_front_of_all_solutions():
@@ -236,10 +236,12 @@ def test_a_scaled_solve_is_keyed_as_the_paper_budget_that_computes_the_same():
 
     small, big = [uniform(50, 3, seed=s) for s in (0, 1)], [uniform(1000, 20, seed=0)]
     assert shard(small) == shard(small, budget="paper")
-    assert shard(big) == shard(big, budget="paper", ls_steps=300) != shard(big, budget="paper")
+    assert shard(small) == shard(small, budget="paper", crossover="ox")  # "auto" is OX below 500 targets
+    assert shard(big) == shard(big, budget="paper", ls_steps=300, crossover="route") != shard(big, budget="paper")
     assert shard(big, time_limit=60.0) == shard(
-        big, budget="paper", ls_steps=300, n_gen=NO_GENERATION_CAP, time_limit=60.0
+        big, budget="paper", ls_steps=300, n_gen=NO_GENERATION_CAP, time_limit=60.0, crossover="route"
     )
+    assert shard(big, crossover="ox") == shard(big, budget="paper", ls_steps=300)  # a crossover chosen stays
     assert shard(small, time_limit=2.0) == shard(small, budget="paper", n_gen=NO_GENERATION_CAP, time_limit=2.0)
     mixed = small + big
     assert shard(mixed)[0] not in (shard(mixed, budget="paper")[0], shard(mixed, budget="paper", ls_steps=300)[0])
@@ -262,7 +264,10 @@ def test_a_scaled_budget_deepens_the_local_search_with_n_and_gives_a_time_limit_
     assert ls_depth(solver_config("nsga2", budget="paper"), 1000) == 30
     assert stop_of(solver_config("nsga2", time_limit=5.0)) == Stop(None, 5.0)  # the limit alone
     assert stop_of(solver_config("nsga2", n_gen=40, time_limit=5.0, budget="paper")) == Stop(40, 5.0)  # the count caps
-    assert as_paper_budget(scaled, 250) == solver_config("nsga2", n_gen=40, ls_steps=75, budget="paper")
+    assert as_paper_budget(scaled, 250) == solver_config("nsga2", n_gen=40, ls_steps=75, budget="paper", crossover="ox")
+    assert as_paper_budget(scaled, 500).crossover == "route" and as_paper_budget(scaled, 499).crossover == "ox"
+    assert as_paper_budget(solver_config("nsga2", budget="paper"), 1000).crossover == "ox"  # the paper's OX
+    assert solver_config("nsga3").crossover == solver_config("moead").crossover == "ox"  # measured for NSGA-II only
     assert as_paper_budget(scaled, None) is scaled
     assert as_paper_budget(solver_config("nsga2", budget="paper"), 900).ls_steps == 30
     with pytest.raises(ValueError, match="budget"):

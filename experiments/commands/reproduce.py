@@ -115,6 +115,7 @@ def run(args: argparse.Namespace) -> int:
             print(describe(plan, args.workers or usable_cores(), args.retime) + "\n")
         return 0
     backend = None if args.cached_only else make_backend(args.backend, args.workers, args.address)
+    previous = signal.getsignal(signal.SIGTERM)
     if backend is not None:
         print(f"backend: {backend.describe()}")
         signal.signal(signal.SIGTERM, _stop)  # a kill ends the run the same way as Ctrl-C: workers stopped
@@ -137,6 +138,8 @@ def run(args: argparse.Namespace) -> int:
     finally:
         if hasattr(backend, "close"):
             backend.close()
+        if previous is not None:  # None: a handler not set from Python, left alone
+            signal.signal(signal.SIGTERM, previous)
     return 0
 
 

@@ -180,3 +180,19 @@ def test_the_twins_sort_and_survival_equal_pymoo(seed):
     whole = {int(i) for f, end in zip(theirs, ends) if end <= 20 for i in f}
     assert whole <= set(kept[:, 0].tolist())
     assert np.array_equal(np.sort(cd), np.sort(crowding))  # the same crowding values kept (ties aside)
+
+
+def test_the_twin_runs_the_default_config_deterministically():
+    """bench_moea --twin runs the twin with NSGA-II's default config (its "auto" crossover resolved as the solver
+    resolves it): the same seed gives the same population, of distinct solutions."""
+    from experiments.scripts.nsga2_twin import nsga2_twin
+    from solvers import solver_config
+    from solvers.encoding import canonical_hashes
+
+    inst = uniform(12, 2, seed=3)
+    X, F = nsga2_twin(inst, solver_config("nsga2"), 5, seed=1)
+    X2, F2 = nsga2_twin(inst, solver_config("nsga2"), 5, seed=1)
+    assert np.array_equal(X, X2) and np.array_equal(F, F2)
+    assert len(np.unique(canonical_hashes(X, inst.n, True))) == len(X) == 100
+    with pytest.raises(ValueError, match="OX only"):
+        nsga2_twin(inst, solver_config("nsga2", crossover="route"), 1, seed=1)

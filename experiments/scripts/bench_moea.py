@@ -84,6 +84,17 @@ def timed_parts():
             setattr(owner, name, original)
 
 
+def fastest(solve, config: str, repeats: int) -> tuple[float, float]:
+    """Fastest of ``repeats`` calls of ``solve() -> front points (k, 2)`` (seconds) and the normalized HV reached."""
+    best, hv = float("inf"), 0.0
+    for _ in range(repeats):
+        start = time.perf_counter()
+        points = solve()
+        best = min(best, time.perf_counter() - start)
+        hv = normalized_hv(points, REFERENCE_POINTS[config])
+    return best, hv
+
+
 def run(method: str, config: str, inst, budget: int, engine: str | None, repeats: int) -> tuple[float, float]:
     """Fastest of ``repeats`` solves (seconds) and the normalized HV reached."""
     options = {
@@ -91,27 +102,21 @@ def run(method: str, config: str, inst, budget: int, engine: str | None, repeats
         "budget": "paper",
         **({"engine": engine} if engine else {}),
     }  # exactly budget
-    best, hv = float("inf"), 0.0
-    for _ in range(repeats):
-        start = time.perf_counter()
-        result = get_solver(method, progress=False, **options).solve(inst, seed=0)
-        best = min(best, time.perf_counter() - start)
-        hv = normalized_hv(result.points, REFERENCE_POINTS[config])
-    return best, hv
+    return fastest(lambda: get_solver(method, progress=False, **options).solve(inst, seed=0).points, config, repeats)
 
 
 def run_twin(config: str, inst, budget: int, repeats: int) -> tuple[float, float]:
-    """Fastest of ``repeats`` runs of NSGA-II's all-numba twin (seconds) and the normalized HV reached."""
+    """Fastest of ``repeats`` runs of NSGA-II's all-numba twin (seconds) and the normalized HV reached, with the
+    settings :func:`run` gives the solver (the paper budget)."""
     from experiments.scripts.nsga2_twin import nsga2_twin
 
-    cfg = solver_config("nsga2")
-    best, hv = float("inf"), 0.0
-    for _ in range(repeats):
-        start = time.perf_counter()
+    cfg = solver_config("nsga2", budget="paper")
+
+    def solve():
         _, F = nsga2_twin(inst, cfg, budget, seed=0)
-        best = min(best, time.perf_counter() - start)
-        hv = normalized_hv(F[non_dominated(F)], REFERENCE_POINTS[config])
-    return best, hv
+        return F[non_dominated(F)]
+
+    return fastest(solve, config, repeats)
 
 
 def main(argv: list[str] | None = None) -> None:

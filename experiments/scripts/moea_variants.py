@@ -23,7 +23,6 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMB
 
 import argparse
 import csv
-import io
 import time
 from pathlib import Path
 
@@ -33,11 +32,11 @@ from momtsp_env import REFERENCE_POINTS, dataset, normalized_hv
 from momtsp_env.atomic import atomic_write_text
 from solvers import get_solver
 
+from experiments.harness.report import csv_text
 from experiments.harness.stats import mark_all, paired_test
 from experiments.options import method_overrides
 from experiments.provenance import cpu_model
 
-FIELDS = ("set", "instance", "config", "hv", "seconds", "cpu")
 DEFAULT_SETS = ("N20A2", "N50A3", "N100A4", "N100A6", "N150A4", "N200A4", "N200A6")
 
 
@@ -58,11 +57,8 @@ def read_runs(path: Path) -> list[dict]:
 
 
 def write_runs(path: Path, rows: list[dict]) -> None:
-    buffer = io.StringIO()
-    writer = csv.DictWriter(buffer, fieldnames=FIELDS)
-    writer.writeheader()
-    writer.writerows(rows)
-    atomic_write_text(path, buffer.getvalue())
+    """``rows`` as ``path``'s csv, atomically."""
+    atomic_write_text(path, csv_text(rows))
 
 
 def report(rows: list[dict], method: str, base: str, variant: str, described: str) -> str:

@@ -18,8 +18,9 @@ import numpy as np
 
 from solvers.array_moea import crowding_by_front
 from solvers.encoding import canonical_hashes, population_objectives
-from solvers.local_search import local_search_population
+from solvers.local_search import SCALARIZATIONS, fresh_origin, local_search_population, neighbor_lists
 from solvers.operators import inversion, order_crossover
+from solvers.stop import as_paper_budget
 
 __all__ = ["nsga2_twin"]
 
@@ -201,28 +202,28 @@ def _run(dist, nbr, n, a, pop_size, n_gen, cx_prob, inv_prob, ls_prob, ls_steps,
 
 def nsga2_twin(instance, config, n_gen: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
     """Run the twin on a fresh plan of ``instance`` with the operators' settings of ``config`` (a
-    :class:`solvers.moea.NSGA2Config`: ``pop_size``, ``crossover_prob``, ``inversion_prob``, ``ls_prob``,
-    ``ls_steps``, ``ls_neighbors``, ``ls_scalarization``; OX only) for ``n_gen`` generations; returns the final
-    population's encodings ``(pop_size, n+A-1)`` and objectives ``(pop_size, 2)``."""
-    from solvers.local_search import SCALARIZATIONS, fresh_origin, neighbor_lists
-
-    if config.crossover != "ox":
-        raise ValueError(f"the twin has OX only, got crossover={config.crossover!r}")
+    :class:`solvers.moea.NSGA2Config`, as the solver runs it on this size: :func:`solvers.stop.as_paper_budget`;
+    ``pop_size``, ``crossover_prob``, ``inversion_prob``, ``ls_prob``, ``ls_steps``, ``ls_neighbors``,
+    ``ls_scalarization``; OX only) for ``n_gen`` generations; returns the final population's encodings
+    ``(pop_size, n+A-1)`` and objectives ``(pop_size, 2)``."""
+    cfg = as_paper_budget(config, instance.n)
+    if cfg.crossover != "ox":
+        raise ValueError(f"the twin has OX only, got crossover={cfg.crossover!r} on {instance.n} targets")
     dist = np.ascontiguousarray(instance.dist, dtype=np.float64)
     n, a = instance.n, instance.n_agents
-    nbr = np.ascontiguousarray(neighbor_lists(dist, config.ls_neighbors), dtype=np.int64)
+    nbr = np.ascontiguousarray(neighbor_lists(dist, cfg.ls_neighbors), dtype=np.int64)
     return _run(
         dist,
         nbr,
         n,
         a,
-        config.pop_size,
+        cfg.pop_size,
         n_gen,
-        config.crossover_prob,
-        config.inversion_prob,
-        config.ls_prob,
-        config.ls_steps,
-        SCALARIZATIONS[config.ls_scalarization],
+        cfg.crossover_prob,
+        cfg.inversion_prob,
+        cfg.ls_prob,
+        cfg.ls_steps,
+        SCALARIZATIONS[cfg.ls_scalarization],
         seed,
         fresh_origin(a),
     )

@@ -38,6 +38,7 @@ from .encoding import decode_into, encode_into
 __all__ = [
     "improve",
     "search_rows",
+    "kernel_array",
     "WEIGHTED_SUM",
     "TCHEBYCHEFF",
     "SCALARIZATIONS",
@@ -621,22 +622,22 @@ def search_rows(
     read-only ``W`` say, would compile a second numba signature, about 40 s); ``W: (m, 2)`` or ``(2,)``
     (broadcast); ``origin``: ``(starts, offsets, base)``."""
     return local_search_population(
-        _kernel_array(X, np.int64),
-        _kernel_array(dist, np.float64),
-        _kernel_array(nbr, np.int64),
+        kernel_array(X, np.int64),
+        kernel_array(dist, np.float64),
+        kernel_array(nbr, np.int64),
         int(n),
         int(n_agents),
         np.array(np.broadcast_to(W, (len(X), 2)), dtype=np.float64),  # a writable copy
-        _kernel_array(ideal, np.float64),
-        _kernel_array(scale, np.float64),
+        kernel_array(ideal, np.float64),
+        kernel_array(scale, np.float64),
         int(kind),
         int(max_steps),
-        _kernel_array(seeds, np.int64),
-        *(_kernel_array(a, a.dtype) for a in origin),
+        kernel_array(seeds, np.int64),
+        *(kernel_array(a, a.dtype) for a in origin),
     )
 
 
-def _kernel_array(a, dtype) -> np.ndarray:
+def kernel_array(a, dtype) -> np.ndarray:
     """``a`` as the kernel takes it: C-contiguous ``dtype``, writable (a read-only array, a torch tensor's
     buffer say, is another numba type: copied)."""
     out = np.ascontiguousarray(a, dtype=dtype)

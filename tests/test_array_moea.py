@@ -184,8 +184,11 @@ def test_the_twins_sort_and_survival_equal_pymoo(seed):
 
 def test_the_twin_runs_the_default_config_deterministically():
     """bench_moea --twin runs the twin with NSGA-II's default config (its "auto" crossover resolved as the solver
-    resolves it): the same seed gives the same population, of distinct solutions."""
-    from experiments.scripts.nsga2_twin import nsga2_twin
+    resolves it): the same seed gives the same population, of distinct solutions, and its loop takes writable arrays
+    only (the instance's read-only distances had compiled a second signature of the local search in a cold cache)."""
+    from numba.core import types
+
+    from experiments.scripts.nsga2_twin import _run, nsga2_twin
     from solvers import solver_config
     from solvers.encoding import canonical_hashes
 
@@ -194,5 +197,9 @@ def test_the_twin_runs_the_default_config_deterministically():
     X2, F2 = nsga2_twin(inst, solver_config("nsga2"), 5, seed=1)
     assert np.array_equal(X, X2) and np.array_equal(F, F2)
     assert len(np.unique(canonical_hashes(X, inst.n, True))) == len(X) == 100
+    assert not inst.dist.flags.writeable
+    # a read-only argument of the twin's loop (with a cold cache) compiles the local search a second time inside it
+    arrays = [t for sig in _run.signatures for t in sig if isinstance(t, types.Array)]
+    assert arrays and all(t.mutable for t in arrays), _run.signatures
     with pytest.raises(ValueError, match="OX only"):
         nsga2_twin(inst, solver_config("nsga2", crossover="route"), 1, seed=1)

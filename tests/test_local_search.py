@@ -216,7 +216,7 @@ def test_every_caller_reaches_the_kernel_with_one_signature():
     frozen = inst.dist.copy()
     frozen.flags.writeable = False  # as self-improvement's labels hand it over: read-only
     improve(X, frozen, np.array([[0.5, 0.5]]), seeds=np.array([0]))
-    assert len(local_search_population.signatures) == 1, local_search_population.signatures
+    assert len(local_search_population.signatures) == 1, "\n".join(str(s) for s in local_search_population.signatures)
 
 
 def test_a_neighbour_table_made_once_gives_the_same_search_and_a_wrong_one_is_refused():

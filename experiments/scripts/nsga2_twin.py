@@ -18,7 +18,7 @@ import numpy as np
 
 from solvers.array_moea import crowding_by_front
 from solvers.encoding import canonical_hashes, population_objectives
-from solvers.local_search import SCALARIZATIONS, fresh_origin, local_search_population, neighbor_lists
+from solvers.local_search import SCALARIZATIONS, fresh_origin, kernel_array, local_search_population, neighbor_lists
 from solvers.operators import inversion, order_crossover
 from solvers.stop import as_paper_budget
 
@@ -209,9 +209,9 @@ def nsga2_twin(instance, config, n_gen: int, seed: int) -> tuple[np.ndarray, np.
     cfg = as_paper_budget(config, instance.n)
     if cfg.crossover != "ox":
         raise ValueError(f"the twin has OX only, got crossover={cfg.crossover!r} on {instance.n} targets")
-    dist = np.ascontiguousarray(instance.dist, dtype=np.float64)
+    dist = kernel_array(instance.dist, np.float64)  # writable: a read-only one compiles a second kernel signature
     n, a = instance.n, instance.n_agents
-    nbr = np.ascontiguousarray(neighbor_lists(dist, cfg.ls_neighbors), dtype=np.int64)
+    nbr = kernel_array(neighbor_lists(dist, cfg.ls_neighbors), np.int64)
     return _run(
         dist,
         nbr,

@@ -219,6 +219,28 @@ def test_the_report_tables_each_curve_at_the_milestones(tmp_path):
     assert "| CAMO | 1 | 10,048 | 5.00 % | 7.50 % |" in md
     assert (tmp_path / "calibration.png").stat().st_size > 10_000
     assert (tmp_path / "calibration.csv").read_text().count("\n") == 5
+    assert "ablations" not in md and not (tmp_path / "calibration-ablations.png").exists()
+
+
+def test_an_ablation_gets_its_own_table_and_plot_beside_the_loop_it_changes(tmp_path):
+    from experiments.scripts.calibrate_rl4co import write_rows
+    from experiments.scripts.calibration_report import ABLATED, ABLATION, write_report
+
+    folder = tmp_path / "calibration"
+    for name, label, gap in (("base", ABLATED, 2.0), ("abl", f"{ABLATION} lr 3e-4", 1.5), ("peer", "RL4CO POMO", 1.0)):
+        rows = [{"label": label, "seed": 0, "epoch": 1, "instances": 10048, "cpu_s": 200.0, "gap_pct": gap + 1}]
+        if label != "RL4CO POMO":
+            rows[0]["rotated_gap_pct"] = gap
+        write_rows(folder / f"{name}.csv", rows)
+    md = write_report(folder).read_text()
+    main, ablations = md.split("### Item 2's ablations")
+    assert f"| {ABLATION} lr 3e-4 |" not in main and f"| {ABLATED} | 0 | every node the depot | 2.00 % (200 s)" in main
+    assert f"| {ABLATION} lr 3e-4 | 0 | every node the depot | 1.50 % (200 s)" in ablations
+    assert (
+        f"| {ABLATED} | 0 | every node the depot | 2.00 % (200 s)" in ablations
+        and "RL4CO" not in ablations.split("##")[0]
+    )
+    assert (tmp_path / "calibration-ablations.png").stat().st_size > 10_000
 
 
 def test_the_rl4co_driver_writes_each_epoch_as_it_comes_and_says_how_to_resume(tmp_path, monkeypatch):

@@ -14,6 +14,12 @@ from momtsp_env.atomic import atomic_write
 
 from .calibrate_rl4co import DECODINGS, DECODINGS_CSV, FIELDS, OUT, TASKS, read_rows
 
+#: a curve whose label starts so is an ablation of item 2: it goes in its own plot, beside the curves of
+#: :data:`ABLATED` and the peer's, drawn under POMO's protocol only
+ABLATION = "ablation:"
+#: the loop the ablations change one thing of
+ABLATED = "CAMO fixed loop, free starts from the depot (--first sample)"
+
 #: the budgets the table reports (training instances, rounded: 10 k = 10,048 = one epoch)
 MILESTONES = {1: "10 k", 3: "30 k", 10: "100 k", 20: "200 k", 30: "300 k"}
 
@@ -86,7 +92,12 @@ def decodings_table(rows: list[dict], task: str = "tsp") -> str:
     return "\n".join(lines)
 
 
-def plot(found: dict[tuple[str, int], list[dict]], path: Path, title: str) -> None:
+def plot(
+    found: dict[tuple[str, int], list[dict]],
+    path: Path,
+    title: str,
+    columns: tuple[str, ...] = ("gap_pct", "rotated_gap_pct"),
+) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -102,7 +113,8 @@ def plot(found: dict[tuple[str, int], list[dict]], path: Path, title: str) -> No
             ("gap_pct", "-", "own protocol"),
             ("rotated_gap_pct", "--", "every node the depot"),
         ):
-            kept = [r for r in rows if r.get(column)]
+            own_only = column == "gap_pct" and not any(r.get("rotated_gap_pct") for r in rows)  # the peer's
+            kept = [r for r in rows if r.get(column) and (column in columns or own_only)]
             if not kept:
                 continue
             for ax, x in zip(axes, ("instances", "cpu_s")):
@@ -152,8 +164,19 @@ def write_report(folder: Path = OUT) -> Path:
     sections = []
     for task, by_key in found.items():
         png, title = TITLES[task]
-        plot(by_key, folder.parent / png, title)
-        sections.append(f"## {title}\n\n{table(by_key)}\n\n![curves]({png})\n")
+        main = {key: rows for key, rows in by_key.items() if not key[0].startswith(ABLATION)}
+        plot(main, folder.parent / png, title)
+        sections.append(f"## {title}\n\n{table(main)}\n\n![curves]({png})\n")
+        ablations = {key: rows for key, rows in by_key.items() if key[0].startswith(ABLATION)}
+        if ablations:
+            png = png.replace(".png", "-ablations.png")
+            beside = {key: rows for key, rows in main.items() if key[0] == ABLATED or key[0].startswith("RL4CO")}
+            plot({**beside, **ablations}, folder.parent / png, f"{title}: one change at a time", ("rotated_gap_pct",))
+            sections.append(
+                f"### Item 2's ablations: one change at a time to `{ABLATED}`\n\n"
+                f"{table({**{k: v for k, v in beside.items() if k[0] == ABLATED}, **ablations})}\n\n"
+                f"![ablations]({png}) (dashed: every node the depot; solid: the peer's own protocol)\n"
+            )
         decoded = decodings_table(read_rows(folder.parent / DECODINGS_CSV.name), task)
         if decoded:
             sections.append(

@@ -202,9 +202,9 @@ def test_the_report_tables_each_curve_at_the_milestones(tmp_path):
         ],
     )
     md = write_report(folder).read_text()
-    assert "| POMO | 0 | own | 2.00 % (80 s) | 0.67 % (240 s) | 0.20 % (800 s) | - | - |" in md
-    assert "| CAMO | 1 | own | 5.00 % (200 s) | - | - | - | - |" in md
-    assert "| CAMO | 1 | every node the depot | 4.00 % (200 s) | - | - | - | - |" in md
+    assert "| POMO | 0 | own | 2.00 % (80 s) | 0.67 % (240 s) | - | 0.20 % (800 s) | - | - |" in md
+    assert "| CAMO | 1 | own | 5.00 % (200 s) | - | - | - | - | - |" in md
+    assert "| CAMO | 1 | every node the depot | 4.00 % (200 s) | - | - | - | - | - |" in md
     assert "decoded every way" not in md
     write_rows(
         tmp_path / "calibration_decodings.csv",

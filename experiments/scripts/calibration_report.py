@@ -21,7 +21,7 @@ ABLATION = "ablation:"
 ABLATED = "CAMO fixed loop, free starts from the depot (--first sample)"
 
 #: the budgets the table reports (training instances, rounded: 10 k = 10,048 = one epoch)
-MILESTONES = {1: "10 k", 3: "30 k", 10: "100 k", 20: "200 k", 30: "300 k"}
+MILESTONES = {1: "10 k", 3: "30 k", 5: "50 k", 10: "100 k", 20: "200 k", 30: "300 k"}
 
 
 #: the commands behind the curves (the CAMO runs' folders are scratch, not kept: their logs' rows are in the csv)
@@ -136,9 +136,12 @@ def plot(
         ax.set_xlabel(xlabel)
         ax.grid(True, which="both", alpha=0.3)
     axes[0].set_ylabel("greedy gap to the optimum (%), 100 test instances")
-    axes[0].legend(fontsize=7)
+    handles, names = axes[0].get_legend_handles_labels()
+    rows = (len(names) + 1) // 2
+    fig.set_figheight(4.6 + 0.2 * rows)
+    fig.legend(handles, names, loc="lower center", ncol=2, fontsize=7, frameon=False)  # below the axes, not over them
     fig.suptitle(title)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.2 * rows / (4.6 + 0.2 * rows) + 0.02, 1, 1))
     atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=120))
     plt.close(fig)
 

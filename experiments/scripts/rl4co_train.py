@@ -128,6 +128,9 @@ def main(argv: list[str] | None = None) -> int:
         precision="32-true",
     )
     last = os.path.join(args.dir, "last.ckpt")
+    # the checkpoint is this script's own; it pickles RL4CO's env in the hyperparameters, which torch's weights-only
+    # default refuses (a resume failed so before this), and RL4COTrainer.fit does not pass Lightning's weights_only
+    os.environ["TORCH_FORCE_NO_WEIGHTS_ONLY_LOAD"] = "1"
     trainer.fit(model, ckpt_path=last if os.path.isfile(last) else None)
     return 0
 

@@ -219,7 +219,7 @@ def test_the_report_tables_each_curve_at_the_milestones(tmp_path):
     assert "| CAMO | 1 | 10,048 | 5.00 % | 7.50 % |" in md
     assert (tmp_path / "calibration.png").stat().st_size > 10_000
     assert (tmp_path / "calibration.csv").read_text().count("\n") == 5
-    assert "ablations" not in md and not (tmp_path / "calibration-ablations.png").exists()
+    assert "### Item 2's ablations" not in md and not (tmp_path / "calibration-ablations.png").exists()
 
 
 def test_an_ablation_gets_its_own_table_and_plot_beside_the_loop_it_changes(tmp_path):

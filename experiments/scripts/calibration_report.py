@@ -35,6 +35,8 @@ HOW = """- RL4CO POMO, seed S (RL4CO 0.7.0 in `.venv-rl4co`: `python3 -m venv .v
   before #39), plus `--final-norm --grad-clip 1.0` (the fixed loop), plus `--first rotate` (the control, trained
   POMO's way: 21 encodings per instance) or `--first sample` (K = 20 free rollouts from the depot of one encoding,
   their mean the baseline: POMO's shared baseline without forced starts, at the depot loop's cost); then `python -m experiments.scripts.calibrate_rl4co camo --run DIR --label LABEL --name NAME --seed S`.
+- Item 2's ablations (seed 0, 10 epochs): the `--first sample` command with one change, `--preference 0.5,0.5`,
+  `--no-conditional-attention` or `--no-gated-aggregation`, labelled `ablation: ...`.
 - mtsp2 (two agents, the makespan alone): RL4CO's `AttentionModel(MTSPEnv(num_loc=21, 2 agents, cost_type="minmax"),
   batch_size=64)` with its defaults (`... rl4co --task mtsp2 --seed S --epochs E`; RL4CO 0.7.0's POMO fails on
   this env: its multi-start indexes past the 20 targets); CAMO with `--agents-min 2 --agents-max 2 --preference 0,1`

@@ -3,14 +3,15 @@
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 
-from momtsp_env import REFERENCE_POINTS, generate_dataset, mean_normalized_hv, replay_many, uniform_preferences
+from momtsp_env import REFERENCE_POINTS, generate_dataset, normalized_hv, replay_many, uniform_preferences
 
 from .config import VALIDATION, TrainConfig
 from .inference import decode_instances
 
-__all__ = ["validation_sets", "validate", "score"]
+__all__ = ["validation_sets", "validate", "validate_instances", "score"]
 
 
 def score(row: dict) -> float:
@@ -28,13 +29,21 @@ def validation_sets(count: int, names: tuple[str, ...] = tuple(name for name, *_
     }
 
 
-def validate(model: torch.nn.Module, sets: dict, cfg: TrainConfig, device: torch.device) -> dict[str, float]:
-    """Mean normalized HV of greedy CAMO (``val_starts`` starts) on each validation set."""
+def validate_instances(
+    model: torch.nn.Module, sets: dict, cfg: TrainConfig, device: torch.device
+) -> dict[str, np.ndarray]:
+    """Normalized HV of greedy CAMO (``val_starts`` starts, ``val_preferences`` preferences) on each
+    validation instance: ``{set name: (instances,)}``, in the order of ``sets[name]``."""
     prefs = uniform_preferences(cfg.val_preferences)
     result = {}
     for name, instances in sets.items():
         k = min(cfg.val_starts, instances[0].n)
         routes = decode_instances(model, instances, prefs, starts=k, device=device)
-        fronts = [replay_many(inst, r) for inst, r in zip(instances, routes)]
-        result[name] = float(mean_normalized_hv(fronts, REFERENCE_POINTS[name]))
+        ref = REFERENCE_POINTS[name]
+        result[name] = np.array([normalized_hv(replay_many(inst, r), ref) for inst, r in zip(instances, routes)])
     return result
+
+
+def validate(model: torch.nn.Module, sets: dict, cfg: TrainConfig, device: torch.device) -> dict[str, float]:
+    """Mean normalized HV of greedy CAMO (``val_starts`` starts) on each validation set."""
+    return {name: float(hv.mean()) for name, hv in validate_instances(model, sets, cfg, device).items()}

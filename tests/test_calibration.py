@@ -205,6 +205,9 @@ def test_the_report_tables_each_curve_at_the_milestones(tmp_path):
     assert "| POMO | 0 | own | 2.00 % (80 s) | 0.67 % (240 s) | - | 0.20 % (800 s) | - | - |" in md
     assert "| CAMO | 1 | own | 5.00 % (200 s) | - | - | - | - | - |" in md
     assert "| CAMO | 1 | every node the depot | 4.00 % (200 s) | - | - | - | - | - |" in md
+    # gap = 2 / epoch: a power law of exponent 1 in the instances, halved by twice the instances; one point: no fit
+    assert "| POMO | 0 | own | 3 points, 10,048-100,480 | 1.000 | 1.00 | x2.0 |" in md
+    assert md.count("| CAMO | 1 |") == 2
     assert "decoded every way" not in md
     write_rows(
         tmp_path / "calibration_decodings.csv",
@@ -220,6 +223,19 @@ def test_the_report_tables_each_curve_at_the_milestones(tmp_path):
     assert (tmp_path / "calibration.png").stat().st_size > 10_000
     assert (tmp_path / "calibration.csv").read_text().count("\n") == 5
     assert "### Item 2's ablations" not in md and not (tmp_path / "calibration-ablations.png").exists()
+
+
+def test_a_rate_is_the_least_squares_power_law_from_10k_on():
+    from experiments.scripts.calibration_report import rate
+
+    rows = [{"epoch": e, "instances": e * 10048, "gap_pct": 9.0 * (e * 10048) ** -0.3} for e in (1, 2, 5, 10)]
+    fit = rate([{"epoch": 0, "instances": 100, "gap_pct": 80.0}, *rows], "gap_pct")  # epoch 0 left out
+    assert fit.b == pytest.approx(0.3) and fit.r2 == pytest.approx(1.0)
+    assert (fit.points, fit.first, fit.last) == (4, 10048, 100480)
+    noisy = [{**r, "gap_pct": r["gap_pct"] * f} for r, f in zip(rows, (1.0, 1.2, 0.9, 1.1))]
+    fit = rate(noisy, "gap_pct")
+    assert 0 < fit.r2 < 1 and fit.b != pytest.approx(0.3, abs=1e-3)
+    assert rate(rows[:2], "gap_pct") is None and rate(rows, "rotated_gap_pct") is None
 
 
 def test_an_ablation_gets_its_own_table_and_plot_beside_the_loop_it_changes(tmp_path):
@@ -310,3 +326,19 @@ def test_the_makespan_task_costs_are_never_below_the_exact_makespan():
         assert exact_front(Instance(c, 2))[0][:, 1].min() - 1e-5 <= cost < np.inf
     with pytest.raises(ValueError, match="one agent only"):
         camo_costs(model, coords, "every node the depot K=21", "mtsp2")
+
+
+def test_the_step_profile_names_the_cpu_and_its_bfloat16_instructions(monkeypatch, tmp_path):
+    import experiments.scripts.profile_camo_step as profile
+
+    text = profile.cpu_description()
+    assert f"torch {torch.backends.cpu.get_cpu_capability()}" in text
+    assert text.endswith("bfloat16 instructions: yes") or text.endswith("bfloat16 instructions: no")
+    info = tmp_path / "cpuinfo"
+    info.write_text("model name\t: Some CPU\nflags\t\t: fpu avx2 avx512f avx512_bf16\n")
+    real = profile.Path
+
+    monkeypatch.setattr(profile, "Path", lambda p: info if p == "/proc/cpuinfo" else real(p))
+    assert profile.cpu_description().startswith("Some CPU,") and profile.cpu_description().endswith(": yes")
+    info.write_text("model name\t: Other CPU\nflags\t\t: fpu avx2 avx512f\n")
+    assert profile.cpu_description().endswith(": no")

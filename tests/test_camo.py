@@ -483,6 +483,33 @@ def test_validate_camo_scores_checkpoints_on_three_validation_sets(capsys):
     assert float(line[4]) == pytest.approx(np.mean(hv), abs=1e-4)
 
 
+def test_validate_camo_holds_checkpoints_against_one_on_the_same_instances(tmp_path, capsys):
+    from experiments.scripts.validate_camo import ALL, comparisons, main as validate_main
+
+    from camo.solver import DEFAULT_CHECKPOINT
+
+    rng = np.random.default_rng(0)
+    base = {"A": rng.uniform(0.2, 0.3, 30), "B": rng.uniform(0.4, 0.5, 30)}
+    better = {name: hv + 0.01 for name, hv in base.items()}
+    mixed = {"A": base["A"] + 0.01, "B": base["B"] - 0.01}
+    tests = {(t.method, t.set_name): t for t in comparisons({"base": base, "better": better, "mixed": mixed}, "base")}
+    assert {k for k in tests} == {(m, s) for m in ("better", "mixed") for s in ("A", "B", ALL)}
+    assert all(tests["better", s].marker == "+" and tests["better", s].n == n for s, n in (("A", 30), (ALL, 60)))
+    assert tests["mixed", "A"].marker == "+" and tests["mixed", "B"].marker == "-"
+    assert tests["mixed", ALL].median_diff == pytest.approx(0.0, abs=0.01) and tests["mixed", ALL].n == 60
+
+    variant = DEFAULT_CHECKPOINT.parent / "variants" / "camo-wo-ga.pt"
+    out = tmp_path / "hv.csv"
+    validate_main(
+        [str(variant), "--against", str(DEFAULT_CHECKPOINT), "--instances", "2", "--starts", "1", "--csv", str(out)]
+    )
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[1].startswith(str(DEFAULT_CHECKPOINT)) and lines[2].startswith(str(variant))
+    assert lines[-1].startswith(str(variant)) and lines[-1].count("n=2") == 3 and "n=6" in lines[-1]
+    rows = out.read_text().splitlines()
+    assert rows[0] == "checkpoint,set,instance,hv" and len(rows) == 1 + 2 * 3 * 2
+
+
 def test_camo_ls_improves_on_camo_and_replays():
     from momtsp_env import replay
 

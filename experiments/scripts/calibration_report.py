@@ -6,9 +6,13 @@ from __future__ import annotations
 
 import csv
 import io
+import math
 import sys
 from collections import defaultdict
 from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
 
 from momtsp_env.atomic import atomic_write
 
@@ -35,7 +39,11 @@ HOW = """- RL4CO POMO, seed S (RL4CO 0.7.0 in `.venv-rl4co`: `python3 -m venv .v
   before #39), plus `--final-norm --grad-clip 1.0` (the fixed loop), plus `--first rotate` (the control, trained
   POMO's way: 21 encodings per instance) or `--first sample` (K = 20 free rollouts from the depot of one encoding,
   their mean the baseline: POMO's shared baseline without forced starts, at the depot loop's cost); then `python -m experiments.scripts.calibrate_rl4co camo --run DIR --label LABEL --name NAME --seed S`.
-- Item 2's ablations (seed 0, 10 epochs): the `--first sample` command with one change, `--preference 0.5,0.5`,
+- `... (--first sample), rerun on session 28's CPU`: the `--first sample` command, seed 0, again (20 epochs), on a
+  CPU with bfloat16 instructions (AVX512-BF16; float32 throughout). Its vector kernels round differently from the
+  first run's CPU, so the same seed gave another run (epoch 1: 5.69 % against 5.75 % under CAMO's protocol): it
+  counts as a third run of the loop, not as the first one continued.
+- Item 2's ablations (seeds 0 and 1, 10 epochs): the `--first sample` command with one change, `--preference 0.5,0.5`,
   `--no-conditional-attention` or `--no-gated-aggregation`, labelled `ablation: ...`.
 - mtsp2 (two agents, the makespan alone): RL4CO's `AttentionModel(MTSPEnv(num_loc=21, 2 agents, cost_type="minmax"),
   batch_size=64)` with its defaults (`... rl4co --task mtsp2 --seed S --epochs E`; RL4CO 0.7.0's POMO fails on
@@ -75,6 +83,61 @@ def table(found: dict[tuple[str, int], list[dict]]) -> str:
                 continue
             cells = [_cell(by_epoch.get(e), column) for e in MILESTONES]
             lines.append(f"| {label} | {seed} | {protocol} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+#: the first epoch a rate is fitted from (10 k instances: earlier points are the loops' first steep fall)
+FIT_FROM = 1
+#: the fewest points a rate is fitted to
+FIT_POINTS = 3
+#: a halving factor past this is printed as "over": the fit is flat
+HALVE_MAX = 1000
+
+
+class Rate(NamedTuple):
+    """A fitted power law ``gap = a * instances ** -b`` of one curve: ``b``, its R² in log-log, the number of
+    points and the first and last training instances they span."""
+
+    b: float
+    r2: float
+    points: int
+    first: int
+    last: int
+
+
+def rate(rows: list[dict], column: str) -> Rate | None:
+    """The power law fitted by least squares in log-log to the rows of epoch :data:`FIT_FROM` on; None below
+    :data:`FIT_POINTS` points."""
+    kept = [r for r in rows if int(r["epoch"]) >= FIT_FROM and r.get(column) and float(r[column]) > 0]
+    if len(kept) < FIT_POINTS:
+        return None
+    x = np.log([float(r["instances"]) for r in kept])
+    y = np.log([float(r[column]) for r in kept])
+    slope, intercept = np.polyfit(x, y, 1)
+    residual = float(np.sum((y - (slope * x + intercept)) ** 2))
+    total = float(np.sum((y - y.mean()) ** 2))
+    r2 = (1.0 - residual / total) if total > 0 else math.nan
+    return Rate(-float(slope), r2, len(kept), int(kept[0]["instances"]), int(kept[-1]["instances"]))
+
+
+def rates_table(found: dict[tuple[str, int], list[dict]]) -> str:
+    """Markdown: per (loop, seed, protocol) the fitted exponent b of :func:`rate`, its R², the range it was
+    fitted on, and the factor of instances that halves the gap at that rate (``2 ** (1 / b)``)."""
+    lines = [
+        "| loop | seed | protocol | fitted on | b | R² | instances to halve the gap |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for (label, seed), rows in found.items():
+        for column, protocol in (("gap_pct", "own"), ("rotated_gap_pct", "every node the depot")):
+            fit = rate(rows, column)
+            if fit is None:
+                continue
+            factor = 2 ** (1 / fit.b) if fit.b > 0 else math.inf
+            halve = f"x{factor:,.1f}" if factor < HALVE_MAX else f"over x{HALVE_MAX:,} (the fit barely falls)"
+            lines.append(
+                f"| {label} | {seed} | {protocol} | {fit.points} points, {fit.first:,}-{fit.last:,} | {fit.b:.3f} | "
+                f"{fit.r2:.2f} | {halve} |"
+            )
     return "\n".join(lines)
 
 
@@ -172,6 +235,12 @@ def write_report(folder: Path = OUT) -> Path:
         main = {key: rows for key, rows in by_key.items() if not key[0].startswith(ABLATION)}
         plot(main, folder.parent / png, title)
         sections.append(f"## {title}\n\n{table(main)}\n\n![curves]({png})\n")
+        sections.append(
+            "### The rate of each curve: gap = a · instances^-b, fitted in log-log from 10 k on\n\n"
+            f"{rates_table(by_key)}\n\n"
+            "A straight line in the plots' log-log axes; b is what the curve has shown so far, not a promise "
+            "beyond its last point (a curve that flattens gives a smaller b on more points).\n"
+        )
         ablations = {key: rows for key, rows in by_key.items() if key[0].startswith(ABLATION)}
         if ablations:
             png = png.replace(".png", "-ablations.png")
@@ -202,7 +271,8 @@ def write_report(folder: Path = OUT) -> Path:
         "process's CPU seconds (one thread) at that budget. `own` protocol: RL4CO's POMO K = 21 starts (every node\n"
         "first), its AM one greedy rollout; CAMO K = 20 (depot first, the first target forced to each target).\n"
         "`every node the depot` (one agent): CAMO decoded POMO's way (each node made the depot once, one free greedy\n"
-        "rollout each, best of 21).\n\n"
+        "rollout each, best of 21). CPU seconds compare only between curves run side by side in one session: the\n"
+        "curves come from several sessions, and machines of this project differ up to 3.6x for the same CPU name.\n\n"
         + "\n".join(sections)
         + f"\n## How each curve was made (one thread each)\n\n{HOW}"
     )

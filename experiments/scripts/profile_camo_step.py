@@ -117,6 +117,7 @@ def profile(n: int, agents: int, instances: int, repeats: int) -> str:
         f"--repeats {repeats}`: n = {n}, A = {agents}, {instances} instances x K = {n} rollouts, forward and backward, "
         "paper architecture, one thread.",
         "",
+        f"- the CPU: {cpu_description()}",
         f"- FLOPs of the step (torch.utils.flop_counter, forward + backward): **{flops / 1e9:.1f} GFLOP**",
         f"- matrix-product throughput of this thread on the feed-forward's shape ({instances * n} x 128 @ 128 x 512): "
         f"**{gflops:.1f} GFLOP/s**",
@@ -173,6 +174,20 @@ def profile_inference(config: str, count: int, preferences: int, repeats: int) -
     for label, per, warm, same in rows:
         lines.append(f"| {label} | {per:.2f} | {warm:.1f} | {rows[0][1] / per:.2f}x | {same} |")
     return "\n".join(lines) + "\n"
+
+
+def cpu_description() -> str:
+    """The CPU's model name, torch's vector capability, and whether it has bfloat16 instructions (the
+    bfloat16 lever's speed turns on them): e.g. ``AMD EPYC, torch AVX512, bfloat16 instructions: yes``."""
+    import platform
+
+    name, flags = platform.processor() or "unknown CPU", ""
+    with contextlib.suppress(OSError):
+        info = Path("/proc/cpuinfo").read_text()
+        name = next((ln.split(":", 1)[1].strip() for ln in info.splitlines() if ln.startswith("model name")), name)
+        flags = next((ln for ln in info.splitlines() if ln.startswith("flags")), "")
+    bf16 = "yes" if {"avx512_bf16", "amx_bf16"} & set(flags.split()) else "no"
+    return f"{name}, torch {torch.backends.cpu.get_cpu_capability()}, bfloat16 instructions: {bf16}"
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -339,6 +339,7 @@ def test_the_step_profile_names_the_cpu_and_its_bfloat16_instructions(monkeypatc
     real = profile.Path
 
     monkeypatch.setattr(profile, "Path", lambda p: info if p == "/proc/cpuinfo" else real(p))
+    monkeypatch.setattr("experiments.provenance.cpu_model", lambda: "Some CPU")
     assert profile.cpu_description().startswith("Some CPU,") and profile.cpu_description().endswith(": yes")
     info.write_text("model name\t: Other CPU\nflags\t\t: fpu avx2 avx512f\n")
     assert profile.cpu_description().endswith(": no")

@@ -177,17 +177,16 @@ def profile_inference(config: str, count: int, preferences: int, repeats: int) -
 
 
 def cpu_description() -> str:
-    """The CPU's model name, torch's vector capability, and whether it has bfloat16 instructions (the
-    bfloat16 lever's speed turns on them): e.g. ``AMD EPYC, torch AVX512, bfloat16 instructions: yes``."""
-    import platform
+    """The CPU's model name (:func:`experiments.provenance.cpu_model`), torch's vector capability, and whether
+    it has bfloat16 instructions (the bfloat16 lever's speed turns on them): e.g. ``AMD EPYC, torch AVX512,
+    bfloat16 instructions: yes``."""
+    from experiments.provenance import cpu_model
 
-    name, flags = platform.processor() or "unknown CPU", ""
+    flags = ""
     with contextlib.suppress(OSError):
-        info = Path("/proc/cpuinfo").read_text()
-        name = next((ln.split(":", 1)[1].strip() for ln in info.splitlines() if ln.startswith("model name")), name)
-        flags = next((ln for ln in info.splitlines() if ln.startswith("flags")), "")
+        flags = next((ln for ln in Path("/proc/cpuinfo").read_text().splitlines() if ln.startswith("flags")), "")
     bf16 = "yes" if {"avx512_bf16", "amx_bf16"} & set(flags.split()) else "no"
-    return f"{name}, torch {torch.backends.cpu.get_cpu_capability()}, bfloat16 instructions: {bf16}"
+    return f"{cpu_model()}, torch {torch.backends.cpu.get_cpu_capability()}, bfloat16 instructions: {bf16}"
 
 
 def main(argv: list[str] | None = None) -> int:

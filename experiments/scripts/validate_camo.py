@@ -31,23 +31,19 @@ def comparisons(per_instance: dict[str, dict[str, np.ndarray]], baseline: str) -
     (instances,) HV, every checkpoint on the same instances."""
     from experiments.harness.stats import mark_all, paired_test
 
-    base = per_instance[baseline]
+    def with_pooled(sets: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        return {**sets, ALL: np.concatenate(list(sets.values()))}
+
+    def by_index(values: np.ndarray) -> dict[str, float]:
+        return {str(i): float(v) for i, v in enumerate(values)}
+
+    base = with_pooled(per_instance[baseline])
     tests = []
     for path, sets in per_instance.items():
         if path == baseline:
             continue
-        for name in [*sets, ALL]:
-            row = np.concatenate(list(sets.values())) if name == ALL else sets[name]
-            ref = np.concatenate(list(base.values())) if name == ALL else base[name]
-            tests.append(
-                paired_test(
-                    path,
-                    baseline,
-                    name,
-                    {str(i): float(v) for i, v in enumerate(row)},
-                    {str(i): float(v) for i, v in enumerate(ref)},
-                )
-            )
+        for name, row in with_pooled(sets).items():
+            tests.append(paired_test(path, baseline, name, by_index(row), by_index(base[name])))
     return mark_all(tests)
 
 

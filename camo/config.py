@@ -6,6 +6,10 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import torch
 
 __all__ = ["CAMOConfig", "TrainConfig", "Stage", "VALIDATION", "MODES", "FIRST_RULES", "check_fields"]
 
@@ -126,6 +130,10 @@ class TrainConfig:
     """seed of every random stream of the run (instances, preferences, actions, labels)."""
     amp: bool = True
     """bfloat16 autocast on CUDA (ignored on CPU)."""
+    cpu_bf16: bool = False
+    """bfloat16 autocast on CPU too: 1.42x per step on a CPU with AVX512-BF16 instructions, 0.12x on one
+    without (``results/camo/step_profile.md``); the gradient differs from float32 at the 1e-2 level
+    (its calibration curve: ``results/camo/calibration.md``)."""
     val_instances: int = 10
     """instances per validation set (N20A2 and N50A3 drawn with seeds 7001/7002); 0 = no validation."""
     val_preferences: int = 101
@@ -214,6 +222,10 @@ class TrainConfig:
         data = dataclasses.asdict(self)
         data["schedule"] = [dataclasses.asdict(s) for s in self.schedule]
         return data
+
+    def autocast(self, device: torch.device) -> bool:
+        """Whether a step on ``device`` runs under bfloat16 autocast (``amp`` on CUDA, ``cpu_bf16`` on CPU)."""
+        return self.amp if device.type == "cuda" else self.cpu_bf16 and device.type == "cpu"
 
     @classmethod
     def from_dict(cls, data: dict) -> TrainConfig:

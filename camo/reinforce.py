@@ -161,7 +161,7 @@ def reinforce_backward(
     batch = sample_batch(cfg, epoch, step, core.draws_per_step, device)
     lam = batch.preference
     b, k = batch.uniforms.shape[:2]
-    amp = cfg.amp and device.type == "cuda"
+    amp = cfg.autocast(device)
     chunk = max(1, cfg.max_rollouts // k)  # instances per backward pass
     loss_sum = reward_sum = 0.0
     for lo in range(0, b, chunk):

@@ -120,7 +120,7 @@ def self_improve_step(
     data = store.read(*_pick_chunk(cfg, epoch, step))
     rows = np.arange(rank, len(data["coords"]), size)
     coords, dist, lam, forced, first, n, a = _forced_batch(core, data, rows, device)
-    amp = cfg.amp and device.type == "cuda"
+    amp = cfg.autocast(device)
     optimizer.zero_grad(set_to_none=True)
     sync = model.no_sync() if cfg.rl_weight > 0 and hasattr(model, "no_sync") else contextlib.nullcontext()
     with sync:

@@ -281,9 +281,15 @@ def asdict_config(config) -> dict:
 
 
 def checkpoint_sha256(config: dict) -> str | None:
-    """sha256 of the file a model-based solver's config names (``checkpoint``), else None: new
-    weights at the same path are another run."""
+    """sha256 of the model file a solve computes with, else None: the ``checkpoint`` a model-based solver's
+    config names, or the default checkpoint of the solver its ``init`` warm-starts from (an MOEA from
+    ``camo-ls``); new weights at the same path are another run."""
     path = config.get("checkpoint")
+    if not path and config.get("init"):
+        from solvers import available_solvers, solver_config
+
+        if config["init"] in available_solvers():
+            path = getattr(solver_config(config["init"]), "checkpoint", None)
     return hashlib.sha256(Path(path).read_bytes()).hexdigest() if path else None
 
 

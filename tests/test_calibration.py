@@ -343,3 +343,34 @@ def test_the_step_profile_names_the_cpu_and_its_bfloat16_instructions(monkeypatc
     assert profile.cpu_description().startswith("Some CPU,") and profile.cpu_description().endswith(": yes")
     info.write_text("model name\t: Other CPU\nflags\t\t: fpu avx2 avx512f\n")
     assert profile.cpu_description().endswith(": no")
+
+
+@pytest.mark.parametrize("cpu_bf16", [False, True])
+def test_cpu_bf16_runs_a_cpu_step_under_bfloat16_autocast_only_when_asked(monkeypatch, cpu_bf16):
+    """#39 item 4: ``cpu_bf16`` autocasts a CPU training step to bfloat16 (``amp`` stays CUDA's switch); the
+    gradient moves off float32's by rounding, not by a different computation."""
+    cfg = TrainConfig(first="sample", starts=4, agents_min=2, agents_max=2, n_min=6, n_max=6, batch_size=3)
+    torch.manual_seed(0)
+    model = CAMOModel(TINY)
+    seen = []
+    real = model.rollout
+
+    def spy(*args, **kw):
+        seen.append(torch.is_autocast_enabled("cpu"))
+        return real(*args, **kw)
+
+    monkeypatch.setattr(model, "rollout", spy)
+    grads = []
+    for flag in (False, cpu_bf16):
+        model.zero_grad(set_to_none=True)
+        reinforce_backward(model, model, dataclasses.replace(cfg, cpu_bf16=flag), 0, 0, torch.device("cpu"))
+        grads.append(torch.cat([p.grad.flatten() for p in model.parameters() if p.grad is not None]))
+    assert seen == [False, cpu_bf16]
+    rel = float(torch.linalg.vector_norm(grads[1] - grads[0]) / torch.linalg.vector_norm(grads[0]))
+    if cpu_bf16:
+        assert 1e-5 < rel < 0.2, rel
+    else:
+        assert rel == 0.0
+    assert TrainConfig(cpu_bf16=cpu_bf16).autocast(torch.device("cpu")) is cpu_bf16
+    assert TrainConfig(cpu_bf16=cpu_bf16, amp=False).autocast(torch.device("cuda")) is False
+    assert TrainConfig(cpu_bf16=cpu_bf16).autocast(torch.device("cuda")) is True

@@ -607,6 +607,24 @@ def test_a_model_card_shows_reinforce_and_self_improvement_epochs():
     assert "| 1 | 128 | 0.02 | 0.02 | 0.9000 |  | 8.50 | 1,600 | 0.2100 |" in card
 
 
+def test_export_as_is_ships_a_snapshot_byte_for_byte_with_its_card(tmp_path):
+    """``export_camo --as-is``: the shipped file is the snapshot's bytes (the solve cache keys a checkpoint by its
+    sha256, so its cached rows carry over), the notes go into the card; a file with optimiser state is refused."""
+    from experiments.scripts.export_camo import main as export
+
+    model = CAMOModel(CAMOConfig(embed_dim=16, n_heads=2, ff_hidden=32, n_layers=1))
+    snap = tmp_path / "e0006.pt"
+    base = {"model_config": model.cfg.to_dict(), "model": model.state_dict(), "progress": {"instances": 64}}
+    save_checkpoint(snap, {**base, "card": {"note 1": "its own"}})
+    export([str(snap), str(tmp_path / "ship" / "camo.pt"), "--as-is", "--hardware", "a CPU", "--note", "from x"])
+    assert (tmp_path / "ship" / "camo.pt").read_bytes() == snap.read_bytes()
+    card = (tmp_path / "ship" / "camo.md").read_text()
+    assert "- note 1: its own\n- hardware: a CPU\n- note 2: from x" in card and "instances seen: 64" in card
+    save_checkpoint(tmp_path / "last.pt", {**base, "optimizer": {}})
+    with pytest.raises(ValueError, match="holds optimiser state"):
+        export([str(tmp_path / "last.pt"), str(tmp_path / "x.pt"), "--as-is"])
+
+
 def test_a_training_that_cannot_save_says_what_was_saved_and_how_to_go_on(tmp_path, capsys, monkeypatch):
     """A full disk while saving: no traceback; the message names the error, the checkpoint kept, the next step."""
     import camo.train as train_module

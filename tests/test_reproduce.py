@@ -593,7 +593,11 @@ def test_learning_artefact_plots_both_runs_and_the_gaps_of_their_snapshots(tmp_p
         )
         runs[label] = run
     artefact = learning_artefact(runs)
-    assert [m.label for m in artefact.methods] == ["start (camo.pt)", "REINFORCE e0002", "self-improvement e0002"]
+    assert [m.label for m in artefact.methods] == [
+        "start (CAMO REINFORCE)",
+        "REINFORCE e0002",
+        "self-improvement e0002",
+    ]
     plan = build_plan(
         artefact,
         out=tmp_path / "out",
@@ -903,6 +907,31 @@ def test_a_field_added_later_keeps_older_cache_keys_at_its_neutral_value():
     assert config_fingerprint("nsga2", nsga, None) != config_fingerprint(
         "nsga2", {k: v for k, v in nsga.items() if k != "time_limit"}, None
     )
+
+
+def test_a_warm_started_solve_is_keyed_by_the_model_it_starts_from(tmp_path, monkeypatch):
+    """NSGA-II from CAMO-LS decodes with camo-ls's default checkpoint: new weights there are another solve
+    (a cache keyed without them served the old model's warm starts after camo.pt changed)."""
+    import hashlib
+    import types
+
+    import camo.solver
+    import solvers
+    from experiments.store import checkpoint_sha256, solve_keys
+    from momtsp_env import uniform
+
+    inst = [uniform(6, 2, seed=0)]
+    config = {"time_limit": 1.0, "init": "camo-ls"}
+    shipped = camo.solver.DEFAULT_CHECKPOINT
+    assert checkpoint_sha256(config) == hashlib.sha256(shipped.read_bytes()).hexdigest()
+    before = solve_keys("nsga2", config, "N6A2", inst)[1]
+    other = tmp_path / "camo.pt"
+    other.write_bytes(shipped.read_bytes() + b"another model")
+    real = solvers.solver_config
+    fake = types.SimpleNamespace(checkpoint=str(other))
+    monkeypatch.setattr(solvers, "solver_config", lambda name, **kw: fake if name == "camo-ls" else real(name, **kw))
+    assert solve_keys("nsga2", config, "N6A2", inst)[1] != before
+    assert checkpoint_sha256({"time_limit": 1.0}) is None and checkpoint_sha256({"init": None}) is None
 
 
 def test_an_unmeasured_snapshot_is_estimated_from_the_other_snapshots_of_its_model(tmp_path, monkeypatch):

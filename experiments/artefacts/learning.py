@@ -102,7 +102,7 @@ LEARNING_ABLATIONS = {
 #: where each solver's curves start: (log, row, label, checkpoint key or None for the shipped default) -- the
 #: model is the weights after that row of its own run's log
 LEARNING_STARTS = {
-    "camo": (_RUNS / "camo-main-n100" / "log.csv", 21, "start (camo.pt)", None),
+    "camo": (_RUNS / "camo-main-n100" / "log.csv", 21, "start (CAMO REINFORCE)", "camo-reinforce"),
     "mo-parco": (_RUNS / "mo-parco" / "log.csv", 10, "start (mo-parco REINFORCE)", "mo-parco-reinforce"),
 }
 

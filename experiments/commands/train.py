@@ -12,7 +12,8 @@ w/o CA); ``--n-min 100 --n-max 100 --agents-min 4 --agents-max 4`` its fixed-siz
 ``--mode self-improve`` trains on pseudo-labels instead (the model's best samples improved by the local
 search, relabelled every epoch into ``--out``/labels: :mod:`camo.self_improve`; ``--labels-per-epoch``,
 ``--label-rounds``, ``--label-samples``, ``--rl-weight`` ...).
-``--stage EPOCH,N_MIN,N_MAX,STARTS`` trains on n ~ U{N_MIN..N_MAX} with STARTS POMO rollouts
+``--cpu-bf16`` trains under bfloat16 autocast on a CPU (1.42x per step where the CPU has AVX512-BF16, slower
+where it has not; ``--amp`` is CUDA's). ``--stage EPOCH,N_MIN,N_MAX,STARTS`` trains on n ~ U{N_MIN..N_MAX} with STARTS POMO rollouts
 (0 = n) from EPOCH on. Writes ``last.pt`` (atomic, every epoch and every ``--save-every`` s),
 ``best.pt`` (the weights of the epoch with the best mean validation HV) and ``log.csv`` (loss,
 reward and validation HV per epoch) in ``--out``.

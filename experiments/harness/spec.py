@@ -37,6 +37,10 @@ CHECKPOINTS = {
         _CKPT / "variants" / "camo-n100a4.pt",
         "momtsp train ... --n-min 100 --n-max 100 --agents-min 4 --agents-max 4 (camo/checkpoints/variants/README.md)",
     ),
+    "camo-reinforce": (
+        _CKPT / "variants" / "camo-reinforce.pt",
+        "CAMO trained by REINFORCE alone, shipped as camo.pt until #39 (its card camo-reinforce.md beside it)",
+    ),
     "mo-parco-reinforce": (
         _CKPT / "variants" / "mo-parco-reinforce.pt",
         "MO-PARCO trained by REINFORCE (runs/mo-parco; its card mo-parco-reinforce.md beside it)",

@@ -43,6 +43,9 @@ HOW = """- RL4CO POMO, seed S (RL4CO 0.7.0 in `.venv-rl4co`: `python3 -m venv .v
   CPU with bfloat16 instructions (AVX512-BF16; float32 throughout). Its vector kernels round differently from the
   first run's CPU, so the same seed gave another run (epoch 1: 5.69 % against 5.75 % under CAMO's protocol): it
   counts as a third run of the loop, not as the first one continued.
+- `... (--first sample), bfloat16 autocast (--cpu-bf16)`: the `--first sample` command, seed 0, 10 epochs, plus
+  `--cpu-bf16` (the training step under bfloat16 autocast; session 29, a CPU with AVX512-BF16), evaluated in
+  float32 as every curve: item 4's accuracy check of bfloat16 against the float32 runs of the same loop.
 - Item 2's ablations (seeds 0 and 1, 10 epochs): the `--first sample` command with one change, `--preference 0.5,0.5`,
   `--no-conditional-attention` or `--no-gated-aggregation`, labelled `ablation: ...`.
 - mtsp2 (two agents, the makespan alone): RL4CO's `AttentionModel(MTSPEnv(num_loc=21, 2 agents, cost_type="minmax"),

@@ -3,7 +3,9 @@
     python -m experiments.scripts.export_camo runs/camo-cpu/last.pt camo/checkpoints/camo.pt \
         --hardware "2-core CPU, 1 torch thread" --note "..."
 
-Writes the target (no optimiser state) and its card (``--card``, default ``<target stem>.md`` beside
+``--as-is`` ships a file already without optimiser state (a run's snapshot) byte for byte instead: its
+sha256, by which the solve cache keys every cached row of it, stays, and the card's facts go only into
+the card. Writes the target (no optimiser state) and its card (``--card``, default ``<target stem>.md`` beside
 it; the shipped model's is ``camo/checkpoints/MODEL_CARD.md``): the model and training configs,
 instances seen, wall time, hardware, and the validation HV of every epoch.
 """
@@ -65,6 +67,16 @@ def model_card(data: dict, name: str) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _card(args: argparse.Namespace, card: dict) -> dict:
+    """``card`` with ``--hardware`` and the ``--note`` lines added, numbered after its own notes."""
+    if args.hardware:
+        card["hardware"] = args.hardware
+    first = sum(1 for key in card if key.startswith("note ")) + 1
+    for i, note in enumerate(args.note):
+        card[f"note {first + i}"] = note
+    return card
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("source", type=Path, help="training checkpoint (last.pt)")
@@ -72,12 +84,23 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--hardware", default="", help="what it was trained on")
     parser.add_argument("--note", action="append", default=[], help="a line for the card (repeatable)")
     parser.add_argument("--card", type=Path, default=None, help="the card's path (default: <target stem>.md beside it)")
+    parser.add_argument(
+        "--as-is",
+        action="store_true",
+        help="copy SOURCE byte for byte (a weights-only snapshot: its sha256, the solve cache's key, stays)",
+    )
     args = parser.parse_args(argv)
-    card = {"hardware": args.hardware} if args.hardware else {}
-    for i, note in enumerate(args.note):
-        card[f"note {i + 1}"] = note
-    path = export_weights(args.source, args.target, card)
-    text = model_card(read_checkpoint(path), path.name)
+    if args.as_is:
+        data = read_checkpoint(args.source)
+        if "optimizer" in data:
+            raise ValueError(f"--as-is ships a weights-only file; {args.source} holds optimiser state: drop --as-is")
+        path, blob = args.target, args.source.read_bytes()
+        atomic_write(path, lambda f: f.write(blob))
+        data = {**data, "card": _card(args, dict(data.get("card", {})))}  # its own facts first, then these
+    else:
+        path = export_weights(args.source, args.target, _card(args, {}))
+        data = read_checkpoint(path)
+    text = model_card(data, path.name)
     card_path = args.card or path.with_name(f"{path.stem}.md")
     atomic_write(card_path, lambda f: f.write(text.encode()))
     print(f"wrote {path} and {card_path}")

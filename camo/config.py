@@ -131,9 +131,9 @@ class TrainConfig:
     amp: bool = True
     """bfloat16 autocast on CUDA (ignored on CPU)."""
     cpu_bf16: bool = False
-    """bfloat16 autocast on CPU too: 1.42x per step on a CPU with AVX512-BF16 instructions, 0.12x on one
-    without (``results/camo/step_profile.md``); the gradient differs from float32 at the 1e-2 level
-    (its calibration curve: ``results/camo/calibration.md``)."""
+    """bfloat16 autocast on CPU too: 1.38-1.42x per step on a CPU with AVX512-BF16 instructions, 0.12x on one
+    without (``results/camo/step_profile*.md``); the gradient moves off float32's by 4e-3 to 7e-3 (relative L2),
+    and its calibration curve stayed inside the float32 runs' (``results/camo/calibration.md``)."""
     val_instances: int = 10
     """instances per validation set (N20A2 and N50A3 drawn with seeds 7001/7002); 0 = no validation."""
     val_preferences: int = 101

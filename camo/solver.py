@@ -71,8 +71,8 @@ class CAMOSolverConfig:
     """rollouts decoded at once (see :func:`camo.inference.decode_instances`)."""
     device: str = "cpu"
     bf16: bool = False
-    """bfloat16 autocast of the network (faster on CPUs with AMX and on GPUs, slightly lower HV: see
-    camo/checkpoints/MODEL_CARD.md); objectives still come from replay."""
+    """bfloat16 autocast of the network (faster on CPUs with AMX or AVX512-BF16 and on GPUs; its HV against
+    float32 is not measured in the shipped tables, which decode in float32); objectives still come from replay."""
     threads: int = 0
     """torch CPU threads (0 = torch's default)."""
     progress: bool = False

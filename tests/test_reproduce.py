@@ -955,3 +955,14 @@ def test_an_unmeasured_snapshot_is_estimated_from_the_other_snapshots_of_its_mod
     plan = SimpleNamespace(cache=store)
     assert estimate._solver_rate(plan, "mo-parco", "N100A4", 100, {**base, "checkpoint": "b.pt"}) == 60.0
     assert estimate._solver_rate(plan, "mo-parco", "N100A4", 100, {**base, "starts": 1}) == 30.5  # none alike: all
+
+
+def test_an_earlier_models_row_is_tested_against_the_shipped_models_row():
+    """Tables I and II test "CAMO (REINFORCE)" against "CAMO" pair by pair, each test once per row."""
+    from experiments.artefacts.methods import SUCCESSORS, TABLE_METHODS, table_versus
+
+    labels = {m.label for m in TABLE_METHODS}
+    assert SUCCESSORS and all(old in labels and new in labels for old, new in SUCCESSORS.items())
+    assert table_versus("CAMO (REINFORCE)") == ("CAMO-IA", "NSGA-II", "CAMO")
+    assert table_versus("CAMO-IA (REINFORCE)") == ("CAMO-IA", "NSGA-II")  # its successor is already the first
+    assert table_versus("CAMO") == table_versus("NSGA-II") == ("CAMO-IA", "NSGA-II")

@@ -17,6 +17,7 @@ __all__ = [
     "TABLE_METHODS",
     "TABLE1_COUNTS",
     "TABLE2_COUNTS",
+    "SUCCESSORS",
     "table_versus",
     "versus_nsga2_at_its_limit",
 ]
@@ -58,6 +59,18 @@ NEURAL = (
         {"keep": "best_view"},
         note="the paper's reading of IA: the one augmentation whose front has the best HV",
     ),
+    Method(
+        "CAMO (REINFORCE)",
+        "camo",
+        needs=("camo-reinforce",),
+        note="the REINFORCE model shipped before self-improvement (camo/checkpoints/variants/camo-reinforce.md)",
+    ),
+    Method(
+        "CAMO-IA (REINFORCE)",
+        "camo-ia",
+        needs=("camo-reinforce",),
+        note="CAMO-IA with the REINFORCE model shipped before self-improvement",
+    ),
 )
 HYBRIDS = (
     Method("CAMO-LS", "camo-ls", note="beyond the paper: CAMO + the MOEAs' local search"),
@@ -78,6 +91,7 @@ TABLE1_COUNTS.update(
     {
         "reference (PyVRP)": 10,
         "CAMO-IA": {"N20A2": 100, "N50A3": 20, "N100A4": 20},
+        "CAMO-IA (REINFORCE)": {"N20A2": 100, "N50A3": 20, "N100A4": 20},
         "CAMO-IA (best view)": {"N20A2": 100, "N50A3": 20, "N100A4": 0},
         "CAMO-IA-LS": {"N20A2": 100, "N50A3": 20, "N100A4": 20},
         "MO-PARCO": {"N20A2": 100, "N50A3": 20, "N100A4": 20},
@@ -88,20 +102,28 @@ TABLE2_COUNTS = {m.label: 10 for m in TABLE_METHODS}
 TABLE2_COUNTS.update(
     {
         "CAMO": 20,
+        "CAMO (REINFORCE)": 20,
         "MO-PARCO": 5,
         "MO-PARCO (REINFORCE)": 5,
         "CAMO-LS": 20,
         "reference (PyVRP)": 3,
         "CAMO-IA": 3,
+        "CAMO-IA (REINFORCE)": 3,
         "CAMO-IA-LS": 3,
         "CAMO-IA (best view)": 0,
     }
 )
 
 
+#: a model's earlier version (row label) -> the shipped model's row it is also tested against
+SUCCESSORS = {"CAMO (REINFORCE)": "CAMO", "CAMO-IA (REINFORCE)": "CAMO-IA"}
+
+
 def table_versus(label: str) -> tuple[str, ...]:
-    """What every row of Tables I and II is tested against: CAMO-IA, as the paper compares, and NSGA-II."""
-    return ("CAMO-IA", "NSGA-II")
+    """What every row of Tables I and II is tested against: CAMO-IA, as the paper compares, and NSGA-II; an
+    earlier model's row (:data:`SUCCESSORS`) also against the shipped model's, pair by pair."""
+    bases = ("CAMO-IA", "NSGA-II")
+    return bases + ((SUCCESSORS[label],) if SUCCESSORS.get(label, bases[0]) not in bases else ())
 
 
 def versus_nsga2_at_its_limit(label: str) -> tuple[str, ...]:

@@ -13,7 +13,7 @@ import numpy as np
 from momtsp_env import TABLE_III, normalized_hv
 from momtsp_env.atomic import atomic_write_text
 
-from experiments.artefacts.methods import PAPER_BUDGET, TABLE_METHODS
+from experiments.artefacts.methods import NEURAL, PAPER_BUDGET, TABLE_METHODS
 from experiments.harness.paper_plot import extremes_beside_paper
 from experiments.harness.scores import best_known, paper_numbers, tsplib_reference_point
 from experiments.harness.spec import Artefact, Method
@@ -225,7 +225,11 @@ ARTEFACT = Artefact(
     "table3",
     "TSPLIB instances (the paper's Table III)",
     TABLE_III,
-    (Method("NSGA-II", "nsga2", PAPER_BUDGET, paper="nsga2"), Method("CAMO", "camo", paper="camo")),
+    (
+        Method("NSGA-II", "nsga2", PAPER_BUDGET, paper="nsga2"),
+        Method("CAMO", "camo", paper="camo"),
+        *(m for m in NEURAL if m.label == "CAMO (REINFORCE)"),
+    ),
     {},
     "Table III",
     extra_methods=TABLE_METHODS,

@@ -33,6 +33,19 @@ CHECKPOINTS = {
         _CKPT / "variants" / "camo-wo-ca.pt",
         "momtsp train ... --no-conditional-attention (the variants' schedule: camo/checkpoints/variants/README.md)",
     ),
+    "camo-ablation": (
+        _CKPT / "variants" / "camo-ablation.pt",
+        "the full CAMO retrained by #39 on the variants' schedule with the fixed loop (--final-norm --grad-clip 1.0):"
+        " camo/checkpoints/variants/README.md",
+    ),
+    "camo-ablation-wo-ga": (
+        _CKPT / "variants" / "camo-ablation-wo-ga.pt",
+        "as camo-ablation, with --no-gated-aggregation (camo/checkpoints/variants/README.md)",
+    ),
+    "camo-ablation-wo-ca": (
+        _CKPT / "variants" / "camo-ablation-wo-ca.pt",
+        "as camo-ablation, with --no-conditional-attention (camo/checkpoints/variants/README.md)",
+    ),
     "camo-n100a4": (
         _CKPT / "variants" / "camo-n100a4.pt",
         "momtsp train ... --n-min 100 --n-max 100 --agents-min 4 --agents-max 4 (camo/checkpoints/variants/README.md)",

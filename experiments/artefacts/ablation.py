@@ -1,5 +1,6 @@
 """The paper's ablation figure: the full CAMO against CAMO without gated aggregation and without conditional
-attention, each trained on the same schedule; the Gap column is to the full CAMO, and a bar chart of it."""
+attention, each trained from scratch on the same schedule with the same loop; the Gap column is to the full CAMO,
+and a bar chart of it."""
 
 from __future__ import annotations
 
@@ -14,10 +15,12 @@ from experiments.harness.spec import Artefact, Method
 
 __all__ = ["ARTEFACT", "ablation_chart"]
 
+#: the three retrained by #39 at one budget with the fixed loop (camo/checkpoints/variants/README.md); the
+#: earlier triple (camo-sampled, camo-wo-ga, camo-wo-ca: the loop before #39) stays for Table IV and the record
 METHODS = (
-    Method("CAMO", "camo", needs=("camo-sampled",)),
-    Method("CAMO w/o GA", "camo", needs=("camo-wo-ga",)),
-    Method("CAMO w/o CA", "camo", needs=("camo-wo-ca",)),
+    Method("CAMO", "camo", needs=("camo-ablation",)),
+    Method("CAMO w/o GA", "camo", needs=("camo-ablation-wo-ga",)),
+    Method("CAMO w/o CA", "camo", needs=("camo-ablation-wo-ca",)),
 )
 
 

@@ -13,10 +13,10 @@ import numpy as np
 from momtsp_env import TABLE_III, normalized_hv
 from momtsp_env.atomic import atomic_write_text
 
-from experiments.artefacts.methods import NEURAL, PAPER_BUDGET, TABLE_METHODS
+from experiments.artefacts.methods import TABLE_METHODS
 from experiments.harness.paper_plot import extremes_beside_paper
 from experiments.harness.scores import best_known, paper_numbers, tsplib_reference_point
-from experiments.harness.spec import Artefact, Method
+from experiments.harness.spec import Artefact
 from experiments.harness.stats import mark_all, paired_test, ranking, spread
 from experiments.provenance import cpu_legend, cpu_letters, entry_cpu, environment, portable_config
 
@@ -225,11 +225,7 @@ ARTEFACT = Artefact(
     "table3",
     "TSPLIB instances (the paper's Table III)",
     TABLE_III,
-    (
-        Method("NSGA-II", "nsga2", PAPER_BUDGET, paper="nsga2"),
-        Method("CAMO", "camo", paper="camo"),
-        *(m for m in NEURAL if m.label == "CAMO (REINFORCE)"),
-    ),
+    tuple(m for m in TABLE_METHODS if m.label in ("NSGA-II", "CAMO", "CAMO (REINFORCE)")),
     {},
     "Table III",
     extra_methods=TABLE_METHODS,

@@ -39,6 +39,7 @@ __all__ = [
     "read_events",
     "situation_of",
     "MANIFEST",
+    "EXPORT_FILES",
     "UNFINISHED",
     "manifest_document",
     "exported_names",
@@ -59,15 +60,47 @@ def manifest_document(files: dict[str, bytes]) -> dict:
     }
 
 
+#: every file name an export writes; an export removes or overwrites no other name
+EXPORT_FILES = ("front.csv", "routes.json", "front.png", "front.html", "pick.json")
+
+
+def _listed(path: Path, what: str) -> list[str]:
+    """The file names the manifest or marker ``path`` lists (none where it is absent, unreadable or not of
+    the form ``{"files": {...}}``); a listed name that is not a plain file name (a path such as
+    ``../notes.txt``, an absolute one, a dot name) is refused: such a file was edited by hand."""
+    try:
+        doc = read_json(path, what) if path.is_file() else {}
+    except ValueError:  # empty or not JSON: it lists nothing, and the next export writes it anew
+        doc = {}
+    files = doc.get("files") if isinstance(doc, dict) else None
+    names = [str(name) for name in files] if isinstance(files, (dict, list)) else []
+    for name in names:
+        if (
+            not name
+            or name in (MANIFEST, UNFINISHED)
+            or name != Path(name).name
+            or name.startswith(".")
+            or "\\" in name
+        ):
+            raise ValueError(
+                f"{path}: lists {name!r}, which is not a file an export writes (a plain name, not a path or a "
+                f"dot name; an export writes {', '.join(EXPORT_FILES)}): was it edited? remove {path.name} and "
+                f"export again"
+            )
+    return names
+
+
 def exported_names(folder: Path) -> set[str]:
-    """The files exports wrote into ``folder``: its manifest's, and those an unfinished export (its marker
-    lists them) was writing; empty for a folder no export wrote."""
+    """The export's own file names (:data:`EXPORT_FILES`) that exports wrote into ``folder``: those its
+    manifest lists, and those an unfinished export (its marker lists them) was writing; empty for a folder
+    no export wrote. A name outside :data:`EXPORT_FILES` is never returned, so never removed.
+
+    Raises:
+        ValueError: the manifest or marker lists a name that is not a plain file name."""
     names: set[str] = set()
     for path, what in ((folder / MANIFEST, "manifest"), (folder / UNFINISHED, "unfinished export's marker")):
-        doc = read_json(path, what) if path.is_file() else {}
-        files = doc.get("files") if isinstance(doc, dict) else None
-        names |= set(files) if isinstance(files, (dict, list)) else set()
-    return names
+        names |= set(_listed(path, what))
+    return names & set(EXPORT_FILES)
 
 
 def check_exported(path: Path) -> None:
@@ -82,11 +115,13 @@ def check_exported(path: Path) -> None:
         )
     if not (folder / MANIFEST).is_file():
         return
-    listed = read_json(folder / MANIFEST, "manifest").get("files", {})
-    if path.name not in listed or hashlib.sha256(path.read_bytes()).hexdigest() != listed[path.name]:
+    doc = read_json(folder / MANIFEST, "manifest")
+    listed = doc.get("files") if isinstance(doc, dict) else None
+    digest = listed.get(path.name) if isinstance(listed, dict) else None
+    if digest != hashlib.sha256(path.read_bytes()).hexdigest():
         raise ValueError(
-            f"{path}: is not the file the export in {folder} wrote (its {MANIFEST} lists another); "
-            f"a file of another export? export the plan again"
+            f"{path}: is not the file the export in {folder} wrote (its {MANIFEST} lists another, or is not "
+            f'{{"files": {{name: sha256}}}}); a file of another export? export the plan again'
         )
 
 

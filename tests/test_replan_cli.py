@@ -251,6 +251,65 @@ def test_an_export_into_a_folder_of_the_users_files_needs_force(plan, capsys):
     assert "(notes.txt)" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("listed", ["../victim.txt", "ABSOLUTE", "sub/front.csv", ".export-unfinished", ""])
+@pytest.mark.parametrize("where", ["export.json", ".export-unfinished"])
+def test_an_edited_manifest_never_removes_a_file_outside_the_exports_own_names(plan, capsys, listed, where):
+    root, site = plan
+    folder = root / f"edited_{abs(hash((listed, where)))}"
+    assert _solve_export(root, site, folder, "--preference", "0.5,0.5") == 0
+    victim = root / "victim.txt"
+    victim.write_text("mine\n")
+    listed = str(victim) if listed == "ABSOLUTE" else listed
+    manifest = json.loads((folder / "export.json").read_text())
+    doc = {"files": {**manifest["files"], listed: "0" * 64}}
+    (folder / where).write_text(json.dumps(doc))
+    for extra in ([], ["--force"]):
+        with pytest.raises(SystemExit) as stop:
+            _solve_export(root, site, folder, *extra)
+        assert stop.value.code == 2
+        err = capsys.readouterr().err
+        assert f"lists {listed!r}, which is not a file an export writes" in err, err
+        assert victim.read_text() == "mine\n" and (folder / "front.csv").exists()
+
+
+def test_a_manifest_listing_a_users_plain_file_name_does_not_remove_it(plan, capsys):
+    root, site = plan
+    folder = root / "listed_notes"
+    assert _solve_export(root, site, folder, "--preference", "0.5,0.5") == 0
+    (folder / "notes.txt").write_text("keep me\n")
+    manifest = json.loads((folder / "export.json").read_text())
+    manifest["files"]["notes.txt"] = "0" * 64
+    (folder / "export.json").write_text(json.dumps(manifest))
+    with pytest.raises(SystemExit):  # the user's file is not the export's: it needs --force, as any other
+        _solve_export(root, site, folder)
+    assert "(notes.txt)" in capsys.readouterr().err
+    assert _solve_export(root, site, folder, "--force") == 0  # no --preference: pick.json goes, notes.txt stays
+    assert (folder / "notes.txt").read_text() == "keep me\n" and not (folder / "pick.json").exists()
+
+
+@pytest.mark.parametrize(
+    "where, text", [("export.json", '{"files": null}'), ("export.json", "[1, 2]"), (".export-unfinished", "")]
+)
+def test_a_malformed_manifest_or_marker_is_an_error_not_a_traceback_and_force_mends_it(plan, capsys, where, text):
+    root, site = plan
+    folder = root / f"malformed_{abs(hash((where, text)))}"
+    assert _solve_export(root, site, folder, "--preference", "0.5,0.5") == 0
+    (folder / where).write_text(text)
+    events = _events(root, {"events": [{"fraction": 0.4, "fail": 0}]}, "malformed_events.json")
+    with pytest.raises(SystemExit) as stop:  # the plan beside it is refused, with a reason
+        _replan(root, site, events, plan=f"{folder.name}/pick.json")
+    assert stop.value.code == 2
+    assert re.search("did not finish|is not the file the export", capsys.readouterr().err)
+    if where == "export.json":  # the manifest lists nothing readable: the files are not known to be ours
+        with pytest.raises(SystemExit) as stop:
+            _solve_export(root, site, folder, "--preference", "0.5,0.5")
+        assert stop.value.code == 2 and "--force" in capsys.readouterr().err
+    extra = ["--force"] if where == "export.json" else []  # an empty marker: its manifest still names the files
+    assert _solve_export(root, site, folder, "--preference", "0.5,0.5", *extra) == 0
+    assert not (folder / ".export-unfinished").exists()
+    assert _replan(root, site, events, plan=f"{folder.name}/pick.json") == 0
+
+
 @pytest.mark.skipif(
     not __import__("os").path.isdir("/sys/kernel"), reason="needs Linux's /sys (not writable, even by root)"
 )

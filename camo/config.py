@@ -118,6 +118,11 @@ class TrainConfig:
     of one encoding, the baseline their mean; any agent count); "rotate" (the calibration's control against
     POMO, one agent only: each of the n + 1 nodes made the depot once, one free rollout from each, the
     baseline their mean)."""
+    symmetries: int = 1
+    """L, Sym-NCO's symmetric views (Kim, Park and Park, NeurIPS 2022): every instance of a step is decoded
+    under the first L of the unit square's 8 dihedral transforms (:func:`camo.inference.dihedral`, the
+    identity first), K rollouts each, and the REINFORCE baseline is the mean over all L x K rollouts of the
+    instance; a step costs L encodings per instance. 1 = the paper's loop, bit for bit."""
     preference: tuple[float, float] | None = None
     """REINFORCE: one fixed preference (w_total, w_makespan) for every step, normalised to sum 1 (the
     calibration's makespan task: (0, 1)); None = a preference lam ~ U[0, 1]^2 per step (the paper)."""
@@ -178,6 +183,16 @@ class TrainConfig:
             )
         if self.first not in FIRST_RULES:
             raise ValueError(f"TrainConfig.first must be one of {FIRST_RULES}, got {self.first!r}")
+        if isinstance(self.symmetries, bool) or not isinstance(self.symmetries, int) or not 1 <= self.symmetries <= 8:
+            raise ValueError(
+                f"TrainConfig.symmetries is L, the dihedral views per instance: an integer 1..8 (1 = the paper's "
+                f"loop), got {self.symmetries!r}"
+            )
+        if self.symmetries > 1 and self.first == "rotate":
+            raise ValueError(
+                "TrainConfig.symmetries > 1 needs first 'depot' or 'sample': 'rotate' already decodes every "
+                f"node as the depot, got symmetries={self.symmetries}"
+            )
         if self.first == "rotate" and (self.agents_max != 1 or self.mode != "reinforce"):
             raise ValueError(
                 "TrainConfig.first='rotate' is the one-agent REINFORCE control (any node can be the "

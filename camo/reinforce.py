@@ -10,6 +10,9 @@ baseline is the mean R of an instance's K rollouts; loss ``-mean((R - R_b) * log
 ``first="sample"`` the K rollouts of an instance all leave the depot free (none forced; one encoding),
 and with ``first="rotate"`` (one agent, the calibration's control against POMO) the K = n + 1 rollouts
 of an instance are one free rollout from each node made the depot (:func:`depot_rotations`).
+With ``symmetries = L > 1`` (Sym-NCO) every instance is also decoded under the first L dihedral transforms
+of its coordinates (the distances, and so the objectives' meaning, do not change), K rollouts per view with
+their own uniforms, and the baseline is the mean over the instance's L x K rollouts.
 Memory: a batch of more than ``max_rollouts`` rollouts is decoded and back-propagated in chunks of
 instances whose gradients add up to the whole batch's, and since every sampled action is drawn from
 its own uniform (inverse CDF), the chunking does not change what is sampled.
@@ -30,6 +33,7 @@ import torch
 import torch.distributed as dist
 
 from .config import TrainConfig
+from .inference import dihedral
 from .tchebycheff import tchebycheff
 
 __all__ = [
@@ -69,9 +73,10 @@ class Batch:
     dists: torch.Tensor  # (b, n+1, n+1)
     preference: torch.Tensor  # (2,), sums to 1
     first: torch.Tensor | None  # (b, K) forced first nodes of agent 0; None: first="sample" or "rotate"
-    uniforms: torch.Tensor  # (b, K, n + A, draws per step)
+    uniforms: torch.Tensor  # (b, L x K, n + A, draws per step): view l's rollouts are columns l K .. (l + 1) K - 1
     n_agents: int
     rule: str = "depot"  # TrainConfig.first
+    symmetries: int = 1  # TrainConfig.symmetries, L
 
 
 def depot_rotations(coords: torch.Tensor, dists: torch.Tensor | None = None):
@@ -109,10 +114,13 @@ def sample_batch(cfg: TrainConfig, epoch: int, step: int, draws_per_step, device
         first = torch.arange(1, n + 1)[None].expand(b, n)
     else:
         first = torch.rand(b, n, generator=own).argsort(dim=1)[:, :k] + 1
-    uniforms = torch.rand(b, k, n + n_agents, draws_per_step(n_agents), generator=own)  # every sampled action's draw
+    uniforms = torch.rand(
+        b, cfg.symmetries * k, n + n_agents, draws_per_step(n_agents), generator=own
+    )  # every sampled action's draw
     dists = (coords[:, :, None] - coords[:, None]).norm(dim=-1)
     coords, dists, lam, uniforms = (t.to(device) for t in (coords, dists, lam, uniforms))
-    return Batch(coords, dists, lam, None if first is None else first.to(device), uniforms, n_agents, cfg.first)
+    first = None if first is None else first.to(device)
+    return Batch(coords, dists, lam, first, uniforms, n_agents, cfg.first, cfg.symmetries)
 
 
 def _rollouts(model, core, batch: Batch, rows: slice, device: torch.device):
@@ -120,18 +128,19 @@ def _rollouts(model, core, batch: Batch, rows: slice, device: torch.device):
     size = rows.stop - rows.start
     lam = batch.preference
     if batch.rule != "rotate":  # "depot": K forced first targets; "sample": K free rollouts (first None)
-        enc = model(batch.coords[rows], lam.expand(size, 2))
+        views = batch.symmetries
+        coords, dists, uniforms = batch.coords[rows], batch.dists[rows], batch.uniforms[rows]
         first = None if batch.first is None else batch.first[rows]
+        if views > 1:  # (size, L, ...) flattened instance-major: row i L + l is instance i's view l
+            coords = dihedral(coords)[:views].transpose(0, 1).reshape(size * views, *coords.shape[1:])
+            dists = dists.repeat_interleave(views, dim=0)
+            first = None if first is None else first.repeat_interleave(views, dim=0)
+            uniforms = uniforms.reshape(size * views, -1, *uniforms.shape[2:])
+        enc = model(coords, lam.expand(size * views, 2))
         out = core.rollout(
-            enc,
-            batch.coords[rows],
-            batch.dists[rows],
-            torch.arange(size, device=device),
-            batch.n_agents,
-            first,
-            uniforms=batch.uniforms[rows],
+            enc, coords, dists, torch.arange(size * views, device=device), batch.n_agents, first, uniforms=uniforms
         )
-        return out.objectives, out.log_prob
+        return out.objectives.reshape(size, -1, 2), out.log_prob.reshape(size, -1)
     k = batch.uniforms.shape[1]
     uniforms = batch.uniforms[rows].reshape(size * k, 1, *batch.uniforms.shape[2:])
     coords, dists = depot_rotations(batch.coords[rows], batch.dists[rows])  # (size, K = N, N, 2), (size, K, N, N)

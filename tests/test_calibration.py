@@ -374,3 +374,62 @@ def test_cpu_bf16_runs_a_cpu_step_under_bfloat16_autocast_only_when_asked(monkey
     assert TrainConfig(cpu_bf16=cpu_bf16).autocast(torch.device("cpu")) is cpu_bf16
     assert TrainConfig(cpu_bf16=cpu_bf16, amp=False).autocast(torch.device("cuda")) is False
     assert TrainConfig(cpu_bf16=cpu_bf16).autocast(torch.device("cuda")) is True
+
+
+def test_symmetries_must_be_one_to_eight_views_and_not_with_rotate():
+    for bad in (0, 9, 2.0, True):
+        with pytest.raises(ValueError, match="symmetries is L"):
+            TrainConfig(symmetries=bad)
+    with pytest.raises(ValueError, match="'rotate' already decodes"):
+        TrainConfig(symmetries=2, first="rotate", agents_min=1, agents_max=1)
+
+
+@pytest.mark.parametrize("first", ["depot", "sample"])
+def test_a_symmetric_step_decodes_l_views_per_instance_under_one_baseline(monkeypatch, first):
+    """symmetries = L: each instance's L dihedral views, K rollouts each with their own uniforms (view l:
+    columns l K .. (l + 1) K - 1), each the same as that view decoded alone; one baseline over L x K."""
+    from camo.inference import dihedral
+
+    cfg = TrainConfig(first=first, starts=3, agents_min=2, agents_max=2, n_min=5, n_max=5, batch_size=2, symmetries=4)
+    model = CAMOModel(TINY)
+    seen = []
+    real = model.rollout
+
+    def spy(enc, coords, dist, rows, n_agents, first, **kw):
+        seen.append((coords.shape, None if first is None else first.shape, kw["uniforms"].shape[:2]))
+        out = real(enc, coords, dist, rows, n_agents, first, **kw)
+        seen.append(out.objectives.detach())
+        return out
+
+    monkeypatch.setattr(model, "rollout", spy)
+    loss, _ = reinforce_backward(model, model, cfg, 0, 0, torch.device("cpu"))
+    assert np.isfinite(loss)
+    assert seen[0] == ((8, 6, 2), None if first == "sample" else (8, 3), (8, 3))
+    batch = sample_batch(cfg, 0, 0, model.draws_per_step, torch.device("cpu"))
+    assert batch.uniforms.shape[:2] == (2, 12)
+    views = dihedral(batch.coords)  # (8, b, N, 2)
+    with torch.no_grad():
+        for i, l in itertools.product(range(2), range(4)):
+            c = views[l, i : i + 1]
+            enc = model.encode(c, batch.preference[None])
+            alone = real(
+                enc,
+                c,
+                batch.dists[i : i + 1],
+                torch.arange(1),
+                2,
+                None if batch.first is None else batch.first[i : i + 1],
+                uniforms=batch.uniforms[i : i + 1, 3 * l : 3 * l + 3],
+            ).objectives[0]
+            torch.testing.assert_close(seen[1][4 * i + l], alone)
+    # one baseline per instance over its 12 rollouts: the loss is the mean of -(R - mean_12 R) log p
+    monkeypatch.setattr(model, "rollout", real)
+    with torch.no_grad():
+        from camo.reinforce import _rollouts
+        from camo.tchebycheff import tchebycheff
+
+        objectives, log_prob = _rollouts(model, model, batch, slice(0, 2), torch.device("cpu"))
+        reward = -tchebycheff(objectives, batch.preference)
+        expected = -((reward - reward.mean(dim=1, keepdim=True)) * log_prob).mean()
+    assert objectives.shape == (2, 12, 2)
+    assert loss == pytest.approx(float(expected), rel=1e-5, abs=1e-7)

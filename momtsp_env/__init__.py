@@ -35,7 +35,7 @@ from .routes import check_routes, giant_tour, routes_from_giant_tour
 from .sites import Site, load_site
 from .situation import Residual, Situation, residual_of
 from .events import Failure, NewTargets, drive, situation_after
-from .spaces import MASK_LOCATIONS, ObservationFormat, observation_layout
+from .spaces import MASK_LOCATIONS, ObservationFormat, observation_layout, state_layout
 from .scalarization import normalize_preference, pick, tchebycheff, uniform_preferences, weighted_sum
 from .tsplib import TABLE_III, load_tsplib, tsplib_instance
 from .wrappers import ParallelTchebycheffReward, ParallelWeightedSumReward, TchebycheffReward, WeightedSumReward
@@ -58,6 +58,7 @@ __all__ = [
     "env",
     "raw_env",
     "observation_layout",
+    "state_layout",
     "replay",
     "replay_many",
     "TchebycheffReward",

@@ -25,15 +25,19 @@ bounds for unit-square instances (:mod:`momtsp_env.spaces`).
 ## Illegal actions and the step limit
 ``illegal_action="raise"`` (default): an illegal action raises ``ValueError`` naming the agent, the
 action and the rule. ``"stay"`` (for clients that sample without masks, such as RLlib's default
-modules): the agent stays where it is, the team reward of the step is 0, ``infos[agent]
-["illegal_action"]`` is True, and the turn rule picks the next agent. ``max_steps``: the episode is
-truncated (``truncations``) after this many steps; by default ``4 (n + A)`` under ``"stay"``, none
-under ``"raise"`` (:func:`momtsp_env.reset.step_limit`). A truncated episode is charged for the plan
-it left unfinished: the truncating step's reward adds ``F_t - B``, where ``B`` is an upper bound on
-the ``(f1, f2)`` of every plan that completes it (:meth:`momtsp_env.game.MomtspGame.completion_bound`;
-``infos[agent]["completion_bound"]`` on that step), so each agent's episode sum is ``-B`` and no
-truncated play (doing nothing included) scores better than a legal play that finishes from the same
-state. :meth:`raw_env.charged_objectives` is ``B`` then, the objectives travelled before.
+modules): the agent stays where it is, ``infos[agent]["illegal_action"]`` is True, the turn rule picks
+the next agent, and the step's team reward is ``-(D, D)``, ``D`` the longest distance an agent can move
+(:meth:`momtsp_env.game.MomtspGame.fine`): at least what any legal move costs, charged when it is made,
+so that a discounted return sees it. ``max_steps``: the episode is truncated (``truncations``) after
+this many steps; by default ``4 (n + A)`` under ``"stay"``, none under ``"raise"``
+(:func:`momtsp_env.reset.step_limit`). A truncated episode is charged for the plan it left unfinished:
+the truncating step's reward adds what brings the charges up to ``B``, an upper bound on the
+``(f1, f2)`` of every plan that completes it (:meth:`momtsp_env.game.MomtspGame.completion_bound`), where
+the lengths travelled and the fines are less; each agent's episode sum is then ``-max(B, F_t + fines)``
+per objective, and no truncated play (doing nothing included) scores better than a legal play that
+finishes from the same state, discounted or not. ``infos[agent]["completion_bound"]`` is the bound of
+the current state from reset on, and on the truncating step what was charged in all
+(:meth:`raw_env.charged_objectives`).
 
 ## Reward
 A team reward: after every step each agent receives ``-(F_t - F_{t-1})`` where ``F_t`` is
@@ -82,7 +86,7 @@ from .game import TURN_RULES, MomtspGame
 from .rendering import RenderMixin
 from .spaces import ObservationFormat, observation_layout
 from .instance import Instance, check_count
-from .reset import start_episode, step_limit
+from .reset import completion_info, start_episode, step_limit
 
 __all__ = ["raw_env", "env", "observation_layout"]
 
@@ -224,17 +228,18 @@ class raw_env(RenderMixin, AECEnv, EzPickle):
 
     def _infos(self, illegal: str | None = None) -> dict[str, dict]:
         """Every agent's info, with the same keys from reset on: ``objectives``, ``illegal_action`` (the
-        last step's action of this agent was illegal and ignored, under ``"stay"``), and the mask under
-        ``mask_location="info"``."""
+        last step's action of this agent was illegal and ignored, under ``"stay"``), ``completion_bound``
+        (:func:`momtsp_env.reset.completion_info`), and the mask under ``mask_location="info"``."""
         objectives = _rows(self._objectives, len(self.agents))
-        if self._format.mask_location != "info":  # no (n_agents, n+1) masks per step
-            return {
-                name: {"objectives": row, "illegal_action": name == illegal}
-                for name, row in zip(self.agents, objectives)
-            }
-        masks = self.game.masks()
+        bound = completion_info(self.game)
+        masks = self.game.masks() if self._format.mask_location == "info" else None  # else no (A, n+1) masks
         return {
-            name: {"objectives": row, "illegal_action": name == illegal, **self._format.info(masks[self._index[name]])}
+            name: {
+                "objectives": row,
+                "illegal_action": name == illegal,
+                "completion_bound": bound.copy(),
+                **({} if masks is None else self._format.info(masks[self._index[name]])),
+            }
             for name, row in zip(self.agents, objectives)
         }
 
@@ -243,8 +248,9 @@ class raw_env(RenderMixin, AECEnv, EzPickle):
         return self._objectives.copy()
 
     def charged_objectives(self) -> np.ndarray:
-        """``(2,)`` float64, minus what the rewards sum to so far: :meth:`current_objectives`, or after a
-        truncation its completion bound (:meth:`momtsp_env.game.MomtspGame.completion_bound`)."""
+        """``(2,)`` float64, minus what the rewards sum to so far (:meth:`momtsp_env.game.MomtspGame.charged`):
+        :meth:`current_objectives` plus the fines of illegal actions, or after a truncation what it charged
+        in all."""
         return self.game.charged()
 
     def select_agent(self, agent: str) -> None:
@@ -283,13 +289,12 @@ class raw_env(RenderMixin, AECEnv, EzPickle):
             previous, self._objectives = self._objectives, game.objectives()
             reward = (previous - self._objectives).astype(np.float32)
             self._update_obs(moved, act)
-        else:
-            reward = np.zeros(2, dtype=np.float32)
+        else:  # an illegal action is charged when it is made (a discounted return sees it)
+            reward = -game.fine().astype(np.float32)
         self._steps += 1
         cut = not game.done and self.max_steps is not None and self._steps >= self.max_steps
         if cut:  # the rest of the plan is charged at its bound: stopping early never beats finishing
-            bound = game.truncate()
-            reward = reward + (self._objectives - bound).astype(np.float32)
+            reward = reward - game.truncate().astype(np.float32)
         self.rewards = dict(zip(self.agents, _rows(reward, len(self.agents))))
         self.infos = self._infos(illegal=agent if act is None else None)
         if game.done:
@@ -299,7 +304,6 @@ class raw_env(RenderMixin, AECEnv, EzPickle):
             if cut:
                 for name in self.agents:
                     self.truncations[name] = True
-                    self.infos[name]["completion_bound"] = bound.astype(np.float32)
             self.agent_selection = self.possible_agents[game.next_agent(index)]
         self._accumulate_rewards()
         if self.render_mode == "human":
@@ -333,6 +337,15 @@ def env(**kwargs: Any) -> AECEnv:
     """The MOMTSP AEC env (``raw_env(**kwargs)``) inside PettingZoo's order-enforcing wrapper.
 
     Illegal actions raise ``ValueError`` from the env itself (no assertion wrapper, so the message
-    names the agent, the action and the rule).
+    names the agent, the action and the rule), and so does ``state()`` before ``reset()``, as in the
+    parallel env.
     """
-    return wrappers.OrderEnforcingWrapper(raw_env(**kwargs))
+    return _OrderEnforcing(raw_env(**kwargs))
+
+
+class _OrderEnforcing(wrappers.OrderEnforcingWrapper):
+    """PettingZoo's order enforcing, but ``state()`` before ``reset()`` is the env's own ``ValueError``
+    (the same as the parallel env's), not the wrapper's ``AssertionError``."""
+
+    def state(self) -> np.ndarray:
+        return self.env.state()

@@ -62,7 +62,9 @@ class MomtspGame:
             self._start_from(situation)
         self.remaining = n - int(self.visited.sum())
         self.active = a - int(self.finished.sum())
-        self.bound: np.ndarray | None = None  # the completion bound charged at a truncation (:meth:`truncate`)
+        self.bound: np.ndarray | None = None  # what a truncation charged in all (:meth:`truncate`)
+        self.far = float(self.dist.max())  # D: the longest move an agent can make from any row it stands on
+        self.fines = np.zeros(2)  # what illegal actions were charged so far (:meth:`fine`)
         # node part of every unfinished agent's mask: 1 for unvisited nodes
         self._open = (~self.visited).astype(np.int8)
         self._open[0] = 0
@@ -92,27 +94,37 @@ class MomtspGame:
         """``(2,)`` float64: an upper bound on the ``(f1, f2)`` of every plan that completes the play from here.
 
         Every move still to come (a visit per remaining target, a return per unfinished agent) is at most
-        ``D``, the longest entry of :attr:`dist` (from any row an agent can stand on to any node), so
-        ``f1 <= travelled + (remaining + unfinished) D``, and every unfinished agent's final length is at most
-        its length + ``(remaining + 1) D`` (a finished agent's is its length). Once :attr:`done`, the objectives.
+        ``D`` (:attr:`far`), the longest entry of :attr:`dist` (from any row an agent can stand on to any
+        node), so ``f1 <= travelled + (remaining + unfinished) D``, and every unfinished agent's final length
+        is at most its length + ``(remaining + 1) D`` (a finished agent's is its length). Once :attr:`done`,
+        the objectives.
         """
         if self.done:
             return self.objectives()
-        far = float(self.dist.max())
-        total = float(self.lengths.sum()) + (self.remaining + self.active) * far
-        final = np.where(self.finished, self.lengths, self.lengths + (self.remaining + 1) * far)
+        total = float(self.lengths.sum()) + (self.remaining + self.active) * self.far
+        final = np.where(self.finished, self.lengths, self.lengths + (self.remaining + 1) * self.far)
         return np.array([total, float(final.max())])
 
+    def fine(self, count: int = 1) -> np.ndarray:
+        """Charge ``count`` illegal actions (ignored under ``illegal_action="stay"``) when they are made: each
+        costs ``(D, D)``, at least what any legal move adds to either objective, so that a discounted return
+        sees the cost of doing nothing at once. Returns the charge, ``(2,)`` float64."""
+        charge = np.full(2, count * self.far)
+        self.fines += charge
+        return charge
+
     def truncate(self) -> np.ndarray:
-        """End the play unfinished: :attr:`bound` becomes :meth:`completion_bound` (what a truncated episode
-        is charged, so that stopping early never beats finishing); returns it."""
-        self.bound = self.completion_bound()
-        return self.bound
+        """End the play unfinished: :attr:`bound`, what the episode is charged in all, becomes per objective
+        the larger of :meth:`completion_bound` and what was charged so far (travelled + fines), so that
+        stopping early never beats finishing; returns what this adds to the charges (``(2,)``, >= 0)."""
+        before = self.charged()
+        self.bound = np.maximum(self.completion_bound(), before)
+        return self.bound - before
 
     def charged(self) -> np.ndarray:
-        """``(2,)``: what the envs' rewards have charged so far, negated: the objectives travelled, or after
-        :meth:`truncate` the completion bound."""
-        return self.objectives() if self.bound is None else self.bound.copy()
+        """``(2,)``: what the envs' rewards have charged so far, negated: the objectives travelled plus the
+        fines of illegal actions (:meth:`fine`), or after :meth:`truncate` :attr:`bound`."""
+        return self.objectives() + self.fines if self.bound is None else self.bound.copy()
 
     def action_mask(self, agent: int) -> np.ndarray:
         """Legal actions of ``agent`` as ``(n+1,)`` int8 (all zeros for a finished agent)."""

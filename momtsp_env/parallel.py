@@ -24,8 +24,8 @@ Same instance, feasibility rules, vector team reward and observation layout as t
 - ``reset(options={"situation": Situation})`` starts from a plan part-way, as the AEC env does: failed
   robots are finished from the first step (their only legal action is the no-op 0), and the rewards
   sum to minus the remaining part of (f1, f2).
-- Infos have the same keys from reset on: ``objectives``, ``finished``, ``moved``, ``illegal_action``
-  (and the mask under ``mask_location="info"``).
+- Infos have the same keys from reset on: ``objectives``, ``finished``, ``moved``, ``illegal_action``,
+  ``completion_bound`` (and the mask under ``mask_location="info"``).
 - Conflicts (``conflict_rule``, :data:`momtsp_env.game.CONFLICT_RULES`): when several agents choose
   the same node, one gets it and the others stay where they are for this step, as in PARCO.
   ``"nearest"`` (default): the agent with the shortest way there; ``"lowest_index"``;
@@ -36,11 +36,14 @@ Same instance, feasibility rules, vector team reward and observation layout as t
 - ``mask_location``, ``observation_key``, ``mask_key``, ``bounded``: as the AEC env
   (:mod:`momtsp_env.spaces`).
 - ``illegal_action="raise"`` (default): an illegal action raises ``ValueError`` naming the agent, the
-  action and the rule; ``"stay"``: the agent stays where it is and ``infos[agent]["illegal_action"]``
-  says so (for harnesses that sample without masks, such as PettingZoo's parallel seed test).
+  action and the rule; ``"stay"``: the agent stays where it is, ``infos[agent]["illegal_action"]``
+  says so (for harnesses that sample without masks, such as PettingZoo's parallel seed test), and the
+  step's team reward is charged ``(D, D)`` per illegal action, ``D`` the longest distance an agent can
+  move (:meth:`momtsp_env.game.MomtspGame.fine`): at least what any legal move costs, charged when it
+  is made, so that doing nothing loses to legal play under any discount.
 - ``max_steps``: the episode is truncated (PettingZoo ``truncations``) after this many steps; by
   default ``4 (n + A)`` under ``"stay"``, none under ``"raise"`` (:func:`momtsp_env.reset.step_limit`).
-  The truncating step charges the unfinished plan at an upper bound of every completion (as the AEC
+  The truncating step charges the unfinished plan up to an upper bound of every completion (as the AEC
   env: ``infos[agent]["completion_bound"]``, :meth:`parallel_raw_env.charged_objectives`), so no
   truncated play scores better than a legal play that finishes from the same state.
 
@@ -63,7 +66,7 @@ from .game import CONFLICT_RULES, MomtspGame
 from .rendering import RenderMixin
 from .spaces import ObservationFormat, observation_layout
 from .instance import Instance, check_count
-from .reset import ILLEGAL_ACTIONS, start_episode, step_limit
+from .reset import ILLEGAL_ACTIONS, completion_info, start_episode, step_limit
 
 __all__ = ["parallel_raw_env", "parallel_env", "ILLEGAL_ACTIONS"]
 
@@ -124,6 +127,7 @@ class parallel_raw_env(RenderMixin, ParallelEnv, EzPickle):
         self._rew_space = gymnasium.spaces.Box(-np.inf, 0.0, (2,), np.float32)
         self.observation_spaces = {a: self._obs_space for a in self.possible_agents}
         self.action_spaces = {a: self._act_space for a in self.possible_agents}
+        self.reward_spaces = {a: self._rew_space for a in self.possible_agents}  # MOMAland's MOParallelEnv
         self.state_space = self._format.state_space()
         self.np_random, _ = seeding.np_random(None)
         self.instance: Instance | None = None
@@ -144,7 +148,7 @@ class parallel_raw_env(RenderMixin, ParallelEnv, EzPickle):
 
     def reward_space(self, agent: str) -> gymnasium.spaces.Space:
         """``Box((2,), float32)``: negated increments of (total length, makespan)."""
-        return self._rew_space
+        return self.reward_spaces[agent]
 
     def reset(self, seed: int | None = None, options: dict[str, Any] | None = None):
         instance, self.preference, situation = start_episode(self, seed, options)
@@ -189,20 +193,18 @@ class parallel_raw_env(RenderMixin, ParallelEnv, EzPickle):
         game.apply_joint(moves)
         previous, self._objectives = self._objectives, game.objectives()
         reward = (previous - self._objectives).astype(np.float32)
+        if illegal:  # each illegal action is charged when it is made (a discounted return sees it)
+            reward = reward - game.fine(len(illegal)).astype(np.float32)
         done = game.done
         self._steps += 1
         cut = not done and self.max_steps is not None and self._steps >= self.max_steps
         if cut:  # the rest of the plan is charged at its bound: stopping early never beats finishing
-            bound = game.truncate()
-            reward = reward + (self._objectives - bound).astype(np.float32)
+            reward = reward - game.truncate().astype(np.float32)
         rewards = {name: reward.copy() for name in self.agents}
         terminations = {name: done for name in self.agents}
         truncations = {name: cut for name in self.agents}
         observations = self._observations()
         infos = self._infos(moves, illegal)
-        if cut:
-            for info in infos.values():
-                info["completion_bound"] = bound.astype(np.float32)
         if done or cut:
             self.agents = []
         if self.render_mode == "human":
@@ -241,9 +243,11 @@ class parallel_raw_env(RenderMixin, ParallelEnv, EzPickle):
     def _infos(self, moved=(), illegal=()) -> dict[str, dict]:
         """Every agent's info, with the same keys from reset on: ``objectives``, ``finished`` (the agent has
         returned: its actions are ignored), ``moved`` (it moved in the last step; a conflict can keep it
-        where it was), ``illegal_action`` (its action was illegal and ignored, under ``"stay"``), and the
-        mask under ``mask_location="info"``."""
+        where it was), ``illegal_action`` (its action was illegal and ignored, under ``"stay"``),
+        ``completion_bound`` (:func:`momtsp_env.reset.completion_info`), and the mask under
+        ``mask_location="info"``."""
         objectives = self._objectives.astype(np.float32)
+        bound = completion_info(self.game)
         masks = self._masks()
         out = {}
         for name in self.agents:
@@ -253,6 +257,7 @@ class parallel_raw_env(RenderMixin, ParallelEnv, EzPickle):
                 "finished": bool(self.game.finished[index]),
                 "moved": index in moved,
                 "illegal_action": name in illegal,
+                "completion_bound": bound.copy(),
                 **self._format.info(masks[index]),
             }
         return out
@@ -262,8 +267,9 @@ class parallel_raw_env(RenderMixin, ParallelEnv, EzPickle):
         return self._objectives.copy()
 
     def charged_objectives(self) -> np.ndarray:
-        """``(2,)`` float64, minus what the rewards sum to so far: :meth:`current_objectives`, or after a
-        truncation its completion bound (:meth:`momtsp_env.game.MomtspGame.completion_bound`)."""
+        """``(2,)`` float64, minus what the rewards sum to so far (:meth:`momtsp_env.game.MomtspGame.charged`):
+        :meth:`current_objectives` plus the fines of illegal actions, or after a truncation what it charged
+        in all."""
         return self.game.charged()
 
 

@@ -54,6 +54,15 @@ def step_limit(illegal_action: str, max_steps: int | None, n_nodes: int, n_agent
     return 4 * (n_nodes + n_agents) if illegal_action == "stay" else None
 
 
+def completion_info(game) -> np.ndarray:
+    """``infos[agent]["completion_bound"]`` of both envs, ``(2,)`` float32, from reset on: the bound on the
+    ``(f1, f2)`` of every plan that completes the play from this state
+    (:meth:`momtsp_env.game.MomtspGame.completion_bound`); on a truncating step, what the episode was
+    charged in all (:attr:`~momtsp_env.game.MomtspGame.bound`: that bound, or the travelled lengths plus the
+    illegal actions' fines where those are more)."""
+    return (game.completion_bound() if game.bound is None else game.bound).astype(np.float32)
+
+
 def start_episode(
     env, seed: int | None, options: dict[str, Any] | None
 ) -> tuple[Instance, np.ndarray, Situation | None]:

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import gymnasium
 import numpy as np
 
-__all__ = ["MASK_LOCATIONS", "ObservationFormat", "observation_layout"]
+__all__ = ["MASK_LOCATIONS", "ObservationFormat", "observation_layout", "state_layout"]
 
 MASK_LOCATIONS = ("obs", "info")
 
@@ -40,6 +40,18 @@ def observation_layout(n_nodes: int, n_agents: int) -> dict[str, slice]:
     for name, size in sizes:
         layout[name] = slice(start, start + size)
         start += size
+    return layout
+
+
+def state_layout(n_nodes: int, n_agents: int) -> dict[str, slice]:
+    """Slices of the global ``state()`` vector, by field name, in order: :func:`observation_layout` without
+    the ``self`` one-hot (``coords``, ``visited``, ``position``, ``length``, ``finished``, ``preference``)."""
+    layout, start = {}, 0
+    for name, part in observation_layout(n_nodes, n_agents).items():
+        if name != "self":
+            size = part.stop - part.start
+            layout[name] = slice(start, start + size)
+            start += size
     return layout
 
 

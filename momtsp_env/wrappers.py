@@ -3,9 +3,11 @@
 With a scalarisation ``g`` (to be minimised) and ``F_t`` the (total, longest) distance travelled
 after step ``t``, each step's reward is ``g(F_{t-1}) - g(F_t)``, the same for every agent. The
 episode sum is ``g(0) - g(f1, f2)``: ``-g`` of the final solution when ``g(0) = 0`` (weighted sum,
-or Tchebycheff with the ideal point at the origin, the default). A truncated episode's last step
-charges the env's completion bound ``B`` instead of ``F_t`` (the env's ``charged_objectives()``), so its
-sum is ``-g(B)``, below that of any finished play from the same state (``g`` is monotone).
+or Tchebycheff with the ideal point at the origin, the default). ``F_t`` is what the env has charged
+(its ``charged_objectives()``): under ``illegal_action="stay"`` an illegal action adds ``(D, D)`` to it
+when it is made (the longest distance of the instance), and a truncated episode's last step raises it to
+``max(B, F_t)``, ``B`` the env's completion bound, so such an episode sums to ``-g(max(B, F_t))``, below
+that of any finished play from the same state (``g`` is monotone).
 
 ``weights=None`` uses each episode's preference (``env.unwrapped.preference``, part of the
 observation), for preference-conditioned training. Given weights are also passed to ``reset`` as

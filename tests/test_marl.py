@@ -158,6 +158,47 @@ def test_torchrl_masked_categorical_plays_the_parallel_env_without_glue():
     assert env.rollout(40, break_when_any_done=True).shape[0] >= 1  # the spec's masked random actions
 
 
+@pytest.mark.parametrize("illegal_action", ["raise", "stay"])
+@pytest.mark.parametrize("kind", ["aec", "parallel"])
+def test_torchrl_rolls_out_through_a_truncation(kind, illegal_action):
+    """TorchRL's PettingZooWrapper builds its info spec at reset: every info key must be there from reset on,
+    or the truncating step's ``completion_bound`` crashes it (round five: ``TypeError: 'NoneType' object does
+    not support item assignment``). Random actions over the whole range under "stay" (mostly illegal), random
+    legal ones under "raise"; both cut by a small ``max_steps``, and the rewards sum to -g of the charge."""
+    pytest.importorskip("torchrl", reason='TorchRL is in the [marl] extra: pip install -e ".[marl]"')
+    import torch
+    from torchrl.envs.libs.pettingzoo import PettingZooWrapper
+
+    make, wrap = (
+        (momtsp_env.env, TchebycheffReward) if kind == "aec" else (momtsp_env.parallel_env, ParallelTchebycheffReward)
+    )
+    base = make(n_nodes=12, n_agents=3, mask_location="info", illegal_action=illegal_action, max_steps=3)
+    env = PettingZooWrapper(wrap(base), use_mask=True, seed=3)
+    gen = torch.Generator().manual_seed(0)
+
+    def policy(td):
+        agents = base.possible_agents if kind == "aec" else [None]
+        for agent in agents:
+            key = (agent,) if agent else ("agent",)
+            mask = td[(*key, "action_mask")].float()
+            probs = mask.clone() if illegal_action == "raise" else torch.ones_like(mask)
+            probs[..., 0] *= 1e-3  # seldom home early: the play is still going at the cut
+            choice = torch.multinomial(probs.reshape(-1, probs.shape[-1]) + 1e-12, 1, generator=gen).reshape(
+                probs.shape[:-1]
+            )
+            td[(*key, "action")] = choice
+        return td
+
+    rollout = env.rollout(50, policy=policy, break_when_any_done=True)
+    assert bool(rollout["next", "done"][-1]) and not base.unwrapped.game.done  # cut, not finished
+    g = float(tchebycheff(base.unwrapped.charged_objectives(), base.unwrapped.preference))
+    if kind == "aec":
+        for agent in base.possible_agents:
+            assert float(rollout["next", agent, "reward"].sum()) == pytest.approx(-g, rel=1e-5), agent
+    else:
+        np.testing.assert_allclose(rollout["next", "agent", "reward"].sum(0).squeeze(-1).numpy(), -g, rtol=1e-5)
+
+
 def test_rllib_rollouts_return_the_scalarised_objectives():
     pytest.importorskip("ray.rllib", reason='RLlib is in the [marl] extra: pip install -e ".[marl]"')
     from ray.rllib.env.wrappers.pettingzoo_env import ParallelPettingZooEnv, PettingZooEnv

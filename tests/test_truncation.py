@@ -157,3 +157,67 @@ def test_both_envs_have_space_dicts_and_a_global_state_without_the_self_one_hot(
         own = vector[lay["self"]]
         assert own.sum() == 1 and own[base._index[agent]] == 1  # the observation carries its one-hot, the state none
         np.testing.assert_array_equal(np.delete(vector, np.arange(lay["self"].start, lay["self"].stop)), state)
+
+
+@pytest.mark.parametrize("env_name", ["aec least_cost", "aec round_robin", "parallel"])
+@pytest.mark.parametrize(("n", "agents"), [(20, 2), (50, 3)])
+def test_doing_nothing_loses_to_random_legal_play_discounted_or_not(env_name, n, agents):
+    """Always-illegal play under "stay" against random legal play, agent 0's return with gamma 0.99 (the
+    MARL libraries' default) and 1, on every instance: the fines are charged when they are incurred, so
+    the discount cannot hide them (before: the whole charge came at the truncating step, 4 (n + A) steps
+    on, and doing nothing won at N50A3 under least_cost and in the parallel env)."""
+    from experiments.scripts.stay_returns import GAMMAS, returns
+
+    for seed in range(3):
+        illegal = returns(n, agents, env_name, "illegal", seed)
+        legal = returns(n, agents, env_name, "random", seed)
+        for gamma in GAMMAS:
+            assert illegal[gamma] < legal[gamma], (seed, gamma, illegal, legal)
+
+
+def test_an_illegal_action_is_charged_the_longest_distance_when_it_is_made():
+    env = momtsp_env.parallel_env(n_nodes=6, n_agents=2, illegal_action="stay")
+    obs, infos = env.reset(seed=3)
+    far = float(env.unwrapped.game.dist.max())
+    assert set(infos["agent_0"]) >= {"completion_bound"}
+    _, rewards, *_ = env.step({"agent_0": 99, "agent_1": 99})
+    np.testing.assert_allclose(rewards["agent_0"], [-2 * far, -2 * far], rtol=1e-6)
+    aec = momtsp_env.env(n_nodes=6, n_agents=2, illegal_action="stay")
+    aec.reset(seed=3)
+    assert "completion_bound" in aec.infos["agent_0"]
+    aec.step(99)
+    np.testing.assert_allclose(aec.rewards["agent_0"], [-far, -far], rtol=1e-6)
+    np.testing.assert_allclose(aec.unwrapped.charged_objectives(), [far, far])
+
+
+@pytest.mark.parametrize("make", [momtsp_env.env, momtsp_env.parallel_env])
+def test_state_fields_are_the_observations_but_self_and_state_before_reset_is_one_error(make):
+    env = make(n_nodes=6, n_agents=3)
+    with pytest.raises(ValueError, match=r"state\(\) before reset\(\): call reset\(\) first"):
+        env.state()
+    env.reset(seed=1)
+    obs_layout, layout = momtsp_env.observation_layout(6, 3), momtsp_env.state_layout(6, 3)
+    assert list(layout) == [k for k in obs_layout if k != "self"]
+    state = env.state()
+    assert state.shape == env.unwrapped.state_space.shape == (max(s.stop for s in layout.values()),)
+    obs = env.observe("agent_1") if make is momtsp_env.env else env.unwrapped._observations()["agent_1"]
+    vector = obs["observation"]
+    for name, part in layout.items():
+        np.testing.assert_array_equal(state[part], vector[obs_layout[name]], err_msg=name)
+
+
+def test_the_parallel_env_declares_reward_spaces_and_momaland_converts_it():
+    import gymnasium
+
+    env = momtsp_env.parallel_env(n_nodes=5, n_agents=2)
+    assert set(env.reward_spaces) == set(env.possible_agents)
+    assert env.reward_space("agent_0") == gymnasium.spaces.Box(-np.inf, 0.0, (2,), np.float32)
+    conversions = pytest.importorskip("momaland.utils.conversions", reason="MOMAland: pip install --no-deps momaland")
+    par = momtsp_env.parallel_env(n_nodes=5, n_agents=2)
+    aec = conversions.mo_parallel_to_aec(par)
+    aec.reset(seed=0)
+    assert aec.reward_space("agent_0").shape == (2,)
+    for agent in aec.agent_iter():
+        obs, reward, terminated, truncated, _ = aec.last()
+        aec.step(None if terminated or truncated else int(np.flatnonzero(obs["action_mask"])[-1]))
+    assert par.game.done

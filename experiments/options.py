@@ -33,11 +33,21 @@ __all__ = [
     "method_overrides",
     "parse_preference",
     "check_folder",
+    "file_part",
     "read_fronts",
     "ROBOT_INSTANCE",
     "resolve_instances",
     "TSPLIB_ENV",
 ]
+
+
+def file_part(text: str) -> str:
+    """``text`` (a method label, an instance or set name: data) as one part of a file name, the one rule for
+    every file name made from data: each run of characters other than letters, digits, ``_``, ``-`` and
+    ``.`` becomes one ``-`` and leading dots and dashes are dropped, so the result never leaves its folder
+    (``x/../../escaped`` -> ``x-..-..-escaped``); ``"x"`` where nothing is left."""
+    return re.sub(r"[^A-Za-z0-9_.-]+", "-", str(text)).lstrip(".-") or "x"
+
 
 #: the environment variable naming the TSPLIB folder when --tsplib-dir is not given (Table III)
 TSPLIB_ENV = "MOMTSP_TSPLIB_DIR"

@@ -8,7 +8,9 @@ same cache folder) is not made again. The run's fronts, with their routes, are t
 ``.npz`` (the run file), atomically; while a run writes a file, a second run on it is refused, and a
 file holding a run of other settings or of another instance with the same name is never replaced.
 
-Run file arrays: ``names``, ``keys``, ``hv`` (normalized, per instance; NaN without a reference
+Run file arrays: ``names``, ``keys``, ``contents`` (each instance's
+:func:`experiments.store.instance_fingerprint`: coordinates and agent count, so that a reader pairs
+instances by content, not by name), ``hv`` (normalized, per instance; NaN without a reference
 point), ``seconds``, ``front_offsets`` (k+1,), ``front_points`` (K, 2), ``front_routes`` (K, n+A+1)
 giant tours, ``meta`` (JSON: method, seed, config, ref) and ``provenance`` (JSON: git commit,
 packages, host, CPU, GPU of the process that wrote it: :mod:`experiments.provenance`).
@@ -31,7 +33,7 @@ from momtsp_env.atomic import atomic_write
 from solvers import solver_config
 
 from experiments.execute import LocalBackend, Task, solve_into
-from experiments.store import Store, Entry, asdict_config, checkpoint_sha256, solve_keys
+from experiments.store import Store, Entry, asdict_config, checkpoint_sha256, instance_fingerprint, solve_keys
 from experiments.provenance import environment, solve_record
 
 __all__ = ["RunResult", "DEFAULT_STORE", "run_reference_point", "solve_instances", "load_run", "run_settings"]
@@ -43,7 +45,8 @@ DEFAULT_STORE = "momtsp_runs/cache"
 @dataclass
 class RunResult:
     """Fronts of one method on a list of instances (same order); ``keys`` are their cache keys
-    (:func:`experiments.store.task_key`: solver config, instance contents, seed)."""
+    (:func:`experiments.store.task_key`: solver config, instance contents, seed), ``contents`` their
+    instances' fingerprints (:func:`experiments.store.instance_fingerprint`; empty in files written before)."""
 
     names: list[str]
     fronts: list[np.ndarray]
@@ -52,6 +55,7 @@ class RunResult:
     seconds: np.ndarray
     meta: dict
     keys: list[str] = field(default_factory=list)
+    contents: list[str] = field(default_factory=list)
 
 
 def run_reference_point(label: str, instances: list[Instance]) -> tuple[float, float] | None:
@@ -71,6 +75,7 @@ def _save(path: Path, result: RunResult) -> None:
     arrays = {
         "names": np.array(result.names),
         "keys": np.array(result.keys),
+        "contents": np.array(result.contents),
         "hv": result.hv,
         "seconds": result.seconds,
         "front_offsets": offsets,
@@ -102,8 +107,16 @@ def _load_run(path: str | os.PathLike) -> RunResult:
         sets = [routes_from_giant_tour(t[t >= 0], int((t == 0).sum()) - 1) for t in tours]
         routes = [sets[off[i] : off[i + 1]] for i in range(len(off) - 1)]
         keys = list(data["keys"].tolist()) if "keys" in data else []
+        contents = list(data["contents"].tolist()) if "contents" in data else []
         return RunResult(
-            list(data["names"].tolist()), fronts, routes, data["hv"].copy(), data["seconds"].copy(), meta, keys
+            list(data["names"].tolist()),
+            fronts,
+            routes,
+            data["hv"].copy(),
+            data["seconds"].copy(),
+            meta,
+            keys,
+            contents,
         )
 
 
@@ -173,6 +186,7 @@ def _result(instances: list[Instance], entries: list[Entry], keys: list[str], re
         np.array([e.seconds for e in entries]),
         meta,
         list(keys),
+        [instance_fingerprint(inst) for inst in instances],
     )
 
 

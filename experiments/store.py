@@ -22,7 +22,6 @@ import fcntl
 import hashlib
 import json
 import os
-import re
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -294,9 +293,12 @@ def checkpoint_sha256(config: dict) -> str | None:
 
 
 def shard_safe(label: str) -> str:
-    """``label`` as the set part of a shard name: characters other than letters, digits, ``.``, ``-``
-    and ``+`` become ``-`` (so that a site's file name cannot break the ``__`` separators)."""
-    return re.sub(r"[^A-Za-z0-9.+-]", "-", label) or "-"
+    """``label`` as the set part of a shard name: the one file-name rule
+    (:func:`experiments.options.file_part`), with ``_`` as ``-`` too, so that a site's file name can
+    break neither the folder nor the ``__`` separators."""
+    from experiments.options import file_part
+
+    return file_part(label).replace("_", "-")
 
 
 def solve_keys(

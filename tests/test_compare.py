@@ -90,3 +90,62 @@ def test_compare_run_files_and_bad_arguments(solved, capsys):
         with pytest.raises(SystemExit):
             main(argv + ["--out", str(solved / "out4")])
         assert message in capsys.readouterr().err
+
+
+def _own_dataset(root, name, names, shift=0.0):
+    """A dataset file of 6 N20A2-shaped instances named ``names[k]``, the standard coordinates moved by ``shift``."""
+    import numpy as np
+
+    from momtsp_env import Instance, dataset, save_dataset
+
+    instances = [
+        Instance(np.clip(inst.coords + shift, 0.0, 1.0), inst.n_agents, name=names[k])
+        for k, inst in enumerate(dataset("N20A2", 6))
+    ]
+    return save_dataset(root / name, instances)
+
+
+def _solve_file(root, data, name, *extra):
+    argv = ["solve", "--method", "nsga2", "--dataset", str(data), *FAST, *extra]
+    assert main(argv + ["--store", str(root / "store"), "--out", str(root / name)]) == 0
+    return root / name
+
+
+def test_compare_refuses_own_instances_named_like_the_standard_ones_and_negative_objectives(solved, capsys):
+    data = _own_dataset(solved, "own_data.npz", [f"N20A2#{k}" for k in range(6)], shift=0.05)
+    own = _solve_file(solved, data, "own.npz")
+    with pytest.raises(SystemExit) as stop:
+        main(["compare", "--runs", str(own), str(solved / "plain.npz"), "--out", str(solved / "own_out")])
+    assert stop.value.code == 2
+    err = capsys.readouterr().err
+    assert "instance 'N20A2#0' has other coordinates or agents" in err and "the standard N20A2" in err, err
+    # the same instance names and contents in two folders: two labels, not one
+    other = solved / "elsewhere"
+    other.mkdir(exist_ok=True)
+    twin = other / "plain.npz"
+    twin.write_bytes((solved / "plain.npz").read_bytes())
+    runs = [str(solved / "plain.npz"), str(twin)]
+    assert main(["compare", "--runs", *runs, "--baseline", "compare0/plain", "--out", str(solved / "twin_out")]) == 0
+    assert "elsewhere/plain" in capsys.readouterr().out
+    # a negative objective is refused
+    import numpy as np
+
+    with np.load(solved / "plain.npz") as f:
+        arrays = dict(f)
+    arrays["front_points"] = arrays["front_points"].copy()
+    arrays["front_points"][0, 0] = -1.0
+    bad = solved / "negative.npz"
+    np.savez(bad, **arrays)
+    with pytest.raises(SystemExit):
+        main(["compare", "--runs", str(bad), str(solved / "nols.npz"), "--out", str(solved / "neg_out")])
+    assert "negative or non-finite objective" in capsys.readouterr().err
+
+
+def test_compare_writes_every_picture_inside_out_whatever_the_instance_names(solved, tmp_path):
+    data = _own_dataset(solved, "escaping_data.npz", [f"x/../../../escaped#{k}" for k in range(6)])
+    runs = [_solve_file(solved, data, f"esc_{k}.npz", "--seed", str(k)) for k in range(3)]
+    out = tmp_path / "a" / "b" / "out"
+    argv = ["compare", "--runs", *map(str, runs), "--baseline", "esc_0", "--eaf", "esc_0", "esc_1", "--out", str(out)]
+    assert main(argv) == 0
+    written = sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*.png"))
+    assert written and all(p.parts[:3] == ("a", "b", "out") for p in written), written

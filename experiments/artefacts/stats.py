@@ -8,7 +8,6 @@ own statistics are in their files.
 from __future__ import annotations
 
 import dataclasses
-import re
 from pathlib import Path
 
 from momtsp_env import REFERENCE_POINTS, normalized_hv
@@ -21,6 +20,7 @@ from experiments.harness.comparison import ranked_rows, samples
 from experiments.harness.scores import Row, best_known
 from experiments.harness.spec import Artefact
 from experiments.harness.stat_plots import cd_diagram, eaf_difference, performance_profile
+from experiments.options import file_part
 from experiments.harness.stats import MIN_PAIRED, common_names, ranking
 
 __all__ = ["ARTEFACT", "EAF_PAIRS", "write_stats"]
@@ -41,11 +41,6 @@ COUNTS = {
     **{m.label: TABLE1_COUNTS.get(m.label, 100) for m in TABLE_METHODS},
     **{m.label: SCALING_COUNTS[m.label] for m in _LIMIT_ROWS},
 }
-
-
-def _slug(text: str) -> str:
-    """``text`` as a file name part: lower case, every run of other characters than letters and digits one ``-``."""
-    return re.sub(r"[^a-z0-9]+", "-", text.lower()).strip("-")
 
 
 def _limit_rankings(rows: list[Row], limit: float) -> list:
@@ -78,7 +73,7 @@ def _eaf_pair(plan, rows: list[Row], a: str, b: str, set_name: str, out: Path) -
     names = [k for k in fa if k in fb]
     if len(names) < 2:
         return None, len(names)
-    path = out / f"stats_eaf_{_slug(a)}_vs_{_slug(b)}_{set_name.lower()}.png"
+    path = out / f"stats_eaf_{file_part(a).lower()}_vs_{file_part(b).lower()}_{set_name.lower()}.png"
     return eaf_difference(
         [fa[k] for k in names],
         [fb[k] for k in names],

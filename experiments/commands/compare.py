@@ -9,7 +9,9 @@ critical-difference diagram per set and, with ``--eaf A B``, EAF difference plot
 
 A store's method is a shard: its solver, with the config fields that tell it from the other shards of that
 solver (``nsga2 (time_limit=1.0)``; ``--list`` prints them); a run file's method is its solver, or its file name
-where two run files share one. Instances pair by name within a set (the part of the name before ``#``). The HV
+where two run files share one (folder and file name where those repeat too). Instances pair by name within a set
+(the part of the name before ``#``), and a name whose contents differ between run files, or from the standard
+instance of that name, is refused. The HV
 reference point: the paper's for a standard set, else the paper's rule over every compared front of the set;
 the best-known front of an instance: the non-dominated union of the compared fronts (a store's: of every front
 of that instance in the store).
@@ -23,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["add_arguments", "run", "rows_from_store", "rows_from_runs", "compare_rows"]
+__all__ = ["add_arguments", "run", "rows_from_store", "rows_from_runs", "check_contents", "compare_rows"]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -98,26 +100,87 @@ def rows_from_store(root: Path, set_names: list[str] | None):
 
 
 def rows_from_runs(paths: list[Path]):
-    """One :class:`~experiments.harness.scores.Row` per (run file, set) (HV not yet scored)."""
+    """One :class:`~experiments.harness.scores.Row` per (run file, set) (HV not yet scored); each entry's
+    ``info["content"]`` is its instance's fingerprint where the file records it.
+
+    Raises:
+        ValueError: a front with a negative or non-finite objective (lengths are never negative)."""
     from experiments.harness.scores import Row
     from experiments.run_files import load_run
     from experiments.store import Entry
 
     runs = [(p, load_run(p)) for p in paths]
-    solvers = [r.meta.get("method", p.stem) for p, r in runs]
+    labels = _run_labels([p for p, _ in runs], [r.meta.get("method", p.stem) for p, r in runs])
     rows = []
-    for (path, run), solver in zip(runs, solvers):
-        label = solver if solvers.count(solver) == 1 else path.stem
+    for (path, run), label in zip(runs, labels):
         by_set: dict[str, list] = defaultdict(list)
         for i, name in enumerate(run.names):
+            points = np.asarray(run.fronts[i], dtype=float)
+            if not np.all(np.isfinite(points)) or np.any(points < 0):
+                raise ValueError(
+                    f"--runs {path}: the front of {name!r} holds a negative or non-finite objective "
+                    f"({points.min():.6g}): total length and makespan are never negative"
+                )
+            info = {"content": run.contents[i]} if run.contents else {}
             by_set[name.split("#")[0]].append(
-                Entry(run.keys[i] if run.keys else name, name, i, float(run.seconds[i]), np.asarray(run.fronts[i]))
+                Entry(run.keys[i] if run.keys else name, name, i, float(run.seconds[i]), points, info)
             )
         rows += [
             Row(label, s, None, entries, names=[e.instance for e in entries], planned=len(entries))
             for s, entries in by_set.items()
         ]
     return rows
+
+
+def _run_labels(paths: list[Path], solvers: list[str]) -> list[str]:
+    """A label per run file, unique: its solver; its file name where two files share a solver; its folder
+    and file name where two share a file name too; the whole path where even that repeats."""
+    labels = []
+    for path, solver in zip(paths, solvers):
+        if solvers.count(solver) == 1:
+            labels.append(solver)
+        elif [p.stem for p in paths].count(path.stem) == 1:
+            labels.append(path.stem)
+        elif [(p.parent.name, p.stem) for p in paths].count((path.parent.name, path.stem)) == 1:
+            labels.append(f"{path.parent.name}/{path.stem}")
+        else:
+            labels.append(str(path))
+    if len(set(labels)) < len(labels):
+        raise ValueError(f"--runs: a run file is given twice ({sorted(str(p) for p in paths)})")
+    return labels
+
+
+def check_contents(rows) -> None:
+    """Refuse instances that share a name but not their contents: the fingerprints run files record, and
+    for a standard set's name (``N20A2#3``) the standard instance's, so that a user's own instances named
+    like the standard ones are never tested against them.
+
+    Raises:
+        ValueError: naming the instance and the run files whose contents differ."""
+    from momtsp_env import STANDARD_DATASETS, dataset
+
+    from experiments.store import instance_fingerprint
+
+    seen: dict[tuple[str, str], dict[str, list[str]]] = defaultdict(lambda: defaultdict(list))
+    standard: dict[str, list[str]] = {}
+    for r in rows:
+        for e in r.entries:
+            content = e.info.get("content")
+            if content is not None:
+                seen[(r.set_name, e.instance)][content].append(r.label)
+    for (set_name, name), contents in seen.items():
+        index = name.partition("#")[2]
+        if set_name in STANDARD_DATASETS and index.isdigit():
+            if set_name not in standard:
+                standard[set_name] = [instance_fingerprint(inst) for inst in dataset(set_name)]
+            if int(index) < len(standard[set_name]):
+                contents[standard[set_name][int(index)]].append(f"the standard {set_name}")
+        if len(contents) > 1:
+            groups = "; ".join(", ".join(labels) for labels in contents.values())
+            raise ValueError(
+                f"instance {name!r} has other coordinates or agents in one source than in another ({groups}): "
+                f"instances pair by content; rename your own instances (not {set_name}#k) to compare them"
+            )
 
 
 def _union_best(rows) -> dict[str, dict[str, np.ndarray]]:
@@ -228,11 +291,12 @@ def _pictures(rows, stats, eaf: tuple[str, str] | None, out: Path) -> list[Path]
     from momtsp_env import standard_reference_point
 
     from experiments.harness.stat_plots import cd_diagram, eaf_difference
+    from experiments.options import file_part
 
     files = []
     for s, rank in stats.rankings.items():
         if rank.nemenyi is not None:
-            files.append(cd_diagram(rank, out / f"cd_{s}.png", s))
+            files.append(cd_diagram(rank, out / f"cd_{file_part(s)}.png", s))
     if eaf is not None:
         for s in dict.fromkeys(r.set_name for r in rows):
             by = {r.label: {e.instance: e.points for e in r.entries} for r in rows if r.set_name == s}
@@ -245,7 +309,7 @@ def _pictures(rows, stats, eaf: tuple[str, str] | None, out: Path) -> list[Path]
                         [by[eaf[1]][k] for k in names],
                         ref,
                         eaf,
-                        out / f"eaf_{s}.png",
+                        out / f"eaf_{file_part(s)}.png",
                         f"{eaf[0]} vs {eaf[1]}, {s}",
                     )
                 )
@@ -263,6 +327,7 @@ def run(args: argparse.Namespace) -> int:
     rows, best = rows_from_store(args.store, args.sets) if args.store is not None else ([], {})
     run_rows = [r for r in rows_from_runs(args.runs) if args.sets is None or r.set_name in args.sets]
     rows += run_rows
+    check_contents(rows)
     if run_rows:  # a set a run file holds: the union of every compared front of it (a store's sets: the store's)
         run_sets = {r.set_name for r in run_rows}
         best = {**_union_best([r for r in rows if r.set_name in run_sets]), **best}

@@ -31,7 +31,7 @@ from momtsp_env import gap, load_site, normalized_hv, reference_point
 from solvers import ParetoSet, available_solvers
 
 from experiments.store import instance_fingerprint
-from experiments.options import check_folder, method_overrides, read_fronts, resolve_instances
+from experiments.options import check_folder, file_part, method_overrides, read_fronts, resolve_instances
 from experiments.run_files import DEFAULT_STORE, run_settings, solve_instances, run_reference_point
 from experiments.site_session import export_and_report, export_options, print_front
 
@@ -44,10 +44,11 @@ def _default_out(method: str, label: str, instances, settings: dict) -> Path:
     """``momtsp_runs/<method>_<label>_<contents>_<settings>.npz``: named by the instances' contents and the
     run's settings (:func:`experiments.run_files.run_settings`) too, so that a site whose points or agents
     changed, or a rerun with another ``--set``, seed or reference point, gets a run file of its own
-    (its solves still come from the store) instead of being refused."""
+    (its solves still come from the store) instead of being refused. The names go through
+    :func:`experiments.options.file_part`: a dataset named ``../../t.tsp-A2`` stays in ``momtsp_runs/``."""
     contents = hashlib.sha256("".join(instance_fingerprint(inst) for inst in instances).encode()).hexdigest()[:10]
     config = hashlib.sha256(json.dumps(settings, sort_keys=True, default=str).encode()).hexdigest()[:8]
-    return Path(DEFAULT_OUT) / f"{method}_{label}_{contents}_{config}.npz"
+    return Path(DEFAULT_OUT) / f"{file_part(method)}_{file_part(label)}_{contents}_{config}.npz"
 
 
 def _store(args: argparse.Namespace, out: Path) -> Path:

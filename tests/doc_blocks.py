@@ -2,9 +2,10 @@
 
 A fenced block tagged ``python`` or ``bash`` runs, on small sizes, unless its first line says otherwise:
 ``# needs: WHAT`` (never run here: it needs a GPU, hours, a download, the checkout's results ...; WHAT says
-so) or ``# requires: MODULE, MODULE`` (run where those modules import, skipped elsewhere). The python blocks
-of one page run in order in one namespace, the bash blocks of one page in order in one folder, so a page
-reads as one session.
+so) or ``# requires: MODULE, MODULE`` (run where those modules import, skipped elsewhere). Every python
+block runs alone, in a namespace of its own (a reader pastes one block); the python blocks of a page share
+one folder and the bash blocks of a page run in order in one folder, so a block may read a file an earlier
+one wrote.
 """
 
 from __future__ import annotations

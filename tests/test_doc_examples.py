@@ -1,5 +1,6 @@
 """Every python and bash block of the README and the docs runs (``tests/doc_blocks.py`` says how blocks
-opt out), from a folder outside the checkout, so a block that leans on the checkout's files fails here."""
+opt out), from a folder outside the checkout, so a block that leans on the checkout's files fails here;
+every python block runs alone, in a namespace of its own, as a reader who pastes it would run it."""
 
 from __future__ import annotations
 
@@ -36,6 +37,39 @@ def test_every_block_that_does_not_run_says_why():
                 assert len(block.needs) > 8, f"{block.page}:{block.line}: '# needs:' must say what it needs"
 
 
+def _free_names(code: str) -> set[str]:
+    """Names ``code`` reads that it neither defines, imports nor gets from the builtins."""
+    import ast
+    import builtins
+
+    tree = ast.parse(code)
+    bound, read = set(dir(builtins)), set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Name):
+            (read if isinstance(node.ctx, ast.Load) else bound).add(node.id)
+        elif isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+            bound.add(node.name)
+        elif isinstance(node, ast.alias):
+            bound.add((node.asname or node.name).split(".")[0])
+        elif isinstance(node, ast.arg):
+            bound.add(node.arg)
+        elif isinstance(node, ast.ExceptHandler) and node.name:
+            bound.add(node.name)
+    return read - bound
+
+
+def test_every_python_block_stands_alone_even_those_not_run_here():
+    """A block pasted alone must not need a name an earlier block defined (round five: docs/marl.md's RLlib
+    block raised NameError: ParallelPettingZooEnv), including the ``# needs:`` blocks the suite never runs."""
+    leaning = [
+        f"{block.page}:{block.line}: uses {sorted(free)} without defining or importing them"
+        for page in pages()
+        for block in blocks(page)
+        if block.language == "python" and (free := _free_names(block.code))
+    ]
+    assert not leaning, "\n".join(leaning)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("page", PAGES, ids=[str(p.relative_to(ROOT)) for p in PAGES])
 def test_python_blocks_run(page, tmp_path, monkeypatch):
@@ -46,9 +80,9 @@ def test_python_blocks_run(page, tmp_path, monkeypatch):
 
     monkeypatch.chdir(tmp_path)
     monkeypatch.setattr(solvers, "_REGISTRY", dict(solvers._REGISTRY))  # a page may register a solver
-    module = types.ModuleType("doc_example")  # a real module: dataclasses look their module up
-    monkeypatch.setitem(sys.modules, module.__name__, module)
-    for block in runnable:
+    for block in runnable:  # each block alone, in a namespace of its own: a reader pastes one block
+        module = types.ModuleType("doc_example")  # a real module: dataclasses look their module up
+        monkeypatch.setitem(sys.modules, module.__name__, module)
         try:
             exec(compile(block.code, f"{block.page}:{block.line}", "exec"), module.__dict__)
         except Exception as exc:  # the page and line of the block, not this file's

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import importlib.metadata as md
+import tempfile
 import time
 import traceback
 import warnings
@@ -55,7 +56,9 @@ def _tianshou(row: dict) -> None:
         row["vector reward"] = "wraps it (rewards come back as an (agents, 2) array)"
     except Exception as exc:  # noqa: BLE001 - a client's own failure is the measurement
         row["vector reward"] = f"no ({type(exc).__name__})"
-    row["training step"] = "not driven here (Tianshou 2's MARL algorithms need per-agent policies; see README)"
+    row["training step"] = (
+        "not driven here (Tianshou 2's MARL algorithms need one policy per agent; docs/marl.md shows the wrapping)"
+    )
     row["glue"] = "TchebycheffReward(env) -> PettingZooEnv(...)"
 
 
@@ -240,8 +243,10 @@ def _supersuit(row: dict) -> None:
     row["glue"] = 'env(..., mask_location="info"[, bounded=True for normalize_obs_v0])'
 
 
-def _skrl_ippo(env):
-    """skrl's IPPO with a small categorical policy and value net per agent on ``env`` (skrl's wrapper)."""
+def _skrl_ippo(env, folder: str):
+    """skrl's IPPO with a small categorical policy and value net per agent on ``env`` (skrl's wrapper); its
+    experiment folder (TensorBoard files, checkpoints: skrl's default is ``runs/`` in the working folder)
+    is ``folder``."""
     import dataclasses
 
     import torch
@@ -273,6 +278,7 @@ def _skrl_ippo(env):
 
     agents = env.possible_agents
     cfg = IPPO_CFG(rollouts=32, mini_batches=2)
+    cfg.experiment.directory = folder
     for f in dataclasses.fields(cfg):  # skrl 2.1 refuses an empty dict as a setting every agent shares
         if isinstance(getattr(cfg, f.name), dict) and not getattr(cfg, f.name):
             setattr(cfg, f.name, {a: {} for a in agents})
@@ -326,9 +332,12 @@ def _skrl(row: dict) -> None:
     row["vector reward"] = "n/a (its rewards are (num_envs, 1) tensors: scalarise first)"
     env = make(illegal_action="stay")  # skrl's categorical policies do not mask: an illegal move stays (and is charged)
     try:
-        SequentialTrainer(
-            cfg={"timesteps": 64, "headless": True, "disable_progressbar": True}, env=env, agents=_skrl_ippo(env)
-        ).train()
+        with tempfile.TemporaryDirectory() as folder:
+            SequentialTrainer(
+                cfg={"timesteps": 64, "headless": True, "disable_progressbar": True},
+                env=env,
+                agents=_skrl_ippo(env, folder),
+            ).train()
         row["training step"] = "yes: IPPO, 64 steps"
     except Exception as exc:  # noqa: BLE001 - the client's own failure is the measurement
         row["training step"] = f"IPPO fails: {type(exc).__name__}: {str(exc)[:100]}"

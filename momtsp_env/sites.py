@@ -18,6 +18,7 @@ that name the file, the line (CSV) or entry (JSON) and the rule.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import json
 import math
@@ -27,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .hv import reference_point
 from .instance import Instance, check_count
 from .objectives import route_lengths
 from .tsplib import load_tsplib, scale_to_unit_square
@@ -80,6 +82,19 @@ class Site:
     def to_user(self, values) -> np.ndarray:
         """Objective values (or lengths) of the normalised instance in the file's units."""
         return np.asarray(values, dtype=np.float64) * self.scale
+
+    def reference_point(self, values) -> tuple[float, float]:
+        """The HV reference point of a front of this site, in the file's units, scale-free: the paper's rule
+        (1.1 x the largest value of each objective, rounded up) applied to ``values: (k, 2)`` of the
+        normalised instance (the unit-square units of the standard sets), then taken to the file's units, so
+        that the same points in metres, millimetres or kilometres get the same HV."""
+        f1, f2 = reference_point(values)
+        return f1 * self.scale, f2 * self.scale
+
+    def with_agents(self, n_agents: int) -> Site:
+        """This site with a team of ``n_agents`` robots (the same points and map)."""
+        inst = self.instance
+        return dataclasses.replace(self, instance=Instance(inst.coords, n_agents, name=inst.name, dist=inst.dist))
 
     def to_solver(self, points) -> np.ndarray:
         """Points ``(k, 2)`` in the file's units as the solvers see them (the same map as the site's)."""

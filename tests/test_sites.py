@@ -253,3 +253,57 @@ def test_late_export_errors_come_before_solving_and_an_export_is_whole_or_absent
     with pytest.raises(RuntimeError, match="the figure failed"):
         export_front(front, site, tmp_path / "plan", preference=(0.5, 0.5))
     assert not (tmp_path / "plan").exists() or not any((tmp_path / "plan").iterdir())  # nothing half-exported
+
+
+def test_the_printed_hv_does_not_depend_on_the_files_units(tmp_path, monkeypatch, capsys):
+    """Round five: the same 16 points gave HV 0.064 in metres, 0.077 in mm, 0.499 in km and 0.999 in um, as
+    the reference point was rounded up to a whole file unit. Now the rule runs on the unit-square scale."""
+    from experiments.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    rng = np.random.default_rng(4)
+    points = rng.random((16, 2)) * 40.0  # metres
+    hvs = {}
+    for unit, factor in (("m", 1.0), ("mm", 1e3), ("km", 1e-3), ("um", 1e6)):
+        site = tmp_path / f"site_{unit}.csv"
+        site.write_text("x,y\n" + "".join(f"{float(x * factor)!r},{float(y * factor)!r}\n" for x, y in points))
+        argv = [
+            "solve",
+            "--method",
+            "nsga2",
+            "--instance",
+            str(site),
+            "--agents",
+            "2",
+            "--set",
+            "n_gen=10",
+            "pop_size=10",
+        ]
+        assert main(argv) == 0
+        out = capsys.readouterr().out
+        assert "the same HV in any unit" in out
+        hvs[unit] = float(out.split("HV ")[1].split()[0])
+    assert len(set(hvs.values())) == 1, hvs
+
+
+def test_agents_beyond_one_per_target_are_capped_and_said(tmp_path, monkeypatch, capsys):
+    """Round five: 10,000 agents on 3 targets ran 397 s (10 agents: 0.01 s). Robots beyond one per target
+    cannot shorten a tour, so the team is capped at the target count, with the same front, and it says so."""
+    import time
+
+    from experiments.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    site = tmp_path / "site.csv"
+    site.write_text("x,y\n0,0\n4,1\n2,5\n6,6\n")
+    common = ["solve", "--method", "nsga2", "--instance", str(site), "--set", "n_gen=10", "pop_size=10"]
+    assert main([*common, "--agents", "3"]) == 0
+    three = capsys.readouterr().out.split("f2 makespan")[1]
+    start = time.perf_counter()
+    assert main([*common, "--agents", "10000", "--export", str(tmp_path / "plan")]) == 0
+    assert time.perf_counter() - start < 60
+    captured = capsys.readouterr()
+    assert "--agents 10000 on 3 targets" in captured.err and "the other 9997 stay at the dock" in captured.err
+    assert captured.out.split("f2 makespan")[1].split("HV")[0] == three.split("HV")[0]
+    routes = json.loads((tmp_path / "plan" / "routes.json").read_text())
+    assert routes["n_agents"] == 3 and all(len(s["agents"]) == 3 for s in routes["solutions"])

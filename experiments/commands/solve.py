@@ -23,11 +23,12 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
 
-from momtsp_env import gap, load_site, normalized_hv, reference_point
+from momtsp_env import gap, load_site, normalized_hv
 from solvers import ParetoSet, available_solvers
 
 from experiments.store import instance_fingerprint
@@ -118,6 +119,14 @@ def _solve_site(args: argparse.Namespace) -> int:
         raise ValueError("--instance needs --agents K (the number of robots)")
     preference = export_options(args.export, args.preference, args.force)
     site = load_site(args.instance, args.agents)
+    if site.instance.n_agents > max(1, site.instance.n):  # extra robots cannot shorten any tour: the same front
+        site = site.with_agents(max(1, site.instance.n))
+        print(
+            f"--agents {args.agents} on {site.instance.n} targets: a robot beyond one per target cannot shorten any "
+            f"tour (every front is the same with {site.instance.n_agents}), so the plan uses "
+            f"{site.instance.n_agents} robots and the other {args.agents - site.instance.n_agents} stay at the dock",
+            file=sys.stderr,
+        )
     overrides = method_overrides(args.set, args.method)
     out = args.out or _default_out(
         args.method, site.instance.name, [site.instance], run_settings(args.method, args.seed, overrides, None)
@@ -136,9 +145,12 @@ def _solve_site(args: argparse.Namespace) -> int:
         ref = tuple(args.ref_point)
         how = "given"
     else:
-        ref = reference_point(points)
-        how = "the paper's rule: 1.1 x the largest objective value, rounded up"
-    print(f"{site.source}: {site.instance.n} targets, {args.agents} agents; units of the file")
+        ref = site.reference_point(result.fronts[0])
+        how = (
+            "the paper's rule, 1.1 x the largest objective value rounded up, on the site scaled to the unit "
+            "square: the same HV in any unit"
+        )
+    print(f"{site.source}: {site.instance.n} targets, {site.instance.n_agents} agents; units of the file")
     print_front(points)
     print(
         f"HV {normalized_hv(points, ref):.4f} (normalized) with reference point {ref} ({how}); "

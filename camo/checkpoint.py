@@ -105,7 +105,13 @@ def read_checkpoint(path: str | os.PathLike) -> dict:
 
 def load_weights(model: CAMOModel, state: dict, where: str) -> None:
     """Load ``state`` into ``model``, naming any missing, unexpected or mis-shaped tensor."""
-    own = model.state_dict()
+    check_weights(model.state_dict(), state, where)
+    model.load_state_dict(state)
+
+
+def check_weights(own: dict, state: dict, where: str) -> None:
+    """Raise :class:`CheckpointError` naming the first missing, unexpected, mis-shaped or non-finite tensor of
+    ``state`` against a model's state dict ``own`` (whose tensors may be on the meta device: shapes only)."""
     missing = sorted(set(own) - set(state))
     unexpected = sorted(set(state) - set(own))
     if missing or unexpected:
@@ -119,7 +125,6 @@ def load_weights(model: CAMOModel, state: dict, where: str) -> None:
             )
         if tensor.is_floating_point() and not bool(torch.isfinite(tensor).all()):
             raise CheckpointError(f"{where}: weight {name!r} holds NaN or inf values (a diverged or damaged run)")
-    model.load_state_dict(state)
 
 
 def load_model(path: str | os.PathLike, config: CAMOConfig | None = None, policy: str | None = None) -> CAMOModel:
@@ -134,8 +139,11 @@ def load_model(path: str | os.PathLike, config: CAMOConfig | None = None, policy
         )
     if config is not None and config != stored:
         raise CheckpointError(f"{path}: stored model config {stored} differs from the requested {config}")
+    with torch.device("meta"):  # shapes only: a config asking for a huge model allocates nothing before the check
+        shell = build_model(stored)
+    check_weights(shell.state_dict(), data["model"], str(path))
     model = build_model(stored)
-    load_weights(model, data["model"], str(path))
+    model.load_state_dict(data["model"])
     return model.eval()
 
 

@@ -19,6 +19,7 @@ from solvers.base import Callback, ParetoSet, Solver, pareto_set
 
 from .anytime import anytime_decode, start_rounds
 from .checkpoint import load_model
+from .device import torch_device
 from .inference import KEEP_MODES, decode_instances, decode_situation
 
 __all__ = [
@@ -90,11 +91,7 @@ class CAMOSolverConfig:
                 f"time_limit keeps each preference's best solution over its rounds: keep must be "
                 f"'best', got {self.keep!r}"
             )
-        if self.device.startswith("cuda") and not torch.cuda.is_available():
-            raise ValueError(
-                f"device {self.device!r}: this torch build sees no CUDA device "
-                f"(torch.cuda.is_available() is False); use device='cpu'"
-            )
+        torch_device(self.device)  # a ValueError naming the value for an unknown or unseen device
 
 
 @dataclass(frozen=True)

@@ -43,6 +43,7 @@ from .checkpoint import (
     read_checkpoint,
     save_checkpoint,
 )
+from .device import torch_device
 from .config import VALIDATION, CAMOConfig, Stage, TrainConfig
 from .model import compile_decoder as compile_model
 from .reinforce import BACKWARD_RANGE, train_step, world
@@ -198,7 +199,7 @@ class _Run:
         self.ckpt_path, self.log_path, self.best_path = out / "last.pt", out / "log.csv", out / "best.pt"
         self.prev_path = out / "last.prev.pt"  # the checkpoint before last.pt, kept until a newer one is whole
         self.rank, self.size = world()
-        dev = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
+        dev = torch_device(device)
         if dev.type == "cuda" and self.size > 1:
             dev = torch.device("cuda", int(os.environ.get("LOCAL_RANK", 0)))
         self.dev = dev

@@ -49,7 +49,8 @@ def main(argv: list[str] | None = None) -> int:
     run = import_module(f"experiments.commands.{COMMANDS[args.command][0]}").run
     try:
         return run(args)
-    except (ValueError, OSError) as exc:  # OSError: a place that cannot be read or written, named in its message
+    except (ValueError, OSError, ImportError) as exc:  # OSError: a place that cannot be read or written, named
+        # in its message; ImportError: an optional package a method needs, named with its install line
         parser.exit(2, f"momtsp {args.command}: error: {exc}\n")
 
 

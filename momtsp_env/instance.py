@@ -11,13 +11,31 @@ import numbers
 
 import numpy as np
 
-__all__ = ["Instance", "uniform", "euclidean_matrix", "check_count"]
+__all__ = ["Instance", "uniform", "euclidean_matrix", "check_count", "check_size", "MAX_DIST_BYTES"]
 
 
 def euclidean_matrix(coords: np.ndarray) -> np.ndarray:
     """Pairwise Euclidean distances of ``coords: (m, 2)``; returns ``(m, m)`` float64."""
     diff = coords[:, None, :] - coords[None, :, :]
     return np.sqrt(np.einsum("ijk,ijk->ij", diff, diff))
+
+
+#: the largest distance matrix an instance holds: float64 ``(n+1)^2`` of 2 GiB, ``n <= 16,383`` (building it from
+#: coordinates peaks at about three times that, within the 8 GiB of the project's default settings)
+MAX_DIST_BYTES = 2 * 2**30
+
+
+def check_size(rows: int) -> None:
+    """A ``ValueError`` before anything is allocated when ``rows`` points (the depot and ``n`` targets) need a
+    distance matrix above :data:`MAX_DIST_BYTES`."""
+    need = rows * rows * 8
+    if need > MAX_DIST_BYTES:
+        most = int((MAX_DIST_BYTES // 8) ** 0.5) - 1
+        raise ValueError(
+            f"{rows - 1:,} targets need a {need / 2**30:,.1f} GiB distance matrix ((n+1)^2 float64 values), over "
+            f"the {MAX_DIST_BYTES / 2**30:.0f} GiB an instance may hold (at most {most:,} targets): split the "
+            "site into areas, or cluster nearby targets into one stop"
+        )
 
 
 def check_count(value: object, what: str, minimum: int) -> int:
@@ -64,6 +82,7 @@ class Instance:
             raise ValueError(f"coords must have shape (n+1, 2), got shape {xy.shape}")
         if xy.shape[0] < 2:
             raise ValueError(f"an instance needs the depot and at least one node (n >= 1), got n={xy.shape[0] - 1}")
+        check_size(xy.shape[0])
         bad = np.flatnonzero(~np.isfinite(xy).all(axis=1))
         if bad.size:
             raise ValueError(f"coords must be finite, row {bad[0]} is {xy[bad[0]].tolist()}")

@@ -327,3 +327,98 @@ def test_a_stored_front_with_tie_dominated_points_loads_as_its_front(tmp_path):
     assert entry.points.tolist() == [[1.0, 5.0], [2.0, 3.0], [3.0, 1.0]] and entry.info["routes"] == ["r0", "r1", "r4"]
     assert entry.info["speed"] == 1.0
     assert hypervolume(entry.points, (4.0, 6.0)) == hypervolume(points, (4.0, 6.0))
+
+
+def test_a_site_too_large_for_memory_is_refused_before_anything_is_allocated(tmp_path):
+    """Round five: a 100,000-target CSV died in an _ArrayMemoryError asking for 149 GiB."""
+    from momtsp_env.instance import MAX_DIST_BYTES
+
+    rows = int((MAX_DIST_BYTES // 8) ** 0.5) + 1  # one point over the limit
+    with pytest.raises(ValueError, match=r"targets need a .* GiB distance matrix .*at most 16,383 targets"):
+        Instance(np.random.default_rng(0).random((rows, 2)), 2)
+    Instance(np.random.default_rng(0).random((300, 2)), 2)  # small ones are untouched
+    site = tmp_path / "big.csv"
+    site.write_text("x,y\n" + "".join(f"{i % 317},{i // 317}\n" for i in range(100_001)))
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "experiments.cli",
+            "solve",
+            "--method",
+            "nsga2",
+            "--instance",
+            str(site),
+            "--agents",
+            "5",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
+    assert "100,000 targets need a 74.5 GiB distance matrix" in proc.stderr
+
+
+def test_a_method_missing_its_extra_is_an_error_and_help_says_which_need_one(monkeypatch, capsys):
+    import solvers.reference
+
+    from experiments.cli import main
+
+    def absent():
+        raise ImportError("the 'reference' solver needs PyVRP: pip install 'momtsp[reference]' (or pip install pyvrp)")
+
+    monkeypatch.setattr(solvers.reference, "_pyvrp", absent)
+    with pytest.raises(SystemExit) as stop:
+        main(
+            ["solve", "--method", "reference", "--dataset", "N20A2", "--limit", "1", "--out", "/tmp/never-written.npz"]
+        )
+    assert stop.value.code == 2
+    assert "error: the 'reference' solver needs PyVRP: pip install 'momtsp[reference]'" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["solve", "--help"])
+    assert "reference needs PyVRP (pip install 'momtsp[reference]')" in " ".join(capsys.readouterr().out.split())
+
+
+def test_a_checkpoint_asking_for_a_huge_model_is_refused_without_building_it(tmp_path):
+    from camo.checkpoint import CheckpointError, load_model, read_checkpoint, save_checkpoint
+
+    data = {k: v for k, v in read_checkpoint("camo/checkpoints/camo.pt").items() if k != "format"}
+    data["model_config"] = {**data["model_config"], "embed_dim": 1_000_000, "ff_hidden": 4_000_000}
+    save_checkpoint(tmp_path / "huge.pt", data)
+    start = time.perf_counter()
+    with pytest.raises(CheckpointError, match=r"weight 'depot_embed.weight' has shape \(128, 2\), the model's config"):
+        load_model(tmp_path / "huge.pt")
+    assert time.perf_counter() - start < 5
+
+
+@pytest.mark.parametrize(
+    "flag,message",
+    [
+        (["--device", "cuda"], "device 'cuda': this torch build sees no CUDA device"),
+        (["--device", "foo"], "device 'foo' is not a torch device: give cpu, cuda or cuda:N"),
+        (["--threads", "0"], "--threads is the number of torch CPU threads: a positive integer, got 0"),
+        (["--threads", "-1"], "--threads is the number of torch CPU threads: a positive integer, got -1"),
+    ],
+)
+def test_train_flags_are_errors_not_tracebacks(tmp_path, capsys, flag, message):
+    import torch
+
+    from experiments.cli import main
+
+    if flag[-1] == "cuda" and torch.cuda.is_available():
+        pytest.skip("this machine has CUDA")
+    argv = [
+        "train",
+        "--out",
+        str(tmp_path / "run"),
+        "--epochs",
+        "1",
+        "--instances-per-epoch",
+        "8",
+        "--val-instances",
+        "0",
+    ]
+    with pytest.raises(SystemExit) as stop:
+        main(argv + ["--batch-size", "8", *flag])
+    assert stop.value.code == 2 and message in capsys.readouterr().err

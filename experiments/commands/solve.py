@@ -60,7 +60,12 @@ def _store(args: argparse.Namespace, out: Path) -> Path:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--method", required=True, choices=available_solvers())
+    parser.add_argument(
+        "--method",
+        required=True,
+        choices=available_solvers(),
+        help="the solver; reference needs PyVRP (pip install 'momtsp[reference]'), the others install with momtsp",
+    )
     source = parser.add_mutually_exclusive_group(required=True)
     source.add_argument("--dataset", help="standard name (N20A2...), a dataset .npz, or a TSPLIB name-A<k>")
     source.add_argument(

@@ -156,6 +156,8 @@ def run(args: argparse.Namespace) -> int:
             f"starts a new run from other weights: give one of them (a new phase: another --out)"
         )
     check_folder(args.out, "--out")
+    if args.threads is not None and args.threads < 1:
+        raise ValueError(f"--threads is the number of torch CPU threads: a positive integer, got {args.threads}")
     if args.threads is not None:
         torch.set_num_threads(args.threads)
     train_fields = dataclass_overrides(args, args.train_fields)

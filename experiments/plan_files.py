@@ -129,7 +129,8 @@ def routes_document(front: ParetoSet, site: Site, situation: Situation | None = 
     """``routes.json``: every solution of ``front`` (solved on ``site.instance``) with its f1, f2 and per agent
     the ordered stops (``site``'s names, depot at both ends) and the length, in the file's units. From a
     ``situation`` (a re-plan) each agent also says how many of its stops were already ``executed`` and
-    whether it ``failed`` (a failed robot's stops end where it stopped), lengths count what was travelled,
+    whether it ``failed`` (a failed robot's stops end where it stopped: at the depot when it failed there),
+    lengths count what was travelled,
     and ``"situation"`` says when it was re-planned, where each robot stood and which targets were added:
     what :func:`read_situation` needs to re-plan it again."""
     instance, names, scale = site.instance, list(site.names), site.scale
@@ -142,7 +143,8 @@ def routes_document(front: ParetoSet, site: Site, situation: Situation | None = 
 
     def agent(a: int, route, length: float) -> dict:
         failed = situation is not None and bool(situation.failed[a])
-        stops = [names[0], *(names[v] for v in route)] + ([] if failed or not route else [names[0]])
+        home = not failed or situation.node[a] == 0  # a failed robot already at the dock ends there
+        stops = [names[0], *(names[v] for v in route)] + ([names[0]] if home and route else [])
         entry = {"agent": a, "stops": stops, "length": float(length * scale)}
         if situation is not None:
             entry.update(executed=len(situation.executed[a]), failed=failed)
@@ -224,10 +226,12 @@ def read_plan(
         check_routes(routes, site.instance.n, a)  # a re-plan's whole routes too: every target once
     except ValueError as exc:
         raise ValueError(f"{path}: the plan does not match the site {site.source}: {exc}") from None
-    if block is not None:
-        return site, routes, _situation(path, site, agents, routes, block)
-    _check_lengths(path, site, agents, routes)
-    return site, routes, None
+    if block is None:
+        _check_lengths(path, site, agents, site.user_lengths(routes))
+        return site, routes, None
+    situation = _situation(path, site, agents, routes, block)
+    _check_lengths(path, site, agents, site.to_user(situation.lengths(situation.suffixes(routes))))
+    return site, routes, situation
 
 
 def _solution(path: Path, doc: object, solution: int | None) -> dict:
@@ -260,7 +264,7 @@ def _route(path: Path, site: Site, k: int, entry: object, replanned: bool) -> li
     )
     if not isinstance(stops, list) or not stops or stops[0] != depot or not (closed or failed):
         raise ValueError(f'{path}, agent {k}: "stops" must start and end at the depot {depot!r}, got {stops!r:.80}')
-    inner = stops[1:] if failed else stops[1:-1]
+    inner = stops[1:-1] if len(stops) > 1 and stops[-1] == depot else stops[1:]  # a failed robot's may end out
     route = []
     for name in inner:
         if str(name) not in index or index[str(name)] == 0:
@@ -314,6 +318,13 @@ def _situation(path: Path, site: Site, agents: list, routes: list[list[int]], bl
         if entry.get("failed") is True:
             failed.append(k)
     time = read_number(path, "situation", block.get("time"), '"time"') / site.scale
+    for k, done in enumerate(travelled):  # in the file's units, before the situation's own check
+        if done > time * (1 + 1e-9) + 1e-12:
+            raise ValueError(
+                f"{path}, situation, robot {k}: robot {k} has travelled {done * site.scale:.6g} by time "
+                f"{time * site.scale:.6g} (the file's units), but robots drive at unit speed from the plan's "
+                "start: it cannot have driven further than the clock"
+            )
     n_before = site.instance.n - len(block.get("added", []))
     try:
         return Situation.of(
@@ -329,13 +340,13 @@ def _situation(path: Path, site: Site, agents: list, routes: list[list[int]], bl
         raise ValueError(f"{path}: the re-plan does not match the site {site.source}: {exc}") from None
 
 
-def _check_lengths(path: Path, site: Site, agents: list, routes: list[list[int]]) -> None:
-    """Refuse a plan whose agents' recorded lengths are not their routes' lengths on ``site`` (a plan of
-    another site with the same ids); a re-plan's agents (their lengths count what was travelled) pass."""
-    lengths = site.user_lengths(routes)
+def _check_lengths(path: Path, site: Site, agents: list, lengths) -> None:
+    """Refuse a plan whose agents' recorded lengths are not ``lengths`` (file units, one per agent): their
+    routes' lengths on ``site``, or for a re-plan what each travelled plus its route's rest from where it
+    stood; either way a plan of another site with the same ids (points moved) is refused."""
     for k, entry in enumerate(agents):
         given = entry.get("length")
-        if "executed" in entry or isinstance(given, bool) or not isinstance(given, (int, float)):
+        if isinstance(given, bool) or not isinstance(given, (int, float)):
             continue
         if not math.isclose(given, lengths[k], rel_tol=1e-6, abs_tol=1e-9 * max(1.0, site.scale)):
             raise ValueError(

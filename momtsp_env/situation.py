@@ -151,6 +151,13 @@ class Situation:
             isinstance(time, bool) or not isinstance(time, numbers.Real) or not np.isfinite(float(time)) or time < 0
         ):
             raise ValueError(f"the situation's time must be a finite number >= 0, got {time!r}")
+        if time is not None:  # robots drive at unit speed from time 0: none can have driven further than the clock
+            k = int(np.argmax(done))
+            if done[k] > float(time) + _TOL * max(1.0, float(time)):
+                raise ValueError(
+                    f"robot {k} has travelled {done[k]:.6g} by time {float(time):.6g}, but robots drive at unit "
+                    "speed from time 0 (the plan's start): it cannot have driven further than the clock"
+                )
         return cls._make(
             instance,
             prefixes,

@@ -422,3 +422,19 @@ def test_train_flags_are_errors_not_tracebacks(tmp_path, capsys, flag, message):
     with pytest.raises(SystemExit) as stop:
         main(argv + ["--batch-size", "8", *flag])
     assert stop.value.code == 2 and message in capsys.readouterr().err
+
+
+def test_a_relative_tsplib_dataset_path_keeps_the_run_file_inside_momtsp_runs(tmp_path, monkeypatch):
+    from experiments.cli import main
+
+    work = tmp_path / "a" / "b"
+    work.mkdir(parents=True)
+    points = "".join(f"{i} {x} {y}\n" for i, (x, y) in enumerate(np.random.default_rng(1).random((12, 2)) * 100, 1))
+    (tmp_path / "t.tsp").write_text(
+        f"NAME : t\nTYPE : TSP\nDIMENSION : 12\nEDGE_WEIGHT_TYPE : EUC_2D\nNODE_COORD_SECTION\n{points}EOF\n"
+    )
+    monkeypatch.chdir(work)
+    assert main(["solve", "--method", "nsga2", "--dataset", "../../t.tsp-A2", "--set", "n_gen=3", "pop_size=10"]) == 0
+    made = sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*.npz"))
+    assert made and all(p.parts[:3] == ("a", "b", "momtsp_runs") for p in made), made
+    assert all(".." not in p.name for p in made), made

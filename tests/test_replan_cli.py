@@ -428,3 +428,59 @@ def test_a_replan_can_be_replanned_from_its_files_alone(tmp_path, capsys):
     assert sorted(stops) == sorted(["T1", "T2", "T3", "T4", "T5", "T6", "T7", "N1"])
     assert final["situation"]["time"] > before["situation"]["time"]
     assert np.isclose(final["f2"], max(a["length"] for a in final["agents"]))
+
+
+def _replanned_once(root, site, folder="chain1"):
+    """``momtsp replan --export`` after robot 0 fails at 40 % of the plan: the first link of a chain."""
+    events = _events(root, {"events": [{"fraction": 0.4, "fail": 0}]}, f"{folder}_events.json")
+    assert _replan(root, site, events, "--export", str(root / folder), "--preference", "0.5,0.5") == 0
+    return root / folder / "pick.json"
+
+
+def test_a_chained_replan_is_checked_against_the_site_and_the_clock(plan, capsys):
+    """Round five: a site with the same ids and every point moved halfway to the dock, and a situation with
+    "travelled": 1e9 at time ~100 (robots drive at unit speed), were accepted for a chained step."""
+    root, site = plan
+    pick = _replanned_once(root, site)
+    capsys.readouterr()
+    nearer = root / "nearer_site.csv"
+    rows = [line.split(",") for line in SITE.strip().splitlines()[1:]]
+    nearer.write_text("id,x,y\n" + "".join(f"{i},{float(x) / 2},{float(y) / 2}\n" for i, x, y in rows))
+    later = {
+        "events": [
+            {"time": json.loads(pick.read_text())["situation"]["time"] + 1.0, "add": [{"id": "M1", "x": 4, "y": 4}]}
+        ]
+    }
+    events = _events(root, later, "chain_later.json")
+    with pytest.raises(SystemExit) as stop:
+        _replan(root, nearer, events, plan="chain1/pick.json")
+    assert stop.value.code == 2
+    assert re.search(r"pick\.json, agent \d: its length .* is not .* a plan of another site", capsys.readouterr().err)
+    doc = json.loads(pick.read_text())
+    doc["situation"]["robots"][1]["travelled"] = 1e9
+    forged = root / "forged.json"  # a hand-made plan, outside any export folder
+    forged.write_text(json.dumps(doc))
+    with pytest.raises(SystemExit) as stop:
+        main(["replan", "--instance", str(site), "--agents", "2", "--plan", str(forged), "--events", str(events)])
+    assert stop.value.code == 2
+    assert re.search(r"robot 1 has travelled 1e\+09 by time [\d.]+ \(the file's units\)", capsys.readouterr().err)
+
+
+def test_a_robot_that_fails_at_the_dock_ends_its_stops_there(plan, capsys):
+    """Round five: a failed robot already at home still ended its stops at its last target in routes.json."""
+    root, site = plan
+    doc = json.loads((root / "plan" / "pick.json").read_text())
+    lengths = [a["length"] for a in doc["agents"]]
+    short = int(np.argmin(lengths))
+    assert min(lengths) < max(lengths)
+    time = (min(lengths) + max(lengths)) / 2  # the shorter robot is home by then
+    events = _events(root, {"events": [{"time": time, "fail": short}]}, "home_events.json")
+    assert _replan(root, site, events, "--export", str(root / "home"), "--preference", "0.5,0.5") == 0
+    routes = json.loads((root / "home" / "routes.json").read_text())
+    assert routes["situation"]["robots"][short]["at"] == "dock"
+    for solution in routes["solutions"]:
+        robot = solution["agents"][short]
+        assert robot["failed"] and robot["stops"][0] == robot["stops"][-1] == "dock", robot
+    later = {"events": [{"time": time + 1.0, "add": [{"id": "N9", "x": 3, "y": 3}]}]}
+    again = _events(root, later, "home_later.json")
+    assert _replan(root, site, again, plan="home/pick.json") == 0  # the chain reads it back

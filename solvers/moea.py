@@ -84,7 +84,7 @@ class MOEAConfig:
     n_gen: int = 4000
     """generations (MOEA/D: sweeps over all subproblems); the paper's 4,000"""
     time_limit: float | None = None
-    """wall-clock limit in seconds; the run stops after the generation that crosses it"""
+    """wall-clock limit in seconds; the run stops where the next generation, as long as the last, would end past it"""
     budget: str = "scaled"
     """"scaled": ``ls_steps`` up to 100 targets and in proportion to n beyond (30 moves per 100 targets), and
     with a ``time_limit`` the limit alone; "paper": the fields as they are, ``n_gen`` capping any
@@ -282,8 +282,8 @@ def run_generations(
     desc: str,
 ) -> tuple[np.ndarray, dict]:
     """Run ``stepper`` (``initialize()``, ``step() -> generations done``, ``front()``, ``candidates()``)
-    until ``stop`` (its generations, or the generation that crosses its seconds; the clock starts before
-    ``initialize``, so a warm start counts); return the encodings of the final non-dominated candidates
+    until ``stop`` (its generations, or its seconds: it stops where the next generation, as long as the last,
+    would end past them; the clock starts before ``initialize``, so a warm start counts); return the encodings of the final non-dominated candidates
     (by the search's own fitness: only those are replayed) and stats (``generations``, ``seconds``)."""
     clock = stop.start()
     stepper.initialize()
@@ -291,6 +291,7 @@ def run_generations(
     capped = stop.generations is not None and stop.generations < NO_GENERATION_CAP  # else the clock alone stops it
     with tqdm(total=stop.generations if capped else None, desc=desc, disable=not progress, leave=False) as bar:
         while clock.more(done):
+            started = clock.elapsed()
             generation = stepper.step()
             if generation is None:
                 break
@@ -299,7 +300,7 @@ def run_generations(
             if callback is not None:
                 F = stepper.front()
                 callback(done, F[non_dominated(F)])
-            if clock.out_of_time():
+            if clock.out_of_time(next_unit=clock.elapsed() - started):  # the next generation would end past it
                 break
     X, F = stepper.candidates()
     return X[non_dominated(F)], {"generations": done, "seconds": clock.elapsed()}

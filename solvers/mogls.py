@@ -70,7 +70,7 @@ class MOGLSConfig:
     tchebycheff_share: float = 0.75
     """with "mixed", the share of iterations on Tchebycheff (chosen by measurement: results/moea/tuning.md)"""
     time_limit: float | None = None
-    """wall-clock limit in seconds; the run stops after the iteration that crosses it"""
+    """wall-clock limit in seconds; the run stops where the next iteration, as long as the last, would end past it"""
     budget: str = "scaled"
     """"scaled": ``ls_steps`` up to 100 targets and in proportion to n beyond (30 moves per 100 targets), and
     with a ``time_limit`` the limit alone; "paper": the fields as they are, ``n_iter`` capping any

@@ -3,7 +3,8 @@ MOGLS, the reference sweep, CAMO under a wall-clock limit), as PyVRP's ``stop`` 
 
 A :class:`Stop` says at most how many generations (iterations, sweeps) and at most how many wall-clock
 seconds; :meth:`Stop.start` gives the :class:`StopClock` of one run. A loop checks the clock after each
-unit of work, so the first unit always runs and a run ends after the unit that crosses the limit.
+unit of work, so the first unit always runs; a loop of like units (the MOEAs' generations) stops where the
+next, as long as the last, would end past the limit, the others after the unit that crosses it.
 The solver configs keep their own fields (``n_gen`` or ``n_iter``, ``time_limit``: the cache keys of the
 committed results are made of them) and each builds its :class:`Stop` in one place (``config.stop``).
 """
@@ -35,8 +36,8 @@ __all__ = [
 #: a generation count no run reaches: the value of ``n_gen`` / ``n_iter`` that leaves ``time_limit`` alone
 #: to stop a run (the scaling artefact's timed rows; their cache keys hold this number)
 NO_GENERATION_CAP = 10**9
-#: a run stops after the unit of work that crosses its limit, so its seconds may pass the limit by that unit:
-#: the tables count a run as within a limit up to this factor of it ("equal time")
+#: a run's last unit of work, and what a solver does after its search (the replay of its plans), may take it
+#: past its limit: the tables count a run as within a limit up to this factor of it ("equal time")
 LIMIT_SLACK = 1.1
 #: the budgets an evolutionary config may name (its ``budget`` field): "scaled" (the default), the paper's
 #: generation count and a local search whose depth (``ls_steps``, improving moves per search) grows in
@@ -101,8 +102,10 @@ class StopClock:
         """Seconds left of the limit (``inf`` without one; negative past it)."""
         return math.inf if self.stop.seconds is None else self.stop.seconds - self.elapsed()
 
-    def out_of_time(self) -> bool:
-        return self.seconds_left() <= 0
+    def out_of_time(self, next_unit: float = 0.0) -> bool:
+        """Whether a unit of work of ``next_unit`` seconds started now would end past the limit (with 0: whether
+        the limit has passed)."""
+        return self.seconds_left() <= next_unit
 
     def more(self, generations: int) -> bool:
         """Whether a run that has done ``generations`` units of work may start another: the cap only (the

@@ -62,7 +62,21 @@ def test_time_limit_is_honoured_within_one_generation(name, engine):
     )
     generation = max(np.diff(stamps)) if len(stamps) > 1 else 0.0
     assert 1 <= result.info["generations"] < 10**6
-    assert 0.4 <= result.info["seconds"] <= 0.4 + generation + 0.05  # replay and filtering after the limit excluded
+    # it stops where the next generation, as long as the last, would end past the limit
+    assert 0.4 - generation - 0.05 <= result.info["seconds"] <= 0.4 + 0.05  # replay and filtering excluded
+
+
+@pytest.mark.slow
+def test_a_time_limited_solve_at_1000_targets_ends_within_5_percent_of_its_limit():
+    # the whole solve, the replay of its front included (it took 1.12-1.18x through the AEC env)
+    inst = uniform(1000, 20, seed=1)
+    solver = get_solver("nsga2", time_limit=3.0, progress=False)
+    solver.prepare()
+    start = time.perf_counter()
+    result = solver.solve(inst, seed=0)
+    wall = time.perf_counter() - start
+    assert result.info["generations"] > 5 and len(result) > 1
+    assert 0.9 * 3.0 <= wall <= 1.05 * 3.0, f"{wall:.2f} s under a 3 s limit"
 
 
 def test_registry_errors():
@@ -186,7 +200,8 @@ def test_one_stopping_object_for_every_config_and_loop():
     args = dict(progress=False, callback=None, desc="")
     assert run_generations(Counter(), stop=Stop(generations=5), **args)[1]["generations"] == 5
     timed = run_generations(Counter(), stop=Stop(generations=10**6, seconds=0.05), **args)[1]
-    assert 3 <= timed["generations"] <= 7 and 0.05 <= timed["seconds"] < 0.1
+    # it stops where the next 10 ms generation would end past the limit: within one generation of it, not after
+    assert 3 <= timed["generations"] <= 5 and 0.04 <= timed["seconds"] <= 0.052  # 2 ms: the sleep's jitter
     assert run_generations(Counter(), stop=Stop(seconds=1e-9), **args)[1]["generations"] == 1  # the first always runs
 
 

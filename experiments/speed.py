@@ -21,7 +21,7 @@ import numpy as np
 __all__ = ["REFERENCE_SECONDS", "speed_index", "normalised_seconds"]
 
 #: the workload's best-of-three seconds on the reference machine: the project's 2-core AMD EPYC machine of
-#: session 10, one process on an idle core
+#: 2026-12-18, one process on an idle core
 REFERENCE_SECONDS = 0.0284
 
 

@@ -91,7 +91,7 @@ def pytest_configure(config):
     """Under pytest-xdist (setup.cfg runs two workers), one torch/OpenMP thread per worker and per
     process it starts (they inherit the variable; the reproduce pool's workers set their own): two
     workers of two threads each on two cores oversubscribe them. Measured on this project's 2-core
-    machine, session 10, on the torch tests (test_camo, test_parco, test_self_improve, test_gpu_check):
+    machine, 2026-12-18, on the torch tests (test_camo, test_parco, test_self_improve, test_gpu_check):
     one process 70 s, two workers of one thread 54 s, two workers of two threads 293 s."""
     if os.environ.get("PYTEST_XDIST_WORKER"):
         os.environ["OMP_NUM_THREADS"] = "1"

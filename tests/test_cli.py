@@ -262,3 +262,14 @@ def test_reproduce_reads_the_store_it_is_given_and_says_when_it_finds_none(tmp_p
         line for line in (folder / "table1.md").read_text().splitlines() if line.startswith("| NSGA-II |")
     ]
     assert row(tmp_path / "b") == row(tmp_path / "a") and "not run" not in row(tmp_path / "b")[0]
+
+
+def test_a_planned_row_with_no_solve_is_named_under_the_tables_not_printed_as_one(tmp_path, capsys):
+    args = ["table1", "--sets", "N20A2", "--limit", "1", "--set", "n_gen=3", "--workers", "1", "--out", str(tmp_path)]
+    assert main(["reproduce", *args, "--methods", "NSGA-II"]) == 0
+    assert main(["reproduce", *args, "--methods", "NSGA-II", "NSGA-III", "--cached-only"]) == 0
+    assert "table1 NSGA-III on N20A2" in capsys.readouterr().err
+    text = (tmp_path / "table1.md").read_text()
+    rows = {line.split("|")[1].strip() for line in text.splitlines() if line.startswith("| NSGA")}
+    assert rows == {"NSGA-II"} and "not run" not in text
+    assert "Planned, not measured yet" in text and "on N20A2: `NSGA-III`." in text

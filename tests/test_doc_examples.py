@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import importlib.util
 import os
+import re
 import subprocess
 import sys
 import types
@@ -110,3 +111,21 @@ def test_bash_blocks_run(page, tmp_path):
             timeout=600,
         )
         assert proc.returncode == 0, f"{block.page}:{block.line} exited {proc.returncode}:\n{proc.stderr[-3000:]}"
+
+
+#: a development session's number is nothing a reader can look up: what users read dates its runs by date,
+#: commit or machine
+SESSION_NUMBER = re.compile(r"\b[Ss]essions? \d+")
+#: the text users read: the docs, the README, the model cards, results/ and the training runs' index
+READ_BY_USERS = ("README.md", "docs", "camo/checkpoints", "results", "runs/README.md")
+TEXT = {".md", ".txt", ".csv", ".rst", ".html"}
+
+
+def test_what_users_read_dates_runs_by_date_commit_or_machine_not_by_session_number():
+    found = []
+    for part in READ_BY_USERS:
+        top = ROOT / part
+        for path in [top] if top.is_file() else sorted(p for p in top.rglob("*") if p.suffix in TEXT):
+            for number, line in enumerate(path.read_text(errors="replace").splitlines(), 1):
+                found += [f"{path.relative_to(ROOT)}:{number}: {m[0]}" for m in SESSION_NUMBER.finditer(line)]
+    assert found == [], "\n".join(found[:20])

@@ -172,6 +172,8 @@ def learning_artefact(runs: dict | None = None) -> Artefact:
         {m.label: 20 for m in methods},
         "",
         section=_section,
+        unmeasured="A snapshot's test-set evaluation takes up to about 25 min of one core (MO-PARCO greedy at K = n "
+        "on the three sets), so a selection of each run's snapshots along its curve was solved, not every one.",
     )
 
 

@@ -81,7 +81,7 @@ SCALING_METHODS = (
 SCALING_NOT_PLANNED = (
     "MO-PARCO at its default budget (K = n) on N500A10 and N1000A20: every agent queries the "
     "nodes at every step, 20 x CAMO's attention at N1000A20; one chunk of 2 preferences x 1,000 "
-    "starts ran 18 min on one core without finishing (session 12): about a day per instance. Its "
+    "starts ran 18 min on one core without finishing (2026-12-18): about a day per instance. Its "
     "rows under the time limits run."
 )
 #: the families whose crossing with NSGA-II the scaling artefact looks for (neural and hybrid)
@@ -90,7 +90,7 @@ NEURAL_FAMILIES = ("CAMO", "MO-PARCO", "CAMO-LS")
 #: from Tables I and II); CAMO at its default K = n decodes n rollouts per preference, about 1.7 h per
 #: instance at n = 1,000 on one core: 1 instance at n >= 500; MO-PARCO's default moves every agent's query
 #: at each step (20 x CAMO's attention at N1000A20): one chunk of 2 preferences x 1,000 starts ran 18 min
-#: without finishing (session 12), about a day per instance: not planned at n >= 500
+#: without finishing (2026-12-18), about a day per instance: not planned at n >= 500
 SCALING_COUNTS = {m.label: 3 for m in SCALING_METHODS}
 SCALING_COUNTS.update(
     {

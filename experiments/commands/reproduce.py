@@ -156,7 +156,7 @@ def _report_cached(plans: list) -> int:
                     empty.append(f"{plan.artefact.name} {cell.method.label} on {cell.set_name}")
     if empty:
         print(
-            f"{len(empty)} rows found no cached solve in {plans[0].cache.root} (written as 'not run'): "
+            f"{len(empty)} rows found no cached solve in {plans[0].cache.root} (left out of the tables, named under them): "
             + "; ".join(empty[:10])
             + (f"; and {len(empty) - 10} more" if len(empty) > 10 else ""),
             file=sys.stderr,

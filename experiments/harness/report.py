@@ -206,6 +206,24 @@ def stats_section(
     return lines + [""]
 
 
+def _unmeasured_lines(unmeasured: dict[str, list[str]], why: str) -> list[str]:
+    """One paragraph naming the planned rows that have no solve (per set), and why (the artefact's word)."""
+    by_rows: dict[tuple[str, ...], list[str]] = {}  # the sets that lack the same rows, together
+    for set_name, labels in unmeasured.items():
+        if labels:
+            by_rows.setdefault(tuple(labels), []).append(set_name)
+    if not by_rows:
+        return []
+    groups = "; ".join(
+        f"on {', '.join(sets)}: {', '.join(f'`{label}`' for label in labels)}" for labels, sets in by_rows.items()
+    )
+    return [
+        f"Planned, not measured yet (no solve in the cache; `momtsp reproduce` solves them), so not in the tables, "
+        f"{groups}." + (f" {why}" if why else ""),
+        "",
+    ]
+
+
 def _markdown_tables(plan, table: list[dict], wall_s: float, stats: TableStats) -> str:
     art = plan.artefact
     base = art.baseline.lower()
@@ -234,8 +252,11 @@ def _markdown_tables(plan, table: list[dict], wall_s: float, stats: TableStats) 
             return letter[next(iter(counts))]
         return " + ".join(f"{letter[m]} {k}" for m, k in counts.items())
 
+    unmeasured: dict[str, list[str]] = {}  # per set: the planned rows with no solve (listed once, not as rows)
     for set_name in art.sets:
         rows = [d for d in table if d["set"] == set_name]
+        unmeasured[set_name] = [d["method"] for d in rows if not d["status"] and not d["instances"]]
+        rows = [d for d in rows if d["status"] or d["instances"]]
         if not rows:
             continue
         lines += [
@@ -260,6 +281,7 @@ def _markdown_tables(plan, table: list[dict], wall_s: float, stats: TableStats) 
             )
         lines.append("")
         lines += stats_section(rows, stats, set_name, art.baseline, art.baselines_of)
+    lines += _unmeasured_lines(unmeasured, art.unmeasured)
     if letter:
         lines += [cpu_legend(letter), ""]
     mixed = [d for d in table if "time_per_instance_s_by_cpu" in d]

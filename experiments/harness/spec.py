@@ -115,6 +115,8 @@ class Artefact:
     """its own writer in place of the standard md/csv/tex/json tables; None: the standard tables"""
     section: Section | None = None
     """files and a markdown section added to the standard tables; None: nothing added"""
+    unmeasured: str = ""
+    """why some of its planned rows may have no solve yet (said once under the tables, beside their names)"""
     versus: Callable[[str], tuple[str, ...]] | None = None
     """the rows a row (by label) is tested against (paired Wilcoxon on per-instance HV,
     :mod:`experiments.harness.stats`); None: :attr:`baseline` alone"""

@@ -39,12 +39,12 @@ HOW = """- RL4CO POMO, seed S (RL4CO 0.7.0 in `.venv-rl4co`: `python3 -m venv .v
   before #39), plus `--final-norm --grad-clip 1.0` (the fixed loop), plus `--first rotate` (the control, trained
   POMO's way: 21 encodings per instance) or `--first sample` (K = 20 free rollouts from the depot of one encoding,
   their mean the baseline: POMO's shared baseline without forced starts, at the depot loop's cost); then `python -m experiments.scripts.calibrate_rl4co camo --run DIR --label LABEL --name NAME --seed S`.
-- `... (--first sample), rerun on session 28's CPU`: the `--first sample` command, seed 0, again (20 epochs), on a
+- `... (--first sample), rerun on the CPU of 2026-12-24`: the `--first sample` command, seed 0, again (20 epochs), on a
   CPU with bfloat16 instructions (AVX512-BF16; float32 throughout). Its vector kernels round differently from the
   first run's CPU, so the same seed gave another run (epoch 1: 5.69 % against 5.75 % under CAMO's protocol): it
   counts as a third run of the loop, not as the first one continued.
 - `... (--first sample), bfloat16 autocast (--cpu-bf16)`: the `--first sample` command, seed 0, 10 epochs, plus
-  `--cpu-bf16` (the training step under bfloat16 autocast; session 29, a CPU with AVX512-BF16), evaluated in
+  `--cpu-bf16` (the training step under bfloat16 autocast; 2026-12-24, a CPU with AVX512-BF16), evaluated in
   float32 as every curve: item 4's accuracy check of bfloat16 against the float32 runs of the same loop.
 - Item 2's ablations (seeds 0 and 1, 10 epochs): the `--first sample` command with one change, `--preference 0.5,0.5`,
   `--no-conditional-attention` or `--no-gated-aggregation`, labelled `ablation: ...`.

@@ -1,4 +1,4 @@
-"""Rekey a solve store made before checkpoints counted by their contents alone (before session 10,
+"""Rekey a solve store made before checkpoints counted by their contents alone (before 2026-12-18,
 keys held the checkpoint's absolute path, so a clone at another path missed every neural entry).
 
     python -m experiments.scripts.rekey_cache results/paper/cache [--tsplib-dir DIR] [--dry-run]

@@ -1,4 +1,5 @@
-"""The ``momtsp`` command line: ``momtsp demo``, ``solve``, ``replan``, ``train``, ``reproduce`` and ``compare``.
+"""The ``momtsp`` command line: ``momtsp demo``, ``solve``, ``replan``, ``train``, ``reproduce``, ``compare`` and
+``fronts``.
 
 Each command's module is imported only when that command runs (``momtsp --help`` imports none of them,
 ``momtsp solve --method nsga2`` no torch)."""
@@ -21,6 +22,7 @@ COMMANDS = {
     "train": ("train", "train the CAMO neural solver (resumable; torchrun for DDP)"),
     "reproduce": ("reproduce", "regenerate a table or figure of the paper (resumable)"),
     "compare": ("compare", "compare methods of a store or run files: tests, ranks, CD and EAF plots"),
+    "fronts": ("fronts", "freeze a store's best-known fronts (the tables' reference) and say what changed"),
 }
 
 

@@ -15,6 +15,7 @@ from .datasets import STANDARD_DATASETS, dataset, generate_dataset, load_dataset
 from .hv import (
     PAPER_CONFIGS,
     REFERENCE_POINTS,
+    TIE_RTOL,
     clearly_dominated,
     extended_reference_point,
     gap,
@@ -25,6 +26,7 @@ from .hv import (
     pareto_front,
     reference_point,
     standard_reference_point,
+    tied,
 )
 from .instance import Instance, uniform
 from .objectives import evaluate, route_lengths
@@ -80,6 +82,8 @@ __all__ = [
     "normalized_hv",
     "mean_normalized_hv",
     "non_dominated",
+    "tied",
+    "TIE_RTOL",
     "pareto_front",
     "gap",
     "reference_point",

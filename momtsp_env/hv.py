@@ -23,6 +23,8 @@ import moocore
 import numpy as np
 
 __all__ = [
+    "TIE_RTOL",
+    "tied",
     "REFERENCE_POINTS",
     "PAPER_CONFIGS",
     "extended_reference_point",
@@ -99,8 +101,10 @@ def _as_ref(ref: object) -> np.ndarray:
 TIE_RTOL = 1e-9
 
 
-def _tied(a, b, rtol: float) -> np.ndarray:
-    """``a`` and ``b`` equal within ``rtol`` (an infinite sentinel ties with nothing)."""
+def tied(a, b, rtol: float = TIE_RTOL) -> np.ndarray:
+    """``a`` and ``b`` equal within ``rtol`` (relative: ``|a - b| <= rtol max(|a|, |b|)``; an infinite sentinel
+    ties with nothing): the project's one rule for "equal", of objectives here and of HVs in the statistics
+    (:mod:`experiments.harness.stats`)."""
     a, b = np.asarray(a), np.asarray(b)
     with np.errstate(invalid="ignore"):  # the sentinel: inf - inf, 0 * inf
         return (np.abs(a - b) <= rtol * np.maximum(np.abs(a), np.abs(b))) & np.isfinite(a) & np.isfinite(b)
@@ -123,9 +127,9 @@ def non_dominated(points: object, rtol: float = TIE_RTOL) -> np.ndarray:
         return order[_front_2d(sorted_pts, rtol)]
     keep: list[int] = []
     for i, p in enumerate(sorted_pts):
-        not_worse = np.all((sorted_pts <= p) | _tied(sorted_pts, p, rtol), axis=1)
-        better = np.any((sorted_pts < p) & ~_tied(sorted_pts, p, rtol), axis=1)
-        duplicate = any(np.all(_tied(sorted_pts[j], p, rtol)) for j in keep)
+        not_worse = np.all((sorted_pts <= p) | tied(sorted_pts, p, rtol), axis=1)
+        better = np.any((sorted_pts < p) & ~tied(sorted_pts, p, rtol), axis=1)
+        duplicate = any(np.all(tied(sorted_pts[j], p, rtol)) for j in keep)
         if not np.any(not_worse & better) and not duplicate:
             keep.append(i)
     return order[np.asarray(keep, dtype=np.int64)]
@@ -137,16 +141,16 @@ def _front_2d(sorted_pts: np.ndarray, rtol: float) -> np.ndarray:
     point is kept iff its f2 is below, and not tied with, every f2 kept before."""
     f1, f2 = sorted_pts[:, 0], sorted_pts[:, 1]
     new_run = np.ones(len(f1), dtype=bool)
-    new_run[1:] = ~_tied(f1[1:], f1[:-1], rtol)
+    new_run[1:] = ~tied(f1[1:], f1[:-1], rtol)
     starts = np.flatnonzero(new_run)
     lowest = _run_minima(f2, starts)
     low = f2[lowest]
     before = np.minimum.accumulate(np.concatenate(([np.inf], low[:-1])))
     # clearly above an earlier run's f2: dominated by that point (vectorised); the rest in order
-    maybe = lowest[(low < before) | _tied(low, before, rtol)]
+    maybe = lowest[(low < before) | tied(low, before, rtol)]
     keep, best = [int(maybe[0])], float(f2[maybe[0]])  # the first run is always on the front
     for i, v in zip(maybe[1:].tolist(), f2[maybe[1:]].tolist()):
-        if v < best and best - v > rtol * max(abs(v), abs(best)):  # _tied's rule, on Python floats (a hot loop)
+        if v < best and best - v > rtol * max(abs(v), abs(best)):  # tied's rule, on Python floats (a hot loop)
             keep.append(i)
             best = v
     return np.asarray(keep, dtype=np.int64)

@@ -496,7 +496,7 @@ def test_validate_camo_holds_checkpoints_against_one_on_the_same_instances(tmp_p
     assert {k for k in tests} == {(m, s) for m in ("better", "mixed") for s in ("A", "B", ALL)}
     assert all(tests["better", s].marker == "+" and tests["better", s].n == n for s, n in (("A", 30), (ALL, 60)))
     assert tests["mixed", "A"].marker == "+" and tests["mixed", "B"].marker == "-"
-    assert tests["mixed", ALL].median_diff == pytest.approx(0.0, abs=0.01) and tests["mixed", ALL].n == 60
+    assert tests["mixed", ALL].mean_diff == pytest.approx(0.0, abs=0.01) and tests["mixed", ALL].n == 60
 
     variant = DEFAULT_CHECKPOINT.parent / "variants" / "camo-wo-ga.pt"
     out = tmp_path / "hv.csv"

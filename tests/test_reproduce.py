@@ -389,7 +389,7 @@ def test_anytime_artefact_compares_the_hybrid_with_nsga2_at_each_limit(tmp_path)
     verdict = ahead(
         hv["NSGA-II @ 0.5 s"], hv["NSGA-II from CAMO-LS @ 0.5 s"], secs["NSGA-II from CAMO-LS @ 0.5 s"], 0.5
     )
-    assert row.endswith(f"| {verdict} | n=1 |")  # one instance: its n and no test
+    assert row.endswith(f"| {verdict} | n=1: too few for a test |")  # one instance: its n and no test
     assert "## When NSGA-II passes CAMO-IA" in md
 
 
@@ -398,7 +398,7 @@ def test_stats_artefact_draws_cd_profiles_and_eaf_from_the_cache(tmp_path):
     plan = build_plan(
         get_artefact("stats"),
         out=tmp_path,
-        limit=5,
+        limit=6,  # the fewest instances a rank (and a CD diagram) is made on
         methods=methods,
         set_names=["N20A2"],
         overrides=["n_gen=10", "pop_size=20", "n_preferences=5", "starts=1"],
@@ -412,7 +412,7 @@ def test_stats_artefact_draws_cd_profiles_and_eaf_from_the_cache(tmp_path):
         "stats_eaf_camo_vs_nsga-ii_n20a2.png",
     }
     md = (tmp_path / "stats.md").read_text()
-    assert "Friedman over 4 rows on 5 instances" in md and "| CAMO vs NSGA-II | N20A2 | 5 |" in md
+    assert "Friedman over 4 rows on 6 instances" in md and "| CAMO vs NSGA-II | N20A2 | 6 |" in md
     assert not todo(plan)  # everything it drew came from the cache
 
 

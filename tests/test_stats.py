@@ -29,7 +29,8 @@ def test_wilcoxon_equals_scipy_on_fixed_data():
     t = paired_test("a", "b", "N20A2", _named(A), _named(B))
     assert t.n == 12
     assert t.p == pytest.approx(scipy.stats.wilcoxon(A, B).pvalue)
-    assert t.median_diff == pytest.approx(float(np.median(A - B)))
+    assert t.mean_diff == pytest.approx(float(np.mean(A - B))) and t.diff_low < t.mean_diff < t.diff_high < 0
+    assert (t.wins, t.ties, t.losses) == (int((A > B).sum()), 0, int((A < B).sum()))
     marked = mark_all([t])[0]
     assert marked.marker == "-" and marked.p_holm == pytest.approx(t.p)  # a's HV is lower: worse
 
@@ -59,8 +60,13 @@ def test_identical_methods_and_ties_give_p_one_and_no_difference():
 def test_too_few_pairs_print_their_n_and_no_marker():
     few = {k: v for k, v in list(_named(A).items())[: MIN_PAIRED - 1]}
     t = mark_all([paired_test("a", "b", "N20A2", few, _named(B))])[0]
-    assert t.p is None and t.p_holm is None and t.marker == "" and t.cell() == f"n={MIN_PAIRED - 1}"
-    assert ranking({"a": few, "b": _named(B), "c": _named(A)}).p is None
+    assert t.p is None and t.p_holm is None and t.marker == ""
+    assert t.cell() == f"n={MIN_PAIRED - 1}: too few for a test"
+    few_ranks = ranking({"a": few, "b": _named(B), "c": _named(A)})
+    assert few_ranks.p is None and few_ranks.ranks == {} and "too few" in few_ranks.summary()
+    # the smallest n whose exact two-sided p can fall below 0.05: every pair a win
+    for n in (MIN_PAIRED - 1, MIN_PAIRED):
+        assert (scipy.stats.wilcoxon(np.arange(1.0, n + 1)).pvalue < 0.05) == (n == MIN_PAIRED)
 
 
 def test_a_method_missing_some_instances_is_paired_on_the_rest():
@@ -129,7 +135,7 @@ def _row(label: str, hv: np.ndarray, names: list[str] | None = None) -> Row:
     return Row(label, "N20A2", None, entries, np.asarray(hv), names, planned=len(hv))
 
 
-def test_table_stats_tests_each_row_against_its_baselines_with_holm_over_the_table():
+def test_table_stats_tests_each_row_against_its_baselines_with_holm_within_the_family():
     rows = [_row("base", A), _row("better", B), _row("same", A), _row("part", A[:3], [f"N20A2#{i}" for i in range(3)])]
     bests = {"N20A2": {f"N20A2#{i}": np.array([[2.0, 1.0]]) for i in range(12)}}
     stats = table_stats(rows, bests, lambda label: ("base",), "base")
@@ -137,7 +143,7 @@ def test_table_stats_tests_each_row_against_its_baselines_with_holm_over_the_tab
     raw = [paired_test(r, "base", "N20A2", _named(v), _named(A)).p for r, v in (("better", B), ("same", A))]
     assert better.tests["base"].p_holm == pytest.approx(holm(raw)[0]) and better.tests["base"].marker == "+"
     assert stats.rows[("same", "N20A2")].tests["base"].marker == "≈"
-    assert stats.rows[("part", "N20A2")].tests["base"].cell() == "n=3"
+    assert stats.rows[("part", "N20A2")].tests["base"].cell() == "n=3: too few for a test"
     assert "base" not in stats.rows[("base", "N20A2")].tests  # not tested against itself
     assert stats.unranked["N20A2"] == ["part"] and stats.rankings["N20A2"].ranks["better"] == 1.0
     assert better.igd_plus is not None and better.gap_best.mean > 0
@@ -161,3 +167,68 @@ def test_paper_pictures_are_drawn_only_where_the_paper_has_numbers(tmp_path):
     assert extremes_beside_paper(table3, ["CAMO"], tmp_path / "x.png") is None
     table3[0]["CAMO"].update(paper_obj_sum=3.78, paper_obj_max=2.08)
     assert extremes_beside_paper(table3, ["CAMO"], tmp_path / "x.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_float_noise_is_a_tie_everywhere():
+    # the same fronts' HV by an algebraically equal route: differences of a few ulps, on every instance
+    noisy = A * (1 + RNG.choice([-1, 1], 12) * 3e-15)
+    t = mark_all([paired_test("a", "b", "N20A2", _named(noisy), _named(A))])[0]
+    assert (t.wins, t.ties, t.losses) == (0, 12, 0) and t.p == 1.0 and t.marker == "≈" and t.mean_diff == 0.0
+    r = ranking({"a": _named(noisy), "b": _named(A), "c": _named(A - 0.01)}, control="b")
+    assert r.ranks == pytest.approx({"a": 1.5, "b": 1.5, "c": 3.0})
+    # noise on some instances, real differences on the rest: the noise is dropped, not counted as wins
+    mixed = A.copy()
+    mixed[:8] = noisy[:8]
+    mixed[8:] += 0.01
+    t = paired_test("a", "b", "N20A2", _named(mixed), _named(A))
+    assert (t.wins, t.ties, t.losses) == (4, 8, 0)
+    assert t.p == pytest.approx(scipy.stats.wilcoxon(mixed[8:] - A[8:]).pvalue)
+
+
+def test_holm_runs_within_one_family_a_set_and_a_baseline():
+    C = A + RNG.normal(0.01, 0.01, 12)
+    one = [
+        paired_test("b", "base", "N20A2", _named(B), _named(A)),
+        paired_test("c", "base", "N20A2", _named(C), _named(A)),
+    ]
+    other = [
+        paired_test("b", "base", "N50A3", _named(B), _named(A)),
+        paired_test("b", "c", "N20A2", _named(B), _named(C)),
+    ]
+    alone = mark_all(one)
+    together = mark_all(one + other)
+    assert [t.p_holm for t in together[:2]] == [t.p_holm for t in alone]  # other families move nothing
+    assert together[2].p_holm == pytest.approx(other[0].p) and together[3].p_holm == pytest.approx(other[1].p)
+    assert [t.p_holm for t in alone] == pytest.approx(holm([t.p for t in one]))
+
+
+def test_intervals_do_not_depend_on_the_order_of_the_data():
+    x = RNG.random(30)
+    y = x + RNG.normal(0.0, 0.05, 30)
+    order = RNG.permutation(30)
+    assert spread(x) == spread(x[order])
+    assert gap_spread(x, y + 1) == gap_spread(x[order], (y + 1)[order])
+    shuffled = {f"N20A2#{i}": float(x[i]) for i in order}, {f"N20A2#{i}": float(y[i]) for i in order}
+    assert paired_test("a", "b", "N20A2", _named(x), _named(y)) == paired_test("a", "b", "N20A2", *shuffled)
+
+
+def test_few_values_get_a_t_interval_and_a_gap_none():
+    x = np.array([0.2, 0.25, 0.22, 0.3])
+    s = spread(x)
+    half = scipy.stats.t.ppf(0.975, 3) * x.std(ddof=1) / 2
+    assert (s.low, s.high) == pytest.approx((x.mean() - half, x.mean() + half))
+    g = gap_spread(x, x + 0.1)
+    assert math.isfinite(g.mean) and math.isnan(g.low) and math.isnan(g.high)
+
+
+def test_iman_davenport_and_holm_against_the_control_follow_their_definitions():
+    c = A + RNG.normal(0, 0.05, 12)
+    r = ranking({"a": _named(A), "b": _named(B), "c": _named(c)}, control="a")
+    n, k, chi2 = 12, 3, r.statistic
+    f = (n - 1) * chi2 / (n * (k - 1) - chi2)
+    assert r.iman_davenport == pytest.approx(f)
+    assert r.iman_davenport_p == pytest.approx(scipy.stats.f.sf(f, k - 1, (k - 1) * (n - 1)))
+    z = {m: (r.ranks[m] - r.ranks["a"]) / math.sqrt(k * (k + 1) / (6 * n)) for m in ("b", "c")}
+    raw = [2 * scipy.stats.norm.sf(abs(z[m])) for m in ("b", "c")]
+    assert list(r.holm_vs_control.values()) == pytest.approx(holm(raw))
+    assert "Iman-Davenport" in r.summary() and "Holm post-hoc against a" in r.summary()

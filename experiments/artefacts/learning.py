@@ -18,7 +18,8 @@ from momtsp_env.atomic import atomic_write
 from momtsp_env.plotting import save_figure
 
 from experiments.artefacts.methods import TABLE1_COUNTS
-from experiments.harness.scores import best_known, paper_numbers
+from experiments.harness.fronts import best_known
+from experiments.harness.scores import paper_numbers
 from experiments.harness.spec import Artefact, Method
 
 __all__ = [

@@ -352,7 +352,7 @@ def _hv_section(sets: list[str], measured: list[Row], tests: dict) -> list[str]:
         "Mean normalized HV (reference points: `momtsp_env.REFERENCE_POINTS`), mean seconds per instance in "
         "brackets (a method whose whole work fits sooner stops sooner; a first chunk longer than the limit "
         "overruns it), Gap % to the best-known front (the union of every cached front of the instance, "
-        "NSGA-II x10 among them), and the row's paired test against NSGA-II under the same limit (`n=3` alone: too "
+        "NSGA-II x10 among them, frozen: `momtsp fronts`), and the row's paired test against NSGA-II under the same limit (`n=3` alone: too "
         "few instances for a test, so no verdict; the statistics' legend is under the title).",
         "",
     ]

@@ -17,7 +17,8 @@ from momtsp_env.atomic import atomic_write_text
 from experiments.artefacts.methods import TABLE1_COUNTS, TABLE_METHODS, table_versus
 from experiments.artefacts.scaling import SCALING_COUNTS, SCALING_LIMITS, SCALING_METHODS, SCALING_SETS
 from experiments.harness.comparison import ranked_rows, samples
-from experiments.harness.scores import Row, best_known
+from experiments.harness.fronts import best_known
+from experiments.harness.scores import Row
 from experiments.harness.spec import Artefact
 from experiments.harness.stat_plots import cd_diagram, eaf_difference, performance_profile
 from experiments.options import file_part

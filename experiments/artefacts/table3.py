@@ -15,9 +15,10 @@ from momtsp_env.atomic import atomic_write_text
 
 from experiments.artefacts.methods import TABLE_METHODS
 from experiments.harness.paper_plot import extremes_beside_paper
-from experiments.harness.scores import best_known, paper_numbers, tsplib_reference_point
+from experiments.harness.fronts import best_known, fronts_source
+from experiments.harness.scores import paper_numbers, tsplib_reference_point
 from experiments.harness.spec import Artefact
-from experiments.harness.stats import mark_all, paired_test, ranking, spread
+from experiments.harness.stats import ALPHA, mark_all, paired_test, ranking, spread
 from experiments.provenance import cpu_legend, cpu_letters, entry_cpu, environment, portable_config
 
 __all__ = ["ARTEFACT", "write_table3"]
@@ -25,8 +26,8 @@ __all__ = ["ARTEFACT", "write_table3"]
 
 def write_table3(plan, rows, out: Path) -> list[Path]:
     """Obj.Sum (min f1) and Obj.Max (min f2) of each method's front per TSPLIB instance, in the
-    unit-square units of ``momtsp_env.tsplib_instance`` (per-axis scaling), beside the best over all
-    methods run (the cache's union, the ``reference`` solver's included where it ran) and the paper's."""
+    unit-square units of ``momtsp_env.tsplib_instance`` (per-axis scaling), beside the best-known front's
+    (frozen: :mod:`experiments.harness.fronts`; the ``reference`` solver's included where it ran) and the paper's."""
     methods = list(dict.fromkeys(r.label for r in rows))
     table = _table3_rows(plan, rows, methods)
     across_lines, across = _across(table, methods)
@@ -35,6 +36,7 @@ def write_table3(plan, rows, out: Path) -> list[Path]:
         "environment": environment(),
         "rows": table,
         "across_instances": across,
+        "reference_fronts": {s: fronts_source(plan.cache, s) for s in plan.artefact.sets},
         "configs": {
             c.method.label: {**c.meta, "config": portable_config(c.meta["config"])} for c in plan.cells if c.meta
         },
@@ -99,8 +101,9 @@ def _table3_markdown(plan, table: list[dict], methods: list[str]) -> str:
         "",
         "Obj.Sum = min f1, Obj.Max = min f2 over the front, in the unit square (per-axis min-max scaling of the "
         "TSPLIB coordinates; MDS embedding for explicit matrices). HV with the paper's rule for a reference point "
-        "(1.1 x the largest objective over all methods, rounded up). best = the non-dominated union of every "
-        "cached front of that instance (all methods and configs run, the `reference` solver's included).",
+        "(1.1 x the largest objective over all methods, rounded up). best = the best-known front: the non-dominated "
+        "union of every cached front of that instance (all methods and configs run, the `reference` solver's "
+        "included), frozen in `results/paper/reference_fronts/` (`momtsp fronts` rebuilds it).",
         "",
         head,
         "|" + "---|" * (1 + 4 * len(methods) + 5),
@@ -140,14 +143,14 @@ def _across(table: list[dict], methods: list[str], baseline: str = "NSGA-II") ->
             mark_all([paired_test(m, baseline, "TSPLIB", hv[m], hv[baseline]) for m in hv if m != baseline]),
         )
     )
-    rank = ranking(hv)
+    rank = ranking(hv, control=baseline)
     lines = [
         "",
         f"## Over the {len(table)} instances (paired by instance)",
         "",
         f"HV mean ± std over the instances each method solved; the paired Wilcoxon test against {baseline} "
-        f"(Holm over the methods; + / - / ≈ at α = 0.05, `n=k` alone: fewer than 5 pairs); the average rank by HV "
-        f"(1 = best) over the instances all of them solved.",
+        f"(as in the tables' legend: ties by the fronts' rule, Δ the mean paired difference, W/T/L, Holm over the "
+        f"methods; + / - / ≈ at α = {ALPHA}); the average rank by HV (1 = best) over the instances all of them solved.",
         "",
         f"| method | HV | vs {baseline} | rank |",
         "|---|---|---|---|",
@@ -156,14 +159,15 @@ def _across(table: list[dict], methods: list[str], baseline: str = "NSGA-II") ->
         test = "baseline" if m == baseline else tests[m].cell()
         rank_cell = f"{rank.ranks[m]:.2f}" if m in rank.ranks else ""
         lines.append(f"| {m} | {spread(list(values.values())).cell()} | {test} | {rank_cell} |")
-    if rank.p is not None:
-        lines += ["", f"Friedman over {len(rank.methods)} methods on {rank.n} instances: p = {rank.p:.2g}."]
+    lines += ["", f"Ranks of {len(rank.methods)} methods on {rank.n} instances: {rank.summary()}."]
     raw = {
         "baseline": baseline,
         "hv": {m: vars(spread(list(v.values()))) for m, v in hv.items()},
         "tests": {m: vars(t) for m, t in tests.items()},
         "ranks": rank.ranks,
         "friedman_p": rank.p,
+        "iman_davenport_p": rank.iman_davenport_p,
+        "holm_vs_control_p": rank.holm_vs_control,
     }
     return "\n".join(lines) + "\n", raw
 

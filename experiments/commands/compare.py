@@ -81,7 +81,8 @@ def _labels(metas: dict[str, dict]) -> dict[str, str]:
 def rows_from_store(root: Path, set_names: list[str] | None):
     """``(rows, best)``: one :class:`~experiments.harness.scores.Row` per shard of the store (HV not yet
     scored) and per set the best-known fronts (every front of the store)."""
-    from experiments.harness.scores import Row, best_known
+    from experiments.harness.fronts import best_known
+    from experiments.harness.scores import Row
     from experiments.store import Store
 
     store = Store(root)

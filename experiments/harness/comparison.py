@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from collections import defaultdict
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -17,6 +17,7 @@ from momtsp_env import REFERENCE_POINTS, normalized_hv
 from experiments.harness.scores import Row
 from experiments.harness.stats import (
     Paired,
+    common_names,
     Ranking,
     Spread,
     gap_spread,
@@ -32,9 +33,12 @@ __all__ = ["RowStats", "TableStats", "table_stats", "samples", "ranked_rows"]
 
 @dataclass
 class RowStats:
-    """One row's statistics: HV and Gap to the best-known fronts (:class:`Spread`), IGD+ and additive epsilon
-    to them (means and spreads over the row's instances; None on sets without best-known fronts), and its
-    tests against each baseline (Holm-corrected over the table)."""
+    """One row's statistics on ``names``, the instances it is compared on (:func:`table_stats`): HV and Gap to the
+    best-known fronts (:class:`Spread`), IGD+ and additive epsilon to them (None on sets without best-known
+    fronts), its tests against each baseline (Holm-corrected within each family: one baseline, one set) and its
+    rank. ``common``: ``names`` are its set's common instances (else the row lacks some of them and these are
+    its own: not compared, not ranked); ``own``: its numbers on all its instances where it has more than the
+    common ones (shown apart)."""
 
     hv: Spread
     gap_best: Spread | None = None
@@ -42,24 +46,43 @@ class RowStats:
     eps_additive: Spread | None = None
     tests: dict[str, Paired] = field(default_factory=dict)
     rank: float | None = None
+    names: list[str] = field(default_factory=list)
+    common: bool = True
+    own: RowStats | None = None
 
     def fields(self) -> dict:
-        """The raw numbers for the csv and json files."""
-        out = {"hv_std": self.hv.std, "hv_ci_low": self.hv.low, "hv_ci_high": self.hv.high}
+        """The raw numbers for the csv and json files (``hv`` and the others on :attr:`names`; ``own n``, ``own
+        hv``, ``own gap_to_best`` where :attr:`own` is)."""
+        out = {
+            "hv": self.hv.mean,
+            "hv_n": self.hv.n,
+            "on_common_instances": self.common,
+            "hv_std": self.hv.std,
+            "hv_ci_low": self.hv.low,
+            "hv_ci_high": self.hv.high,
+        }
         for name, s in (
             ("gap_to_best", self.gap_best),
             ("igd_plus", self.igd_plus),
             ("eps_additive", self.eps_additive),
         ):
             if s is not None:
-                if name != "gap_to_best":
-                    out[name] = s.mean
+                out[name] = s.mean
                 out.update({f"{name}_std": s.std, f"{name}_ci_low": s.low, f"{name}_ci_high": s.high})
+        if self.own is not None:
+            out.update({"own n": self.own.hv.n, "own hv": self.own.hv.mean, "own hv_std": self.own.hv.std})
+            if self.own.gap_best is not None:
+                out.update({"own gap_to_best": self.own.gap_best.mean, "own gap_to_best_std": self.own.gap_best.std})
         for base, t in self.tests.items():
             out.update(
                 {
                     f"vs {base}: n": t.n,
-                    f"vs {base}: median diff": t.median_diff,
+                    f"vs {base}: wins": t.wins,
+                    f"vs {base}: ties": t.ties,
+                    f"vs {base}: losses": t.losses,
+                    f"vs {base}: mean diff": t.mean_diff,
+                    f"vs {base}: mean diff ci low": t.diff_low,
+                    f"vs {base}: mean diff ci high": t.diff_high,
                     f"vs {base}: p": t.p,
                     f"vs {base}: p holm": t.p_holm,
                     f"vs {base}: marker": t.marker,
@@ -98,15 +121,28 @@ def ranked_rows(rows: list[Row], base_label: str | None) -> tuple[list[Row], lis
     return [r for r, c in zip(measured, covers) if c], [r for r, c in zip(measured, covers) if not c]
 
 
-def _indicator_spreads(row: Row, best: dict[str, np.ndarray]) -> tuple[Spread, Spread, Spread] | None:
-    """Gap, IGD+ and epsilon of ``row`` to the best-known fronts, on a standard set only (a scenario set's
-    instances carry their base set's names, whose best-known fronts solve the fresh problem, not the re-plan)."""
-    if row.set_name not in REFERENCE_POINTS or not all(name in best for name in row.names):
-        return None
-    ref = REFERENCE_POINTS[row.set_name]
-    best_hv = [normalized_hv(best[name], ref) for name in row.names]
-    ind = np.array([indicators(e.points, best[e.instance], ref) for e in row.entries])
-    return gap_spread(row.hv, best_hv), spread(ind[:, 0]), spread(ind[:, 1])
+def _on(row: Row, names: list[str]) -> Row:
+    """``row`` restricted to the instances ``names`` (in that order)."""
+    at = {name: i for i, name in enumerate(row.names)}
+    keep = [at[name] for name in names]
+    return replace(row, entries=[row.entries[i] for i in keep], hv=row.hv[keep], names=list(names))
+
+
+def _row_stats(row: Row, best: dict[str, np.ndarray], common: bool) -> RowStats:
+    """HV, and on a standard set with every best-known front: Gap, IGD+ and epsilon of ``row`` to the best-known
+    fronts (a scenario set's instances carry their base set's names, whose best-known fronts solve the fresh
+    problem, not the re-plan)."""
+    stats = RowStats(spread(row.hv), names=list(row.names), common=common)
+    if row.set_name in REFERENCE_POINTS and all(name in best for name in row.names):
+        ref = REFERENCE_POINTS[row.set_name]
+        best_hv = [normalized_hv(best[name], ref) for name in row.names]
+        ind = np.array([indicators(e.points, best[e.instance], ref) for e in row.entries])
+        stats.gap_best, stats.igd_plus, stats.eps_additive = (
+            gap_spread(row.hv, best_hv),
+            spread(ind[:, 0]),
+            spread(ind[:, 1]),
+        )
+    return stats
 
 
 def table_stats(
@@ -117,8 +153,12 @@ def table_stats(
 ) -> TableStats:
     """The statistics of one table: ``rows`` (every set's), ``bests`` (set -> instance name -> best-known
     front, empty where none), ``versus(label)`` the baselines each row is tested against (Holm's correction
-    over every test of the table; a row is not tested against itself); the ranks over the rows that solved
-    every instance of ``rank_base``'s row."""
+    over each family: the tests against one baseline on one set; a row is not tested against itself, and a test
+    pairs the instances both rows solved). A set's common instances are those of ``rank_base``'s row (every
+    measured row's shared ones where it has none): every row that solved them all is compared (HV, Gap best,
+    IGD+, epsilon) and ranked on them, its numbers on more instances kept apart (:attr:`RowStats.own`); a row
+    that lacks some is shown on its own instances, not compared and not ranked. ``rank_base`` is the post-hoc
+    tests' control."""
     by_set: dict[str, list[Row]] = defaultdict(list)
     for r in rows:
         by_set[r.set_name].append(r)
@@ -127,19 +167,23 @@ def table_stats(
     rankings, unranked = {}, {}
     for set_name, set_rows in by_set.items():
         hv = samples(set_rows)
+        keep, left = ranked_rows(set_rows, rank_base)
+        common = sorted(common_names([hv[r.label] for r in keep]))
+        best = bests.get(set_name, {})
         for r in set_rows:
             if r.label not in hv:
                 continue
-            ind = _indicator_spreads(r, bests.get(set_name, {}))
-            stats = RowStats(spread(r.hv), *(ind or (None, None, None)))
+            covers = any(r is k for k in keep)
+            stats = _row_stats(_on(r, common) if covers else r, best, covers)
+            if covers and len(r.names) > len(common):
+                stats.own = _row_stats(r, best, False)
             out[(r.label, set_name)] = stats
             for base in versus(r.label):
                 if base != r.label and base in hv:
                     tests.append(
                         ((r.label, set_name), base, paired_test(r.label, base, set_name, hv[r.label], hv[base]))
                     )
-        keep, left = ranked_rows(set_rows, rank_base)
-        rankings[set_name] = ranking({r.label: hv[r.label] for r in keep})
+        rankings[set_name] = ranking({r.label: hv[r.label] for r in keep}, control=rank_base)
         unranked[set_name] = [r.label for r in left]
         for label, rank in rankings[set_name].ranks.items():
             out[(label, set_name)].rank = rank

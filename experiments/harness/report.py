@@ -4,8 +4,8 @@ full solver config, checkpoint sha256, git commit, package versions and CPU/GPU)
 
 Columns: HV (mean normalized HV, the paper's reference points); Gap as the paper defines it (to
 CAMO-IA, over the instances both rows measured); Gap to the best-known front (per instance the
-non-dominated union of every front of that instance in the cache, any method or config: the exact
-front at N20A2 once the exact solver ran, or ``--fronts``'s); total and per-instance seconds;
+non-dominated union of every front of that instance in the cache, any method or config, frozen:
+:mod:`experiments.harness.fronts`; the exact front at N20A2 once the exact solver ran, or ``--fronts``'s); total and per-instance seconds;
 instances measured. The paper's own numbers (``paper_numbers.csv``) stand beside ours.
 """
 
@@ -21,15 +21,16 @@ from pathlib import Path
 
 import numpy as np
 
-from momtsp_env import gap
+from momtsp_env import TIE_RTOL, gap
 from momtsp_env.atomic import atomic_write_text
 
 from experiments.provenance import cpu_legend, cpu_letters, entry_cpu, environment, portable_config
 from experiments.speed import normalised_seconds
 from experiments.harness.comparison import TableStats, table_stats
 from experiments.harness.paper_plot import paper_beside_ours
-from experiments.harness.scores import Printed, Row, best_known, collect, common_gap, paper_numbers
-from experiments.harness.stats import ALPHA, MIN_PAIRED
+from experiments.harness.fronts import best_known, fronts_source, frozen_dir
+from experiments.harness.scores import Printed, Row, collect, common_gap, paper_numbers
+from experiments.harness.stats import ALPHA, MIN_BOOTSTRAP, MIN_PAIRED, RESAMPLES
 
 __all__ = ["write_artefact", "table_rows", "plan_stats", "stats_section", "csv_text", "pm_cell"]
 
@@ -143,10 +144,14 @@ def _ci(d: dict, key: str, spec: str) -> str:
 
 #: what the statistics tables say under their header
 STATS_LEGEND = (
-    f"Paired on the instances both rows solved; Δ = the median paired difference of HV (row - baseline); "
-    f"p = the two-sided Wilcoxon signed-rank test's, Holm-corrected over every test of this file; "
-    f"+ / - / ≈: the row's HV higher / lower / no difference shown at α = {ALPHA}; `n=k` alone: fewer than "
-    f"{MIN_PAIRED} pairs, no test. CI: 95 % bootstrap interval of the mean (HV) or of the Gap (Gap best). "
+    f"Paired on the instances both rows solved; two HVs within a relative {TIE_RTOL:g} of each other are equal "
+    f"(the fronts' tie rule): a tie. Δ = the mean paired difference of HV (row - baseline) and its 95 % interval; "
+    f"W/T/L = the instances the row wins / ties / loses; p = the two-sided Wilcoxon signed-rank test's (ties "
+    f"dropped), Holm-corrected within its family: the tests against one baseline on one set (the same family in "
+    f"`momtsp compare`); + / - / ≈: the row's HV higher / lower / no difference shown at α = {ALPHA}; fewer than "
+    f"{MIN_PAIRED} pairs: too few for a test (no marker, no rank). CI: 95 % interval of the mean (HV: a bootstrap "
+    f"of {RESAMPLES:,} resamples from {MIN_BOOTSTRAP} instances on, Student's t below) or of the Gap (Gap best: "
+    f"a bootstrap, none below {MIN_BOOTSTRAP} instances). "
     f"IGD+ and ε+: to the best-known front, objectives divided by the reference point (mean ± std). Rank: the "
     f"average rank by HV (1 = best) over the ranked rows' common instances."
 )
@@ -186,22 +191,70 @@ def stats_section(
             )
             cells.append(f"{base}: {text}" if text and heads[k] == "vs its baseline" and text != "baseline" else text)
         lines.append(
-            f"| {d['method']} | {_ci(d, 'hv', '.4f')} | {_ci(d, 'gap_to_best', '.3f')} | {pm_cell(d, 'igd_plus', '.4f')} | "
+            f"| {_label(d)} | {_ci(d, 'hv', '.4f')} | {_ci(d, 'gap_to_best', '.3f')} | {pm_cell(d, 'igd_plus', '.4f')} | "
             f"{pm_cell(d, 'eps_additive', '.4f')} | " + " | ".join(cells) + f" | {_fmt(d.get('rank'), '.2f')} |"
         )
     rank = stats.rankings.get(set_name)
     if rank is not None and rank.methods:
-        friedman = (
-            "no Friedman test (fewer than 3 rows or 5 instances)"
-            if rank.p is None
-            else f"Friedman χ² = {rank.statistic:.1f}, p = {rank.p:.2g}"
-        )
+        friedman = rank.summary()
         left = stats.unranked.get(set_name) or []
         lines += [
             "",
             f"Ranks over {len(rank.methods)} rows on the {rank.n} instances all of them solved "
             f"(those of {rank_base}): {friedman}."
             + (f" Not ranked (they lack some of those instances): {', '.join(left)}." if left else ""),
+        ]
+    return lines + [""]
+
+
+def fronts_line(store, sets: list[str]) -> str:
+    """Which best-known fronts the statistics of ``sets`` were measured against (markdown)."""
+    sources = {s: fronts_source(store, s) for s in sets}
+    frozen = [f"{s} (sha256 {v['sha256'][:12]}, {v['date']})" for s, v in sources.items() if v["frozen"]]
+    loose = [s for s, v in sources.items() if not v["frozen"]]
+    text = (
+        "Best-known fronts (Gap best, IGD+, ε+): per instance the non-dominated union of every front of it in the "
+        "store (values within a relative 1e-9 equal, kept once)"
+    )
+    if frozen:
+        text += f", frozen in `{frozen_dir(store)}/`: " + ", ".join(frozen) + " (`momtsp fronts` rebuilds them)"
+    if loose:
+        text += f"; not frozen, the store's union as it is now: {', '.join(loose)}"
+    return text + "."
+
+
+def _label(d: dict) -> str:
+    """A row's name, marked † where it is shown on its own instances (it lacks some of the common ones)."""
+    return d["method"] + (" †" if d.get("on_common_instances") is False else "")
+
+
+def common_lines(table: list[dict], stats: TableStats, set_name: str, base: str) -> list[str]:
+    """What the rows of one set are compared on (markdown lines): the common instances, the † rows, and the
+    own numbers of the rows measured on more instances than the common ones."""
+    rank = stats.rankings.get(set_name)
+    n = next((len(r.names) for (label, s), r in stats.rows.items() if s == set_name and r.common), 0)
+    lines = [
+        f"HV, Gap best, IGD+, ε+ and ranks compare the rows on the {n} instances they share (those of {base}'s row"
+        f"{'' if rank is None or base in rank.methods else ': it has no row here, the rows share them'})."
+    ]
+    apart = [d for d in table if d.get("on_common_instances") is False]
+    if apart:
+        lines[0] += (
+            " † lacks some of them: its numbers are on its own instances (n column), not compared with the others "
+            "and not ranked."
+        )
+    more = [d for d in table if "own n" in d]
+    if more:
+        lines += [
+            "",
+            "Rows measured on more instances than the common ones, on all of theirs (not compared):",
+            "",
+            "| method | n | HV | Gap best % |",
+            "|---|---|---|---|",
+        ]
+        lines += [
+            f"| {d['method']} | {d['own n']} | {pm_cell(d, 'own hv', '.4f')} | {pm_cell(d, 'own gap_to_best', '.3f')} |"
+            for d in more
         ]
     return lines + [""]
 
@@ -244,6 +297,8 @@ def _markdown_tables(plan, table: list[dict], wall_s: float, stats: TableStats) 
         "",
         f"Statistics: {STATS_LEGEND}",
         "",
+        fronts_line(plan.cache, [s for s in art.sets if any(d["set"] == s and d["instances"] for d in table)]),
+        "",
     ]
     letter = cpu_letters(m for d in table for m in d.get("cpu", {}))
 
@@ -274,12 +329,13 @@ def _markdown_tables(plan, table: list[dict], wall_s: float, stats: TableStats) 
                 continue
             g = d.get(f"gap_to_{base}")
             lines.append(
-                f"| {d['method']} | {pm_cell(d, 'hv', '.4f') or 'not run'} | {_fmt(g, '.2f')} | {pm_cell(d, 'gap_to_best', '.3f')} | "
+                f"| {_label(d)} | {pm_cell(d, 'hv', '.4f')} | {_fmt(g, '.2f')} | {pm_cell(d, 'gap_to_best', '.3f')} | "
                 f"{_time(d.get('time_total_s'))} | {_fmt(d.get('time_per_instance_s'), '.2f')} | {_ref_cell(d)} | "
                 f"{d['instances']}/{d['planned']} | "
                 f"{cpu_cell(d.get('cpu', {}))} | {_fmt(d.get('paper_hv'), '.3f')} | {_fmt(d.get('paper_gap_pct'), '.2f')} | {_time(d.get('paper_time_s'))} |"
             )
         lines.append("")
+        lines += common_lines(rows, stats, set_name, art.baseline)
         lines += stats_section(rows, stats, set_name, art.baseline, art.baselines_of)
     lines += _unmeasured_lines(unmeasured, art.unmeasured)
     if letter:
@@ -367,8 +423,8 @@ def _tex(plan, table: list[dict]) -> str:
         r"\end{tabular}",
         "% superscripts: the paired Wilcoxon test of HV against "
         + " and ".join(dict.fromkeys(b for label in labels for b in art.baselines_of(label)))
-        + " (Holm over the table, alpha = 0.05): "
-        "+ higher, - lower, \\approx no difference shown, \\cdot the baseline itself, \\circ fewer than 5 pairs (no test)",
+        + f" (Holm within each set and baseline, alpha = {ALPHA}): "
+        f"+ higher, - lower, \\approx no difference shown, \\cdot the baseline itself, \\circ fewer than {MIN_PAIRED} pairs (no test)",
     ]
     return "\n".join(lines) + "\n"
 
@@ -390,8 +446,9 @@ def csv_text(table: list[dict]) -> str:
 
 
 def rankings_json(stats: TableStats) -> dict:
-    """Per set: the ranked rows, their common instances, average ranks, Friedman's statistic and p-value, the
-    Nemenyi p-values (rows x rows) and the rows left out."""
+    """Per set: the ranked rows, their common instances, average ranks, Friedman's and Iman-Davenport's statistics
+    and p-values, Holm's post-hoc p-values against the control, the Nemenyi p-values (rows x rows) and the rows
+    left out."""
     return {
         s: {
             "methods": r.methods,
@@ -399,6 +456,10 @@ def rankings_json(stats: TableStats) -> dict:
             "ranks": r.ranks,
             "friedman_statistic": r.statistic,
             "friedman_p": r.p,
+            "iman_davenport_f": r.iman_davenport,
+            "iman_davenport_p": r.iman_davenport_p,
+            "control": r.control,
+            "holm_vs_control_p": r.holm_vs_control,
             "nemenyi_p": None if r.nemenyi is None else r.nemenyi.tolist(),
             "not_ranked": stats.unranked.get(s, []),
         }
@@ -433,6 +494,7 @@ def _json(plan, rows: list[Row], table: list[dict], wall_s: float, stats: TableS
         "wall_s": wall_s,
         "rows": table,
         "rankings": rankings_json(stats),
+        "reference_fronts": {s: fronts_source(plan.cache, s) for s in dict.fromkeys(r.set_name for r in rows)},
         "instances": per_instance,
     }
     return json.dumps(data, indent=1, default=str)

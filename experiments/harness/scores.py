@@ -1,5 +1,5 @@
 """The scores of ``momtsp reproduce``: the rows of an artefact from its cache (per-instance HV with
-the paper's reference points), the best-known fronts, the two Gaps, and the paper's own numbers.
+the paper's reference points), the two Gaps, and the paper's own numbers.
 The tables (:mod:`experiments.harness.report`) and the figures (the artefacts' own writers, :mod:`experiments.artefacts`) both read them.
 """
 
@@ -7,17 +7,16 @@ from __future__ import annotations
 
 import csv
 import io
-from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from momtsp_env import gap, non_dominated, normalized_hv, reference_point, standard_reference_point
+from momtsp_env import gap, normalized_hv, reference_point, standard_reference_point
 
 from experiments.store import Entry
 
-__all__ = ["Row", "Printed", "paper_numbers", "collect", "best_known", "tsplib_reference_point", "common_gap"]
+__all__ = ["Row", "Printed", "paper_numbers", "collect", "tsplib_reference_point", "common_gap"]
 
 
 #: the paper's own numbers, transcribed once with their table of origin
@@ -68,19 +67,6 @@ class Row:
     @property
     def seconds(self) -> np.ndarray:
         return np.array([e.seconds for e in self.entries])
-
-
-def best_known(cache, set_name: str) -> dict[str, np.ndarray]:
-    """Per instance name of ``set_name``: the non-dominated union of every cached front of it."""
-    union: dict[str, list[np.ndarray]] = defaultdict(list)
-    for shard in cache.shards(set_name=set_name):
-        for entry in cache.load(str(shard)).values():
-            union[entry.instance].append(entry.points)
-    out = {}
-    for name, fronts in union.items():
-        pts = np.concatenate(fronts)
-        out[name] = pts[non_dominated(pts)]
-    return out
 
 
 def tsplib_reference_point(rows: list[Row]) -> tuple[float, float]:

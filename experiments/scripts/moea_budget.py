@@ -35,7 +35,7 @@ from solvers import get_solver, solver_config
 from solvers.stop import DEPTH, ls_depth
 
 from experiments.harness.plots import figure
-from experiments.harness.scores import best_known
+from experiments.harness.fronts import best_known
 from experiments.store import Store
 
 #: the generations (iterations) per target of the summary's second table

@@ -11,8 +11,8 @@ from experiments.cli import main
 from experiments.run_files import load_run
 
 FAST = ["--set", "n_gen=4", "pop_size=16"]
-PLAIN = "nsga2 (n_gen=4, pop_size=16)"
-NO_LS = "nsga2 (ls_prob=0.0, n_gen=4, pop_size=16)"
+PLAIN = "NSGA-II (n_gen=4, pop_size=16)"
+NO_LS = "NSGA-II (ls_prob=0.0, n_gen=4, pop_size=16)"
 
 
 @pytest.fixture(scope="module")
@@ -59,7 +59,7 @@ def test_compare_a_store_against_a_baseline(solved, capsys):
     ]
     assert main(argv) == 0
     printed = capsys.readouterr().out
-    assert "vs nsga2 (n_gen=4, pop_size=16)" in printed and "baseline" in printed
+    assert "vs NSGA-II (n_gen=4, pop_size=16)" in printed and "baseline" in printed
     rows = {r["method"]: r for r in csv.DictReader((out / "compare.csv").open())}
     plain, nols = load_run(solved / "plain.npz"), load_run(solved / "nols.npz")
     expected = scipy.stats.wilcoxon(nols.hv, plain.hv).pvalue
@@ -149,3 +149,44 @@ def test_compare_writes_every_picture_inside_out_whatever_the_instance_names(sol
     assert main(argv) == 0
     written = sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*.png"))
     assert written and all(p.parts[:3] == ("a", "b", "out") for p in written), written
+
+
+def test_compare_keeps_sources_apart_puts_run_files_in_the_best_known_front_and_asks_for_a_baseline(solved, capsys):
+    import numpy as np
+
+    # a run file better than the store: its own NSGA-II at many more generations, under the store's label
+    better = solved / "better.npz"
+    argv = ["solve", "--method", "nsga2", "--dataset", "N20A2", "--limit", "6", "--set", "n_gen=200"]
+    assert main(argv + ["--out", str(better), "--store", str(solved / "store_better")]) == 0
+    # the same solves from the store and from the run file: two rows, tied on every instance
+    twin_argv = ["compare", "--store", str(solved / "store_better"), "--runs", str(better), "--out", str(solved / "t")]
+    assert main(twin_argv) == 0
+    twins = {r["method"]: r for r in csv.DictReader((solved / "t" / "compare.csv").open())}
+    assert set(twins) == {"NSGA-II", "NSGA-II (run file)"}
+    assert (
+        twins["NSGA-II (run file)"]["vs NSGA-II: ties"] == "6" and twins["NSGA-II (run file)"]["vs NSGA-II: p"] == "1.0"
+    )
+    store = ["--store", str(solved / "store"), "--sets", "N20A2"]
+    # --list follows --methods; a solver's name picks its row of the tables' name where there is one
+    capsys.readouterr()
+    assert main(["compare", *store, "--runs", str(better), "--methods", PLAIN, NO_LS, "--list"]) == 0
+    listed = capsys.readouterr().out.splitlines()
+    assert len(listed) == 2 and PLAIN in listed[0] + listed[1] and NO_LS in listed[0] + listed[1]
+    assert main(["compare", *store, "--runs", str(better), "--methods", "nsga2", "--list"]) == 0
+    assert capsys.readouterr().out.split() == ["N20A2", "6", "instances", "NSGA-II"]  # the run file's row
+    with pytest.raises(SystemExit):  # no row is plain NSGA-II: which baseline is meant is not said
+        main(["compare", *store, "--methods", PLAIN, NO_LS, "--out", str(solved / "o")])
+    assert "give --baseline" in capsys.readouterr().err
+    argv = ["compare", *store, "--runs", str(better), "--methods", PLAIN, NO_LS, "NSGA-II", "--out", str(solved / "o")]
+    assert main(argv + ["--baseline", PLAIN]) == 0
+    rows = {r["method"]: r for r in csv.DictReader((solved / "o" / "compare.csv").open())}
+    assert set(rows) == {PLAIN, NO_LS, "NSGA-II"}  # the run file's own label: not merged with a store row
+    run = rows["NSGA-II"]
+    assert float(run["gap_to_best"]) >= 0 and float(run["eps_additive"]) >= -1e-12  # it is in the best-known front
+    assert float(rows[PLAIN]["gap_to_best"]) >= float(run["gap_to_best"])
+    # ranks on the instances every compared method shares, the post-hoc tests against the baseline
+    assert all(r["rank"] for r in rows.values())
+    tex = (solved / "o" / "compare.tex").read_text()
+    assert r"\multicolumn{5}{l}{\textit{N20A2}}" in tex and tex.count(r"\cellcolor") == 2
+    best = max(rows.values(), key=lambda r: float(r["hv"]))
+    assert np.isclose(float(best["hv"]), max(float(r["hv"]) for r in rows.values()))

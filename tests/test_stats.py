@@ -232,3 +232,18 @@ def test_iman_davenport_and_holm_against_the_control_follow_their_definitions():
     raw = [2 * scipy.stats.norm.sf(abs(z[m])) for m in ("b", "c")]
     assert list(r.holm_vs_control.values()) == pytest.approx(holm(raw))
     assert "Iman-Davenport" in r.summary() and "Holm post-hoc against a" in r.summary()
+
+
+def test_delta_boxes_and_the_cd_label_clear_of_the_rank_axis(tmp_path, monkeypatch):
+    from experiments.harness import stat_plots
+
+    hv = {"a": _named(A), "b": _named(B), "c": _named(A - 0.01)}
+    path = stat_plots.delta_boxes(hv, "a", tmp_path / "d.png", "t")
+    assert path.read_bytes()[:4] == b"\x89PNG"
+    with pytest.raises(ValueError, match="no row 'z'"):
+        stat_plots.delta_boxes(hv, "z", tmp_path / "z.png", "t")
+    drawn = []
+    monkeypatch.setattr(stat_plots, "save_figure", lambda fig, p: drawn.append(fig) or p)
+    stat_plots.cd_diagram(ranking(hv), tmp_path / "cd.png", "t")
+    (label,) = [t for ax in drawn[0].axes for t in ax.texts if t.get_text().startswith("CD = ")]
+    assert label.get_position()[1] > 1.05  # above the axes, whose top edge carries the rank numbers

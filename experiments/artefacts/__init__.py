@@ -26,6 +26,7 @@ NAMES = (
     "replan",
     "scaling",
     "stats",
+    "runs",
 )
 
 

@@ -13,4 +13,5 @@ ARTEFACT = Artefact(
     TABLE1_COUNTS,
     "Table I",
     versus=table_versus,
+    deltas=True,
 )

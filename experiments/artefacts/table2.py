@@ -13,4 +13,5 @@ ARTEFACT = Artefact(
     TABLE2_COUNTS,
     "Table II",
     versus=table_versus,
+    deltas=True,
 )

@@ -7,14 +7,15 @@ critical-difference diagram per set and, with ``--eaf A B``, EAF difference plot
     momtsp compare --store results/paper/cache --sets N100A4 --methods nsga2 nsga3 camo --baseline nsga2
     momtsp compare --runs momtsp_runs/mine_N20A2.npz momtsp_runs/nsga2_N20A2_*.npz --baseline nsga2 --eaf mine nsga2
 
-A store's method is a shard: its solver, with the config fields that tell it from the other shards of that
-solver (``nsga2 (time_limit=1.0)``; ``--list`` prints them); a run file's method is its solver, or its file name
-where two run files share one (folder and file name where those repeat too). Instances pair by name within a set
-(the part of the name before ``#``), and a name whose contents differ between run files, or from the standard
-instance of that name, is refused. The HV
-reference point: the paper's for a standard set, else the paper's rule over every compared front of the set;
-the best-known front of an instance: the non-dominated union of the compared fronts (a store's: of every front
-of that instance in the store).
+A store's method is a shard: its solver's name in the tables (``NSGA-II``), with the config fields that tell it
+from the other shards of that solver where two of one set share the name (``NSGA-II (time_limit=1.0)``; ``--list``
+prints them); a run file's method is its solver, or its file name where two run files share one (folder and file
+name where those repeat too), ``(run file)`` after it where a store's method of its set has that name. Instances
+pair by name within a set (the part of the name before ``#``), and a name whose contents differ between run
+files, or from the standard instance of that name, is refused. The HV reference point: the paper's for a
+standard set, else the paper's rule over every compared front of the set; the best-known front of an instance:
+the store's frozen one (:mod:`experiments.harness.fronts`; its union where there is none) joined with every
+compared front. Ranks: on the instances every compared method solved.
 """
 
 from __future__ import annotations
@@ -34,7 +35,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--methods", nargs="+", default=None, help="method labels to compare (default: all found)")
     parser.add_argument("--sets", nargs="+", default=None, help="instance sets (default: every set found)")
     parser.add_argument(
-        "--baseline", default=None, help="the method every other is tested against (default: the first)"
+        "--baseline",
+        default=None,
+        help="the method every other is tested against (default: NSGA-II where it is there; needed otherwise)",
     )
     parser.add_argument(
         "--eaf", nargs=2, default=None, metavar=("A", "B"), help="also draw the EAF difference of methods A and B"
@@ -43,9 +46,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--list", action="store_true", help="print the methods and sets found, compare nothing")
 
 
+def display_name(solver: str) -> str:
+    """The tables' name of ``solver`` (``nsga2`` -> ``NSGA-II``: its first row in the tables), else the registry name."""
+    from experiments.artefacts.methods import TABLE_METHODS
+
+    return next((m.label for m in TABLE_METHODS if m.solver == solver), solver)
+
+
 def _labels(metas: dict[str, dict]) -> dict[str, str]:
-    """Shard -> label: its solver, with the config fields (alphabetical) that differ from the solver's defaults and the
-    checkpoint's sha256 where it is not the default one; the shard's config id where that still repeats."""
+    """Shard -> label: its solver's name in the tables (:func:`display_name`); where two shards of one set share
+    it, with the config fields (alphabetical) that differ from the solver's defaults and the checkpoint's sha256
+    where it is not the default one; the shard's config id where that still repeats."""
     from solvers import solver_config
 
     from experiments.store import asdict_config, checkpoint_sha256
@@ -69,12 +80,18 @@ def _labels(metas: dict[str, dict]) -> dict[str, str]:
         ]
         if meta.get("checkpoint_sha256") and meta["checkpoint_sha256"] != sha:
             fields.append(f"checkpoint={meta['checkpoint_sha256'][:8]}")
-        out[shard] = f"{solver} ({', '.join(fields)})" if fields else solver
-    within = [(shard.split("__")[1], label) for shard, label in out.items()]  # (set, label): labels repeat across sets
+        out[shard] = (display_name(solver), fields)
+    names = [(shard.split("__")[1], name) for shard, (name, _) in out.items()]  # (set, name): names repeat across sets
+    shared = {key for key in names if names.count(key) > 1}
+    labels = {
+        shard: f"{name} ({', '.join(fields)})" if (shard.split("__")[1], name) in shared and fields else name
+        for shard, (name, fields) in out.items()
+    }
+    within = [(shard.split("__")[1], label) for shard, label in labels.items()]
     repeated = {key for key in within if within.count(key) > 1}
     return {
         shard: f"{label} [{shard.split('__')[-1]}]" if (shard.split("__")[1], label) in repeated else label
-        for shard, label in out.items()
+        for shard, label in labels.items()
     }
 
 
@@ -111,7 +128,7 @@ def rows_from_runs(paths: list[Path]):
     from experiments.store import Entry
 
     runs = [(p, load_run(p)) for p in paths]
-    labels = _run_labels([p for p, _ in runs], [r.meta.get("method", p.stem) for p, r in runs])
+    labels = _run_labels([p for p, _ in runs], [display_name(r.meta.get("method", p.stem)) for p, r in runs])
     rows = []
     for (path, run), label in zip(runs, labels):
         by_set: dict[str, list] = defaultdict(list)
@@ -184,15 +201,52 @@ def check_contents(rows) -> None:
             )
 
 
-def _union_best(rows) -> dict[str, dict[str, np.ndarray]]:
-    """Per set and instance the non-dominated union of the rows' fronts."""
+def _with_compared(best: dict, rows) -> dict[str, dict[str, np.ndarray]]:
+    """Per set and instance the best-known front: the non-dominated union of the store's (``best``: its frozen
+    fronts, or its union) and of every compared front (a run file's among them), so that no compared front lies
+    beyond it."""
     from momtsp_env import non_dominated
 
     union: dict[str, dict[str, list]] = defaultdict(lambda: defaultdict(list))
+    for s, fronts in best.items():
+        for k, points in fronts.items():
+            union[s][k].append(points)
     for r in rows:
         for e in r.entries:
             union[r.set_name][e.instance].append(e.points)
     return {s: {k: (p := np.concatenate(v))[non_dominated(p)] for k, v in names.items()} for s, names in union.items()}
+
+
+def _chosen(rows, methods: list[str]):
+    """The rows ``--methods`` names: a label; a solver's name (``nsga2`` or ``NSGA-II``): its row of that name (its
+    default config) where there is one, else every row of the solver."""
+    labels = {r.label for r in rows}
+    base = {r.label: display_name(r.label.split(" (")[0].split(" [")[0]) for r in rows}
+    picked: set[str] = set()
+    for m in methods:
+        name = _named(m, labels)
+        if name in labels:
+            picked.add(name)
+        elif display_name(m) in base.values():
+            picked |= {label for label, b in base.items() if b == display_name(m)}
+        else:
+            raise ValueError(f"--methods {m!r} not found; --list prints the methods found")
+    return [r for r in rows if r.label in picked]
+
+
+def _named(name: str, labels: set[str]) -> str:
+    """The method ``name`` means: a label, or a solver's registry name whose tables' name is a label (``nsga2``)."""
+    return name if name in labels or display_name(name) not in labels else display_name(name)
+
+
+def _default_baseline(rows) -> str:
+    """NSGA-II where exactly one row set is named so, else the one method compared; else ``--baseline`` is needed."""
+    labels = list(dict.fromkeys(r.label for r in rows))
+    if len(labels) == 1:
+        return labels[0]
+    if labels.count("NSGA-II") == 1:
+        return "NSGA-II"
+    raise ValueError(f"give --baseline: the method every other is tested against, one of {labels}")
 
 
 def compare_rows(rows, best: dict, baseline: str):
@@ -223,7 +277,7 @@ def compare_rows(rows, best: dict, baseline: str):
             f"these methods share fewer than 2 instances with the baseline {baseline!r} (shared in brackets): "
             + "; ".join(few)
         )
-    stats = table_stats(rows, best, lambda label: (baseline,), baseline)
+    stats = table_stats(rows, best, lambda label: (baseline,), None, control=baseline)  # ranks on the common instances
     table = []
     for r in rows:
         d = {
@@ -243,7 +297,7 @@ def compare_rows(rows, best: dict, baseline: str):
 
 
 def _markdown(table: list[dict], stats, baseline: str) -> str:
-    from experiments.harness.report import STATS_LEGEND, pm_cell, stats_section
+    from experiments.harness.report import STATS_LEGEND, common_lines, pm_cell, stats_section
 
     lines = [f"# Comparison against {baseline}", "", f"Statistics: {STATS_LEGEND}", ""]
     for s in dict.fromkeys(d["set"] for d in table):
@@ -254,50 +308,66 @@ def _markdown(table: list[dict], stats, baseline: str) -> str:
                 f"| {d['method']} | {d['instances']} | {pm_cell(d, 'hv', '.4f')} | {pm_cell(d, 'gap_to_best', '.3f')} | "
                 f"{d['time_per_instance_s']:.2f} |"
             )
-        lines += [""] + stats_section(rows, stats, s, baseline, lambda label: (baseline,))
+        lines += (
+            [""] + common_lines(rows, stats, s, None) + stats_section(rows, stats, s, None, lambda label: (baseline,))
+        )
     return "\n".join(lines) + "\n"
 
 
+#: the shades of a set's best and second-best HV in the tex (xcolor's ``table`` option)
+SHADES = (r"\cellcolor{gray!35}", r"\cellcolor{gray!15}")
+
+
 def _tex(table: list[dict], baseline: str) -> str:
-    """booktabs: method, HV mean ± std, the marker against ``baseline`` with its p-value, rank, per set."""
+    """booktabs, grouped by set: method, n, HV mean ± std (the set's best and second best shaded, :data:`SHADES`),
+    the marker against ``baseline`` with its p-value, rank."""
 
     def esc(text: str) -> str:
         return str(text).replace("%", r"\%").replace("_", r"\_").replace("&", r"\&")
 
     lines = [
-        r"\begin{tabular}{llcccc}",
+        "% needs \\usepackage{booktabs} and \\usepackage[table]{xcolor}; shaded: the set's best and second-best HV",
+        r"\begin{tabular}{lcccc}",
         r"\toprule",
-        r"Set & Method & $n$ & HV$\uparrow$ & vs " + esc(baseline) + r" & Rank \\",
-        r"\midrule",
+        r"Method & $n$ & HV$\uparrow$ & vs " + esc(baseline) + r" & Rank \\",
     ]
-    for d in table:
-        marker, p = d.get(f"vs {baseline}: marker", ""), d.get(f"vs {baseline}: p holm")
-        test = (
-            "--"
-            if d["method"] == baseline
-            else (f"{marker} ($p$={p:.2g})" if p is not None else f"$n$={d.get(f'vs {baseline}: n', 0)}")
-        )
-        std = d.get("hv_std")
-        hv = f"{d['hv']:.4f}" + (rf" $\pm$ {std:.4f}" if std is not None and np.isfinite(std) else "")
-        rank = d.get("rank")
-        test = test.replace("≈", r"$\approx$")
-        lines.append(
-            f"{esc(d['set'])} & {esc(d['method'])} & {d['instances']} & {hv} & {test} & "
-            f"{'--' if rank is None else f'{rank:.2f}'} \\\\"
-        )
+    for s in dict.fromkeys(d["set"] for d in table):
+        rows = [d for d in table if d["set"] == s]
+        order = sorted((d["hv"] for d in rows if d.get("on_common_instances", True)), reverse=True)
+        shade = {value: SHADES[k] for k, value in enumerate(dict.fromkeys(order)) if k < len(SHADES)}
+        lines += [r"\midrule", rf"\multicolumn{{5}}{{l}}{{\textit{{{esc(s)}}}}} \\"]
+        for d in rows:
+            marker, p = d.get(f"vs {baseline}: marker", ""), d.get(f"vs {baseline}: p holm")
+            test = (
+                "--"
+                if d["method"] == baseline
+                else (f"{marker} ($p$={p:.2g})" if p is not None else f"$n$={d.get(f'vs {baseline}: n', 0)}")
+            )
+            std = d.get("hv_std")
+            hv = f"{d['hv']:.4f}" + (rf" $\pm$ {std:.4f}" if std is not None and np.isfinite(std) else "")
+            cell = (shade.get(d["hv"], "") if d.get("on_common_instances", True) else "") + hv
+            rank = d.get("rank")
+            test = test.replace("≈", r"$\approx$")
+            lines.append(
+                f"{esc(d['method'])} & {d['instances']} & {cell} & {test} & {'--' if rank is None else f'{rank:.2f}'} \\\\"
+            )
     return "\n".join(lines + [r"\bottomrule", r"\end{tabular}"]) + "\n"
 
 
-def _pictures(rows, stats, eaf: tuple[str, str] | None, out: Path) -> list[Path]:
+def _pictures(rows, stats, eaf: tuple[str, str] | None, baseline: str, out: Path) -> list[Path]:
     from momtsp_env import standard_reference_point
 
-    from experiments.harness.stat_plots import cd_diagram, eaf_difference
+    from experiments.harness.comparison import samples
+    from experiments.harness.stat_plots import cd_diagram, delta_boxes, eaf_difference
     from experiments.options import file_part
 
     files = []
     for s, rank in stats.rankings.items():
         if rank.nemenyi is not None:
             files.append(cd_diagram(rank, out / f"cd_{file_part(s)}.png", s))
+        hv = samples([r for r in rows if r.set_name == s])
+        if baseline in hv and len(hv) > 1:
+            files.append(delta_boxes(hv, baseline, out / f"delta_{file_part(s)}.png", s))
     if eaf is not None:
         for s in dict.fromkeys(r.set_name for r in rows):
             by = {r.label: {e.instance: e.points for e in r.entries} for r in rows if r.set_name == s}
@@ -327,26 +397,26 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError("give --store DIR or --runs FILE ... (or both)")
     rows, best = rows_from_store(args.store, args.sets) if args.store is not None else ([], {})
     run_rows = [r for r in rows_from_runs(args.runs) if args.sets is None or r.set_name in args.sets]
+    taken = {(r.set_name, r.label) for r in rows}
+    for r in run_rows:  # a run file's label never merges with a store's method of the same name on its set
+        if (r.set_name, r.label) in taken:
+            r.label = f"{r.label} (run file)"
     rows += run_rows
     check_contents(rows)
-    if run_rows:  # a set a run file holds: the union of every compared front of it (a store's sets: the store's)
-        run_sets = {r.set_name for r in run_rows}
-        best = {**_union_best([r for r in rows if r.set_name in run_sets]), **best}
+    if args.methods is not None:
+        rows = _chosen(rows, args.methods)
     if args.list:
         for r in sorted(rows, key=lambda r: (r.set_name, r.label)):
             print(f"{r.set_name:<12} {r.n:>5} instances  {r.label}")
         return 0
-    if args.methods is not None:
-        unknown = sorted(set(args.methods) - {r.label for r in rows})
-        if unknown:
-            raise ValueError(f"--methods {unknown} not found; --list prints the methods found")
-        rows = [r for r in rows if r.label in args.methods]
-    eaf = tuple(args.eaf) if args.eaf else None
-    if eaf is not None and any(m not in {r.label for r in rows} for m in eaf):
-        raise ValueError(f"--eaf {list(eaf)}: give two of the compared methods, {sorted({r.label for r in rows})}")
+    best = _with_compared(best, rows)
+    labels = {r.label for r in rows}
+    eaf = tuple(_named(m, labels) for m in args.eaf) if args.eaf else None
+    if eaf is not None and any(m not in labels for m in eaf):
+        raise ValueError(f"--eaf {list(args.eaf)}: give two of the compared methods, {sorted(labels)}")
     if not rows:
         raise ValueError("nothing to compare: no method found" + (f" on the sets {args.sets}" if args.sets else ""))
-    baseline = args.baseline or rows[0].label
+    baseline = _named(args.baseline, labels) if args.baseline else _default_baseline(rows)
     rows, table, stats = compare_rows(rows, best, baseline)
     check_folder(args.out, "--out")
     markdown = _markdown(table, stats, baseline)
@@ -355,7 +425,7 @@ def run(args: argparse.Namespace) -> int:
         atomic_write_text(args.out / "compare.md", markdown),
         atomic_write_text(args.out / "compare.csv", csv_text(table)),
         atomic_write_text(args.out / "compare.tex", _tex(table, baseline)),
-        *_pictures(rows, stats, eaf, args.out),
+        *_pictures(rows, stats, eaf, baseline, args.out),
     ]
     print("wrote " + ", ".join(str(f) for f in files))
     return 0

@@ -150,6 +150,7 @@ def table_stats(
     bests: dict[str, dict[str, np.ndarray]],
     versus: Callable[[str], tuple[str, ...]],
     rank_base: str | None,
+    control: str | None = None,
 ) -> TableStats:
     """The statistics of one table: ``rows`` (every set's), ``bests`` (set -> instance name -> best-known
     front, empty where none), ``versus(label)`` the baselines each row is tested against (Holm's correction
@@ -157,8 +158,8 @@ def table_stats(
     pairs the instances both rows solved). A set's common instances are those of ``rank_base``'s row (every
     measured row's shared ones where it has none): every row that solved them all is compared (HV, Gap best,
     IGD+, epsilon) and ranked on them, its numbers on more instances kept apart (:attr:`RowStats.own`); a row
-    that lacks some is shown on its own instances, not compared and not ranked. ``rank_base`` is the post-hoc
-    tests' control."""
+    that lacks some is shown on its own instances, not compared and not ranked. ``control`` (default
+    ``rank_base``) is the post-hoc tests' control."""
     by_set: dict[str, list[Row]] = defaultdict(list)
     for r in rows:
         by_set[r.set_name].append(r)
@@ -183,7 +184,7 @@ def table_stats(
                     tests.append(
                         ((r.label, set_name), base, paired_test(r.label, base, set_name, hv[r.label], hv[base]))
                     )
-        rankings[set_name] = ranking({r.label: hv[r.label] for r in keep}, control=rank_base)
+        rankings[set_name] = ranking({r.label: hv[r.label] for r in keep}, control=control or rank_base)
         unranked[set_name] = [r.label for r in left]
         for label, rank in rankings[set_name].ranks.items():
             out[(label, set_name)].rank = rank

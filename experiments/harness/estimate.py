@@ -152,7 +152,7 @@ def todo(plan: Plan, retime: bool = False) -> list[tuple[Task, float]]:
             continue
         done = plan.cached(cell)
         rate = _rate(plan, cell, rates)
-        for seed, (inst, key) in enumerate(zip(cell.instances, cell.keys)):
+        for i, (inst, key) in enumerate(zip(cell.instances, cell.keys)):
             if key not in done or (retime and _untimed(done[key])):
                 task = Task(
                     key,
@@ -160,9 +160,9 @@ def todo(plan: Plan, retime: bool = False) -> list[tuple[Task, float]]:
                     cell.method.solver,
                     cell.solver_overrides,
                     inst,
-                    seed,
+                    cell.method.first_seed + i,
                     keep_routes=plan.artefact.keep_routes,
-                    situation=cell.situations[seed] if cell.situations is not None else None,
+                    situation=cell.situations[i] if cell.situations is not None else None,
                 )
                 out.append((task, rate))
     return out

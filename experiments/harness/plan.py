@@ -187,5 +187,5 @@ def _key_cell(cell: Cell, config: dict, instances: list[Instance], situations: l
     """Give ``cell`` its instances (and situations), shard, per-instance cache keys and the shard's metadata."""
     cell.instances, cell.situations = instances, situations
     cell.shard, cell.keys, cell.meta = solve_keys(
-        cell.method.solver, config, cell.set_name, instances, situations=situations
+        cell.method.solver, config, cell.set_name, instances, cell.method.first_seed, situations
     )

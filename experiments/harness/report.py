@@ -158,7 +158,11 @@ STATS_LEGEND = (
 
 
 def stats_section(
-    table: list[dict], stats: TableStats, set_name: str, rank_base: str, baselines_of: Callable[[str], tuple[str, ...]]
+    table: list[dict],
+    stats: TableStats,
+    set_name: str,
+    rank_base: str | None,
+    baselines_of: Callable[[str], tuple[str, ...]],
 ) -> list[str]:
     """The statistics table of one set's rows ``table`` (markdown lines): a column per position in
     ``baselines_of(label)``, headed by the baseline where every row has the same one there (else each cell
@@ -200,8 +204,9 @@ def stats_section(
         left = stats.unranked.get(set_name) or []
         lines += [
             "",
-            f"Ranks over {len(rank.methods)} rows on the {rank.n} instances all of them solved "
-            f"(those of {rank_base}): {friedman}."
+            f"Ranks over {len(rank.methods)} rows on the {rank.n} instances all of them solved"
+            + (f" (those of {rank_base})" if rank_base else "")
+            + f": {friedman}."
             + (f" Not ranked (they lack some of those instances): {', '.join(left)}." if left else ""),
         ]
     return lines + [""]
@@ -228,15 +233,18 @@ def _label(d: dict) -> str:
     return d["method"] + (" †" if d.get("on_common_instances") is False else "")
 
 
-def common_lines(table: list[dict], stats: TableStats, set_name: str, base: str) -> list[str]:
-    """What the rows of one set are compared on (markdown lines): the common instances, the † rows, and the
-    own numbers of the rows measured on more instances than the common ones."""
+def common_lines(table: list[dict], stats: TableStats, set_name: str, base: str | None) -> list[str]:
+    """What the rows of one set are compared on (markdown lines): the common instances (those of ``base``'s row;
+    None: those every row solved), the † rows, and the own numbers of the rows measured on more instances than
+    the common ones."""
     rank = stats.rankings.get(set_name)
     n = next((len(r.names) for (label, s), r in stats.rows.items() if s == set_name and r.common), 0)
-    lines = [
-        f"HV, Gap best, IGD+, ε+ and ranks compare the rows on the {n} instances they share (those of {base}'s row"
-        f"{'' if rank is None or base in rank.methods else ': it has no row here, the rows share them'})."
-    ]
+    whose = (
+        "every row solved"
+        if base is None or rank is None or base not in rank.methods
+        else f"{base}'s row solved, and every ranked row"
+    )
+    lines = [f"HV, Gap best, IGD+, ε+ and ranks compare the rows on the {n} instances {whose}."]
     apart = [d for d in table if d.get("on_common_instances") is False]
     if apart:
         lines[0] += (
@@ -500,6 +508,24 @@ def _json(plan, rows: list[Row], table: list[dict], wall_s: float, stats: TableS
     return json.dumps(data, indent=1, default=str)
 
 
+def _delta_pictures(plan, rows: list[Row]) -> tuple[list[Path], str]:
+    """Per set with the baseline's row: the paired HV differences of every row against it (boxes), and their
+    markdown section."""
+    from experiments.harness.comparison import samples
+    from experiments.harness.stat_plots import delta_boxes
+    from experiments.options import file_part
+
+    art = plan.artefact
+    files, lines = [], ["", f"## Paired HV differences against {art.baseline}", ""]
+    for set_name in art.sets:
+        hv = samples([r for r in rows if r.set_name == set_name])
+        if art.baseline in hv and len(hv) > 1:
+            path = plan.out / f"{art.name}_delta_{file_part(set_name)}.png"
+            files.append(delta_boxes(hv, art.baseline, path, f"{art.origin or art.title}, {set_name}"))
+            lines.append(f"![{set_name}]({path.name})")
+    return files, "\n".join(lines) + "\n" if files else ""
+
+
 def write_artefact(plan, *, reference: dict | None = None, wall_s: float = 0.0) -> list[Path]:
     """Write the artefact's files into the plan's output folder (its own ``write``, else the standard
     md/csv/tex/json tables and what its ``section`` adds); returns their paths."""
@@ -523,6 +549,10 @@ def write_artefact(plan, *, reference: dict | None = None, wall_s: float = 0.0) 
     if picture is not None:
         extra.append(picture)
         markdown += f"\n## The paper beside ours\n\n![the paper's HV beside ours]({picture.name})\n"
+    if art.deltas:
+        boxes, text = _delta_pictures(plan, rows)
+        extra += boxes
+        markdown += text
     return [
         atomic_write_text(out / f"{art.name}.md", markdown),
         atomic_write_text(out / f"{art.name}.csv", csv_text(table)),

@@ -65,7 +65,8 @@ CHECKPOINTS = {
 class Method:
     """A table row: ``solver`` (registry name) with ``overrides``; ``paper`` names its row in
     ``paper_numbers.csv``; ``needs`` are checkpoint keys of :data:`CHECKPOINTS`; ``sets`` limits the
-    instance sets it runs on (None = all of the artefact's)."""
+    instance sets it runs on (None = all of the artefact's); instance ``i`` of a set is solved with seed
+    ``first_seed + i`` (an independent run of a stochastic method: another ``first_seed``)."""
 
     label: str
     solver: str
@@ -74,6 +75,7 @@ class Method:
     needs: tuple[str, ...] = ()
     sets: tuple[str, ...] | None = None
     note: str = ""
+    first_seed: int = 0
 
     def __hash__(self) -> int:
         return hash(self.label)
@@ -115,6 +117,8 @@ class Artefact:
     """its own writer in place of the standard md/csv/tex/json tables; None: the standard tables"""
     section: Section | None = None
     """files and a markdown section added to the standard tables; None: nothing added"""
+    deltas: bool = False
+    """draw per set the paired HV differences of every row against :attr:`baseline` (boxes)"""
     unmeasured: str = ""
     """why some of its planned rows may have no solve yet (said once under the tables, beside their names)"""
     versus: Callable[[str], tuple[str, ...]] | None = None

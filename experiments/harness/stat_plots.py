@@ -1,5 +1,5 @@
-"""The pictures of a comparison: critical-difference diagrams (Demšar 2006; drawn by ``scikit_posthocs``),
-empirical attainment function differences (López-Ibáñez, Paquete and Stützle; computed by ``moocore``, drawn in
+"""The pictures of a comparison: critical-difference diagrams (Demšar 2006; drawn by ``scikit_posthocs``), the
+paired HV differences against a baseline (boxes), empirical attainment function differences (López-Ibáñez, Paquete and Stützle; computed by ``moocore``, drawn in
 the style of the ``eafplot`` tools) and performance profiles (Dolan and Moré).
 
 Fronts enter in the space of the normalized HV: each objective divided by the set's reference point, so the
@@ -12,16 +12,27 @@ import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
+import matplotlib.cm
 import matplotlib.collections
+import matplotlib.colors
 import matplotlib.patches
+import matplotlib.transforms
 import numpy as np
 
 from momtsp_env.plotting import save_figure
 
 from experiments.harness.plots import figure
-from experiments.harness.stats import ALPHA, Ranking
+from experiments.harness.stats import ALPHA, MIN_PAIRED, Ranking, tie_free_differences
 
-__all__ = ["critical_difference", "cd_diagram", "attainment", "eaf_difference", "profile", "performance_profile"]
+__all__ = [
+    "critical_difference",
+    "cd_diagram",
+    "attainment",
+    "eaf_difference",
+    "delta_boxes",
+    "profile",
+    "performance_profile",
+]
 
 
 def critical_difference(n_methods: int, n_instances: int, alpha: float = ALPHA) -> float:
@@ -41,24 +52,27 @@ def cd_diagram(rank: Ranking, path: Path, title: str) -> Path:
     if rank.nemenyi is None:
         raise ValueError(
             f"{title}: no post-hoc test to draw ({len(rank.methods)} rows, {rank.n} instances; a CD "
-            f"diagram needs 3 rows and 5 instances)"
+            f"diagram needs 3 rows and {MIN_PAIRED} instances)"
         )
     sig = pd.DataFrame(rank.nemenyi, index=rank.methods, columns=rank.methods)
-    fig = figure(7.5, 0.9 + 0.28 * len(rank.methods))
+    fig = figure(7.5, 1.2 + 0.28 * len(rank.methods))
     ax = fig.add_subplot(1, 1, 1)
     scikit_posthocs.critical_difference_diagram(
-        pd.Series(rank.ranks),
-        sig,
-        ax=ax,
-        alpha=ALPHA,
-        cd=critical_difference(len(rank.methods), rank.n),
-        label_props={"fontsize": 7},
+        pd.Series(rank.ranks), sig, ax=ax, alpha=ALPHA, label_props={"fontsize": 7}
     )
+    # the critical difference as a bar of its own, clear above the rank axis's numbers (not on them)
+    cd = critical_difference(len(rank.methods), rank.n)
+    start = min(rank.ranks.values())
+    above = matplotlib.transforms.blended_transform_factory(ax.transData, ax.transAxes)
+    ax.plot([start, start + cd], [1.16, 1.16], color="black", lw=1.5, transform=above, clip_on=False)
+    for x in (start, start + cd):
+        ax.plot([x, x], [1.14, 1.18], color="black", lw=1.0, transform=above, clip_on=False)
+    ax.text(start + cd + 0.1, 1.16, f"CD = {cd:.2f}", ha="left", va="center", fontsize=7, transform=above)
     ax.set_title(
         f"{title}: average rank by HV (1 = best), n = {rank.n}; Friedman p = {rank.p:.2g}; bars join rows "
         f"Nemenyi does not separate (α = {ALPHA})",
         fontsize=8,
-        pad=24,
+        pad=40,
     )
     return save_figure(fig, path)
 
@@ -136,9 +150,55 @@ def eaf_difference(
         ax.set_ylabel("f2 / reference f2 (makespan)")
         ax.set_title(f"{name} attains more often", fontsize=9)
         ax.legend(fontsize=7, loc="upper right")
-    fig.suptitle(
-        f"{title}: EAF difference over {len(a)} instances (grey: share of instances, darker = larger)", fontsize=9
+    key = matplotlib.cm.ScalarMappable(
+        norm=matplotlib.colors.Normalize(0.0, 1.0),
+        cmap=matplotlib.colors.LinearSegmentedColormap.from_list(
+            "shares", matplotlib.colormaps["Greys"](np.linspace(0.15, 1.0, 64))
+        ),
     )
+    bar = fig.colorbar(key, ax=fig.axes, fraction=0.025, pad=0.02)
+    bar.set_label("difference in the share of instances attaining there", fontsize=7)
+    bar.ax.tick_params(labelsize=7)
+    fig.suptitle(
+        f"{title}: EAF difference over {len(a)} instances; each instance's front is one run of the EAF "
+        "(the runs are instances, not seeds)",
+        fontsize=9,
+    )
+    return save_figure(fig, path)
+
+
+def delta_boxes(samples: Mapping[str, Mapping[str, float]], baseline: str, path: Path, title: str) -> Path:
+    """Per method of ``samples`` (method -> instance name -> HV) but ``baseline``: the paired differences of HV
+    against ``baseline`` on the instances both solved (ties 0, :func:`~experiments.harness.stats.tie_free_differences`)
+    as a box with every instance's point, methods ordered by their median difference."""
+    if baseline not in samples:
+        raise ValueError(f"{title}: no row {baseline!r} to take the differences to")
+    base = samples[baseline]
+    deltas = {}
+    for m, hv in samples.items():
+        names = sorted(k for k in hv if k in base and m != baseline)
+        if names:
+            deltas[m] = tie_free_differences(np.array([hv[k] for k in names]), np.array([base[k] for k in names]))
+    if not deltas:
+        raise ValueError(f"{title}: no row shares an instance with {baseline!r}")
+    order = sorted(deltas, key=lambda m: float(np.median(deltas[m])))
+    fig = figure(7.5, 1.0 + 0.32 * len(order))
+    ax = fig.add_subplot(1, 1, 1)
+    ax.boxplot(
+        [deltas[m] for m in order],
+        orientation="horizontal",
+        widths=0.6,
+        showfliers=False,
+        medianprops={"color": "black"},
+    )
+    jitter = np.random.default_rng(0)
+    for i, m in enumerate(order):
+        ax.scatter(deltas[m], i + 1 + jitter.uniform(-0.18, 0.18, len(deltas[m])), s=6, alpha=0.5, color=f"C{i % 10}")
+    ax.axvline(0.0, color="grey", lw=0.8, ls="--")
+    ax.set_yticks(range(1, len(order) + 1), [f"{m} (n={len(deltas[m])})" for m in order], fontsize=7)
+    ax.set_xlabel(f"HV - {baseline}'s HV, per instance (> 0: ahead of {baseline})", fontsize=8)
+    ax.set_title(f"{title}: paired HV differences against {baseline}", fontsize=9)
+    ax.grid(axis="x", alpha=0.3)
     return save_figure(fig, path)
 
 

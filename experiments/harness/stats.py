@@ -53,6 +53,7 @@ __all__ = [
     "mark_all",
     "ranking",
     "snap_ties",
+    "tie_free_differences",
     "indicators",
     "common_names",
 ]

@@ -966,3 +966,34 @@ def test_an_earlier_models_row_is_tested_against_the_shipped_models_row():
     assert table_versus("CAMO (REINFORCE)") == ("CAMO-IA", "NSGA-II", "CAMO")
     assert table_versus("CAMO-IA (REINFORCE)") == ("CAMO-IA", "NSGA-II")  # its successor is already the first
     assert table_versus("CAMO") == table_versus("NSGA-II") == ("CAMO-IA", "NSGA-II")
+
+
+def test_runs_artefact_judges_each_instance_across_seeded_runs(tmp_path):
+    from experiments.artefacts.runs import RUN_SEED
+
+    methods = [f"{m} run {r}" for m in ("NSGA-II", "MOGLS") for r in range(4)]
+    plan = build_plan(
+        get_artefact("runs"),
+        out=tmp_path,
+        limit=2,
+        methods=methods,
+        set_names=["N20A2"],
+        overrides=["n_gen=3", "n_iter=3", "pop_size=20"],
+    )
+    # run r solves instance i with seed r * RUN_SEED + i: other keys than run 0's
+    seeds = [t.seed for t, _ in todo(plan)]
+    assert sorted(seeds) == sorted(r * RUN_SEED + i for r in range(4) for i in range(2) for _ in range(2))
+    solve_plan(plan, LocalBackend(1), progress=False)
+    files = write_artefact(plan)
+    assert {p.name for p in files} == {"runs.md", "runs.csv", "runs.json"}
+    data = json.loads((tmp_path / "runs.json").read_text())
+    mogls = data["sets"]["N20A2"]["MOGLS"]
+    assert mogls["instances"] == 2 and mogls["runs"] == 4
+    assert sum(mogls["counts"].values()) == 2  # every instance judged: 4 runs against 4
+    per = mogls["per_instance"]["N20A2#0"]["runs"]
+    assert len(per) == 4 and mogls["seed_sd"] == pytest.approx(
+        np.mean([np.std(v["runs"], ddof=1) for v in mogls["per_instance"].values()])
+    )
+    md = (tmp_path / "runs.md").read_text()
+    assert "| MOGLS | 2 | 4 |" in md and "| NSGA-II | 2 | 4 |" in md and "baseline" in md
+    assert not todo(plan)  # resumable: everything it wrote came from the cache

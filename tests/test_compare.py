@@ -158,11 +158,14 @@ def test_compare_keeps_sources_apart_puts_run_files_in_the_best_known_front_and_
     better = solved / "better.npz"
     argv = ["solve", "--method", "nsga2", "--dataset", "N20A2", "--limit", "6", "--set", "n_gen=200"]
     assert main(argv + ["--out", str(better), "--store", str(solved / "store_better")]) == 0
+    # another seed of the same config in the store (an independent run): the row keeps one solve per instance
+    more = ["--out", str(solved / "seed5.npz"), "--store", str(solved / "store_better"), "--seed", "5", "--limit", "2"]
+    assert main(argv[:5] + argv[7:] + more) == 0
     # the same solves from the store and from the run file: two rows, tied on every instance
     twin_argv = ["compare", "--store", str(solved / "store_better"), "--runs", str(better), "--out", str(solved / "t")]
     assert main(twin_argv) == 0
     twins = {r["method"]: r for r in csv.DictReader((solved / "t" / "compare.csv").open())}
-    assert set(twins) == {"NSGA-II", "NSGA-II (run file)"}
+    assert set(twins) == {"NSGA-II", "NSGA-II (run file)"} and twins["NSGA-II"]["instances"] == "6"
     assert (
         twins["NSGA-II (run file)"]["vs NSGA-II: ties"] == "6" and twins["NSGA-II (run file)"]["vs NSGA-II: p"] == "1.0"
     )

@@ -97,7 +97,8 @@ def _labels(metas: dict[str, dict]) -> dict[str, str]:
 
 def rows_from_store(root: Path, set_names: list[str] | None):
     """``(rows, best)``: one :class:`~experiments.harness.scores.Row` per shard of the store (HV not yet
-    scored) and per set the best-known fronts (every front of the store)."""
+    scored; per instance the solve of its lowest seed, where independent runs added more) and per set the
+    best-known fronts (:func:`~experiments.harness.fronts.best_known`)."""
     from experiments.harness.fronts import best_known
     from experiments.harness.scores import Row
     from experiments.store import Store
@@ -110,7 +111,10 @@ def rows_from_store(root: Path, set_names: list[str] | None):
     labels = _labels(metas)
     rows = []
     for s in shards:
-        entries = sorted(store.load(str(s)).values(), key=lambda e: e.instance)
+        first: dict[str, object] = {}  # per instance its solve of the lowest seed (independent runs add others)
+        for e in sorted(store.load(str(s)).values(), key=lambda e: (e.instance, e.seed)):
+            first.setdefault(e.instance, e)
+        entries = list(first.values())
         rows.append(
             Row(labels[str(s)], s.set_name, None, entries, names=[e.instance for e in entries], planned=len(entries))
         )

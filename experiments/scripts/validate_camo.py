@@ -6,9 +6,9 @@
 Greedy decoding with ``--starts`` starts and 101 preferences on the training validation sets
 (``camo.config.VALIDATION``: N20A2, N50A3, N100A4, seeds 7001-7003), none of them a test set. Prints
 each checkpoint's mean normalized HV per set and the mean over the three sets. With ``--against``, each
-checkpoint is also held against that one on the same instances: the median per-instance HV difference
-and a two-sided Wilcoxon signed-rank test per set and over all the sets' instances together, Holm's
-correction over every test printed (``experiments.harness.stats``). ``--csv`` keeps every per-instance HV.
+checkpoint is also held against that one on the same instances: the mean per-instance HV difference, the
+wins / ties / losses and a two-sided Wilcoxon signed-rank test per set and over all the sets' instances
+together, Holm's correction within each set (``experiments.harness.stats``: one family per set and baseline). ``--csv`` keeps every per-instance HV.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ ALL = "all"  # the pooled comparison: every set's instances together
 
 def comparisons(per_instance: dict[str, dict[str, np.ndarray]], baseline: str) -> list:
     """Each checkpoint but ``baseline`` against it, per set and pooled (:data:`ALL`), Holm-corrected
-    together: a list of ``experiments.harness.stats.Paired``. ``per_instance``: checkpoint -> set ->
+    within each set: a list of ``experiments.harness.stats.Paired``. ``per_instance``: checkpoint -> set ->
     (instances,) HV, every checkpoint on the same instances."""
     from experiments.harness.stats import mark_all, paired_test
 
@@ -95,7 +95,9 @@ def main(argv: list[str] | None = None) -> None:
     if args.csv:
         atomic_write_text(args.csv, per_instance_csv(per_instance))
     if args.against and len(paths) > 1:
-        print(f"\nagainst {args.against}: median HV difference (Holm's p, n); + higher, - lower, ≈ not significant")
+        print(
+            f"\nagainst {args.against}: mean HV difference, W/T/L (Holm's p, n); + higher, - lower, ≈ not significant"
+        )
         tests = comparisons(per_instance, args.against)
         names = [*sets, ALL]
         print(f"{'checkpoint':<{width}} " + " ".join(f"{s:>30}" for s in names))

@@ -1,0 +1,110 @@
+"""#56's small measurement: CAMO checkpoints greedy and augmented on N20A2 instances with exact fronts.
+
+    python -m experiments.scripts.symmetry_eval L1-s0=runs/sym-l1-s0/best.pt L8-s1=runs/sym-l8-s1/best.pt \
+        --reference ../shared/data/reference/N20A2_public.npz [--instances 100] [--out results/camo/symmetry]
+
+For each ``LABEL=CHECKPOINT``: CAMO (greedy, the solver's defaults: 101 preferences, every target a forced first
+move) and CAMO-IA (the same under the 8 dihedral views, each preference's best kept) on the reference file's
+instances (uniform N20A2 drawn from a seed of their own, 2026, that no training or choice of this project uses;
+exact fronts by Held-Karp, ``hv_norm`` per instance). Gap = the paper's: ``100 (mean exact HV - mean HV) / mean
+exact HV``; augmentation gain = ``100 (mean HV of CAMO-IA - mean HV of CAMO) / mean HV of CAMO``. Beside them:
+the training the checkpoint had (its run's ``log.csv``: the epoch whose validation HV was the best, its
+instances and CPU seconds). Writes ``OUT.md`` and ``OUT.csv`` (per checkpoint and instance: both HVs and the
+exact one).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["main", "training_at_best"]
+
+
+def training_at_best(checkpoint: Path) -> dict:
+    """The row of ``checkpoint``'s run log (``log.csv`` beside it) with the best validation HV: what the best
+    checkpoint had seen (empty where there is no log)."""
+    log = checkpoint.parent / "log.csv"
+    if not log.is_file():
+        return {}
+    with open(log, newline="") as f:
+        rows = list(csv.DictReader(f))
+    column = next((c for c in rows[0] if c.startswith("val_hv")), None) if rows else None
+    if column is None:
+        return {}
+    best = max(rows, key=lambda r: float(r[column]))
+    return {"epoch": int(best["epoch"]), "instances": int(best["instances"]), "cpu_s": float(best["cpu_s"])}
+
+
+def main(argv: list[str] | None = None) -> int:
+    from momtsp_env import Instance, normalized_hv
+    from momtsp_env.atomic import atomic_write_text
+    from solvers import get_solver
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("checkpoints", nargs="+", metavar="LABEL=CHECKPOINT")
+    parser.add_argument("--reference", type=Path, required=True, help="an .npz of exact fronts (shared/data/reference)")
+    parser.add_argument("--instances", type=int, default=100)
+    parser.add_argument("--out", type=Path, default=Path("results/camo/symmetry"))
+    args = parser.parse_args(argv)
+    pairs = [item.partition("=") for item in args.checkpoints]
+    if any(not sep or not label for label, sep, _ in pairs):
+        raise SystemExit(f"give LABEL=CHECKPOINT, got {args.checkpoints}")
+    with np.load(args.reference) as data:
+        coords, agents, ref = data["coords"][: args.instances], int(data["n_agents"]), tuple(data["ref"].tolist())
+        exact = data["hv_norm"][: args.instances]
+    instances = [Instance(c, agents, name=f"reference#{i}") for i, c in enumerate(coords)]
+    rows, table = [], []
+    for label, _, path in pairs:
+        seen = training_at_best(Path(path))
+        hv = {}
+        seconds = {}
+        for method in ("camo", "camo-ia"):
+            solver = get_solver(method, checkpoint=path, threads=1)
+            solver.prepare()
+            start = time.perf_counter()
+            hv[method] = np.array([normalized_hv(solver.solve(inst, seed=0).points, ref) for inst in instances])
+            seconds[method] = time.perf_counter() - start
+        greedy, ia = float(hv["camo"].mean()), float(hv["camo-ia"].mean())
+        gap = 100 * (exact.mean() - greedy) / exact.mean()
+        gap_ia = 100 * (exact.mean() - ia) / exact.mean()
+        table.append(
+            f"| {label} | `{path}` | {seen.get('epoch', '')} | {seen.get('instances', 0):,} | "
+            f"{seen.get('cpu_s', 0) / 3600:.2f} | {greedy:.4f} | {gap:.2f} | {ia:.4f} | {gap_ia:.2f} | "
+            f"{100 * (ia - greedy) / greedy:.2f} | {int((hv['camo-ia'] > hv['camo'] + 1e-12).sum())} | "
+            f"{seconds['camo']:.0f} / {seconds['camo-ia']:.0f} |"
+        )
+        rows += [(label, i, hv["camo"][i], hv["camo-ia"][i], exact[i]) for i in range(len(instances))]
+        print(table[-1], flush=True)
+    md = [
+        "# Greedy CAMO and its augmentation, against exact fronts (#56)",
+        "",
+        f"`python -m experiments.scripts.symmetry_eval {' '.join(args.checkpoints)} --reference {args.reference} "
+        f"--instances {args.instances}`: {len(instances)} uniform N20A2 instances with exact fronts (seed 2026, "
+        f"mean exact HV {exact.mean():.5f}). Gap: the paper's, to the exact fronts; gain: CAMO-IA over CAMO. "
+        "Trained: the epoch of the checkpoint (its best validation HV) and what the run had done by then.",
+        "",
+        "| run | checkpoint | epoch | training instances | CPU h | CAMO HV | Gap % | CAMO-IA HV | Gap % | "
+        "augmentation gain % | instances IA ahead | s greedy / IA |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        *table,
+    ]
+    text = io.StringIO()
+    writer = csv.writer(text, lineterminator="\n")
+    writer.writerow(["run", "instance", "hv_camo", "hv_camo_ia", "hv_exact"])
+    writer.writerows([label, i, f"{a:.10g}", f"{b:.10g}", f"{c:.10g}"] for label, i, a, b, c in rows)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(args.out.with_suffix(".md"), "\n".join(md) + "\n")
+    atomic_write_text(args.out.with_suffix(".csv"), text.getvalue())
+    print(f"wrote {args.out.with_suffix('.md')}, {args.out.with_suffix('.csv')}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -997,3 +997,21 @@ def test_runs_artefact_judges_each_instance_across_seeded_runs(tmp_path):
     md = (tmp_path / "runs.md").read_text()
     assert "| MOGLS | 2 | 4 |" in md and "| NSGA-II | 2 | 4 |" in md and "baseline" in md
     assert not todo(plan)  # resumable: everything it wrote came from the cache
+
+
+def test_symmetry_eval_reads_what_the_best_checkpoint_had_seen(tmp_path):
+    from experiments.scripts.symmetry_eval import FRESH_SEED, training_at_best
+
+    from camo.config import VALIDATION
+    from momtsp_env.datasets import STANDARD_DATASETS
+
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "log.csv").write_text(
+        "epoch,instances,wall_s,cpu_s,loss,reward,val_hv_N20A2\n0,100,10,9,0,0,0.20\n1,200,20,18,0,0,0.22\n"
+        "2,300,30,27,0,0,0.21\n"
+    )
+    assert training_at_best(run / "best.pt") == {"epoch": 1, "instances": 200, "cpu_s": 18.0}
+    assert training_at_best(tmp_path / "shipped.pt") == {}
+    # the fresh seed is no standard set's, no validation set's
+    assert FRESH_SEED not in {spec.seed for spec in STANDARD_DATASETS.values()} | {seed for *_, seed in VALIDATION}

@@ -1,12 +1,13 @@
 """#56's small measurement: CAMO checkpoints greedy and augmented on N20A2 instances with exact fronts.
 
     python -m experiments.scripts.symmetry_eval L1-s0=runs/sym-l1-s0/best.pt L8-s1=runs/sym-l8-s1/best.pt \
-        --reference ../shared/data/reference/N20A2_public.npz [--instances 100] [--out results/camo/symmetry]
+        [--instances 100] [--out results/camo/symmetry]
 
 For each ``LABEL=CHECKPOINT``: CAMO (greedy, the solver's defaults: 101 preferences, every target a forced first
-move) and CAMO-IA (the same under the 8 dihedral views, each preference's best kept) on the reference file's
-instances (uniform N20A2 drawn from a seed of their own, 2026, that no training or choice of this project uses;
-exact fronts by Held-Karp, ``hv_norm`` per instance). Gap = the paper's: ``100 (mean exact HV - mean HV) / mean
+move) and CAMO-IA (the same under the 8 dihedral views, each preference's best kept) on fresh uniform N20A2
+instances (:data:`FRESH_SEED`: no training, validation, test set or earlier choice of this project draws from it;
+the standard N20A2 is seed 2026, the validation sets 7001-7003, the calibration set 9100), their exact fronts
+from the project's exact solver. Gap = the paper's: ``100 (mean exact HV - mean HV) / mean
 exact HV``; augmentation gain = ``100 (mean HV of CAMO-IA - mean HV of CAMO) / mean HV of CAMO``. Beside them:
 the training the checkpoint had (its run's ``log.csv``: the epoch whose validation HV was the best, its
 instances and CPU seconds). Writes ``OUT.md`` and ``OUT.csv`` (per checkpoint and instance: both HVs and the
@@ -24,7 +25,12 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["main", "training_at_best"]
+__all__ = ["main", "training_at_best", "FRESH_SEED"]
+
+#: the seed of the fresh instances (named here: no other code draws from it)
+FRESH_SEED = 5602
+#: the HV reference point of N20A2 (the paper's)
+REF = (7.0, 6.0)
 
 
 def training_at_best(checkpoint: Path) -> dict:
@@ -43,23 +49,22 @@ def training_at_best(checkpoint: Path) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from momtsp_env import Instance, normalized_hv
+    from momtsp_env import generate_dataset, normalized_hv
     from momtsp_env.atomic import atomic_write_text
     from solvers import get_solver
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("checkpoints", nargs="+", metavar="LABEL=CHECKPOINT")
-    parser.add_argument("--reference", type=Path, required=True, help="an .npz of exact fronts (shared/data/reference)")
     parser.add_argument("--instances", type=int, default=100)
     parser.add_argument("--out", type=Path, default=Path("results/camo/symmetry"))
     args = parser.parse_args(argv)
     pairs = [item.partition("=") for item in args.checkpoints]
     if any(not sep or not label for label, sep, _ in pairs):
         raise SystemExit(f"give LABEL=CHECKPOINT, got {args.checkpoints}")
-    with np.load(args.reference) as data:
-        coords, agents, ref = data["coords"][: args.instances], int(data["n_agents"]), tuple(data["ref"].tolist())
-        exact = data["hv_norm"][: args.instances]
-    instances = [Instance(c, agents, name=f"reference#{i}") for i, c in enumerate(coords)]
+    instances = generate_dataset(20, 2, args.instances, FRESH_SEED, name="fresh-N20A2")
+    ref = REF
+    exact_solver = get_solver("exact")
+    exact = np.array([normalized_hv(exact_solver.solve(inst, seed=0).points, ref) for inst in instances])
     rows, table = [], []
     for label, _, path in pairs:
         seen = training_at_best(Path(path))
@@ -74,9 +79,11 @@ def main(argv: list[str] | None = None) -> int:
         greedy, ia = float(hv["camo"].mean()), float(hv["camo-ia"].mean())
         gap = 100 * (exact.mean() - greedy) / exact.mean()
         gap_ia = 100 * (exact.mean() - ia) / exact.mean()
+        trained = (
+            f"{seen['epoch']} | {seen['instances']:,} | {seen['cpu_s'] / 3600:.2f}" if seen else " |  | "
+        )  # no run log beside a shipped checkpoint
         table.append(
-            f"| {label} | `{path}` | {seen.get('epoch', '')} | {seen.get('instances', 0):,} | "
-            f"{seen.get('cpu_s', 0) / 3600:.2f} | {greedy:.4f} | {gap:.2f} | {ia:.4f} | {gap_ia:.2f} | "
+            f"| {label} | `{path}` | {trained} | {greedy:.4f} | {gap:.2f} | {ia:.4f} | {gap_ia:.2f} | "
             f"{100 * (ia - greedy) / greedy:.2f} | {int((hv['camo-ia'] > hv['camo'] + 1e-12).sum())} | "
             f"{seconds['camo']:.0f} / {seconds['camo-ia']:.0f} |"
         )
@@ -85,9 +92,9 @@ def main(argv: list[str] | None = None) -> int:
     md = [
         "# Greedy CAMO and its augmentation, against exact fronts (#56)",
         "",
-        f"`python -m experiments.scripts.symmetry_eval {' '.join(args.checkpoints)} --reference {args.reference} "
-        f"--instances {args.instances}`: {len(instances)} uniform N20A2 instances with exact fronts (seed 2026, "
-        f"mean exact HV {exact.mean():.5f}). Gap: the paper's, to the exact fronts; gain: CAMO-IA over CAMO. "
+        f"`python -m experiments.scripts.symmetry_eval {' '.join(args.checkpoints)} --instances {args.instances}`: "
+        f"{len(instances)} fresh uniform N20A2 instances (seed {FRESH_SEED}) with exact fronts (the exact solver; "
+        f"mean exact HV {exact.mean():.5f}); one torch thread. Gap: the paper's, to the exact fronts; gain: CAMO-IA over CAMO. "
         "Trained: the epoch of the checkpoint (its best validation HV) and what the run had done by then.",
         "",
         "| run | checkpoint | epoch | training instances | CPU h | CAMO HV | Gap % | CAMO-IA HV | Gap % | "

@@ -7,6 +7,7 @@ Each command's module is imported only when that command runs (``momtsp --help``
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from importlib import import_module
 from importlib.util import find_spec
@@ -35,6 +36,12 @@ def _parser(command: str | None) -> argparse.ArgumentParser:
     """The parser, with the arguments of ``command`` alone (the others are listed, not imported)."""
     parser = argparse.ArgumentParser(prog="momtsp", description="Multi-objective multiple TSP tools")
     parser.add_argument("--version", action="version", version=f"momtsp {version()}")
+    parser.add_argument(
+        "--plugin",
+        metavar="MODULE",
+        action="append",
+        help="import MODULE first, for the solvers it registers (before the command; also MOMTSP_PLUGINS=a,b)",
+    )
     sub = parser.add_subparsers(dest="command", required=True)
     for name, (module, text) in COMMANDS.items():
         sub_parser = sub.add_parser(name, help=text)
@@ -43,8 +50,32 @@ def _parser(command: str | None) -> argparse.ArgumentParser:
     return parser
 
 
+def _plugins(argv: list[str]) -> tuple[list[str], list[str]]:
+    """The ``--plugin MODULE`` (or ``--plugin=MODULE``) options before the command, and the rest of ``argv``."""
+    modules, k = [], 0
+    while k < len(argv) and argv[k].startswith("--plugin"):
+        if argv[k] == "--plugin":
+            if k + 1 == len(argv):
+                break  # argparse says what is missing
+            modules.append(argv[k + 1])
+            k += 2
+        else:
+            modules.append(argv[k].partition("=")[2])
+            k += 1
+    return modules, argv[k:]
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
+    modules, argv = _plugins(argv)
+    if modules or os.environ.get("MOMTSP_PLUGINS"):  # solvers of the user's own modules (imported only then)
+        from solvers import load_plugins
+
+        try:
+            load_plugins(modules)
+        except ValueError as exc:
+            print(f"momtsp: error: {exc}", file=sys.stderr)
+            return 2
     command = next((a for a in argv if not a.startswith("-")), None)  # momtsp has no options of its own but --help
     parser = _parser(command if command in COMMANDS else None)
     args = parser.parse_args(argv)

@@ -22,7 +22,7 @@ from momtsp_env import Instance, Situation, giant_tour
 
 from experiments.memory import peak_rss_mib, reset_peak, rss_mib
 from experiments.provenance import git_commit, solve_record
-from experiments.store import Store, Entry
+from experiments.store import Entry, Store, asdict_config
 
 __all__ = ["Task", "Done", "run_task", "solve_into", "LocalBackend", "RayBackend", "make_backend", "usable_cores"]
 
@@ -57,9 +57,10 @@ class Done:
 
 def run_task(task: Task) -> Done:
     """Solve ``task`` (in whatever process runs it)."""
-    from solvers import get_solver
+    from solvers import get_solver, solver_config
 
-    solver = get_solver(task.solver, **{**task.overrides, "progress": task.progress})  # display only
+    shows = "progress" in asdict_config(solver_config(task.solver))  # a solver of another package may have no bar
+    solver = get_solver(task.solver, **{**task.overrides, **({"progress": task.progress} if shows else {})})
     solver.prepare()  # kernels compiled, models loaded: the clock measures solving
     reset, before = reset_peak(), rss_mib()
     start = time.perf_counter()

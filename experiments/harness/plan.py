@@ -50,14 +50,19 @@ class Plan:
 
 
 def _methods(artefact: Artefact, labels: list[str] | None) -> tuple[Method, ...]:
-    """The artefact's methods, or those named by ``--methods`` (its own and its ``extra_methods``)."""
+    """The artefact's methods, or those named by ``--methods``: its own, its ``extra_methods``, or any registered
+    solver by its name (a row at its defaults: a solver of another package beside ours)."""
     if not labels:
         return artefact.methods
     pool = {**{m.label: m for m in artefact.extra_methods}, **{m.label: m for m in artefact.methods}}
-    unknown = [label for label in labels if label not in pool]
+    solvers = set(available_solvers())
+    unknown = [label for label in labels if label not in pool and label not in solvers]
     if unknown:
-        raise ValueError(f"{artefact.name} has no method(s) {unknown}; valid are {sorted(pool)}")
-    return tuple(pool[label] for label in labels)
+        raise ValueError(
+            f"{artefact.name} has no method(s) {unknown}; valid are {sorted(pool)} or a solver's name, one of "
+            f"{sorted(solvers)}"
+        )
+    return tuple(pool[label] if label in pool else Method(label, label) for label in labels)
 
 
 def _check_set_fields(sets, chosen: tuple[Method, ...], registered: set[str], artefact: str) -> None:

@@ -70,7 +70,7 @@ def _entry_points() -> None:
     _found_entry_points = True
     for point in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP):
         if point.name in _REGISTRY:  # never shadows a solver of ours or an earlier package's
-            package = point.dist.name if getattr(point, "dist", None) is not None else "a package"
+            package = _package(point)
             warnings.warn(f"{package} declares a solver {point.name!r}, a name taken already: it is left out")
             continue
         _REGISTRY[point.name] = ("entry point", point, None)
@@ -82,9 +82,15 @@ def available_solvers() -> list[str]:
     return list(_REGISTRY)
 
 
+def _package(point) -> str:
+    """The distribution that declares the entry point ``point`` ("a package" where it does not say)."""
+    dist = getattr(point, "dist", None)
+    return dist.name if dist is not None else "a package"
+
+
 def _from_entry_point(name: str, point) -> tuple:
     """The solver class and its config class of the entry point ``point``, or a ValueError naming its package."""
-    package = point.dist.name if getattr(point, "dist", None) is not None else "an installed package"
+    package = _package(point)
     where = f"solver {name!r} of {package} (entry point {point.value!r} in {ENTRY_POINT_GROUP})"
     try:
         solver_cls = point.load()

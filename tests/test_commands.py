@@ -120,7 +120,7 @@ def test_reproduce_dry_run_of_everything():
 
     for name in NAMES:
         assert f"{name}:" in out
-    assert out.count("estimated remaining") == len(NAMES) == 11
+    assert out.count("estimated remaining") == len(NAMES) == 12
 
 
 def test_marl_clients(tmp_path):

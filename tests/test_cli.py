@@ -273,3 +273,28 @@ def test_a_planned_row_with_no_solve_is_named_under_the_tables_not_printed_as_on
     rows = {line.split("|")[1].strip() for line in text.splitlines() if line.startswith("| NSGA")}
     assert rows == {"NSGA-II"} and "not run" not in text
     assert "Planned, not measured yet" in text and "on N20A2: `NSGA-III`." in text
+
+
+def test_export_instances_hands_out_our_instances_to_the_bit(tmp_path):
+    import json
+
+    import numpy as np
+
+    from momtsp_env import Instance, dataset, load_dataset
+    from experiments.store import instance_fingerprint
+
+    ours = dataset("N50A3", 4)
+    assert main(["export-instances", "N50A3", "--limit", "4", "--out", str(tmp_path / "i.json")]) == 0
+    data = json.loads((tmp_path / "i.json").read_text())
+    assert (data["set"], data["n"], data["n_agents"], len(data["instances"])) == ("N50A3", 50, 3, 4)
+    for item, inst in zip(data["instances"], ours):
+        back = Instance(np.array(item["coords"]), data["n_agents"])
+        assert item["name"] == inst.name and item["sha256"] == instance_fingerprint(inst) == instance_fingerprint(back)
+    npz = tmp_path / "i.npz"
+    assert main(["export-instances", "N50A3", "--limit", "4", "--format", "npz", "--out", str(npz)]) == 0
+    loaded = load_dataset(npz)
+    assert (
+        [instance_fingerprint(i) for i in loaded]
+        == np.load(npz)["sha256"].tolist()
+        == [instance_fingerprint(i) for i in ours]
+    )

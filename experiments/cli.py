@@ -1,5 +1,5 @@
 """The ``momtsp`` command line: ``momtsp demo``, ``solve``, ``replan``, ``train``, ``reproduce``, ``compare``,
-``fronts`` and ``export-instances``.
+``fronts``, ``export-instances`` and ``score``.
 
 Each command's module is imported only when that command runs (``momtsp --help`` imports none of them,
 ``momtsp solve --method nsga2`` no torch)."""
@@ -25,6 +25,7 @@ COMMANDS = {
     "compare": ("compare", "compare methods of a store or run files: tests, ranks, CD and EAF plots"),
     "fronts": ("fronts", "freeze a store's best-known fronts (the tables' reference) and say what changed"),
     "export-instances": ("export_instances", "write a set's instances (json or npz, each with its sha256) to hand out"),
+    "score": ("score", "verify and score fronts made anywhere (their routes replayed), as a run file for compare"),
 }
 
 

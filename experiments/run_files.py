@@ -36,7 +36,15 @@ from experiments.execute import LocalBackend, Task, solve_into
 from experiments.store import Store, Entry, asdict_config, checkpoint_sha256, instance_fingerprint, solve_keys
 from experiments.provenance import environment, solve_record
 
-__all__ = ["RunResult", "DEFAULT_STORE", "run_reference_point", "solve_instances", "load_run", "run_settings"]
+__all__ = [
+    "RunResult",
+    "DEFAULT_STORE",
+    "run_reference_point",
+    "solve_instances",
+    "load_run",
+    "save_run",
+    "run_settings",
+]
 
 #: the store of ``momtsp solve`` when neither --store nor --out is given (scratch: git-ignored)
 DEFAULT_STORE = "momtsp_runs/cache"
@@ -64,7 +72,8 @@ def run_reference_point(label: str, instances: list[Instance]) -> tuple[float, f
     return standard_reference_point(label) or standard_reference_point(f"N{instances[0].n}A{instances[0].n_agents}")
 
 
-def _save(path: Path, result: RunResult) -> None:
+def save_run(path: Path, result: RunResult) -> None:
+    """Write ``result`` as a run file at ``path``, atomically (the format of the module's docstring)."""
     offsets = np.cumsum([0] + [len(f) for f in result.fronts])
     points = np.concatenate(result.fronts) if result.fronts else np.zeros((0, 2))
     tours = [giant_tour(route_set) for fronts in result.routes for route_set in fronts]
@@ -158,7 +167,7 @@ def solve_instances(
         held = cache.load(shard)
         result = _result(instances, [held[k] for k in keys], keys, ref, meta)
         if path is not None:
-            _save(path, result)
+            save_run(path, result)
         return result
 
 

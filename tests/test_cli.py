@@ -298,3 +298,56 @@ def test_export_instances_hands_out_our_instances_to_the_bit(tmp_path):
         == np.load(npz)["sha256"].tolist()
         == [instance_fingerprint(i) for i in ours]
     )
+
+
+SUBMITTER = """
+import json, sys
+import numpy as np  # the submitter's own code: numpy and json only, nothing of momtsp's
+given = json.load(open(sys.argv[1]))
+out = {"method": "their-split", "instances": []}
+for k, inst in enumerate(given["instances"]):
+    xy = np.array(inst["coords"])
+    order = list(np.argsort(np.arctan2(xy[1:, 1] - xy[0, 1], xy[1:, 0] - xy[0, 0])) + 1)
+    solutions = []
+    for cut in range(3, len(order) - 2, 3):
+        routes = [[int(v) for v in order[:cut]], [int(v) for v in order[cut:]]]
+        def length(route):
+            stops = [0] + route + [0]
+            return float(sum(np.hypot(*(xy[a] - xy[b])) for a, b in zip(stops, stops[1:])))
+        lengths = [length(r) for r in routes]
+        solutions.append({"routes": routes, "objectives": [sum(lengths), max(lengths)]})
+    if k == 0:
+        solutions[0]["routes"][1] = solutions[0]["routes"][1][1:]          # a target left out: infeasible
+        solutions[1]["objectives"] = [solutions[1]["objectives"][0] * 1.01, solutions[1]["objectives"][1]]
+    out["instances"].append({"set": given["set"], "name": inst["name"], "sha256": inst["sha256"],
+                             "seconds": 0.01, "solutions": solutions})
+out["instances"].append({"set": given["set"], "name": "N20A2#9999", "solutions": []})
+json.dump(out, open(sys.argv[2], "w"))
+"""
+
+
+def test_score_verifies_fronts_made_anywhere_and_compare_takes_them(tmp_path, capsys):
+    import subprocess
+    import sys
+
+    from experiments.run_files import load_run
+
+    assert main(["export-instances", "N20A2", "--limit", "6", "--out", str(tmp_path / "given.json")]) == 0
+    (tmp_path / "submitter.py").write_text(SUBMITTER)
+    made = subprocess.run([sys.executable, "submitter.py", "given.json", "mine.json"], cwd=tmp_path)
+    assert made.returncode == 0
+    capsys.readouterr()
+    assert main(["score", str(tmp_path / "mine.json"), "--out", str(tmp_path / "mine.npz")]) == 1
+    said = capsys.readouterr().out
+    assert "refused: instances[0] (N20A2#0), solutions[0]:" in said  # the infeasible routes, with their place
+    assert "differs: instances[0] (N20A2#0), solutions[1]: claimed" in said  # the wrong claim, named
+    assert "refused: instances[6]: 'N20A2#9999' is not an instance of N20A2" in said
+    run = load_run(tmp_path / "mine.npz")
+    assert run.names == [f"N20A2#{k}" for k in range(6)] and run.meta["method"] == "their-split"
+    assert "reported" in run.meta["seconds"]
+    argv = ["solve", "--method", "nsga2", "--dataset", "N20A2", "--limit", "6", "--set", "n_gen=20"]
+    assert main(argv + ["--out", str(tmp_path / "ns.npz"), "--store", str(tmp_path / "st")]) == 0
+    out = tmp_path / "cmp"
+    runs = [str(tmp_path / "mine.npz"), str(tmp_path / "ns.npz")]
+    assert main(["compare", "--runs", *runs, "--out", str(out)]) == 0
+    assert "| their-split |" in (out / "compare.md").read_text()

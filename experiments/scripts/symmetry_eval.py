@@ -11,7 +11,7 @@ from the project's exact solver. Gap = the paper's: ``100 (mean exact HV - mean 
 exact HV``; augmentation gain = ``100 (mean HV of CAMO-IA - mean HV of CAMO) / mean HV of CAMO``. Beside them:
 the training the checkpoint had (its run's ``log.csv``: the epoch whose validation HV was the best, its
 instances and CPU seconds). Writes ``OUT.md`` and ``OUT.csv`` (per checkpoint and instance: both HVs and the
-exact one).
+exact one); the rows of other labels already in them (on as many instances) are kept.
 """
 
 from __future__ import annotations
@@ -48,6 +48,30 @@ def training_at_best(checkpoint: Path) -> dict:
     return {"epoch": int(best["epoch"]), "instances": int(best["instances"]), "cpu_s": float(best["cpu_s"])}
 
 
+def _earlier(out: Path, labels: set[str], instances: int) -> tuple[list[tuple], list[str]]:
+    """The rows of an earlier run into ``out`` of other labels on as many instances (kept: a later run adds a
+    checkpoint without decoding the others again)."""
+    csv_path, md_path = out.with_suffix(".csv"), out.with_suffix(".md")
+    if not (csv_path.is_file() and md_path.is_file()):
+        return [], []
+    with open(csv_path, newline="") as f:
+        old = [r for r in csv.DictReader(f) if r["run"] not in labels]
+    counts = {r["run"]: 0 for r in old}
+    for r in old:
+        counts[r["run"]] += 1
+    if any(k != instances for k in counts.values()):
+        return [], []
+    rows = [
+        (r["run"], int(r["instance"]), float(r["hv_camo"]), float(r["hv_camo_ia"]), float(r["hv_exact"])) for r in old
+    ]
+    table = [
+        line
+        for line in md_path.read_text().splitlines()
+        if line.split("|")[1:2] and line.split("|")[1].strip() in counts
+    ]
+    return rows, table
+
+
 def main(argv: list[str] | None = None) -> int:
     from momtsp_env import generate_dataset, normalized_hv
     from momtsp_env.atomic import atomic_write_text
@@ -61,11 +85,12 @@ def main(argv: list[str] | None = None) -> int:
     pairs = [item.partition("=") for item in args.checkpoints]
     if any(not sep or not label for label, sep, _ in pairs):
         raise SystemExit(f"give LABEL=CHECKPOINT, got {args.checkpoints}")
+    kept_rows, kept_table = _earlier(args.out, {label for label, _, _ in pairs}, args.instances)
     instances = generate_dataset(20, 2, args.instances, FRESH_SEED, name="fresh-N20A2")
     ref = REF
     exact_solver = get_solver("exact")
     exact = np.array([normalized_hv(exact_solver.solve(inst, seed=0).points, ref) for inst in instances])
-    rows, table = [], []
+    rows, table = list(kept_rows), list(kept_table)
     for label, _, path in pairs:
         seen = training_at_best(Path(path))
         hv = {}
@@ -92,7 +117,8 @@ def main(argv: list[str] | None = None) -> int:
     md = [
         "# Greedy CAMO and its augmentation, against exact fronts (#56)",
         "",
-        f"`python -m experiments.scripts.symmetry_eval {' '.join(args.checkpoints)} --instances {args.instances}`: "
+        f"`python -m experiments.scripts.symmetry_eval LABEL=CHECKPOINT ... --instances {args.instances}` (the rows "
+        f"of one call or several; the last added {', '.join(args.checkpoints)}): "
         f"{len(instances)} fresh uniform N20A2 instances (seed {FRESH_SEED}) with exact fronts (the exact solver; "
         f"mean exact HV {exact.mean():.5f}); one torch thread. Gap: the paper's, to the exact fronts; gain: CAMO-IA over CAMO. "
         "Trained: the epoch of the checkpoint (its best validation HV) and what the run had done by then.",

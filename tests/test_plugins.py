@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -28,9 +29,11 @@ def site(tmp_path_factory) -> Path:
     setuptools, already installed)."""
     pytest.importorskip("setuptools")
     target = tmp_path_factory.mktemp("site")
+    source = tmp_path_factory.mktemp("plugin") / "plugin"  # a copy: the build writes nothing into the checkout
+    shutil.copytree(ROOT / "examples" / "plugin", source, ignore=shutil.ignore_patterns("build", "*.egg-info"))
     done = subprocess.run(
         [sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--no-build-isolation", "--target", str(target)]
-        + [str(ROOT / "examples" / "plugin")],
+        + [str(source)],
         capture_output=True,
         text=True,
     )
